@@ -1,0 +1,23 @@
+# The INFANTE AUV control stack. `make demo` runs the main job, `make test` the tests.
+SHELL := /bin/bash
+ENV := source scripts/env.sh &&
+
+.PHONY: setup test demo lint bench clean
+
+setup:
+	bash scripts/setup.sh
+
+test: setup
+	$(ENV) python -m pytest tests -q -p no:cacheprovider $(PYTEST_ARGS)
+
+demo: setup
+	$(ENV) python scripts/run_mission.py --scenario circle_depth --controller both --out out/demo
+
+lint: setup
+	$(ENV) ruff check . && hadolint Dockerfile
+
+bench: setup
+	$(ENV) python scripts/bench.py all
+
+clean:
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log out

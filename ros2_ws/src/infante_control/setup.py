@@ -1,0 +1,24 @@
+"""Install rules of infante_control (ament_python)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "infante_control"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/config", glob("config/*")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="INFANTE stack developers",
+    maintainer_email="infante-dev@example.com",
+    description="INFANTE AUV controllers (MPC, gain-scheduled H-infinity) and guidance: pure cores and thin nodes.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["mpc_node = infante_control.mpc_node:main", "gs_node = infante_control.gs_node:main", "guidance_node = infante_control.guidance_node:main"]},
+)

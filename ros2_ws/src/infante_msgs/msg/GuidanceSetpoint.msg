@@ -1,0 +1,12 @@
+# What guidance asks of a controller at one instant.
+std_msgs/Header header            # stamp: sim time the setpoint applies to; frame_id: "map"
+float64 depth_m                   # commanded depth, positive DOWN [m]
+float64 pitch_rad                 # commanded pitch (NED/FRD, nose up positive) [rad]; 0 in cruise
+float64 heading_rad               # commanded heading, compass convention (NED yaw): 0 = north,
+                                  # pi/2 = east, clockwise positive, wrapped to (-pi, pi] [rad]
+float64 yaw_rate_ff_rad_s         # yaw-rate feed-forward (NED, clockwise positive) [rad/s]
+float64 surge_speed_mps           # commanded forward speed through the water, body x [m/s]
+float64 cross_track_error_m       # signed distance to the path, positive = vehicle right of
+                                  # the path when facing along it [m]
+float64 along_track_m             # arc length travelled along the path [m]
+string depth_profile              # the depth profile in use, e.g. "constant", "pulse", "steps"

@@ -1,0 +1,1 @@
+"""infante_sim."""
