@@ -1,0 +1,197 @@
+"""6-DOF nonlinear model of the INFANTE AUV (pure Python core, no rclpy).
+
+Equations: the seed's rigid-body eqs. (4)-(9) with the origin at the centre of gravity
+(x_G = y_G = z_G = 0, products of inertia zero), the hydrodynamic expansions (10)-(15) with
+the coefficients of :mod:`infante_sim.params`, restoring forces of a vehicle whose centre of
+buoyancy sits ``bg_distance`` above its centre of gravity, and the kinematics (1)-(3).
+
+Frames: world NED (x north, y east, z down; depth = z), body FRD (x forward, y starboard,
+z down). Velocities ``nu = [u, v, w, p, q, r]`` are relative to the water; with an ocean
+current ``current_ned`` [m/s] the position rate is ``J1(eta2) nu[:3] + current_ned``
+(Fossen's relative-velocity form, exact for a constant irrotational current).
+
+State vector, shape (16,)::
+
+    0-2   x, y, z          position of the CG, NED [m]
+    3-5   phi, theta, psi  roll, pitch, yaw (ZYX Euler, NED -> FRD) [rad]
+    6-8   u, v, w          linear velocity relative to water, body FRD [m/s]
+    9-11  p, q, r          angular velocity, body FRD [rad/s]
+    12-14 db, ds, dr       actual bow plane, stern plane, rudder deflection [rad]
+    15    thrust           actual propeller thrust along body x [N]
+
+Command, shape (4,): commanded ``[delta_b, delta_s, delta_r, thrust]`` [rad, rad, rad, N].
+Each fin follows a first-order servo lag, rate limited; thrust a first-order lag. Commands
+beyond the limits are saturated here (the simulator also flags them).
+
+Sign conventions: a positive bow or stern plane deflection gives upward lift (Z < 0); the
+bow plane then pitches the nose up, the stern plane pitches it down. A positive rudder
+deflection gives a starboard force at the stern and turns the nose to port (N < 0).
+
+The derivative is written in scalar Python (no numpy inside) because a 16-state RK4 step
+is dominated by call overhead: this is ~5x faster than the same code on small arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from .params import InfanteParameters
+
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
+               "delta_b", "delta_s", "delta_r", "thrust")
+COMMAND_NAMES = ("delta_b", "delta_s", "delta_r", "thrust")
+N_STATES = len(STATE_NAMES)
+IX = {name: i for i, name in enumerate(STATE_NAMES)}
+
+
+class InfanteModel:
+    """Continuous-time dynamics ``x_dot = f(x, command, current_ned)`` of INFANTE.
+
+    Parameters
+    ----------
+    params : InfanteParameters
+        Dimensional coefficients (SI units).
+    """
+
+    def __init__(self, params: InfanteParameters):
+        self.params = params
+        p = params
+        m = p.mass
+        # Mass matrix blocks (rigid body + added mass), inverted once.
+        self._inv_surge = 1.0 / (m - p.X_udot)
+        self._inv_roll = 1.0 / (p.inertia_x - p.K_pdot)
+        # heave/pitch: [[m - Z_wdot, -Z_qdot], [-M_wdot, I_y - M_qdot]]
+        self._hp = _inverse2(m - p.Z_wdot, -p.Z_qdot, -p.M_wdot, p.inertia_y - p.M_qdot)
+        # sway/yaw: [[m - Y_vdot, -Y_rdot], [-N_vdot, I_z - N_rdot]]
+        self._sy = _inverse2(m - p.Y_vdot, -p.Y_rdot, -p.N_vdot, p.inertia_z - p.N_rdot)
+        self._w_minus_b = p.weight - p.buoyancy
+        self._bg_b = p.bg_distance * p.buoyancy
+
+    # ------------------------------------------------------------------ dynamics
+    def derivatives(self, x: Sequence[float], command: Sequence[float],
+                    current_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> list[float]:
+        """State derivative, a list of 16 floats (units of the state per second)."""
+        p = self.params
+        _, _, _, phi, theta, psi, u, v, w, pr, q, r, db, ds, dr, thrust = x
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        sth, cth = math.sin(theta), math.cos(theta)
+        spsi, cpsi = math.sin(psi), math.cos(psi)
+        m = p.mass
+        uu = u * u
+        wmb = self._w_minus_b
+        bgb = self._bg_b
+
+        # ---------------- forces and moments on the right-hand side (hydro + restoring + rigid body)
+        fx = (p.X_uu * u * abs(u) + p.X_wq * w * q + p.X_qq * q * q + p.X_rr * r * r
+              + p.X_vv * v * v + p.X_ww * w * w + p.X_w_ds * u * w * ds + p.X_q_ds * u * q * ds
+              + uu * (p.X_dsds * ds * ds + p.X_dbdb * db * db + p.X_drdr * dr * dr)
+              + thrust - wmb * sth
+              + m * (v * r - w * q))
+        fy = (p.Y_uv * u * v + p.Y_ur * u * r + p.Y_vv * v * abs(v) + p.Y_rr * r * abs(r)
+              + p.Y_dr * uu * dr + wmb * cth * sphi
+              - m * (u * r - w * pr))
+        fz = (p.Z_uw * u * w + p.Z_uq * u * q + p.Z_ww * w * abs(w) + p.Z_qq * q * abs(q)
+              + uu * (p.Z_ds * ds + p.Z_db * db) + wmb * cth * cphi
+              + m * (u * q - v * pr))
+        mk = (p.K_p * pr + p.K_pp * pr * abs(pr) - bgb * cth * sphi
+              - (p.inertia_z - p.inertia_y) * q * r)
+        mm = (p.M_uw * u * w + p.M_uq * u * q + p.M_ww * w * abs(w) + p.M_qq * q * abs(q)
+              + uu * (p.M_ds * ds + p.M_db * db) - bgb * sth
+              - (p.inertia_x - p.inertia_z) * pr * r)
+        mn = (p.N_uv * u * v + p.N_ur * u * r + p.N_vv * v * abs(v) + p.N_rr * r * abs(r)
+              + p.N_dr * uu * dr
+              - (p.inertia_y - p.inertia_x) * pr * q)
+
+        # ---------------- accelerations (block-diagonal mass matrix)
+        a11, a12, a21, a22 = self._hp
+        b11, b12, b21, b22 = self._sy
+        u_dot = fx * self._inv_surge
+        v_dot = b11 * fy + b12 * mn
+        r_dot = b21 * fy + b22 * mn
+        w_dot = a11 * fz + a12 * mm
+        q_dot = a21 * fz + a22 * mm
+        p_dot = mk * self._inv_roll
+
+        # ---------------- kinematics, eqs. (1)-(3): eta1_dot = J1 nu1 + current, eta2_dot = J2 nu2
+        x_dot = (cpsi * cth * u + (cpsi * sth * sphi - spsi * cphi) * v
+                 + (cpsi * sth * cphi + spsi * sphi) * w + current_ned[0])
+        y_dot = (spsi * cth * u + (spsi * sth * sphi + cpsi * cphi) * v
+                 + (spsi * sth * cphi - cpsi * sphi) * w + current_ned[1])
+        z_dot = -sth * u + cth * sphi * v + cth * cphi * w + current_ned[2]
+        tth = sth / cth
+        phi_dot = pr + (sphi * q + cphi * r) * tth
+        theta_dot = cphi * q - sphi * r
+        psi_dot = (sphi * q + cphi * r) / cth
+
+        # ---------------- actuators: saturated command, first-order lag, rate limit (fins)
+        lim = p.fin_limit
+        rate = p.fin_rate_limit
+        tau = p.fin_time_constant
+        cb, cs, cr, ct = command
+        db_dot = _clip((_clip(cb, -lim, lim) - db) / tau, -rate, rate)
+        ds_dot = _clip((_clip(cs, -lim, lim) - ds) / tau, -rate, rate)
+        dr_dot = _clip((_clip(cr, -lim, lim) - dr) / tau, -rate, rate)
+        t_dot = (_clip(ct, p.thrust_min, p.thrust_max) - thrust) / p.thrust_time_constant
+
+        return [x_dot, y_dot, z_dot, phi_dot, theta_dot, psi_dot,
+                u_dot, v_dot, w_dot, p_dot, q_dot, r_dot,
+                db_dot, ds_dot, dr_dot, t_dot]
+
+    # ------------------------------------------------------------------ integration
+    def step(self, x: Sequence[float], command: Sequence[float], dt: float,
+             current_ned: Sequence[float] = (0.0, 0.0, 0.0), substeps: int = 1) -> list[float]:
+        """Advance the state by ``dt`` [s] with classic RK4 in ``substeps`` equal substeps.
+
+        The command and the current are held constant over the step (zero-order hold).
+        """
+        h = dt / substeps
+        f = self.derivatives
+        state = list(x)
+        for _ in range(substeps):
+            k1 = f(state, command, current_ned)
+            s2 = [a + 0.5 * h * b for a, b in zip(state, k1)]
+            k2 = f(s2, command, current_ned)
+            s3 = [a + 0.5 * h * b for a, b in zip(state, k2)]
+            k3 = f(s3, command, current_ned)
+            s4 = [a + h * b for a, b in zip(state, k3)]
+            k4 = f(s4, command, current_ned)
+            h6 = h / 6.0
+            state = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                     for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)]
+        return state
+
+    # ------------------------------------------------------------------ helpers
+    def trimmed_state(self, speed: float, depth: float = 0.0, heading: float = 0.0) -> list[float]:
+        """A state in steady level flight at ``speed`` [m/s], ``depth`` [m] and NED ``heading`` [rad].
+
+        Uses :func:`infante_sim.linearize.trim` (pitch, heave velocity, stern plane, thrust).
+        """
+        from .linearize import trim
+
+        point = trim(self.params, speed)
+        state = list(point.state)
+        state[IX["z"]] = depth
+        state[IX["psi"]] = heading
+        return state
+
+
+def _inverse2(a: float, b: float, c: float, d: float) -> tuple[float, float, float, float]:
+    det = a * d - b * c
+    return d / det, -b / det, -c / det, a / det
+
+
+def _clip(value: float, low: float, high: float) -> float:
+    return low if value < low else high if value > high else value
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle to (-pi, pi] [rad] (Fossen's ``ssa``)."""
+    wrapped = math.fmod(angle + math.pi, 2.0 * math.pi)
+    if wrapped <= 0.0:
+        wrapped += 2.0 * math.pi
+    return wrapped - math.pi
+
+
+def is_finite_state(x: Sequence[float]) -> bool:
+    return all(math.isfinite(value) for value in x)

@@ -1,0 +1,272 @@
+"""The INFANTE simulator node: owns /clock, publishes odometry and depth, takes fin commands.
+
+Modes
+-----
+lockstep
+    After publishing the state at time t, the node waits for the command stamped t whenever
+    t is a multiple of ``command_period_s`` (the controller's sample time), then advances
+    one step. Between sample instants it advances without waiting. Every step is its own
+    executor callback (a guard condition), so subscribers see each message in turn.
+    Deterministic and as fast as the slowest participant. If no command arrives within
+    ``lockstep_hold_s`` of wall time, it advances with the held command and counts a miss.
+paced
+    A wall-clock timer advances one step every ``dt_s / real_time_factor`` seconds.
+
+Topics: publishes ``/clock`` (rosgraph_msgs/Clock, best effort, depth 1),
+``/infante/odometry`` (nav_msgs/Odometry, ENU/FLU), ``/infante/depth``
+(infante_msgs/DepthStamped), ``/infante/actuator_state`` (actual fin positions and thrust);
+subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as wall
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from infante_msgs.msg import ActuatorCommand, DepthStamped
+from infante_msgs.srv import ResetSimulation
+from nav_msgs.msg import Odometry
+
+from .params import load_parameters
+from .ros_conversions import (command_from_ros, command_to_ros, depth_to_ros, measurement_to_odometry,
+                              time_from_ros, time_to_ros)
+from .simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
+
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+#: Simulated sensors: reliable so that a recorder loses nothing (a best-effort subscriber,
+#: such as a controller wanting only the latest sample, still matches).
+SENSOR_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+
+TOPIC_ODOMETRY = "/infante/odometry"
+TOPIC_DEPTH = "/infante/depth"
+TOPIC_COMMAND = "/infante/actuator_command"
+TOPIC_ACTUATOR_STATE = "/infante/actuator_state"
+
+
+def _float(description: str, low: float | None = None, high: float | None = None) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=description)
+    if low is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    return d
+
+
+def _int(description: str, low: int, high: int) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description,
+                               integer_range=[IntegerRange(from_value=low, to_value=high, step=1)])
+
+
+class SimNode(Node):
+    """Thin ROS wrapper of :class:`infante_sim.simulator.Simulator`."""
+
+    def __init__(self, **kwargs):
+        super().__init__("infante_sim", **kwargs)
+        dp = self.declare_parameter
+        dp("dt_s", 0.01, _float("integration step [s]", 1e-4, 1.0))
+        dp("substeps", 1, _int("RK4 substeps per step", 1, 100))
+        dp("mode", "lockstep", ParameterDescriptor(description="'lockstep' or 'paced'"))
+        dp("real_time_factor", 1.0, _float("paced mode: sim seconds per wall second", 0.01, 1000.0))
+        dp("command_period_s", 0.1, _float("lockstep: wait for a command at multiples of this [s]; 0 = never",
+                                           0.0, 10.0))
+        dp("lockstep_hold_s", 2.0, _float("lockstep: wall time to wait for a command before stepping "
+                                          "with the held one [s]", 0.01, 3600.0))
+        dp("duration_s", 0.0, _float("stop advancing at this sim time [s]; 0 = run forever", 0.0, 1e7))
+        dp("wait_for_subscribers", 0, _int("do not start until odometry has this many subscribers", 0, 100))
+        dp("start_settle_s", 0.3, _float("wall time to let discovery settle once the subscribers are there [s]; "
+                                         "a sample sent before a reader has matched the writer is lost", 0.0, 60.0))
+        dp("initial_depth_m", 0.0, _float("initial depth, positive down [m]", 0.0, 10000.0))
+        dp("initial_speed_mps", 2.0, _float("initial trimmed forward speed [m/s]", 0.05, 5.0))
+        dp("initial_heading_rad", 0.0, _float("initial compass heading (NED yaw) [rad]", -math.pi, math.pi))
+        dp("current_north_mps", 0.0, _float("mean ocean current, north [m/s]", -3.0, 3.0))
+        dp("current_east_mps", 0.0, _float("mean ocean current, east [m/s]", -3.0, 3.0))
+        dp("current_down_mps", 0.0, _float("mean ocean current, down [m/s]", -1.0, 1.0))
+        dp("current_gm_sigma_mps", 0.0, _float("Gauss-Markov current std about the mean [m/s]", 0.0, 1.0))
+        dp("current_gm_time_constant_s", 60.0, _float("Gauss-Markov correlation time [s]", 0.1, 1e5))
+        dp("noise_depth_std_m", 0.0, _float("depth sensor noise std [m]", 0.0, 10.0))
+        dp("noise_attitude_std_rad", 0.0, _float("attitude noise std [rad]", 0.0, 1.0))
+        dp("noise_rate_std_rad_s", 0.0, _float("angular rate noise std [rad/s]", 0.0, 1.0))
+        dp("noise_velocity_std_mps", 0.0, _float("velocity noise std [m/s]", 0.0, 5.0))
+        dp("seed", 0, _int("random seed of current and noise", 0, 2**31 - 1))
+        dp("command_timeout_s", 0.0, _float("sim time without a command before the safe command [s]; "
+                                            "0 = hold forever", 0.0, 3600.0))
+        dp("params_file", "", ParameterDescriptor(description="plant parameter YAML; empty = the package's"))
+
+        gp = self.get_parameter
+        self.mode = gp("mode").value
+        if self.mode not in ("lockstep", "paced"):
+            raise ValueError(f"parameter 'mode' must be 'lockstep' or 'paced', got {self.mode!r}")
+        params = load_parameters(gp("params_file").value or None)
+        self.sim = Simulator(
+            params, dt=gp("dt_s").value, substeps=gp("substeps").value,
+            initial_speed=gp("initial_speed_mps").value, initial_depth=gp("initial_depth_m").value,
+            initial_heading=gp("initial_heading_rad").value,
+            current=CurrentConfig((gp("current_north_mps").value, gp("current_east_mps").value,
+                                   gp("current_down_mps").value),
+                                  gp("current_gm_sigma_mps").value, gp("current_gm_time_constant_s").value),
+            noise=NoiseConfig(depth_m=gp("noise_depth_std_m").value, attitude_rad=gp("noise_attitude_std_rad").value,
+                              rate_rad_s=gp("noise_rate_std_rad_s").value,
+                              velocity_mps=gp("noise_velocity_std_mps").value),
+            seed=gp("seed").value, command_timeout=gp("command_timeout_s").value)
+        self.plant_hash = params.hash()
+        self.command_period = gp("command_period_s").value
+        self.hold = gp("lockstep_hold_s").value
+        self.duration = gp("duration_s").value
+        self.wait_for_subscribers = gp("wait_for_subscribers").value
+        self.start_settle = gp("start_settle_s").value
+        self._ready_since: float | None = None
+
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOMETRY, SENSOR_QOS)
+        self.pub_depth = self.create_publisher(DepthStamped, TOPIC_DEPTH, SENSOR_QOS)
+        self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
+        self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
+        self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
+
+        self.started = False
+        self.finished = False
+        self.diverged: str = ""
+        self.waiting_for: float | None = None
+        self._wait_started = 0.0
+        self.missed_commands = 0
+        self.applied_commands = 0
+        self._step_gc = self.create_guard_condition(self._advance)
+        self._watchdog = self.create_timer(0.05, self._on_watchdog)
+        if self.mode == "paced":
+            self.create_timer(self.sim.dt / gp("real_time_factor").value, self._on_paced_timer)
+        self.get_logger().info(f"INFANTE simulator ready: mode={self.mode}, dt={self.sim.dt} s, "
+                               f"plant hash {self.plant_hash}")
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_state(self) -> None:
+        meas = self.sim.measure()
+        clock = Clock()
+        clock.clock = time_to_ros(meas.time)
+        self.pub_clock.publish(clock)
+        self.pub_odom.publish(measurement_to_odometry(meas))
+        self.pub_depth.publish(depth_to_ros(meas))
+        b, s, r, t = meas.actuators
+        self.pub_actuators.publish(command_to_ros(meas.time, b, s, r, t, "sim_actual"))
+
+    def _command_due(self) -> bool:
+        if self.command_period <= 0:
+            return False
+        k = self.sim.time / self.command_period
+        return abs(k - round(k)) < 1e-6
+
+    def _after_publish(self) -> None:
+        if self.duration > 0 and self.sim.time >= self.duration - 1e-9:
+            self.finished = True
+            return
+        if self.mode != "lockstep":
+            return
+        if self._command_due():
+            self.waiting_for = self.sim.time
+            self._wait_started = wall.monotonic()
+        else:
+            self._step_gc.trigger()
+
+    # ------------------------------------------------------------------ stepping
+    def _advance(self) -> None:
+        if self.finished or self.diverged or self.waiting_for is not None:
+            return
+        try:
+            self.sim.step()
+        except SimulationDiverged as exc:
+            self.diverged = str(exc)
+            self.finished = True
+            self.get_logger().error(str(exc))
+            return
+        self._publish_state()
+        self._after_publish()
+
+    def _on_paced_timer(self) -> None:
+        if self.started:
+            self._advance()
+
+    def _start(self) -> None:
+        self.started = True
+        self._publish_state()
+        self._after_publish()
+
+    def _on_watchdog(self) -> None:
+        if not self.started:
+            if self.pub_odom.get_subscription_count() < self.wait_for_subscribers:
+                self._ready_since = None
+            elif self._ready_since is None:
+                self._ready_since = wall.monotonic()
+            if self._ready_since is not None and wall.monotonic() - self._ready_since >= self.start_settle:
+                self._start()
+            return
+        if self.waiting_for is not None and wall.monotonic() - self._wait_started > self.hold:
+            self.missed_commands += 1
+            self.get_logger().warning(
+                f"no command for t = {self.waiting_for:.3f} s within {self.hold} s wall; "
+                f"stepping with the held command (missed {self.missed_commands})")
+            self.waiting_for = None
+            self._step_gc.trigger()
+
+    # ------------------------------------------------------------------ inputs
+    def _on_command(self, msg: ActuatorCommand) -> None:
+        stamp = time_from_ros(msg.header.stamp)
+        check = self.sim.apply_command(command_from_ros(msg))
+        if not check.accepted:
+            self.get_logger().warning(f"rejected command from '{msg.source}': {check.reason} "
+                                      f"(rejected {self.sim.rejected_commands}; holding the last valid one)",
+                                      throttle_duration_sec=1.0)
+            return
+        self.applied_commands += 1
+        if any(check.saturated):
+            self.get_logger().warning(f"command from '{msg.source}' saturated at the limits {check.saturated}",
+                                      throttle_duration_sec=1.0)
+        if self.waiting_for is not None and stamp >= self.waiting_for - 1e-6:
+            self.waiting_for = None
+            self._step_gc.trigger()
+
+    def _on_reset(self, request: ResetSimulation.Request, response: ResetSimulation.Response):
+        try:
+            self.sim.reset(None, request.surge_speed_mps, request.depth_m, request.heading_rad)
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        self.finished = False
+        self.diverged = ""
+        self.waiting_for = None
+        if self.started:
+            self._publish_state()
+            self._after_publish()
+        response.success, response.message = True, f"reset to depth {request.depth_m} m"
+        return response
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = SimNode()
+        executor.add_node(node)
+        while rclpy.ok() and not node.finished:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 1 if node is not None and node.diverged else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

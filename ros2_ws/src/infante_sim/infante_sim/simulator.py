@@ -1,0 +1,248 @@
+"""The simulator core: model + actuators + current + sensors + command hygiene (no rclpy).
+
+The node (:mod:`infante_sim.sim_node`) only translates messages and calls this class.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .model import IX, InfanteModel, is_finite_state
+from .params import InfanteParameters
+
+#: The command applied when the controller has gone silent for too long: thrust off, both
+#: planes pitching the nose up (bow +, stern -) so that any remaining speed carries the
+#: vehicle towards the surface, rudder centred. [rad, rad, rad, N]
+SAFE_COMMAND = (0.2, -0.2, 0.0, 0.0)
+
+
+class SimulationDiverged(RuntimeError):
+    """The state became non-finite; the simulator stops and never publishes it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class CurrentConfig:
+    """Ocean current in NED [m/s]; optional first-order Gauss-Markov variation per axis.
+
+    ``gm_sigma`` is the stationary standard deviation [m/s] of the variation about the
+    mean, ``gm_time_constant`` its correlation time [s]; ``gm_sigma = 0`` keeps it constant.
+    """
+
+    mean_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gm_sigma: float = 0.0
+    gm_time_constant: float = 60.0
+
+    def __post_init__(self) -> None:
+        if len(self.mean_ned) != 3 or not all(math.isfinite(c) for c in self.mean_ned):
+            raise ValueError(f"current mean_ned must be 3 finite numbers [m/s], got {self.mean_ned!r}")
+        if not (math.isfinite(self.gm_sigma) and self.gm_sigma >= 0):
+            raise ValueError(f"current gm_sigma must be >= 0 m/s, got {self.gm_sigma!r}")
+        if not (math.isfinite(self.gm_time_constant) and self.gm_time_constant > 0):
+            raise ValueError(f"current gm_time_constant must be > 0 s, got {self.gm_time_constant!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class NoiseConfig:
+    """White measurement noise, standard deviations; all zero (off) by default."""
+
+    depth_m: float = 0.0
+    attitude_rad: float = 0.0
+    rate_rad_s: float = 0.0
+    velocity_mps: float = 0.0
+    position_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"noise '{field.name}' must be a standard deviation >= 0, got {value!r}")
+
+    @property
+    def enabled(self) -> bool:
+        return any(getattr(self, f.name) > 0 for f in dataclasses.fields(self))
+
+
+@dataclasses.dataclass(frozen=True)
+class CommandCheck:
+    """What the simulator did with one command."""
+
+    accepted: bool
+    saturated: tuple[bool, bool, bool, bool] = (False, False, False, False)
+    reason: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class Measurement:
+    """What the vehicle's sensors report at one instant (NED/FRD, ground-referenced velocity).
+
+    ``nu_ground`` is the body-frame velocity over ground (water-relative velocity plus the
+    current expressed in the body frame).
+    """
+
+    time: float
+    position_ned: tuple[float, float, float]
+    euler: tuple[float, float, float]
+    nu_ground: tuple[float, float, float, float, float, float]
+    depth: float
+    depth_variance: float
+    actuators: tuple[float, float, float, float]
+
+
+class Simulator:
+    """A fixed-step simulation of INFANTE.
+
+    Parameters
+    ----------
+    params : InfanteParameters
+    dt : float
+        Step [s]; the command is held over a step.
+    substeps : int
+        RK4 substeps per step.
+    initial_state : sequence of 16 floats, optional
+        Defaults to trimmed level flight at ``initial_speed`` [m/s] and ``initial_depth`` [m].
+    command_timeout : float
+        Sim time [s] without a valid command after which :data:`SAFE_COMMAND` is applied
+        (0 disables).
+    """
+
+    def __init__(self, params: InfanteParameters, dt: float = 0.01, substeps: int = 1,
+                 initial_state: Sequence[float] | None = None, initial_speed: float = 2.0,
+                 initial_depth: float = 0.0, initial_heading: float = 0.0,
+                 current: CurrentConfig | None = None, noise: NoiseConfig | None = None,
+                 seed: int = 0, command_timeout: float = 0.0):
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be > 0 s, got {dt!r}")
+        if int(substeps) < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps!r}")
+        if not (math.isfinite(command_timeout) and command_timeout >= 0):
+            raise ValueError(f"command_timeout must be >= 0 s, got {command_timeout!r}")
+        self.params = params
+        self.model = InfanteModel(params)
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.current_config = current or CurrentConfig()
+        self.noise = noise or NoiseConfig()
+        self.command_timeout = float(command_timeout)
+        self.seed = int(seed)
+        self.rejected_commands = 0
+        self.saturated_commands = 0
+        self.reset(initial_state, initial_speed, initial_depth, initial_heading)
+
+    # ------------------------------------------------------------------ lifecycle
+    def reset(self, initial_state: Sequence[float] | None = None, speed: float = 2.0,
+              depth: float = 0.0, heading: float = 0.0) -> None:
+        """Back to t = 0 (same seeds: a reset run repeats exactly)."""
+        if initial_state is None:
+            if not (math.isfinite(depth) and 0.0 <= depth <= self.params.depth_rating):
+                raise ValueError(f"initial depth must be within [0, {self.params.depth_rating}] m, got {depth!r}")
+            state = self.model.trimmed_state(speed, depth, heading)
+        else:
+            state = [float(v) for v in initial_state]
+            if len(state) != 16 or not is_finite_state(state):
+                raise ValueError(f"initial_state must be 16 finite numbers, got {initial_state!r}")
+        self.state = state
+        self.time = 0.0
+        self.steps = 0
+        self.command = (state[IX["delta_b"]], state[IX["delta_s"]], state[IX["delta_r"]], state[IX["thrust"]])
+        self.last_command_time = 0.0
+        self.in_safe_mode = False
+        self._rng_current = np.random.default_rng(self.seed)
+        self._rng_noise = np.random.default_rng(self.seed + 1)
+        self.current_ned = tuple(float(c) for c in self.current_config.mean_ned)
+
+    # ------------------------------------------------------------------ inputs
+    def apply_command(self, command: Sequence[float]) -> CommandCheck:
+        """Validate and hold a command ``[delta_b, delta_s, delta_r, thrust]`` [rad, rad, rad, N].
+
+        A non-finite or malformed command is rejected (counted; the last valid command is
+        held). A command beyond the limits is saturated and flagged.
+        """
+        try:
+            values = [float(c) for c in command]
+        except (TypeError, ValueError):
+            self.rejected_commands += 1
+            return CommandCheck(False, reason=f"command is not numeric: {command!r}")
+        if len(values) != 4:
+            self.rejected_commands += 1
+            return CommandCheck(False, reason=f"command must have 4 components, got {len(values)}")
+        names = ("bow_plane_rad", "stern_plane_rad", "rudder_rad", "thrust_n")
+        for name, value in zip(names, values):
+            if not math.isfinite(value):
+                self.rejected_commands += 1
+                return CommandCheck(False, reason=f"command field '{name}' is not finite: {value!r}")
+        p = self.params
+        limits = [(-p.fin_limit, p.fin_limit)] * 3 + [(p.thrust_min, p.thrust_max)]
+        clipped = []
+        saturated = []
+        for value, (low, high) in zip(values, limits):
+            clipped.append(min(max(value, low), high))
+            saturated.append(value < low or value > high)
+        if any(saturated):
+            self.saturated_commands += 1
+        self.command = tuple(clipped)
+        self.last_command_time = self.time
+        self.in_safe_mode = False
+        return CommandCheck(True, tuple(saturated))
+
+    # ------------------------------------------------------------------ time
+    def step(self) -> None:
+        """Advance one step ``dt``. Raises SimulationDiverged if the state becomes non-finite."""
+        if (self.command_timeout > 0 and not self.in_safe_mode
+                and self.time - self.last_command_time > self.command_timeout + 1e-9):
+            self.in_safe_mode = True
+        command = SAFE_COMMAND if self.in_safe_mode else self.command
+        new_state = self.model.step(self.state, command, self.dt, self.current_ned, self.substeps)
+        if not is_finite_state(new_state):
+            raise SimulationDiverged(
+                f"state became non-finite at t = {self.time + self.dt:.3f} s (command {command}); "
+                "simulation stopped")
+        self.state = new_state
+        self.steps += 1
+        self.time = self.steps * self.dt
+        self._update_current()
+
+    def _update_current(self) -> None:
+        cfg = self.current_config
+        if cfg.gm_sigma <= 0:
+            return
+        a = math.exp(-self.dt / cfg.gm_time_constant)
+        b = cfg.gm_sigma * math.sqrt(1.0 - a * a)
+        kicks = self._rng_current.standard_normal(3)
+        self.current_ned = tuple(mean + a * (c - mean) + b * k
+                                 for c, mean, k in zip(self.current_ned, cfg.mean_ned, kicks))
+
+    # ------------------------------------------------------------------ outputs
+    def current_body(self) -> tuple[float, float, float]:
+        """The current expressed in the body frame FRD [m/s] (R^T v_c)."""
+        phi, theta, psi = self.state[3:6]
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth, sth = math.cos(theta), math.sin(theta)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        n, e, d = self.current_ned
+        return (cpsi * cth * n + spsi * cth * e - sth * d,
+                (cpsi * sth * sphi - spsi * cphi) * n + (spsi * sth * sphi + cpsi * cphi) * e + cth * sphi * d,
+                (cpsi * sth * cphi + spsi * sphi) * n + (spsi * sth * cphi - cpsi * sphi) * e + cth * cphi * d)
+
+    def measure(self) -> Measurement:
+        """The sensors' view of the current state (noise added when configured)."""
+        s = self.state
+        cb = self.current_body()
+        nu = (s[6] + cb[0], s[7] + cb[1], s[8] + cb[2], s[9], s[10], s[11])
+        pos = (s[0], s[1], s[2])
+        euler = (s[3], s[4], s[5])
+        depth = s[2]
+        nz = self.noise
+        if nz.enabled:
+            g = self._rng_noise.standard_normal(13)
+            pos = tuple(v + nz.position_m * k for v, k in zip(pos, g[0:3]))
+            euler = tuple(v + nz.attitude_rad * k for v, k in zip(euler, g[3:6]))
+            nu = tuple([v + nz.velocity_mps * k for v, k in zip(nu[:3], g[6:9])]
+                       + [v + nz.rate_rad_s * k for v, k in zip(nu[3:], g[9:12])])
+            depth = depth + nz.depth_m * g[12]
+        return Measurement(time=self.time, position_ned=pos, euler=euler, nu_ground=nu, depth=depth,
+                           depth_variance=nz.depth_m ** 2,
+                           actuators=(s[12], s[13], s[14], s[15]))
