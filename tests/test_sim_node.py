@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_sim.ros_conversions import command_to_ros, odometry_to_state, time_from_ros
 from infante_sim.sim_node import COMMAND_QOS, SENSOR_QOS, TOPIC_COMMAND, TOPIC_DEPTH, TOPIC_ODOMETRY, SimNode
-from nav_msgs.msg import Odometry
 
 
 class EchoController(Node):
@@ -68,7 +68,7 @@ def test_lockstep_advances_exactly_one_step_per_tick_and_applies_commands(ros):
 
 
 def test_non_finite_commands_are_rejected_counted_and_the_last_valid_one_held(ros):
-    ctrl = ros.add(EchoController(ros.context, bad_every=2))
+    ros.add(EchoController(ros.context, bad_every=2))
     sim = make_sim(ros, lockstep_hold_s=0.05)
     assert ros.spin_until(lambda: sim.finished, timeout=30)
     assert sim.sim.rejected_commands == 10

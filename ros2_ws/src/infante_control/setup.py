@@ -20,5 +20,10 @@ setup(
     maintainer_email="infante-dev@example.com",
     description="INFANTE AUV controllers (MPC, gain-scheduled H-infinity) and guidance: pure cores and thin nodes.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["mpc_node = infante_control.mpc_node:main", "gs_node = infante_control.gs_node:main", "guidance_node = infante_control.guidance_node:main"]},
+    entry_points={"console_scripts": [
+        "mpc_node = infante_control.mpc_node:main",
+        "gs_node = infante_control.gs_node:main",
+        "guidance_node = infante_control.guidance_node:main",
+        "open_loop_node = infante_control.open_loop_node:main",
+    ]},
 )

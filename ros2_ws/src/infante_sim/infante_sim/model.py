@@ -38,6 +38,12 @@ from collections.abc import Sequence
 
 from .params import InfanteParameters
 
+_HOT_COEFFICIENTS = (
+    "mass", "X_uu", "X_wq", "X_qq", "X_rr", "X_vv", "X_ww", "X_w_ds", "X_q_ds", "X_dsds", "X_dbdb", "X_drdr",
+    "Y_uv", "Y_ur", "Y_vv", "Y_rr", "Y_dr", "Z_uw", "Z_uq", "Z_ww", "Z_qq", "Z_ds", "Z_db", "K_p", "K_pp",
+    "M_uw", "M_uq", "M_ww", "M_qq", "M_ds", "M_db", "N_uv", "N_ur", "N_vv", "N_rr", "N_dr",
+    "inertia_x", "inertia_y", "inertia_z", "fin_limit", "fin_rate_limit", "fin_time_constant",
+    "thrust_min", "thrust_max", "thrust_time_constant")
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
                "delta_b", "delta_s", "delta_r", "thrust")
 COMMAND_NAMES = ("delta_b", "delta_s", "delta_r", "thrust")
@@ -67,41 +73,46 @@ class InfanteModel:
         self._sy = _inverse2(m - p.Y_vdot, -p.Y_rdot, -p.N_vdot, p.inertia_z - p.N_rdot)
         self._w_minus_b = p.weight - p.buoyancy
         self._bg_b = p.bg_distance * p.buoyancy
+        # The coefficients as one tuple, unpacked into locals per call (attribute lookups on
+        # the frozen dataclass dominated the derivative's cost).
+        self._coefficients = tuple(getattr(p, name) for name in _HOT_COEFFICIENTS)
 
     # ------------------------------------------------------------------ dynamics
     def derivatives(self, x: Sequence[float], command: Sequence[float],
                     current_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> list[float]:
         """State derivative, a list of 16 floats (units of the state per second)."""
-        p = self.params
+        (m, X_uu, X_wq, X_qq, X_rr, X_vv, X_ww, X_w_ds, X_q_ds, X_dsds, X_dbdb, X_drdr,
+         Y_uv, Y_ur, Y_vv, Y_rr, Y_dr, Z_uw, Z_uq, Z_ww, Z_qq, Z_ds, Z_db, K_p, K_pp,
+         M_uw, M_uq, M_ww, M_qq, M_ds, M_db, N_uv, N_ur, N_vv, N_rr, N_dr, I_x, I_y, I_z,
+         lim, rate, tau, t_min, t_max, tau_t) = self._coefficients
         _, _, _, phi, theta, psi, u, v, w, pr, q, r, db, ds, dr, thrust = x
         sphi, cphi = math.sin(phi), math.cos(phi)
         sth, cth = math.sin(theta), math.cos(theta)
         spsi, cpsi = math.sin(psi), math.cos(psi)
-        m = p.mass
         uu = u * u
         wmb = self._w_minus_b
         bgb = self._bg_b
 
         # ---------------- forces and moments on the right-hand side (hydro + restoring + rigid body)
-        fx = (p.X_uu * u * abs(u) + p.X_wq * w * q + p.X_qq * q * q + p.X_rr * r * r
-              + p.X_vv * v * v + p.X_ww * w * w + p.X_w_ds * u * w * ds + p.X_q_ds * u * q * ds
-              + uu * (p.X_dsds * ds * ds + p.X_dbdb * db * db + p.X_drdr * dr * dr)
+        fx = (X_uu * u * abs(u) + X_wq * w * q + X_qq * q * q + X_rr * r * r
+              + X_vv * v * v + X_ww * w * w + X_w_ds * u * w * ds + X_q_ds * u * q * ds
+              + uu * (X_dsds * ds * ds + X_dbdb * db * db + X_drdr * dr * dr)
               + thrust - wmb * sth
               + m * (v * r - w * q))
-        fy = (p.Y_uv * u * v + p.Y_ur * u * r + p.Y_vv * v * abs(v) + p.Y_rr * r * abs(r)
-              + p.Y_dr * uu * dr + wmb * cth * sphi
+        fy = (Y_uv * u * v + Y_ur * u * r + Y_vv * v * abs(v) + Y_rr * r * abs(r)
+              + Y_dr * uu * dr + wmb * cth * sphi
               - m * (u * r - w * pr))
-        fz = (p.Z_uw * u * w + p.Z_uq * u * q + p.Z_ww * w * abs(w) + p.Z_qq * q * abs(q)
-              + uu * (p.Z_ds * ds + p.Z_db * db) + wmb * cth * cphi
+        fz = (Z_uw * u * w + Z_uq * u * q + Z_ww * w * abs(w) + Z_qq * q * abs(q)
+              + uu * (Z_ds * ds + Z_db * db) + wmb * cth * cphi
               + m * (u * q - v * pr))
-        mk = (p.K_p * pr + p.K_pp * pr * abs(pr) - bgb * cth * sphi
-              - (p.inertia_z - p.inertia_y) * q * r)
-        mm = (p.M_uw * u * w + p.M_uq * u * q + p.M_ww * w * abs(w) + p.M_qq * q * abs(q)
-              + uu * (p.M_ds * ds + p.M_db * db) - bgb * sth
-              - (p.inertia_x - p.inertia_z) * pr * r)
-        mn = (p.N_uv * u * v + p.N_ur * u * r + p.N_vv * v * abs(v) + p.N_rr * r * abs(r)
-              + p.N_dr * uu * dr
-              - (p.inertia_y - p.inertia_x) * pr * q)
+        mk = (K_p * pr + K_pp * pr * abs(pr) - bgb * cth * sphi
+              - (I_z - I_y) * q * r)
+        mm = (M_uw * u * w + M_uq * u * q + M_ww * w * abs(w) + M_qq * q * abs(q)
+              + uu * (M_ds * ds + M_db * db) - bgb * sth
+              - (I_x - I_z) * pr * r)
+        mn = (N_uv * u * v + N_ur * u * r + N_vv * v * abs(v) + N_rr * r * abs(r)
+              + N_dr * uu * dr
+              - (I_y - I_x) * pr * q)
 
         # ---------------- accelerations (block-diagonal mass matrix)
         a11, a12, a21, a22 = self._hp
@@ -125,14 +136,11 @@ class InfanteModel:
         psi_dot = (sphi * q + cphi * r) / cth
 
         # ---------------- actuators: saturated command, first-order lag, rate limit (fins)
-        lim = p.fin_limit
-        rate = p.fin_rate_limit
-        tau = p.fin_time_constant
         cb, cs, cr, ct = command
         db_dot = _clip((_clip(cb, -lim, lim) - db) / tau, -rate, rate)
         ds_dot = _clip((_clip(cs, -lim, lim) - ds) / tau, -rate, rate)
         dr_dot = _clip((_clip(cr, -lim, lim) - dr) / tau, -rate, rate)
-        t_dot = (_clip(ct, p.thrust_min, p.thrust_max) - thrust) / p.thrust_time_constant
+        t_dot = (_clip(ct, t_min, t_max) - thrust) / tau_t
 
         return [x_dot, y_dot, z_dot, phi_dot, theta_dot, psi_dot,
                 u_dot, v_dot, w_dot, p_dot, q_dot, r_dot,

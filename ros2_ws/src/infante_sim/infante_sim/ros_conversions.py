@@ -13,8 +13,16 @@ from nav_msgs.msg import Odometry
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 
-from .frames import (euler_enu_to_ned, euler_from_quaternion, euler_ned_to_enu, enu_to_ned, flu_to_frd,
-                     frd_to_flu, ned_to_enu, quaternion_from_euler)
+from .frames import (
+    enu_to_ned,
+    euler_enu_to_ned,
+    euler_from_quaternion,
+    euler_ned_to_enu,
+    flu_to_frd,
+    frd_to_flu,
+    ned_to_enu,
+    quaternion_from_euler,
+)
 from .simulator import Measurement
 
 WORLD_FRAME = "odom"

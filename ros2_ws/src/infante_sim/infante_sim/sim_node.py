@@ -5,8 +5,11 @@ Modes
 lockstep
     After publishing the state at time t, the node waits for the command stamped t whenever
     t is a multiple of ``command_period_s`` (the controller's sample time), then advances
-    one step. Between sample instants it advances without waiting. Every step is its own
-    executor callback (a guard condition), so subscribers see each message in turn.
+    one step. Between sample instants it advances without waiting, in one burst (at most
+    ``MAX_BURST`` steps per callback; a free run continues from a re-armed timer), so every
+    subscriber's queue must hold one command period of samples (SENSOR_QOS depth 20 holds
+    20 steps). Works with every rclpy executor, EventsExecutor included (which has no guard
+    conditions).
     Deterministic and as fast as the slowest participant. If no command arrives within
     ``lockstep_hold_s`` of wall time, it advances with the held command and counts a miss.
 paced
@@ -25,6 +28,7 @@ import sys
 import time as wall
 
 import rclpy
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -33,11 +37,16 @@ from rosgraph_msgs.msg import Clock
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
-from nav_msgs.msg import Odometry
 
 from .params import load_parameters
-from .ros_conversions import (command_from_ros, command_to_ros, depth_to_ros, measurement_to_odometry,
-                              time_from_ros, time_to_ros)
+from .ros_conversions import (
+    command_from_ros,
+    command_to_ros,
+    depth_to_ros,
+    measurement_to_odometry,
+    time_from_ros,
+    time_to_ros,
+)
 from .simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -49,6 +58,7 @@ SENSOR_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
+MAX_BURST = 200
 TOPIC_ODOMETRY = "/infante/odometry"
 TOPIC_DEPTH = "/infante/depth"
 TOPIC_COMMAND = "/infante/actuator_command"
@@ -140,7 +150,8 @@ class SimNode(Node):
         self._wait_started = 0.0
         self.missed_commands = 0
         self.applied_commands = 0
-        self._step_gc = self.create_guard_condition(self._advance)
+        self._continue = self.create_timer(1e-4, self._on_continue)
+        self._continue.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog)
         if self.mode == "paced":
             self.create_timer(self.sim.dt / gp("real_time_factor").value, self._on_paced_timer)
@@ -173,13 +184,12 @@ class SimNode(Node):
         if self._command_due():
             self.waiting_for = self.sim.time
             self._wait_started = wall.monotonic()
-        else:
-            self._step_gc.trigger()
 
     # ------------------------------------------------------------------ stepping
-    def _advance(self) -> None:
-        if self.finished or self.diverged or self.waiting_for is not None:
-            return
+    def _blocked(self) -> bool:
+        return self.finished or bool(self.diverged) or self.waiting_for is not None
+
+    def _step_once(self) -> None:
         try:
             self.sim.step()
         except SimulationDiverged as exc:
@@ -190,14 +200,29 @@ class SimNode(Node):
         self._publish_state()
         self._after_publish()
 
+    def _advance(self) -> None:
+        """Lockstep: step until the next command instant (or MAX_BURST steps)."""
+        steps = 0
+        while not self._blocked() and steps < MAX_BURST:
+            self._step_once()
+            steps += 1
+        if not self._blocked():
+            self._continue.reset()
+
+    def _on_continue(self) -> None:
+        self._continue.cancel()
+        self._advance()
+
     def _on_paced_timer(self) -> None:
-        if self.started:
-            self._advance()
+        if self.started and not self.finished and not self.diverged:
+            self._step_once()
 
     def _start(self) -> None:
         self.started = True
         self._publish_state()
         self._after_publish()
+        if self.mode == "lockstep":
+            self._advance()
 
     def _on_watchdog(self) -> None:
         if not self.started:
@@ -214,7 +239,7 @@ class SimNode(Node):
                 f"no command for t = {self.waiting_for:.3f} s within {self.hold} s wall; "
                 f"stepping with the held command (missed {self.missed_commands})")
             self.waiting_for = None
-            self._step_gc.trigger()
+            self._advance()
 
     # ------------------------------------------------------------------ inputs
     def _on_command(self, msg: ActuatorCommand) -> None:
@@ -231,7 +256,7 @@ class SimNode(Node):
                                       throttle_duration_sec=1.0)
         if self.waiting_for is not None and stamp >= self.waiting_for - 1e-6:
             self.waiting_for = None
-            self._step_gc.trigger()
+            self._advance()
 
     def _on_reset(self, request: ResetSimulation.Request, response: ResetSimulation.Response):
         try:
@@ -245,6 +270,8 @@ class SimNode(Node):
         if self.started:
             self._publish_state()
             self._after_publish()
+            if self.mode == "lockstep":
+                self._advance()
         response.success, response.message = True, f"reset to depth {request.depth_m} m"
         return response
 

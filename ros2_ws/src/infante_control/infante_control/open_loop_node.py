@@ -1,0 +1,71 @@
+"""A fixed-command "controller": holds thrust and fin deflections (the seed's Fig. 7 case).
+
+Answers every control instant of the odometry with the same command, so it works with the
+simulator in lockstep. Also the trivial controller of the simulator benchmark.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from infante_msgs.msg import ActuatorCommand
+from infante_sim.ros_conversions import command_to_ros, time_from_ros
+from infante_sim.sim_node import COMMAND_QOS, SENSOR_QOS, TOPIC_COMMAND, TOPIC_ODOMETRY
+
+from .sampling import SampleClock
+
+
+def _range(description: str, low: float, high: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, floating_point_range=[
+        FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+
+
+class OpenLoopNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("infante_open_loop", **kwargs)
+        self.declare_parameter("period_s", 0.1, _range("command period [s]", 0.001, 10.0))
+        self.declare_parameter("bow_plane_rad", 0.0, _range("bow plane [rad]", -1.0, 1.0))
+        self.declare_parameter("stern_plane_rad", 0.0, _range("stern plane [rad]", -1.0, 1.0))
+        self.declare_parameter("rudder_rad", 0.0, _range("rudder [rad]", -1.0, 1.0))
+        self.declare_parameter("thrust_n", 141.6, _range("propeller thrust [N]", -1000.0, 1000.0))
+        g = self.get_parameter
+        self.command = (g("bow_plane_rad").value, g("stern_plane_rad").value, g("rudder_rad").value,
+                        g("thrust_n").value)
+        self.clock_ = SampleClock(g("period_s").value)
+        self.sent = 0
+        self.pub = self.create_publisher(ActuatorCommand, TOPIC_COMMAND, COMMAND_QOS)
+        self.create_subscription(Odometry, TOPIC_ODOMETRY, self._on_odometry, SENSOR_QOS)
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        t = time_from_ros(msg.header.stamp)
+        if self.clock_.is_due(t):
+            self.pub.publish(command_to_ros(t, *self.command, source="open_loop"))
+            self.sent += 1
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        node = OpenLoopNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
