@@ -1,0 +1,144 @@
+"""Read INFANTE bags back into plain arrays (pure Python, no rclpy).
+
+Decoding uses ``mcap_ros2`` (the ros2msg schemas stored in the bag are enough: no ROS
+installation is needed to read a bag). :func:`load_series` turns the stack's topics into
+numpy arrays in the core's conventions (NED/FRD, depth positive down, time in seconds of
+the header stamp), which is what metrics and plots consume.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    topic: str
+    msgtype: str
+    log_time_ns: int
+    publish_time_ns: int
+    message: object
+
+
+def mcap_path(bag: str | Path) -> Path:
+    """The ``.mcap`` file of a bag directory (from its metadata.yaml), or the file itself."""
+    bag = Path(bag)
+    if bag.is_file():
+        return bag
+    meta = bag / "metadata.yaml"
+    if meta.is_file():
+        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        return bag / info["relative_file_paths"][0]
+    files = sorted(bag.glob("*.mcap"))
+    if not files:
+        raise FileNotFoundError(f"'{bag}' is neither an .mcap file nor a bag directory with one")
+    return files[0]
+
+
+def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[BagMessage]:
+    """Every message of the bag, decoded, in log-time order."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(mcap_path(bag), "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics, log_time_order=True):
+            yield BagMessage(channel.topic, schema.name, message.log_time, message.publish_time, decoded)
+
+
+def summary(bag: str | Path) -> dict:
+    """Topics, types, counts, rates and duration, from the file's own summary."""
+    from mcap.reader import make_reader
+
+    with open(mcap_path(bag), "rb") as stream:
+        reader = make_reader(stream)
+        info = reader.get_summary()
+        if info is None:
+            raise ValueError(f"'{bag}' has no summary (an unfinished file? try `inspect_bag.py recover`)")
+        stats = info.statistics
+        duration = (stats.message_end_time - stats.message_start_time) * 1e-9 if stats.message_count else 0.0
+        topics = []
+        for cid, channel in sorted(info.channels.items()):
+            count = stats.channel_message_counts.get(cid, 0)
+            topics.append({"topic": channel.topic, "type": info.schemas[channel.schema_id].name, "count": count,
+                           "rate_hz": count / duration if duration > 0 else 0.0})
+        return {"duration_s": duration, "message_count": stats.message_count, "topics": topics,
+                "start_ns": stats.message_start_time, "end_ns": stats.message_end_time}
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _euler_ned_from_enu_quaternion(o) -> tuple[float, float, float]:
+    """ZYX Euler NED->FRD from an ENU->FLU quaternion (same maths as infante_sim.frames)."""
+    x, y, z, w = o.x, o.y, o.z, o.w
+    norm = math.sqrt(x * x + y * y + z * z + w * w) or 1.0
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    psi = math.atan2(math.sin(math.pi / 2 - yaw), math.cos(math.pi / 2 - yaw))
+    return roll, -pitch, psi
+
+
+@dataclass
+class Series:
+    """The stack's signals as arrays; each dict maps a signal name to an array of shape (n,).
+
+    ``odometry``: t, x, y, z (NED [m]), phi, theta, psi [rad], u, v, w [m/s], p, q, r [rad/s].
+    ``setpoint``: t, depth_m, pitch_rad, heading_rad, surge_speed_mps, cross_track_error_m.
+    ``command`` / ``actuators``: t, bow, stern, rudder [rad], thrust [N] (commanded / actual).
+    ``status``: t, solve_time_us, iterations, max_slack, rejected_inputs, mode (strings).
+    """
+
+    odometry: dict[str, np.ndarray] = field(default_factory=dict)
+    setpoint: dict[str, np.ndarray] = field(default_factory=dict)
+    command: dict[str, np.ndarray] = field(default_factory=dict)
+    actuators: dict[str, np.ndarray] = field(default_factory=dict)
+    status: dict[str, np.ndarray] = field(default_factory=dict)
+    path_xy_ned: np.ndarray | None = None
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+def load_series(bag: str | Path) -> Series:
+    rows: dict[str, list] = {"odometry": [], "setpoint": [], "command": [], "actuators": [], "status": []}
+    series = Series()
+    for item in read_messages(bag):
+        series.counts[item.topic] = series.counts.get(item.topic, 0) + 1
+        m = item.message
+        if item.msgtype == "nav_msgs/msg/Odometry":
+            phi, theta, psi = _euler_ned_from_enu_quaternion(m.pose.pose.orientation)
+            p, t = m.pose.pose.position, m.twist.twist
+            rows["odometry"].append((_stamp(m), p.y, p.x, -p.z, phi, theta, psi, t.linear.x, -t.linear.y,
+                                     -t.linear.z, t.angular.x, -t.angular.y, -t.angular.z))
+        elif item.msgtype == "infante_msgs/msg/GuidanceSetpoint":
+            rows["setpoint"].append((_stamp(m), m.depth_m, m.pitch_rad, m.heading_rad, m.surge_speed_mps,
+                                     m.cross_track_error_m))
+        elif item.msgtype == "infante_msgs/msg/ActuatorCommand":
+            key = "actuators" if m.source == "sim_actual" else "command"
+            rows[key].append((_stamp(m), m.bow_plane_rad, m.stern_plane_rad, m.rudder_rad, m.thrust_n))
+        elif item.msgtype == "infante_msgs/msg/ControllerStatus":
+            rows["status"].append((_stamp(m), m.solve_time_us, m.iterations, m.max_slack, m.rejected_inputs,
+                                   m.mode))
+        elif item.msgtype == "nav_msgs/msg/Path":
+            series.path_xy_ned = np.array([(ps.pose.position.y, ps.pose.position.x) for ps in m.poses])
+    names = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
+             "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m"),
+             "command": ("t", "bow", "stern", "rudder", "thrust"),
+             "actuators": ("t", "bow", "stern", "rudder", "thrust"),
+             "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "mode")}
+    for key, cols in names.items():
+        data = rows[key]
+        table = {}
+        for i, col in enumerate(cols):
+            values = [r[i] for r in data]
+            table[col] = np.array(values, dtype=object if col == "mode" else float)
+        setattr(series, key, table)
+    return series

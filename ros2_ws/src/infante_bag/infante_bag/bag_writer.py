@@ -1,0 +1,383 @@
+"""rosbag2-compatible MCAP bags, written without rosbag2 (pure Python, no rclpy).
+
+A bag is a directory ``<bag>/`` holding ``<bag>_0.mcap`` and ``metadata.yaml`` (version 9),
+laid out as rosbag2_storage_mcap (Jazzy) writes it:
+
+- MCAP header profile ``ros2``; one schema per type (encoding ``ros2msg``; the type's
+  ``.msg`` text followed by every dependency, each after a line of 80 ``=`` and
+  ``MSG: pkg/Type``); channels with ``cdr`` encoding and metadata ``offered_qos_profiles``
+  (YAML) and ``topic_type_hash`` (RIHS01); chunked with message indexes and statistics.
+- ``metadata.yaml`` consistent with the file (the same QoS, counts and times), also stored
+  in the file as the ``rosbag2`` metadata record, as rosbag2 does.
+
+The writer uses the ``mcap`` package (maintained by Foxglove; it does chunking, indexes
+and summary correctly) and adds only the ROS 2 conventions. Crash safety: the open chunk
+is flushed to the file every ``flush_period_s`` of wall time, so a killed process loses at
+most that much; :func:`recover` salvages every complete record of an unfinished file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import struct
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+LIBRARY = "infante_bag 0.1 (mcap python)"
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+              "uint32", "int64", "uint64", "string", "wstring"}
+SEPARATOR = "=" * 80
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}
+
+
+class BagError(RuntimeError):
+    """A bag cannot be written or read as asked; the message says which and why."""
+
+
+# ---------------------------------------------------------------------- message definitions
+def _share_dirs() -> list[Path]:
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    return [Path(p) / "share" for p in prefixes]
+
+
+class MessageDefinitions:
+    """Finds ``.msg`` texts and type hashes in the ament share directories.
+
+    Parameters
+    ----------
+    share_dirs : list of Path, optional
+        Where ``<pkg>/msg/<Type>.msg`` live; defaults to ``$AMENT_PREFIX_PATH/*/share``.
+    """
+
+    def __init__(self, share_dirs: Iterable[Path] | None = None):
+        self.share_dirs = list(share_dirs) if share_dirs is not None else _share_dirs()
+        self._cache: dict[str, str] = {}
+
+    def _file(self, msgtype: str, suffix: str) -> Path:
+        pkg, kind, name = _split_type(msgtype)
+        for share in self.share_dirs:
+            candidate = share / pkg / kind / f"{name}{suffix}"
+            if candidate.is_file():
+                return candidate
+        raise BagError(f"no definition of '{msgtype}' ({pkg}/{kind}/{name}{suffix}) in {self.share_dirs}")
+
+    def text(self, msgtype: str) -> str:
+        if msgtype not in self._cache:
+            self._cache[msgtype] = self._file(msgtype, ".msg").read_text(encoding="utf-8")
+        return self._cache[msgtype]
+
+    def dependencies(self, msgtype: str) -> list[str]:
+        """Every type ``msgtype`` depends on, recursively, de-duplicated, depth first."""
+        seen: list[str] = []
+
+        def visit(t: str) -> None:
+            for dep in field_types(self.text(t), _split_type(t)[0]):
+                if dep not in seen:
+                    seen.append(dep)
+                    visit(dep)
+
+        visit(msgtype)
+        return seen
+
+    def schema(self, msgtype: str) -> str:
+        """The ``ros2msg`` schema text rosbag2 stores for ``msgtype``."""
+        parts = [self.text(msgtype).rstrip("\n")]
+        for dep in self.dependencies(msgtype):
+            pkg, _, name = _split_type(dep)
+            parts.append(f"{SEPARATOR}\nMSG: {pkg}/{name}\n{self.text(dep).rstrip(chr(10))}")
+        return "\n".join(parts) + "\n"
+
+    def type_hash(self, msgtype: str) -> str:
+        """The RIHS01 hash from ``<pkg>/msg/<Type>.json``; empty if the file has none."""
+        try:
+            document = json.loads(self._file(msgtype, ".json").read_text(encoding="utf-8"))
+        except BagError:
+            return ""
+        for entry in document.get("type_hashes", []):
+            if entry.get("type_name") == msgtype:
+                return entry.get("hash_string", "")
+        return ""
+
+
+
+def _split_type(msgtype: str) -> tuple[str, str, str]:
+    parts = msgtype.split("/")
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    if len(parts) == 2:
+        return parts[0], "msg", parts[1]
+    raise BagError(f"message type must look like 'pkg/msg/Type', got {msgtype!r}")
+
+
+def _schema_starts_with_stamp(text: str) -> bool:
+    """True when the first field is a std_msgs/Header or a builtin_interfaces/Time."""
+    for line in text.splitlines():
+        tokens = line.split("#", 1)[0].split()
+        if len(tokens) >= 2 and "=" not in tokens[1]:
+            return tokens[0] in ("std_msgs/Header", "builtin_interfaces/Time")
+    return False
+
+
+def field_types(text: str, package: str) -> list[str]:
+    """Non-primitive field types of a ``.msg`` text, as ``pkg/msg/Type``, in order."""
+    found = []
+    for line in text.splitlines():
+        tokens = line.split("#", 1)[0].split()
+        if len(tokens) < 2 or "=" in tokens[1] or "=" in tokens[0]:
+            continue  # blank, comment or constant
+        base = re.sub(r"\[.*\]$", "", tokens[0])
+        base = re.sub(r"<=\d+$", "", base)
+        if base in PRIMITIVES:
+            continue
+        if "/" in base:
+            pkg, name = base.split("/", 1)
+        else:
+            pkg, name = package, base
+        full = f"{pkg}/msg/{name}"
+        if full not in found:
+            found.append(full)
+    return found
+
+
+# ---------------------------------------------------------------------- QoS
+def qos_profile(reliability: str = "reliable", durability: str = "volatile", history: str = "keep_last",
+                depth: int = 10) -> dict:
+    """One offered QoS profile in rosbag2's v9 form (enum names in lower case)."""
+    for name, value, allowed in (("reliability", reliability, ("reliable", "best_effort", "system_default")),
+                                 ("durability", durability, ("volatile", "transient_local", "system_default")),
+                                 ("history", history, ("keep_last", "keep_all", "system_default"))):
+        if value not in allowed:
+            raise BagError(f"QoS {name} must be one of {allowed}, got {value!r}")
+    return {"history": history, "depth": int(depth), "reliability": reliability, "durability": durability,
+            "deadline": dict(_INFINITE), "lifespan": dict(_INFINITE), "liveliness": "automatic",
+            "liveliness_lease_duration": dict(_INFINITE), "avoid_ros_namespace_conventions": False}
+
+
+def _qos_yaml(profiles: list[dict]) -> str:
+    return yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False).strip()
+
+
+def stamp_from_cdr(data: bytes) -> int | None:
+    """Nanoseconds of a leading builtin_interfaces/Time in CDR bytes (after the 4-byte header)."""
+    if len(data) < 12:
+        return None
+    little = data[1] in (1, 3)
+    sec, nanosec = struct.unpack("<iI" if little else ">iI", data[4:12])
+    return sec * 1_000_000_000 + nanosec
+
+
+# ---------------------------------------------------------------------- writer
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    channel_id: int
+    qos: list[dict]
+    type_hash: str
+    stamped: bool
+    count: int = 0
+
+
+@dataclass
+class BagWriter:
+    """Write one rosbag2 bag directory.
+
+    Parameters
+    ----------
+    path : Path
+        The bag directory; must not exist (a bag is never overwritten).
+    flush_period_s : float
+        Wall time [s] after which the open chunk is written to the file.
+    chunk_size : int
+        Bytes after which a chunk is closed regardless of time.
+    compression : str
+        ``"none"`` (rosbag2's default), ``"zstd"`` or ``"lz4"`` (per chunk).
+    definitions : MessageDefinitions, optional
+    """
+
+    path: Path
+    flush_period_s: float = 0.5
+    chunk_size: int = 256 * 1024
+    compression: str = "none"
+    definitions: MessageDefinitions | None = None
+    wall_clock: Callable[[], float] = time.monotonic
+    topics: dict[str, _Topic] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.path = Path(self.path)
+        if self.path.exists():
+            raise BagError(f"bag '{self.path}' already exists; a bag is never overwritten")
+        if self.compression not in ("none", "zstd", "lz4"):
+            raise BagError(f"compression must be 'none', 'zstd' or 'lz4', got {self.compression!r}")
+        self.definitions = self.definitions or MessageDefinitions()
+        self.path.mkdir(parents=True)
+        self.file_name = f"{self.path.name}_0.mcap"
+        self._stream = open(self.path / self.file_name, "wb")  # noqa: SIM115 - closed in close()
+        compression = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD,
+                       "lz4": CompressionType.LZ4}[self.compression]
+        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=compression)
+        self._writer.start(profile="ros2", library=LIBRARY)
+        self._schemas: dict[str, int] = {}
+        self._schema_texts: dict[str, str] = {}
+        self._last_flush = self.wall_clock()
+        self.first_ns: int | None = None
+        self.last_ns: int | None = None
+        self.closed = False
+
+    def add_topic(self, name: str, msgtype: str, offered_qos: list[dict] | None = None,
+                  schema_text: str | None = None, type_hash: str | None = None) -> None:
+        """Register a topic (idempotent for the same type; a second type on a name is an error).
+
+        ``schema_text`` and ``type_hash`` default to what the share directories say.
+        """
+        if name in self.topics:
+            if self.topics[name].msgtype != msgtype:
+                raise BagError(f"topic '{name}' is already recorded as {self.topics[name].msgtype}, not {msgtype}")
+            return
+        if msgtype not in self._schemas:
+            schema = schema_text if schema_text is not None else self.definitions.schema(msgtype)
+            self._schemas[msgtype] = self._writer.register_schema(msgtype, "ros2msg", schema.encode())
+            self._schema_texts[msgtype] = schema
+        qos = offered_qos if offered_qos is not None else [qos_profile()]
+        type_hash = type_hash if type_hash is not None else self.definitions.type_hash(msgtype)
+        channel_id = self._writer.register_channel(
+            name, "cdr", self._schemas[msgtype],
+            {"offered_qos_profiles": _qos_yaml(qos), "topic_type_hash": type_hash})
+        self.topics[name] = _Topic(name, msgtype, channel_id, qos, type_hash,
+                                   _schema_starts_with_stamp(self._schema_texts[msgtype]))
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """Append one CDR-serialized message (with its 4-byte encapsulation header).
+
+        ``publish_time_ns`` defaults to the message's own leading stamp, else ``log_time_ns``.
+        """
+        if self.closed:
+            raise BagError(f"bag '{self.path}' is closed")
+        entry = self.topics.get(topic)
+        if entry is None:
+            raise BagError(f"topic '{topic}' was not added to bag '{self.path}'")
+        log_time_ns = max(0, int(log_time_ns))
+        if publish_time_ns is None:
+            publish_time_ns = stamp_from_cdr(data) if entry.stamped else None
+            publish_time_ns = log_time_ns if publish_time_ns is None or publish_time_ns < 0 else publish_time_ns
+        self._writer.add_message(entry.channel_id, log_time=log_time_ns, data=bytes(data),
+                                 publish_time=int(publish_time_ns), sequence=0)
+        entry.count += 1
+        self.first_ns = log_time_ns if self.first_ns is None else min(self.first_ns, log_time_ns)
+        self.last_ns = log_time_ns if self.last_ns is None else max(self.last_ns, log_time_ns)
+        now = self.wall_clock()
+        if now - self._last_flush >= self.flush_period_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the open chunk and flush the file (what a kill would otherwise lose)."""
+        if not self.closed:
+            self._writer.flush()
+            self._last_flush = self.wall_clock()
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics.values())
+
+    def metadata(self) -> dict:
+        start = self.first_ns or 0
+        duration = (self.last_ns - self.first_ns) if self.first_ns is not None else 0
+        return {"rosbag2_bagfile_information": {
+            "version": 9,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self.message_count,
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": t.name, "type": t.msgtype, "serialization_format": "cdr",
+                                    "offered_qos_profiles": t.qos, "type_description_hash": t.type_hash},
+                 "message_count": t.count}
+                for t in self.topics.values()],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self.file_name],
+            "files": [{"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": self.message_count}],
+            "custom_data": {"writer": LIBRARY},
+            "ros_distro": "jazzy",
+        }}
+
+    def close(self) -> Path:
+        """Finish the file (summary, indexes, statistics) and write ``metadata.yaml``. Idempotent."""
+        if self.closed:
+            return self.path
+        info = self.metadata()
+        text = yaml.safe_dump(info, default_flow_style=False, sort_keys=False)
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
+            info["rosbag2_bagfile_information"], default_flow_style=False, sort_keys=False)})
+        self._writer.finish()
+        self._stream.close()
+        tmp = self.path / "metadata.yaml.tmp"
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(self.path / "metadata.yaml")
+        self.closed = True
+        return self.path
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# ---------------------------------------------------------------------- recovery
+def recover(mcap_file: Path, out_bag: Path, definitions: MessageDefinitions | None = None) -> dict:
+    """Salvage every complete record of an unfinished (or damaged) MCAP file into a new bag.
+
+    Reads records in file order up to the first damaged one (a killed writer leaves a file
+    without summary or footer). Returns ``{"messages": N, "topics": {...}, "error": str}``.
+    The original file is left untouched; ``out_bag`` must not exist.
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    mcap_file = Path(mcap_file)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    messages: list[Message] = []
+    error = ""
+    with open(mcap_file, "rb") as stream:
+        reader = StreamReader(stream, skip_magic=False)
+        try:
+            for record in reader.records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    messages.append(record)
+        except Exception as exc:  # a truncated file ends in a partial record
+            error = f"{type(exc).__name__}: {exc}"
+    definitions = definitions or MessageDefinitions()
+    writer = BagWriter(Path(out_bag), definitions=definitions, flush_period_s=1e9)
+    counts: dict[str, int] = {}
+    try:
+        for channel in channels.values():
+            schema = schemas.get(channel.schema_id)
+            if schema is None:
+                continue
+            qos_text = channel.metadata.get("offered_qos_profiles", "")
+            qos = yaml.safe_load(qos_text) if qos_text else None
+            writer.add_topic(channel.topic, schema.name, qos if isinstance(qos, list) else None,
+                             schema_text=schema.data.decode(), type_hash=channel.metadata.get("topic_type_hash", ""))
+        for message in sorted(messages, key=lambda m: m.log_time):
+            channel = channels.get(message.channel_id)
+            if channel is None or channel.topic not in writer.topics:
+                continue
+            writer.write(channel.topic, message.data, message.log_time, message.publish_time)
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    finally:
+        writer.close()
+    return {"messages": sum(counts.values()), "topics": counts, "error": error, "bag": str(out_bag)}

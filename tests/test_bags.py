@@ -1,0 +1,148 @@
+"""Bags: written by infante_bag, read back by independent readers (rosbags, mcap_ros2)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from infante_bag.bag_reader import load_series, read_messages, summary
+from infante_bag.bag_writer import BagError, BagWriter, MessageDefinitions, qos_profile, recover
+from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
+from infante_sim.ros_conversions import measurement_to_odometry, time_to_ros
+from infante_sim.simulator import Measurement
+from nav_msgs.msg import Odometry
+
+TOPICS = {"/infante/odometry": "nav_msgs/msg/Odometry", "/infante/depth": "infante_msgs/msg/DepthStamped",
+          "/infante/actuator_command": "infante_msgs/msg/ActuatorCommand",
+          "/infante/setpoint": "infante_msgs/msg/GuidanceSetpoint",
+          "/infante/mpc/status": "infante_msgs/msg/ControllerStatus", "/clock": "rosgraph_msgs/msg/Clock"}
+
+
+def sample_messages(i: int):
+    t = i * 0.01
+    meas = Measurement(t, (t * 2.0, 1.0, 10.0 + t), (0.0, 0.05, 0.3), (2.0, 0.0, 0.1, 0.0, 0.01, 0.0),
+                       10.0 + t, 0.0, (0, 0, 0, 0))
+    depth = DepthStamped(depth_m=10.0 + t)
+    depth.header.stamp = time_to_ros(t)
+    cmd = ActuatorCommand(bow_plane_rad=0.01 * i, stern_plane_rad=-0.1, rudder_rad=0.0, thrust_n=141.6,
+                          source="mpc")
+    cmd.header.stamp = time_to_ros(t)
+    sp = GuidanceSetpoint(depth_m=18.0, heading_rad=0.5, surge_speed_mps=2.0, depth_profile="pulse")
+    sp.header.stamp = time_to_ros(t)
+    st = ControllerStatus(controller="mpc", mode="tracking", solver_status="solved", solve_time_us=50.0 + i)
+    st.header.stamp = time_to_ros(t)
+    return {"/infante/odometry": measurement_to_odometry(meas), "/infante/depth": depth,
+            "/infante/actuator_command": cmd, "/infante/setpoint": sp, "/infante/mpc/status": st,
+            "/clock": Clock(clock=time_to_ros(t))}
+
+
+def write_bag(path: Path, n: int = 200, close: bool = True, **kwargs) -> BagWriter:
+    writer = BagWriter(path, **kwargs)
+    for topic, msgtype in TOPICS.items():
+        writer.add_topic(topic, msgtype, [qos_profile("best_effort" if topic == "/clock" else "reliable",
+                                                      depth=1 if topic == "/clock" else 10)])
+    for i in range(n):
+        for topic, msg in sample_messages(i).items():
+            writer.write(topic, serialize_message(msg), log_time_ns=i * 10_000_000)
+    if close:
+        writer.close()
+    return writer
+
+
+def test_schema_carries_every_dependency():
+    schema = MessageDefinitions().schema("nav_msgs/msg/Odometry")
+    for dep in ("MSG: std_msgs/Header", "MSG: builtin_interfaces/Time", "MSG: geometry_msgs/PoseWithCovariance",
+                "MSG: geometry_msgs/Pose", "MSG: geometry_msgs/Point", "MSG: geometry_msgs/Quaternion",
+                "MSG: geometry_msgs/TwistWithCovariance", "MSG: geometry_msgs/Twist", "MSG: geometry_msgs/Vector3"):
+        assert schema.count(dep + "\n") == 1, dep
+    assert "=" * 80 + "\nMSG: std_msgs/Header" in schema
+    assert MessageDefinitions().type_hash("infante_msgs/msg/ActuatorCommand").startswith("RIHS01_")
+
+
+def test_bag_is_read_by_rosbags_anyreader_with_every_message_deserialized(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    write_bag(tmp_path / "run1")
+    assert sorted(p.name for p in (tmp_path / "run1").iterdir()) == ["metadata.yaml", "run1_0.mcap"]
+    with AnyReader([tmp_path / "run1"]) as reader:
+        counts: dict[str, int] = {}
+        last = {}
+        for connection, _, raw in reader.messages():
+            last[connection.topic] = reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    assert counts == {topic: 200 for topic in TOPICS}
+    assert last["/infante/actuator_command"].bow_plane_rad == pytest.approx(1.99)
+    assert last["/infante/setpoint"].depth_profile == "pulse"
+    assert last["/infante/odometry"].pose.pose.position.z == pytest.approx(-(10.0 + 1.99))
+
+
+def test_bag_is_read_by_the_mcap_ros2_decoder_and_metadata_is_consistent(tmp_path):
+    write_bag(tmp_path / "run2")
+    messages = list(read_messages(tmp_path / "run2"))
+    assert len(messages) == 200 * len(TOPICS)
+    assert [m for m in messages if m.topic == "/infante/odometry"][-1].message.header.stamp.sec == 1
+    info = yaml.safe_load((tmp_path / "run2" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["message_count"] == 1200
+    assert {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]} == {
+        topic: 200 for topic in TOPICS}
+    assert info["duration"]["nanoseconds"] == 199 * 10_000_000
+    s = summary(tmp_path / "run2")
+    assert s["message_count"] == 1200 and s["duration_s"] == pytest.approx(1.99)
+    # publish_time is the source stamp for stamped types
+    cmd = [m for m in messages if m.topic == "/infante/actuator_command"][-1]
+    assert cmd.publish_time_ns == 199 * 10_000_000
+
+
+def test_series_are_in_core_conventions(tmp_path):
+    write_bag(tmp_path / "run3")
+    series = load_series(tmp_path / "run3")
+    assert series.odometry["z"][-1] == pytest.approx(10.0 + 1.99)
+    assert series.odometry["theta"][-1] == pytest.approx(0.05)
+    assert series.odometry["psi"][-1] == pytest.approx(0.3)
+    assert series.odometry["w"][-1] == pytest.approx(0.1)
+    assert series.command["bow"][-1] == pytest.approx(1.99)
+    assert series.setpoint["depth_m"][0] == 18.0
+
+
+def test_an_existing_bag_is_never_overwritten(tmp_path):
+    write_bag(tmp_path / "run4", n=2)
+    before = (tmp_path / "run4" / "run4_0.mcap").read_bytes()
+    with pytest.raises(BagError, match="already exists"):
+        BagWriter(tmp_path / "run4")
+    assert (tmp_path / "run4" / "run4_0.mcap").read_bytes() == before
+
+
+def test_unfinished_file_is_recovered_up_to_the_last_flush(tmp_path):
+    fake_clock = iter(range(10**6))
+    writer = write_bag(tmp_path / "killed", n=305, close=False, flush_period_s=50,
+                       wall_clock=lambda: next(fake_clock))
+    # the fake wall clock ticks once a write: flushed about every 50 writes, so at most
+    # about 50 messages were only in memory when the "process died"
+    writer._stream.flush()  # what the OS has when the process dies (no footer, no summary)
+    raw = (tmp_path / "killed" / "killed_0.mcap").read_bytes()
+    (tmp_path / "partial.mcap").write_bytes(raw[: len(raw) - 17])  # and a torn last record
+    result = recover(tmp_path / "partial.mcap", tmp_path / "recovered")
+    total = 305 * 6
+    assert total - 55 <= result["messages"] < total
+    assert result["error"]  # it did stop at the torn record
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / "recovered"]) as reader:
+        n = sum(1 for _ in reader.messages())
+    assert n == result["messages"]
+
+
+def test_write_to_unknown_topic_and_bad_compression_are_errors(tmp_path):
+    with pytest.raises(BagError, match="compression"):
+        BagWriter(tmp_path / "x", compression="gzip")
+    w = BagWriter(tmp_path / "y")
+    with pytest.raises(BagError, match="not added"):
+        w.write("/nope", b"\x00\x01\x00\x00", 0)
+    w.close()
+    assert math.isfinite(summary(tmp_path / "y")["duration_s"])
