@@ -15,7 +15,6 @@ from infante_bag.bag_writer import BagError, BagWriter, MessageDefinitions, qos_
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_sim.ros_conversions import measurement_to_odometry, time_to_ros
 from infante_sim.simulator import Measurement
-from nav_msgs.msg import Odometry
 
 TOPICS = {"/infante/odometry": "nav_msgs/msg/Odometry", "/infante/depth": "infante_msgs/msg/DepthStamped",
           "/infante/actuator_command": "infante_msgs/msg/ActuatorCommand",

@@ -10,6 +10,7 @@ import math
 
 from builtin_interfaces.msg import Time as TimeMsg
 from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 
@@ -24,6 +25,7 @@ from .frames import (
     quaternion_from_euler,
 )
 from .simulator import Measurement
+from .topics import TopicSpec
 
 WORLD_FRAME = "odom"
 BODY_FRAME = "base_link"
@@ -113,3 +115,12 @@ def command_to_ros(time: float, bow: float, stern: float, rudder: float, thrust:
 
 def command_from_ros(msg: ActuatorCommand) -> tuple[float, float, float, float]:
     return (msg.bow_plane_rad, msg.stern_plane_rad, msg.rudder_rad, msg.thrust_n)
+
+
+def qos_from_spec(spec: TopicSpec, depth: int | None = None) -> QoSProfile:
+    """The rclpy QoS profile of a stack topic (``depth`` overrides the spec's)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth or spec.depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if spec.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE))

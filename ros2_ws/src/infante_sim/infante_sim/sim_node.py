@@ -32,37 +32,33 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
 
+from . import topics
 from .params import load_parameters
 from .ros_conversions import (
     command_from_ros,
     command_to_ros,
     depth_to_ros,
     measurement_to_odometry,
+    qos_from_spec,
     time_from_ros,
     time_to_ros,
 )
 from .simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
-                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-#: Simulated sensors: reliable so that a recorder loses nothing (a best-effort subscriber,
-#: such as a controller wanting only the latest sample, still matches).
-SENSOR_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+CLOCK_QOS = qos_from_spec(topics.CLOCK)
+SENSOR_QOS = qos_from_spec(topics.ODOMETRY)
+COMMAND_QOS = qos_from_spec(topics.ACTUATOR_COMMAND)
 
 MAX_BURST = 200
-TOPIC_ODOMETRY = "/infante/odometry"
-TOPIC_DEPTH = "/infante/depth"
-TOPIC_COMMAND = "/infante/actuator_command"
-TOPIC_ACTUATOR_STATE = "/infante/actuator_state"
+TOPIC_ODOMETRY = topics.ODOMETRY.name
+TOPIC_DEPTH = topics.DEPTH.name
+TOPIC_COMMAND = topics.ACTUATOR_COMMAND.name
+TOPIC_ACTUATOR_STATE = topics.ACTUATOR_STATE.name
 
 
 def _float(description: str, low: float | None = None, high: float | None = None) -> ParameterDescriptor:

@@ -1,0 +1,131 @@
+"""The recorder node: every topic of the stack (or a given list) to a rosbag2 MCAP bag.
+
+It subscribes up front to the stack's topics (:mod:`infante_sim.topics`), with their
+types and QoS known, so that nothing is lost to discovery; with ``discover_others`` it also
+records any other topic that appears (QoS adapted to its publishers, as rosbag2 does).
+Messages are taken serialized (``raw=True``) and written as they are: no decode, no copy.
+
+log_time is the receive time on the node's clock (sim time under ``use_sim_time``), as
+rosbag2 records; publish_time is the message's own stamp. SIGINT and SIGTERM finish the
+bag; a kill -9 loses at most ``flush_period_s`` of wall time (see ``infante_bag.bag_writer``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from infante_sim import topics as stack_topics
+
+from .bag_writer import BagWriter, qos_profile
+
+EXCLUDED = ("/rosout", "/parameter_events")
+RECORD_DEPTH = 2000
+
+
+def message_class(msgtype: str):
+    """The Python class of ``pkg/msg/Type``."""
+    pkg, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class RecorderNode(Node):
+    def __init__(self, bag: str | None = None, topics: list[str] | None = None, **kwargs):
+        super().__init__("infante_recorder", **kwargs)
+        self.declare_parameter("bag", bag or "", ParameterDescriptor(
+            description="output bag directory (must not exist)"))
+        self.declare_parameter("topics", topics or [""], ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING_ARRAY,
+            description="topics to record; [''] = every topic of the stack"))
+        self.declare_parameter("discover_others", False, ParameterDescriptor(
+            description="also record any other topic that appears"))
+        self.declare_parameter("flush_period_s", 0.5, ParameterDescriptor(
+            description="wall time between flushes to disk [s] (what a kill -9 can lose)",
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
+        self.declare_parameter("compression", "none", ParameterDescriptor(description="'none', 'zstd' or 'lz4'"))
+        bag_path = self.get_parameter("bag").value
+        if not bag_path:
+            raise ValueError("parameter 'bag' must name the output bag directory, got ''")
+        wanted = [t for t in self.get_parameter("topics").value if t]
+        self.discover_others = self.get_parameter("discover_others").value
+        self.writer = BagWriter(Path(bag_path), flush_period_s=self.get_parameter("flush_period_s").value,
+                                compression=self.get_parameter("compression").value)
+        self.received: dict[str, int] = {}
+        self._recorded: dict[str, object] = {}
+        specs = [stack_topics.BY_NAME[t] for t in wanted if t in stack_topics.BY_NAME] if wanted \
+            else list(stack_topics.STACK_TOPICS)
+        self._others = [t for t in wanted if t not in stack_topics.BY_NAME]
+        for spec in specs:
+            qos = qos_profile(spec.reliability, spec.durability, "keep_last", spec.depth)
+            self._subscribe(spec.name, spec.msgtype, qos)
+        if self._others or self.discover_others:
+            self.create_timer(0.5, self._discover)
+        self.create_timer(self.writer.flush_period_s, self.writer.flush)
+        self.get_logger().info(f"recording {len(self._recorded)} topics to {bag_path}")
+
+    def _subscribe(self, name: str, msgtype: str, offered: dict) -> None:
+        self.writer.add_topic(name, msgtype, [offered])
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
+            reliability=(ReliabilityPolicy.BEST_EFFORT if offered["reliability"] == "best_effort"
+                         else ReliabilityPolicy.RELIABLE),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if offered["durability"] == "transient_local"
+                        else DurabilityPolicy.VOLATILE))
+        self.received[name] = 0
+        self._recorded[name] = self.create_subscription(
+            message_class(msgtype), name, lambda data, topic=name: self._on_message(topic, data), qos, raw=True)
+
+    def _discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self._recorded or name in EXCLUDED or not types:
+                continue
+            if not self.discover_others and name not in self._others:
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            self._subscribe(name, types[0], qos_profile("reliable" if reliable else "best_effort",
+                                                         "transient_local" if latched else "volatile"))
+            self.get_logger().info(f"recording discovered topic {name} ({types[0]})")
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.received[topic] += 1
+        self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+
+    def close(self) -> Path:
+        """Finish the bag (idempotent)."""
+        return self.writer.close()
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = RecorderNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            path = node.close()
+            print(f"bag finished: {path} ({node.writer.message_count} messages)", flush=True)
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""The recorder: in-process lossless recording, SIGTERM finishes the bag, kill -9 + recover."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosbags.highlevel import AnyReader
+
+from infante_bag.bag_writer import recover
+from infante_bag.recorder_node import RecorderNode
+from infante_control.open_loop_node import OpenLoopNode
+from infante_sim.ros_conversions import time_from_ros
+from infante_sim.sim_node import SENSOR_QOS, TOPIC_ODOMETRY, SimNode
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def rosbags_counts(bag: Path) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    return counts
+
+
+def sim_params(**kw):
+    base = {"duration_s": 5.0, "wait_for_subscribers": 2, "initial_depth_m": 10.0}
+    base.update(kw)
+    return [Parameter(k, value=v) for k, v in base.items()]
+
+
+def test_in_process_recording_loses_nothing(ros, tmp_path):
+    recorder = ros.add(RecorderNode(bag=str(tmp_path / "bag"), context=ros.context))
+    ros.add(OpenLoopNode(context=ros.context, parameter_overrides=[Parameter("rudder_rad", value=0.1)]))
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=sim_params()))
+    assert ros.spin_until(lambda: sim.finished, 60)
+    ros.spin_until(lambda: recorder.received["/infante/actuator_command"] >= 51, 5)
+    recorder.close()
+    counts = rosbags_counts(tmp_path / "bag")
+    # 5 s at 0.01 s: 501 samples of each sensor topic; 51 commands at 0.1 s
+    assert counts["/infante/odometry"] == 501
+    assert counts["/infante/depth"] == 501
+    assert counts["/infante/actuator_state"] == 501
+    assert counts["/infante/actuator_command"] == 51
+    assert counts["/clock"] == 501
+
+
+def _start_recorder(bag: Path, domain: int) -> subprocess.Popen:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    return subprocess.Popen([sys.executable, str(REPO / "scripts" / "start_node.py"), "recorder",
+                             "--param", f"bag:={bag}", "--param", "flush_period_s:=0.25"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _paced_run(ros, seconds_before: float, proc: subprocess.Popen):
+    """Paced sim (RTF 5) + open loop in this process; returns [(wall, stamp)] of published odometry."""
+    seen = []
+    listener = ros.add(Node("stamp_listener", context=ros.context))
+    listener.create_subscription(Odometry, TOPIC_ODOMETRY,
+                                 lambda m: seen.append((time.monotonic(), time_from_ros(m.header.stamp))),
+                                 SENSOR_QOS)
+    ros.add(OpenLoopNode(context=ros.context))
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=sim_params(
+        mode="paced", real_time_factor=5.0, duration_s=0.0, wait_for_subscribers=2, start_settle_s=1.0)))
+    assert ros.spin_until(lambda: sim.started, 30), "recorder process never subscribed"
+    ros.spin_until(lambda: False, seconds_before)
+    return seen
+
+
+def test_sigterm_finishes_the_bag(ros, tmp_path):
+    proc = _start_recorder(tmp_path / "term", ros.domain_id)
+    try:
+        seen = _paced_run(ros, 2.0, proc)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert "bag finished" in out, out
+    assert (tmp_path / "term" / "metadata.yaml").is_file()
+    counts = rosbags_counts(tmp_path / "term")
+    assert counts["/infante/odometry"] >= len(seen) - 20
+
+
+def test_kill_minus_9_then_recover_keeps_all_but_the_last_second(ros, tmp_path):
+    proc = _start_recorder(tmp_path / "killed", ros.domain_id)
+    try:
+        seen = _paced_run(ros, 3.0, proc)
+        kill_wall = time.monotonic()
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        proc.kill()
+    assert not (tmp_path / "killed" / "metadata.yaml").exists()
+    result = recover(tmp_path / "killed" / "killed_0.mcap", tmp_path / "recovered")
+    counts = rosbags_counts(tmp_path / "recovered")
+    assert counts == {k: v for k, v in result["topics"].items()}
+    from infante_bag.bag_reader import load_series
+
+    recovered_last = load_series(tmp_path / "recovered").odometry["t"].max()
+    published_a_second_before = max(stamp for wall, stamp in seen if wall <= kill_wall - 1.0)
+    assert recovered_last >= published_a_second_before
