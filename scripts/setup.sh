@@ -58,7 +58,7 @@ if [ "$native_ros" = 0 ] && [ ! -f "$venv/.infante-workaround" ]; then
   py_inc="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
   np_inc="$("$venv/bin/python" -c 'import numpy; print(numpy.get_include())')"
   log "rewriting wheel include paths -> $py_inc, $np_inc"
-  grep -rlE '/opt/python/cp3[0-9]+-cp3[0-9]+' "$venv/share" --include='*.cmake' 2>/dev/null \
+  { grep -rlE '/opt/python/cp3[0-9]+-cp3[0-9]+' "$venv/share" --include='*.cmake' 2>/dev/null || true; } \
     | while read -r f; do
         sed -i -E \
           -e "s#/opt/python/cp3[0-9]+-cp3[0-9]+/lib/python3\.[0-9]+/site-packages/numpy/_core/include#${np_inc}#g" \

@@ -29,7 +29,6 @@ import time as wall
 
 import rclpy
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -48,6 +47,9 @@ from .ros_conversions import (
     time_from_ros,
     time_to_ros,
 )
+from .ros_params import float_range as _float
+from .ros_params import int_range as _int
+from .ros_params import text
 from .simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 
 CLOCK_QOS = qos_from_spec(topics.CLOCK)
@@ -61,18 +63,6 @@ TOPIC_COMMAND = topics.ACTUATOR_COMMAND.name
 TOPIC_ACTUATOR_STATE = topics.ACTUATOR_STATE.name
 
 
-def _float(description: str, low: float | None = None, high: float | None = None) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=description)
-    if low is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-    return d
-
-
-def _int(description: str, low: int, high: int) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description,
-                               integer_range=[IntegerRange(from_value=low, to_value=high, step=1)])
-
-
 class SimNode(Node):
     """Thin ROS wrapper of :class:`infante_sim.simulator.Simulator`."""
 
@@ -81,7 +71,7 @@ class SimNode(Node):
         dp = self.declare_parameter
         dp("dt_s", 0.01, _float("integration step [s]", 1e-4, 1.0))
         dp("substeps", 1, _int("RK4 substeps per step", 1, 100))
-        dp("mode", "lockstep", ParameterDescriptor(description="'lockstep' or 'paced'"))
+        dp("mode", "lockstep", text("'lockstep' or 'paced'"))
         dp("real_time_factor", 1.0, _float("paced mode: sim seconds per wall second", 0.01, 1000.0))
         dp("command_period_s", 0.1, _float("lockstep: wait for a command at multiples of this [s]; 0 = never",
                                            0.0, 10.0))
@@ -106,7 +96,7 @@ class SimNode(Node):
         dp("seed", 0, _int("random seed of current and noise", 0, 2**31 - 1))
         dp("command_timeout_s", 0.0, _float("sim time without a command before the safe command [s]; "
                                             "0 = hold forever", 0.0, 3600.0))
-        dp("params_file", "", ParameterDescriptor(description="plant parameter YAML; empty = the package's"))
+        dp("params_file", "", text("plant parameter YAML; empty = the package's"))
 
         gp = self.get_parameter
         self.mode = gp("mode").value

@@ -1,0 +1,163 @@
+"""The guidance node: circular path (LOS) and depth/speed profiles -> GuidanceSetpoint.
+
+Subscribes to odometry; at every multiple of ``period_s`` of sim time it publishes the
+setpoint stamped with that instant (so a controller in lockstep can wait for it), and the
+path (nav_msgs/Path, transient local, in ``odom`` ENU) once at start. Out-of-range
+settings are refused at parameter time, with the value and the bound named.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from infante_msgs.msg import GuidanceSetpoint
+from infante_sim import topics
+from infante_sim.ros_conversions import OdometryError, odometry_to_state, qos_from_spec, time_to_ros
+from infante_sim.ros_params import flag, float_list, float_range, text
+
+from .guidance import CirclePath, DepthProfile, Guidance, GuidanceConfigError, SpeedProfile, steps_from_flat
+from .sampling import SampleClock
+
+PARAMETERS = {
+    # name: (default, descriptor)
+    "period_s": (0.1, float_range("setpoint period [s]", 0.001, 10.0)),
+    "path": ("circle", text("'circle' (LOS on a circle) or 'none' (hold heading_rad)")),
+    "heading_rad": (0.0, float_range("heading held without a path (compass, NED) [rad]", -math.pi, math.pi)),
+    "circle_center_north_m": (0.0, float_range("circle centre, north [m]")),
+    "circle_center_east_m": (100.0, float_range("circle centre, east [m]")),
+    "circle_radius_m": (100.0, float_range("circle radius [m]")),
+    "circle_clockwise": (True, flag("travel clockwise seen from above")),
+    "lookahead_m": (20.0, float_range("line-of-sight lookahead distance [m]")),
+    "depth_profile": ("constant", text("'constant', 'step', 'pulse', 'ramp' or 'steps'")),
+    "depth_m": (10.0, float_range("base depth, positive down [m]")),
+    "depth_final_m": (10.0, float_range("final depth of 'step' and 'ramp' [m]")),
+    "depth_start_s": (10.0, float_range("time the profile starts [s]")),
+    "pulse_amplitude_m": (8.0, float_range("pulse amplitude (down positive) [m]")),
+    "pulse_period_s": (100.0, float_range("pulse period [s]")),
+    "depth_rate_mps": (0.5, float_range("ramp rate [m/s]")),
+    "depth_steps": ([0.0, 10.0], float_list("'steps': flat [t0, d0, t1, d1, ...] [s, m]")),
+    "depth_rating_m": (500.0, float_range("deepest depth accepted [m]", 1.0, 11000.0)),
+    "speed_mps": (2.0, float_range("commanded forward speed [m/s]")),
+    "speed_final_mps": (2.0, float_range("forward speed at the end of the ramp [m/s]")),
+    "speed_ramp_start_s": (0.0, float_range("speed ramp start [s]")),
+    "speed_ramp_end_s": (0.0, float_range("speed ramp end [s]; equal to the start = no ramp")),
+}
+
+
+def build_guidance(values: dict) -> Guidance:
+    """The guidance core from parameter values; raises GuidanceConfigError naming the value."""
+    depth = DepthProfile(kind=values["depth_profile"], depth_m=values["depth_m"], final_m=values["depth_final_m"],
+                         start_s=values["depth_start_s"], amplitude_m=values["pulse_amplitude_m"],
+                         period_s=values["pulse_period_s"], rate_mps=values["depth_rate_mps"],
+                         steps=steps_from_flat(values["depth_steps"]) if values["depth_profile"] == "steps" else (),
+                         depth_rating_m=values["depth_rating_m"])
+    speed = SpeedProfile(values["speed_mps"], values["speed_final_mps"], values["speed_ramp_start_s"],
+                         values["speed_ramp_end_s"])
+    if values["path"] not in ("circle", "none"):
+        raise GuidanceConfigError(f"path = {values['path']!r} is not 'circle' or 'none'")
+    path = None
+    if values["path"] == "circle":
+        path = CirclePath(values["circle_center_north_m"], values["circle_center_east_m"], values["circle_radius_m"],
+                          values["circle_clockwise"], values["lookahead_m"])
+    return Guidance(depth, speed, path, values["heading_rad"])
+
+
+class GuidanceNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("infante_guidance", **kwargs)
+        for name, (default, descriptor) in PARAMETERS.items():
+            self.declare_parameter(name, default, descriptor)
+        self.core = build_guidance(self._values())
+        self.clock_ = SampleClock(self.get_parameter("period_s").value)
+        self.rejected_inputs = 0
+        self.published = 0
+        self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
+                                                  qos_from_spec(topics.SETPOINT))
+        self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._publish_path(0.0)
+
+    def _values(self, changes: list[Parameter] | None = None) -> dict:
+        values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        for p in changes or []:
+            values[p.name] = p.value
+        return values
+
+    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        try:
+            core = build_guidance(self._values(changes))
+        except (GuidanceConfigError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        core.along_track_m = self.core.along_track_m
+        self.core = core
+        return SetParametersResult(successful=True)
+
+    def _publish_path(self, t: float) -> None:
+        msg = Path()
+        msg.header.stamp = time_to_ros(t)
+        msg.header.frame_id = "odom"
+        if self.core.path is not None:
+            depth = self.core.depth(t)
+            for north, east in self.core.path.points():
+                pose = PoseStamped()
+                pose.header = msg.header
+                pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = east, north, -depth
+                pose.pose.orientation.w = 1.0
+                msg.poses.append(pose)
+        self.pub_path.publish(msg)
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        try:
+            state = odometry_to_state(msg)
+        except OdometryError as exc:
+            self.rejected_inputs += 1
+            self.get_logger().warning(f"rejected odometry: {exc}", throttle_duration_sec=1.0)
+            return
+        t = state["time"]
+        if not self.clock_.is_due(t):
+            return
+        sp = self.core.update(t, state["x"], state["y"])
+        out = GuidanceSetpoint()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = "map"
+        out.depth_m, out.pitch_rad, out.heading_rad = sp.depth_m, sp.pitch_rad, sp.heading_rad
+        out.yaw_rate_ff_rad_s, out.surge_speed_mps = sp.yaw_rate_ff_rad_s, sp.surge_speed_mps
+        out.cross_track_error_m, out.along_track_m = sp.cross_track_error_m, sp.along_track_m
+        out.depth_profile = sp.depth_profile
+        self.pub_setpoint.publish(out)
+        self.published += 1
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        node = GuidanceNode()
+        executor.add_node(node)
+        executor.spin()
+    except GuidanceConfigError as exc:
+        print(f"guidance: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

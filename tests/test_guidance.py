@@ -1,0 +1,105 @@
+"""Guidance: circle LOS geometry, depth and speed profiles, validation, and the node."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from rclpy.parameter import Parameter
+
+from infante_control.guidance import (
+    MIN_CIRCLE_RADIUS_M,
+    CirclePath,
+    DepthProfile,
+    Guidance,
+    GuidanceConfigError,
+    SpeedProfile,
+)
+from infante_control.guidance_node import GuidanceNode
+from infante_sim.model import IX, InfanteModel
+from infante_sim.params import load_parameters
+
+
+def test_clockwise_circle_geometry_and_los():
+    path = CirclePath(0.0, 0.0, 100.0, clockwise=True, lookahead_m=20.0)
+    # on the circle, due north of the centre, travelling clockwise: heading east
+    chi, e, _ = path.geometry(100.0, 0.0)
+    assert chi == pytest.approx(math.pi / 2) and e == pytest.approx(0.0)
+    # outside the circle (left of the path when going clockwise): steer right, towards the centre
+    heading, e = path.los_heading(110.0, 0.0)
+    assert e == pytest.approx(-10.0)
+    assert heading == pytest.approx(math.pi / 2 + math.atan(10 / 20))
+    # inside (right of the path): steer left
+    heading, e = path.los_heading(90.0, 0.0)
+    assert e == pytest.approx(10.0) and heading < math.pi / 2
+
+
+def test_counter_clockwise_circle():
+    path = CirclePath(0.0, 0.0, 100.0, clockwise=False)
+    chi, e, _ = path.geometry(100.0, 0.0)
+    assert chi == pytest.approx(-math.pi / 2)
+    _, e = path.los_heading(110.0, 0.0)
+    assert e == pytest.approx(10.0)  # outside is right of a counter-clockwise path
+
+
+def test_along_track_accumulates_arc_length():
+    g = Guidance(DepthProfile(), SpeedProfile(), CirclePath(0.0, 0.0, 100.0))
+    for k in range(91):
+        a = math.radians(k)
+        sp = g.update(k, 100 * math.cos(a), 100 * math.sin(a))
+    assert sp.along_track_m == pytest.approx(100 * math.pi / 2, rel=1e-6)
+    assert sp.yaw_rate_ff_rad_s == pytest.approx(2.0 / 100.0)
+
+
+def test_depth_profiles():
+    pulse = DepthProfile("pulse", depth_m=10.0, amplitude_m=8.0, start_s=10.0, period_s=100.0)
+    assert [pulse(t) for t in (0, 9.99, 10, 59.9, 60, 109.9, 110)] == [10, 10, 18, 18, 10, 10, 18]
+    ramp = DepthProfile("ramp", depth_m=10.0, final_m=20.0, start_s=5.0, rate_mps=0.5)
+    assert [ramp(t) for t in (0, 5, 15, 25, 100)] == [10, 10, 15, 20, 20]
+    up = DepthProfile("ramp", depth_m=20.0, final_m=10.0, start_s=0.0, rate_mps=1.0)
+    assert up(5.0) == 15.0
+    steps = DepthProfile("steps", depth_m=5.0, steps=((10.0, 15.0), (50.0, 25.0)))
+    assert [steps(t) for t in (0, 10, 49, 50)] == [5, 15, 15, 25]
+    assert DepthProfile("step", depth_m=0.0, final_m=200.0, start_s=10.0)(10.0) == 200.0
+
+
+def test_speed_ramp():
+    s = SpeedProfile(1.0, 2.5, 10.0, 40.0)
+    assert [s(t) for t in (0, 10, 25, 40, 100)] == [1.0, 1.0, 1.75, 2.5, 2.5]
+
+
+@pytest.mark.parametrize("make, text", [
+    (lambda: DepthProfile("constant", depth_m=-1.0), "depth_m = -1.0 m is outside [0.0, 500.0]"),
+    (lambda: DepthProfile("step", depth_m=10.0, final_m=900.0), "depth_final_m = 900.0"),
+    (lambda: DepthProfile("pulse", depth_m=495.0, amplitude_m=8.0), "depth_m + pulse_amplitude_m"),
+    (lambda: DepthProfile("wobble"), "depth_profile = 'wobble'"),
+    (lambda: DepthProfile("steps", steps=((10.0, 5.0), (5.0, 6.0))), "must increase"),
+    (lambda: SpeedProfile(0.2), "speed_mps = 0.2 m/s is outside [1.0, 2.5]"),
+    (lambda: CirclePath(radius_m=10.0), f"circle_radius_m = 10.0 m is outside [{MIN_CIRCLE_RADIUS_M}"),
+    (lambda: CirclePath(radius_m=math.nan), "circle_radius_m = nan"),
+])
+def test_out_of_range_settings_are_refused_naming_value_and_bound(make, text):
+    with pytest.raises(GuidanceConfigError, match=text.replace("[", r"\[").replace("+", r"\+")):
+        make()
+
+
+def test_min_radius_is_above_the_plants_full_rudder_turn():
+    params = load_parameters()
+    model = InfanteModel(params)
+    x = model.trimmed_state(2.0, depth=20.0)
+    command = [0.0, 0.0, params.fin_limit, x[IX["thrust"]]]
+    for _ in range(int(200 / 0.02)):
+        x = model.step(x, command, 0.02)
+    ground_speed = math.hypot(x[IX["u"]], x[IX["v"]])
+    radius = ground_speed / abs(x[IX["r"]])
+    assert radius < MIN_CIRCLE_RADIUS_M
+
+
+def test_node_refuses_bad_parameters_at_construction_and_at_set_time(ros):
+    with pytest.raises(GuidanceConfigError, match="circle_radius_m = 5.0"):
+        GuidanceNode(context=ros.context, parameter_overrides=[Parameter("circle_radius_m", value=5.0)])
+    node = ros.add(GuidanceNode(context=ros.context))
+    result = node.set_parameters([Parameter("depth_m", value=-3.0)])[0]
+    assert not result.successful and "depth_m = -3.0 m" in result.reason
+    assert node.set_parameters([Parameter("depth_m", value=30.0)])[0].successful
+    assert node.core.depth(0.0) == 30.0
