@@ -1,0 +1,106 @@
+"""What every autopilot shares: measurements, setpoints, outputs, and the plant family (no rclpy).
+
+An autopilot maps a measurement (core NED/FRD quantities, as
+``infante_sim.ros_conversions.odometry_to_state`` returns) and a setpoint (depth, pitch,
+heading, yaw-rate feed-forward, speed) to fin and thrust commands.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from infante_sim.linearize import IX, LinearModel, linearize_full
+from infante_sim.model import wrap_angle
+from infante_sim.params import InfanteParameters
+
+MEASUREMENT_FIELDS = ("time", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+#: Speeds the plant family is linearized at [m/s]; schedules pick the nearest (or interpolate).
+SPEED_GRID_STEP = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """Fin deflections [rad] and thrust [N], plus what the step reports."""
+
+    bow: float
+    stern: float
+    rudder: float
+    thrust: float
+    mode: str = "tracking"
+    solver_status: str = "n/a"
+    solve_time_us: float = 0.0
+    iterations: int = 0
+    scheduled_speed: float = 0.0
+    active_constraints: int = 0
+    max_slack: float = 0.0
+    fault_reason: str = ""
+
+
+def validate_measurement(meas: dict) -> None:
+    """Raise ValueError naming the first missing or non-finite field."""
+    for name in MEASUREMENT_FIELDS:
+        value = meas.get(name)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"measurement field '{name}' must be a finite number, got {value!r}")
+
+
+def validate_setpoint(sp) -> None:
+    for name in ("depth_m", "pitch_rad", "heading_rad", "yaw_rate_ff_rad_s", "surge_speed_mps"):
+        value = getattr(sp, name, None)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"setpoint field '{name}' must be a finite number, got {value!r}")
+
+
+class HeadingUnwrapper:
+    """Keeps a continuous heading so that linear controllers never see a 2 pi jump."""
+
+    def __init__(self):
+        self.value: float | None = None
+
+    def update(self, psi: float) -> float:
+        self.value = psi if self.value is None else self.value + wrap_angle(psi - self.value)
+        return self.value
+
+    def reference(self, psi_ref: float) -> float:
+        """The reference nearest to the current continuous heading."""
+        return self.value + wrap_angle(psi_ref - self.value)
+
+
+class PlantFamily:
+    """Linearizations of the plant on a speed grid (computed once per speed, cached).
+
+    ``vertical(u)`` gives A (4x4), B (4x2) on [w, q, z, theta] x [bow, stern];
+    ``horizontal(u)`` A (3x3), B (3x1) on [v, r, psi] x [rudder]; ``trim(u)`` the trim point.
+    """
+
+    def __init__(self, params: InfanteParameters, speed_min: float = 0.5, speed_max: float = 3.0):
+        self.params = params
+        self.speed_min, self.speed_max = speed_min, speed_max
+        self._full = lru_cache(maxsize=128)(lambda speed: linearize_full(params, speed))
+
+    def snap(self, speed: float) -> float:
+        """The grid speed nearest to ``speed`` (clipped to the family's range)."""
+        clipped = min(max(speed, self.speed_min), self.speed_max)
+        return round(round(clipped / SPEED_GRID_STEP) * SPEED_GRID_STEP, 6)
+
+    def full(self, speed: float) -> LinearModel:
+        return self._full(self.snap(speed))
+
+    def vertical(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        lm = self.full(speed)
+        rows = [IX["w"], IX["q"], IX["z"], IX["theta"]]
+        return lm.A[np.ix_(rows, rows)], lm.B[np.ix_(rows, [0, 1])]
+
+    def horizontal(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        lm = self.full(speed)
+        rows = [IX["v"], IX["r"], IX["psi"]]
+        return lm.A[np.ix_(rows, rows)], lm.B[np.ix_(rows, [2])]
+
+    def trim_fins(self, speed: float) -> tuple[float, float]:
+        """Trim (bow, stern) deflections [rad] at ``speed``."""
+        c = self.full(speed).trim.command
+        return float(c[0]), float(c[1])

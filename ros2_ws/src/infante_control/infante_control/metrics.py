@@ -1,0 +1,133 @@
+"""Control-performance metrics from time series (pure numpy, no rclpy).
+
+Depth is positive down [m]; times [s]; fins [rad]. A *step* is every instant where the
+commanded depth changes by more than ``min_step_m``; each step is judged on its own segment
+(up to the next step or the end), and the run reports the worst step:
+
+- overshoot [%]: largest excursion past the new setpoint, in the step's direction, over |step|;
+- rise time [s]: from 10% to 90% of the step;
+- settling time [s]: from the step until the error stays within ``band`` (2%) of |step|;
+  NaN if it never settles within the segment;
+- steady-state error [m]: mean |error| over the last ``steady_window_s`` of the segment.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def hold(t_query: np.ndarray, t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Zero-order hold of ``values`` (sampled at ``t``) at ``t_query``; before the first sample, the first value."""
+    if len(t) == 0:
+        return np.full(len(t_query), np.nan)
+    index = np.searchsorted(t, t_query, side="right") - 1
+    return values[np.clip(index, 0, len(t) - 1)]
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    time_s: float
+    from_m: float
+    to_m: float
+    overshoot_pct: float
+    rise_time_s: float
+    settling_time_s: float
+    steady_state_error_m: float
+
+
+def step_metrics(t: np.ndarray, depth: np.ndarray, t_ref: np.ndarray, depth_ref: np.ndarray, band: float = 0.02,
+                 min_step_m: float = 0.5, steady_window_s: float = 10.0,
+                 min_segment_s: float = 20.0) -> list[StepMetrics]:
+    """Metrics of every setpoint step (see the module docstring).
+
+    A step whose segment (to the next step or the end of the run) is shorter than
+    ``min_segment_s`` is not judged: there is no response to judge yet.
+    """
+    ref = hold(t, t_ref, depth_ref)
+    changes = [i for i in range(1, len(ref)) if abs(ref[i] - ref[i - 1]) > min_step_m]
+    results = []
+    bounds = changes + [len(t)]
+    for k, start in enumerate(changes):
+        end = bounds[k + 1]
+        seg_t, seg_y = t[start:end] - t[start], depth[start:end]
+        if seg_t[-1] < min_segment_s:
+            continue
+        before, after = ref[start - 1], ref[start]
+        step = after - before
+        direction = math.copysign(1.0, step)
+        progress = (seg_y - before) / step
+        overshoot = max(0.0, float(np.max((seg_y - after) * direction))) / abs(step) * 100.0
+        above10 = np.nonzero(progress >= 0.1)[0]
+        above90 = np.nonzero(progress >= 0.9)[0]
+        rise = float(seg_t[above90[0]] - seg_t[above10[0]]) if len(above10) and len(above90) else math.nan
+        outside = np.nonzero(np.abs(seg_y - after) > band * abs(step))[0]
+        if len(outside) == 0:
+            settle = 0.0
+        elif outside[-1] == len(seg_y) - 1:
+            settle = math.nan
+        else:
+            settle = float(seg_t[outside[-1] + 1])
+        window = seg_t >= seg_t[-1] - steady_window_s
+        sse = float(np.mean(np.abs(seg_y[window] - after)))
+        results.append(StepMetrics(float(t[start]), float(before), float(after), overshoot, rise, settle, sse))
+    return results
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else math.nan
+
+
+def _worst(values: list[float]) -> float:
+    """The largest value; NaN (never settled) counts as the worst."""
+    if not values:
+        return math.nan
+    return math.nan if any(math.isnan(v) for v in values) else max(values)
+
+
+def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, fin_limit: float,
+                settle_band: float = 0.02) -> dict:
+    """All metrics of one run, snake case with units in the names.
+
+    Parameters
+    ----------
+    odometry : dict with arrays t, z, theta (at least)
+    setpoint : dict with arrays t, depth_m (and cross_track_error_m)
+    actuators : dict with arrays t, bow, stern, rudder (actual positions)
+    command : dict with arrays t, bow, stern, rudder (commanded)
+    fin_limit : float
+        Deflection limit [rad]; "in saturation" means within 1% of it.
+    """
+    t, z = odometry["t"], odometry["z"]
+    out: dict[str, float | int | list] = {"duration_s": float(t[-1] - t[0]) if len(t) else 0.0}
+    if len(setpoint.get("t", [])) and len(t):
+        ref = hold(t, setpoint["t"], setpoint["depth_m"])
+        err = np.abs(z - ref)
+        out["depth_iae_m_s"] = float(np.sum(0.5 * (err[1:] + err[:-1]) * np.diff(t)))
+        out["depth_error_max_m"] = float(np.max(err))
+        steps = step_metrics(t, z, setpoint["t"], setpoint["depth_m"], band=settle_band)
+        out["depth_steps"] = len(steps)
+        out["depth_overshoot_pct"] = max((s.overshoot_pct for s in steps), default=0.0)
+        out["depth_overshoot_m"] = max((s.overshoot_pct / 100 * abs(s.to_m - s.from_m) for s in steps), default=0.0)
+        out["rise_time_s"] = _worst([s.rise_time_s for s in steps])
+        out["settling_time_s"] = _worst([s.settling_time_s for s in steps])
+        out["steady_state_error_m"] = max((s.steady_state_error_m for s in steps),
+                                          default=float(np.mean(err[t >= t[-1] - 10.0])))
+        if "cross_track_error_m" in setpoint and len(setpoint["cross_track_error_m"]):
+            out["cross_track_rms_m"] = _rms(setpoint["cross_track_error_m"])
+            out["cross_track_max_m"] = float(np.max(np.abs(setpoint["cross_track_error_m"])))
+    if len(t):
+        out["pitch_max_abs_rad"] = float(np.max(np.abs(odometry["theta"])))
+    for fin in ("bow", "stern", "rudder"):
+        if len(actuators.get("t", [])) > 1:
+            a_t, a = actuators["t"], actuators[fin]
+            out[f"{fin}_rms_rad"] = _rms(a)
+            out[f"{fin}_peak_rad"] = float(np.max(np.abs(a)))
+            out[f"{fin}_rate_peak_rad_s"] = float(np.max(np.abs(np.diff(a) / np.diff(a_t))))
+            saturated = np.abs(a) >= 0.99 * fin_limit
+            out[f"{fin}_saturation_time_s"] = float(np.sum(np.diff(a_t)[saturated[:-1]]))
+        if len(command.get("t", [])):
+            out[f"{fin}_command_peak_rad"] = float(np.max(np.abs(command[fin])))
+    return out

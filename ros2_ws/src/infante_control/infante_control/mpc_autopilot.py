@@ -1,0 +1,153 @@
+"""The MPC autopilot: depth and pitch MPC on bow and stern planes, heading MPC on the rudder,
+PI surge loop on thrust; models follow the forward speed (no rclpy).
+
+Vertical loop: states [w, q, z, theta] (deviations from trim at the scheduled speed),
+inputs [delta_b, delta_s], measured [z, theta, q] (INFANTE does not measure heave velocity),
+controlled [z, theta, q] with references [depth, pitch, 0], soft bounds on theta and q, and
+a disturbance in heave and pitch acceleration estimated for offset-free tracking.
+Heading loop: states [v, r, psi], input delta_r, measured [psi, r], controlled [psi, r]
+with references [psi_ref, yaw-rate feed-forward], soft bound on r, yaw-acceleration
+disturbance. The scheduled speed is the measured forward speed snapped to a 0.05 m/s grid;
+the models are re-linearized from the plant family when it moves to another grid point.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from infante_sim.params import InfanteParameters
+
+from .autopilot import SPEED_GRID_STEP, Command, HeadingUnwrapper, PlantFamily, validate_measurement, validate_setpoint
+from .mpc import LinearMpc, MpcSettings, PlantModel
+from .surge import SurgeController
+
+PRESETS_FILE = Path(__file__).resolve().parent.parent / "config" / "mpc_presets.yaml"
+
+
+@dataclasses.dataclass(frozen=True)
+class MpcPreset:
+    name: str
+    description: str
+    vertical: MpcSettings
+    heading: MpcSettings
+
+
+def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPreset:
+    """A preset from ``config/mpc_presets.yaml``; raises ValueError naming a bad field."""
+    path = Path(path) if path else _presets_file()
+    document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    if name not in document:
+        raise ValueError(f"MPC preset '{name}' not in {path} (has {sorted(document)})")
+    entry = document[name]
+    loops = {}
+    for loop in ("vertical", "heading"):
+        raw = dict(entry.get(loop) or {})
+        fields = {f.name for f in dataclasses.fields(MpcSettings)}
+        unknown = sorted(set(raw) - fields)
+        if unknown:
+            raise ValueError(f"MPC preset '{name}'.{loop}: unknown field(s) {unknown}")
+        for key, value in raw.items():
+            if isinstance(value, list):
+                raw[key] = tuple(float(v) for v in value)
+        try:
+            loops[loop] = MpcSettings(**raw)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"MPC preset '{name}'.{loop}: {exc}") from exc
+    return MpcPreset(name, str(entry.get("description", "")), loops["vertical"], loops["heading"])
+
+
+def _presets_file() -> Path:
+    if PRESETS_FILE.is_file():
+        return PRESETS_FILE
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("infante_control")) / "config" / "mpc_presets.yaml"
+
+
+# measured/controlled/soft output maps
+_C_VERT_MEAS = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [0, 1, 0, 0]], dtype=float)  # z, theta, q
+_C_VERT_SOFT = np.array([[0, 0, 0, 1], [0, 1, 0, 0]], dtype=float)  # theta, q
+_BD_VERT = np.array([[1, 0], [0, 1], [0, 0], [0, 0]], dtype=float)  # heave, pitch acceleration
+_C_HEAD_MEAS = np.array([[0, 0, 1], [0, 1, 0]], dtype=float)  # psi, r
+_C_HEAD_SOFT = np.array([[0, 1, 0]], dtype=float)  # r
+_BD_HEAD = np.array([[0], [1], [0]], dtype=float)  # yaw acceleration
+
+
+class MpcAutopilot:
+    """Parameters: plant parameters, a preset; ``initial_speed`` [m/s] picks the first model."""
+
+    name = "mpc"
+
+    def __init__(self, params: InfanteParameters, preset: MpcPreset, initial_speed: float = 2.0):
+        self.params = params
+        self.preset = preset
+        self.family = PlantFamily(params)
+        self.sample_time_s = preset.vertical.sample_time_s
+        if abs(preset.heading.sample_time_s - self.sample_time_s) > 1e-12:
+            raise ValueError("vertical and heading MPC must share one sample time")
+        self.scheduled_speed = self.family.snap(initial_speed)
+        self.vertical = LinearMpc(self._vertical_model(self.scheduled_speed), preset.vertical)
+        self.heading = LinearMpc(self._heading_model(self.scheduled_speed), preset.heading)
+        self.surge = SurgeController(params.X_uu, params.thrust_min, params.thrust_max, self.sample_time_s)
+        self.unwrap = HeadingUnwrapper()
+        self._trim = self.family.trim_fins(self.scheduled_speed)
+
+    def _vertical_model(self, speed: float) -> PlantModel:
+        A, B = self.family.vertical(speed)
+        b0, s0 = self.family.trim_fins(speed)
+        lim = self.params.fin_limit
+        du = self.params.fin_rate_limit * self.preset.vertical.sample_time_s
+        return PlantModel(A=A, B=B, B_d=_BD_VERT, C_meas=_C_VERT_MEAS, C_y=_C_VERT_MEAS, C_soft=_C_VERT_SOFT,
+                          u_min=np.array([-lim - b0, -lim - s0]), u_max=np.array([lim - b0, lim - s0]),
+                          du_max=np.array([du, du]))
+
+    def _heading_model(self, speed: float) -> PlantModel:
+        A, B = self.family.horizontal(speed)
+        lim = self.params.fin_limit
+        du = self.params.fin_rate_limit * self.preset.heading.sample_time_s
+        return PlantModel(A=A, B=B, B_d=_BD_HEAD, C_meas=_C_HEAD_MEAS, C_y=_C_HEAD_MEAS, C_soft=_C_HEAD_SOFT,
+                          u_min=np.array([-lim]), u_max=np.array([lim]), du_max=np.array([du]))
+
+    def _reschedule(self, speed: float) -> None:
+        # hysteresis of one grid step: a speed dithering across a grid boundary keeps its model
+        if abs(speed - self.scheduled_speed) < SPEED_GRID_STEP:
+            return
+        snapped = self.family.snap(speed)
+        if snapped == self.scheduled_speed:
+            return
+        old_trim = self._trim
+        self.scheduled_speed = snapped
+        self._trim = self.family.trim_fins(snapped)
+        # keep the applied fins continuous: re-express u_prev about the new trim
+        shift = np.array(old_trim) - np.array(self._trim)
+        self.vertical.set_model(self._vertical_model(snapped))
+        self.vertical.u_prev = self.vertical.u_prev + shift
+        self.heading.set_model(self._heading_model(snapped))
+
+    def step(self, meas: dict, setpoint) -> Command:
+        """Fin and thrust command for one sample (raises ValueError on a bad input)."""
+        validate_measurement(meas)
+        validate_setpoint(setpoint)
+        self._reschedule(meas["u"])
+        b0, s0 = self._trim
+        y_vert = np.array([meas["z"], meas["theta"], meas["q"]])
+        ref_vert = np.array([setpoint.depth_m, setpoint.pitch_rad, 0.0])
+        rv = self.vertical.step(y_vert, ref_vert)
+        psi = self.unwrap.update(meas["psi"])
+        psi_ref = self.unwrap.reference(setpoint.heading_rad)
+        ff = setpoint.yaw_rate_ff_rad_s
+        rh = self.heading.step(np.array([psi, meas["r"]]), np.array([psi_ref, ff]), np.array([ff, 0.0]))
+        thrust = self.surge.step(setpoint.surge_speed_mps, meas["u"])
+        fallback = rv.fallback or rh.fallback
+        return Command(
+            bow=float(rv.u[0] + b0), stern=float(rv.u[1] + s0), rudder=float(rh.u[0]), thrust=thrust,
+            mode="hold_plan" if fallback else "tracking",
+            solver_status=rv.status if rv.status != "solved" or rh.status == "solved" else f"heading:{rh.status}",
+            solve_time_us=rv.solve_time_us + rh.solve_time_us, iterations=rv.iterations + rh.iterations,
+            scheduled_speed=self.scheduled_speed, active_constraints=rv.active_constraints + rh.active_constraints,
+            max_slack=float(np.nanmax([rv.max_slack, rh.max_slack, 0.0])),
+            fault_reason=f"QP not solved ({rv.status}/{rh.status}); applied {fallback}" if fallback else "")

@@ -1,0 +1,210 @@
+#!/usr/bin/env python3
+"""Inspect an INFANTE bag (a rosbag2 directory or its .mcap file).
+
+  inspect_bag.py info BAG                  topics, types, counts, rates, duration
+  inspect_bag.py plot BAG [--out DIR]      PNG figures: depth vs setpoint, pitch, fins vs limits, XY track, speed
+  inspect_bag.py metrics BAG [--json F]    depth IAE, overshoot, rise/settling time, steady-state error, fins, ...
+  inspect_bag.py export BAG --csv DIR      one CSV per signal group (odometry, setpoint, command, actuators, status)
+  inspect_bag.py recover FILE [--out BAG]  salvage an unfinished .mcap into a valid bag (never overwrites)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def cmd_info(args) -> int:
+    from infante_bag.bag_reader import summary
+
+    s = summary(args.bag)
+    print(f"bag: {args.bag}")
+    print(f"duration: {s['duration_s']:.3f} s   messages: {s['message_count']}")
+    print(f"{'topic':34s} {'type':38s} {'count':>8s} {'rate [Hz]':>10s}")
+    for t in s["topics"]:
+        print(f"{t['topic']:34s} {t['type']:38s} {t['count']:8d} {t['rate_hz']:10.2f}")
+    return 0
+
+
+def compute_metrics(bag: Path) -> dict:
+    from infante_bag.bag_reader import load_series
+    from infante_control.metrics import run_metrics
+    from infante_sim.params import load_parameters
+
+    series = load_series(bag)
+    metrics = run_metrics(series.odometry, series.setpoint, series.actuators, series.command,
+                          load_parameters().fin_limit)
+    if len(series.status.get("t", [])):
+        import numpy as np
+
+        solve = series.status["solve_time_us"]
+        metrics["solve_time_us_p50"] = float(np.percentile(solve, 50))
+        metrics["solve_time_us_p99"] = float(np.percentile(solve, 99))
+        metrics["max_slack"] = float(np.max(series.status["max_slack"]))
+        metrics["rejected_inputs"] = int(np.max(series.status["rejected_inputs"]))
+    metrics["message_counts"] = series.counts
+    return metrics
+
+
+def cmd_metrics(args) -> int:
+    metrics = compute_metrics(Path(args.bag))
+    for key, value in metrics.items():
+        if isinstance(value, float):
+            print(f"{key:32s} {value:12.4f}")
+        elif not isinstance(value, dict):
+            print(f"{key:32s} {value!s:>12s}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(metrics, indent=2, default=_json_default) + "\n", encoding="utf-8")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _json_default(value):
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return str(value)
+
+
+def plot_bag(bag: Path, out_dir: Path, label: str = "") -> list[Path]:
+    """Write the standard figures of one bag; returns the PNG paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from infante_bag.bag_reader import load_series
+    from infante_sim.params import load_parameters
+
+    series = load_series(bag)
+    limit = load_parameters().fin_limit
+    out_dir.mkdir(parents=True, exist_ok=True)
+    o, sp, act, cmd = series.odometry, series.setpoint, series.actuators, series.command
+    prefix = f"{label}_" if label else ""
+    files = []
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    axes[0].plot(o["t"], o["z"], label="depth")
+    if len(sp["t"]):
+        axes[0].step(sp["t"], sp["depth_m"], where="post", linestyle="--", label="setpoint")
+    axes[0].invert_yaxis()
+    axes[0].set_ylabel("depth [m] (down)")
+    axes[0].legend()
+    axes[1].plot(o["t"], o["theta"], label="pitch theta")
+    axes[1].set_ylabel("pitch [rad]")
+    axes[2].plot(o["t"], o["u"], label="u")
+    if len(sp["t"]):
+        axes[2].step(sp["t"], sp["surge_speed_mps"], where="post", linestyle="--", label="setpoint")
+    axes[2].set_ylabel("surge speed [m/s]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].legend()
+    fig.suptitle(f"{label} depth, pitch and speed".strip())
+    fig.tight_layout()
+    files.append(out_dir / f"{prefix}depth_pitch_speed.png")
+    fig.savefig(files[-1], dpi=90)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for ax, fin in zip(axes, ("bow", "stern", "rudder")):
+        if len(act["t"]):
+            ax.plot(act["t"], act[fin], label="actual")
+        if len(cmd["t"]):
+            ax.step(cmd["t"], cmd[fin], where="post", alpha=0.6, label="commanded")
+        ax.axhline(limit, color="k", linestyle=":", linewidth=1)
+        ax.axhline(-limit, color="k", linestyle=":", linewidth=1, label="limit")
+        ax.set_ylabel(f"{fin} [rad]")
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{label} fin deflections".strip())
+    fig.tight_layout()
+    files.append(out_dir / f"{prefix}fins.png")
+    fig.savefig(files[-1], dpi=90)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.plot(o["y"], o["x"], label="track")
+    if series.path_xy_ned is not None and len(series.path_xy_ned):
+        ax.plot(series.path_xy_ned[:, 1], series.path_xy_ned[:, 0], linestyle="--", label="path")
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend()
+    ax.set_title(f"{label} XY track".strip())
+    fig.tight_layout()
+    files.append(out_dir / f"{prefix}track.png")
+    fig.savefig(files[-1], dpi=90)
+    plt.close(fig)
+    return files
+
+
+def cmd_plot(args) -> int:
+    out = Path(args.out) if args.out else Path(args.bag).with_name(Path(args.bag).name + "_plots")
+    for path in plot_bag(Path(args.bag), out):
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from infante_bag.bag_reader import load_series
+
+    series = load_series(args.bag)
+    out = Path(args.csv)
+    out.mkdir(parents=True, exist_ok=True)
+    for group in ("odometry", "setpoint", "command", "actuators", "status"):
+        table = getattr(series, group)
+        if not table or not len(table.get("t", [])):
+            continue
+        path = out / f"{group}.csv"
+        with open(path, "w", newline="", encoding="utf-8") as stream:
+            writer = csv.writer(stream)
+            writer.writerow(list(table))
+            writer.writerows(zip(*table.values()))
+        print(f"wrote {path} ({len(table['t'])} rows)")
+    return 0
+
+
+def cmd_recover(args) -> int:
+    from infante_bag.bag_writer import recover
+
+    source = Path(args.file)
+    out = Path(args.out) if args.out else source.parent.with_name(source.parent.name + "_recovered")
+    result = recover(source, out)
+    print(f"recovered {result['messages']} messages into {result['bag']}")
+    for topic, count in sorted(result["topics"].items()):
+        print(f"  {topic:34s} {count:8d}")
+    if result["error"]:
+        print(f"stopped at a damaged record: {result['error']}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("info")
+    p.add_argument("bag")
+    p.set_defaults(func=cmd_info)
+    p = sub.add_parser("plot")
+    p.add_argument("bag")
+    p.add_argument("--out")
+    p.set_defaults(func=cmd_plot)
+    p = sub.add_parser("metrics")
+    p.add_argument("bag")
+    p.add_argument("--json")
+    p.set_defaults(func=cmd_metrics)
+    p = sub.add_parser("export")
+    p.add_argument("bag")
+    p.add_argument("--csv", required=True)
+    p.set_defaults(func=cmd_export)
+    p = sub.add_parser("recover")
+    p.add_argument("file")
+    p.add_argument("--out")
+    p.set_defaults(func=cmd_recover)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

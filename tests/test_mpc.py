@@ -1,0 +1,126 @@
+"""MPC core and autopilot on the nonlinear plant (pure core, no ROS)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from infante_control.closed_loop import run
+from infante_control.guidance import DepthProfile, Guidance, SpeedProfile
+from infante_control.mpc import LinearMpc, MpcSettings, PlantModel
+from infante_control.mpc_autopilot import MpcAutopilot, load_preset
+from infante_sim.params import load_parameters
+from infante_sim.simulator import CurrentConfig, Simulator
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_parameters()
+
+
+def pulse_run(params, preset, duration=110.0, plant=None, current=(0.0, 0.0, 0.0)):
+    sim = Simulator(plant or params, dt=0.01, initial_depth=10.0, current=CurrentConfig(current))
+    guidance = Guidance(DepthProfile("pulse", depth_m=10.0, amplitude_m=8.0, start_s=10.0, period_s=100.0),
+                        SpeedProfile(2.0), None, 0.0)
+    return run(sim, MpcAutopilot(params, preset), guidance, duration)
+
+
+def test_tuned_preset_meets_the_pulse_goals_on_the_nonlinear_plant(params):
+    """The seed's case (8 m pulse at t = 10 s, period 100 s, 2 m/s): down at 10 s, up at 60 s."""
+    out = pulse_run(params, load_preset("tuned"))
+    m = out["metrics"]
+    assert m["depth_steps"] == 2
+    assert m["depth_overshoot_pct"] <= 1.0
+    assert m["settling_time_s"] <= 25.0
+    assert m["steady_state_error_m"] < 0.05
+    assert m["pitch_max_abs_rad"] <= 0.2
+    assert m["max_slack"] <= 0.01
+    lim = params.fin_limit
+    assert np.max(np.abs(out["actuators"]["bow"])) <= lim + 1e-9
+    assert np.max(np.abs(out["command"]["stern"])) <= lim + 1e-9
+    assert np.all(np.isfinite(out["command"]["bow"]))
+
+
+def test_seed_preset_runs_safely_whatever_its_performance(params):
+    """Reproduce the paper's preset; its figures are reported, only safety is asserted here."""
+    out = pulse_run(params, load_preset("seed"), duration=40.0)
+    for fin in ("bow", "stern", "rudder"):
+        assert np.all(np.isfinite(out["command"][fin]))
+        assert np.max(np.abs(out["command"][fin])) <= params.fin_limit + 1e-9
+    assert out["metrics"]["depth_error_max_m"] < 20.0
+
+
+def test_offset_free_with_model_error_and_current(params):
+    """Plant 2% heavy with 20% weaker stern planes and a 0.3 m/s cross current; model nominal."""
+    plant = params.replace(buoyancy_ratio=0.99, Z_ds=params.Z_ds * 0.8, M_ds=params.M_ds * 0.8)
+    out = pulse_run(params, load_preset("tuned"), duration=60.0, plant=plant, current=(0.0, 0.3, 0.0))
+    o = out["odometry"]
+    late = o["t"] > 50.0
+    assert np.max(np.abs(o["z"][late] - 18.0)) < 0.05
+
+
+def test_qp_failure_falls_back_to_the_shifted_plan_and_never_nan(params):
+    preset = load_preset("tuned")
+    tight = dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, max_iterations=1))
+    ap = MpcAutopilot(params, tight)
+    meas = {"time": 0.0, "x": 0.0, "y": 0.0, "z": 10.0, "phi": 0.0, "theta": 0.0, "psi": 0.0, "u": 2.0,
+            "v": 0.0, "w": 0.0, "p": 0.0, "q": 0.0, "r": 0.0}
+    sp = Guidance(DepthProfile("constant", depth_m=18.0), SpeedProfile(2.0)).update(0.0, 0.0, 0.0)
+    modes = set()
+    for _ in range(5):
+        cmd = ap.step(meas, sp)
+        modes.add(cmd.mode)
+        assert all(math.isfinite(v) for v in (cmd.bow, cmd.stern, cmd.rudder, cmd.thrust))
+        assert abs(cmd.bow) <= params.fin_limit and abs(cmd.stern) <= params.fin_limit
+    assert "hold_plan" in modes
+    assert "QP not solved" in cmd.fault_reason
+
+
+def test_bad_measurement_is_refused_naming_the_field(params):
+    ap = MpcAutopilot(params, load_preset("tuned"))
+    sp = Guidance(DepthProfile(), SpeedProfile()).update(0.0, 0.0, 0.0)
+    meas = {k: 0.0 for k in ("time", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")}
+    meas["q"] = math.nan
+    with pytest.raises(ValueError, match="'q'"):
+        ap.step(meas, sp)
+
+
+def test_model_follows_the_speed(params):
+    ap = MpcAutopilot(params, load_preset("tuned"), initial_speed=2.0)
+    a_before = ap.vertical.Ad.copy()
+    meas = {"time": 0.0, "x": 0.0, "y": 0.0, "z": 10.0, "phi": 0.0, "theta": 0.0, "psi": 0.0, "u": 1.5,
+            "v": 0.0, "w": 0.0, "p": 0.0, "q": 0.0, "r": 0.0}
+    sp = Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(1.5)).update(0.0, 0.0, 0.0)
+    ap.step(meas, sp)
+    assert ap.scheduled_speed == pytest.approx(1.5)
+    assert not np.allclose(ap.vertical.Ad, a_before)
+
+
+def test_unknown_preset_and_bad_fields_are_named(tmp_path):
+    with pytest.raises(ValueError, match="'fast'"):
+        load_preset("fast")
+    bad = tmp_path / "p.yaml"
+    bad.write_text("x:\n  vertical: {sample_time_s: -1, prediction_horizon: 5, control_horizon: 2,"
+                   " output_weights: [1,1,1], input_weights: [0,0], input_rate_weights: [1,1], soft_limits: [1,1]}\n"
+                   "  heading: {}\n")
+    with pytest.raises(ValueError, match="sample_time_s"):
+        load_preset("x", bad)
+
+
+def test_linear_mpc_respects_rate_and_input_bounds_on_a_double_integrator():
+    model = PlantModel(A=np.array([[0.0, 1.0], [0.0, 0.0]]), B=np.array([[0.0], [1.0]]), B_d=np.array([[0.0], [1.0]]),
+                       C_meas=np.eye(2), C_y=np.array([[1.0, 0.0]]), C_soft=np.array([[0.0, 1.0]]),
+                       u_min=np.array([-1.0]), u_max=np.array([1.0]), du_max=np.array([0.2]))
+    mpc = LinearMpc(model, MpcSettings(0.1, 20, 3, (1.0,), (0.0,), (0.1,), (0.5,)))
+    x = np.zeros(2)
+    us = []
+    for _ in range(300):
+        r = mpc.step(x, np.array([5.0]))
+        us.append(r.u[0])
+        x = mpc.Ad @ x + mpc.Bd[:, 0] * r.u[0]
+    assert abs(x[0] - 5.0) < 0.05
+    assert max(abs(u) for u in us) <= 1.0 + 1e-9
+    assert max(abs(b - a) for a, b in zip([0.0] + us, us)) <= 0.2 + 1e-9
