@@ -222,3 +222,48 @@ def steps_from_flat(values: Sequence[float]) -> tuple[tuple[float, float], ...]:
     if len(values) % 2:
         raise GuidanceConfigError(f"depth_steps must be pairs of (time, depth), got {len(values)} numbers")
     return tuple((float(values[i]), float(values[i + 1])) for i in range(0, len(values), 2))
+
+
+#: Every guidance setting with its default (the guidance node's parameters, a scenario's
+#: ``guidance`` section). Units are in the names.
+GUIDANCE_DEFAULTS = {
+    "period_s": 0.1,
+    "path": "circle",
+    "heading_rad": 0.0,
+    "circle_center_north_m": 0.0,
+    "circle_center_east_m": 100.0,
+    "circle_radius_m": 100.0,
+    "circle_clockwise": True,
+    "lookahead_m": 20.0,
+    "depth_profile": "constant",
+    "depth_m": 10.0,
+    "depth_final_m": 10.0,
+    "depth_start_s": 10.0,
+    "pulse_amplitude_m": 8.0,
+    "pulse_period_s": 100.0,
+    "depth_rate_mps": 0.5,
+    "depth_steps": [0.0, 10.0],
+    "depth_rating_m": 500.0,
+    "speed_mps": 2.0,
+    "speed_final_mps": 2.0,
+    "speed_ramp_start_s": 0.0,
+    "speed_ramp_end_s": 0.0,
+}
+
+
+def build_guidance(values: dict) -> Guidance:
+    """The guidance core from parameter values; raises GuidanceConfigError naming the value."""
+    depth = DepthProfile(kind=values["depth_profile"], depth_m=values["depth_m"], final_m=values["depth_final_m"],
+                         start_s=values["depth_start_s"], amplitude_m=values["pulse_amplitude_m"],
+                         period_s=values["pulse_period_s"], rate_mps=values["depth_rate_mps"],
+                         steps=steps_from_flat(values["depth_steps"]) if values["depth_profile"] == "steps" else (),
+                         depth_rating_m=values["depth_rating_m"])
+    speed = SpeedProfile(values["speed_mps"], values["speed_final_mps"], values["speed_ramp_start_s"],
+                         values["speed_ramp_end_s"])
+    if values["path"] not in ("circle", "none"):
+        raise GuidanceConfigError(f"path = {values['path']!r} is not 'circle' or 'none'")
+    path = None
+    if values["path"] == "circle":
+        path = CirclePath(values["circle_center_north_m"], values["circle_center_east_m"], values["circle_radius_m"],
+                          values["circle_clockwise"], values["lookahead_m"])
+    return Guidance(depth, speed, path, values["heading_rad"])

@@ -24,58 +24,40 @@ from infante_sim import topics
 from infante_sim.ros_conversions import OdometryError, odometry_to_state, qos_from_spec, time_to_ros
 from infante_sim.ros_params import flag, float_list, float_range, text
 
-from .guidance import CirclePath, DepthProfile, Guidance, GuidanceConfigError, SpeedProfile, steps_from_flat
+from .guidance import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance
 from .sampling import SampleClock
 
-PARAMETERS = {
-    # name: (default, descriptor)
-    "period_s": (0.1, float_range("setpoint period [s]", 0.001, 10.0)),
-    "path": ("circle", text("'circle' (LOS on a circle) or 'none' (hold heading_rad)")),
-    "heading_rad": (0.0, float_range("heading held without a path (compass, NED) [rad]", -math.pi, math.pi)),
-    "circle_center_north_m": (0.0, float_range("circle centre, north [m]")),
-    "circle_center_east_m": (100.0, float_range("circle centre, east [m]")),
-    "circle_radius_m": (100.0, float_range("circle radius [m]")),
-    "circle_clockwise": (True, flag("travel clockwise seen from above")),
-    "lookahead_m": (20.0, float_range("line-of-sight lookahead distance [m]")),
-    "depth_profile": ("constant", text("'constant', 'step', 'pulse', 'ramp' or 'steps'")),
-    "depth_m": (10.0, float_range("base depth, positive down [m]")),
-    "depth_final_m": (10.0, float_range("final depth of 'step' and 'ramp' [m]")),
-    "depth_start_s": (10.0, float_range("time the profile starts [s]")),
-    "pulse_amplitude_m": (8.0, float_range("pulse amplitude (down positive) [m]")),
-    "pulse_period_s": (100.0, float_range("pulse period [s]")),
-    "depth_rate_mps": (0.5, float_range("ramp rate [m/s]")),
-    "depth_steps": ([0.0, 10.0], float_list("'steps': flat [t0, d0, t1, d1, ...] [s, m]")),
-    "depth_rating_m": (500.0, float_range("deepest depth accepted [m]", 1.0, 11000.0)),
-    "speed_mps": (2.0, float_range("commanded forward speed [m/s]")),
-    "speed_final_mps": (2.0, float_range("forward speed at the end of the ramp [m/s]")),
-    "speed_ramp_start_s": (0.0, float_range("speed ramp start [s]")),
-    "speed_ramp_end_s": (0.0, float_range("speed ramp end [s]; equal to the start = no ramp")),
+#: Descriptors (unit and meaning) of the guidance parameters; defaults in guidance.GUIDANCE_DEFAULTS.
+DESCRIPTORS = {
+    "period_s": float_range("setpoint period [s]", 0.001, 10.0),
+    "path": text("'circle' (LOS on a circle) or 'none' (hold heading_rad)"),
+    "heading_rad": float_range("heading held without a path (compass, NED) [rad]", -math.pi, math.pi),
+    "circle_center_north_m": float_range("circle centre, north [m]"),
+    "circle_center_east_m": float_range("circle centre, east [m]"),
+    "circle_radius_m": float_range("circle radius [m]"),
+    "circle_clockwise": flag("travel clockwise seen from above"),
+    "lookahead_m": float_range("line-of-sight lookahead distance [m]"),
+    "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'"),
+    "depth_m": float_range("base depth, positive down [m]"),
+    "depth_final_m": float_range("final depth of 'step' and 'ramp' [m]"),
+    "depth_start_s": float_range("time the profile starts [s]"),
+    "pulse_amplitude_m": float_range("pulse amplitude (down positive) [m]"),
+    "pulse_period_s": float_range("pulse period [s]"),
+    "depth_rate_mps": float_range("ramp rate [m/s]"),
+    "depth_steps": float_list("'steps': flat [t0, d0, t1, d1, ...] [s, m]"),
+    "depth_rating_m": float_range("deepest depth accepted [m]", 1.0, 11000.0),
+    "speed_mps": float_range("commanded forward speed [m/s]"),
+    "speed_final_mps": float_range("forward speed at the end of the ramp [m/s]"),
+    "speed_ramp_start_s": float_range("speed ramp start [s]"),
+    "speed_ramp_end_s": float_range("speed ramp end [s]; equal to the start = no ramp"),
 }
-
-
-def build_guidance(values: dict) -> Guidance:
-    """The guidance core from parameter values; raises GuidanceConfigError naming the value."""
-    depth = DepthProfile(kind=values["depth_profile"], depth_m=values["depth_m"], final_m=values["depth_final_m"],
-                         start_s=values["depth_start_s"], amplitude_m=values["pulse_amplitude_m"],
-                         period_s=values["pulse_period_s"], rate_mps=values["depth_rate_mps"],
-                         steps=steps_from_flat(values["depth_steps"]) if values["depth_profile"] == "steps" else (),
-                         depth_rating_m=values["depth_rating_m"])
-    speed = SpeedProfile(values["speed_mps"], values["speed_final_mps"], values["speed_ramp_start_s"],
-                         values["speed_ramp_end_s"])
-    if values["path"] not in ("circle", "none"):
-        raise GuidanceConfigError(f"path = {values['path']!r} is not 'circle' or 'none'")
-    path = None
-    if values["path"] == "circle":
-        path = CirclePath(values["circle_center_north_m"], values["circle_center_east_m"], values["circle_radius_m"],
-                          values["circle_clockwise"], values["lookahead_m"])
-    return Guidance(depth, speed, path, values["heading_rad"])
 
 
 class GuidanceNode(Node):
     def __init__(self, **kwargs):
         super().__init__("infante_guidance", **kwargs)
-        for name, (default, descriptor) in PARAMETERS.items():
-            self.declare_parameter(name, default, descriptor)
+        for name, descriptor in DESCRIPTORS.items():
+            self.declare_parameter(name, GUIDANCE_DEFAULTS[name], descriptor)
         self.core = build_guidance(self._values())
         self.clock_ = SampleClock(self.get_parameter("period_s").value)
         self.rejected_inputs = 0
@@ -88,7 +70,7 @@ class GuidanceNode(Node):
         self._publish_path(0.0)
 
     def _values(self, changes: list[Parameter] | None = None) -> dict:
-        values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        values = {name: self.get_parameter(name).value for name in DESCRIPTORS}
         for p in changes or []:
             values[p.name] = p.value
         return values
