@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Design the gain-scheduled H-infinity controller bank (depth and heading loops).
+
+For each speed of the grid: linearize the 6-DOF plant, build the generalized plant
+(integrator + shaping filters appended, see infante_control.gs_design), synthesize a
+static output feedback on it with LMIs (CCL + V-K, infante_control.hinf), certify it (closed-
+loop eigenvalues, H-infinity norm by Hamiltonian bisection and frequency sweep, full-order
+optimum beside it), then check the interpolated controller every --check-step m/s.
+
+  design_gs.py                          # default grid 1.0 1.5 2.0 2.5, writes the package's bank
+  design_gs.py --speeds 1.0 2.0 2.5 --out /tmp/bank.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--speeds", type=float, nargs="+", default=None, help="design speeds [m/s]")
+    parser.add_argument("--out", help="bank file (default: the package's config/gs_bank.json)")
+    parser.add_argument("--check-step", type=float, default=0.05, help="fine-grid check step [m/s]")
+    parser.add_argument("--params", help="plant parameter file (default: the package's)")
+    args = parser.parse_args(argv)
+    warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+
+    from infante_control.gs_design import DEFAULT_SPEEDS, design_bank, save_bank
+    from infante_sim.params import load_parameters
+
+    speeds = args.speeds or list(DEFAULT_SPEEDS)
+    for s in speeds:
+        if not 0.5 <= s <= 3.0:
+            parser.error(f"--speeds: {s} m/s is outside the plant family's range [0.5, 3.0] m/s")
+    params = load_parameters(args.params)
+    start = time.perf_counter()
+    print(f"designing the gain-scheduled bank at {speeds} m/s for plant hash {params.hash()}")
+    bank = design_bank(params, speeds, check_step=args.check_step)
+    path = save_bank(bank, Path(args.out) if args.out else None)
+    print(f"{'loop':9s} {'u [m/s]':>8s} {'gamma SOF':>10s} {'Hamiltonian':>12s} {'sweep':>10s} {'full order':>11s}")
+    for name, loop in bank["loops"].items():
+        for p in loop["points"]:
+            print(f"{name:9s} {p['speed']:8.2f} {p['gamma_lmi']:10.5f} {p['gamma_hamiltonian']:12.5f} "
+                  f"{p['gamma_sweep']:10.5f} {p['gamma_full_order']:11.5f}")
+        fg = loop["fine_grid"]
+        print(f"{name:9s} interpolated, every {fg['step']} m/s: all stable = {fg['all_stable']}, "
+              f"worst gamma {fg['worst_gamma']:.5f}")
+    print(f"design time {time.perf_counter() - start:.1f} s; wrote {path} (content hash {bank['content_hash']})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
