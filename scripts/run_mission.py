@@ -1,8 +1,210 @@
 #!/usr/bin/env python3
-"""Run a mission (simulator, guidance, controllers, recorder). Not built yet: see the issues."""
+"""Run a mission: simulator, guidance, controller(s) and recorder, then a comparison report.
 
+  run_mission.py --scenario circle_depth --controller both
+  run_mission.py --scenario my_scenario.yaml --controller mpc --processes
+  run_mission.py --scenario seed_mpc_pulse --controller mpc --mpc-preset seed --rtf 5
+
+One run per controller (each its own bag), in lockstep by default (deterministic, as fast
+as the machine allows) or paced at --rtf. All nodes share one process unless --processes,
+which starts each node as its own process talking over DDS on loopback. Everything goes to
+a new directory <out>/<scenario>_<time>/ (nothing is ever overwritten): one bag per
+controller, report.html (figures embedded), figures/*.png and metrics.json. Ctrl-C ends the
+run cleanly with the bags finished. Discovery is localhost-only; --domain-id picks the domain.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import signal
+import subprocess
 import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import REPO, configure_ros_environment, safe_child  # noqa: E402
+
+
+def _progress(total: float, label: str):
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(total), unit="s sim", desc=label, leave=True, dynamic_ncols=True,
+               disable=not sys.stderr.isatty() and os.environ.get("INFANTE_PROGRESS") != "1")
+    state = {"last": 0}
+
+    def update(sim_time: float) -> None:
+        now = int(sim_time)
+        if now > state["last"]:
+            bar.update(now - state["last"])
+            state["last"] = now
+
+    return bar, update
+
+
+def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, rtf: float | None,
+                  stop: dict) -> dict:
+    """Each node its own process (scripts/start_node.py); waits for the simulator to finish."""
+    from infante_control.scenario import stack_parameters
+
+    plan = stack_parameters(scenario, controller, str(bag))
+    if rtf is not None:
+        plan["sim"].update(mode="paced", real_time_factor=rtf)
+    env = dict(os.environ)
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    names = {"open_loop": "open_loop", "guidance": "guidance", "mpc": "mpc", "gs": "gs", "recorder": "recorder"}
+    procs = {}
+    start = time.perf_counter()
+
+    def launch(node: str, params: dict) -> subprocess.Popen:
+        args = [sys.executable, str(REPO / "scripts" / "start_node.py"), node]
+        for key, value in params.items():
+            text = str(value).lower() if isinstance(value, bool) else str(value)
+            args += ["--param", f"{key}:={text}"]
+        return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    try:
+        for key in ("recorder", "guidance", "open_loop", "mpc", "gs"):
+            if key in plan:
+                procs[key] = launch(names[key], plan[key])
+        procs["sim"] = launch("sim", plan["sim"])
+        bar, update = _progress(scenario.duration_s, f"{scenario.name}/{controller} (processes)")
+        wall_limit = max(300.0, scenario.duration_s * 2)
+        while procs["sim"].poll() is None and not stop["flag"]:
+            time.sleep(0.2)
+            if time.perf_counter() - start > wall_limit:
+                raise RuntimeError(f"the simulator process did not finish within {wall_limit:.0f} s")
+            for key, proc in procs.items():
+                if key != "sim" and proc.poll() is not None:
+                    raise RuntimeError(f"node '{key}' exited early (code {proc.returncode}): "
+                                       f"{proc.stderr.read()[-2000:]}")
+        bar.close()
+        wall = time.perf_counter() - start
+        sim_rc = procs["sim"].wait(timeout=10) if not stop["flag"] else None
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    if sim_rc not in (0, None):
+        raise RuntimeError(f"the simulator process failed (code {sim_rc}): {procs['sim'].stderr.read()[-2000:]}")
+    return {"bag": bag, "real_time_factor": scenario.duration_s / wall if wall > 0 else float("nan"),
+            "wall_time_s": wall}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", required=True, help="a scenario name (see --list) or a YAML file")
+    parser.add_argument("--controller", choices=["mpc", "gs", "both", "open_loop"], default="both")
+    parser.add_argument("--processes", action="store_true", help="one process per node, DDS on loopback")
+    parser.add_argument("--rtf", type=float, default=None, help="paced at this real-time factor (default lockstep)")
+    parser.add_argument("--out", default="out", help="base output directory (default ./out)")
+    parser.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    parser.add_argument("--mpc-preset", default=None, help="override the scenario's MPC preset (tuned, seed)")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (0..101)")
+    parser.add_argument("--executor", choices=["events", "single"], default="events")
+    parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    args = parser.parse_args(argv)
+    configure_ros_environment(args.domain_id)
+    if args.rtf is not None and not (0.01 <= args.rtf <= 1000):
+        parser.error(f"--rtf must be within [0.01, 1000], got {args.rtf}")
+
+    from infante_control.report import write_report
+    from infante_control.scenario import ScenarioError, list_scenarios, load_scenario
+    from infante_sim.params import load_parameters
+
+    if args.list:
+        for name in list_scenarios():
+            print(name)
+        return 0
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        parser.error(str(exc))
+    if args.duration is not None:
+        if not 0.1 <= args.duration <= 1e6:
+            parser.error(f"--duration must be within [0.1, 1e6] s, got {args.duration}")
+        scenario = dataclasses.replace(scenario, duration_s=args.duration)
+    if args.mpc_preset is not None:
+        scenario = dataclasses.replace(scenario, mpc={**scenario.mpc, "preset": args.mpc_preset})
+    controllers = [c for c in ("mpc", "gs") if c in scenario.controllers] if args.controller == "both" \
+        else [args.controller]
+    missing = [c for c in controllers if c not in scenario.controllers]
+    if missing or not controllers:
+        parser.error(f"scenario '{scenario.name}' runs {list(scenario.controllers)}, not {missing or args.controller}")
+
+    base = Path(args.out)
+    base.mkdir(parents=True, exist_ok=True)
+    run_dir = safe_child(base, f"{scenario.name}_{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    suffix = 1
+    while run_dir.exists():
+        run_dir = safe_child(base, f"{run_dir.name.split('__')[0]}__{suffix}")
+        suffix += 1
+    run_dir.mkdir(parents=True)
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGTERM, on_signal)
+    runs: dict[str, dict] = {}
+    try:
+        for controller in controllers:
+            bag = safe_child(run_dir, f"bag_{controller}")
+            print(f"running {scenario.name} with {controller}: {scenario.duration_s:g} s of sim time", flush=True)
+            if args.processes:
+                runs[controller] = run_processes(scenario, controller, bag, args.domain_id, args.rtf, stop)
+            else:
+                runs[controller] = run_in_process_with_bar(scenario, controller, bag, args, stop)
+            if stop["flag"]:
+                break
+    except KeyboardInterrupt:
+        print("\ninterrupted: bags finished, writing the report of what ran", flush=True)
+    if not runs:
+        print("nothing ran")
+        return 130
+    result = write_report(scenario, runs, run_dir, load_parameters().fin_limit)
+    print()
+    print(result["table"])
+    print()
+    print(f"report:  {result['report']}")
+    print(f"figures: {result['report'].parent / 'figures'}")
+    for name, run in runs.items():
+        print(f"bag ({name}): {run['bag']}")
+    print(f"metrics: {run_dir / 'metrics.json'}")
+    return 130 if stop["flag"] else 0
+
+
+def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: dict) -> dict:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from infante_control.ros_stack import run_in_process
+
+    bar, update = _progress(scenario.duration_s, f"{scenario.name}/{controller}")
+    paced = {"mode": "paced", "real_time_factor": args.rtf} if args.rtf is not None else None
+    try:
+        result = run_in_process(scenario, controller, bag, executor=args.executor, domain_id=args.domain_id,
+                                progress=update, should_stop=lambda: stop["flag"], sim_overrides=paced,
+                                timeout_s=None if args.rtf is None else scenario.duration_s / args.rtf + 120)
+    except ExternalShutdownException:
+        stop["flag"] = True
+        raise KeyboardInterrupt from None
+    finally:
+        bar.close()
+        rclpy.try_shutdown()
+    if result.diverged:
+        print(f"simulation stopped: {result.diverged}", file=sys.stderr)
+    return {"bag": bag, "real_time_factor": result.real_time_factor, "wall_time_s": result.wall_time_s}
+
 
 if __name__ == "__main__":
-    sys.exit("run_mission.py: the mission runner is not implemented yet (issue 'Missions'); "
-             "`make test` and scripts/start_node.py work today")
+    sys.exit(main())

@@ -51,9 +51,11 @@ def _overrides(values: dict) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context) -> dict:
-    """The run's nodes, created on ``context`` (not spun)."""
+def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context,
+               sim_overrides: dict | None = None) -> dict:
+    """The run's nodes, created on ``context`` (not spun); ``sim_overrides`` change simulator parameters."""
     plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None)
+    plan["sim"].update(sim_overrides or {})
     sim_time = [Parameter("use_sim_time", value=True)]
     nodes: dict = {}
     if "recorder" in plan:
@@ -81,7 +83,8 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
 
 def run_in_process(scenario: Scenario, controller: str, bag: Path | None, executor: str = "events",
                    domain_id: int | None = None, progress: Callable[[float], None] | None = None,
-                   should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None) -> StackResult:
+                   should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
+                   sim_overrides: dict | None = None) -> StackResult:
     """Run one scenario with one controller; returns counts and timing. The bag is always finished."""
     from rclpy.experimental import EventsExecutor
 
@@ -91,7 +94,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
     wall_start = time.perf_counter()
     try:
-        nodes = make_nodes(scenario, controller, bag, context)
+        nodes = make_nodes(scenario, controller, bag, context, sim_overrides)
         for node in nodes.values():
             spinner.add_node(node)
         sim = nodes["sim"]
