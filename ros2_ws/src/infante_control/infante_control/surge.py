@@ -13,7 +13,7 @@ class SurgeController:
     """Parameters: X_uu [kg/m] (drag, negative), thrust limits [N], Kp [N s/m], Ki [N/m], Ts [s]."""
 
     def __init__(self, X_uu: float, thrust_min: float, thrust_max: float, sample_time_s: float,
-                 kp: float = 400.0, ki: float = 60.0):
+                 kp: float = 1500.0, ki: float = 300.0):
         if not (math.isfinite(sample_time_s) and sample_time_s > 0):
             raise ValueError(f"sample_time_s must be > 0, got {sample_time_s!r}")
         self.X_uu, self.t_min, self.t_max = X_uu, thrust_min, thrust_max
