@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from infante_control.metrics import fit_circle
 from infante_sim.linearize import horizontal_plane, trim, vertical_plane
 from infante_sim.model import IX, InfanteModel, wrap_angle
 from infante_sim.params import ParameterError, load_parameters, parameters_from_document, provenance
@@ -124,10 +125,8 @@ def test_actuators_respect_deflection_and_rate_limits(params):
 
 
 def _circle_fit(points):
-    a = np.c_[2 * points, np.ones(len(points))]
-    b = (points**2).sum(axis=1)
-    cx, cy, c = np.linalg.lstsq(a, b, rcond=None)[0]
-    return np.array([cx, cy]), math.sqrt(c + cx**2 + cy**2)
+    cx, cy, radius = fit_circle(points[:, 0], points[:, 1])
+    return np.array([cx, cy]), radius
 
 
 @pytest.mark.parametrize("rudder", [0.15, 0.3])

@@ -120,6 +120,12 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
             out["cross_track_max_m"] = float(np.max(np.abs(setpoint["cross_track_error_m"])))
     if len(t):
         out["pitch_max_abs_rad"] = float(np.max(np.abs(odometry["theta"])))
+    # a held rudder (the seed's turning circle): the steady circle's diameter over the second half
+    if len(actuators.get("t", [])) > 10 and "x" in odometry and len(t) > 10:
+        half = t >= t[0] + 0.5 * (t[-1] - t[0])
+        rudder = actuators["rudder"][actuators["t"] >= t[0] + 0.5 * (t[-1] - t[0])]
+        if len(rudder) and abs(float(np.mean(rudder))) > 0.01 and float(np.std(rudder)) < 1e-6:
+            out["turning_diameter_m"] = 2 * fit_circle(odometry["x"][half], odometry["y"][half])[2]
     for fin in ("bow", "stern", "rudder"):
         if len(actuators.get("t", [])) > 1:
             a_t, a = actuators["t"], actuators[fin]
@@ -131,3 +137,11 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
         if len(command.get("t", [])):
             out[f"{fin}_command_peak_rad"] = float(np.max(np.abs(command[fin])))
     return out
+
+
+def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares circle through points (Kasa fit): (centre x, centre y, radius), in their units."""
+    a = np.c_[2 * x, 2 * y, np.ones(len(x))]
+    b = x**2 + y**2
+    cx, cy, c = np.linalg.lstsq(a, b, rcond=None)[0]
+    return float(cx), float(cy), float(math.sqrt(c + cx**2 + cy**2))

@@ -24,6 +24,7 @@ TABLE_ROWS = (
     ("steady_state_error_m", "steady-state error [m]", "{:.3f}"),
     ("depth_iae_m_s", "depth IAE [m s]", "{:.1f}"),
     ("pitch_max_abs_rad", "max |pitch| [rad]", "{:.3f}"),
+    ("turning_diameter_m", "turning circle diameter [m]", "{:.1f}"),
     ("cross_track_rms_m", "cross-track RMS [m]", "{:.2f}"),
     ("cross_track_max_m", "cross-track max [m]", "{:.2f}"),
     ("bow_rms_rad", "bow plane RMS [rad]", "{:.3f}"),

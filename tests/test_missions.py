@@ -1,0 +1,137 @@
+"""End-to-end missions: every scenario (short) through the ROS stack in one process, one run
+with a process per node, determinism, and the mission runner's safety of names."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from infante_bag.bag_reader import load_series, read_messages
+from infante_control.metrics import fit_circle
+from infante_control.ros_stack import run_in_process
+from infante_control.scenario import ScenarioError, list_scenarios, load_scenario, scenario_from_document
+from infante_sim.params import load_parameters
+
+REPO = Path(__file__).resolve().parent.parent
+LIMIT = load_parameters().fin_limit
+
+
+def short(name: str, duration: float):
+    return dataclasses.replace(load_scenario(name), duration_s=duration)
+
+
+def fins_within_limits(series) -> bool:
+    return all(np.max(np.abs(series.command[f])) <= LIMIT + 1e-9 for f in ("bow", "stern", "rudder"))
+
+
+def test_all_six_scenarios_exist_and_validate():
+    assert set(list_scenarios()) >= {"seed_turning_circle", "seed_mpc_pulse", "seed_gs_dive_200m", "circle_depth",
+                                     "speed_schedule", "current"}
+
+
+@pytest.mark.parametrize("doc, field", [
+    ({"name": "x", "duration_s": -1}, "duration_s"),
+    ({"name": "../evil", "duration_s": 10}, "name"),
+    ({"name": "x", "duration_s": 10, "initial": {"depth_m": -5}}, "initial.depth_m"),
+    ({"name": "x", "duration_s": 10, "guidance": {"circle_radius_m": 5.0}}, "circle_radius_m"),
+    ({"name": "x", "duration_s": 10, "guidance": {"wobble": 1}}, "guidance.wobble"),
+    ({"name": "x", "duration_s": 10, "controllers": ["pid"]}, "controllers"),
+    ({"name": "x", "duration_s": 10, "current": {"east_mps": "fast"}}, "current.east_mps"),
+])
+def test_bad_scenarios_are_refused_naming_the_field(doc, field):
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
+        scenario_from_document(doc)
+
+
+def test_turning_circle_open_loop(ros, tmp_path):
+    run_in_process(short("seed_turning_circle", 120.0), "open_loop", tmp_path / "b", domain_id=ros.domain_id)
+    o = load_series(tmp_path / "b").odometry
+    late = o["t"] > 60
+    _, _, radius = fit_circle(o["x"][late], o["y"][late])
+    assert 20.0 < 2 * radius < 150.0  # the steady circle at 0.2 rad rudder: ~85 m across (see test_model)
+    assert np.max(np.abs(o["z"] - 30.0)) < 1.0
+
+
+@pytest.mark.parametrize("controller", ["mpc", "gs"])
+def test_circle_depth_follows_the_circle_and_the_depth(ros, tmp_path, controller):
+    run_in_process(short("circle_depth", 150.0), controller, tmp_path / "b", domain_id=ros.domain_id)
+    s = load_series(tmp_path / "b")
+    o, sp = s.odometry, s.setpoint
+    assert fins_within_limits(s)
+    settled = sp["t"] > 110  # depth step to 20 m at t = 60 s; circle joined long before
+    assert np.max(np.abs(sp["cross_track_error_m"][settled])) < 3.0
+    late = o["t"] > 110
+    assert np.max(np.abs(o["z"][late] - 20.0)) < 0.3
+    assert s.path_xy_ned is not None and len(s.path_xy_ned) > 100
+
+
+@pytest.mark.parametrize("controller", ["mpc", "gs"])
+def test_speed_schedule_and_current_stay_stable(ros, tmp_path, controller):
+    run_in_process(short("speed_schedule", 110.0), controller, tmp_path / "a", domain_id=ros.domain_id)
+    s = load_series(tmp_path / "a")
+    late = s.odometry["t"] > 100  # 8 m step at t = 40 s while the speed ramps
+    assert np.max(np.abs(s.odometry["z"][late] - 18.0)) < 0.2
+    assert fins_within_limits(s)
+    run_in_process(short("current", 120.0), controller, tmp_path / "c", domain_id=ros.domain_id)
+    s = load_series(tmp_path / "c")
+    late = s.odometry["t"] > 100
+    assert np.max(np.abs(s.odometry["z"][late] - 20.0)) < 0.3  # offset-free under a 0.3 m/s current
+    assert np.max(np.abs(s.setpoint["cross_track_error_m"][s.setpoint["t"] > 100])) < 6.0
+
+
+def test_gs_dive_through_ros(ros, tmp_path):
+    run_in_process(short("seed_gs_dive_200m", 60.0), "gs", tmp_path / "d", domain_id=ros.domain_id)
+    o = load_series(tmp_path / "d").odometry
+    # the reference model descends at u sin(0.25) ~ 0.49 m/s: 50 s of dive ~ 24 m
+    assert 15.0 < o["z"][-1] - 10.0 < 30.0
+    assert np.max(np.abs(o["theta"])) < 0.35
+
+
+def test_same_scenario_twice_gives_identical_payloads(ros, tmp_path):
+    scenario = short("circle_depth", 30.0)
+    for name in ("one", "two"):
+        run_in_process(scenario, "mpc", tmp_path / name, domain_id=ros.domain_id)
+
+    def payloads(bag):
+        out = {}
+        for m in read_messages(bag):
+            if m.topic in ("/infante/odometry", "/infante/actuator_command", "/infante/setpoint"):
+                out.setdefault(m.topic, []).append(repr(m.message))
+        return out
+
+    a, b = payloads(tmp_path / "one"), payloads(tmp_path / "two")
+    assert a.keys() == b.keys() and all(len(a[k]) > 100 for k in a)
+    assert a == b
+
+
+def test_mission_runner_with_a_process_per_node(ros, tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id))
+    result = subprocess.run([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "seed_mpc_pulse",
+                             "--controller", "gs", "--processes", "--duration", "40", "--out", str(tmp_path)],
+                            env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    run_dir = next(tmp_path.iterdir())
+    assert (run_dir / "report.html").is_file() and (run_dir / "metrics.json").is_file()
+    s = load_series(run_dir / "bag_gs")
+    assert s.counts["/infante/odometry"] == 4001  # lossless across processes too
+    late = s.odometry["t"] > 38
+    assert np.max(np.abs(s.odometry["z"][late] - 18.0)) < 0.5
+    assert "settling time" in result.stdout and "report:" in result.stdout
+
+
+def test_output_names_never_escape_the_output_directory(tmp_path):
+    sys.path.insert(0, str(REPO / "scripts"))
+    from _common import safe_child
+
+    assert safe_child(tmp_path, "circle_depth_1").parent == tmp_path.resolve()
+    for bad in ("../x", "a/b", "..", "/etc/passwd", ""):
+        with pytest.raises(ValueError):
+            safe_child(tmp_path, bad)
+    assert math.isfinite(1.0)
