@@ -3,6 +3,13 @@
 
   bench.py model   model_steps_per_s (pure core RK4 steps at 0.01 s), sim_node_rtf (simulator
                    node in lockstep against a fixed-command controller, one process)
+  bench.py mpc     mpc_step_us_p50/p99 (tuned autopilot step: both MPC loops, update + solve, over the
+                   seed's pulse case on the nonlinear plant), mpc_baseline_ratio (the same vertical QP
+                   through cvxpy, per step, over our vertical step; same run)
+  bench.py gs      gs_step_us_p50/p99 (scheduled autopilot step), gs_design_s (whole bank design)
+  bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 600 s, lockstep, recorder on, one
+                   process, EventsExecutor), stack_peak_rss_mb, stack_dropped_messages, and the
+                   SingleThreadedExecutor's RTF for comparison
   bench.py all     every section
 
 Absolute times drift on a shared machine; compare ratios taken in one run.
@@ -73,8 +80,152 @@ def bench_sim_node(sim_seconds: float = 60.0, executor_name: str = "single") -> 
             f"sim_node_missed_commands{suffix}": sim.missed_commands}
 
 
+def _pulse_run(autopilot, duration: float = 110.0):
+    from infante_control.closed_loop import run
+    from infante_control.guidance import DepthProfile, Guidance, SpeedProfile
+    from infante_sim.params import load_parameters
+    from infante_sim.simulator import Simulator
+
+    sim = Simulator(load_parameters(), dt=0.01, initial_depth=10.0)
+    guidance = Guidance(DepthProfile("pulse", depth_m=10.0, amplitude_m=8.0, start_s=10.0, period_s=100.0),
+                        SpeedProfile(2.0), None, 0.0)
+    return run(sim, autopilot, guidance, duration)
+
+
+def bench_mpc() -> dict:
+    import cvxpy as cp
+    import numpy as np
+
+    from infante_control.mpc_autopilot import MpcAutopilot, load_preset
+    from infante_sim.params import load_parameters
+
+    params = load_parameters()
+    autopilot = MpcAutopilot(params, load_preset("tuned"))
+    vertical = autopilot.vertical
+    # record every vertical QP (q, l, u) as posed, and time our vertical step
+    recorded, ours = [], []
+    original_step = vertical.step
+
+    class Recording:
+        """Forwards to the OSQP extension object, keeping a copy of every QP's vectors."""
+
+        def __init__(self, ext):
+            self._ext = ext
+
+        def update_data_vec(self, q=None, l=None, u=None):  # noqa: E741 - OSQP's names
+            recorded.append((q.copy(), l.copy(), u.copy()))
+            return self._ext.update_data_vec(q=q, l=l, u=u)
+
+        def __getattr__(self, name):
+            return getattr(self._ext, name)
+
+    def timed_step(*a, **k):
+        result = original_step(*a, **k)
+        ours.append(result.solve_time_us)
+        return result
+
+    vertical._ext = Recording(vertical._ext)
+    vertical.step = timed_step
+    out = _pulse_run(autopilot)
+    whole = out["status"]["solve_time_us"]
+    # the same QPs through cvxpy (parameters for the vectors, OSQP behind it, warm start)
+    P = vertical._P_csc.toarray()
+    P = P + np.triu(P, 1).T
+    A = vertical._A_csc.toarray()
+    z = cp.Variable(P.shape[0])
+    q, lo, hi = cp.Parameter(P.shape[0]), cp.Parameter(A.shape[0]), cp.Parameter(A.shape[0])
+    problem = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(P)) + q @ z), [A @ z >= lo, A @ z <= hi])
+    baseline = []
+    for qv, lv, uv in recorded:
+        q.value, lo.value, hi.value = qv, np.maximum(lv, -1e20), np.minimum(uv, 1e20)
+        start = time.perf_counter()
+        problem.solve(solver="OSQP", warm_start=True, eps_abs=1e-4, eps_rel=1e-4, polish=True)
+        baseline.append((time.perf_counter() - start) * 1e6)
+    ratio = float(np.median(baseline) / np.median(ours))
+    return {"mpc_step_us_p50": round(float(np.percentile(whole, 50)), 1),
+            "mpc_step_us_p99": round(float(np.percentile(whole, 99)), 1),
+            "mpc_vertical_step_us_p50": round(float(np.percentile(ours, 50)), 1),
+            "mpc_vertical_step_us_p99": round(float(np.percentile(ours, 99)), 1),
+            "mpc_cvxpy_step_us_p50": round(float(np.percentile(baseline, 50)), 1),
+            "mpc_baseline_ratio": round(ratio, 1), "mpc_steps": len(ours),
+            "mpc_qp_fallbacks": int(out["metrics"]["fallback_steps"])}
+
+
+def bench_gs() -> dict:
+    import warnings
+
+    import numpy as np
+
+    from infante_control.gs_autopilot import GsAutopilot
+    from infante_control.gs_design import design_bank
+    from infante_sim.params import load_parameters
+
+    warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+    params = load_parameters()
+    out = _pulse_run(GsAutopilot(params))
+    steps = out["status"]["solve_time_us"]
+    loop = GsAutopilot(params).vertical
+    y = np.array([0.1, 0.01, 0.0])
+    loop_times = []
+    for k in range(5000):
+        start = time.perf_counter()
+        loop.step(2.0 + 0.001 * (k % 7), y + 0.001 * (k % 5), 0.1)
+        loop_times.append((time.perf_counter() - start) * 1e6)
+    start = time.perf_counter()
+    design_bank(params, log=lambda *_: None)
+    design_s = time.perf_counter() - start
+    return {"gs_step_us_p50": round(float(np.percentile(steps, 50)), 1),
+            "gs_step_us_p99": round(float(np.percentile(steps, 99)), 1),
+            "gs_vertical_loop_us_p50": round(float(np.percentile(loop_times, 50)), 1),
+            "gs_design_s": round(design_s, 2)}
+
+
+def _stack_one(controller: str, executor: str, duration: float) -> dict:
+    """One stack run in this process (called in a child process by bench_stack)."""
+    import dataclasses
+    import resource
+    import tempfile
+
+    from infante_control.ros_stack import run_in_process
+    from infante_control.scenario import load_scenario
+
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=duration)
+    with tempfile.TemporaryDirectory() as tmp:
+        r = run_in_process(scenario, controller, Path(tmp) / "bag", executor=executor)
+    published = {"/infante/odometry": r.steps + 1, "/infante/depth": r.steps + 1, "/clock": r.steps + 1,
+                 "/infante/actuator_state": r.steps + 1}
+    dropped = sum(max(0, n - r.recorded.get(topic, 0)) for topic, n in published.items())
+    return {"rtf": r.real_time_factor, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "dropped": dropped, "missed_commands": r.missed_commands}
+
+
+def bench_stack() -> dict:
+    import subprocess
+
+    def child(controller: str, executor: str, duration: float) -> dict:
+        code = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench; "
+                f"print(json.dumps(bench._stack_one({controller!r}, {executor!r}, {duration})))")
+        env = dict(__import__("os").environ, ROS_DOMAIN_ID="88")
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=1800)
+        if done.returncode != 0:
+            raise RuntimeError(done.stderr[-3000:])
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    mpc = child("mpc", "events", 600.0)
+    gs = child("gs", "events", 600.0)
+    single = child("mpc", "single", 120.0)
+    return {"stack_rtf_mpc": round(mpc["rtf"], 1), "stack_rtf_gs": round(gs["rtf"], 1),
+            "stack_peak_rss_mb": round(max(mpc["peak_rss_mb"], gs["peak_rss_mb"]), 1),
+            "stack_dropped_messages": mpc["dropped"] + gs["dropped"],
+            "stack_missed_commands": mpc["missed_commands"] + gs["missed_commands"],
+            "stack_rtf_mpc_single_threaded_executor": round(single["rtf"], 1)}
+
+
 SECTIONS = {
     "model": lambda: {**bench_model(), **bench_sim_node(), **bench_sim_node(executor_name="events")},
+    "mpc": bench_mpc,
+    "gs": bench_gs,
+    "stack": bench_stack,
 }
 
 

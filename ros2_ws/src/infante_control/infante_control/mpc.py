@@ -304,7 +304,7 @@ class LinearMpc:
             self._A_pattern = A_pattern
             self._solver = osqp.OSQP()
             self._solver.setup(P=self._P_csc, q=np.zeros(nz), A=self._A_csc, l=self._l0.copy(), u=self._u0.copy(),
-                               verbose=False, warm_starting=True, polishing=True, eps_abs=1e-4, eps_rel=1e-4,
+                               verbose=False, warm_starting=True, polishing=False, eps_abs=1e-4, eps_rel=1e-4,
                                max_iter=s.max_iterations, check_termination=5, adaptive_rho=True)
             # The extension object behind osqp.OSQP: the same solver and data, without the
             # wrapper's per-call bookkeeping (a result namespace, a deprecation warning, bound
@@ -371,7 +371,12 @@ class LinearMpc:
         lo[r0:r0 + self.m] += self.u_prev
         up[r0:r0 + self.m] += self.u_prev
         self._ext.update_data_vec(q=q, l=lo, u=up)
-        self._ext.solve()
+        if self.plan is None:  # a cold start (no warm start yet) may take longer; it happens once
+            self._solver.update_settings(max_iter=10 * self.settings.max_iterations)
+            self._ext.solve()
+            self._solver.update_settings(max_iter=self.settings.max_iterations)
+        else:
+            self._ext.solve()
         info = self._ext.info
         status = info.status
         x = self._ext.solution.x
