@@ -2,9 +2,10 @@
 
 Timing: at every odometry sample that reaches the next control instant (multiples of the
 autopilot's sample time, sim time) the node steps the autopilot and publishes the command
-stamped with that instant, so the simulator in lockstep can wait for it. With
-``wait_for_setpoint`` (lockstep), the step waits until the guidance setpoint stamped with
-the same instant has arrived, whichever of the two comes last.
+stamped with that instant, so the simulator in lockstep can wait for it. Depth comes from
+the depth sensor topic (it carries the sensor's noise), the rest from odometry. With
+``wait_for_setpoint`` (lockstep), the step waits until the depth sample and the guidance
+setpoint stamped with the same instant have arrived, whichever comes last.
 
 Input hygiene: a malformed or non-finite odometry or setpoint is rejected and counted
 (``rejected_inputs`` in the status); an out-of-order or repeated stamp is ignored; the
@@ -24,7 +25,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from infante_msgs.msg import ActuatorCommand, ControllerStatus, GuidanceSetpoint
+from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_sim import topics
 from infante_sim.ros_conversions import (
     OdometryError,
@@ -57,6 +58,8 @@ class AutopilotNode(Node):
         self.clock_ = SampleClock(self.autopilot.sample_time_s)
         self.setpoint: GuidanceSetpoint | None = None
         self.setpoint_time = -math.inf
+        self.depth: float | None = None
+        self.depth_time = -math.inf
         self.pending: dict | None = None
         self.last_odometry_time: float | None = None
         self.rejected_inputs = 0
@@ -70,6 +73,7 @@ class AutopilotNode(Node):
         self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
         self.create_subscription(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint,
                                  qos_from_spec(topics.SETPOINT))
+        self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH))
         self.create_timer(self.odometry_timeout / 2, self._check_odometry)
 
     # ------------------------------------------------------------------ inputs
@@ -88,7 +92,30 @@ class AutopilotNode(Node):
         if stamp < self.setpoint_time:
             return  # older than the one we have: out of order
         self.setpoint, self.setpoint_time = msg, stamp
-        if self.pending is not None and stamp >= self.pending["time"] - 1e-9:
+        self._try_pending()
+
+    def _on_depth(self, msg: DepthStamped) -> None:
+        stamp = time_from_ros(msg.header.stamp)
+        if not (math.isfinite(msg.depth_m) and math.isfinite(stamp)):
+            self._reject("depth", f"depth_m = {msg.depth_m!r} at stamp {stamp!r} is not finite")
+            return
+        if msg.depth_m < -5.0 or msg.depth_m > 11000.0:
+            self._reject("depth", f"depth_m = {msg.depth_m!r} m is outside [-5, 11000] m")
+            return
+        if stamp < self.depth_time:
+            return
+        self.depth, self.depth_time = msg.depth_m, stamp
+        self._try_pending()
+
+    def _ready(self, t: float) -> bool:
+        if self.setpoint is None:
+            return False
+        if not self.wait_for_setpoint:
+            return True
+        return self.setpoint_time >= t - 1e-9 and self.depth_time >= t - 1e-9
+
+    def _try_pending(self) -> None:
+        if self.pending is not None and self._ready(self.pending["time"]):
             meas, self.pending = self.pending, None
             self._step(meas)
 
@@ -109,13 +136,13 @@ class AutopilotNode(Node):
             self.safe, self.fault = False, ""
         if not self.clock_.is_due(meas["time"]):
             return
-        if self.setpoint is None or (self.wait_for_setpoint and self.setpoint_time < meas["time"] - 1e-9):
-            self.pending = meas
-            return
-        self._step(meas)
+        self.pending = meas
+        self._try_pending()
 
     # ------------------------------------------------------------------ control
     def _step(self, meas: dict) -> None:
+        if self.depth is not None and abs(self.depth_time - meas["time"]) < 1.0:
+            meas = dict(meas, z=self.depth)  # the depth sensor, not the navigation solution
         try:
             command = self.autopilot.step(meas, self.setpoint)
         except ValueError as exc:

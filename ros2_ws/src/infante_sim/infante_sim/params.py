@@ -195,3 +195,16 @@ def provenance(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
     path = Path(path) if path is not None else _find_default_file()
     with open(path, encoding="utf-8") as stream:
         return yaml.safe_load(stream)["parameters"]
+
+
+def write_parameters(params: InfanteParameters, path: str | Path, note: str = "") -> Path:
+    """Write a parameter file in the package's format (units and sources kept from the default
+    file; ``note`` goes into the header), e.g. a perturbed plant for a Monte Carlo spot check."""
+    base = provenance()
+    document = {"schema_version": 1, "name": f"INFANTE {note}".strip(),
+                "parameters": {name: {"value": float(value), "unit": base[name]["unit"],
+                                      "source": base[name]["source"]}
+                               for name, value in params.as_dict().items()}}
+    path = Path(path)
+    path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    return path
