@@ -40,19 +40,33 @@ class Command:
     fault_reason: str = ""
 
 
+#: Physically plausible magnitudes of the measurement fields; beyond them a sample is malformed.
+PLAUSIBLE = {"x": 1e7, "y": 1e7, "z": 11000.0, "phi": 4.0, "theta": 4.0, "psi": 7.0, "u": 20.0, "v": 20.0,
+             "w": 20.0, "p": 20.0, "q": 20.0, "r": 20.0, "time": 1e9}
+
+
 def validate_measurement(meas: dict) -> None:
-    """Raise ValueError naming the first missing or non-finite field."""
+    """Raise ValueError naming the first missing, non-finite or implausible field."""
     for name in MEASUREMENT_FIELDS:
         value = meas.get(name)
         if not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ValueError(f"measurement field '{name}' must be a finite number, got {value!r}")
+        if abs(value) > PLAUSIBLE[name]:
+            raise ValueError(f"measurement field '{name}' = {value!r} is beyond the plausible {PLAUSIBLE[name]}")
+
+
+SETPOINT_BOUNDS = {"depth_m": (0.0, 11000.0), "pitch_rad": (-1.0, 1.0), "heading_rad": (-7.0, 7.0),
+                   "yaw_rate_ff_rad_s": (-1.0, 1.0), "surge_speed_mps": (0.0, 5.0)}
 
 
 def validate_setpoint(sp) -> None:
-    for name in ("depth_m", "pitch_rad", "heading_rad", "yaw_rate_ff_rad_s", "surge_speed_mps"):
+    """Raise ValueError naming the first non-finite or out-of-range setpoint field."""
+    for name, (low, high) in SETPOINT_BOUNDS.items():
         value = getattr(sp, name, None)
         if not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ValueError(f"setpoint field '{name}' must be a finite number, got {value!r}")
+        if not low <= value <= high:
+            raise ValueError(f"setpoint field '{name}' = {value!r} is outside [{low}, {high}]")
 
 
 class HeadingUnwrapper:

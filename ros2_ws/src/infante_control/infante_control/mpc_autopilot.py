@@ -9,6 +9,12 @@ Heading loop: states [v, r, psi], input delta_r, measured [psi, r], controlled [
 with references [psi_ref, yaw-rate feed-forward], soft bound on r, yaw-acceleration
 disturbance. The scheduled speed is the measured forward speed snapped to a 0.05 m/s grid;
 the models are re-linearized from the plant family when it moves to another grid point.
+
+Reference governor: the depth reference the MPC sees is at most ``MAX_DEPTH_ERROR_M`` from
+the measured depth. A soft constraint holds only while its exact-penalty weight exceeds the
+constraint's multiplier, which grows with the tracking error; bounding the error keeps the
+pitch bound effective in large manoeuvres (a 30 m or a 200 m depth change) without making
+the QP stiffer.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from .mpc import LinearMpc, MpcSettings, PlantModel
 from .surge import SurgeController
 
 PRESETS_FILE = Path(__file__).resolve().parent.parent / "config" / "mpc_presets.yaml"
+MAX_DEPTH_ERROR_M = 4.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,7 +142,8 @@ class MpcAutopilot:
         self._reschedule(meas["u"])
         b0, s0 = self._trim
         y_vert = np.array([meas["z"], meas["theta"], meas["q"]])
-        ref_vert = np.array([setpoint.depth_m, setpoint.pitch_rad, 0.0])
+        depth_ref = meas["z"] + min(max(setpoint.depth_m - meas["z"], -MAX_DEPTH_ERROR_M), MAX_DEPTH_ERROR_M)
+        ref_vert = np.array([depth_ref, setpoint.pitch_rad, 0.0])
         rv = self.vertical.step(y_vert, ref_vert)
         psi = self.unwrap.update(meas["psi"])
         psi_ref = self.unwrap.reference(setpoint.heading_rad)
