@@ -16,13 +16,12 @@ import importlib
 import sys
 from pathlib import Path
 
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from infante_sim import topics as stack_topics
+from infante_sim.ros_main import spin_node
 
 from .bag_writer import BagWriter, qos_profile
 
@@ -106,25 +105,13 @@ class RecorderNode(Node):
         return self.writer.close()
 
 
+def _finish(node: RecorderNode) -> None:
+    path = node.close()
+    print(f"bag finished: {path} ({node.writer.message_count} messages)", flush=True)
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    executor = SingleThreadedExecutor()
-    try:
-        node = RecorderNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            path = node.close()
-            print(f"bag finished: {path} ({node.writer.message_count} messages)", flush=True)
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(RecorderNode, args, on_exit=_finish)
 
 
 if __name__ == "__main__":

@@ -18,11 +18,8 @@ tracking on the next valid sample. No command with a non-finite value is ever pu
 from __future__ import annotations
 
 import math
-import sys
 
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
@@ -192,25 +189,3 @@ class AutopilotNode(Node):
         status.rejected_inputs = self.rejected_inputs
         status.fault_reason = command.fault_reason
         self.pub_status.publish(status)
-
-
-def spin_node(factory, args=None) -> int:
-    """The standard main of a node: init, spin, clean shutdown (ros2/demos, jazzy)."""
-    rclpy.init(args=args)
-    executor = SingleThreadedExecutor()
-    node = None
-    try:
-        node = factory()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f"{exc}", file=sys.stderr)
-        return 2
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0

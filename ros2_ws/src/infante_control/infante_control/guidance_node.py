@@ -11,17 +11,16 @@ from __future__ import annotations
 import math
 import sys
 
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from infante_msgs.msg import GuidanceSetpoint
 from infante_sim import topics
 from infante_sim.ros_conversions import OdometryError, odometry_to_state, qos_from_spec, time_to_ros
+from infante_sim.ros_main import spin_node
 from infante_sim.ros_params import flag, float_list, float_range, text
 
 from .guidance import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance
@@ -121,24 +120,7 @@ class GuidanceNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    executor = SingleThreadedExecutor()
-    node = None
-    try:
-        node = GuidanceNode()
-        executor.add_node(node)
-        executor.spin()
-    except GuidanceConfigError as exc:
-        print(f"guidance: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(GuidanceNode, args)
 
 
 if __name__ == "__main__":

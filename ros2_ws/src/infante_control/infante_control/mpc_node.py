@@ -12,9 +12,10 @@ import sys
 from rclpy.node import Node
 
 from infante_sim.params import load_parameters
+from infante_sim.ros_main import spin_node
 from infante_sim.ros_params import float_range, text
 
-from .autopilot_node import AutopilotNode, spin_node
+from .autopilot_node import AutopilotNode
 from .mpc_autopilot import MpcAutopilot, load_preset
 
 

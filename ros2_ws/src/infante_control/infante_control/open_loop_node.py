@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from infante_msgs.msg import ActuatorCommand
 from infante_sim.ros_conversions import command_to_ros, time_from_ros
+from infante_sim.ros_main import spin_node
 from infante_sim.sim_node import COMMAND_QOS, SENSOR_QOS, TOPIC_COMMAND, TOPIC_ODOMETRY
 
 from .sampling import SampleClock
@@ -50,21 +49,7 @@ class OpenLoopNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    executor = SingleThreadedExecutor()
-    node = None
-    try:
-        node = OpenLoopNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(OpenLoopNode, args)
 
 
 if __name__ == "__main__":

@@ -27,9 +27,7 @@ import math
 import sys
 import time as wall
 
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -47,6 +45,7 @@ from .ros_conversions import (
     time_from_ros,
     time_to_ros,
 )
+from .ros_main import spin_node
 from .ros_params import float_range as _float
 from .ros_params import int_range as _int
 from .ros_params import text
@@ -263,22 +262,8 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    executor = SingleThreadedExecutor()
-    try:
-        node = SimNode()
-        executor.add_node(node)
-        while rclpy.ok() and not node.finished:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 1 if node is not None and node.diverged else 0
+    return spin_node(SimNode, args, until=lambda node: node.finished,
+                     exit_code=lambda node: 1 if node.diverged else 0)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,43 @@
+"""The one main loop every node uses: init, spin, clean shutdown (the ros2/demos jazzy pattern)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+
+def spin_node(factory: Callable[[], object], args=None, until: Callable[[object], bool] | None = None,
+              on_exit: Callable[[object], None] | None = None,
+              exit_code: Callable[[object], int] | None = None) -> int:
+    """Create the node, spin it until Ctrl-C / SIGTERM (or ``until(node)``), always shut down.
+
+    ``on_exit(node)`` runs before the node is destroyed (a recorder finishes its bag there);
+    a ValueError raised while building the node (a bad parameter) is printed and gives exit 2.
+    """
+    rclpy.init(args=args)
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        node = factory()
+        executor.add_node(node)
+        if until is None:
+            executor.spin()
+        else:
+            while rclpy.ok() and not until(node):
+                executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f"{exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None and on_exit is not None:
+            on_exit(node)
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return exit_code(node) if exit_code is not None and node is not None else 0
