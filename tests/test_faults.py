@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -299,4 +298,3 @@ def test_mpc_with_an_infeasible_reference_keeps_a_feasible_qp_and_settles():
     late = o["t"] > 70
     assert np.max(np.abs(o["theta"][late])) < 0.2  # the bound wins over the reference
     assert np.ptp(o["z"][late]) < 0.05 and np.ptp(o["theta"][late]) < 0.005  # settled on a compromise
-    assert time.monotonic() > 0

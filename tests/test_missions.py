@@ -4,7 +4,6 @@ with a process per node, determinism, and the mission runner's safety of names."
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import subprocess
 import sys
@@ -134,4 +133,16 @@ def test_output_names_never_escape_the_output_directory(tmp_path):
     for bad in ("../x", "a/b", "..", "/etc/passwd", ""):
         with pytest.raises(ValueError):
             safe_child(tmp_path, bad)
-    assert math.isfinite(1.0)
+
+
+def test_a_600_s_mission_at_100_hz_loses_no_message(ros, tmp_path):
+    result = run_in_process(load_scenario("circle_depth"), "gs", tmp_path / "long", domain_id=ros.domain_id)
+    assert result.steps == 60000 and result.missed_commands == 0
+    for topic in ("/infante/odometry", "/infante/depth", "/infante/actuator_state", "/clock"):
+        assert result.recorded[topic] == 60001, topic
+    for topic in ("/infante/actuator_command", "/infante/setpoint", "/infante/controller_status"):
+        assert result.recorded[topic] == 6001, topic
+    from infante_bag.bag_reader import summary
+
+    counts = {t["topic"]: t["count"] for t in summary(tmp_path / "long")["topics"]}
+    assert counts == {k: v for k, v in result.recorded.items()}

@@ -28,7 +28,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
 
 from infante_sim.params import InfanteParameters
 
@@ -72,7 +71,7 @@ HEADING = LoopSpec(name="heading", plant_states=("v", "r", "psi"), inputs=("delt
 def generalized_plant(spec: LoopSpec, A: np.ndarray, B: np.ndarray) -> hinf.GeneralizedPlant:
     """The augmented plant [plant; integrator; filters] with SOF measurement [y_meas; x_int; x_filter]."""
     n, m = B.shape
-    nm, nt, nd = len(spec.measured), len(spec.tracked), len(spec.disturbed)
+    nm, nd = len(spec.measured), len(spec.disturbed)
     wf = spec.filter_rad_s
     na = n + 1 + m
     Aa = np.zeros((na, na))
@@ -88,7 +87,6 @@ def generalized_plant(spec: LoopSpec, A: np.ndarray, B: np.ndarray) -> hinf.Gene
     C_meas = np.zeros((nm, n))
     for i, state in enumerate(spec.measured):
         C_meas[i, state] = 1.0
-    C2 = scipy.linalg.block_diag(np.hstack([C_meas, np.zeros((nm, 1 + m))]) @ np.eye(na), np.eye(1 + m)[:, :])
     C2 = np.vstack([np.hstack([C_meas, np.zeros((nm, 1 + m))]), np.hstack([np.zeros((1 + m, n)), np.eye(1 + m)])])
     D21 = np.zeros((nm + 1 + m, nd + nm))
     D21[:nm, nd:] = np.diag(spec.w_noise)
@@ -103,7 +101,6 @@ def generalized_plant(spec: LoopSpec, A: np.ndarray, B: np.ndarray) -> hinf.Gene
     D12 = np.zeros((C1.shape[0], m))
     D12[-m:, :] = spec.w_v * np.eye(m)
     D11 = np.zeros((C1.shape[0], nd + nm))
-    _ = nt
     return hinf.GeneralizedPlant(A=Aa, B1=B1, B2=B2, C1=C1, D11=D11, D12=D12, C2=C2, D21=D21)
 
 

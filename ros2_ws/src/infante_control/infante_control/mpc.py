@@ -1,4 +1,4 @@
-"""Linear MPC on OSQP, condensed, with offset-free estimation (pure numpy/scipy/osqp, no rclpy).
+"""Linear MPC on OSQP, sparse form, with offset-free estimation (pure numpy/scipy/osqp, no rclpy).
 
 Problem (the seed's eq. 19 plus a terminal cost and soft output bounds), at each sample::
 
@@ -9,10 +9,12 @@ Problem (the seed's eq. 19 plus a terminal cost and soft output bounds), at each
          |y_soft,k| <= y_max + eps,  eps >= 0                         (soft: pitch, pitch rate)
          du_k = 0 for k >= Hu                                         (moves blocked after Hu)
 
-Decision variables are the predicted states, the Hu inputs and one slack (sparse form), so
-the QP is always feasible (du = 0 and a large eps satisfy it). It is set up in OSQP once per
-model; each step only updates the gradient and the bounds (one matrix-vector product each),
-and warm-starts. When the speed changes, ``set_model`` updates the matrices' values in place
+Decision variables are the predicted states, the Hu inputs and one slack (sparse form: the
+dynamics are equality rows, so the Hessian stays block diagonal and well conditioned; the
+condensed form of this integrating plant made OSQP's ADMM stall). The QP is always feasible
+(holding the input and a large eps satisfy it). It is set up in OSQP once per model; each
+step only updates the gradient and the bounds (a few matrix-vector products) and
+warm-starts. When the speed changes, ``set_model`` writes the new matrix values in place
 (same sparsity pattern, every entry stored).
 
 Offset-free tracking follows MATLAB MPC Toolbox's idea of an unmeasured disturbance model with
@@ -279,7 +281,6 @@ class LinearMpc:
         Mq[iu(0):iu(0) + m, 2 * ny + n + m:] = -2.0 * Sdu
         self._Mq = Mq
         self._q_eps = s.slack_linear_weight
-        self._Ad_full, self._Bdd_full = Ad, Bdd
         self._soft_mask = slice(self._rows_soft, self._rows_soft + 2 * nsoft)
 
         # estimator: steady-state Kalman filter on [x; d]
@@ -365,7 +366,7 @@ class LinearMpc:
         lo, up = self._l0.copy(), self._u0.copy()
         n = self.n
         lo[:self._rows_box] = self._dist_rows @ d
-        lo[:n] += self._Ad_full @ x0
+        lo[:n] += self.Ad @ x0
         up[:self._rows_box] = lo[:self._rows_box]
         r0 = self._rows_rate
         lo[r0:r0 + self.m] += self.u_prev
@@ -407,10 +408,6 @@ class LinearMpc:
         elapsed = (time.perf_counter() - start) * 1e6
         return MpcResult(u=u, status=status, solved=solved, iterations=int(info.iter), solve_time_us=elapsed,
                          max_slack=slack, active_constraints=act, fallback=fallback)
-
-    def note_applied(self, u_applied: np.ndarray) -> None:
-        """Tell the estimator what was really applied (e.g. after a node-level override)."""
-        self.u_prev = np.asarray(u_applied, dtype=float)
 
 
 def _pattern_csc(pattern: list[tuple[int, int]], values: np.ndarray, shape: tuple[int, int]):

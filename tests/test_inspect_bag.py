@@ -1,0 +1,50 @@
+"""scripts/inspect_bag.py: info, metrics, plot, export and recover on a real run's bag."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from infante_control.ros_stack import run_in_process
+from infante_control.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parent.parent
+SCRIPT = str(REPO / "scripts" / "inspect_bag.py")
+
+
+@pytest.fixture
+def bag(ros, tmp_path):
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=20.0)
+    run_in_process(scenario, "gs", tmp_path / "run", domain_id=ros.domain_id)
+    return tmp_path / "run"
+
+
+def inspect(*args) -> str:
+    done = subprocess.run([sys.executable, SCRIPT, *map(str, args)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_every_command(bag, tmp_path):
+    info = inspect("info", bag)
+    assert "/infante/odometry" in info and "2001" in info and "100.0" in info
+    inspect("metrics", bag, "--json", tmp_path / "m.json")
+    metrics = json.loads((tmp_path / "m.json").read_text())
+    for key in ("depth_iae_m_s", "depth_overshoot_pct", "settling_time_s", "steady_state_error_m", "bow_rms_rad",
+                "bow_rate_peak_rad_s", "bow_saturation_time_s", "cross_track_rms_m", "pitch_max_abs_rad"):
+        assert key in metrics
+    plots = inspect("plot", bag, "--out", tmp_path / "plots")
+    pngs = sorted(p.name for p in (tmp_path / "plots").glob("*.png"))
+    assert pngs == ["depth_pitch_speed.png", "fins.png", "track.png"] and "wrote" in plots
+    assert all((tmp_path / "plots" / p).stat().st_size > 10_000 for p in pngs)
+    inspect("export", bag, "--csv", tmp_path / "csv")
+    header = (tmp_path / "csv" / "odometry.csv").read_text().splitlines()
+    assert header[0].startswith("t,x,y,z") and len(header) == 2002
+    out = inspect("recover", bag / "run_0.mcap", "--out", tmp_path / "recovered")
+    assert "recovered" in out
+    assert "2001" in inspect("info", tmp_path / "recovered")
