@@ -78,10 +78,10 @@ def test_speed_schedule_and_current_stay_stable(ros, tmp_path, controller):
     late = s.odometry["t"] > 100  # 8 m step at t = 40 s while the speed ramps
     assert np.max(np.abs(s.odometry["z"][late] - 18.0)) < 0.2
     assert fins_within_limits(s)
-    run_in_process(short("current", 120.0), controller, tmp_path / "c", domain_id=ros.domain_id)
+    run_in_process(short("current", 150.0), controller, tmp_path / "c", domain_id=ros.domain_id)
     s = load_series(tmp_path / "c")
-    late = s.odometry["t"] > 100
-    assert np.max(np.abs(s.odometry["z"][late] - 20.0)) < 0.3  # offset-free under a 0.3 m/s current
+    late = s.odometry["t"] > 130  # the depth step to 20 m is at t = 60 s
+    assert np.max(np.abs(s.odometry["z"][late] - 20.0)) < 0.1  # offset-free under a 0.3 m/s current
     assert np.max(np.abs(s.setpoint["cross_track_error_m"][s.setpoint["t"] > 100])) < 6.0
 
 

@@ -61,7 +61,7 @@ class LoopSpec:
 
 VERTICAL = LoopSpec(name="vertical", plant_states=("w", "q", "z", "theta"), inputs=("delta_b", "delta_s"),
                     measured=(2, 3, 1), integrated=2, tracked=(2, 3), disturbed=(0, 1), filter_rad_s=2.0,
-                    w_int=0.05, w_tracked=(0.2, 2.0), w_fin=1.0, w_v=0.2, w_disturbance=0.05,
+                    w_int=0.03, w_tracked=(0.2, 2.0), w_fin=1.0, w_v=0.2, w_disturbance=0.05,
                     w_noise=(0.02, 0.002, 0.002))
 HEADING = LoopSpec(name="heading", plant_states=("v", "r", "psi"), inputs=("delta_r",), measured=(2, 1),
                    integrated=2, tracked=(2,), disturbed=(1,), filter_rad_s=2.0, w_int=0.05, w_tracked=(1.0,),

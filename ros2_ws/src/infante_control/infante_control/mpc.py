@@ -295,7 +295,21 @@ class LinearMpc:
         self.L = Pk @ Ca.T @ np.linalg.inv(Ca @ Pk @ Ca.T + Rn)
         self.Aa, self.Ba, self.Ca = Aa, np.vstack([Bd, np.zeros((nd, m))]), Ca
         self._target_pinv = np.linalg.pinv(np.block([[np.eye(n) - Ad, -Bd], [model.C_y, np.zeros((ny, m))]]))
-        self._dist_rows = np.tile(Bdd, (hp, 1))  # Bd d on every dynamics row block
+        # Per-step work folded into constant matrices (all linear in the estimate, the reference and
+        # u_prev): measurement update, steady-state target, gradient and dynamics bounds.
+        self._E_prior = np.eye(n + nd) - self.L @ Ca  # est = E_prior x_hat + L y
+        T_d = self._target_pinv @ np.vstack([Bdd, np.zeros((ny, nd))])  # [x_s; u_t] = T_d d + T_r r
+        T_r = self._target_pinv @ np.vstack([np.zeros((n, ny)), np.eye(ny)])
+        Mq_r, Mq_rate = Mq[:, :ny], Mq[:, ny:2 * ny]
+        Mq_target, Mq_u = Mq[:, 2 * ny:2 * ny + n + m], Mq[:, 2 * ny + n + m:]
+        self._Q_r = Mq_r + Mq_target @ T_r
+        self._Q_rate = Mq_rate
+        self._Q_est = np.hstack([np.zeros((nz, n)), Mq_target @ T_d])
+        self._Q_u = Mq_u
+        dyn = np.zeros((n * hp, n + nd))  # dynamics rows' bound: A x0 on the first block, Bd d on all
+        dyn[:n, :n] = Ad
+        dyn[:, n:] = np.tile(Bdd, (hp, 1))
+        self._dyn_bounds = dyn
 
         A_pattern = [(r, c) for r, c, _ in A_entries]
         A_values = np.array([v for _, _, v in A_entries])
@@ -356,21 +370,16 @@ class LinearMpc:
             # start the estimate at the first measurement (unmeasured states 0, no disturbance)
             self.x_hat = np.concatenate([np.linalg.pinv(self.model.C_meas) @ y_meas, np.zeros(self.nd)])
             self.initialized = True
-        innovation = y_meas - self.Ca @ self.x_hat
-        est = self.x_hat + self.L @ innovation
-        x0, d = est[: self.n], est[self.n:]
-        x_s, u_t = self.target(reference, d)
-        rate = np.zeros(self.ny) if reference_rate is None else reference_rate
-        q = self._Mq @ np.concatenate([reference, rate, x_s, u_t, self.u_prev])
+        est = self._E_prior @ self.x_hat + self.L @ y_meas
+        q = self._Q_r @ reference + self._Q_est @ est + self._Q_u @ self.u_prev
+        if reference_rate is not None:
+            q += self._Q_rate @ reference_rate
         q[-1] = self._q_eps
         lo, up = self._l0.copy(), self._u0.copy()
-        n = self.n
-        lo[:self._rows_box] = self._dist_rows @ d
-        lo[:n] += self.Ad @ x0
-        up[:self._rows_box] = lo[:self._rows_box]
-        r0 = self._rows_rate
-        lo[r0:r0 + self.m] += self.u_prev
-        up[r0:r0 + self.m] += self.u_prev
+        rb, r0, m = self._rows_box, self._rows_rate, self.m
+        lo[:rb] = up[:rb] = self._dyn_bounds @ est
+        lo[r0:r0 + m] += self.u_prev
+        up[r0:r0 + m] += self.u_prev
         self._ext.update_data_vec(q=q, l=lo, u=up)
         if self.plan is None:  # a cold start (no warm start yet) may take longer; it happens once
             self._solver.update_settings(max_iter=10 * self.settings.max_iterations)
@@ -381,7 +390,7 @@ class LinearMpc:
         info = self._ext.info
         status = info.status
         x = self._ext.solution.x
-        solved = info.status_val == self._solved_value and np.all(np.isfinite(x))
+        solved = info.status_val == self._solved_value and math.isfinite(float(x.sum()))
         fallback = ""
         if solved:
             plan = x[self._nx:self._nx + self._nu].reshape(self._hu, self.m).copy()
@@ -399,9 +408,10 @@ class LinearMpc:
             else:
                 u = self.u_prev.copy()
                 fallback = "hold"
-        u = np.clip(u, self.model.u_min, self.model.u_max)
-        u = np.clip(u, self.u_prev - self.model.du_max, self.u_prev + self.model.du_max)
-        if not np.all(np.isfinite(u)):
+        model = self.model
+        u = np.minimum(np.maximum(u, np.maximum(model.u_min, self.u_prev - model.du_max)),
+                       np.minimum(model.u_max, self.u_prev + model.du_max))
+        if not math.isfinite(float(u.sum())):
             u, fallback = self.u_prev.copy(), "hold"
         self.x_hat = self.Aa @ est + self.Ba @ u
         self.u_prev = u
