@@ -22,7 +22,7 @@ MEASUREMENT_FIELDS = ("time", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w
 SPEED_GRID_STEP = 0.05
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(slots=True)  # not frozen: a frozen dataclass's __init__ costs ~3 us per step
 class Command:
     """Fin deflections [rad] and thrust [N], plus what the step reports."""
 
@@ -45,8 +45,16 @@ PLAUSIBLE = {"x": 1e7, "y": 1e7, "z": 11000.0, "phi": 4.0, "theta": 4.0, "psi": 
              "w": 20.0, "p": 20.0, "q": 20.0, "r": 20.0, "time": 1e9}
 
 
+_PLAUSIBLE_ITEMS = tuple((name, PLAUSIBLE[name]) for name in MEASUREMENT_FIELDS)
+
+
 def validate_measurement(meas: dict) -> None:
     """Raise ValueError naming the first missing, non-finite or implausible field."""
+    try:  # fast path: NaN and infinities fail the comparison, so one pass proves every field
+        if all(-bound <= meas[name] <= bound for name, bound in _PLAUSIBLE_ITEMS):
+            return
+    except (KeyError, TypeError):
+        pass
     for name in MEASUREMENT_FIELDS:
         value = meas.get(name)
         if not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -59,8 +67,16 @@ SETPOINT_BOUNDS = {"depth_m": (0.0, 11000.0), "pitch_rad": (-1.0, 1.0), "heading
                    "yaw_rate_ff_rad_s": (-1.0, 1.0), "surge_speed_mps": (0.0, 5.0)}
 
 
+_SETPOINT_ITEMS = tuple(SETPOINT_BOUNDS.items())
+
+
 def validate_setpoint(sp) -> None:
     """Raise ValueError naming the first non-finite or out-of-range setpoint field."""
+    try:
+        if all(low <= getattr(sp, name) <= high for name, (low, high) in _SETPOINT_ITEMS):
+            return
+    except (AttributeError, TypeError):
+        pass
     for name, (low, high) in SETPOINT_BOUNDS.items():
         value = getattr(sp, name, None)
         if not isinstance(value, (int, float)) or not math.isfinite(value):

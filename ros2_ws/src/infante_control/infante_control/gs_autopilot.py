@@ -61,10 +61,10 @@ class GsAutopilot:
         max_step = max(speed, 0.5) * np.sin(DIVE_PITCH_RAD) * self.sample_time_s
         self.depth_command += min(max(setpoint.depth_m - self.depth_command, -max_step), max_step)
         e_z = meas["z"] - self.depth_command
-        fins, sat_v = self.vertical.step(speed, np.array([e_z, meas["theta"], meas["q"]]), e_z)
+        fins, sat_v = self.vertical.step(speed, (e_z, meas["theta"], meas["q"]), e_z)
         psi = self.unwrap.update(meas["psi"])
         e_psi = psi - self.unwrap.reference(setpoint.heading_rad)
-        rudder, sat_h = self.heading.step(speed, np.array([e_psi, meas["r"] - setpoint.yaw_rate_ff_rad_s]), e_psi)
+        rudder, sat_h = self.heading.step(speed, (e_psi, meas["r"] - setpoint.yaw_rate_ff_rad_s), e_psi)
         thrust = self.surge.step(setpoint.surge_speed_mps, meas["u"])
         elapsed = (time.perf_counter() - start) * 1e6
         return Command(bow=float(fins[0]), stern=float(fins[1]), rudder=float(rudder[0]), thrust=thrust,

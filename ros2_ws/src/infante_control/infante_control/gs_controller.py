@@ -127,22 +127,24 @@ class VelocityFormLoop:
     def step(self, speed: float, y: np.ndarray, error: float) -> tuple[np.ndarray, bool]:
         """The actuator command for this sample; also whether it is saturated."""
         m, n_meas, x = self.m, self.n_meas, self._x
-        y = np.asarray(y, dtype=float)
-        x[2 * m:2 * m + n_meas] = 0.0 if self.y_prev is None else (y - self.y_prev) / self.ts
+        y = [float(v) for v in y]  # a short list: cheaper than an array for what follows
+        ts = self.ts
+        x[2 * m:2 * m + n_meas] = 0.0 if self.y_prev is None else [(a - b) / ts for a, b in zip(y, self.y_prev)]
         self.y_prev = y
         e = min(max(error, -self.error_limit), self.error_limit)
         x[-1] = e
         M = self.matrix(speed)
-        new = M @ x
-        lim, rate, ts = self.u_limit, self.rate_limit, self.ts
+        new = (M @ x).tolist()  # element-wise logic below on Python floats (numpy scalars are slow)
+        lim, rate = self.u_limit, self.rate_limit
         # anti-windup: cut the integrator's push into a saturated actuator
         if e != 0.0 and any((new[m + i] > lim and new[i] > 0) or (new[m + i] < -lim and new[i] < 0)
                             for i in range(m)):
             x[-1] = 0.0
-            new = M @ x
+            new = (M @ x).tolist()
         saturated = False
+        u_prev = x[m:2 * m].tolist()
         for i in range(m):
-            u_old = x[m + i]
+            u_old = u_prev[i]
             eta_i = min(max(new[i], -rate), rate)
             u_i = min(max(new[m + i], -lim, u_old - rate * ts), lim, u_old + rate * ts)
             if u_i != new[m + i]:
