@@ -14,14 +14,16 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped, GuidanceSetpoint
+from infante_sim.frames import euler_ned_to_enu, quaternion_from_euler
 from infante_sim.params import load_parameters
-from infante_sim.ros_conversions import measurement_to_odometry, time_to_ros
-from infante_sim.simulator import SAFE_COMMAND, Measurement
+from infante_sim.ros_conversions import time_to_ros
+from infante_sim.simulator import SAFE_COMMAND
 
 REPO = Path(__file__).resolve().parent.parent
 PARAMS = load_parameters()
@@ -50,9 +52,20 @@ def assert_commands_safe(messages):
 
 
 def odometry(t, z, theta, u, q, extra=0.0):
-    meas = Measurement(time=t, position_ned=(extra, 0.0, z), euler=(0.0, theta, 0.0),
-                       nu_ground=(u, 0.0, 0.0, 0.0, q, 0.0), depth=z, depth_variance=0.0, actuators=(0, 0, 0, 0))
-    return measurement_to_odometry(meas)
+    """An Odometry message carrying exactly these values (ENU/FLU), finite or not: fields are set
+    directly, so a non-finite pitch reaches the node as a non-finite orientation."""
+    msg = Odometry()
+    msg.header.stamp = time_to_ros(t if math.isfinite(t) and 0 <= t < 1e6 else 0.0)
+    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = 0.0, extra, -z
+    if math.isfinite(theta):
+        o = quaternion_from_euler(*euler_ned_to_enu(0.0, theta, 0.0))
+    else:
+        o = (0.0, theta, 0.0, 1.0)
+    orientation = msg.pose.pose.orientation
+    orientation.x, orientation.y, orientation.z, orientation.w = o
+    msg.twist.twist.linear.x = u
+    msg.twist.twist.angular.y = -q
+    return msg
 
 
 def setpoint_msg(t, depth, heading, speed):
@@ -84,16 +97,12 @@ def test_controller_inputs_fuzzed_never_crash_nor_emit_a_bad_command(controller_
         t = clock["t"] + (t_step if math.isfinite(t_step) else 0.0)
         clock["t"] = max(clock["t"], t)
         before = node.rejected_inputs
-        try:
-            msg = odometry(t, z, theta, u, q)
-        except (ValueError, OverflowError, AssertionError):
-            msg = None  # not even representable in a message
+        msg = odometry(t, z, theta, u, q)
         d = DepthStamped(depth_m=float(depth) if math.isfinite(depth) else depth)
         d.header.stamp = time_to_ros(t if math.isfinite(t) and 0 <= t < 1e6 else 0.0)
         node._on_depth(d)
         node._on_setpoint(setpoint_msg(t, sp_depth, sp_heading, sp_speed))
-        if msg is not None:
-            node._on_odometry(msg)
+        node._on_odometry(msg)
         bad = not all(math.isfinite(v) for v in (z, theta, u, q, sp_depth, sp_heading, sp_speed, depth))
         if bad:
             assert node.rejected_inputs > before  # every non-finite input is counted
@@ -138,11 +147,7 @@ def test_guidance_odometry_input_fuzzed(ros):
     @given(x=NASTY, z=NASTY, u=NASTY)
     def feed(x, z, u):
         clock["t"] += 0.05
-        try:
-            msg = odometry(clock["t"], z, 0.0, u, 0.0, extra=x)
-        except (ValueError, OverflowError, AssertionError):
-            return
-        node._on_odometry(msg)
+        node._on_odometry(odometry(clock["t"], z, 0.0, u, 0.0, extra=x))
 
     feed()
     for sp in node.pub_setpoint.messages:
@@ -174,7 +179,7 @@ def test_odometry_loss_goes_safe_within_the_timeout_and_resumes(ros):
     from infante_sim.ros_conversions import qos_from_spec
 
     pub_clock = driver.create_publisher(Clock, "/clock", qos_from_spec(topics.CLOCK))
-    pub_odom = driver.create_publisher(type(odometry(0, 0, 0, 2, 0)), topics.ODOMETRY.name,
+    pub_odom = driver.create_publisher(Odometry, topics.ODOMETRY.name,
                                        qos_from_spec(topics.ODOMETRY))
     pub_depth = driver.create_publisher(DepthStamped, topics.DEPTH.name, qos_from_spec(topics.DEPTH))
     pub_sp = driver.create_publisher(GuidanceSetpoint, topics.SETPOINT.name, qos_from_spec(topics.SETPOINT))

@@ -44,22 +44,26 @@ def test_every_field_is_filled_with_a_non_default():
         assert filled(name) != getattr(imsg, name)()
 
 
+def _round_trip(ros, sender, receiver, out_topic, in_topic, wait: float):
+    """Publish one filled message of every type on out_topic(name); compare what comes back on in_topic(name)."""
+    received, pubs = {}, {}
+    for name in TYPES:
+        cls = getattr(imsg, name)
+        pubs[name] = sender.create_publisher(cls, out_topic(name), QOS)
+        receiver.create_subscription(cls, in_topic(name), lambda m, n=name: received.setdefault(n, m), QOS)
+    assert ros.spin_until(lambda: all(p.get_subscription_count() == 1 for p in pubs.values()), wait)
+    ros.spin_until(lambda: False, 0.5)
+    for name in TYPES:
+        pubs[name].publish(filled(name))
+    assert ros.spin_until(lambda: len(received) == len(TYPES), wait), sorted(received)
+    for name in TYPES:
+        assert received[name] == filled(name), name
+
+
 def test_round_trip_in_one_process(ros):
     sender = ros.add(Node("sender", context=ros.context))
     receiver = ros.add(Node("receiver", context=ros.context))
-    received = {}
-    pubs = {}
-    for name in TYPES:
-        cls = getattr(imsg, name)
-        pubs[name] = sender.create_publisher(cls, f"/rt/{name}", QOS)
-        receiver.create_subscription(cls, f"/rt/{name}", lambda m, n=name: received.setdefault(n, m), QOS)
-    assert ros.spin_until(lambda: all(p.get_subscription_count() == 1 for p in pubs.values()), 10)
-    ros.spin_until(lambda: False, 0.2)
-    for name in TYPES:
-        pubs[name].publish(filled(name))
-    assert ros.spin_until(lambda: len(received) == len(TYPES), 10)
-    for name in TYPES:
-        assert received[name] == filled(name), name
+    _round_trip(ros, sender, receiver, lambda n: f"/rt/{n}", lambda n: f"/rt/{n}", 10)
 
 
 def test_round_trip_across_two_processes(ros):
@@ -69,20 +73,7 @@ def test_round_trip_across_two_processes(ros):
     try:
         assert proc.stdout.readline().strip() == "echo ready"
         node = ros.add(Node("far_sender", context=ros.context))
-        received = {}
-        pubs = {}
-        for name in TYPES:
-            cls = getattr(imsg, name)
-            pubs[name] = node.create_publisher(cls, f"/roundtrip/{name}", QOS)
-            node.create_subscription(cls, f"/roundtrip/{name}/echo",
-                                     lambda m, n=name: received.setdefault(n, m), QOS)
-        assert ros.spin_until(lambda: all(p.get_subscription_count() == 1 for p in pubs.values()), 20)
-        ros.spin_until(lambda: False, 0.5)
-        for name in TYPES:
-            pubs[name].publish(filled(name))
-        assert ros.spin_until(lambda: len(received) == len(TYPES), 20), sorted(received)
-        for name in TYPES:
-            assert received[name] == filled(name), name
+        _round_trip(ros, node, node, lambda n: f"/roundtrip/{n}", lambda n: f"/roundtrip/{n}/echo", 20)
     finally:
         proc.terminate()
         proc.wait(timeout=10)

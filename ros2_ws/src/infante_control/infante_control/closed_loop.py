@@ -19,11 +19,11 @@ from .metrics import run_metrics
 
 def measurement_dict(sim: Simulator) -> dict:
     m = sim.measure()
-    x, y, z = m.position_ned
+    x, y, _ = m.position_ned
     phi, theta, psi = m.euler
     u, v, w, p, q, r = m.nu_ground
     return {"time": m.time, "x": x, "y": y, "z": m.depth, "phi": phi, "theta": theta, "psi": psi,
-            "u": u, "v": v, "w": w, "p": p, "q": q, "r": r, "z_true": z}
+            "u": u, "v": v, "w": w, "p": p, "q": q, "r": r}
 
 
 def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float) -> dict:

@@ -60,7 +60,6 @@ class GuidanceNode(Node):
         self.core = build_guidance(self._values())
         self.clock_ = SampleClock(self.get_parameter("period_s").value)
         self.rejected_inputs = 0
-        self.published = 0
         self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
                                                   qos_from_spec(topics.SETPOINT))
         self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
@@ -116,7 +115,6 @@ class GuidanceNode(Node):
         out.cross_track_error_m, out.along_track_m = sp.cross_track_error_m, sp.along_track_m
         out.depth_profile = sp.depth_profile
         self.pub_setpoint.publish(out)
-        self.published += 1
 
 
 def main(args=None) -> int:

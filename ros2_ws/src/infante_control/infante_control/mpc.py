@@ -348,11 +348,6 @@ class LinearMpc:
         self.plan_index = 0
         self.failures = 0
 
-    def target(self, reference: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Steady state (x_s, u_s) with C_y x_s = reference under disturbance d (least squares)."""
-        sol = self._target_pinv @ np.concatenate([self.Bdd @ d, reference])
-        return sol[: self.n], sol[self.n:]
-
     def step(self, y_meas: np.ndarray, reference: np.ndarray, reference_rate: np.ndarray | None = None) -> MpcResult:
         """One control step from a measurement (deviation from trim) to the input to apply now.
 

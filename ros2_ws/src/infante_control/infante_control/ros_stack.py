@@ -37,7 +37,6 @@ class StackResult:
     wall_time_s: float
     steps: int
     diverged: str
-    published: dict[str, int]
     recorded: dict[str, int]
     missed_commands: int
     rejected_commands: int
@@ -116,10 +115,9 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         while time.monotonic() < end:
             spinner.spin_once(timeout_sec=0.02)
         recorder = nodes.get("recorder")
-        published = {"odometry": sim.sim.steps + 1 if sim.started else 0}
         result = StackResult(
             scenario=scenario.name, controller=controller, bag=bag, sim_time_s=sim.sim.time, wall_time_s=wall,
-            steps=sim.sim.steps, diverged=sim.diverged, published=published,
+            steps=sim.sim.steps, diverged=sim.diverged,
             recorded=dict(recorder.received) if recorder is not None else {},
             missed_commands=sim.missed_commands, rejected_commands=sim.sim.rejected_commands)
         return result
