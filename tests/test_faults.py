@@ -283,7 +283,8 @@ def _far_outside_run(pitch_reference: float):
             return dataclasses.replace(super().update(t, north, east), pitch_rad=pitch_reference)
 
     autopilot = MpcAutopilot(PARAMS, load_preset("tuned"))
-    return run(sim, autopilot, WithPitch(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0)), 90.0)
+    # 30 m up: the depth profile (0.45 m/s) lands at about 72 s
+    return run(sim, autopilot, WithPitch(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0)), 110.0)
 
 
 def test_mpc_started_far_outside_its_constraints_converges():
@@ -300,6 +301,6 @@ def test_mpc_with_an_infeasible_reference_keeps_a_feasible_qp_and_settles():
     out = _far_outside_run(0.5)  # 0.5 rad of pitch asked, 0.18 allowed
     o, status = out["odometry"], out["status"]
     assert np.mean(status["fallback"]) < 0.05
-    late = o["t"] > 70
+    late = o["t"] > 90
     assert np.max(np.abs(o["theta"][late])) < 0.2  # the bound wins over the reference
     assert np.ptp(o["z"][late]) < 0.05 and np.ptp(o["theta"][late]) < 0.005  # settled on a compromise

@@ -124,3 +124,69 @@ def test_linear_mpc_respects_rate_and_input_bounds_on_a_double_integrator():
     assert abs(x[0] - 5.0) < 0.05
     assert max(abs(u) for u in us) <= 1.0 + 1e-9
     assert max(abs(b - a) for a, b in zip([0.0] + us, us)) <= 0.2 + 1e-9
+
+
+def _vertical_settings(preset, **changes):
+    return dataclasses.replace(preset.vertical, **changes)
+
+
+def _dive_sequence(mpc, steps=60, depth=10.0):
+    """Closed loop of the linear model from rest at ``depth`` toward ``depth + 4`` m."""
+    x = np.array([0.0, 0.0, depth, 0.0])
+    inputs = []
+    for _ in range(steps):
+        r = mpc.step(np.array([x[2], x[3], x[1]]), np.array([depth + 4.0, 0.0, 0.0]))
+        inputs.append(r.u.copy())
+        x = mpc.Ad @ x + mpc.Bd @ r.u
+    return np.array(inputs)
+
+
+def test_condensed_and_sparse_forms_give_the_same_inputs(params):
+    """Same QP, two formulations: the applied fins agree to the solver tolerance."""
+    ap = MpcAutopilot(params, load_preset("tuned"))
+    model, tuned = ap.vertical.model, ap.preset.vertical
+    tight = dict(solver_eps_abs=1e-6, solver_eps_rel=1e-6, max_iterations=20000)
+    condensed = _dive_sequence(LinearMpc(model, _vertical_settings(ap.preset, qp_form="condensed", **tight)))
+    sparse = _dive_sequence(LinearMpc(model, _vertical_settings(ap.preset, qp_form="sparse", **tight)))
+    assert tuned.qp_form == "condensed"
+    assert np.max(np.abs(condensed - sparse)) < 1e-3
+    assert np.max(np.abs(condensed)) > 0.05  # the manoeuvre moves the fins
+
+
+def test_plan_does_not_depend_on_the_operating_depth(params):
+    """Depth is an integrator: the QP is posed about the current estimate, so a dive from 10 m
+    and the same dive from 400 m apply the same fins."""
+    ap = MpcAutopilot(params, load_preset("tuned"))
+    shallow = _dive_sequence(LinearMpc(ap.vertical.model, ap.preset.vertical), depth=10.0)
+    deep = _dive_sequence(LinearMpc(ap.vertical.model, ap.preset.vertical), depth=400.0)
+    assert np.max(np.abs(shallow - deep)) < 1e-6  # rounding; the solver tolerance is 1e-3
+
+
+def test_cold_start_and_every_pulse_step_converge_in_few_iterations(params):
+    """Solver effort, counted in ADMM iterations (deterministic, unlike times): the scaled slack
+    makes the cold start cheap (it took 2 625 iterations unscaled), and the depth profile keeps
+    every warm-started QP of the seed's pulse case short, with no fallback."""
+    out = pulse_run(params, load_preset("tuned"))
+    iterations = np.asarray(out["status"]["iterations"])  # both loops
+    assert iterations[0] <= 100
+    assert iterations[1:].max() <= 80
+    assert out["metrics"]["fallback_steps"] == 0
+
+
+def test_model_update_in_place_matches_a_fresh_controller(params):
+    """set_model writes the new speed's matrices into OSQP in place: same result as a new one."""
+    preset = load_preset("tuned")
+    ap = MpcAutopilot(params, preset, initial_speed=2.0)
+    updated = ap.vertical
+    updated.set_model(ap._vertical_model(1.5))
+    fresh = LinearMpc(ap._vertical_model(1.5), preset.vertical)
+    assert np.max(np.abs(_dive_sequence(updated, 30) - _dive_sequence(fresh, 30))) < 1e-6
+
+
+def test_bad_qp_form_and_tolerance_are_named():
+    base = dict(sample_time_s=0.1, prediction_horizon=5, control_horizon=2, output_weights=(1.0,),
+                input_weights=(0.0,), input_rate_weights=(1.0,), soft_limits=(1.0,))
+    with pytest.raises(ValueError, match="qp_form.*'dense'"):
+        MpcSettings(**base, qp_form="dense")
+    with pytest.raises(ValueError, match="solver_eps_abs"):
+        MpcSettings(**base, solver_eps_abs=0.0)

@@ -1,4 +1,4 @@
-"""Linear MPC on OSQP, sparse form, with offset-free estimation (pure numpy/scipy/osqp, no rclpy).
+"""Linear MPC on OSQP, condensed or sparse, with offset-free estimation (numpy/scipy/osqp, no rclpy).
 
 Problem (the seed's eq. 19 plus a terminal cost and soft output bounds), at each sample::
 
@@ -9,13 +9,26 @@ Problem (the seed's eq. 19 plus a terminal cost and soft output bounds), at each
          |y_soft,k| <= y_max + eps,  eps >= 0                         (soft: pitch, pitch rate)
          du_k = 0 for k >= Hu                                         (moves blocked after Hu)
 
-Decision variables are the predicted states, the Hu inputs and one slack (sparse form: the
-dynamics are equality rows, so the Hessian stays block diagonal and well conditioned; the
-condensed form of this integrating plant made OSQP's ADMM stall). The QP is always feasible
-(holding the input and a large eps satisfy it). It is set up in OSQP once per model; each
-step only updates the gradient and the bounds (a few matrix-vector products) and
-warm-starts. When the speed changes, ``set_model`` writes the new matrix values in place
-(same sparsity pattern, every entry stored).
+The QP is built in the sparse form (variables: the predicted states, the Hu inputs and one
+slack; the dynamics are equality rows). ``qp_form = "condensed"`` (the default) then
+eliminates the states with the dynamics rows, leaving Hu m + 1 variables (7 for the depth
+loop instead of 87): each ADMM iteration costs about a quarter, and the iteration counts are
+similar once the QP is well scaled (measured on the pulse case: p99 25 against 20). Well
+scaled means two things done here:
+
+* the slack's variable is eps / slack_scale with slack_scale = 1 / rho_1 by default, so the
+  multiplier of ``eps >= 0`` is O(1) instead of rho_1 (1e3). Unscaled, ADMM's dual steps needed
+  about 2 500 iterations to build that multiplier up on a cold start, and 400 (the limit) at
+  every step for 6 s after a model update in the pulse case. (A QP that rides its soft bound
+  for long, like the ``seed`` preset's, converges better unscaled: it sets ``slack_scale: 1``);
+* the integrator states (depth, heading) are re-originated at their current estimate in each
+  QP, so its data are the size of the tracking error rather than of the operating point, and
+  OSQP's relative tolerances mean the same at 10 m as at 400 m deep.
+
+The QP is always feasible (holding the input and a large eps satisfy it). It is set up in OSQP
+once per model; each step is one matrix-vector product for all its vectors (gradient, bounds
+and the estimator), a warm-started solve, and a check of the status. When the speed changes,
+``set_model`` writes the new matrix values in place (same sparsity pattern).
 
 Offset-free tracking follows MATLAB MPC Toolbox's idea of an unmeasured disturbance model with
 an observer: a constant *input* disturbance d (generalized acceleration on chosen states)
@@ -40,6 +53,8 @@ import osqp
 import scipy.linalg
 import scipy.sparse as sp
 
+QP_FORMS = ("condensed", "sparse")
+
 
 @dataclasses.dataclass(frozen=True)
 class MpcSettings:
@@ -61,6 +76,14 @@ class MpcSettings:
         Add the LQR cost-to-go of (W_y, W_u) at the end of the horizon.
     slack_weight, slack_linear_weight : float
         rho (quadratic) and rho_1 (linear, makes the penalty exact) on the slack.
+    solver_eps_abs, solver_eps_rel : float
+        OSQP's termination tolerances (on the QP as posed: inputs in rad, states in their units).
+    qp_form : str
+        "condensed" (the states eliminated; default) or "sparse" (states kept, dynamics as rows).
+    slack_scale : float or None
+        The slack's variable is eps / slack_scale; None: 1 / slack_linear_weight (see set_model).
+    max_iterations : int
+        OSQP's iteration limit per step (ten times that for the first, cold, solve).
     process_noise, measurement_noise : tuple of float
         Diagonal covariances for the Kalman filter: first the n states, then the n_d
         disturbances; one per measured output.
@@ -79,6 +102,10 @@ class MpcSettings:
     process_noise: tuple[float, ...] = ()
     measurement_noise: tuple[float, ...] = ()
     max_iterations: int = 400
+    solver_eps_abs: float = 1e-4
+    solver_eps_rel: float = 1e-4
+    qp_form: str = "condensed"
+    slack_scale: float | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sample_time_s) and self.sample_time_s > 0):
@@ -91,6 +118,14 @@ class MpcSettings:
             for i, v in enumerate(getattr(self, name)):
                 if not (math.isfinite(v) and v >= 0):
                     raise ValueError(f"{name}[{i}] must be a finite number >= 0, got {v!r}")
+        if self.qp_form not in QP_FORMS:
+            raise ValueError(f"qp_form must be one of {QP_FORMS}, got {self.qp_form!r}")
+        if self.slack_scale is not None and not (math.isfinite(self.slack_scale) and self.slack_scale > 0):
+            raise ValueError(f"slack_scale must be a finite number > 0, got {self.slack_scale!r}")
+        for name in ("solver_eps_abs", "solver_eps_rel"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0 < v < 1):
+                raise ValueError(f"{name} must be in (0, 1), got {v!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,7 +174,7 @@ def discretize(A: np.ndarray, B: np.ndarray, ts: float) -> tuple[np.ndarray, np.
 
 
 class LinearMpc:
-    """Condensed linear MPC with input-disturbance estimation.
+    """Linear MPC with input-disturbance estimation (see the module docstring).
 
     Parameters
     ----------
@@ -157,9 +192,8 @@ class LinearMpc:
     def set_model(self, model: PlantModel) -> None:
         """(Re)build every model-dependent matrix; OSQP's matrices are updated in place.
 
-        Sparse form: z = [x_1 .. x_Hp, u_0 .. u_{Hu-1}, eps]; the dynamics are equality rows
-        (OSQP's strength: P stays block diagonal and well conditioned, unlike the condensed
-        Hessian of an integrating plant).
+        Sparse form: z = [x_1 .. x_Hp, u_0 .. u_{Hu-1}, e] (e = eps / slack_scale) with the
+        dynamics as equality rows; the condensed form is derived from it in ``_condense``.
         """
         s = self.settings
         n, m = model.B.shape
@@ -181,6 +215,14 @@ class LinearMpc:
         ix = lambda k: k * n  # noqa: E731 - column of x_{k+1}
         iu = lambda j: nx + j * m  # noqa: E731 - column of u_j
         ieps = nz - 1
+        # The slack's decision variable is e = eps / slack_scale. With the default 1 / rho_1 the
+        # multiplier of e >= 0 is O(1) instead of rho_1, which ADMM's dual steps would take
+        # hundreds of iterations to build up from zero (a cold start, a model update).
+        if s.slack_scale is not None:
+            sc = s.slack_scale
+        else:
+            sc = 1.0 / s.slack_linear_weight if s.slack_linear_weight > 0 else 1.0
+        self._slack_scale = sc
 
         Qy = np.diag(np.square(s.output_weights))
         Ru = np.diag(np.square(s.input_weights))
@@ -212,7 +254,7 @@ class LinearMpc:
             add_p(iu(j), iu(j), Ru * uses[j] + rate_diag + 1e-9 * np.eye(m))
             if j > 0:
                 add_p(iu(j - 1), iu(j), -Sdu)
-        add_p(ieps, ieps, np.array([[s.slack_weight]]))
+        add_p(ieps, ieps, np.array([[s.slack_weight * sc * sc]]))
         self._P_pattern = sorted(P_entries)
         P_values = np.array([P_entries[k] for k in self._P_pattern])
 
@@ -247,7 +289,7 @@ class LinearMpc:
                 for i in range(ns):
                     for j in range(n):
                         A_entries.append((row + i, ix(k) + j, model.C_soft[i, j]))
-                    A_entries.append((row + i, ieps, sign))
+                    A_entries.append((row + i, ieps, sign * sc))
                 row += ns
         A_entries.append((row, ieps, 1.0))
         row += 1
@@ -280,7 +322,7 @@ class LinearMpc:
             Mq[iu(j):iu(j) + m, 2 * ny + n:2 * ny + n + m] = -2.0 * Ru * uses[j]
         Mq[iu(0):iu(0) + m, 2 * ny + n + m:] = -2.0 * Sdu
         self._Mq = Mq
-        self._q_eps = s.slack_linear_weight
+        self._q_eps = s.slack_linear_weight * sc
         self._soft_mask = slice(self._rows_soft, self._rows_soft + 2 * nsoft)
 
         # estimator: steady-state Kalman filter on [x; d]
@@ -310,34 +352,153 @@ class LinearMpc:
         dyn[:n, :n] = Ad
         dyn[:, n:] = np.tile(Bdd, (hp, 1))
         self._dyn_bounds = dyn
+        # Integrator states (depth, heading): A_d e_i = e_i, no soft bound on them. Their origin is
+        # arbitrary, so each QP is posed with it at the current estimate. Exact (the plan is
+        # unchanged), and it keeps the QP's data the size of the tracking error, not of the
+        # operating point (10 m or 400 m deep, the tenth lap of a circle): OSQP's relative
+        # tolerances then mean the same thing everywhere.
+        self._origin_states = np.array([i for i in range(n) if np.allclose(Ad[:, i], np.eye(n)[:, i], atol=1e-12)
+                                        and not np.any(model.C_soft[:, i])], dtype=int)
+        self._C_y_origin = model.C_y[:, self._origin_states]
 
         A_pattern = [(r, c) for r, c, _ in A_entries]
         A_values = np.array([v for _, _, v in A_entries])
+        if s.qp_form == "condensed":
+            qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values = self._condense(P_values, A_pattern, A_values)
+        else:
+            self._qp_offset, self._qp_rows_from = nx, self._rows_box
+            qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values = self._P_pattern, P_values, A_pattern, A_values
+        nv = nz - nx if s.qp_form == "condensed" else nz  # the QP's variables: [u; eps] or [x; u; eps]
+        n_qp_rows = n_rows - (self._rows_box if s.qp_form == "condensed" else 0)
         if self._solver is None:
-            self._P_csc, self._P_perm = _pattern_csc(self._P_pattern, P_values, (nz, nz))
-            self._A_csc, self._A_perm = _pattern_csc(A_pattern, A_values, (n_rows, nz))
-            self._A_pattern = A_pattern
+            self._P_csc, self._P_perm = _pattern_csc(qp_P_pattern, qp_P_values, (nv, nv))
+            self._A_csc, self._A_perm = _pattern_csc(qp_A_pattern, qp_A_values, (n_qp_rows, nv))
+            self._qp_patterns = (qp_P_pattern, qp_A_pattern)
             self._solver = osqp.OSQP()
-            self._solver.setup(P=self._P_csc, q=np.zeros(nz), A=self._A_csc, l=self._l0.copy(), u=self._u0.copy(),
-                               verbose=False, warm_starting=True, polishing=False, eps_abs=1e-4, eps_rel=1e-4,
-                               max_iter=s.max_iterations, check_termination=5, adaptive_rho=True)
+            infinity = self._solver.constant("OSQP_INFTY")
+            np.clip(self._l0, -infinity, infinity, out=self._l0)
+            np.clip(self._u0, -infinity, infinity, out=self._u0)
+            rows_qp = slice(n_rows - n_qp_rows, n_rows)
+            self._solver.setup(P=self._P_csc, q=np.zeros(nv), A=self._A_csc, l=self._l0[rows_qp].copy(),
+                               u=self._u0[rows_qp].copy(), verbose=False, warm_starting=True, polishing=False,
+                               eps_abs=s.solver_eps_abs, eps_rel=s.solver_eps_rel, max_iter=s.max_iterations,
+                               check_termination=5, adaptive_rho=True)
             # The extension object behind osqp.OSQP: the same solver and data, without the
             # wrapper's per-call bookkeeping (a result namespace, a deprecation warning, bound
             # clipping), which cost about twice the solve itself on this problem size.
             self._ext = self._solver._solver
-            infinity = self._solver.constant("OSQP_INFTY")
             self._solved_value = osqp.SolverStatus.OSQP_SOLVED
-            np.clip(self._l0, -infinity, infinity, out=self._l0)
-            np.clip(self._u0, -infinity, infinity, out=self._u0)
         else:
-            if A_pattern != self._A_pattern:
-                raise ValueError("model update changed the constraint pattern (dimensions differ)")
-            self._A_csc.data[:] = A_values[self._A_perm]
-            self._P_csc.data[:] = P_values[self._P_perm]
+            if (qp_P_pattern, qp_A_pattern) != self._qp_patterns:
+                raise ValueError("model update changed the QP's sparsity pattern (dimensions differ)")
+            self._A_csc.data[:] = qp_A_values[self._A_perm]
+            self._P_csc.data[:] = qp_P_values[self._P_perm]
             self._solver.update(Px=self._P_csc.data, Ax=self._A_csc.data)
             infinity = self._solver.constant("OSQP_INFTY")
             np.clip(self._l0, -infinity, infinity, out=self._l0)
             np.clip(self._u0, -infinity, infinity, out=self._u0)
+        self._fold_step_matrices()
+
+    def _condense(self, P_values, A_pattern, A_values):
+        """Eliminate the predicted states with the dynamics rows: z = T v + G b, v = [u; eps].
+
+        b is the dynamics rows' right-hand side (A x0 + Bd d, Bd d, ...). Returns the condensed
+        Hessian (upper triangle, dense) and the remaining rows' matrix on its *structural*
+        pattern (causality: x_{k+1} depends on u_j for j <= k only), so that any model of the
+        same dimensions has the same pattern and ``set_model`` can write values in place.
+        """
+        nz, nx, rb, n_rows = self._nz, self._nx, self._rows_box, self._n_rows
+        P_upper = np.zeros((nz, nz))
+        for (r, c), v in zip(self._P_pattern, P_values):
+            P_upper[r, c] = v
+        P_full = P_upper + np.triu(P_upper, 1).T
+        A_full = np.zeros((n_rows, nz))
+        A_struct = np.zeros((n_rows, nz), dtype=bool)
+        for (r, c), v in zip(A_pattern, A_values):
+            A_full[r, c] = v
+            A_struct[r, c] = True
+        E_x, E_v = A_full[:rb, :nx], A_full[:rb, nx:]
+        E_x_inv = np.linalg.inv(E_x)
+        T = np.vstack([-E_x_inv @ E_v, np.eye(nz - nx)])
+        G = np.vstack([E_x_inv, np.zeros((nz - nx, rb))])
+        # structural pattern of E_x^{-1} (reachability through the dynamics rows), then of T
+        reach = np.eye(nx, dtype=bool)
+        step = A_struct[:rb, :nx].copy()
+        np.fill_diagonal(step, False)
+        for _ in range(nx):
+            grown = reach | ((reach.astype(int) @ step.astype(int)) > 0)
+            if np.array_equal(grown, reach):
+                break
+            reach = grown
+        T_struct = np.vstack([(reach.astype(int) @ A_struct[:rb, nx:].astype(int)) > 0, np.eye(nz - nx, dtype=bool)])
+        A_rest = A_full[rb:]
+        A_qp = A_rest @ T
+        A_qp_struct = (A_struct[rb:].astype(int) @ T_struct.astype(int)) > 0
+        H = T.T @ P_full @ T
+        nv = nz - nx
+        P_pattern = [(i, j) for j in range(nv) for i in range(j + 1)]
+        A_qp_pattern = [(int(i), int(j)) for i, j in zip(*np.nonzero(A_qp_struct))]
+        self._T, self._G, self._P_full, self._A_rest = T, G, P_full, A_rest
+        self._qp_offset, self._qp_rows_from = 0, 0
+        return (P_pattern, np.array([H[i, j] for i, j in P_pattern]), A_qp_pattern,
+                np.array([A_qp[i, j] for i, j in A_qp_pattern]))
+
+    def _fold_step_matrices(self) -> None:
+        """One matrix for all per-step linear algebra.
+
+        Everything a step needs before the solve is linear in w = [x_hat; y_meas; reference;
+        reference_rate; u_prev]: the measurement update, the origin shift of the integrator
+        states, the steady-state target, the gradient, the dynamics and rate bounds, and the
+        part of the next prior estimate that does not depend on the new input. So
+        ``[q; l; u; A_a est] = M w + c`` is one matrix-vector product per step.
+        """
+        n, nd, p, ny, m, nz, rows = self.n, self.nd, self.p, self.ny, self.m, self._nz, self._n_rows
+        na = n + nd
+        widths = (na, p, ny, ny, m)
+        offsets = np.cumsum((0,) + widths)
+        self._w_slices = tuple(slice(int(a), int(b)) for a, b in zip(offsets[:-1], offsets[1:]))
+        nw = int(offsets[-1])
+        sx, sy, sr, srr, su = self._w_slices
+
+        def pick(sl: slice, size: int) -> np.ndarray:
+            block = np.zeros((size, nw))
+            block[:, sl] = np.eye(size)
+            return block
+
+        K_est = np.zeros((na, nw))
+        K_est[:, sx] = self._E_prior
+        K_est[:, sy] = self.L
+        origin = np.zeros((na, na))
+        origin[self._origin_states, self._origin_states] = 1.0
+        K_qp = (np.eye(na) - origin) @ K_est  # the estimate with the integrator states at 0
+        K_ref = pick(sr, ny) - self._C_y_origin @ K_est[self._origin_states]
+        Mq = self._Q_r @ K_ref + self._Q_est @ K_qp + self._Q_u @ pick(su, m) + self._Q_rate @ pick(srr, ny)
+        q0 = np.zeros(nz)
+        q0[-1] = self._q_eps
+        M_bounds = np.zeros((rows, nw))
+        M_bounds[:self._rows_box] = self._dyn_bounds @ K_qp
+        M_bounds[self._rows_rate:self._rows_rate + m] = pick(su, m)
+        M_next = self.Aa @ K_est
+        l0, u0 = self._l0, self._u0
+        if self.settings.qp_form == "condensed":  # q_v = T'(q + P G b), rows: l - A_rest G b (b: dynamics rows)
+            rb = self._rows_box
+            M_dyn = M_bounds[:rb]
+            Mq = self._T.T @ (Mq + self._P_full @ self._G @ M_dyn)
+            q0 = self._T.T @ q0
+            M_bounds = M_bounds[rb:] - self._A_rest @ self._G @ M_dyn
+            l0, u0 = l0[rb:], u0[rb:]
+        nv, nr = Mq.shape[0], M_bounds.shape[0]
+        # the constant part is the last column, against a 1 at the end of w
+        constant = np.concatenate([q0, l0, u0, np.zeros(na)])
+        self._M_step = np.ascontiguousarray(np.column_stack([np.vstack([Mq, M_bounds, M_bounds, M_next]), constant]))
+        self._w = np.zeros(nw + 1)
+        self._w[-1] = 1.0
+        self._data = np.zeros(self._M_step.shape[0])
+        d = self._data
+        self._data_q, self._data_l = d[:nv], d[nv:nv + nr]
+        self._data_u, self._data_next = d[nv + nr:nv + 2 * nr], d[nv + 2 * nr:]
+        model = self.model
+        self._limits = list(zip(model.u_min.tolist(), model.u_max.tolist(), model.du_max.tolist()))
 
     # ------------------------------------------------------------------ run time
     def reset(self) -> None:
@@ -365,34 +526,35 @@ class LinearMpc:
             # start the estimate at the first measurement (unmeasured states 0, no disturbance)
             self.x_hat = np.concatenate([np.linalg.pinv(self.model.C_meas) @ y_meas, np.zeros(self.nd)])
             self.initialized = True
-        est = self._E_prior @ self.x_hat + self.L @ y_meas
-        q = self._Q_r @ reference + self._Q_est @ est + self._Q_u @ self.u_prev
-        if reference_rate is not None:
-            q += self._Q_rate @ reference_rate
-        q[-1] = self._q_eps
-        lo, up = self._l0.copy(), self._u0.copy()
-        rb, r0, m = self._rows_box, self._rows_rate, self.m
-        lo[:rb] = up[:rb] = self._dyn_bounds @ est
-        lo[r0:r0 + m] += self.u_prev
-        up[r0:r0 + m] += self.u_prev
-        self._ext.update_data_vec(q=q, l=lo, u=up)
+        w = self._w
+        sx, sy, sr, srr, su = self._w_slices
+        w[sx] = self.x_hat
+        w[sy] = y_meas
+        w[sr] = reference
+        w[srr] = 0.0 if reference_rate is None else reference_rate
+        w[su] = self.u_prev
+        np.dot(self._M_step, w, out=self._data)  # q, l, u and the estimator's A_a est (see above)
+        ext = self._ext
+        ext.update_data_vec(q=self._data_q, l=self._data_l, u=self._data_u)
         if self.plan is None:  # a cold start (no warm start yet) may take longer; it happens once
             self._solver.update_settings(max_iter=10 * self.settings.max_iterations)
-            self._ext.solve()
+            ext.solve()
             self._solver.update_settings(max_iter=self.settings.max_iterations)
         else:
-            self._ext.solve()
-        info = self._ext.info
+            ext.solve()
+        info = ext.info
         status = info.status
-        x = self._ext.solution.x
-        solved = info.status_val == self._solved_value and math.isfinite(float(x.sum()))
+        solved = info.status_val == self._solved_value
         fallback = ""
         if solved:
-            plan = x[self._nx:self._nx + self._nu].reshape(self._hu, self.m).copy()
-            self.plan, self.plan_index = plan, 0
-            u = plan[0]
-            slack = max(0.0, float(x[-1]))
-            act = int(np.count_nonzero(np.abs(self._ext.solution.y[self._rows_box:]) > 1e-7))
+            x = ext.solution.x
+            plan = x[self._qp_offset:self._qp_offset + self._nu]
+            solved = math.isfinite(float(plan.sum()))
+        if solved:
+            self.plan, self.plan_index = plan.reshape(self._hu, self.m).copy(), 0
+            u = self.plan[0]
+            slack = max(0.0, float(x[-1]) * self._slack_scale)
+            act = int(np.count_nonzero(np.abs(ext.solution.y[self._qp_rows_from:]) > 1e-7))
         else:
             self.failures += 1
             slack, act = math.nan, 0
@@ -401,17 +563,20 @@ class LinearMpc:
                 u = self.plan[self.plan_index]
                 fallback = "shifted_plan"
             else:
-                u = self.u_prev.copy()
+                u = self.u_prev
                 fallback = "hold"
-        model = self.model
-        u = np.minimum(np.maximum(u, np.maximum(model.u_min, self.u_prev - model.du_max)),
-                       np.minimum(model.u_max, self.u_prev + model.du_max))
-        if not math.isfinite(float(u.sum())):
+        # hard fin and fin-rate limits once more (the QP meets them to its tolerance only); plain
+        # floats, as m is 1 or 2 and u is finite here (a solved plan is checked above)
+        clamped = [min(max(v, max(lo, p - d)), min(hi, p + d))
+                   for v, p, (lo, hi, d) in zip(u.tolist(), self.u_prev.tolist(), self._limits)]
+        if math.isfinite(sum(clamped)):
+            u = np.array(clamped)
+        else:
             u, fallback = self.u_prev.copy(), "hold"
-        self.x_hat = self.Aa @ est + self.Ba @ u
+        self.x_hat = self._data_next + self.Ba @ u
         self.u_prev = u
         elapsed = (time.perf_counter() - start) * 1e6
-        return MpcResult(u=u, status=status, solved=solved, iterations=int(info.iter), solve_time_us=elapsed,
+        return MpcResult(u=u, status=status, solved=solved, iterations=info.iter, solve_time_us=elapsed,
                          max_slack=slack, active_constraints=act, fallback=fallback)
 
 

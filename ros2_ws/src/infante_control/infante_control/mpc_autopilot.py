@@ -10,6 +10,12 @@ with references [psi_ref, yaw-rate feed-forward], soft bound on r, yaw-accelerat
 disturbance. The scheduled speed is the measured forward speed snapped to a 0.05 m/s grid;
 the models are re-linearized from the plant family when it moves to another grid point.
 
+Depth reference (preset ``reference``, the ``tuned`` one has it, ``seed`` does not): the depth
+setpoint passes a rate- and acceleration-limited profile with a dive-pitch feed-forward
+(``depth_reference``); the MPC tracks the profile with its rate as preview. This keeps the plan
+off its constraints in an ordinary depth change, so each warm-started QP takes a few ADMM
+iterations instead of hundreds.
+
 Reference governor: the depth reference the MPC sees is at most ``MAX_DEPTH_ERROR_M`` from
 the measured depth. A soft constraint holds only while its exact-penalty weight exceeds the
 constraint's multiplier, which grows with the tracking error; bounding the error keeps the
@@ -28,6 +34,7 @@ import yaml
 from infante_sim.params import InfanteParameters
 
 from .autopilot import SPEED_GRID_STEP, Command, HeadingUnwrapper, PlantFamily, validate_measurement, validate_setpoint
+from .depth_reference import DepthReferenceModel, DepthReferenceSettings
 from .mpc import LinearMpc, MpcSettings, PlantModel
 from .surge import SurgeController
 
@@ -41,6 +48,7 @@ class MpcPreset:
     description: str
     vertical: MpcSettings
     heading: MpcSettings
+    reference: DepthReferenceSettings | None = None  # None: the raw setpoint (and the governor)
 
 
 def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPreset:
@@ -64,7 +72,20 @@ def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPrese
             loops[loop] = MpcSettings(**raw)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"MPC preset '{name}'.{loop}: {exc}") from exc
-    return MpcPreset(name, str(entry.get("description", "")), loops["vertical"], loops["heading"])
+    reference = None
+    raw_reference = entry.get("reference")
+    if raw_reference is not None:
+        if not isinstance(raw_reference, dict):
+            raise ValueError(f"MPC preset '{name}'.reference must be a mapping, got {raw_reference!r}")
+        known = {f.name for f in dataclasses.fields(DepthReferenceSettings)}
+        unknown = sorted(set(raw_reference) - known)
+        if unknown:
+            raise ValueError(f"MPC preset '{name}'.reference: unknown field(s) {unknown}")
+        try:
+            reference = DepthReferenceSettings(**{k: float(v) for k, v in raw_reference.items()})
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"MPC preset '{name}'.reference: {exc}") from exc
+    return MpcPreset(name, str(entry.get("description", "")), loops["vertical"], loops["heading"], reference)
 
 
 def _presets_file() -> Path:
@@ -102,6 +123,8 @@ class MpcAutopilot:
         self.surge = SurgeController(params.X_uu, params.thrust_min, params.thrust_max, self.sample_time_s)
         self.unwrap = HeadingUnwrapper()
         self._trim = self.family.trim_fins(self.scheduled_speed)
+        self.depth_reference = (DepthReferenceModel(preset.reference, self.sample_time_s)
+                                if preset.reference is not None else None)
 
     def _vertical_model(self, speed: float) -> PlantModel:
         A, B = self.family.vertical(speed)
@@ -142,9 +165,17 @@ class MpcAutopilot:
         self._reschedule(meas["u"])
         b0, s0 = self._trim
         y_vert = np.array([meas["z"], meas["theta"], meas["q"]])
-        depth_ref = meas["z"] + min(max(setpoint.depth_m - meas["z"], -MAX_DEPTH_ERROR_M), MAX_DEPTH_ERROR_M)
-        ref_vert = np.array([depth_ref, setpoint.pitch_rad, 0.0])
-        rv = self.vertical.step(y_vert, ref_vert)
+        z, speed = meas["z"], meas["u"]
+        if self.depth_reference is None:
+            depth_ref, depth_rate, pitch_ff = setpoint.depth_m, 0.0, 0.0
+        else:
+            depth_ref, depth_rate = self.depth_reference.step(setpoint.depth_m, z, speed)
+            pitch_ff = self.depth_reference.dive_pitch_rad(speed)
+        governed = z + min(max(depth_ref - z, -MAX_DEPTH_ERROR_M), MAX_DEPTH_ERROR_M)
+        if governed != depth_ref and self.depth_reference is not None:
+            self.depth_reference.shift(governed)  # the profile waits for the vehicle
+        ref_vert = np.array([governed, setpoint.pitch_rad + pitch_ff, 0.0])
+        rv = self.vertical.step(y_vert, ref_vert, np.array([depth_rate, 0.0, 0.0]) if depth_rate else None)
         psi = self.unwrap.update(meas["psi"])
         psi_ref = self.unwrap.reference(setpoint.heading_rad)
         ff = setpoint.yaw_rate_ff_rad_s
