@@ -5,7 +5,8 @@
                    node in lockstep against a fixed-command controller, one process)
   bench.py mpc     mpc_step_us_p50/p99 (tuned autopilot step: both MPC loops, update + solve, over the
                    seed's pulse case on the nonlinear plant), mpc_baseline_ratio (the same vertical QP
-                   through cvxpy, per step, over our vertical step; same run)
+                   through cvxpy, per step, over our vertical step; same run), and the sparse QP
+                   form's step time for comparison
   bench.py gs      gs_step_us_p50/p99 (scheduled autopilot step), gs_design_s (whole bank design)
   bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 600 s, lockstep, recorder on, one
                    process, EventsExecutor), stack_peak_rss_mb, stack_dropped_messages, and the
@@ -92,63 +93,101 @@ def _pulse_run(autopilot, duration: float = 110.0):
     return run(sim, autopilot, guidance, duration)
 
 
+def _with_qp_form(preset, form: str):
+    import dataclasses
+
+    return dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, qp_form=form),
+                               heading=dataclasses.replace(preset.heading, qp_form=form))
+
+
 def bench_mpc() -> dict:
-    import cvxpy as cp
+    """Three closed-loop runs of the pulse case (deterministic, so they pose the same QPs):
+    one timed and untouched, one recording every vertical QP for the cvxpy baseline, and one
+    with the sparse QP form for comparison."""
     import numpy as np
+    import scipy.sparse as sp
 
     from infante_control.mpc_autopilot import MpcAutopilot, load_preset
     from infante_sim.params import load_parameters
 
     params = load_parameters()
-    autopilot = MpcAutopilot(params, load_preset("tuned"))
+    tuned = load_preset("tuned")
+
+    def timed_run(preset):
+        autopilot = MpcAutopilot(params, preset)
+        vertical_times = []
+        original_step = autopilot.vertical.step
+
+        def step(*a, **k):  # outside the timed region: solve_time_us is taken inside LinearMpc.step
+            result = original_step(*a, **k)
+            vertical_times.append(result.solve_time_us)
+            return result
+
+        autopilot.vertical.step = step
+        out = _pulse_run(autopilot)
+        return np.asarray(out["status"]["solve_time_us"]), np.asarray(vertical_times), out
+
+    timed_run(tuned)  # warm-up, discarded: first-call costs (allocations, caches) are not the step's
+    whole, ours, out = timed_run(tuned)
+    sparse_whole, _, _ = timed_run(_with_qp_form(tuned, "sparse"))
+
+    # record every vertical QP (q, l, u) as posed, with the matrices it was posed with
+    autopilot = MpcAutopilot(params, tuned)
     vertical = autopilot.vertical
-    # record every vertical QP (q, l, u) as posed, and time our vertical step
-    recorded, ours = [], []
-    original_step = vertical.step
+    recorded = []
 
     class Recording:
-        """Forwards to the OSQP extension object, keeping a copy of every QP's vectors."""
+        """Forwards to the OSQP extension object, keeping a copy of every QP's data."""
 
         def __init__(self, ext):
             self._ext = ext
 
         def update_data_vec(self, q=None, l=None, u=None):  # noqa: E741 - OSQP's names
-            recorded.append((q.copy(), l.copy(), u.copy()))
+            matrices = (vertical._P_csc.copy(), vertical._A_csc.copy())
+            recorded.append((matrices, q.copy(), l.copy(), u.copy()))
             return self._ext.update_data_vec(q=q, l=l, u=u)
 
         def __getattr__(self, name):
             return getattr(self._ext, name)
 
-    def timed_step(*a, **k):
-        result = original_step(*a, **k)
-        ours.append(result.solve_time_us)
-        return result
-
     vertical._ext = Recording(vertical._ext)
-    vertical.step = timed_step
-    out = _pulse_run(autopilot)
-    whole = out["status"]["solve_time_us"]
-    # the same QPs through cvxpy (parameters for the vectors, OSQP behind it, warm start)
-    P = vertical._P_csc.toarray()
-    P = P + np.triu(P, 1).T
-    A = vertical._A_csc.toarray()
-    z = cp.Variable(P.shape[0])
-    q, lo, hi = cp.Parameter(P.shape[0]), cp.Parameter(A.shape[0]), cp.Parameter(A.shape[0])
-    problem = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(P)) + q @ z), [A @ z >= lo, A @ z <= hi])
+    _pulse_run(autopilot)
+
+    # imported only now: its many objects would slow the timed runs' garbage collections
+    import cvxpy as cp
+
+    # the same QPs through cvxpy (parameters for the vectors, OSQP behind it, warm start); one
+    # cvxpy problem per distinct pair of matrices (a new one when the speed was rescheduled)
+    problems: dict = {}
     baseline = []
-    for qv, lv, uv in recorded:
+    for (P_upper, A), qv, lv, uv in recorded:
+        key = (P_upper.data.tobytes(), A.data.tobytes())
+        if key not in problems:
+            P = (P_upper + sp.triu(P_upper, 1).T).toarray()
+            z = cp.Variable(P.shape[0])
+            q, lo, hi = cp.Parameter(P.shape[0]), cp.Parameter(A.shape[0]), cp.Parameter(A.shape[0])
+            Ad = A.toarray()
+            problems[key] = (cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(P)) + q @ z),
+                                        [Ad @ z >= lo, Ad @ z <= hi]), q, lo, hi)
+        problem, q, lo, hi = problems[key]
         q.value, lo.value, hi.value = qv, np.maximum(lv, -1e20), np.minimum(uv, 1e20)
         start = time.perf_counter()
-        problem.solve(solver="OSQP", warm_start=True, eps_abs=1e-4, eps_rel=1e-4, polish=True)
+        problem.solve(solver="OSQP", warm_start=True, eps_abs=vertical.settings.solver_eps_abs,
+                      eps_rel=vertical.settings.solver_eps_rel, polish=False)
         baseline.append((time.perf_counter() - start) * 1e6)
     ratio = float(np.median(baseline) / np.median(ours))
     return {"mpc_step_us_p50": round(float(np.percentile(whole, 50)), 1),
             "mpc_step_us_p99": round(float(np.percentile(whole, 99)), 1),
+            "mpc_step_us_max": round(float(np.max(whole)), 1),
             "mpc_vertical_step_us_p50": round(float(np.percentile(ours, 50)), 1),
             "mpc_vertical_step_us_p99": round(float(np.percentile(ours, 99)), 1),
+            "mpc_sparse_form_step_us_p50": round(float(np.percentile(sparse_whole, 50)), 1),
+            "mpc_sparse_form_step_us_p99": round(float(np.percentile(sparse_whole, 99)), 1),
             "mpc_cvxpy_step_us_p50": round(float(np.percentile(baseline, 50)), 1),
             "mpc_baseline_ratio": round(ratio, 1), "mpc_steps": len(ours),
-            "mpc_qp_fallbacks": int(out["metrics"]["fallback_steps"])}
+            "mpc_iterations_p99": int(np.percentile(out["status"]["iterations"], 99)),
+            "mpc_qp_fallbacks": int(out["metrics"]["fallback_steps"]),
+            "mpc_cvxpy_models": len(problems)}
 
 
 def bench_gs() -> dict:
