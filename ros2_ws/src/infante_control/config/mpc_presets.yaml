@@ -54,7 +54,7 @@ tuned:
     input_rate_weights: [1.0, 1.0]
     soft_limits: [0.18, 0.3]
     terminal_cost: true
-    # OSQP tolerances: the applied fins are then within 2e-3 rad of the exact QP solution
+    # OSQP tolerances: the applied fins are then within 2.4e-3 rad of the exact QP solution
     # (measured over the pulse case against eps = 1e-8; see the README).
     solver_eps_abs: 1.0e-3
     solver_eps_rel: 1.0e-3
