@@ -190,3 +190,18 @@ def test_bad_qp_form_and_tolerance_are_named():
         MpcSettings(**base, qp_form="dense")
     with pytest.raises(ValueError, match="solver_eps_abs"):
         MpcSettings(**base, solver_eps_abs=0.0)
+
+
+def test_presets_depth_reference_block_is_checked(tmp_path, params):
+    assert load_preset("tuned").reference is not None and load_preset("seed").reference is None
+    assert MpcAutopilot(params, load_preset("seed")).depth_reference is None
+    loop = ("{sample_time_s: 0.1, prediction_horizon: 5, control_horizon: 2, output_weights: [1,1,1],"
+            " input_weights: [0,0], input_rate_weights: [1,1], soft_limits: [1,1]}")
+    head = "{sample_time_s: 0.1, prediction_horizon: 5, control_horizon: 2, output_weights: [1,1]," \
+           " input_weights: [0], input_rate_weights: [1], soft_limits: [1]}"
+    for block, message in (("{max_rate: 1.0}", "unknown field.*max_rate"), ("[1, 2]", "must be a mapping"),
+                           ("{max_accel_mps2: -0.1}", "max_accel_mps2")):
+        path = tmp_path / "p.yaml"
+        path.write_text(f"x:\n  vertical: {loop}\n  heading: {head}\n  reference: {block}\n")
+        with pytest.raises(ValueError, match=message):
+            load_preset("x", path)
