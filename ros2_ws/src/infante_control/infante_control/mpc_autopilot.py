@@ -58,34 +58,27 @@ def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPrese
     if name not in document:
         raise ValueError(f"MPC preset '{name}' not in {path} (has {sorted(document)})")
     entry = document[name]
-    loops = {}
-    for loop in ("vertical", "heading"):
-        raw = dict(entry.get(loop) or {})
-        fields = {f.name for f in dataclasses.fields(MpcSettings)}
-        unknown = sorted(set(raw) - fields)
-        if unknown:
-            raise ValueError(f"MPC preset '{name}'.{loop}: unknown field(s) {unknown}")
-        for key, value in raw.items():
-            if isinstance(value, list):
-                raw[key] = tuple(float(v) for v in value)
-        try:
-            loops[loop] = MpcSettings(**raw)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"MPC preset '{name}'.{loop}: {exc}") from exc
-    reference = None
+    vertical = _settings(MpcSettings, entry.get("vertical") or {}, f"MPC preset '{name}'.vertical")
+    heading = _settings(MpcSettings, entry.get("heading") or {}, f"MPC preset '{name}'.heading")
     raw_reference = entry.get("reference")
-    if raw_reference is not None:
-        if not isinstance(raw_reference, dict):
-            raise ValueError(f"MPC preset '{name}'.reference must be a mapping, got {raw_reference!r}")
-        known = {f.name for f in dataclasses.fields(DepthReferenceSettings)}
-        unknown = sorted(set(raw_reference) - known)
-        if unknown:
-            raise ValueError(f"MPC preset '{name}'.reference: unknown field(s) {unknown}")
-        try:
-            reference = DepthReferenceSettings(**{k: float(v) for k, v in raw_reference.items()})
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"MPC preset '{name}'.reference: {exc}") from exc
-    return MpcPreset(name, str(entry.get("description", "")), loops["vertical"], loops["heading"], reference)
+    reference = (None if raw_reference is None
+                 else _settings(DepthReferenceSettings, raw_reference, f"MPC preset '{name}'.reference"))
+    return MpcPreset(name, str(entry.get("description", "")), vertical, heading, reference)
+
+
+def _settings(cls, raw, where: str):
+    """``cls(**raw)`` from a YAML mapping (lists become tuples of floats); errors name ``where``."""
+    if not isinstance(raw, dict):
+        raise ValueError(f"{where} must be a mapping, got {raw!r}")
+    unknown = sorted(set(raw) - {f.name for f in dataclasses.fields(cls)})
+    if unknown:
+        raise ValueError(f"{where}: unknown field(s) {unknown}")
+    values = {key: tuple(float(v) for v in value) if isinstance(value, list) else value
+              for key, value in raw.items()}
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from exc
 
 
 def _presets_file() -> Path:
