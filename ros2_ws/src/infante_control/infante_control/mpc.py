@@ -365,6 +365,7 @@ class LinearMpc:
         A_values = np.array([v for _, _, v in A_entries])
         if s.qp_form == "condensed":
             qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values = self._condense(P_values, A_pattern, A_values)
+            self._qp_offset, self._qp_rows_from = 0, 0  # where the inputs start; the first inequality row
         else:
             self._qp_offset, self._qp_rows_from = nx, self._rows_box
             qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values = self._P_pattern, P_values, A_pattern, A_values
@@ -439,7 +440,6 @@ class LinearMpc:
         P_pattern = [(i, j) for j in range(nv) for i in range(j + 1)]
         A_qp_pattern = [(int(i), int(j)) for i, j in zip(*np.nonzero(A_qp_struct))]
         self._T, self._G, self._P_full, self._A_rest = T, G, P_full, A_rest
-        self._qp_offset, self._qp_rows_from = 0, 0
         return (P_pattern, np.array([H[i, j] for i, j in P_pattern]), A_qp_pattern,
                 np.array([A_qp[i, j] for i, j in A_qp_pattern]))
 
