@@ -550,6 +550,8 @@ class LinearMpc:
             x = ext.solution.x
             plan = x[self._qp_offset:self._qp_offset + self._nu]
             solved = math.isfinite(float(plan.sum()))
+            if not solved:
+                status = "solved, but not finite"
         if solved:
             self.plan, self.plan_index = plan.reshape(self._hu, self.m).copy(), 0
             u = self.plan[0]
