@@ -29,11 +29,12 @@ from _common import configure_ros_environment  # noqa: E402
 
 
 def bench_model(seconds: float = 2.0) -> dict:
+    from infante_sim.linearize import trimmed_state
     from infante_sim.model import InfanteModel
     from infante_sim.params import load_parameters
 
     model = InfanteModel(load_parameters())
-    x = model.trimmed_state(2.0, depth=20.0)
+    x = trimmed_state(model.params, 2.0, depth=20.0)
     command = [0.05, -0.05, 0.1, 150.0]
     steps = 0
     start = time.perf_counter()
@@ -52,7 +53,7 @@ def bench_sim_node(sim_seconds: float = 60.0, executor_name: str = "single") -> 
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
 
-    from infante_control.open_loop_node import OpenLoopNode
+    from infante_control.nodes.open_loop_node import OpenLoopNode
     from infante_sim.sim_node import SimNode
 
     context = Context()
@@ -82,8 +83,8 @@ def bench_sim_node(sim_seconds: float = 60.0, executor_name: str = "single") -> 
 
 
 def _pulse_run(autopilot, duration: float = 110.0):
-    from infante_control.closed_loop import run
-    from infante_control.guidance import DepthProfile, Guidance, SpeedProfile
+    from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
+    from infante_missions.closed_loop import run
     from infante_sim.params import load_parameters
     from infante_sim.simulator import Simulator
 
@@ -107,7 +108,7 @@ def bench_mpc() -> dict:
     import numpy as np
     import scipy.sparse as sp
 
-    from infante_control.mpc_autopilot import MpcAutopilot, load_preset
+    from infante_control.mpc.autopilot import MpcAutopilot, load_preset
     from infante_sim.params import load_parameters
 
     params = load_parameters()
@@ -226,8 +227,8 @@ def bench_gs() -> dict:
 
     import numpy as np
 
-    from infante_control.gs_autopilot import GsAutopilot
-    from infante_control.gs_design import design_bank
+    from infante_control.design.bank_design import design_bank
+    from infante_control.scheduled.autopilot import GsAutopilot
     from infante_sim.params import load_parameters
 
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
@@ -256,8 +257,8 @@ def _stack_one(controller: str, executor: str, duration: float) -> dict:
     import resource
     import tempfile
 
-    from infante_control.ros_stack import run_in_process
-    from infante_control.scenario import load_scenario
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
 
     scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=duration)
     with tempfile.TemporaryDirectory() as tmp:

@@ -2,8 +2,8 @@
 """Design the gain-scheduled H-infinity controller bank (depth and heading loops).
 
 For each speed of the grid: linearize the 6-DOF plant, build the generalized plant
-(integrator + shaping filters appended, see infante_control.gs_design), synthesize a
-static output feedback on it with LMIs (CCL + V-K, infante_control.hinf), certify it (closed-
+(integrator + shaping filters appended, see infante_control.design.bank_design), synthesize a
+static output feedback on it with LMIs (CCL + V-K, infante_control.design.hinf), certify it (closed-
 loop eigenvalues, H-infinity norm by Hamiltonian bisection and frequency sweep, full-order
 optimum beside it), then check the interpolated controller every --check-step m/s.
 
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
-    from infante_control.gs_design import DEFAULT_SPEEDS, design_bank, save_bank
+    from infante_control.design.bank_design import DEFAULT_SPEEDS, design_bank, save_bank
     from infante_sim.params import load_parameters
 
     speeds = args.speeds or list(DEFAULT_SPEEDS)

@@ -6,6 +6,7 @@
   inspect_bag.py metrics BAG [--json F]    depth IAE, overshoot, rise/settling time, steady-state error, fins, ...
   inspect_bag.py export BAG --csv DIR      one CSV per signal group (odometry, setpoint, command, actuators, status)
   inspect_bag.py recover FILE [--out BAG]  salvage an unfinished .mcap into a valid bag (never overwrites)
+  inspect_bag.py diff BAG_A BAG_B          per topic: counts, payloads identical? (exit 0 identical, 1 not)
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def cmd_info(args) -> int:
 
 def compute_metrics(bag: Path) -> dict:
     from infante_bag.bag_reader import load_series
-    from infante_control.metrics import run_metrics
+    from infante_missions.metrics import run_metrics
     from infante_sim.params import load_parameters
 
     series = load_series(bag)
@@ -180,6 +181,21 @@ def cmd_recover(args) -> int:
     return 0
 
 
+def cmd_diff(args) -> int:
+    from infante_bag.bag_diff import diff_bags
+
+    rows = diff_bags(args.bag_a, args.bag_b)
+    print(f"{'topic':34s} {'type':38s} {'A':>8s} {'B':>8s}  payloads")
+    for r in rows:
+        verdict = "identical" if r.identical else f"differ from message {r.first_difference}"
+        if r.ignored_fields:
+            verdict += f" (wall-clock fields left out: {', '.join(r.ignored_fields)})"
+        print(f"{r.topic:34s} {r.msgtype:38s} {r.count_a:8d} {r.count_b:8d}  {verdict}")
+    same = all(r.identical for r in rows)
+    print("the bags are identical" if same else "the bags differ")
+    return 0 if same else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -202,8 +218,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("file")
     p.add_argument("--out")
     p.set_defaults(func=cmd_recover)
+    p = sub.add_parser("diff", help="compare two bags topic by topic (exit 0 identical, 1 not)")
+    p.add_argument("bag_a")
+    p.add_argument("bag_b")
+    p.set_defaults(func=cmd_diff)
     args = parser.parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (OSError, ValueError) as exc:  # a missing or unreadable bag: one line, no traceback
+        print(f"inspect_bag.py {args.command}: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Monte Carlo robustness of the MPC and the gain-scheduled controller (see
-infante_control.monte_carlo for what is perturbed and what "meets the depth goals" means).
+infante_missions.monte_carlo for what is perturbed and what "meets the depth goals" means).
 
   robustness.py                         # 200 runs per controller on the pure core, 2 workers
   robustness.py --runs 50 --spot-checks 2 --json mc.json --out out/robustness
@@ -26,7 +26,7 @@ from _common import configure_ros_environment  # noqa: E402
 
 
 def _work(args):
-    from infante_control.monte_carlo import run_sample
+    from infante_missions.monte_carlo import run_sample
     from infante_sim.params import load_parameters
 
     sample, controller = args
@@ -36,10 +36,10 @@ def _work(args):
 def spot_check(sample, controller: str, out: Path, domain_id: int | None) -> dict:
     import dataclasses
 
-    from infante_control.monte_carlo import NOISE, perturbed
-    from infante_control.report import bag_metrics
-    from infante_control.ros_stack import run_in_process
-    from infante_control.scenario import load_scenario
+    from infante_missions.monte_carlo import NOISE, perturbed
+    from infante_missions.report import bag_metrics
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
     from infante_sim.params import load_parameters, write_parameters
 
     params = load_parameters()
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     warnings.filterwarnings("ignore")
-    from infante_control.monte_carlo import GOALS, draw_samples
+    from infante_missions.monte_carlo import GOALS, draw_samples
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

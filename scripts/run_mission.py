@@ -48,7 +48,7 @@ def _progress(total: float, label: str):
 def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, rtf: float | None,
                   stop: dict) -> dict:
     """Each node its own process (scripts/start_node.py); waits for the simulator to finish."""
-    from infante_control.scenario import stack_parameters
+    from infante_missions.scenario import stack_parameters
 
     plan = stack_parameters(scenario, controller, str(bag))
     if rtf is not None:
@@ -117,8 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.rtf is not None and not (0.01 <= args.rtf <= 1000):
         parser.error(f"--rtf must be within [0.01, 1000], got {args.rtf}")
 
-    from infante_control.report import write_report
-    from infante_control.scenario import ScenarioError, list_scenarios, load_scenario
+    from infante_missions.report import write_report
+    from infante_missions.scenario import ScenarioError, list_scenarios, load_scenario
     from infante_sim.params import load_parameters
 
     if args.list:
@@ -187,7 +187,7 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from infante_control.ros_stack import run_in_process
+    from infante_missions.stack import run_in_process
 
     bar, update = _progress(scenario.duration_s, f"{scenario.name}/{controller}")
     paced = {"mode": "paced", "real_time_factor": args.rtf} if args.rtf is not None else None

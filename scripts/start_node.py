@@ -21,11 +21,11 @@ from _common import configure_ros_environment  # noqa: E402
 
 NODES = {
     "sim": "infante_sim.sim_node",
-    "mpc": "infante_control.mpc_node",
-    "gs": "infante_control.gs_node",
-    "guidance": "infante_control.guidance_node",
+    "mpc": "infante_control.nodes.mpc_node",
+    "gs": "infante_control.nodes.gs_node",
+    "guidance": "infante_control.nodes.guidance_node",
     "recorder": "infante_bag.recorder_node",
-    "open_loop": "infante_control.open_loop_node",
+    "open_loop": "infante_control.nodes.open_loop_node",
 }
 
 

@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 from infante_bag.bag_reader import load_series, read_messages, summary
 from infante_bag.bag_writer import BagError, BagWriter, MessageDefinitions, qos_profile, recover
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
-from infante_sim.ros_conversions import measurement_to_odometry, time_to_ros
+from infante_ros.conversions import odometry_to_ros, time_to_ros
 from infante_sim.simulator import Measurement
 
 TOPICS = {"/infante/odometry": "nav_msgs/msg/Odometry", "/infante/depth": "infante_msgs/msg/DepthStamped",
@@ -35,7 +35,7 @@ def sample_messages(i: int):
     sp.header.stamp = time_to_ros(t)
     st = ControllerStatus(controller="mpc", mode="tracking", solver_status="solved", solve_time_us=50.0 + i)
     st.header.stamp = time_to_ros(t)
-    return {"/infante/odometry": measurement_to_odometry(meas), "/infante/depth": depth,
+    return {"/infante/odometry": odometry_to_ros(meas.odometry()), "/infante/depth": depth,
             "/infante/actuator_command": cmd, "/infante/setpoint": sp, "/infante/mpc/status": st,
             "/clock": Clock(clock=time_to_ros(t))}
 

@@ -20,9 +20,9 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped, GuidanceSetpoint
-from infante_sim.frames import euler_ned_to_enu, quaternion_from_euler
+from infante_ros.conversions import time_to_ros
+from infante_ros.frames import euler_ned_to_enu, quaternion_from_euler
 from infante_sim.params import load_parameters
-from infante_sim.ros_conversions import time_to_ros
 from infante_sim.simulator import SAFE_COMMAND
 
 REPO = Path(__file__).resolve().parent.parent
@@ -77,9 +77,9 @@ def setpoint_msg(t, depth, heading, speed):
 @pytest.fixture(params=["mpc", "gs"])
 def controller_node(request, ros):
     if request.param == "mpc":
-        from infante_control.mpc_node import MpcNode as cls
+        from infante_control.nodes.mpc_node import MpcNode as cls
     else:
-        from infante_control.gs_node import GsNode as cls
+        from infante_control.nodes.gs_node import GsNode as cls
     node = ros.add(cls(context=ros.context, parameter_overrides=[Parameter("wait_for_setpoint", value=False)]))
     node.pub_command, node.pub_status = Capture(), Capture()
     return node
@@ -137,7 +137,7 @@ def test_simulator_command_input_fuzzed(ros):
 
 
 def test_guidance_odometry_input_fuzzed(ros):
-    from infante_control.guidance_node import GuidanceNode
+    from infante_control.nodes.guidance_node import GuidanceNode
 
     node = ros.add(GuidanceNode(context=ros.context))
     node.pub_setpoint = Capture()
@@ -172,11 +172,11 @@ def test_recorder_takes_any_bytes_without_dying(ros, tmp_path):
 
 
 def test_odometry_loss_goes_safe_within_the_timeout_and_resumes(ros):
-    from infante_control.mpc_node import MpcNode
+    from infante_control.nodes.mpc_node import MpcNode
 
     driver = ros.add(Node("driver", context=ros.context))
-    from infante_sim import topics
-    from infante_sim.ros_conversions import qos_from_spec
+    from infante_ros import topics
+    from infante_ros.qos import qos_from_spec
 
     pub_clock = driver.create_publisher(Clock, "/clock", qos_from_spec(topics.CLOCK))
     pub_odom = driver.create_publisher(Odometry, topics.ODOMETRY.name,
@@ -230,8 +230,8 @@ def test_killed_controller_process_leads_to_the_safe_command_and_a_readable_bag(
 
     from infante_bag.bag_reader import load_series
     from infante_bag.recorder_node import RecorderNode
-    from infante_control.guidance_node import GuidanceNode
-    from infante_control.scenario import load_scenario, stack_parameters
+    from infante_control.nodes.guidance_node import GuidanceNode
+    from infante_missions.scenario import load_scenario, stack_parameters
     from infante_sim.sim_node import SimNode
 
     scenario = dataclasses.replace(load_scenario("seed_mpc_pulse"), duration_s=12.0)
@@ -268,13 +268,14 @@ def test_killed_controller_process_leads_to_the_safe_command_and_a_readable_bag(
 
 
 def _far_outside_run(pitch_reference: float):
-    from infante_control.closed_loop import run
-    from infante_control.guidance import DepthProfile, Guidance, SpeedProfile
-    from infante_control.mpc_autopilot import MpcAutopilot, load_preset
-    from infante_sim.model import IX, InfanteModel
+    from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
+    from infante_control.mpc.autopilot import MpcAutopilot, load_preset
+    from infante_missions.closed_loop import run
+    from infante_sim.linearize import trimmed_state
+    from infante_sim.model import IX
     from infante_sim.simulator import Simulator
 
-    state = InfanteModel(PARAMS).trimmed_state(2.0, depth=40.0)
+    state = trimmed_state(PARAMS, 2.0, depth=40.0)
     state[IX["theta"]], state[IX["q"]], state[IX["w"]] = 0.5, 0.3, 0.4  # far beyond the 0.18 / 0.3 soft bounds
     sim = Simulator(PARAMS, dt=0.01, initial_state=state)
 

@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from infante_sim.frames import (
+from infante_ros.conversions import OdometryError, odometry_from_ros, odometry_to_ros
+from infante_ros.frames import (
     enu_to_ned,
     euler_enu_to_ned,
     euler_from_quaternion,
@@ -19,7 +20,6 @@ from infante_sim.frames import (
     ned_to_enu,
     quaternion_from_euler,
 )
-from infante_sim.ros_conversions import OdometryError, measurement_to_odometry, odometry_to_state
 from infante_sim.simulator import Measurement
 
 angles = st.floats(-math.pi + 1e-3, math.pi - 1e-3)
@@ -71,21 +71,21 @@ def test_vectors_map_as_rep103_says():
 def test_odometry_round_trip(position, euler, nu):
     meas = Measurement(time=12.34, position_ned=position, euler=euler, nu_ground=nu, depth=position[2],
                        depth_variance=0.0, actuators=(0, 0, 0, 0))
-    state = odometry_to_state(measurement_to_odometry(meas))
-    assert state["time"] == pytest.approx(12.34, abs=1e-9)
-    np.testing.assert_allclose([state["x"], state["y"], state["z"]], position, atol=1e-9)
-    np.testing.assert_allclose(_rot(state["phi"], state["theta"], state["psi"]), _rot(*euler), atol=1e-7)
-    np.testing.assert_allclose([state[k] for k in "uvwpqr"], nu, atol=1e-12)
+    state = odometry_from_ros(odometry_to_ros(meas.odometry()))
+    assert state.time == pytest.approx(12.34, abs=1e-9)
+    np.testing.assert_allclose([state.x, state.y, state.z], position, atol=1e-9)
+    np.testing.assert_allclose(_rot(state.phi, state.theta, state.psi), _rot(*euler), atol=1e-7)
+    np.testing.assert_allclose([getattr(state, k) for k in "uvwpqr"], nu, atol=1e-12)
 
 
 def test_non_finite_odometry_is_refused_naming_the_field():
     meas = Measurement(0.0, (0, 0, 1), (0, 0, 0), (2, 0, 0, 0, 0, 0), 1.0, 0.0, (0, 0, 0, 0))
-    msg = measurement_to_odometry(meas)
+    msg = odometry_to_ros(meas.odometry())
     msg.twist.twist.linear.x = math.inf
     with pytest.raises(OdometryError, match="twist.linear.x"):
-        odometry_to_state(msg)
-    msg = measurement_to_odometry(meas)
+        odometry_from_ros(msg)
+    msg = odometry_to_ros(meas.odometry())
     msg.pose.pose.orientation.x = msg.pose.pose.orientation.y = 0.0
     msg.pose.pose.orientation.z = msg.pose.pose.orientation.w = 0.0
     with pytest.raises(OdometryError, match="orientation"):
-        odometry_to_state(msg)
+        odometry_from_ros(msg)

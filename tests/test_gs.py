@@ -9,21 +9,20 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from infante_control import hinf
-from infante_control.autopilot import PlantFamily
-from infante_control.closed_loop import run
-from infante_control.gs_autopilot import GsAutopilot
-from infante_control.gs_controller import VelocityFormLoop, original_matrices
-from infante_control.gs_design import (
+from infante_control.common.autopilot import PlantFamily
+from infante_control.design import hinf
+from infante_control.design.bank_design import (
     HEADING,
     VERTICAL,
-    BankError,
     check_fine_grid,
     design_loop,
     generalized_plant,
-    load_bank,
 )
-from infante_control.guidance import DepthProfile, Guidance, SpeedProfile
+from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
+from infante_control.scheduled.autopilot import GsAutopilot
+from infante_control.scheduled.bank import BankError, load_bank
+from infante_control.scheduled.velocity_form import VelocityFormLoop, original_matrices
+from infante_missions.closed_loop import run
 from infante_sim.params import load_parameters
 from infante_sim.simulator import Simulator
 

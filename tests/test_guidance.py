@@ -7,7 +7,7 @@ import math
 import pytest
 from rclpy.parameter import Parameter
 
-from infante_control.guidance import (
+from infante_control.guidance.core import (
     MIN_CIRCLE_RADIUS_M,
     CirclePath,
     DepthProfile,
@@ -15,7 +15,8 @@ from infante_control.guidance import (
     GuidanceConfigError,
     SpeedProfile,
 )
-from infante_control.guidance_node import GuidanceNode
+from infante_control.nodes.guidance_node import GuidanceNode
+from infante_sim.linearize import trimmed_state
 from infante_sim.model import IX, InfanteModel
 from infante_sim.params import load_parameters
 
@@ -86,7 +87,7 @@ def test_out_of_range_settings_are_refused_naming_value_and_bound(make, text):
 def test_min_radius_is_above_the_plants_full_rudder_turn():
     params = load_parameters()
     model = InfanteModel(params)
-    x = model.trimmed_state(2.0, depth=20.0)
+    x = trimmed_state(model.params, 2.0, depth=20.0)
     command = [0.0, 0.0, params.fin_limit, x[IX["thrust"]]]
     for _ in range(int(200 / 0.02)):
         x = model.step(x, command, 0.02)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from infante_control.ros_stack import run_in_process
-from infante_control.scenario import load_scenario
+from infante_missions.scenario import load_scenario
+from infante_missions.stack import run_in_process
 
 REPO = Path(__file__).resolve().parent.parent
 SCRIPT = str(REPO / "scripts" / "inspect_bag.py")

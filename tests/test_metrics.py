@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from infante_control.metrics import hold, run_metrics, step_metrics
+from infante_missions.metrics import hold, run_metrics, step_metrics
 
 
 def test_first_order_step_figures():

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from infante_bag.bag_reader import load_series, read_messages
-from infante_control.metrics import fit_circle
-from infante_control.ros_stack import run_in_process
-from infante_control.scenario import ScenarioError, list_scenarios, load_scenario, scenario_from_document
+from infante_missions.metrics import fit_circle
+from infante_missions.scenario import ScenarioError, list_scenarios, load_scenario, scenario_from_document
+from infante_missions.stack import run_in_process
 from infante_sim.params import load_parameters
 
 REPO = Path(__file__).resolve().parent.parent

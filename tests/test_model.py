@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from infante_control.metrics import fit_circle
-from infante_sim.linearize import horizontal_plane, trim, vertical_plane
-from infante_sim.model import IX, InfanteModel, wrap_angle
+from infante_missions.metrics import fit_circle
+from infante_ros.frames import wrap_angle
+from infante_sim.linearize import horizontal_plane, trim, trimmed_state, vertical_plane
+from infante_sim.model import IX, InfanteModel
 from infante_sim.params import ParameterError, load_parameters, parameters_from_document, provenance
 
 SEED_A = np.array([[-1.4, 2.763, 0, 0.078], [2.108, -5.419, 0, -0.312], [1, 0, 0, -2], [0, 1, 0, 0]])
@@ -98,7 +99,7 @@ def test_trim_balances_drag_and_is_an_equilibrium(params):
 
 def test_rk4_matches_solve_ivp_on_a_manoeuvring_trajectory(params):
     model = InfanteModel(params)
-    x0 = model.trimmed_state(2.0, depth=20.0)
+    x0 = trimmed_state(model.params, 2.0, depth=20.0)
     command = [0.15, -0.1, 0.2, 200.0]
     dt, steps = 0.01, 3000
     x = x0
@@ -113,7 +114,7 @@ def test_rk4_matches_solve_ivp_on_a_manoeuvring_trajectory(params):
 
 def test_actuators_respect_deflection_and_rate_limits(params):
     model = InfanteModel(params)
-    x = model.trimmed_state(2.0)
+    x = trimmed_state(model.params, 2.0)
     rates = []
     for _ in range(200):
         prev = x[IX["delta_s"]]
@@ -133,7 +134,7 @@ def _circle_fit(points):
 def test_fixed_thrust_and_rudder_give_a_steady_turning_circle(params, rudder):
     """The seed's Fig. 7: after the transient, the circle's centre drifts < 1% of R per revolution."""
     model = InfanteModel(params)
-    x = model.trimmed_state(2.0, depth=30.0)
+    x = trimmed_state(model.params, 2.0, depth=30.0)
     command = [0.0, 0.0, rudder, x[IX["thrust"]]]
     dt = 0.02
     track = []

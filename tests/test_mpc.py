@@ -8,10 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from infante_control.closed_loop import run
-from infante_control.guidance import DepthProfile, Guidance, SpeedProfile
-from infante_control.mpc import LinearMpc, MpcSettings, PlantModel
-from infante_control.mpc_autopilot import MpcAutopilot, load_preset
+from infante_control.common.autopilot import MeasurementError
+from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
+from infante_control.mpc.autopilot import MpcAutopilot, load_preset
+from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
+from infante_missions.closed_loop import run
+from infante_ros.samples import OdometrySample
 from infante_sim.params import load_parameters
 from infante_sim.simulator import CurrentConfig, Simulator
 
@@ -66,8 +68,7 @@ def test_qp_failure_falls_back_to_the_shifted_plan_and_never_nan(params):
     preset = load_preset("tuned")
     tight = dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, max_iterations=1))
     ap = MpcAutopilot(params, tight)
-    meas = {"time": 0.0, "x": 0.0, "y": 0.0, "z": 10.0, "phi": 0.0, "theta": 0.0, "psi": 0.0, "u": 2.0,
-            "v": 0.0, "w": 0.0, "p": 0.0, "q": 0.0, "r": 0.0}
+    meas = OdometrySample(0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     sp = Guidance(DepthProfile("constant", depth_m=18.0), SpeedProfile(2.0)).update(0.0, 0.0, 0.0)
     modes = set()
     for _ in range(5):
@@ -82,17 +83,15 @@ def test_qp_failure_falls_back_to_the_shifted_plan_and_never_nan(params):
 def test_bad_measurement_is_refused_naming_the_field(params):
     ap = MpcAutopilot(params, load_preset("tuned"))
     sp = Guidance(DepthProfile(), SpeedProfile()).update(0.0, 0.0, 0.0)
-    meas = {k: 0.0 for k in ("time", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")}
-    meas["q"] = math.nan
-    with pytest.raises(ValueError, match="'q'"):
+    meas = OdometrySample(*[0.0] * 11, q=math.nan, r=0.0)
+    with pytest.raises(MeasurementError, match="'q'"):
         ap.step(meas, sp)
 
 
 def test_model_follows_the_speed(params):
     ap = MpcAutopilot(params, load_preset("tuned"), initial_speed=2.0)
     a_before = ap.vertical.Ad.copy()
-    meas = {"time": 0.0, "x": 0.0, "y": 0.0, "z": 10.0, "phi": 0.0, "theta": 0.0, "psi": 0.0, "u": 1.5,
-            "v": 0.0, "w": 0.0, "p": 0.0, "q": 0.0, "r": 0.0}
+    meas = OdometrySample(0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0)
     sp = Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(1.5)).update(0.0, 0.0, 0.0)
     ap.step(meas, sp)
     assert ap.scheduled_speed == pytest.approx(1.5)

@@ -16,8 +16,8 @@ from rosbags.highlevel import AnyReader
 
 from infante_bag.bag_writer import recover
 from infante_bag.recorder_node import RecorderNode
-from infante_control.open_loop_node import OpenLoopNode
-from infante_sim.ros_conversions import time_from_ros
+from infante_control.nodes.open_loop_node import OpenLoopNode
+from infante_ros.conversions import time_from_ros
 from infante_sim.sim_node import SENSOR_QOS, TOPIC_ODOMETRY, SimNode
 
 REPO = Path(__file__).resolve().parent.parent

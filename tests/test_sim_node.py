@@ -9,7 +9,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
-from infante_sim.ros_conversions import command_to_ros, odometry_to_state, time_from_ros
+from infante_ros.conversions import command_to_ros, odometry_from_ros, time_from_ros
+from infante_ros.samples import ActuatorSample
 from infante_sim.sim_node import COMMAND_QOS, SENSOR_QOS, TOPIC_COMMAND, TOPIC_DEPTH, TOPIC_ODOMETRY, SimNode
 
 
@@ -28,14 +29,14 @@ class EchoController(Node):
 
     def on_odom(self, msg):
         t = time_from_ros(msg.header.stamp)
-        self.samples.append(odometry_to_state(msg))
+        self.samples.append(odometry_from_ros(msg))
         k = t / self.period
         if abs(k - round(k)) < 1e-6:
             self.sent += 1
             cmd = self.command
             if self.bad_every and self.sent % self.bad_every == 0:
                 cmd = (math.nan, 0.0, 0.0, 0.0)
-            self.pub.publish(command_to_ros(t, *cmd, source="echo"))
+            self.pub.publish(command_to_ros(ActuatorSample(t, *cmd, source="echo")))
 
 
 def make_sim(ros, **overrides):
@@ -59,10 +60,10 @@ def test_lockstep_advances_exactly_one_step_per_tick_and_applies_commands(ros):
     assert len(ctrl.samples) == 201
     assert ctrl.sent == 21
     assert sim.applied_commands == 21 and sim.missed_commands == 0
-    times = [s["time"] for s in ctrl.samples]
+    times = [s.time for s in ctrl.samples]
     assert all(abs(b - a - 0.01) < 1e-9 for a, b in zip(times, times[1:]))
     # the stern plane was applied: positive stern plane pitches the nose down (theta < 0)
-    assert ctrl.samples[-1]["theta"] < -0.005
+    assert ctrl.samples[-1].theta < -0.005
     assert sim.sim.state[13] > 0.09
     assert len(depths) == 201 and abs(depths[0].depth_m - 10.0) < 1e-9
 

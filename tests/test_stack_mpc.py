@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from infante_bag.bag_reader import load_series
-from infante_control.ros_stack import run_in_process
-from infante_control.scenario import load_scenario
+from infante_missions.scenario import load_scenario
+from infante_missions.stack import run_in_process
 from infante_sim.params import load_parameters
 
 

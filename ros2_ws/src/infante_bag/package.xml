@@ -6,11 +6,13 @@
   <description>rosbag2-compatible MCAP recording (pure writer core), the recorder node, and bag recovery.</description>
   <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>infante_ros</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>infante_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>

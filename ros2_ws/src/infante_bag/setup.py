@@ -1,6 +1,4 @@
 """Install rules of infante_bag (ament_python)."""
-from glob import glob
-
 from setuptools import find_packages, setup
 
 PACKAGE = "infante_bag"
@@ -12,8 +10,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/config", [f for f in glob("config/*") if "." in f.rsplit("/", 1)[-1]]),
-        ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -13,7 +13,6 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", [f for f in glob("config/*") if "." in f.rsplit("/", 1)[-1]]),
-        ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -22,9 +21,9 @@ setup(
     description="INFANTE AUV controllers (MPC, gain-scheduled H-infinity) and guidance: pure cores and thin nodes.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
-        "mpc_node = infante_control.mpc_node:main",
-        "gs_node = infante_control.gs_node:main",
-        "guidance_node = infante_control.guidance_node:main",
-        "open_loop_node = infante_control.open_loop_node:main",
+        "mpc_node = infante_control.nodes.mpc_node:main",
+        "gs_node = infante_control.nodes.gs_node:main",
+        "guidance_node = infante_control.nodes.guidance_node:main",
+        "open_loop_node = infante_control.nodes.open_loop_node:main",
     ]},
 )

@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from infante_ros.frames import enu_to_ned, euler_ned_from_enu_quaternion, flu_to_frd
+
 
 @dataclass(frozen=True)
 class BagMessage:
@@ -76,16 +78,15 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def _euler_ned_from_enu_quaternion(o) -> tuple[float, float, float]:
-    """ZYX Euler NED->FRD from an ENU->FLU quaternion (same maths as infante_sim.frames)."""
-    x, y, z, w = o.x, o.y, o.z, o.w
-    norm = math.sqrt(x * x + y * y + z * z + w * w) or 1.0
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    psi = math.atan2(math.sin(math.pi / 2 - yaw), math.cos(math.pi / 2 - yaw))
-    return roll, -pitch, psi
+def _odometry_row(m) -> tuple[float, ...]:
+    """One decoded nav_msgs/Odometry (ENU/FLU) as a NED/FRD row (t, x, y, z, phi, ..., r)."""
+    o, p, t = m.pose.pose.orientation, m.pose.pose.position, m.twist.twist
+    try:
+        phi, theta, psi = euler_ned_from_enu_quaternion(o.x, o.y, o.z, o.w)
+    except ValueError:  # a zero or non-finite quaternion: no attitude in this sample
+        phi = theta = psi = math.nan
+    return (_stamp(m), *enu_to_ned((p.x, p.y, p.z)), phi, theta, psi,
+            *flu_to_frd((t.linear.x, t.linear.y, t.linear.z)), *flu_to_frd((t.angular.x, t.angular.y, t.angular.z)))
 
 
 @dataclass
@@ -114,10 +115,7 @@ def load_series(bag: str | Path) -> Series:
         series.counts[item.topic] = series.counts.get(item.topic, 0) + 1
         m = item.message
         if item.msgtype == "nav_msgs/msg/Odometry":
-            phi, theta, psi = _euler_ned_from_enu_quaternion(m.pose.pose.orientation)
-            p, t = m.pose.pose.position, m.twist.twist
-            rows["odometry"].append((_stamp(m), p.y, p.x, -p.z, phi, theta, psi, t.linear.x, -t.linear.y,
-                                     -t.linear.z, t.angular.x, -t.angular.y, -t.angular.z))
+            rows["odometry"].append(_odometry_row(m))
         elif item.msgtype == "infante_msgs/msg/GuidanceSetpoint":
             rows["setpoint"].append((_stamp(m), m.depth_m, m.pitch_rad, m.heading_rad, m.surge_speed_mps,
                                      m.cross_track_error_m))
@@ -128,7 +126,8 @@ def load_series(bag: str | Path) -> Series:
             rows["status"].append((_stamp(m), m.solve_time_us, m.iterations, m.max_slack, m.rejected_inputs,
                                    m.mode))
         elif item.msgtype == "nav_msgs/msg/Path":
-            series.path_xy_ned = np.array([(ps.pose.position.y, ps.pose.position.x) for ps in m.poses])
+            series.path_xy_ned = np.array([enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z))[:2]
+                                           for ps in m.poses])
     names = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
              "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m"),
              "command": ("t", "bow", "stern", "rudder", "thrust"),

@@ -1,6 +1,6 @@
 """The recorder node: every topic of the stack (or a given list) to a rosbag2 MCAP bag.
 
-It subscribes up front to the stack's topics (:mod:`infante_sim.topics`), with their
+It subscribes up front to the stack's topics (:mod:`infante_ros.topics`), with their
 types and QoS known, so that nothing is lost to discovery; with ``discover_others`` it also
 records any other topic that appears (QoS adapted to its publishers, as rosbag2 does).
 Messages are taken serialized (``raw=True``) and written as they are: no decode, no copy.
@@ -20,10 +20,9 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, Paramete
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from infante_sim import topics as stack_topics
-from infante_sim.ros_main import spin_node
-
-from .bag_writer import BagWriter, qos_profile
+from infante_bag.bag_writer import BagWriter, qos_profile
+from infante_ros import topics as stack_topics
+from infante_ros.spin import spin_node
 
 EXCLUDED = ("/rosout", "/parameter_events")
 RECORD_DEPTH = 2000

@@ -14,8 +14,8 @@ import dataclasses
 import numpy as np
 from scipy.optimize import least_squares
 
-from .model import IX, N_STATES, InfanteModel
-from .params import InfanteParameters
+from infante_sim.model import IX, N_STATES, STATE_NAMES, InfanteModel
+from infante_sim.params import InfanteParameters
 
 VERTICAL_STATES = ("w", "q", "z", "theta")
 VERTICAL_INPUTS = ("delta_b", "delta_s")
@@ -147,7 +147,6 @@ def linearize_full(params: InfanteParameters, speed: float) -> LinearModel:
     """12-state linearization (eta, nu) with inputs [delta_b, delta_s, delta_r, thrust]."""
     point = trim(params, speed)
     A, B = jacobians(InfanteModel(params), point.state, point.command)
-    from .model import STATE_NAMES
     return LinearModel(A=A, B=B, states=STATE_NAMES[:12], inputs=("delta_b", "delta_s", "delta_r", "thrust"),
                        speed=float(speed), trim=point)
 
@@ -167,3 +166,28 @@ def horizontal_plane(params: InfanteParameters, speed: float) -> LinearModel:
     rows = [IX[name] for name in HORIZONTAL_STATES]
     return LinearModel(A=full.A[np.ix_(rows, rows)], B=full.B[np.ix_(rows, [2])],
                        states=HORIZONTAL_STATES, inputs=HORIZONTAL_INPUTS, speed=float(speed), trim=full.trim)
+
+
+def trimmed_state(params: InfanteParameters, speed: float, depth: float = 0.0, heading: float = 0.0) -> list[float]:
+    """A 16-element state in steady level flight.
+
+    Parameters
+    ----------
+    params : InfanteParameters
+    speed : float
+        Forward speed through the water [m/s].
+    depth : float
+        Depth of the CG [m], positive down.
+    heading : float
+        NED yaw [rad].
+
+    Returns
+    -------
+    list of float, length 16
+        The trim of :func:`trim` (pitch, heave velocity, stern plane, thrust) placed at
+        ``depth`` and ``heading``.
+    """
+    state = list(trim(params, speed).state)
+    state[IX["z"]] = depth
+    state[IX["psi"]] = heading
+    return state

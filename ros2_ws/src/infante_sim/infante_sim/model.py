@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from .params import InfanteParameters
+from infante_sim.params import InfanteParameters
 
 _HOT_COEFFICIENTS = (
     "mass", "X_uu", "X_wq", "X_qq", "X_rr", "X_vv", "X_ww", "X_w_ds", "X_q_ds", "X_dsds", "X_dbdb", "X_drdr",
@@ -169,20 +169,6 @@ class InfanteModel:
                      for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)]
         return state
 
-    # ------------------------------------------------------------------ helpers
-    def trimmed_state(self, speed: float, depth: float = 0.0, heading: float = 0.0) -> list[float]:
-        """A state in steady level flight at ``speed`` [m/s], ``depth`` [m] and NED ``heading`` [rad].
-
-        Uses :func:`infante_sim.linearize.trim` (pitch, heave velocity, stern plane, thrust).
-        """
-        from .linearize import trim
-
-        point = trim(self.params, speed)
-        state = list(point.state)
-        state[IX["z"]] = depth
-        state[IX["psi"]] = heading
-        return state
-
 
 def _inverse2(a: float, b: float, c: float, d: float) -> tuple[float, float, float, float]:
     det = a * d - b * c
@@ -191,14 +177,6 @@ def _inverse2(a: float, b: float, c: float, d: float) -> tuple[float, float, flo
 
 def _clip(value: float, low: float, high: float) -> float:
     return low if value < low else high if value > high else value
-
-
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle to (-pi, pi] [rad] (Fossen's ``ssa``)."""
-    wrapped = math.fmod(angle + math.pi, 2.0 * math.pi)
-    if wrapped <= 0.0:
-        wrapped += 2.0 * math.pi
-    return wrapped - math.pi
 
 
 def is_finite_state(x: Sequence[float]) -> bool:

@@ -33,23 +33,23 @@ from rosgraph_msgs.msg import Clock
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
-
-from . import topics
-from .params import load_parameters
-from .ros_conversions import (
+from infante_ros import topics
+from infante_ros.conversions import (
     command_from_ros,
     command_to_ros,
     depth_to_ros,
-    measurement_to_odometry,
-    qos_from_spec,
+    odometry_to_ros,
     time_from_ros,
     time_to_ros,
 )
-from .ros_main import spin_node
-from .ros_params import float_range as _float
-from .ros_params import int_range as _int
-from .ros_params import text
-from .simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
+from infante_ros.parameters import float_range as _float
+from infante_ros.parameters import int_range as _int
+from infante_ros.parameters import text
+from infante_ros.qos import qos_from_spec
+from infante_ros.samples import ActuatorSample
+from infante_ros.spin import spin_node
+from infante_sim.params import load_parameters
+from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 
 CLOCK_QOS = qos_from_spec(topics.CLOCK)
 SENSOR_QOS = qos_from_spec(topics.ODOMETRY)
@@ -149,10 +149,9 @@ class SimNode(Node):
         clock = Clock()
         clock.clock = time_to_ros(meas.time)
         self.pub_clock.publish(clock)
-        self.pub_odom.publish(measurement_to_odometry(meas))
-        self.pub_depth.publish(depth_to_ros(meas))
-        b, s, r, t = meas.actuators
-        self.pub_actuators.publish(command_to_ros(meas.time, b, s, r, t, "sim_actual"))
+        self.pub_odom.publish(odometry_to_ros(meas.odometry()))
+        self.pub_depth.publish(depth_to_ros(meas.depth_sample()))
+        self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual")))
 
     def _command_due(self) -> bool:
         if self.command_period <= 0:
@@ -229,7 +228,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_command(self, msg: ActuatorCommand) -> None:
         stamp = time_from_ros(msg.header.stamp)
-        check = self.sim.apply_command(command_from_ros(msg))
+        check = self.sim.apply_command(command_from_ros(msg).values)
         if not check.accepted:
             self.get_logger().warning(f"rejected command from '{msg.source}': {check.reason} "
                                       f"(rejected {self.sim.rejected_commands}; holding the last valid one)",

@@ -11,8 +11,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .model import IX, InfanteModel, is_finite_state
-from .params import InfanteParameters
+from infante_ros.frames import ned_to_body
+from infante_ros.samples import DepthSample, OdometrySample
+from infante_sim.linearize import trimmed_state
+from infante_sim.model import IX, InfanteModel, is_finite_state
+from infante_sim.params import InfanteParameters
 
 #: The command applied when the controller has gone silent for too long: thrust off, both
 #: planes pitching the nose up (bow +, stern -) so that any remaining speed carries the
@@ -91,6 +94,17 @@ class Measurement:
     depth_variance: float
     actuators: tuple[float, float, float, float]
 
+    def odometry(self) -> OdometrySample:
+        """The navigation part as a typed NED/FRD sample (position from navigation, not the depth sensor)."""
+        x, y, z = self.position_ned
+        phi, theta, psi = self.euler
+        u, v, w, p, q, r = self.nu_ground
+        return OdometrySample(self.time, x, y, z, phi, theta, psi, u, v, w, p, q, r)
+
+    def depth_sample(self) -> DepthSample:
+        """The depth sensor's reading."""
+        return DepthSample(self.time, self.depth, self.depth_variance)
+
 
 class Simulator:
     """A fixed-step simulation of INFANTE.
@@ -139,7 +153,7 @@ class Simulator:
         if initial_state is None:
             if not (math.isfinite(depth) and 0.0 <= depth <= self.params.depth_rating):
                 raise ValueError(f"initial depth must be within [0, {self.params.depth_rating}] m, got {depth!r}")
-            state = self.model.trimmed_state(speed, depth, heading)
+            state = trimmed_state(self.params, speed, depth, heading)
         else:
             state = [float(v) for v in initial_state]
             if len(state) != 16 or not is_finite_state(state):
@@ -218,14 +232,7 @@ class Simulator:
     # ------------------------------------------------------------------ outputs
     def current_body(self) -> tuple[float, float, float]:
         """The current expressed in the body frame FRD [m/s] (R^T v_c)."""
-        phi, theta, psi = self.state[3:6]
-        cphi, sphi = math.cos(phi), math.sin(phi)
-        cth, sth = math.cos(theta), math.sin(theta)
-        cpsi, spsi = math.cos(psi), math.sin(psi)
-        n, e, d = self.current_ned
-        return (cpsi * cth * n + spsi * cth * e - sth * d,
-                (cpsi * sth * sphi - spsi * cphi) * n + (spsi * sth * sphi + cpsi * cphi) * e + cth * sphi * d,
-                (cpsi * sth * cphi + spsi * sphi) * n + (spsi * sth * cphi - cpsi * sphi) * e + cth * cphi * d)
+        return ned_to_body(self.state[3:6], self.current_ned)
 
     def measure(self) -> Measurement:
         """The sensors' view of the current state (noise added when configured)."""

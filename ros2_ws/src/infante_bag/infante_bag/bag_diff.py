@@ -1,0 +1,118 @@
+"""Compare two bags topic by topic: message counts, and whether the payloads are identical.
+
+Payloads are compared in each topic's log-time order. Fields that hold wall-clock time differ
+between any two runs and are left out of the comparison (:data:`WALL_CLOCK_FIELDS`); every
+other topic is compared byte for byte on its CDR payload. Log times are not compared (the
+payloads carry their own header stamps). Pure Python, no rclpy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+from pathlib import Path
+
+from infante_bag.bag_reader import mcap_path
+
+#: Message type -> fields holding wall-clock time, which no two runs share.
+WALL_CLOCK_FIELDS: dict[str, tuple[str, ...]] = {"infante_msgs/msg/ControllerStatus": ("solve_time_us",)}
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicDiff:
+    """One topic's comparison.
+
+    Attributes
+    ----------
+    topic, msgtype : str
+        The topic and its type (``pkg/msg/Type``; the type of bag A where they differ).
+    count_a, count_b : int
+        Messages on the topic in each bag (0 where a bag lacks the topic).
+    identical : bool
+        Same type, same count, and every payload equal (wall-clock fields left out).
+    first_difference : int or None
+        Index (in log-time order) of the first differing message, or None.
+    ignored_fields : tuple of str
+        The wall-clock fields left out for this type.
+    """
+
+    topic: str
+    msgtype: str
+    count_a: int
+    count_b: int
+    identical: bool
+    first_difference: int | None
+    ignored_fields: tuple[str, ...]
+
+
+def _payloads(bag: Path) -> tuple[dict[str, str], dict[str, list[bytes]]]:
+    """Per topic: its type and its payloads in log-time order (raw CDR)."""
+    from mcap.reader import make_reader
+
+    types: dict[str, str] = {}
+    data: dict[str, list[bytes]] = {}
+    with open(mcap_path(bag), "rb") as stream:
+        reader = make_reader(stream)
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            types.setdefault(channel.topic, schema.name if schema is not None else "")
+            data.setdefault(channel.topic, []).append(message.data)
+    return types, data
+
+
+def _normalized(msgtype: str, payloads: list[bytes], schema_text: bytes) -> Iterator[object]:
+    """Payloads decoded with their wall-clock fields zeroed (for the types that have them)."""
+    from mcap_ros2._dynamic import generate_dynamic
+
+    decode = generate_dynamic(msgtype, schema_text.decode())[msgtype]
+    for payload in payloads:
+        message = decode(payload)
+        for name in WALL_CLOCK_FIELDS[msgtype]:
+            setattr(message, name, 0)
+        yield repr(message)
+
+
+def _schemas(bag: Path) -> dict[str, bytes]:
+    from mcap.reader import make_reader
+
+    with open(mcap_path(bag), "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    return {s.name: s.data for s in summary.schemas.values()} if summary is not None else {}
+
+
+def diff_bags(bag_a: str | Path, bag_b: str | Path) -> list[TopicDiff]:
+    """Compare every topic of two bags (directories or ``.mcap`` files).
+
+    Parameters
+    ----------
+    bag_a, bag_b : str or Path
+        The two bags.
+
+    Returns
+    -------
+    list of TopicDiff
+        One per topic found in either bag, sorted by topic name.
+    """
+    types_a, data_a = _payloads(Path(bag_a))
+    types_b, data_b = _payloads(Path(bag_b))
+    schemas = {**_schemas(Path(bag_b)), **_schemas(Path(bag_a))}
+    out = []
+    for topic in sorted(set(types_a) | set(types_b)):
+        msgtype = types_a.get(topic) or types_b.get(topic, "")
+        a, b = data_a.get(topic, []), data_b.get(topic, [])
+        ignored = WALL_CLOCK_FIELDS.get(msgtype, ())
+        first = None
+        if types_a.get(topic) != types_b.get(topic):
+            first = 0
+        else:
+            if ignored:
+                pairs = zip(_normalized(msgtype, a, schemas[msgtype]), _normalized(msgtype, b, schemas[msgtype]))
+            else:
+                pairs = zip(a, b)
+            for index, (x, y) in enumerate(pairs):
+                if x != y:
+                    first = index
+                    break
+            if first is None and len(a) != len(b):
+                first = min(len(a), len(b))
+        out.append(TopicDiff(topic, msgtype, len(a), len(b), first is None, first, ignored))
+    return out

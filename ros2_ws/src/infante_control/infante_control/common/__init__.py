@@ -1,0 +1,1 @@
+"""Shared by both autopilots: core types, input validation, plant family, surge loop, sample clock."""

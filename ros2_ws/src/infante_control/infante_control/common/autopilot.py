@@ -1,0 +1,171 @@
+"""What every autopilot shares: measurements, setpoints, outputs, and the plant family (no rclpy).
+
+An autopilot maps a measurement (an :class:`infante_ros.samples.OdometrySample`, NED/FRD) and a
+setpoint (depth, pitch, heading, yaw-rate feed-forward, speed) to fin and thrust commands.
+Validation raises typed errors (:class:`MeasurementError`, :class:`SetpointError`), which the
+node catches and counts; any other exception is a bug and is not disguised as bad input.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from infante_ros.frames import wrap_angle
+from infante_ros.samples import ODOMETRY_FIELDS, OdometrySample
+from infante_sim.linearize import IX, LinearModel, linearize_full
+from infante_sim.params import InfanteParameters
+
+#: Speeds the plant family is linearized at [m/s]; schedules pick the nearest (or interpolate).
+SPEED_GRID_STEP = 0.05
+
+
+@dataclasses.dataclass(slots=True)  # not frozen: a frozen dataclass's __init__ costs ~3 us per step
+class Command:
+    """Fin deflections [rad] and thrust [N], plus what the step reports."""
+
+    bow: float
+    stern: float
+    rudder: float
+    thrust: float
+    mode: str = "tracking"
+    solver_status: str = "n/a"
+    solve_time_us: float = 0.0
+    iterations: int = 0
+    scheduled_speed: float = 0.0
+    active_constraints: int = 0
+    max_slack: float = 0.0
+    fault_reason: str = ""
+
+
+#: Physically plausible magnitudes of the measurement fields; beyond them a sample is malformed.
+PLAUSIBLE = {"x": 1e7, "y": 1e7, "z": 11000.0, "phi": 4.0, "theta": 4.0, "psi": 7.0, "u": 20.0, "v": 20.0,
+             "w": 20.0, "p": 20.0, "q": 20.0, "r": 20.0, "time": 1e9}
+
+
+_PLAUSIBLE_ITEMS = tuple((name, PLAUSIBLE[name]) for name in ODOMETRY_FIELDS)
+
+
+class MeasurementError(ValueError):
+    """A measurement that an autopilot refuses; the message names the field and the value."""
+
+
+class SetpointError(ValueError):
+    """A setpoint that an autopilot refuses; the message names the field and the value."""
+
+
+def validate_measurement(meas: OdometrySample) -> None:
+    """Check every field of a measurement.
+
+    Parameters
+    ----------
+    meas : OdometrySample
+        NED/FRD navigation sample (``z`` may be the depth sensor's reading).
+
+    Raises
+    ------
+    MeasurementError
+        Naming the first missing, non-finite or implausible field.
+
+    Examples
+    --------
+    >>> ok = OdometrySample(0.0, 0, 0, 10.0, 0, 0, 0, 2.0, 0, 0, 0, 0, 0)
+    >>> validate_measurement(ok)
+    >>> validate_measurement(ok.with_depth(float("nan")))
+    Traceback (most recent call last):
+    ...
+    infante_control.common.autopilot.MeasurementError: measurement field 'z' must be a finite number, got nan
+    """
+    try:  # fast path: NaN and infinities fail the comparison, so one pass proves every field
+        if all(-bound <= getattr(meas, name) <= bound for name, bound in _PLAUSIBLE_ITEMS):
+            return
+    except (AttributeError, TypeError):
+        pass
+    for name in ODOMETRY_FIELDS:
+        value = getattr(meas, name, None)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise MeasurementError(f"measurement field '{name}' must be a finite number, got {value!r}")
+        if abs(value) > PLAUSIBLE[name]:
+            raise MeasurementError(f"measurement field '{name}' = {value!r} is beyond the plausible {PLAUSIBLE[name]}")
+
+
+SETPOINT_BOUNDS = {"depth_m": (0.0, 11000.0), "pitch_rad": (-1.0, 1.0), "heading_rad": (-7.0, 7.0),
+                   "yaw_rate_ff_rad_s": (-1.0, 1.0), "surge_speed_mps": (0.0, 5.0)}
+
+
+_SETPOINT_ITEMS = tuple(SETPOINT_BOUNDS.items())
+
+
+def validate_setpoint(sp) -> None:
+    """Check every field of a guidance setpoint (any object with the GuidanceSetpoint field names).
+
+    Raises
+    ------
+    SetpointError
+        Naming the first non-finite or out-of-range field.
+    """
+    try:
+        if all(low <= getattr(sp, name) <= high for name, (low, high) in _SETPOINT_ITEMS):
+            return
+    except (AttributeError, TypeError):
+        pass
+    for name, (low, high) in SETPOINT_BOUNDS.items():
+        value = getattr(sp, name, None)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise SetpointError(f"setpoint field '{name}' must be a finite number, got {value!r}")
+        if not low <= value <= high:
+            raise SetpointError(f"setpoint field '{name}' = {value!r} is outside [{low}, {high}]")
+
+
+class HeadingUnwrapper:
+    """Keeps a continuous heading so that linear controllers never see a 2 pi jump."""
+
+    def __init__(self):
+        self.value: float | None = None
+
+    def update(self, psi: float) -> float:
+        self.value = psi if self.value is None else self.value + wrap_angle(psi - self.value)
+        return self.value
+
+    def reference(self, psi_ref: float) -> float:
+        """The reference nearest to the current continuous heading."""
+        return self.value + wrap_angle(psi_ref - self.value)
+
+
+class PlantFamily:
+    """Linearizations of the plant on a speed grid (computed once per speed, cached).
+
+    ``vertical(u)`` gives A (4x4), B (4x2) on [w, q, z, theta] x [bow, stern];
+    ``horizontal(u)`` A (3x3), B (3x1) on [v, r, psi] x [rudder]; ``trim(u)`` the trim point.
+    """
+
+    def __init__(self, params: InfanteParameters, speed_min: float = 0.5, speed_max: float = 3.0):
+        self.params = params
+        self.speed_min, self.speed_max = speed_min, speed_max
+        self._full = lru_cache(maxsize=128)(lambda speed: linearize_full(params, speed))
+
+    def snap(self, speed: float) -> float:
+        """The grid speed nearest to ``speed`` (clipped to the family's range)."""
+        clipped = min(max(speed, self.speed_min), self.speed_max)
+        return round(round(clipped / SPEED_GRID_STEP) * SPEED_GRID_STEP, 6)
+
+    def full(self, speed: float) -> LinearModel:
+        return self._full(self.snap(speed))
+
+    def vertical(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        lm = self.full(speed)
+        rows = [IX["w"], IX["q"], IX["z"], IX["theta"]]
+        return lm.A[np.ix_(rows, rows)], lm.B[np.ix_(rows, [0, 1])]
+
+    def horizontal(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        lm = self.full(speed)
+        rows = [IX["v"], IX["r"], IX["psi"]]
+        return lm.A[np.ix_(rows, rows)], lm.B[np.ix_(rows, [2])]
+
+    def trim_fins(self, speed: float) -> tuple[float, float]:
+        """Trim (bow, stern) deflections [rad] at ``speed``."""
+        c = self.full(speed).trim.command
+        return float(c[0]), float(c[1])

@@ -1,0 +1,1 @@
+"""Line-of-sight guidance, depth and speed profiles (pure)."""

@@ -1,0 +1,192 @@
+"""The MPC autopilot: depth and pitch MPC on bow and stern planes, heading MPC on the rudder,
+PI surge loop on thrust; models follow the forward speed (no rclpy).
+
+Vertical loop: states [w, q, z, theta] (deviations from trim at the scheduled speed),
+inputs [delta_b, delta_s], measured [z, theta, q] (INFANTE does not measure heave velocity),
+controlled [z, theta, q] with references [depth, pitch, 0], soft bounds on theta and q, and
+a disturbance in heave and pitch acceleration estimated for offset-free tracking.
+Heading loop: states [v, r, psi], input delta_r, measured [psi, r], controlled [psi, r]
+with references [psi_ref, yaw-rate feed-forward], soft bound on r, yaw-acceleration
+disturbance. The scheduled speed is the measured forward speed snapped to a 0.05 m/s grid;
+the models are re-linearized from the plant family when it moves to another grid point.
+
+Depth reference (preset ``reference``, the ``tuned`` one has it, ``seed`` does not): the depth
+setpoint passes a rate- and acceleration-limited profile with a dive-pitch feed-forward
+(``depth_reference``); the MPC tracks the profile with its rate as preview. This keeps the plan
+off its constraints in an ordinary depth change, so each warm-started QP takes a few ADMM
+iterations instead of hundreds.
+
+Reference governor: the depth reference the MPC sees is at most ``MAX_DEPTH_ERROR_M`` from
+the measured depth. A soft constraint holds only while its exact-penalty weight exceeds the
+constraint's multiplier, which grows with the tracking error; bounding the error keeps the
+pitch bound effective in large manoeuvres (a 30 m or a 200 m depth change) without making
+the QP stiffer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from infante_control.common.autopilot import (
+    SPEED_GRID_STEP,
+    Command,
+    HeadingUnwrapper,
+    PlantFamily,
+    validate_measurement,
+    validate_setpoint,
+)
+from infante_control.common.surge import SurgeController
+from infante_control.mpc.depth_reference import DepthReferenceModel, DepthReferenceSettings
+from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
+from infante_ros.samples import OdometrySample
+from infante_sim.params import InfanteParameters
+
+PRESETS_FILE = Path(__file__).resolve().parents[2] / "config" / "mpc_presets.yaml"
+MAX_DEPTH_ERROR_M = 4.0
+
+
+@dataclasses.dataclass(frozen=True)
+class MpcPreset:
+    name: str
+    description: str
+    vertical: MpcSettings
+    heading: MpcSettings
+    reference: DepthReferenceSettings | None = None  # None: the raw setpoint (and the governor)
+
+
+def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPreset:
+    """A preset from ``config/mpc_presets.yaml``; raises ValueError naming a bad field."""
+    path = Path(path) if path else _presets_file()
+    document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    if name not in document:
+        raise ValueError(f"MPC preset '{name}' not in {path} (has {sorted(document)})")
+    entry = document[name]
+    vertical = _settings(MpcSettings, entry.get("vertical") or {}, f"MPC preset '{name}'.vertical")
+    heading = _settings(MpcSettings, entry.get("heading") or {}, f"MPC preset '{name}'.heading")
+    raw_reference = entry.get("reference")
+    reference = (None if raw_reference is None
+                 else _settings(DepthReferenceSettings, raw_reference, f"MPC preset '{name}'.reference"))
+    return MpcPreset(name, str(entry.get("description", "")), vertical, heading, reference)
+
+
+def _settings(cls, raw, where: str):
+    """``cls(**raw)`` from a YAML mapping (lists become tuples of floats); errors name ``where``."""
+    if not isinstance(raw, dict):
+        raise ValueError(f"{where} must be a mapping, got {raw!r}")
+    unknown = sorted(set(raw) - {f.name for f in dataclasses.fields(cls)})
+    if unknown:
+        raise ValueError(f"{where}: unknown field(s) {unknown}")
+    values = {key: tuple(float(v) for v in value) if isinstance(value, list) else value
+              for key, value in raw.items()}
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from exc
+
+
+def _presets_file() -> Path:
+    if PRESETS_FILE.is_file():
+        return PRESETS_FILE
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("infante_control")) / "config" / "mpc_presets.yaml"
+
+
+# measured/controlled/soft output maps
+_C_VERT_MEAS = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [0, 1, 0, 0]], dtype=float)  # z, theta, q
+_C_VERT_SOFT = np.array([[0, 0, 0, 1], [0, 1, 0, 0]], dtype=float)  # theta, q
+_BD_VERT = np.array([[1, 0], [0, 1], [0, 0], [0, 0]], dtype=float)  # heave, pitch acceleration
+_C_HEAD_MEAS = np.array([[0, 0, 1], [0, 1, 0]], dtype=float)  # psi, r
+_C_HEAD_SOFT = np.array([[0, 1, 0]], dtype=float)  # r
+_BD_HEAD = np.array([[0], [1], [0]], dtype=float)  # yaw acceleration
+
+
+class MpcAutopilot:
+    """Parameters: plant parameters, a preset; ``initial_speed`` [m/s] picks the first model."""
+
+    name = "mpc"
+
+    def __init__(self, params: InfanteParameters, preset: MpcPreset, initial_speed: float = 2.0):
+        self.params = params
+        self.preset = preset
+        self.family = PlantFamily(params)
+        self.sample_time_s = preset.vertical.sample_time_s
+        if abs(preset.heading.sample_time_s - self.sample_time_s) > 1e-12:
+            raise ValueError("vertical and heading MPC must share one sample time")
+        self.scheduled_speed = self.family.snap(initial_speed)
+        self.vertical = LinearMpc(self._vertical_model(self.scheduled_speed), preset.vertical)
+        self.heading = LinearMpc(self._heading_model(self.scheduled_speed), preset.heading)
+        self.surge = SurgeController(params.X_uu, params.thrust_min, params.thrust_max, self.sample_time_s)
+        self.unwrap = HeadingUnwrapper()
+        self._trim = self.family.trim_fins(self.scheduled_speed)
+        self.depth_reference = (DepthReferenceModel(preset.reference, self.sample_time_s)
+                                if preset.reference is not None else None)
+
+    def _vertical_model(self, speed: float) -> PlantModel:
+        A, B = self.family.vertical(speed)
+        b0, s0 = self.family.trim_fins(speed)
+        lim = self.params.fin_limit
+        du = self.params.fin_rate_limit * self.preset.vertical.sample_time_s
+        return PlantModel(A=A, B=B, B_d=_BD_VERT, C_meas=_C_VERT_MEAS, C_y=_C_VERT_MEAS, C_soft=_C_VERT_SOFT,
+                          u_min=np.array([-lim - b0, -lim - s0]), u_max=np.array([lim - b0, lim - s0]),
+                          du_max=np.array([du, du]))
+
+    def _heading_model(self, speed: float) -> PlantModel:
+        A, B = self.family.horizontal(speed)
+        lim = self.params.fin_limit
+        du = self.params.fin_rate_limit * self.preset.heading.sample_time_s
+        return PlantModel(A=A, B=B, B_d=_BD_HEAD, C_meas=_C_HEAD_MEAS, C_y=_C_HEAD_MEAS, C_soft=_C_HEAD_SOFT,
+                          u_min=np.array([-lim]), u_max=np.array([lim]), du_max=np.array([du]))
+
+    def _reschedule(self, speed: float) -> None:
+        # hysteresis of one grid step: a speed dithering across a grid boundary keeps its model
+        if abs(speed - self.scheduled_speed) < SPEED_GRID_STEP:
+            return
+        snapped = self.family.snap(speed)
+        if snapped == self.scheduled_speed:
+            return
+        old_trim = self._trim
+        self.scheduled_speed = snapped
+        self._trim = self.family.trim_fins(snapped)
+        # keep the applied fins continuous: re-express u_prev about the new trim
+        shift = np.array(old_trim) - np.array(self._trim)
+        self.vertical.set_model(self._vertical_model(snapped))
+        self.vertical.u_prev = self.vertical.u_prev + shift
+        self.heading.set_model(self._heading_model(snapped))
+
+    def step(self, meas: OdometrySample, setpoint) -> Command:
+        """Fin and thrust command for one sample (raises MeasurementError or SetpointError on a bad input)."""
+        validate_measurement(meas)
+        validate_setpoint(setpoint)
+        self._reschedule(meas.u)
+        b0, s0 = self._trim
+        y_vert = np.array([meas.z, meas.theta, meas.q])
+        z, speed = meas.z, meas.u
+        if self.depth_reference is None:
+            depth_ref, depth_rate, pitch_ff = setpoint.depth_m, 0.0, 0.0
+        else:
+            depth_ref, depth_rate = self.depth_reference.step(setpoint.depth_m, z, speed)
+            pitch_ff = self.depth_reference.dive_pitch_rad(speed)
+        governed = z + min(max(depth_ref - z, -MAX_DEPTH_ERROR_M), MAX_DEPTH_ERROR_M)
+        if governed != depth_ref and self.depth_reference is not None:
+            self.depth_reference.shift(governed)  # the profile waits for the vehicle
+        ref_vert = np.array([governed, setpoint.pitch_rad + pitch_ff, 0.0])
+        rv = self.vertical.step(y_vert, ref_vert, np.array([depth_rate, 0.0, 0.0]) if depth_rate else None)
+        psi = self.unwrap.update(meas.psi)
+        psi_ref = self.unwrap.reference(setpoint.heading_rad)
+        ff = setpoint.yaw_rate_ff_rad_s
+        rh = self.heading.step(np.array([psi, meas.r]), np.array([psi_ref, ff]), np.array([ff, 0.0]))
+        thrust = self.surge.step(setpoint.surge_speed_mps, meas.u)
+        fallback = rv.fallback or rh.fallback
+        return Command(
+            bow=float(rv.u[0] + b0), stern=float(rv.u[1] + s0), rudder=float(rh.u[0]), thrust=thrust,
+            mode="hold_plan" if fallback else "tracking",
+            solver_status=rv.status if rv.status != "solved" or rh.status == "solved" else f"heading:{rh.status}",
+            solve_time_us=rv.solve_time_us + rh.solve_time_us, iterations=rv.iterations + rh.iterations,
+            scheduled_speed=self.scheduled_speed, active_constraints=rv.active_constraints + rh.active_constraints,
+            max_slack=float(np.nanmax([rv.max_slack, rh.max_slack, 0.0])),
+            fault_reason=f"QP not solved ({rv.status}/{rh.status}); applied {fallback}" if fallback else "")

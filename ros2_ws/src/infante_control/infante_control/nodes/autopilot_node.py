@@ -1,0 +1,187 @@
+"""What the MPC and gain-scheduled nodes share: a thin ROS shell around an autopilot core.
+
+Timing: at every odometry sample that reaches the next control instant (multiples of the
+autopilot's sample time, sim time) the node steps the autopilot and publishes the command
+stamped with that instant, so the simulator in lockstep can wait for it. Depth comes from
+the depth sensor topic (it carries the sensor's noise), the rest from odometry. With
+``wait_for_setpoint`` (lockstep), the step waits until the depth sample and the guidance
+setpoint stamped with the same instant have arrived, whichever comes last.
+
+Input hygiene: a malformed or non-finite odometry or setpoint is rejected and counted
+(``rejected_inputs`` in the status); an out-of-order or repeated stamp is ignored; the
+last valid setpoint is kept. Odometry loss: a sim-time timer checks that odometry arrived
+within ``odometry_timeout_s``; if not, the node publishes the safe command (thrust off,
+planes nose-up: the same as the simulator's) with mode "safe" and the reason, and resumes
+tracking on the next valid sample. No command with a non-finite value is ever published.
+"""
+
+from __future__ import annotations
+
+import math
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from infante_control.common.autopilot import Command, MeasurementError, SetpointError, validate_setpoint
+from infante_control.common.sampling import SampleClock
+from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
+from infante_ros import topics
+from infante_ros.conversions import OdometryError, command_to_ros, odometry_from_ros, time_from_ros, time_to_ros
+from infante_ros.frames import BODY_FRAME
+from infante_ros.parameters import flag, float_range
+from infante_ros.qos import qos_from_spec
+from infante_ros.samples import ActuatorSample, OdometrySample
+from infante_sim.simulator import SAFE_COMMAND
+
+
+class AutopilotNode(Node):
+    """``make_autopilot(node)`` declares the controller's own parameters and returns the core
+    (an object with ``name``, ``sample_time_s``, ``params`` and ``step(meas, setpoint)``)."""
+
+    def __init__(self, node_name: str, make_autopilot, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.declare_parameter("wait_for_setpoint", True, flag(
+            "step only once the setpoint stamped with the same instant has arrived (lockstep)"))
+        self.declare_parameter("odometry_timeout_s", 0.5, float_range(
+            "sim time without valid odometry before the safe command [s]", 0.01, 60.0))
+        self.autopilot = make_autopilot(self)
+        self.wait_for_setpoint = self.get_parameter("wait_for_setpoint").value
+        self.odometry_timeout = self.get_parameter("odometry_timeout_s").value
+        self.clock_ = SampleClock(self.autopilot.sample_time_s)
+        self.setpoint: GuidanceSetpoint | None = None
+        self.setpoint_time = -math.inf
+        self.depth: float | None = None
+        self.depth_time = -math.inf
+        self.pending: OdometrySample | None = None
+        self.last_odometry_time: float | None = None
+        self.rejected_inputs = 0
+        self.steps = 0
+        self.safe = False
+        self.fault = ""
+        self.pub_command = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
+                                                 qos_from_spec(topics.ACTUATOR_COMMAND))
+        self.pub_status = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS.name,
+                                                qos_from_spec(topics.CONTROLLER_STATUS))
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
+        self.create_subscription(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint,
+                                 qos_from_spec(topics.SETPOINT))
+        self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH))
+        self.create_timer(self.odometry_timeout / 2, self._check_odometry)
+
+    # ------------------------------------------------------------------ inputs
+    def _reject(self, what: str, reason: str) -> None:
+        self.rejected_inputs += 1
+        self.get_logger().warning(f"rejected {what}: {reason} (rejected {self.rejected_inputs})",
+                                  throttle_duration_sec=1.0)
+
+    def _on_setpoint(self, msg: GuidanceSetpoint) -> None:
+        stamp = time_from_ros(msg.header.stamp)
+        try:
+            validate_setpoint(msg)
+        except SetpointError as exc:
+            self._reject("setpoint", str(exc))
+            return
+        if stamp < self.setpoint_time:
+            return  # older than the one we have: out of order
+        self.setpoint, self.setpoint_time = msg, stamp
+        self._try_pending()
+
+    def _on_depth(self, msg: DepthStamped) -> None:
+        stamp = time_from_ros(msg.header.stamp)
+        if not (math.isfinite(msg.depth_m) and math.isfinite(stamp)):
+            self._reject("depth", f"depth_m = {msg.depth_m!r} at stamp {stamp!r} is not finite")
+            return
+        if msg.depth_m < -5.0 or msg.depth_m > 11000.0:
+            self._reject("depth", f"depth_m = {msg.depth_m!r} m is outside [-5, 11000] m")
+            return
+        if stamp < self.depth_time:
+            return
+        self.depth, self.depth_time = msg.depth_m, stamp
+        self._try_pending()
+
+    def _ready(self, t: float) -> bool:
+        if self.setpoint is None:
+            return False
+        if not self.wait_for_setpoint:
+            return True
+        return self.setpoint_time >= t - 1e-9 and self.depth_time >= t - 1e-9
+
+    def _try_pending(self) -> None:
+        if self.pending is not None and self._ready(self.pending.time):
+            meas, self.pending = self.pending, None
+            self._step(meas)
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        try:
+            meas = odometry_from_ros(msg)
+        except OdometryError as exc:
+            self._reject("odometry", str(exc))
+            return
+        if not math.isfinite(meas.time) or meas.time < 0:
+            self._reject("odometry", f"stamp {meas.time!r} is not a valid sim time")
+            return
+        if self.last_odometry_time is not None and meas.time <= self.last_odometry_time:
+            return  # repeated or out of order
+        self.last_odometry_time = meas.time
+        if self.safe:
+            self.get_logger().info(f"odometry is back at t = {meas.time:.2f} s; resuming")
+            self.safe, self.fault = False, ""
+        if not self.clock_.is_due(meas.time):
+            return
+        self.pending = meas
+        self._try_pending()
+
+    # ------------------------------------------------------------------ control
+    def _step(self, meas: OdometrySample) -> None:
+        if self.depth is not None and abs(self.depth_time - meas.time) < 1.0:
+            meas = meas.with_depth(self.depth)  # the depth sensor, not the navigation solution
+        try:
+            command = self.autopilot.step(meas, self.setpoint)
+        except (MeasurementError, SetpointError) as exc:
+            self._reject("measurement", str(exc))
+            command = self._safe_command(f"controller refused its input: {exc}")
+        values = (command.bow, command.stern, command.rudder, command.thrust)
+        if not all(math.isfinite(v) for v in values):
+            command = self._safe_command(f"controller produced a non-finite command {values}")
+        self.steps += 1
+        self._publish(meas.time, command)
+
+    def _safe_command(self, reason: str) -> Command:
+        b, s, r, t = SAFE_COMMAND
+        return Command(b, s, r, t, mode="safe", fault_reason=reason)
+
+    def _check_odometry(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if self.last_odometry_time is None or now <= 0.0:
+            return
+        silent = now - self.last_odometry_time
+        if silent > self.odometry_timeout and not self.safe:
+            self.safe = True
+            self.fault = f"odometry lost for {silent:.2f} s (timeout {self.odometry_timeout} s)"
+            self.get_logger().error(self.fault + ": safe command")
+        if self.safe:
+            self._publish(now, self._safe_command(self.fault))
+
+    def _publish(self, t: float, command: Command) -> None:
+        lim = getattr(self.autopilot, "params", None)
+        fin_limit = lim.fin_limit if lim is not None else 1.0
+        source = self.autopilot.name if command.mode != "safe" else "safe"
+        self.pub_command.publish(command_to_ros(ActuatorSample(t, command.bow, command.stern, command.rudder,
+                                                               command.thrust, source)))
+        status = ControllerStatus()
+        status.header.stamp = time_to_ros(t)
+        status.header.frame_id = BODY_FRAME
+        status.controller = self.autopilot.name
+        status.mode = command.mode
+        status.solver_status = command.solver_status
+        status.solve_time_us = float(command.solve_time_us)
+        status.iterations = int(command.iterations)
+        status.scheduled_speed_mps = float(command.scheduled_speed)
+        status.active_constraints = int(command.active_constraints)
+        status.max_slack = float(command.max_slack) if math.isfinite(command.max_slack) else -1.0
+        status.bow_saturated = abs(command.bow) >= 0.99 * fin_limit
+        status.stern_saturated = abs(command.stern) >= 0.99 * fin_limit
+        status.rudder_saturated = abs(command.rudder) >= 0.99 * fin_limit
+        status.rejected_inputs = self.rejected_inputs
+        status.fault_reason = command.fault_reason
+        self.pub_status.publish(status)

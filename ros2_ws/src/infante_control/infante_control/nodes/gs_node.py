@@ -1,0 +1,43 @@
+"""The gain-scheduled node: :class:`infante_control.scheduled.autopilot.GsAutopilot` behind the shared shell.
+
+Parameters: ``bank_file`` (empty = the package's ``config/gs_bank.json``), ``params_file``
+(plant; empty = the package's), ``sample_time_s``, ``initial_speed_mps``. A bank designed for
+another plant is refused at start with both plant hashes named.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.node import Node
+
+from infante_control.nodes.autopilot_node import AutopilotNode
+from infante_control.scheduled.autopilot import GsAutopilot
+from infante_control.scheduled.bank import load_bank
+from infante_ros.parameters import float_range, text
+from infante_ros.spin import spin_node
+from infante_sim.params import load_parameters
+
+
+def make_gs_autopilot(node: Node) -> GsAutopilot:
+    node.declare_parameter("bank_file", "", text("controller bank JSON; empty = the package's"))
+    node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
+    node.declare_parameter("sample_time_s", 0.1, float_range("control period [s]", 0.01, 1.0))
+    node.declare_parameter("initial_speed_mps", 2.0, float_range("initial scheduled speed [m/s]", 0.5, 3.0))
+    g = node.get_parameter
+    params = load_parameters(g("params_file").value or None)
+    bank = load_bank(g("bank_file").value or None, params=params)
+    return GsAutopilot(params, bank, g("sample_time_s").value, g("initial_speed_mps").value)
+
+
+class GsNode(AutopilotNode):
+    def __init__(self, **kwargs):
+        super().__init__("infante_gs", make_gs_autopilot, **kwargs)
+
+
+def main(args=None) -> int:
+    return spin_node(GsNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""The guidance node: circular path (LOS) and depth/speed profiles -> GuidanceSetpoint.
+
+Subscribes to odometry; at every multiple of ``period_s`` of sim time it publishes the
+setpoint stamped with that instant (so a controller in lockstep can wait for it), and the
+path (nav_msgs/Path, transient local, in ``odom`` ENU) once at start. Out-of-range
+settings are refused at parameter time, with the value and the bound named.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from infante_control.common.sampling import SampleClock
+from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance
+from infante_msgs.msg import GuidanceSetpoint
+from infante_ros import topics
+from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros
+from infante_ros.parameters import flag, float_list, float_range, text
+from infante_ros.qos import qos_from_spec
+from infante_ros.spin import spin_node
+
+#: Descriptors (unit and meaning) of the guidance parameters; defaults in guidance.GUIDANCE_DEFAULTS.
+DESCRIPTORS = {
+    "period_s": float_range("setpoint period [s]", 0.001, 10.0),
+    "path": text("'circle' (LOS on a circle) or 'none' (hold heading_rad)"),
+    "heading_rad": float_range("heading held without a path (compass, NED) [rad]", -math.pi, math.pi),
+    "circle_center_north_m": float_range("circle centre, north [m]"),
+    "circle_center_east_m": float_range("circle centre, east [m]"),
+    "circle_radius_m": float_range("circle radius [m]"),
+    "circle_clockwise": flag("travel clockwise seen from above"),
+    "lookahead_m": float_range("line-of-sight lookahead distance [m]"),
+    "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'"),
+    "depth_m": float_range("base depth, positive down [m]"),
+    "depth_final_m": float_range("final depth of 'step' and 'ramp' [m]"),
+    "depth_start_s": float_range("time the profile starts [s]"),
+    "pulse_amplitude_m": float_range("pulse amplitude (down positive) [m]"),
+    "pulse_period_s": float_range("pulse period [s]"),
+    "depth_rate_mps": float_range("ramp rate [m/s]"),
+    "depth_steps": float_list("'steps': flat [t0, d0, t1, d1, ...] [s, m]"),
+    "depth_rating_m": float_range("deepest depth accepted [m]", 1.0, 11000.0),
+    "speed_mps": float_range("commanded forward speed [m/s]"),
+    "speed_final_mps": float_range("forward speed at the end of the ramp [m/s]"),
+    "speed_ramp_start_s": float_range("speed ramp start [s]"),
+    "speed_ramp_end_s": float_range("speed ramp end [s]; equal to the start = no ramp"),
+}
+
+
+class GuidanceNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("infante_guidance", **kwargs)
+        for name, descriptor in DESCRIPTORS.items():
+            self.declare_parameter(name, GUIDANCE_DEFAULTS[name], descriptor)
+        self.core = build_guidance(self._values())
+        self.clock_ = SampleClock(self.get_parameter("period_s").value)
+        self.rejected_inputs = 0
+        self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
+                                                  qos_from_spec(topics.SETPOINT))
+        self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._publish_path(0.0)
+
+    def _values(self, changes: list[Parameter] | None = None) -> dict:
+        values = {name: self.get_parameter(name).value for name in DESCRIPTORS}
+        for p in changes or []:
+            values[p.name] = p.value
+        return values
+
+    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        try:
+            core = build_guidance(self._values(changes))
+        except (GuidanceConfigError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        core.along_track_m = self.core.along_track_m
+        self.core = core
+        return SetParametersResult(successful=True)
+
+    def _publish_path(self, t: float) -> None:
+        points: list[tuple[float, float, float]] = []
+        if self.core.path is not None:
+            depth = self.core.depth(t)
+            points = [(north, east, depth) for north, east in self.core.path.points()]
+        self.pub_path.publish(path_to_ros(t, points))
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        try:
+            state = odometry_from_ros(msg)
+        except OdometryError as exc:
+            self.rejected_inputs += 1
+            self.get_logger().warning(f"rejected odometry: {exc}", throttle_duration_sec=1.0)
+            return
+        t = state.time
+        if not self.clock_.is_due(t):
+            return
+        sp = self.core.update(t, state.x, state.y)
+        out = GuidanceSetpoint()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = "map"
+        out.depth_m, out.pitch_rad, out.heading_rad = sp.depth_m, sp.pitch_rad, sp.heading_rad
+        out.yaw_rate_ff_rad_s, out.surge_speed_mps = sp.yaw_rate_ff_rad_s, sp.surge_speed_mps
+        out.cross_track_error_m, out.along_track_m = sp.cross_track_error_m, sp.along_track_m
+        out.depth_profile = sp.depth_profile
+        self.pub_setpoint.publish(out)
+
+
+def main(args=None) -> int:
+    """Run the node until Ctrl-C or SIGTERM."""
+    return spin_node(GuidanceNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

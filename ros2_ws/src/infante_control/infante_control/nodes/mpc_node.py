@@ -1,0 +1,41 @@
+"""The MPC node: :class:`infante_control.mpc.autopilot.MpcAutopilot` behind the shared shell.
+
+Parameters: ``preset`` ('tuned' or 'seed'), ``presets_file`` (YAML; empty = the package's),
+``params_file`` (plant parameters; empty = the package's), ``initial_speed_mps``, plus the
+shell's ``wait_for_setpoint`` and ``odometry_timeout_s``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.node import Node
+
+from infante_control.mpc.autopilot import MpcAutopilot, load_preset
+from infante_control.nodes.autopilot_node import AutopilotNode
+from infante_ros.parameters import float_range, text
+from infante_ros.spin import spin_node
+from infante_sim.params import load_parameters
+
+
+def make_mpc_autopilot(node: Node) -> MpcAutopilot:
+    node.declare_parameter("preset", "tuned", text("MPC preset: 'tuned' (default) or 'seed' (the paper's)"))
+    node.declare_parameter("presets_file", "", text("MPC presets YAML; empty = the package's"))
+    node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
+    node.declare_parameter("initial_speed_mps", 2.0, float_range("speed of the first model [m/s]", 0.5, 3.0))
+    g = node.get_parameter
+    preset = load_preset(g("preset").value, g("presets_file").value or None)
+    return MpcAutopilot(load_parameters(g("params_file").value or None), preset, g("initial_speed_mps").value)
+
+
+class MpcNode(AutopilotNode):
+    def __init__(self, **kwargs):
+        super().__init__("infante_mpc", make_mpc_autopilot, **kwargs)
+
+
+def main(args=None) -> int:
+    return spin_node(MpcNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

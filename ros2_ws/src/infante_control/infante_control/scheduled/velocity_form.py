@@ -1,0 +1,153 @@
+"""Gain-scheduled controllers in velocity form (Kaminer, Pascoal, Khargonekar & Coleman,
+Automatica 31(1), 1995; the seed's ref. [21]). Pure numpy, no rclpy.
+
+A point design (see :mod:`infante_control.design.bank_design`) is the LTI controller
+
+    x_int' = e,   x_f' = -wf x_f + wf (K_y y + K_i x_int + K_f x_f),   u = x_f
+
+(e the tracked error, y the measurements, u the actuator command). Its velocity form
+differentiates the measurements, keeps the integral channel on e, and integrates at the
+output:
+
+    eta' = (-wf I + wf K_f) eta + wf K_y y' + wf K_i e,   u' = eta
+
+With constant gains both realizations have the same transfer function from (y, e) to u.
+Scheduled on the forward speed, the gains multiply y' and e, which vanish at every
+equilibrium: the output integrator supplies the trim fin deflections by itself (no trim
+value is fed forward), and the linearization of the scheduled controller about any
+equilibrium is the point design at that speed (the "linearization property").
+
+Discrete implementation at the sample time Ts: y' = (y_k - y_{k-1}) / Ts, and the [eta; u]
+system discretized exactly (zero-order hold) on a fine speed grid, interpolated linearly.
+Anti-windup: u is clipped to the fin limits and eta to the rate limit; while u sits at a
+limit, the integrator's input (e) is cut in the direction that pushes further; e itself is
+saturated to ``error_limit`` (a bounded integrator input limits the commanded depth rate in
+large manoeuvres such as the seed's 200 m dive).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from infante_control.scheduled.bank import interpolate_gain
+
+
+def split_gain(K: np.ndarray, n_meas: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """K = [K_y (m x n_meas), K_i (m x 1), K_f (m x m)] as in the SOF measurement order."""
+    return K[:, :n_meas], K[:, n_meas:n_meas + 1], K[:, n_meas + 1:n_meas + 1 + m]
+
+
+def velocity_matrices(K: np.ndarray, n_meas: int, m: int, wf: float) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous [eta; u] dynamics: d/dt [eta; u] = A [eta; u] + B [y'; e]."""
+    K_y, K_i, K_f = split_gain(K, n_meas, m)
+    A = np.zeros((2 * m, 2 * m))
+    A[:m, :m] = -wf * np.eye(m) + wf * K_f
+    A[m:, :m] = np.eye(m)
+    B = np.zeros((2 * m, n_meas + 1))
+    B[:m, :n_meas] = wf * K_y
+    B[:m, n_meas:] = wf * K_i
+    return A, B
+
+
+def original_matrices(K: np.ndarray, n_meas: int, m: int, wf: float) -> tuple[np.ndarray, ...]:
+    """The point design's own realization: x = [x_int; x_f], inputs [y; e], output u = x_f."""
+    K_y, K_i, K_f = split_gain(K, n_meas, m)
+    A = np.zeros((1 + m, 1 + m))
+    A[1:, :1] = wf * K_i
+    A[1:, 1:] = -wf * np.eye(m) + wf * K_f
+    B = np.zeros((1 + m, n_meas + 1))
+    B[0, n_meas] = 1.0
+    B[1:, :n_meas] = wf * K_y
+    C = np.hstack([np.zeros((m, 1)), np.eye(m)])
+    return A, B, C
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+    n, k = B.shape
+    big = np.zeros((n + k, n + k))
+    big[:n, :n], big[:n, n:] = A, B
+    e = scipy.linalg.expm(big * ts)
+    return e[:n, :n], e[:n, n:]
+
+
+class VelocityFormLoop:
+    """One scheduled loop (vertical or heading) in velocity form.
+
+    Parameters
+    ----------
+    points : list of dict
+        Point designs (``speed`` [m/s], ``K``) from the bank.
+    n_meas, m : int
+        Number of measurements and of actuators.
+    filter_rad_s : float
+        Shaping-filter bandwidth used in the design [rad/s].
+    sample_time_s : float
+    u_limit, rate_limit : float
+        Actuator deflection [rad] and rate [rad/s] limits.
+    error_limit : float
+        Saturation of the integrated error [its unit].
+    grid_step : float
+        Speed grid for the discretized matrices [m/s].
+    """
+
+    def __init__(self, points: list[dict], n_meas: int, m: int, filter_rad_s: float, sample_time_s: float,
+                 u_limit: float, rate_limit: float, error_limit: float, grid_step: float = 0.01):
+        self.points, self.n_meas, self.m = points, n_meas, m
+        self.ts, self.wf = sample_time_s, filter_rad_s
+        self.u_limit, self.rate_limit, self.error_limit = u_limit, rate_limit, error_limit
+        lo, hi = points[0]["speed"], points[-1]["speed"]
+        self.grid = np.round(np.arange(lo, hi + 1e-9, grid_step), 6)
+        self.grid_step = grid_step
+        mats = [_zoh(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m, filter_rad_s), sample_time_s)
+                for s in self.grid]
+        # one matrix per grid speed acting on [eta; u; y'; e]: new [eta; u] = M @ that
+        self._M = [np.hstack([a, b]) for a, b in mats]
+        self.reset()
+
+    def reset(self, u0: np.ndarray | None = None) -> None:
+        self._x = np.zeros(2 * self.m + self.n_meas + 1)  # [eta; u; y'; e]
+        if u0 is not None:
+            self._x[self.m:2 * self.m] = u0
+        self.y_prev: np.ndarray | None = None
+
+    @property
+    def eta(self) -> np.ndarray:
+        return self._x[:self.m].copy()
+
+    @property
+    def u(self) -> np.ndarray:
+        return self._x[self.m:2 * self.m].copy()
+
+    def matrix(self, speed: float) -> np.ndarray:
+        """The discrete [eta; u] update at ``speed`` (nearest grid point, 0.01 m/s; held beyond the ends)."""
+        index = int(round((speed - self.grid[0]) / self.grid_step))
+        return self._M[min(max(index, 0), len(self._M) - 1)]
+
+    def step(self, speed: float, y: np.ndarray, error: float) -> tuple[np.ndarray, bool]:
+        """The actuator command for this sample; also whether it is saturated."""
+        m, n_meas, x = self.m, self.n_meas, self._x
+        y = [float(v) for v in y]  # a short list: cheaper than an array for what follows
+        ts = self.ts
+        x[2 * m:2 * m + n_meas] = 0.0 if self.y_prev is None else [(a - b) / ts for a, b in zip(y, self.y_prev)]
+        self.y_prev = y
+        e = min(max(error, -self.error_limit), self.error_limit)
+        x[-1] = e
+        M = self.matrix(speed)
+        new = (M @ x).tolist()  # element-wise logic below on Python floats (numpy scalars are slow)
+        lim, rate = self.u_limit, self.rate_limit
+        # anti-windup: cut the integrator's push into a saturated actuator
+        if e != 0.0 and any((new[m + i] > lim and new[i] > 0) or (new[m + i] < -lim and new[i] < 0)
+                            for i in range(m)):
+            x[-1] = 0.0
+            new = (M @ x).tolist()
+        saturated = False
+        u_prev = x[m:2 * m].tolist()
+        for i in range(m):
+            u_old = u_prev[i]
+            eta_i = min(max(new[i], -rate), rate)
+            u_i = min(max(new[m + i], -lim, u_old - rate * ts), lim, u_old + rate * ts)
+            if u_i != new[m + i]:
+                saturated, eta_i = True, 0.0
+            x[i], x[m + i] = eta_i, u_i
+        return x[m:2 * m].copy(), saturated

@@ -1,0 +1,1 @@
+"""infante_missions: scenarios, the stack runner, closed-loop runs, metrics, reports, Monte Carlo."""

@@ -1,0 +1,186 @@
+"""Mission report: metrics side by side and comparison figures, as HTML (figures embedded) and
+PNG (pure: bags, numpy, matplotlib; no rclpy)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from infante_bag.bag_reader import load_series
+from infante_missions.metrics import run_metrics
+
+#: The rows of the comparison table: (key, label, format).
+TABLE_ROWS = (
+    ("depth_overshoot_pct", "depth overshoot [%]", "{:.2f}"),
+    ("depth_overshoot_m", "depth overshoot [m]", "{:.3f}"),
+    ("rise_time_s", "rise time 10-90 % [s]", "{:.1f}"),
+    ("settling_time_s", "settling time 2 % [s]", "{:.1f}"),
+    ("steady_state_error_m", "steady-state error [m]", "{:.3f}"),
+    ("depth_iae_m_s", "depth IAE [m s]", "{:.1f}"),
+    ("pitch_max_abs_rad", "max |pitch| [rad]", "{:.3f}"),
+    ("turning_diameter_m", "turning circle diameter [m]", "{:.1f}"),
+    ("cross_track_rms_m", "cross-track RMS [m]", "{:.2f}"),
+    ("cross_track_max_m", "cross-track max [m]", "{:.2f}"),
+    ("bow_rms_rad", "bow plane RMS [rad]", "{:.3f}"),
+    ("stern_rms_rad", "stern plane RMS [rad]", "{:.3f}"),
+    ("rudder_rms_rad", "rudder RMS [rad]", "{:.3f}"),
+    ("bow_saturation_time_s", "bow plane saturated [s]", "{:.1f}"),
+    ("stern_saturation_time_s", "stern plane saturated [s]", "{:.1f}"),
+    ("solve_time_us_p50", "controller step p50 [us]", "{:.0f}"),
+    ("solve_time_us_p99", "controller step p99 [us]", "{:.0f}"),
+    ("real_time_factor", "stack real-time factor", "{:.1f}"),
+)
+
+
+def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
+    series = load_series(bag)
+    m = run_metrics(series.odometry, series.setpoint, series.actuators, series.command, fin_limit)
+    if len(series.status.get("t", [])):
+        m["solve_time_us_p50"] = float(np.percentile(series.status["solve_time_us"], 50))
+        m["solve_time_us_p99"] = float(np.percentile(series.status["solve_time_us"], 99))
+        modes = list(series.status["mode"])
+        m["fallback_steps"] = sum(1 for x in modes if x != "tracking")
+    m["message_counts"] = series.counts
+    return m, series
+
+
+def format_table(metrics: dict[str, dict]) -> str:
+    """A plain-text table, one column per controller."""
+    names = list(metrics)
+    lines = [f"{'metric':30s}" + "".join(f"{n:>14s}" for n in names)]
+    for key, label, fmt in TABLE_ROWS:
+        if not any(key in metrics[n] for n in names):
+            continue
+        cells = []
+        for n in names:
+            v = metrics[n].get(key)
+            cells.append(f"{'-' if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v):>14s}")
+        lines.append(f"{label:30s}" + "".join(cells))
+    return "\n".join(lines)
+
+
+def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: float, title: str) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = []
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    first = next(iter(series.values()))
+    if len(first.setpoint["t"]):
+        axes[0].step(first.setpoint["t"], first.setpoint["depth_m"], where="post", color="k", linestyle="--",
+                     label="setpoint")
+    for name, s in series.items():
+        axes[0].plot(s.odometry["t"], s.odometry["z"], label=name)
+        axes[1].plot(s.odometry["t"], s.odometry["theta"], label=name)
+        axes[2].plot(s.odometry["t"], s.odometry["u"], label=name)
+    axes[0].invert_yaxis()
+    axes[0].set_ylabel("depth [m] (down)")
+    axes[1].set_ylabel("pitch [rad]")
+    axes[1].axhline(0.2, color="gray", linestyle=":", linewidth=1)
+    axes[1].axhline(-0.2, color="gray", linestyle=":", linewidth=1)
+    axes[2].set_ylabel("surge speed u [m/s]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.legend(loc="best")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{title}: depth, pitch, speed")
+    fig.tight_layout()
+    files.append(out_dir / "compare_depth_pitch_speed.png")
+    fig.savefig(files[-1], dpi=90)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for ax, fin in zip(axes, ("bow", "stern", "rudder")):
+        for name, s in series.items():
+            if len(s.actuators["t"]):
+                ax.plot(s.actuators["t"], s.actuators[fin], label=name)
+        ax.axhline(fin_limit, color="k", linestyle=":", linewidth=1)
+        ax.axhline(-fin_limit, color="k", linestyle=":", linewidth=1)
+        ax.set_ylabel(f"{fin} [rad]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{title}: fin deflections (actual) and limits")
+    fig.tight_layout()
+    files.append(out_dir / "compare_fins.png")
+    fig.savefig(files[-1], dpi=90)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 7))
+    for name, s in series.items():
+        ax.plot(s.odometry["y"], s.odometry["x"], label=name)
+    path = next((s.path_xy_ned for s in series.values() if s.path_xy_ned is not None and len(s.path_xy_ned)), None)
+    if path is not None:
+        ax.plot(path[:, 1], path[:, 0], color="k", linestyle="--", label="path")
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    ax.set_title(f"{title}: XY track")
+    fig.tight_layout()
+    files.append(out_dir / "compare_track.png")
+    fig.savefig(files[-1], dpi=90)
+    plt.close(fig)
+    return files
+
+
+def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: float) -> dict:
+    """runs: controller -> {"bag": Path, "real_time_factor": float, ...}. Returns the paths written."""
+    metrics, series = {}, {}
+    for name, run in runs.items():
+        m, s = bag_metrics(Path(run["bag"]), fin_limit)
+        m["real_time_factor"] = run.get("real_time_factor", math.nan)
+        metrics[name], series[name] = m, s
+    figures = comparison_figures(series, out_dir / "figures", fin_limit, scenario.name)
+    table = format_table(metrics)
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default) + "\n",
+                                          encoding="utf-8")
+    rows = []
+    for key, label, fmt in TABLE_ROWS:
+        if not any(key in metrics[n] for n in metrics):
+            continue
+        cells = "".join(f"<td>{html.escape(_fmt(metrics[n].get(key), fmt))}</td>" for n in metrics)
+        rows.append(f"<tr><th>{html.escape(label)}</th>{cells}</tr>")
+    images = "".join(
+        f'<figure><img alt="{html.escape(f.stem)}" src="data:image/png;base64,'
+        f'{base64.b64encode(f.read_bytes()).decode()}"><figcaption>{html.escape(f.name)}</figcaption></figure>'
+        for f in figures)
+    bags = "".join(f"<li>{html.escape(n)}: <code>{html.escape(str(r['bag']))}</code></li>" for n, r in runs.items())
+    page = f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>INFANTE mission: {html.escape(scenario.name)}</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}table{{border-collapse:collapse}}
+td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}}th{{text-align:left}}img{{max-width:100%}}</style>
+</head><body>
+<h1>INFANTE mission: {html.escape(scenario.name)}</h1>
+<p>{html.escape(scenario.description)}</p>
+<p>Duration {scenario.duration_s:g} s of sim time; controllers: {html.escape(', '.join(runs))}.</p>
+<h2>Metrics</h2>
+<table><tr><th>metric</th>{''.join(f'<th>{html.escape(n)}</th>' for n in metrics)}</tr>{''.join(rows)}</table>
+<h2>Figures</h2>{images}
+<h2>Bags</h2><ul>{bags}</ul>
+</body></html>
+"""
+    report = out_dir / "report.html"
+    report.write_text(page, encoding="utf-8")
+    return {"report": report, "figures": figures, "table": table, "metrics": metrics}
+
+
+def _fmt(value, fmt: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return fmt.format(value)
+
+
+def _json_default(value):
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return str(value)

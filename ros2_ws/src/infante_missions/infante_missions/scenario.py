@@ -1,0 +1,204 @@
+"""Mission scenarios: a YAML file validated into a dataclass (pure, no rclpy).
+
+A scenario says where the vehicle starts, what the water does, what guidance asks, how long
+it runs and which controllers it suits. Every error names the field and the value.
+
+    name: circle_depth
+    description: ...
+    duration_s: 600
+    controllers: [mpc, gs]          # which of mpc, gs, open_loop make sense here
+    initial: {depth_m: 10, speed_mps: 2.0, heading_rad: 0.0}
+    current: {north_mps: 0, east_mps: 0, down_mps: 0, gm_sigma_mps: 0, gm_time_constant_s: 60}
+    noise: {depth_m: 0, attitude_rad: 0, rate_rad_s: 0, velocity_mps: 0}
+    guidance: {...}                 # guidance_node parameters (see guidance_node.PARAMETERS)
+    open_loop: {bow_plane_rad: 0, stern_plane_rad: 0, rudder_rad: 0.2, thrust_n: 141.6}
+    mpc: {preset: tuned}
+    seed: 0
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "config" / "scenarios"
+CONTROLLERS = ("mpc", "gs", "open_loop")
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; the message names the field and the value."""
+
+
+def _number(where: str, value: Any, low: float = -math.inf, high: float = math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{where} must be a finite number, got {value!r}")
+    if not low <= value <= high:
+        raise ScenarioError(f"{where} = {value!r} is outside [{low}, {high}]")
+    return float(value)
+
+
+def _section(doc: dict, key: str, allowed: dict[str, tuple[float, float, float]], origin: str) -> dict:
+    raw = doc.get(key) or {}
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{origin}: '{key}' must be a mapping, got {raw!r}")
+    unknown = sorted(set(raw) - set(allowed))
+    if unknown:
+        raise ScenarioError(f"{origin}: unknown field(s) {[f'{key}.{u}' for u in unknown]}")
+    out = {}
+    for name, (default, low, high) in allowed.items():
+        out[name] = _number(f"{origin}: {key}.{name}", raw.get(name, default), low, high)
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    duration_s: float
+    controllers: tuple[str, ...]
+    initial: dict
+    current: dict
+    noise: dict
+    guidance: dict
+    open_loop: dict
+    mpc: dict
+    gs: dict
+    seed: int
+
+    @property
+    def slug(self) -> str:
+        return self.name
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """A scenario by name (``config/scenarios/<name>.yaml``) or by path."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = _scenario_dir() / f"{name_or_path}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
+        raise ScenarioError(f"no scenario '{name_or_path}' (known: {known})")
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML ({exc})") from exc
+    return scenario_from_document(doc, str(path))
+
+
+def list_scenarios() -> list[str]:
+    return sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
+
+
+def _scenario_dir() -> Path:
+    if SCENARIO_DIR.is_dir():
+        return SCENARIO_DIR
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("infante_missions")) / "config" / "scenarios"
+
+
+def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
+    if not isinstance(doc, dict):
+        raise ScenarioError(f"{origin}: a scenario must be a mapping, got {type(doc).__name__}")
+    known = {"name", "description", "duration_s", "controllers", "initial", "current", "noise", "guidance",
+             "open_loop", "mpc", "gs", "seed"}
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise ScenarioError(f"{origin}: unknown field(s) {unknown}")
+    name = doc.get("name")
+    if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum() or len(name) > 64:
+        raise ScenarioError(f"{origin}: name must be letters, digits, '_' or '-' (at most 64), got {name!r}")
+    duration = _number(f"{origin}: duration_s", doc.get("duration_s"), 0.1, 1e6)
+    controllers = doc.get("controllers", ["mpc", "gs"])
+    if not isinstance(controllers, list) or not controllers or any(c not in CONTROLLERS for c in controllers):
+        raise ScenarioError(f"{origin}: controllers must be a non-empty list of {CONTROLLERS}, got {controllers!r}")
+    initial = _section(doc, "initial", {"depth_m": (10.0, 0.0, 500.0), "speed_mps": (2.0, 0.5, 3.0),
+                                        "heading_rad": (0.0, -math.pi, math.pi)}, origin)
+    current = _section(doc, "current", {"north_mps": (0.0, -3.0, 3.0), "east_mps": (0.0, -3.0, 3.0),
+                                        "down_mps": (0.0, -1.0, 1.0), "gm_sigma_mps": (0.0, 0.0, 1.0),
+                                        "gm_time_constant_s": (60.0, 0.1, 1e5)}, origin)
+    noise = _section(doc, "noise", {"depth_m": (0.0, 0.0, 10.0), "attitude_rad": (0.0, 0.0, 1.0),
+                                    "rate_rad_s": (0.0, 0.0, 1.0), "velocity_mps": (0.0, 0.0, 5.0)}, origin)
+    open_loop = _section(doc, "open_loop", {"bow_plane_rad": (0.0, -1.0, 1.0), "stern_plane_rad": (0.0, -1.0, 1.0),
+                                            "rudder_rad": (0.0, -1.0, 1.0), "thrust_n": (141.6, -1000.0, 1000.0)},
+                         origin)
+    guidance = doc.get("guidance") or {}
+    if not isinstance(guidance, dict):
+        raise ScenarioError(f"{origin}: guidance must be a mapping, got {guidance!r}")
+    from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance
+
+    unknown = sorted(set(guidance) - set(GUIDANCE_DEFAULTS))
+    if unknown:
+        raise ScenarioError(f"{origin}: unknown field(s) {[f'guidance.{u}' for u in unknown]}")
+    values = dict(GUIDANCE_DEFAULTS) | guidance
+    for key, value in guidance.items():
+        default = GUIDANCE_DEFAULTS[key]
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            values[key] = float(value)
+        elif isinstance(default, list):
+            values[key] = [float(v) for v in value]
+        elif type(value) is not type(default):
+            raise ScenarioError(f"{origin}: guidance.{key} must be a {type(default).__name__}, got {value!r}")
+    try:
+        build_guidance(values)
+    except GuidanceConfigError as exc:
+        raise ScenarioError(f"{origin}: guidance: {exc}") from exc
+    mpc = doc.get("mpc") or {}
+    gs = doc.get("gs") or {}
+    if not isinstance(mpc, dict) or not isinstance(gs, dict):
+        raise ScenarioError(f"{origin}: mpc and gs must be mappings")
+    seed = doc.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
+        raise ScenarioError(f"{origin}: seed must be an integer in [0, 2^31), got {seed!r}")
+    return Scenario(name=name, description=str(doc.get("description", "")), duration_s=duration,
+                    controllers=tuple(controllers), initial=initial, current=current, noise=noise,
+                    guidance={k: values[k] for k in GUIDANCE_DEFAULTS}, open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
+                    seed=seed)
+
+
+def controller_period(scenario: Scenario, controller: str) -> float:
+    """The control period [s] the run uses (the simulator waits for commands at its multiples)."""
+    if controller == "mpc":
+        from infante_control.mpc.autopilot import load_preset
+
+        return load_preset(scenario.mpc.get("preset", "tuned")).vertical.sample_time_s
+    return 0.1
+
+
+def stack_parameters(scenario: Scenario, controller: str, bag: str | None) -> dict[str, dict[str, Any]]:
+    """Every node's parameters for one run: {"sim": {...}, "guidance": {...}, controller: {...}, "recorder": {...}}.
+
+    Lockstep: the simulator waits at multiples of the controller's period for the command,
+    guidance publishes at the same period, the controller waits for that setpoint.
+    """
+    if controller not in scenario.controllers:
+        raise ScenarioError(f"scenario '{scenario.name}' does not run controller '{controller}' "
+                            f"(it runs {list(scenario.controllers)})")
+    period = controller_period(scenario, controller)
+    listeners = 1 + (controller != "open_loop") + (bag is not None)  # odometry subscribers to wait for
+    c, n, i = scenario.current, scenario.noise, scenario.initial
+    plan: dict[str, dict[str, Any]] = {
+        "sim": {"mode": "lockstep", "dt_s": 0.01, "command_period_s": period, "duration_s": scenario.duration_s,
+                "wait_for_subscribers": listeners, "initial_depth_m": i["depth_m"],
+                "initial_speed_mps": i["speed_mps"], "initial_heading_rad": i["heading_rad"],
+                "current_north_mps": c["north_mps"], "current_east_mps": c["east_mps"],
+                "current_down_mps": c["down_mps"], "current_gm_sigma_mps": c["gm_sigma_mps"],
+                "current_gm_time_constant_s": c["gm_time_constant_s"], "noise_depth_std_m": n["depth_m"],
+                "noise_attitude_std_rad": n["attitude_rad"], "noise_rate_std_rad_s": n["rate_rad_s"],
+                "noise_velocity_std_mps": n["velocity_mps"], "seed": scenario.seed},
+    }
+    if controller == "open_loop":
+        plan["open_loop"] = {"period_s": period, **scenario.open_loop}
+    else:
+        plan["guidance"] = dict(scenario.guidance, period_s=period)
+        if controller == "mpc":
+            plan["mpc"] = {"preset": scenario.mpc.get("preset", "tuned"), "initial_speed_mps": i["speed_mps"]}
+        else:
+            plan["gs"] = {"initial_speed_mps": i["speed_mps"]}
+    if bag is not None:
+        plan["recorder"] = {"bag": bag}
+    return plan

@@ -1,0 +1,130 @@
+"""Run the whole stack for one scenario and one controller in this process (lockstep).
+
+Builds the nodes (simulator, guidance, controller, recorder) on one context and executor,
+spins until the simulator reaches the scenario's end, and finishes the bag. Used by the
+mission runner, the end-to-end tests and the stack benchmark.
+
+Executor: ``EventsExecutor`` by default (rclpy's experimental events-based executor: it
+dispatches from the middleware's events instead of rebuilding a wait set per spin, about
+3-4x faster per message here; it ignores callback groups, which this stack does not use).
+``"single"`` selects the SingleThreadedExecutor.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from infante_bag.recorder_node import RecorderNode
+from infante_missions.scenario import Scenario, stack_parameters
+from infante_sim.sim_node import SimNode
+
+
+@dataclasses.dataclass
+class StackResult:
+    scenario: str
+    controller: str
+    bag: Path | None
+    sim_time_s: float
+    wall_time_s: float
+    steps: int
+    diverged: str
+    recorded: dict[str, int]
+    missed_commands: int
+    rejected_commands: int
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+
+def _overrides(values: dict) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context,
+               sim_overrides: dict | None = None) -> dict:
+    """The run's nodes, created on ``context`` (not spun); ``sim_overrides`` change simulator parameters."""
+    plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None)
+    plan["sim"].update(sim_overrides or {})
+    sim_time = [Parameter("use_sim_time", value=True)]
+    nodes: dict = {}
+    if "recorder" in plan:
+        nodes["recorder"] = RecorderNode(context=context, parameter_overrides=sim_time + _overrides(plan["recorder"]))
+    if controller == "open_loop":
+        from infante_control.nodes.open_loop_node import OpenLoopNode
+
+        nodes["controller"] = OpenLoopNode(context=context,
+                                           parameter_overrides=sim_time + _overrides(plan["open_loop"]))
+    else:
+        from infante_control.nodes.guidance_node import GuidanceNode
+
+        nodes["guidance"] = GuidanceNode(context=context, parameter_overrides=sim_time + _overrides(plan["guidance"]))
+        if controller == "mpc":
+            from infante_control.nodes.mpc_node import MpcNode
+
+            nodes["controller"] = MpcNode(context=context, parameter_overrides=sim_time + _overrides(plan["mpc"]))
+        else:
+            from infante_control.nodes.gs_node import GsNode
+
+            nodes["controller"] = GsNode(context=context, parameter_overrides=sim_time + _overrides(plan["gs"]))
+    nodes["sim"] = SimNode(context=context, parameter_overrides=_overrides(plan["sim"]))
+    return nodes
+
+
+def run_in_process(scenario: Scenario, controller: str, bag: Path | None, executor: str = "events",
+                   domain_id: int | None = None, progress: Callable[[float], None] | None = None,
+                   should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
+                   sim_overrides: dict | None = None) -> StackResult:
+    """Run one scenario with one controller; returns counts and timing. The bag is always finished."""
+    from rclpy.experimental import EventsExecutor
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    nodes: dict = {}
+    spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
+    wall_start = time.perf_counter()
+    try:
+        nodes = make_nodes(scenario, controller, bag, context, sim_overrides)
+        for node in nodes.values():
+            spinner.add_node(node)
+        sim = nodes["sim"]
+        deadline = time.monotonic() + (timeout_s or max(120.0, scenario.duration_s))
+        while not sim.started and time.monotonic() < deadline:
+            spinner.spin_once(timeout_sec=0.05)
+        wall_start = time.perf_counter()
+        last_report = 0.0
+        while not sim.finished and time.monotonic() < deadline:
+            if should_stop is not None and should_stop():
+                break
+            spinner.spin_once(timeout_sec=0.1)
+            if progress is not None and sim.sim.time - last_report >= 1.0:
+                last_report = sim.sim.time
+                progress(sim.sim.time)
+        wall = time.perf_counter() - wall_start
+        # let the last command and status reach the recorder
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            spinner.spin_once(timeout_sec=0.02)
+        recorder = nodes.get("recorder")
+        result = StackResult(
+            scenario=scenario.name, controller=controller, bag=bag, sim_time_s=sim.sim.time, wall_time_s=wall,
+            steps=sim.sim.steps, diverged=sim.diverged,
+            recorded=dict(recorder.received) if recorder is not None else {},
+            missed_commands=sim.missed_commands, rejected_commands=sim.sim.rejected_commands)
+        return result
+    finally:
+        recorder = nodes.get("recorder")
+        if recorder is not None:
+            recorder.close()
+        spinner.shutdown()
+        for node in nodes.values():
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -1,0 +1,150 @@
+"""Typed core samples <-> ROS messages, in ``*_to_ros`` / ``*_from_ros`` pairs. Nothing else.
+
+Frames: the core is NED/FRD; ``nav_msgs/Odometry`` is REP 103/105: the pose of ``base_link``
+(FLU) in ``odom`` (ENU), twist in ``base_link``. Every frame operation is in
+:mod:`infante_ros.frames`; this module only moves fields.
+"""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+
+from infante_msgs.msg import ActuatorCommand, DepthStamped
+from infante_ros.frames import (
+    BODY_FRAME,
+    WORLD_FRAME,
+    enu_to_ned,
+    euler_enu_to_ned,
+    euler_from_quaternion,
+    euler_ned_to_enu,
+    flu_to_frd,
+    frd_to_flu,
+    ned_to_enu,
+    quaternion_from_euler,
+)
+from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample
+
+
+class OdometryError(ValueError):
+    """An odometry message that cannot be used; the message names the field."""
+
+
+def time_to_ros(seconds: float) -> TimeMsg:
+    """Sim time [s] -> ``builtin_interfaces/Time``, rounded to the nanosecond."""
+    total = round(seconds * 1e9)
+    return TimeMsg(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
+
+
+def time_from_ros(stamp: TimeMsg) -> float:
+    """``builtin_interfaces/Time`` -> sim time [s]."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def odometry_to_ros(sample: OdometrySample) -> Odometry:
+    """A NED/FRD navigation sample -> ``nav_msgs/Odometry`` (ENU/FLU, ``odom`` -> ``base_link``)."""
+    msg = Odometry()
+    msg.header.stamp = time_to_ros(sample.time)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = BODY_FRAME
+    pos = msg.pose.pose.position
+    pos.x, pos.y, pos.z = ned_to_enu((sample.x, sample.y, sample.z))
+    o = msg.pose.pose.orientation
+    o.x, o.y, o.z, o.w = quaternion_from_euler(*euler_ned_to_enu(sample.phi, sample.theta, sample.psi))
+    t = msg.twist.twist
+    t.linear.x, t.linear.y, t.linear.z = frd_to_flu((sample.u, sample.v, sample.w))
+    t.angular.x, t.angular.y, t.angular.z = frd_to_flu((sample.p, sample.q, sample.r))
+    return msg
+
+
+_ODOMETRY_FIELDS = (
+    ("pose.position.x", lambda m: m.pose.pose.position.x), ("pose.position.y", lambda m: m.pose.pose.position.y),
+    ("pose.position.z", lambda m: m.pose.pose.position.z),
+    ("pose.orientation.x", lambda m: m.pose.pose.orientation.x),
+    ("pose.orientation.y", lambda m: m.pose.pose.orientation.y),
+    ("pose.orientation.z", lambda m: m.pose.pose.orientation.z),
+    ("pose.orientation.w", lambda m: m.pose.pose.orientation.w),
+    ("twist.linear.x", lambda m: m.twist.twist.linear.x), ("twist.linear.y", lambda m: m.twist.twist.linear.y),
+    ("twist.linear.z", lambda m: m.twist.twist.linear.z), ("twist.angular.x", lambda m: m.twist.twist.angular.x),
+    ("twist.angular.y", lambda m: m.twist.twist.angular.y), ("twist.angular.z", lambda m: m.twist.twist.angular.z))
+
+
+def odometry_from_ros(msg: Odometry) -> OdometrySample:
+    """``nav_msgs/Odometry`` (ENU/FLU) -> a NED/FRD navigation sample.
+
+    Raises
+    ------
+    OdometryError
+        Naming the first non-finite field, or a zero quaternion.
+    """
+    for name, get in _ODOMETRY_FIELDS:
+        value = get(msg)
+        if not math.isfinite(value):
+            raise OdometryError(f"odometry field '{name}' is not finite: {value!r}")
+    p = msg.pose.pose.position
+    o = msg.pose.pose.orientation
+    lin = msg.twist.twist.linear
+    ang = msg.twist.twist.angular
+    try:
+        roll, pitch, yaw = euler_from_quaternion(o.x, o.y, o.z, o.w)
+    except ValueError as exc:
+        raise OdometryError(f"odometry field 'pose.orientation': {exc}") from exc
+    phi, theta, psi = euler_enu_to_ned(roll, pitch, yaw)
+    x, y, z = enu_to_ned((p.x, p.y, p.z))
+    u, v, w = flu_to_frd((lin.x, lin.y, lin.z))
+    pr, q, r = flu_to_frd((ang.x, ang.y, ang.z))
+    return OdometrySample(time_from_ros(msg.header.stamp), x, y, z, phi, theta, psi, u, v, w, pr, q, r)
+
+
+def depth_to_ros(sample: DepthSample) -> DepthStamped:
+    """A depth reading -> ``infante_msgs/DepthStamped`` (frame ``base_link``)."""
+    msg = DepthStamped()
+    msg.header.stamp = time_to_ros(sample.time)
+    msg.header.frame_id = BODY_FRAME
+    msg.depth_m = float(sample.depth_m)
+    msg.variance_m2 = float(sample.variance_m2)
+    return msg
+
+
+def depth_from_ros(msg: DepthStamped) -> DepthSample:
+    """``infante_msgs/DepthStamped`` -> a depth reading (not validated: see the node)."""
+    return DepthSample(time_from_ros(msg.header.stamp), msg.depth_m, msg.variance_m2)
+
+
+def command_to_ros(sample: ActuatorSample) -> ActuatorCommand:
+    """Fin deflections and thrust -> ``infante_msgs/ActuatorCommand`` (frame ``base_link``)."""
+    msg = ActuatorCommand()
+    msg.header.stamp = time_to_ros(sample.time)
+    msg.header.frame_id = BODY_FRAME
+    msg.bow_plane_rad, msg.stern_plane_rad, msg.rudder_rad, msg.thrust_n = (
+        float(sample.bow), float(sample.stern), float(sample.rudder), float(sample.thrust))
+    msg.source = sample.source
+    return msg
+
+
+def command_from_ros(msg: ActuatorCommand) -> ActuatorSample:
+    """``infante_msgs/ActuatorCommand`` -> fin deflections and thrust (not validated: see the simulator)."""
+    return ActuatorSample(time_from_ros(msg.header.stamp), msg.bow_plane_rad, msg.stern_plane_rad, msg.rudder_rad,
+                          msg.thrust_n, msg.source)
+
+
+def path_to_ros(time: float, points_ned: list[tuple[float, float, float]]) -> Path:
+    """A path of NED points [m] -> ``nav_msgs/Path`` in ``odom`` (ENU), identity orientations."""
+    msg = Path()
+    msg.header.stamp = time_to_ros(time)
+    msg.header.frame_id = WORLD_FRAME
+    for point in points_ned:
+        pose = PoseStamped()
+        pose.header = msg.header
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = ned_to_enu(point)
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def path_from_ros(msg: Path) -> list[tuple[float, float, float]]:
+    """``nav_msgs/Path`` (ENU) -> its points in NED [m]."""
+    return [enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z)) for ps in msg.poses]

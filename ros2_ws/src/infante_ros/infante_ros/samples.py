@@ -1,0 +1,107 @@
+"""Typed samples that the core and the nodes exchange (pure: no rclpy, no messages).
+
+Frames: world NED (x north, y east, z down), body FRD; every angle in radians, every length in
+metres, every time in seconds of sim time. :mod:`infante_ros.conversions` turns each sample into
+its ROS message and back (``*_to_ros`` / ``*_from_ros``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+#: The fields of :class:`OdometrySample`, in order.
+ODOMETRY_FIELDS = ("time", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class OdometrySample:
+    """The navigation solution at one instant, NED/FRD.
+
+    Attributes
+    ----------
+    time : float
+        Sim time [s].
+    x, y, z : float
+        Position of the CG in NED [m] (z is depth, positive down).
+    phi, theta, psi : float
+        ZYX Euler angles NED -> FRD [rad].
+    u, v, w : float
+        Body-frame (FRD) linear velocity over ground [m/s].
+    p, q, r : float
+        Body-frame (FRD) angular velocity [rad/s].
+
+    Examples
+    --------
+    >>> s = OdometrySample(1.5, 0.0, 0.0, 10.0, 0.0, 0.02, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    >>> s.z, s.u
+    (10.0, 2.0)
+    >>> s.with_depth(10.5).z
+    10.5
+    """
+
+    time: float
+    x: float
+    y: float
+    z: float
+    phi: float
+    theta: float
+    psi: float
+    u: float
+    v: float
+    w: float
+    p: float
+    q: float
+    r: float
+
+    def with_depth(self, depth_m: float) -> OdometrySample:
+        """The same sample with ``z`` replaced by a depth reading [m] (the depth sensor's)."""
+        return dataclasses.replace(self, z=depth_m)
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class DepthSample:
+    """One depth-sensor reading.
+
+    Attributes
+    ----------
+    time : float
+        Sim time [s].
+    depth_m : float
+        Depth of the CG [m], positive down.
+    variance_m2 : float
+        Variance of the reading [m^2] (0 when the sensor is noise-free).
+    """
+
+    time: float
+    depth_m: float
+    variance_m2: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class ActuatorSample:
+    """Fin deflections and thrust: a command, or the actuators' actual positions.
+
+    Attributes
+    ----------
+    time : float
+        Sim time [s] the command is for (or the positions were read at).
+    bow, stern, rudder : float
+        Bow plane, stern plane and rudder deflections [rad]; a positive plane gives upward
+        lift, a positive rudder turns the nose to port.
+    thrust : float
+        Propeller thrust along body x [N].
+    source : str
+        Who produced it ("mpc", "gs", "safe", "sim", ...).
+    """
+
+    time: float
+    bow: float
+    stern: float
+    rudder: float
+    thrust: float
+    source: str = ""
+
+    @property
+    def values(self) -> tuple[float, float, float, float]:
+        """``(bow, stern, rudder, thrust)`` [rad, rad, rad, N]."""
+        return (self.bow, self.stern, self.rudder, self.thrust)

@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>infante_ros</name>
+  <version>0.1.0</version>
+  <description>Shared ROS helpers of the INFANTE stack: frames (the one place), typed samples, topics, QoS, message conversions, parameter descriptors, the spin loop.</description>
+  <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>infante_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
