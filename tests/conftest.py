@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import os
-import random
 
 import pytest
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def private_domain_id() -> int:
-    """A domain id unlikely to be shared with another test run on this machine (1..101)."""
-    return 1 + (os.getpid() * 7919 + random.randrange(1000)) % 101
+@pytest.fixture(scope="session")
+def domain_id() -> int:
+    """The DDS domain of this test run: ``ROS_DOMAIN_ID`` when set, else one on which no other
+    ROS node is seen (probed once per run; the tests of one run are sequential and tear down
+    their nodes, so they share it)."""
+    from infante_ros.discovery import pick_domain
+
+    return pick_domain()
 
 
 class RosHarness:
@@ -54,9 +58,9 @@ class RosHarness:
 
 
 @pytest.fixture
-def ros():
-    """A RosHarness on a private domain; torn down even when the test fails."""
-    harness = RosHarness(private_domain_id())
+def ros(domain_id):
+    """A RosHarness on this run's domain; torn down even when the test fails."""
+    harness = RosHarness(domain_id)
     try:
         yield harness
     finally:

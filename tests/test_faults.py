@@ -139,17 +139,24 @@ def test_simulator_command_input_fuzzed(ros):
 def test_guidance_odometry_input_fuzzed(ros):
     from infante_control.nodes.guidance_node import GuidanceNode
 
-    node = ros.add(GuidanceNode(context=ros.context))
+    node = ros.add(GuidanceNode(context=ros.context, parameter_overrides=[Parameter("period_s", value=0.05)]))
     node.pub_setpoint = Capture()
-    clock = {"t": 0.0}
+    clock = {"k": 0, "finite": 0}
 
     @FUZZ
     @given(x=NASTY, z=NASTY, u=NASTY)
     def feed(x, z, u):
-        clock["t"] += 0.05
-        node._on_odometry(odometry(clock["t"], z, 0.0, u, 0.0, extra=x))
+        clock["k"] += 1
+        published, rejected = len(node.pub_setpoint.messages), node.rejected_inputs
+        node._on_odometry(odometry(round(clock["k"] * 0.05, 9), z, 0.0, u, 0.0, extra=x))
+        if all(math.isfinite(v) for v in (x, z, u)):  # a valid sample at a due instant: one setpoint
+            clock["finite"] += 1
+            assert len(node.pub_setpoint.messages) == published + 1 and node.rejected_inputs == rejected
+        else:  # a non-finite field: refused and counted, nothing published
+            assert len(node.pub_setpoint.messages) == published and node.rejected_inputs == rejected + 1
 
     feed()
+    assert clock["finite"] > 100 and len(node.pub_setpoint.messages) == clock["finite"]
     for sp in node.pub_setpoint.messages:
         assert all(math.isfinite(v) for v in (sp.depth_m, sp.heading_rad, sp.surge_speed_mps, sp.cross_track_error_m))
 

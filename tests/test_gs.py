@@ -81,12 +81,20 @@ def test_rerunning_the_design_gives_the_bank_within_tolerance(bank, reduced_desi
 def test_bank_is_certified_on_a_fine_grid(params, bank):
     for name, spec in (("vertical", VERTICAL), ("heading", HEADING)):
         loop = bank["loops"][name]
-        for p in loop["points"]:
-            assert p["stable"] and p["gamma_full_order"] <= p["gamma_lmi"] * (1 + 1e-6)
-            assert p["gamma_hamiltonian"] == pytest.approx(p["gamma_lmi"], rel=1e-3)
+        family = PlantFamily(params)
+        for p in loop["points"]:  # recomputed here, not the bank's own flags
+            gp = generalized_plant(spec, *(family.vertical(p["speed"]) if name == "vertical"
+                                           else family.horizontal(p["speed"])))
+            A, B, C, D = gp.closed_loop(np.array(p["K"]))
+            assert np.max(np.linalg.eigvals(A).real) < -1e-3
+            assert hinf.hinf_norm_hamiltonian(A, B, C, D) == pytest.approx(p["gamma_lmi"], rel=1e-3)
+            assert p["gamma_full_order"] <= p["gamma_lmi"] * (1 + 1e-6)
         check = check_fine_grid(params, spec, loop["points"], step=0.05)
         assert check["all_stable"] and len(check["points"]) == 31
-        assert check["worst_gamma"] < 1.0
+        # between the design points the interpolated controller is no worse than the worst point
+        worst_point = max(p["gamma_lmi"] for p in loop["points"])
+        assert check["worst_gamma"] <= worst_point * 1.005
+        assert worst_point <= {"vertical": 0.33, "heading": 0.56}[name]  # measured 0.322 / 0.546
 
 
 def test_bank_for_another_plant_is_refused_naming_both_hashes(params, tmp_path):
@@ -150,3 +158,59 @@ def test_8m_change_while_the_speed_ramps_from_1_to_2_5(params):
     assert m["depth_overshoot_pct"] <= 2.0
     assert m["steady_state_error_m"] < 0.1
     assert math.isfinite(m["settling_time_s"])
+
+
+# ---------------------------------------------------------------- the schedule itself
+def _vertical_gains(bank) -> dict[float, np.ndarray]:
+    return {p["speed"]: np.array(p["K"]) for p in bank["loops"]["vertical"]["points"]}
+
+
+def test_interpolated_gain_is_the_convex_combination_of_its_two_neighbours(bank):
+    """Computed here: K(1.1) = 0.8 K(1.0) + 0.2 K(1.5); K(2.35) = 0.3 K(2.0) + 0.7 K(2.5); exact at the points."""
+    from infante_control.scheduled.bank import interpolate_gain
+
+    points = bank["loops"]["vertical"]["points"]
+    K = _vertical_gains(bank)
+    # a swapped weight shows only where neighbouring designs differ: in today's bank 1.0 and 1.5
+    # do (1.5, 2.0 and 2.5 are one controller: the degenerate schedule of the gain-scheduling issue)
+    assert np.max(np.abs(K[1.0] - K[1.5])) > 1e-3
+    np.testing.assert_allclose(interpolate_gain(points, 1.1), 0.8 * K[1.0] + 0.2 * K[1.5], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(interpolate_gain(points, 2.35), 0.3 * K[2.0] + 0.7 * K[2.5], rtol=0, atol=1e-12)
+    for speed, gain in K.items():
+        np.testing.assert_allclose(interpolate_gain(points, speed), gain, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(interpolate_gain(points, 0.7), K[1.0], rtol=0, atol=0)  # held beyond the ends
+    np.testing.assert_allclose(interpolate_gain(points, 3.0), K[2.5], rtol=0, atol=0)
+
+
+def test_the_loop_flies_the_gain_of_the_measured_speed(bank):
+    """The discrete update at speed s is the ZOH (computed here) of the velocity form of K(s), not of K(2.0)."""
+    import scipy.linalg
+
+    from infante_control.scheduled.velocity_form import velocity_matrices
+
+    v = bank["loops"]["vertical"]
+    wf, ts = v["spec"]["filter_rad_s"], 0.1
+    loop = VelocityFormLoop(v["points"], 3, 2, wf, ts, 0.4363, 0.5236, 2.0)
+    K = _vertical_gains(bank)
+    for speed, gain in ((1.0, K[1.0]), (1.3, 0.4 * K[1.0] + 0.6 * K[1.5]), (2.5, K[2.5])):
+        A, B = velocity_matrices(gain, 3, 2, wf)
+        big = np.zeros((A.shape[0] + B.shape[1],) * 2)
+        big[:A.shape[0], :A.shape[0]], big[:A.shape[0], A.shape[0]:] = A, B
+        e = scipy.linalg.expm(big * ts)[:A.shape[0]]
+        np.testing.assert_allclose(loop.matrix(speed), e, rtol=0, atol=1e-10)
+    assert np.max(np.abs(loop.matrix(1.0) - loop.matrix(2.0))) > 1e-6
+
+
+def test_the_autopilot_schedules_on_the_measured_speed(params, bank):
+    """Every step hands the vertical and heading loops the measured speed (clipped to the bank's range)."""
+    from infante_ros.samples import OdometrySample
+
+    ap = GsAutopilot(params, bank)
+    seen = []
+    for loop in (ap.vertical, ap.heading):
+        inner = loop.step
+        loop.step = lambda speed, y, e, inner=inner: (seen.append(speed), inner(speed, y, e))[1]
+    sp = Guidance(DepthProfile("constant", depth_m=12.0), SpeedProfile(1.2)).update(0.0, 0.0, 0.0)
+    for k, u in enumerate((1.2, 1.7, 0.8, 2.9)):
+        ap.step(OdometrySample(0.1 * k, 0.0, 0.0, 10.0, 0.0, 0.01, 0.0, u, 0.0, 0.0, 0.0, 0.0, 0.0), sp)
+    assert seen == [1.2, 1.2, 1.7, 1.7, 1.0, 1.0, 2.5, 2.5]

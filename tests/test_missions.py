@@ -54,7 +54,7 @@ def test_turning_circle_open_loop(ros, tmp_path):
     o = load_series(tmp_path / "b").odometry
     late = o["t"] > 60
     _, _, radius = fit_circle(o["x"][late], o["y"][late])
-    assert 20.0 < 2 * radius < 150.0  # the steady circle at 0.2 rad rudder: ~85 m across (see test_model)
+    assert 2 * radius == pytest.approx(85.4, abs=1.0)  # the steady circle at 0.2 rad rudder (see test_model)
     assert np.max(np.abs(o["z"] - 30.0)) < 1.0
 
 

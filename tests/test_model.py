@@ -27,8 +27,8 @@ def params():
 def test_vertical_plane_at_2_mps_reproduces_the_seed_A_and_B(params):
     lm = vertical_plane(params, 2.0)
     assert lm.states == ("w", "q", "z", "theta") and lm.inputs == ("delta_b", "delta_s")
-    assert np.max(np.abs(lm.A - SEED_A)) < 0.005
-    assert np.max(np.abs(lm.B - SEED_B)) < 0.005
+    assert np.max(np.abs(lm.A - SEED_A)) < 0.001  # as the README claims (measured 0.00097)
+    assert np.max(np.abs(lm.B - SEED_B)) < 0.001
 
 
 def test_vertical_plane_eigenvalues_match_the_seed_within_one_percent(params):
@@ -130,8 +130,8 @@ def _circle_fit(points):
     return np.array([cx, cy]), radius
 
 
-@pytest.mark.parametrize("rudder", [0.15, 0.3])
-def test_fixed_thrust_and_rudder_give_a_steady_turning_circle(params, rudder):
+@pytest.mark.parametrize(("rudder", "diameter_m"), [(0.15, 113.1), (0.2, 85.4), (0.3, 57.8)])
+def test_fixed_thrust_and_rudder_give_a_steady_turning_circle(params, rudder, diameter_m):
     """The seed's Fig. 7: after the transient, the circle's centre drifts < 1% of R per revolution."""
     model = InfanteModel(params)
     x = trimmed_state(model.params, 2.0, depth=30.0)
@@ -151,7 +151,9 @@ def test_fixed_thrust_and_rudder_give_a_steady_turning_circle(params, rudder):
     assert np.linalg.norm(centre2 - centre1) < 0.01 * radius2
     assert abs(radius2 - radius1) < 0.01 * radius2
     assert track[-1, 2] < 0  # positive rudder turns the nose to port
-    assert 20.0 < 2 * radius2 < 400.0  # a circle of tens of metres at 2 m/s
+    # the README's figures (85 m at 0.2 rad, 58 m at 0.3 rad); they follow from the assumed
+    # horizontal-plane coefficients (see the README's sensitivity note)
+    assert 2 * radius2 == pytest.approx(diameter_m, abs=0.5)
     assert x[IX["z"]] == pytest.approx(30.0, abs=0.5)
 
 

@@ -204,3 +204,21 @@ def test_presets_depth_reference_block_is_checked(tmp_path, params):
         path.write_text(f"x:\n  vertical: {loop}\n  heading: {head}\n  reference: {block}\n")
         with pytest.raises(ValueError, match=message):
             load_preset("x", path)
+
+
+def test_the_soft_pitch_bound_holds_on_a_raw_8m_step_of_the_auv(params):
+    """Without the depth profile the tuned MPC rides its soft pitch bound (0.18 rad) on an 8 m step.
+
+    Measured: max |pitch| 0.1835 rad, slack 0.0034 rad. With the slack's exact (linear) penalty
+    set to 0 the same run pitches to 0.195 rad with slack 0.015: the bound is no longer enforced.
+    """
+    preset = load_preset("tuned")
+    raw = dataclasses.replace(preset, reference=None)
+    sim = Simulator(params, dt=0.01, initial_depth=10.0)
+    guidance = Guidance(DepthProfile("step", depth_m=10.0, final_m=18.0, start_s=5.0), SpeedProfile(2.0))
+    out = run(sim, MpcAutopilot(params, raw), guidance, 60.0)
+    bound = raw.vertical.soft_limits[0]
+    assert bound == 0.18
+    assert np.max(np.abs(out["odometry"]["theta"])) <= bound + 0.006
+    assert out["metrics"]["max_slack"] <= 0.008
+    assert out["metrics"]["depth_overshoot_pct"] <= 1.0

@@ -55,9 +55,12 @@ def test_in_process_recording_loses_nothing(ros, tmp_path):
 
 
 def _start_recorder(bag: Path, domain: int) -> subprocess.Popen:
+    """A recorder process flushing every 0.25 s wall, with chunks too large (64 MiB) to ever fill
+    in these runs: whatever reaches the file before a kill got there by the flush timer alone."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     return subprocess.Popen([sys.executable, str(REPO / "scripts" / "start_node.py"), "recorder",
-                             "--param", f"bag:={bag}", "--param", "flush_period_s:=0.25"],
+                             "--param", f"bag:={bag}", "--param", "flush_period_s:=0.25",
+                             "--param", f"chunk_size_bytes:={64 << 20}"],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 

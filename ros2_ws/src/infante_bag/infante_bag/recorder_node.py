@@ -16,7 +16,7 @@ import importlib
 import sys
 from pathlib import Path
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -48,13 +48,17 @@ class RecorderNode(Node):
             description="wall time between flushes to disk [s] (what a kill -9 can lose)",
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
         self.declare_parameter("compression", "none", ParameterDescriptor(description="'none', 'zstd' or 'lz4'"))
+        self.declare_parameter("chunk_size_bytes", 256 * 1024, ParameterDescriptor(
+            description="bytes after which a chunk is written regardless of the flush timer [B]",
+            integer_range=[IntegerRange(from_value=4096, to_value=1 << 30, step=1)]))
         bag_path = self.get_parameter("bag").value
         if not bag_path:
             raise ValueError("parameter 'bag' must name the output bag directory, got ''")
         wanted = [t for t in self.get_parameter("topics").value if t]
         self.discover_others = self.get_parameter("discover_others").value
         self.writer = BagWriter(Path(bag_path), flush_period_s=self.get_parameter("flush_period_s").value,
-                                compression=self.get_parameter("compression").value)
+                                compression=self.get_parameter("compression").value,
+                                chunk_size=self.get_parameter("chunk_size_bytes").value)
         self.received: dict[str, int] = {}
         self._recorded: dict[str, object] = {}
         specs = [stack_topics.BY_NAME[t] for t in wanted if t in stack_topics.BY_NAME] if wanted \
