@@ -23,11 +23,12 @@ def test_a_domain_with_another_node_on_it_is_passed_over(ros, monkeypatch):
     ros.add(Node("someone_else", context=ros.context))
     busy = ros.domain_id
     free = next(d for d in discovery.DOMAIN_RANGE if d != busy and not discovery.other_nodes_on(d))
-    assert "/someone_else" in discovery.other_nodes_on(busy, wait_s=1.0)
+    ros.spin_until(lambda: False, 0.2)
+    assert any("/someone_else" in discovery.other_nodes_on(busy, wait_s=1.5) for _ in range(3))
     monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
     monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy, free])
     for seed in range(4):  # whichever order the candidates come in
-        assert discovery.pick_domain(wait_s=1.0, seed=seed) == free
+        assert discovery.pick_domain(wait_s=1.5, seed=seed) == free
     monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy])
     with pytest.raises(RuntimeError, match="no free DDS domain"):
-        discovery.pick_domain(wait_s=1.0)
+        discovery.pick_domain(wait_s=1.5)

@@ -232,6 +232,7 @@ def test_odometry_loss_goes_safe_within_the_timeout_and_resumes(ros):
     assert not node.safe and commands[-1].source == "mpc"
 
 
+@pytest.mark.slow  # > 10 s; still part of make test
 def test_killed_controller_process_leads_to_the_safe_command_and_a_readable_bag(ros, tmp_path):
     from rosbags.highlevel import AnyReader
 

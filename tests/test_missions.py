@@ -71,6 +71,7 @@ def test_circle_depth_follows_the_circle_and_the_depth(ros, tmp_path, controller
     assert s.path_xy_ned is not None and len(s.path_xy_ned) > 100
 
 
+@pytest.mark.slow  # > 10 s; still part of make test
 @pytest.mark.parametrize("controller", ["mpc", "gs"])
 def test_speed_schedule_and_current_stay_stable(ros, tmp_path, controller):
     run_in_process(short("speed_schedule", 110.0), controller, tmp_path / "a", domain_id=ros.domain_id)
@@ -110,6 +111,7 @@ def test_same_scenario_twice_gives_identical_payloads(ros, tmp_path):
     assert a == b
 
 
+@pytest.mark.slow  # > 10 s; still part of make test
 def test_mission_runner_with_a_process_per_node(ros, tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id))
     result = subprocess.run([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "seed_mpc_pulse",
@@ -135,6 +137,7 @@ def test_output_names_never_escape_the_output_directory(tmp_path):
             safe_child(tmp_path, bad)
 
 
+@pytest.mark.slow  # > 10 s; still part of make test
 def test_a_600_s_mission_at_100_hz_loses_no_message(ros, tmp_path):
     result = run_in_process(load_scenario("circle_depth"), "gs", tmp_path / "long", domain_id=ros.domain_id)
     assert result.steps == 60000 and result.missed_commands == 0
