@@ -73,18 +73,21 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
                 procs[key] = launch(names[key], plan[key])
         procs["sim"] = launch("sim", plan["sim"])
         bar, update = _progress(scenario.duration_s, f"{scenario.name}/{controller} (processes)")
-        wall_limit = max(300.0, scenario.duration_s * 2)
+        # lockstep runs faster than real time; a paced one takes duration / rtf; both get slack
+        wall_limit = 120.0 + 2.0 * scenario.duration_s / (rtf if rtf is not None else 1.0)
+        stop_reason = ""
         while procs["sim"].poll() is None and not stop["flag"]:
             time.sleep(0.2)
             if time.perf_counter() - start > wall_limit:
-                raise RuntimeError(f"the simulator process did not finish within {wall_limit:.0f} s")
+                stop_reason = f"wall deadline of {wall_limit:.0f} s reached before the simulator finished"
+                break
             for key, proc in procs.items():
                 if key != "sim" and proc.poll() is not None:
                     raise RuntimeError(f"node '{key}' exited early (code {proc.returncode}): "
                                        f"{proc.stderr.read()[-2000:]}")
         bar.close()
         wall = time.perf_counter() - start
-        sim_rc = procs["sim"].wait(timeout=10) if not stop["flag"] else None
+        sim_rc = procs["sim"].wait(timeout=10) if not (stop["flag"] or stop_reason) else None
     finally:
         for proc in procs.values():
             if proc.poll() is None:
@@ -96,8 +99,12 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
                 proc.kill()
     if sim_rc not in (0, None):
         raise RuntimeError(f"the simulator process failed (code {sim_rc}): {procs['sim'].stderr.read()[-2000:]}")
+    if stop["flag"] and not stop_reason:
+        stop_reason = "stopped on request"
+    if stop_reason:
+        print(f"run_mission.py: {scenario.name}/{controller} cut short: {stop_reason}", file=sys.stderr)
     return {"bag": bag, "real_time_factor": scenario.duration_s / wall if wall > 0 else float("nan"),
-            "wall_time_s": wall}
+            "wall_time_s": wall, "completed": not stop_reason, "stop_reason": stop_reason}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -180,7 +187,13 @@ def main(argv: list[str] | None = None) -> int:
     for name, run in runs.items():
         print(f"bag ({name}): {run['bag']}")
     print(f"metrics: {run_dir / 'metrics.json'}")
-    return 130 if stop["flag"] else 0
+    if stop["flag"]:
+        return 130
+    cut = [name for name, run in runs.items() if not run.get("completed", True)]
+    if cut:
+        print(f"run_mission.py: runs cut short: {', '.join(cut)} (see the report)", file=sys.stderr)
+        return 3
+    return 0
 
 
 def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: dict) -> dict:
@@ -201,9 +214,10 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
     finally:
         bar.close()
         rclpy.try_shutdown()
-    if result.diverged:
-        print(f"simulation stopped: {result.diverged}", file=sys.stderr)
-    return {"bag": bag, "real_time_factor": result.real_time_factor, "wall_time_s": result.wall_time_s}
+    if not result.completed:
+        print(f"run_mission.py: {scenario.name}/{controller} cut short: {result.stop_reason}", file=sys.stderr)
+    return {"bag": bag, "real_time_factor": result.real_time_factor, "wall_time_s": result.wall_time_s,
+            "completed": result.completed, "stop_reason": result.stop_reason}
 
 
 if __name__ == "__main__":

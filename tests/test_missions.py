@@ -149,3 +149,21 @@ def test_a_600_s_mission_at_100_hz_loses_no_message(ros, tmp_path):
 
     counts = {t["topic"]: t["count"] for t in summary(tmp_path / "long")["topics"]}
     assert counts == {k: v for k, v in result.recorded.items()}
+
+
+def test_a_run_cut_short_by_its_wall_deadline_says_so(ros, tmp_path):
+    """A 600 s mission given 2 s of wall time stops early: the result, the report and metrics.json say so."""
+    import json
+
+    from infante_missions.report import write_report
+
+    scenario = load_scenario("circle_depth")
+    result = run_in_process(scenario, "gs", tmp_path / "b", domain_id=ros.domain_id, timeout_s=2.0)
+    assert not result.completed
+    assert "wall deadline of 2 s" in result.stop_reason and result.sim_time_s < scenario.duration_s
+    run = {"bag": tmp_path / "b", "real_time_factor": result.real_time_factor, "completed": result.completed,
+           "stop_reason": result.stop_reason}
+    out = write_report(scenario, {"gs": run}, tmp_path, load_parameters().fin_limit)
+    assert "gs: cut short" in out["report"].read_text(encoding="utf-8")
+    metrics = json.loads((tmp_path / "metrics.json").read_text(encoding="utf-8"))
+    assert metrics["gs"]["completed"] is False and "wall deadline" in metrics["gs"]["stop_reason"]

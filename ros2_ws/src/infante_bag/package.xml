@@ -11,7 +11,6 @@
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <export>
     <build_type>ament_python</build_type>

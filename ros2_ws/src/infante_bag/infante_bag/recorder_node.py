@@ -16,12 +16,12 @@ import importlib
 import sys
 from pathlib import Path
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from infante_bag.bag_writer import BagWriter, qos_profile
 from infante_ros import topics as stack_topics
+from infante_ros.parameters import flag, float_range, int_range, string_list, text
 from infante_ros.spin import spin_node
 
 EXCLUDED = ("/rosout", "/parameter_events")
@@ -37,20 +37,15 @@ def message_class(msgtype: str):
 class RecorderNode(Node):
     def __init__(self, bag: str | None = None, topics: list[str] | None = None, **kwargs):
         super().__init__("infante_recorder", **kwargs)
-        self.declare_parameter("bag", bag or "", ParameterDescriptor(
-            description="output bag directory (must not exist)"))
-        self.declare_parameter("topics", topics or [""], ParameterDescriptor(
-            type=ParameterType.PARAMETER_STRING_ARRAY,
-            description="topics to record; [''] = every topic of the stack"))
-        self.declare_parameter("discover_others", False, ParameterDescriptor(
-            description="also record any other topic that appears"))
-        self.declare_parameter("flush_period_s", 0.5, ParameterDescriptor(
-            description="wall time between flushes to disk [s] (what a kill -9 can lose)",
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
-        self.declare_parameter("compression", "none", ParameterDescriptor(description="'none', 'zstd' or 'lz4'"))
-        self.declare_parameter("chunk_size_bytes", 256 * 1024, ParameterDescriptor(
-            description="bytes after which a chunk is written regardless of the flush timer [B]",
-            integer_range=[IntegerRange(from_value=4096, to_value=1 << 30, step=1)]))
+        self.declare_parameter("bag", bag or "", text("output bag directory (must not exist)"))
+        self.declare_parameter("topics", topics or [""], string_list(
+            "topics to record; [''] = every topic of the stack"))
+        self.declare_parameter("discover_others", False, flag("also record any other topic that appears"))
+        self.declare_parameter("flush_period_s", 0.5, float_range(
+            "wall time between flushes to disk [s] (what a kill -9 can lose)", 0.01, 60.0))
+        self.declare_parameter("compression", "none", text("'none', 'zstd' or 'lz4'"))
+        self.declare_parameter("chunk_size_bytes", 256 * 1024, int_range(
+            "bytes after which a chunk is written regardless of the flush timer [B]", 4096, 1 << 30))
         bag_path = self.get_parameter("bag").value
         if not bag_path:
             raise ValueError("parameter 'bag' must name the output bag directory, got ''")

@@ -139,6 +139,8 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
     for name, run in runs.items():
         m, s = bag_metrics(Path(run["bag"]), fin_limit)
         m["real_time_factor"] = run.get("real_time_factor", math.nan)
+        m["completed"] = bool(run.get("completed", True))
+        m["stop_reason"] = str(run.get("stop_reason", ""))
         metrics[name], series[name] = m, s
     figures = comparison_figures(series, out_dir / "figures", fin_limit, scenario.name)
     table = format_table(metrics)
@@ -155,6 +157,9 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
         f'{base64.b64encode(f.read_bytes()).decode()}"><figcaption>{html.escape(f.name)}</figcaption></figure>'
         for f in figures)
     bags = "".join(f"<li>{html.escape(n)}: <code>{html.escape(str(r['bag']))}</code></li>" for n, r in runs.items())
+    cut_short = "".join(f'<p class="warning"><strong>{html.escape(n)}: cut short</strong>: '
+                        f'{html.escape(str(r.get("stop_reason", "")))}. Its metrics cover only what ran.</p>'
+                        for n, r in runs.items() if not r.get("completed", True))
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>INFANTE mission: {html.escape(scenario.name)}</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}table{{border-collapse:collapse}}
@@ -163,6 +168,7 @@ td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}}th{{text-align:l
 <h1>INFANTE mission: {html.escape(scenario.name)}</h1>
 <p>{html.escape(scenario.description)}</p>
 <p>Duration {scenario.duration_s:g} s of sim time; controllers: {html.escape(', '.join(runs))}.</p>
+{cut_short}
 <h2>Metrics</h2>
 <table><tr><th>metric</th>{''.join(f'<th>{html.escape(n)}</th>' for n in metrics)}</tr>{''.join(rows)}</table>
 <h2>Figures</h2>{images}

@@ -25,6 +25,9 @@ from typing import Any
 
 import yaml
 
+from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
+from infante_sim.params import load_parameters
+
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 CONTROLLERS = ("mpc", "gs", "open_loop")
 
@@ -116,10 +119,12 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     controllers = doc.get("controllers", ["mpc", "gs"])
     if not isinstance(controllers, list) or not controllers or any(c not in CONTROLLERS for c in controllers):
         raise ScenarioError(f"{origin}: controllers must be a non-empty list of {CONTROLLERS}, got {controllers!r}")
-    initial = _section(doc, "initial", {"depth_m": (10.0, 0.0, 500.0), "speed_mps": (2.0, 0.5, 3.0),
-                                        "heading_rad": (0.0, -math.pi, math.pi)}, origin)
-    current = _section(doc, "current", {"north_mps": (0.0, -3.0, 3.0), "east_mps": (0.0, -3.0, 3.0),
-                                        "down_mps": (0.0, -1.0, 1.0), "gm_sigma_mps": (0.0, 0.0, 1.0),
+    rating = load_parameters().depth_rating  # the vehicle's own rating, stricter than DEPTH_M
+    initial = _section(doc, "initial", {"depth_m": (10.0, DEPTH_M.low, rating), "speed_mps": (2.0, *SPEED_MPS),
+                                        "heading_rad": (0.0, *HEADING_RAD)}, origin)
+    current = _section(doc, "current", {"north_mps": (0.0, *CURRENT_HORIZONTAL_MPS),
+                                        "east_mps": (0.0, *CURRENT_HORIZONTAL_MPS),
+                                        "down_mps": (0.0, *CURRENT_VERTICAL_MPS), "gm_sigma_mps": (0.0, 0.0, 1.0),
                                         "gm_time_constant_s": (60.0, 0.1, 1e5)}, origin)
     noise = _section(doc, "noise", {"depth_m": (0.0, 0.0, 10.0), "attitude_rad": (0.0, 0.0, 1.0),
                                     "rate_rad_s": (0.0, 0.0, 1.0), "velocity_mps": (0.0, 0.0, 5.0)}, origin)

@@ -29,6 +29,12 @@ from infante_sim.sim_node import SimNode
 
 @dataclasses.dataclass
 class StackResult:
+    """What one run did: times [s], counts, and whether it ran to the scenario's end.
+
+    ``completed`` is False when the run stopped early; ``stop_reason`` then says why (the wall
+    deadline, a stop request, or a diverged simulation).
+    """
+
     scenario: str
     controller: str
     bag: Path | None
@@ -39,6 +45,8 @@ class StackResult:
     recorded: dict[str, int]
     missed_commands: int
     rejected_commands: int
+    completed: bool = True
+    stop_reason: str = ""
 
     @property
     def real_time_factor(self) -> float:
@@ -96,13 +104,20 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         for node in nodes.values():
             spinner.add_node(node)
         sim = nodes["sim"]
-        deadline = time.monotonic() + (timeout_s or max(120.0, scenario.duration_s))
+        wall_limit = timeout_s or max(120.0, scenario.duration_s)
+        deadline = time.monotonic() + wall_limit
         while not sim.started and time.monotonic() < deadline:
             spinner.spin_once(timeout_sec=0.05)
         wall_start = time.perf_counter()
         last_report = 0.0
-        while not sim.finished and time.monotonic() < deadline:
+        stop_reason = ""
+        while not sim.finished:
+            if time.monotonic() >= deadline:
+                stop_reason = (f"wall deadline of {wall_limit:.0f} s reached at sim time {sim.sim.time:.2f} s "
+                               f"of {scenario.duration_s:g} s")
+                break
             if should_stop is not None and should_stop():
+                stop_reason = f"stopped on request at sim time {sim.sim.time:.2f} s"
                 break
             spinner.spin_once(timeout_sec=0.1)
             if progress is not None and sim.sim.time - last_report >= 1.0:
@@ -118,7 +133,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             scenario=scenario.name, controller=controller, bag=bag, sim_time_s=sim.sim.time, wall_time_s=wall,
             steps=sim.sim.steps, diverged=sim.diverged,
             recorded=dict(recorder.received) if recorder is not None else {},
-            missed_commands=sim.missed_commands, rejected_commands=sim.sim.rejected_commands)
+            missed_commands=sim.missed_commands, rejected_commands=sim.sim.rejected_commands,
+            completed=not stop_reason and not sim.diverged, stop_reason=stop_reason or sim.diverged)
         return result
     finally:
         recorder = nodes.get("recorder")

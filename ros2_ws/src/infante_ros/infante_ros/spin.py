@@ -14,14 +14,21 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
               exit_code: Callable[[object], int] | None = None) -> int:
     """Create the node, spin it until Ctrl-C / SIGTERM (or ``until(node)``), always shut down.
 
-    ``on_exit(node)`` runs before the node is destroyed (a recorder finishes its bag there);
-    a ValueError raised while building the node (a bad parameter) is printed and gives exit 2.
+    ``on_exit(node)`` runs before the node is destroyed (a recorder finishes its bag there).
+    A ``ValueError`` raised while *building* the node (a bad parameter, a bad bank or scenario:
+    every validation error of the stack is one) is printed as one line and gives exit 2. Once
+    the node runs, nodes catch their own typed input errors; anything that escapes a callback is
+    a bug and is not disguised as bad input.
     """
     rclpy.init(args=args)
     executor = SingleThreadedExecutor()
     node = None
     try:
-        node = factory()
+        try:
+            node = factory()
+        except ValueError as exc:
+            print(f"{exc}", file=sys.stderr)
+            return 2
         executor.add_node(node)
         if until is None:
             executor.spin()
@@ -30,9 +37,6 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
                 executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        print(f"{exc}", file=sys.stderr)
-        return 2
     finally:
         if node is not None and on_exit is not None:
             on_exit(node)

@@ -23,7 +23,6 @@ subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
 
 from __future__ import annotations
 
-import math
 import sys
 import time as wall
 
@@ -46,6 +45,7 @@ from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
 from infante_ros.parameters import text
 from infante_ros.qos import qos_from_spec
+from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_ros.samples import ActuatorSample
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
@@ -80,12 +80,12 @@ class SimNode(Node):
         dp("wait_for_subscribers", 0, _int("do not start until odometry has this many subscribers", 0, 100))
         dp("start_settle_s", 0.3, _float("wall time to let discovery settle once the subscribers are there [s]; "
                                          "a sample sent before a reader has matched the writer is lost", 0.0, 60.0))
-        dp("initial_depth_m", 0.0, _float("initial depth, positive down [m]", 0.0, 10000.0))
-        dp("initial_speed_mps", 2.0, _float("initial trimmed forward speed [m/s]", 0.05, 5.0))
-        dp("initial_heading_rad", 0.0, _float("initial compass heading (NED yaw) [rad]", -math.pi, math.pi))
-        dp("current_north_mps", 0.0, _float("mean ocean current, north [m/s]", -3.0, 3.0))
-        dp("current_east_mps", 0.0, _float("mean ocean current, east [m/s]", -3.0, 3.0))
-        dp("current_down_mps", 0.0, _float("mean ocean current, down [m/s]", -1.0, 1.0))
+        dp("initial_depth_m", 0.0, _float("initial depth, positive down [m] (within the depth rating)", DEPTH_M))
+        dp("initial_speed_mps", 2.0, _float("initial trimmed forward speed [m/s]", SPEED_MPS))
+        dp("initial_heading_rad", 0.0, _float("initial compass heading (NED yaw) [rad]", HEADING_RAD))
+        dp("current_north_mps", 0.0, _float("mean ocean current, north [m/s]", CURRENT_HORIZONTAL_MPS))
+        dp("current_east_mps", 0.0, _float("mean ocean current, east [m/s]", CURRENT_HORIZONTAL_MPS))
+        dp("current_down_mps", 0.0, _float("mean ocean current, down [m/s]", CURRENT_VERTICAL_MPS))
         dp("current_gm_sigma_mps", 0.0, _float("Gauss-Markov current std about the mean [m/s]", 0.0, 1.0))
         dp("current_gm_time_constant_s", 60.0, _float("Gauss-Markov correlation time [s]", 0.1, 1e5))
         dp("noise_depth_std_m", 0.0, _float("depth sensor noise std [m]", 0.0, 10.0))

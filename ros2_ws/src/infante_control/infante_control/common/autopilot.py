@@ -15,6 +15,7 @@ from functools import lru_cache
 import numpy as np
 
 from infante_ros.frames import wrap_angle
+from infante_ros.ranges import DEPTH_M, SPEED_MPS
 from infante_ros.samples import ODOMETRY_FIELDS, OdometrySample
 from infante_sim.linearize import IX, LinearModel, linearize_full
 from infante_sim.params import InfanteParameters
@@ -42,7 +43,7 @@ class Command:
 
 
 #: Physically plausible magnitudes of the measurement fields; beyond them a sample is malformed.
-PLAUSIBLE = {"x": 1e7, "y": 1e7, "z": 11000.0, "phi": 4.0, "theta": 4.0, "psi": 7.0, "u": 20.0, "v": 20.0,
+PLAUSIBLE = {"x": 1e7, "y": 1e7, "z": DEPTH_M.high, "phi": 4.0, "theta": 4.0, "psi": 7.0, "u": 20.0, "v": 20.0,
              "w": 20.0, "p": 20.0, "q": 20.0, "r": 20.0, "time": 1e9}
 
 
@@ -92,7 +93,7 @@ def validate_measurement(meas: OdometrySample) -> None:
             raise MeasurementError(f"measurement field '{name}' = {value!r} is beyond the plausible {PLAUSIBLE[name]}")
 
 
-SETPOINT_BOUNDS = {"depth_m": (0.0, 11000.0), "pitch_rad": (-1.0, 1.0), "heading_rad": (-7.0, 7.0),
+SETPOINT_BOUNDS = {"depth_m": tuple(DEPTH_M), "pitch_rad": (-1.0, 1.0), "heading_rad": (-7.0, 7.0),
                    "yaw_rate_ff_rad_s": (-1.0, 1.0), "surge_speed_mps": (0.0, 5.0)}
 
 
@@ -142,7 +143,7 @@ class PlantFamily:
     ``horizontal(u)`` A (3x3), B (3x1) on [v, r, psi] x [rudder]; ``trim(u)`` the trim point.
     """
 
-    def __init__(self, params: InfanteParameters, speed_min: float = 0.5, speed_max: float = 3.0):
+    def __init__(self, params: InfanteParameters, speed_min: float = SPEED_MPS.low, speed_max: float = SPEED_MPS.high):
         self.params = params
         self.speed_min, self.speed_max = speed_min, speed_max
         self._full = lru_cache(maxsize=128)(lambda speed: linearize_full(params, speed))

@@ -19,12 +19,13 @@ import math
 from collections.abc import Sequence
 
 from infante_ros.frames import wrap_angle
+from infante_ros.ranges import COMMANDED_SPEED_MPS
 
 #: Smallest circle radius accepted [m]. The plant's steady turn at full rudder (0.436 rad)
 #: and 2 m/s has a radius of about 24 m (tests/test_guidance.py checks it stays below this).
 MIN_CIRCLE_RADIUS_M = 30.0
 #: Forward-speed envelope [m/s]: the controllers are designed from 1.0 to 2.5 m/s.
-SPEED_ENVELOPE_MPS = (1.0, 2.5)
+SPEED_ENVELOPE_MPS = tuple(COMMANDED_SPEED_MPS)
 DEPTH_PROFILES = ("constant", "step", "pulse", "ramp", "steps")
 
 

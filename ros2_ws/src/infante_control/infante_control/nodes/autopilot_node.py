@@ -30,8 +30,12 @@ from infante_ros.conversions import OdometryError, command_to_ros, odometry_from
 from infante_ros.frames import BODY_FRAME
 from infante_ros.parameters import flag, float_range
 from infante_ros.qos import qos_from_spec
+from infante_ros.ranges import DEPTH_M
 from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.simulator import SAFE_COMMAND
+
+#: How far above the surface a depth reading may be (waves, a sensor offset) before it is refused [m].
+SURFACE_MARGIN_M = 5.0
 
 
 class AutopilotNode(Node):
@@ -91,8 +95,9 @@ class AutopilotNode(Node):
         if not (math.isfinite(msg.depth_m) and math.isfinite(stamp)):
             self._reject("depth", f"depth_m = {msg.depth_m!r} at stamp {stamp!r} is not finite")
             return
-        if msg.depth_m < -5.0 or msg.depth_m > 11000.0:
-            self._reject("depth", f"depth_m = {msg.depth_m!r} m is outside [-5, 11000] m")
+        if msg.depth_m < DEPTH_M.low - SURFACE_MARGIN_M or msg.depth_m > DEPTH_M.high:
+            self._reject("depth", f"depth_m = {msg.depth_m!r} m is outside [{DEPTH_M.low - SURFACE_MARGIN_M:g}, "
+                                  f"{DEPTH_M.high:g}] m")
             return
         if stamp < self.depth_time:
             return

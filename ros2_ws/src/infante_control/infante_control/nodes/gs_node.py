@@ -15,6 +15,7 @@ from infante_control.nodes.autopilot_node import AutopilotNode
 from infante_control.scheduled.autopilot import GsAutopilot
 from infante_control.scheduled.bank import load_bank
 from infante_ros.parameters import float_range, text
+from infante_ros.ranges import SPEED_MPS
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
 
@@ -23,7 +24,7 @@ def make_gs_autopilot(node: Node) -> GsAutopilot:
     node.declare_parameter("bank_file", "", text("controller bank JSON; empty = the package's"))
     node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
     node.declare_parameter("sample_time_s", 0.1, float_range("control period [s]", 0.01, 1.0))
-    node.declare_parameter("initial_speed_mps", 2.0, float_range("initial scheduled speed [m/s]", 0.5, 3.0))
+    node.declare_parameter("initial_speed_mps", 2.0, float_range("initial scheduled speed [m/s]", SPEED_MPS))
     g = node.get_parameter
     params = load_parameters(g("params_file").value or None)
     bank = load_bank(g("bank_file").value or None, params=params)

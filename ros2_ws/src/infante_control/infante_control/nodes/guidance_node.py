@@ -8,7 +8,6 @@ settings are refused at parameter time, with the value and the bound named.
 
 from __future__ import annotations
 
-import math
 import sys
 
 from nav_msgs.msg import Odometry, Path
@@ -23,31 +22,33 @@ from infante_ros import topics
 from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros
 from infante_ros.parameters import flag, float_list, float_range, text
 from infante_ros.qos import qos_from_spec
+from infante_ros.ranges import DEPTH_M, HEADING_RAD
 from infante_ros.spin import spin_node
 
-#: Descriptors (unit and meaning) of the guidance parameters; defaults in guidance.GUIDANCE_DEFAULTS.
+#: Descriptors (unit and meaning) of the guidance parameters; defaults in GUIDANCE_DEFAULTS. All but the
+#: period are applied live, through the guidance core's validation (a bad value is refused, naming it).
 DESCRIPTORS = {
-    "period_s": float_range("setpoint period [s]", 0.001, 10.0),
-    "path": text("'circle' (LOS on a circle) or 'none' (hold heading_rad)"),
-    "heading_rad": float_range("heading held without a path (compass, NED) [rad]", -math.pi, math.pi),
-    "circle_center_north_m": float_range("circle centre, north [m]"),
-    "circle_center_east_m": float_range("circle centre, east [m]"),
-    "circle_radius_m": float_range("circle radius [m]"),
-    "circle_clockwise": flag("travel clockwise seen from above"),
-    "lookahead_m": float_range("line-of-sight lookahead distance [m]"),
-    "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'"),
-    "depth_m": float_range("base depth, positive down [m]"),
-    "depth_final_m": float_range("final depth of 'step' and 'ramp' [m]"),
-    "depth_start_s": float_range("time the profile starts [s]"),
-    "pulse_amplitude_m": float_range("pulse amplitude (down positive) [m]"),
-    "pulse_period_s": float_range("pulse period [s]"),
-    "depth_rate_mps": float_range("ramp rate [m/s]"),
-    "depth_steps": float_list("'steps': flat [t0, d0, t1, d1, ...] [s, m]"),
-    "depth_rating_m": float_range("deepest depth accepted [m]", 1.0, 11000.0),
-    "speed_mps": float_range("commanded forward speed [m/s]"),
-    "speed_final_mps": float_range("forward speed at the end of the ramp [m/s]"),
-    "speed_ramp_start_s": float_range("speed ramp start [s]"),
-    "speed_ramp_end_s": float_range("speed ramp end [s]; equal to the start = no ramp"),
+    "period_s": float_range("setpoint period [s] (read once)", 0.001, 10.0),
+    "path": text("'circle' (LOS on a circle) or 'none' (hold heading_rad)", read_only=False),
+    "heading_rad": float_range("heading held without a path (compass, NED) [rad]", HEADING_RAD, read_only=False),
+    "circle_center_north_m": float_range("circle centre, north [m]", read_only=False),
+    "circle_center_east_m": float_range("circle centre, east [m]", read_only=False),
+    "circle_radius_m": float_range("circle radius [m]", read_only=False),
+    "circle_clockwise": flag("travel clockwise seen from above", read_only=False),
+    "lookahead_m": float_range("line-of-sight lookahead distance [m]", read_only=False),
+    "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'", read_only=False),
+    "depth_m": float_range("base depth, positive down [m]", read_only=False),
+    "depth_final_m": float_range("final depth of 'step' and 'ramp' [m]", read_only=False),
+    "depth_start_s": float_range("time the profile starts [s]", read_only=False),
+    "pulse_amplitude_m": float_range("pulse amplitude (down positive) [m]", read_only=False),
+    "pulse_period_s": float_range("pulse period [s]", read_only=False),
+    "depth_rate_mps": float_range("ramp rate [m/s]", read_only=False),
+    "depth_steps": float_list("'steps': flat [t0, d0, t1, d1, ...] [s, m]", read_only=False),
+    "depth_rating_m": float_range("deepest depth accepted [m]", 1.0, DEPTH_M.high, read_only=False),
+    "speed_mps": float_range("commanded forward speed [m/s]", read_only=False),
+    "speed_final_mps": float_range("forward speed at the end of the ramp [m/s]", read_only=False),
+    "speed_ramp_start_s": float_range("speed ramp start [s]", read_only=False),
+    "speed_ramp_end_s": float_range("speed ramp end [s]; equal to the start = no ramp", read_only=False),
 }
 
 

@@ -14,6 +14,7 @@ from rclpy.node import Node
 from infante_control.mpc.autopilot import MpcAutopilot, load_preset
 from infante_control.nodes.autopilot_node import AutopilotNode
 from infante_ros.parameters import float_range, text
+from infante_ros.ranges import SPEED_MPS
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
 
@@ -22,7 +23,7 @@ def make_mpc_autopilot(node: Node) -> MpcAutopilot:
     node.declare_parameter("preset", "tuned", text("MPC preset: 'tuned' (default) or 'seed' (the paper's)"))
     node.declare_parameter("presets_file", "", text("MPC presets YAML; empty = the package's"))
     node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
-    node.declare_parameter("initial_speed_mps", 2.0, float_range("speed of the first model [m/s]", 0.5, 3.0))
+    node.declare_parameter("initial_speed_mps", 2.0, float_range("speed of the first model [m/s]", SPEED_MPS))
     g = node.get_parameter
     preset = load_preset(g("preset").value, g("presets_file").value or None)
     return MpcAutopilot(load_parameters(g("params_file").value or None), preset, g("initial_speed_mps").value)
