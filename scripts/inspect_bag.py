@@ -32,22 +32,11 @@ def cmd_info(args) -> int:
 
 
 def compute_metrics(bag: Path) -> dict:
-    from infante_bag.bag_reader import load_series
-    from infante_missions.metrics import run_metrics
+    """The mission report's metrics of one bag (one definition: infante_missions.report.bag_metrics)."""
+    from infante_missions.report import bag_metrics
     from infante_sim.params import load_parameters
 
-    series = load_series(bag)
-    metrics = run_metrics(series.odometry, series.setpoint, series.actuators, series.command,
-                          load_parameters().fin_limit)
-    if len(series.status.get("t", [])):
-        import numpy as np
-
-        solve = series.status["solve_time_us"]
-        metrics["solve_time_us_p50"] = float(np.percentile(solve, 50))
-        metrics["solve_time_us_p99"] = float(np.percentile(solve, 99))
-        metrics["max_slack"] = float(np.max(series.status["max_slack"]))
-        metrics["rejected_inputs"] = int(np.max(series.status["rejected_inputs"]))
-    metrics["message_counts"] = series.counts
+    metrics, _ = bag_metrics(bag, load_parameters().fin_limit)
     return metrics
 
 
@@ -71,74 +60,14 @@ def _json_default(value):
 
 
 def plot_bag(bag: Path, out_dir: Path, label: str = "") -> list[Path]:
-    """Write the standard figures of one bag; returns the PNG paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """The mission report's figures of one bag (with its commands and setpoints); returns the PNG paths."""
     from infante_bag.bag_reader import load_series
+    from infante_missions.report import comparison_figures
     from infante_sim.params import load_parameters
 
-    series = load_series(bag)
-    limit = load_parameters().fin_limit
-    out_dir.mkdir(parents=True, exist_ok=True)
-    o, sp, act, cmd = series.odometry, series.setpoint, series.actuators, series.command
-    prefix = f"{label}_" if label else ""
-    files = []
-
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    axes[0].plot(o["t"], o["z"], label="depth")
-    if len(sp["t"]):
-        axes[0].step(sp["t"], sp["depth_m"], where="post", linestyle="--", label="setpoint")
-    axes[0].invert_yaxis()
-    axes[0].set_ylabel("depth [m] (down)")
-    axes[0].legend()
-    axes[1].plot(o["t"], o["theta"], label="pitch theta")
-    axes[1].set_ylabel("pitch [rad]")
-    axes[2].plot(o["t"], o["u"], label="u")
-    if len(sp["t"]):
-        axes[2].step(sp["t"], sp["surge_speed_mps"], where="post", linestyle="--", label="setpoint")
-    axes[2].set_ylabel("surge speed [m/s]")
-    axes[2].set_xlabel("time [s]")
-    axes[2].legend()
-    fig.suptitle(f"{label} depth, pitch and speed".strip())
-    fig.tight_layout()
-    files.append(out_dir / f"{prefix}depth_pitch_speed.png")
-    fig.savefig(files[-1], dpi=90)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for ax, fin in zip(axes, ("bow", "stern", "rudder")):
-        if len(act["t"]):
-            ax.plot(act["t"], act[fin], label="actual")
-        if len(cmd["t"]):
-            ax.step(cmd["t"], cmd[fin], where="post", alpha=0.6, label="commanded")
-        ax.axhline(limit, color="k", linestyle=":", linewidth=1)
-        ax.axhline(-limit, color="k", linestyle=":", linewidth=1, label="limit")
-        ax.set_ylabel(f"{fin} [rad]")
-    axes[0].legend(loc="upper right")
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{label} fin deflections".strip())
-    fig.tight_layout()
-    files.append(out_dir / f"{prefix}fins.png")
-    fig.savefig(files[-1], dpi=90)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(6, 6))
-    ax.plot(o["y"], o["x"], label="track")
-    if series.path_xy_ned is not None and len(series.path_xy_ned):
-        ax.plot(series.path_xy_ned[:, 1], series.path_xy_ned[:, 0], linestyle="--", label="path")
-    ax.set_xlabel("east [m]")
-    ax.set_ylabel("north [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.legend()
-    ax.set_title(f"{label} XY track".strip())
-    fig.tight_layout()
-    files.append(out_dir / f"{prefix}track.png")
-    fig.savefig(files[-1], dpi=90)
-    plt.close(fig)
-    return files
+    name = label or Path(bag).name
+    return comparison_figures({name: load_series(bag)}, out_dir, load_parameters().fin_limit, name,
+                              prefix=f"{label}_" if label else "")
 
 
 def cmd_plot(args) -> int:

@@ -17,12 +17,14 @@ import sys
 from pathlib import Path
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from infante_bag.bag_writer import BagWriter, qos_profile
 from infante_ros import topics as stack_topics
 from infante_ros.parameters import flag, float_range, int_range, string_list, text
+from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
+from infante_ros.topics import TopicSpec
 
 EXCLUDED = ("/rosout", "/parameter_events")
 RECORD_DEPTH = 2000
@@ -60,24 +62,20 @@ class RecorderNode(Node):
             else list(stack_topics.STACK_TOPICS)
         self._others = [t for t in wanted if t not in stack_topics.BY_NAME]
         for spec in specs:
-            qos = qos_profile(spec.reliability, spec.durability, "keep_last", spec.depth)
-            self._subscribe(spec.name, spec.msgtype, qos)
+            self._subscribe(spec)
         if self._others or self.discover_others:
             self.create_timer(0.5, self._discover)
         self.create_timer(self.writer.flush_period_s, self.writer.flush)
         self.get_logger().info(f"recording {len(self._recorded)} topics to {bag_path}")
 
-    def _subscribe(self, name: str, msgtype: str, offered: dict) -> None:
-        self.writer.add_topic(name, msgtype, [offered])
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
-            reliability=(ReliabilityPolicy.BEST_EFFORT if offered["reliability"] == "best_effort"
-                         else ReliabilityPolicy.RELIABLE),
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if offered["durability"] == "transient_local"
-                        else DurabilityPolicy.VOLATILE))
-        self.received[name] = 0
-        self._recorded[name] = self.create_subscription(
-            message_class(msgtype), name, lambda data, topic=name: self._on_message(topic, data), qos, raw=True)
+    def _subscribe(self, spec: TopicSpec) -> None:
+        """Record one topic: its offered QoS into the bag, a subscription as deep as RECORD_DEPTH."""
+        self.writer.add_topic(spec.name, spec.msgtype,
+                              [qos_profile(spec.reliability, spec.durability, "keep_last", spec.depth)])
+        self.received[spec.name] = 0
+        self._recorded[spec.name] = self.create_subscription(
+            message_class(spec.msgtype), spec.name, lambda data, topic=spec.name: self._on_message(topic, data),
+            qos_from_spec(spec, depth=RECORD_DEPTH), raw=True)
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -90,8 +88,8 @@ class RecorderNode(Node):
                 continue
             reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
             latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-            self._subscribe(name, types[0], qos_profile("reliable" if reliable else "best_effort",
-                                                         "transient_local" if latched else "volatile"))
+            self._subscribe(TopicSpec(name, types[0], "reliable" if reliable else "best_effort",
+                                      "transient_local" if latched else "volatile"))
             self.get_logger().info(f"recording discovered topic {name} ({types[0]})")
 
     def _on_message(self, topic: str, data: bytes) -> None:

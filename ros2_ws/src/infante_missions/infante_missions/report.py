@@ -38,6 +38,11 @@ TABLE_ROWS = (
 
 
 def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
+    """A bag's metrics (see :func:`infante_missions.metrics.run_metrics`) and its series.
+
+    Adds, from the controller status: step-time percentiles [us], steps not in ``tracking``,
+    the largest soft-constraint slack and the controller's rejected-input count.
+    """
     series = load_series(bag)
     m = run_metrics(series.odometry, series.setpoint, series.actuators, series.command, fin_limit)
     if len(series.status.get("t", [])):
@@ -45,6 +50,8 @@ def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
         m["solve_time_us_p99"] = float(np.percentile(series.status["solve_time_us"], 99))
         modes = list(series.status["mode"])
         m["fallback_steps"] = sum(1 for x in modes if x != "tracking")
+        m["max_slack"] = float(np.max(series.status["max_slack"]))
+        m["rejected_inputs"] = int(np.max(series.status["rejected_inputs"]))
     m["message_counts"] = series.counts
     return m, series
 
@@ -64,7 +71,12 @@ def format_table(metrics: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: float, title: str) -> list[Path]:
+def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: float, title: str,
+                       prefix: str = "compare_") -> list[Path]:
+    """Depth/pitch/speed, fins against their limits, and the XY track of one or more runs (PNG).
+
+    With a single run, its commanded fins and speed setpoint are drawn as well.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -81,6 +93,10 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
         axes[0].plot(s.odometry["t"], s.odometry["z"], label=name)
         axes[1].plot(s.odometry["t"], s.odometry["theta"], label=name)
         axes[2].plot(s.odometry["t"], s.odometry["u"], label=name)
+    single = len(series) == 1
+    if single and len(first.setpoint["t"]):
+        axes[2].step(first.setpoint["t"], first.setpoint["surge_speed_mps"], where="post", color="k",
+                     linestyle="--", label="setpoint")
     axes[0].invert_yaxis()
     axes[0].set_ylabel("depth [m] (down)")
     axes[1].set_ylabel("pitch [rad]")
@@ -93,7 +109,7 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
         ax.grid(alpha=0.3)
     fig.suptitle(f"{title}: depth, pitch, speed")
     fig.tight_layout()
-    files.append(out_dir / "compare_depth_pitch_speed.png")
+    files.append(out_dir / f"{prefix}depth_pitch_speed.png")
     fig.savefig(files[-1], dpi=90)
     plt.close(fig)
 
@@ -101,7 +117,9 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     for ax, fin in zip(axes, ("bow", "stern", "rudder")):
         for name, s in series.items():
             if len(s.actuators["t"]):
-                ax.plot(s.actuators["t"], s.actuators[fin], label=name)
+                ax.plot(s.actuators["t"], s.actuators[fin], label=f"{name} (actual)" if single else name)
+            if single and len(s.command["t"]):
+                ax.step(s.command["t"], s.command[fin], where="post", alpha=0.6, label=f"{name} (commanded)")
         ax.axhline(fin_limit, color="k", linestyle=":", linewidth=1)
         ax.axhline(-fin_limit, color="k", linestyle=":", linewidth=1)
         ax.set_ylabel(f"{fin} [rad]")
@@ -110,7 +128,7 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: fin deflections (actual) and limits")
     fig.tight_layout()
-    files.append(out_dir / "compare_fins.png")
+    files.append(out_dir / f"{prefix}fins.png")
     fig.savefig(files[-1], dpi=90)
     plt.close(fig)
 
@@ -127,7 +145,7 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     ax.legend(loc="best")
     ax.set_title(f"{title}: XY track")
     fig.tight_layout()
-    files.append(out_dir / "compare_track.png")
+    files.append(out_dir / f"{prefix}track.png")
     fig.savefig(files[-1], dpi=90)
     plt.close(fig)
     return files

@@ -72,9 +72,6 @@ class Scenario:
     gs: dict
     seed: int
 
-    @property
-    def slug(self) -> str:
-        return self.name
 
 
 def load_scenario(name_or_path: str) -> Scenario:

@@ -21,7 +21,6 @@ VERTICAL_STATES = ("w", "q", "z", "theta")
 VERTICAL_INPUTS = ("delta_b", "delta_s")
 HORIZONTAL_STATES = ("v", "r", "psi")
 HORIZONTAL_INPUTS = ("delta_r",)
-RIGID_STATES = tuple(range(12))  # eta (6) and nu (6)
 FIN_INPUTS = (IX["delta_b"], IX["delta_s"], IX["delta_r"], IX["thrust"])
 
 

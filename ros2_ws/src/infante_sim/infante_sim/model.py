@@ -46,7 +46,6 @@ _HOT_COEFFICIENTS = (
     "thrust_min", "thrust_max", "thrust_time_constant")
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
                "delta_b", "delta_s", "delta_r", "thrust")
-COMMAND_NAMES = ("delta_b", "delta_s", "delta_r", "thrust")
 N_STATES = len(STATE_NAMES)
 IX = {name: i for i, name in enumerate(STATE_NAMES)}
 

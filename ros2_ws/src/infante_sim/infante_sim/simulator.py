@@ -143,7 +143,6 @@ class Simulator:
         self.command_timeout = float(command_timeout)
         self.seed = int(seed)
         self.rejected_commands = 0
-        self.saturated_commands = 0
         self.reset(initial_state, initial_speed, initial_depth, initial_heading)
 
     # ------------------------------------------------------------------ lifecycle
@@ -195,8 +194,6 @@ class Simulator:
         for value, (low, high) in zip(values, limits):
             clipped.append(min(max(value, low), high))
             saturated.append(value < low or value > high)
-        if any(saturated):
-            self.saturated_commands += 1
         self.command = tuple(clipped)
         self.last_command_time = self.time
         self.in_safe_mode = False

@@ -39,7 +39,3 @@ class SampleClock:
         k = math.floor(time / self.period + 1e-9)
         self.next_instant = (k + 1) * self.period
         return True
-
-    def reset(self) -> None:
-        self.next_instant = 0.0
-        self.last_time = None

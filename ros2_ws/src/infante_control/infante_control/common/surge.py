@@ -29,6 +29,3 @@ class SurgeController:
         if raw == thrust or (raw > thrust) != (error > 0):
             self.integral += error * self.ts
         return thrust
-
-    def reset(self) -> None:
-        self.integral = 0.0

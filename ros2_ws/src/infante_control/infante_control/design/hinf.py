@@ -79,6 +79,7 @@ class SofDesign:
 
 
 def _sym(m):
+    """The symmetric part (m + m') / 2 of a matrix or a cvxpy expression."""
     return (m + m.T) / 2
 
 
@@ -118,11 +119,7 @@ def _projected_lmis(gp: GeneralizedPlant, R, S, g):
                   [gp.C1, gp.D11, -g * np.eye(nz)]])
     lr = TR.T @ MR @ TR
     ls = TS.T @ MS @ TS
-    return [_sym_expr(lr) << -EPS * np.eye(lr.shape[0]), _sym_expr(ls) << -EPS * np.eye(ls.shape[0])]
-
-
-def _sym_expr(e):
-    return (e + e.T) / 2
+    return [_sym(lr) << -EPS * np.eye(lr.shape[0]), _sym(ls) << -EPS * np.eye(ls.shape[0])]
 
 
 def full_order_gamma(gp: GeneralizedPlant) -> float:
@@ -182,7 +179,7 @@ def gain_from_lyapunov(gp: GeneralizedPlant, P: np.ndarray, regularize: np.ndarr
                   gp.D11 + gp.D12 @ K @ gp.D21)
     M = _brl_blocks(A, B, C, D, P, g)
     objective = g + (weight * cp.sum_squares(K - regularize) if regularize is not None and weight > 0 else 0)
-    if not _solve(cp.Problem(cp.Minimize(objective), [_sym_expr(M) << -EPS * np.eye(M.shape[0])])):
+    if not _solve(cp.Problem(cp.Minimize(objective), [_sym(M) << -EPS * np.eye(M.shape[0])])):
         return None, math.inf
     return K.value, float(g.value)
 
@@ -193,7 +190,7 @@ def lyapunov_from_gain(gp: GeneralizedPlant, K: np.ndarray) -> tuple[np.ndarray 
     P = cp.Variable((n, n), symmetric=True)
     g = cp.Variable()
     M = _brl_blocks(*gp.closed_loop(K), P, g)
-    if not _solve(cp.Problem(cp.Minimize(g), [P >> EPS * np.eye(n), _sym_expr(M) << -EPS * np.eye(M.shape[0])])):
+    if not _solve(cp.Problem(cp.Minimize(g), [P >> EPS * np.eye(n), _sym(M) << -EPS * np.eye(M.shape[0])])):
         return None, math.inf
     return _sym(P.value), float(g.value)
 

@@ -47,11 +47,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 import osqp
 import scipy.linalg
 import scipy.sparse as sp
+
+from infante_control.common.lti import zoh_discretize
 
 QP_FORMS = ("condensed", "sparse")
 
@@ -163,14 +166,15 @@ class MpcResult:
     fallback: str = ""  # "" | "shifted_plan" | "hold"
 
 
-def discretize(A: np.ndarray, B: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretization (matrix exponential of the augmented matrix)."""
-    n, m = B.shape
-    big = np.zeros((n + m, n + m))
-    big[:n, :n] = A
-    big[:n, n:] = B
-    e = scipy.linalg.expm(big * ts)
-    return e[:n, :n], e[:n, n:]
+class _CostWeights(NamedTuple):
+    """Eq. (19)'s weight matrices (squared), the terminal cost, C_y' Qy C_y and each u_j's uses."""
+
+    Qy: np.ndarray
+    Ru: np.ndarray
+    Sdu: np.ndarray
+    P_term: np.ndarray
+    Qstate: np.ndarray
+    uses: np.ndarray
 
 
 class LinearMpc:
@@ -194,7 +198,30 @@ class LinearMpc:
 
         Sparse form: z = [x_1 .. x_Hp, u_0 .. u_{Hu-1}, e] (e = eps / slack_scale) with the
         dynamics as equality rows; the condensed form is derived from it in ``_condense``.
+        The steps, in order: check and discretize the model, the cost's weights and Hessian,
+        the constraint rows, their fixed bounds, the gradient map, the estimator, the per-step
+        matrices folded from both, the integrator states re-originated per QP, and the solver.
+
+        Raises
+        ------
+        ValueError
+            When the weights or soft limits do not fit the model, the disturbance model is not
+            detectable, or a model update would change the QP's sparsity pattern.
         """
+        self._discretize(model)
+        weights = self._cost_weights(model)
+        P_values = self._hessian(weights)
+        A_pattern, A_values = self._constraint_rows(model)
+        self._fixed_bounds(model)
+        Mq = self._gradient_map(model, weights)
+        self._estimator(model)
+        self._fold_estimate_and_target(model, Mq)
+        self._re_originated_states(model)
+        self._load_solver(P_values, A_pattern, A_values)
+        self._fold_step_matrices()
+
+    def _discretize(self, model: PlantModel) -> None:
+        """Check the settings against the model, discretize it (ZOH), record the QP's dimensions."""
         s = self.settings
         n, m = model.B.shape
         nd = model.B_d.shape[1]
@@ -204,7 +231,7 @@ class LinearMpc:
         if len(s.soft_limits) != ns:
             raise ValueError(f"soft_limits has {len(s.soft_limits)} entries, the model {ns} soft outputs")
         ts, hp, hu = s.sample_time_s, s.prediction_horizon, s.control_horizon
-        Ad, Bboth = discretize(model.A, np.hstack([model.B, model.B_d]), ts)
+        Ad, Bboth = zoh_discretize(model.A, np.hstack([model.B, model.B_d]), ts)
         Bd, Bdd = Bboth[:, :m], Bboth[:, m:]
         self.model, self.Ad, self.Bd, self.Bdd = model, Ad, Bd, Bdd
         self.n, self.m, self.nd, self.ny, self.ns, self.p = n, m, nd, ny, ns, p
@@ -212,9 +239,6 @@ class LinearMpc:
         nx, nu = n * hp, m * hu
         nz = nx + nu + 1
         self._nz, self._nx, self._nu = nz, nx, nu
-        ix = lambda k: k * n  # noqa: E731 - column of x_{k+1}
-        iu = lambda j: nx + j * m  # noqa: E731 - column of u_j
-        ieps = nz - 1
         # The slack's decision variable is e = eps / slack_scale. With the default 1 / rho_1 the
         # multiplier of e >= 0 is O(1) instead of rho_1, which ADMM's dual steps would take
         # hundreds of iterations to build up from zero (a cold start, a model update).
@@ -224,20 +248,34 @@ class LinearMpc:
             sc = 1.0 / s.slack_linear_weight if s.slack_linear_weight > 0 else 1.0
         self._slack_scale = sc
 
+    def _ix(self, k: int) -> int:
+        """Column of x_{k+1} in z."""
+        return k * self.n
+
+    def _iu(self, j: int) -> int:
+        """Column of u_j in z."""
+        return self._nx + j * self.m
+
+    def _cost_weights(self, model: PlantModel) -> _CostWeights:
+        """Eq. (19)'s weights squared, the terminal cost (LQR cost-to-go or none) and input uses."""
+        s, n, m, hp, hu = self.settings, self.n, self.m, self._hp, self._hu
         Qy = np.diag(np.square(s.output_weights))
         Ru = np.diag(np.square(s.input_weights))
         Sdu = np.diag(np.square(s.input_rate_weights))
         if s.terminal_cost:
             Qx = model.C_y.T @ Qy @ model.C_y + 1e-6 * np.eye(n)
-            P_term = scipy.linalg.solve_discrete_are(Ad, Bd, Qx, Ru + Sdu + 1e-6 * np.eye(m))
+            P_term = scipy.linalg.solve_discrete_are(self.Ad, self.Bd, Qx, Ru + Sdu + 1e-6 * np.eye(m))
         else:
             P_term = np.zeros((n, n))
         self.P_terminal = P_term
-        Qstate = model.C_y.T @ Qy @ model.C_y
         # how many prediction steps use each u_j (the last one is held to the end)
         uses = np.array([1] * (hu - 1) + [hp - hu + 1], dtype=float)
+        return _CostWeights(Qy, Ru, Sdu, P_term, model.C_y.T @ Qy @ model.C_y, uses)
 
-        # ---- cost 0.5 z' P z + q' z, P = 2 W (upper triangle, fixed pattern)
+    def _hessian(self, w: _CostWeights) -> np.ndarray:
+        """Cost 0.5 z' P z + q' z with P = 2 W: its upper triangle on a fixed pattern (values returned)."""
+        s, n, m, hp, hu = self.settings, self.n, self.m, self._hp, self._hu
+        ix, iu, ieps, sc = self._ix, self._iu, self._nz - 1, self._slack_scale
         P_entries: dict[tuple[int, int], float] = {}
 
         def add_p(r0: int, c0: int, block: np.ndarray) -> None:
@@ -248,17 +286,20 @@ class LinearMpc:
                         P_entries[key] = P_entries.get(key, 0.0) + 2.0 * block[i, j]
 
         for k in range(hp):
-            add_p(ix(k), ix(k), Qstate + (P_term if k == hp - 1 else 0.0) + 1e-9 * np.eye(n))
+            add_p(ix(k), ix(k), w.Qstate + (w.P_term if k == hp - 1 else 0.0) + 1e-9 * np.eye(n))
         for j in range(hu):
-            rate_diag = Sdu * (2.0 if j < hu - 1 else 1.0)  # (u_j - u_{j-1})^2 and (u_{j+1} - u_j)^2
-            add_p(iu(j), iu(j), Ru * uses[j] + rate_diag + 1e-9 * np.eye(m))
+            rate_diag = w.Sdu * (2.0 if j < hu - 1 else 1.0)  # (u_j - u_{j-1})^2 and (u_{j+1} - u_j)^2
+            add_p(iu(j), iu(j), w.Ru * w.uses[j] + rate_diag + 1e-9 * np.eye(m))
             if j > 0:
-                add_p(iu(j - 1), iu(j), -Sdu)
+                add_p(iu(j - 1), iu(j), -w.Sdu)
         add_p(ieps, ieps, np.array([[s.slack_weight * sc * sc]]))
         self._P_pattern = sorted(P_entries)
-        P_values = np.array([P_entries[k] for k in self._P_pattern])
+        return np.array([P_entries[k] for k in self._P_pattern])
 
-        # ---- constraints, fixed pattern: dynamics, input box, rate, soft upper, soft lower, eps >= 0
+    def _constraint_rows(self, model: PlantModel) -> tuple[list[tuple[int, int]], np.ndarray]:
+        """Rows on a fixed pattern: dynamics, input box, rate, soft upper, soft lower, eps >= 0."""
+        n, m, ns, hp, hu, nx, nu = self.n, self.m, self.ns, self._hp, self._hu, self._nx, self._nu
+        ix, iu, ieps, sc, Ad, Bd = self._ix, self._iu, self._nz - 1, self._slack_scale, self.Ad, self.Bd
         A_entries: list[tuple[int, int, float]] = []
         row = 0
         for k in range(hp):  # x_{k+1} - A x_k - B u_j = (A x0 + Bd d if k == 0 else Bd d)
@@ -293,10 +334,12 @@ class LinearMpc:
                 row += ns
         A_entries.append((row, ieps, 1.0))
         row += 1
-        n_rows = row
-        self._n_rows = n_rows
+        self._n_rows = row
+        return [(r, c) for r, c, _ in A_entries], np.array([v for _, _, v in A_entries])
 
-        # ---- per-step vectors: fixed parts
+    def _fixed_bounds(self, model: PlantModel) -> None:
+        """The parts of the rows' bounds that do not change from step to step."""
+        s, ns, hp, hu, nu, n_rows = self.settings, self.ns, self._hp, self._hu, self._nu, self._n_rows
         soft_lim = np.tile(np.asarray(s.soft_limits, dtype=float), hp)
         self._l0 = np.zeros(n_rows)
         self._u0 = np.zeros(n_rows)
@@ -310,22 +353,27 @@ class LinearMpc:
         self._l0[self._rows_soft + nsoft:self._rows_soft + 2 * nsoft] = -soft_lim
         self._u0[self._rows_soft + nsoft:self._rows_soft + 2 * nsoft] = np.inf
         self._l0[-1], self._u0[-1] = 0.0, np.inf
-        # q = Mq @ [r; r_rate; x_s; u_t; u_prev] + q_eps
+
+    def _gradient_map(self, model: PlantModel, w: _CostWeights) -> np.ndarray:
+        """Mq with q = Mq @ [r; r_rate; x_s; u_t; u_prev] + q_eps (the gradient is linear in those)."""
+        s, n, m, ny, hp, hu, nz = self.settings, self.n, self.m, self.ny, self._hp, self._hu, self._nz
+        ix, iu, ts = self._ix, self._iu, s.sample_time_s
         k_steps = np.arange(1, hp + 1)
         Mq = np.zeros((nz, ny + ny + n + m + m))
-        CtQ = model.C_y.T @ Qy
+        CtQ = model.C_y.T @ w.Qy
         for k in range(hp):
             Mq[ix(k):ix(k) + n, :ny] = -2.0 * CtQ
             Mq[ix(k):ix(k) + n, ny:2 * ny] = -2.0 * CtQ * (k_steps[k] * ts)
-        Mq[ix(hp - 1):ix(hp - 1) + n, 2 * ny:2 * ny + n] = -2.0 * P_term
+        Mq[ix(hp - 1):ix(hp - 1) + n, 2 * ny:2 * ny + n] = -2.0 * w.P_term
         for j in range(hu):
-            Mq[iu(j):iu(j) + m, 2 * ny + n:2 * ny + n + m] = -2.0 * Ru * uses[j]
-        Mq[iu(0):iu(0) + m, 2 * ny + n + m:] = -2.0 * Sdu
-        self._Mq = Mq
-        self._q_eps = s.slack_linear_weight * sc
-        self._soft_mask = slice(self._rows_soft, self._rows_soft + 2 * nsoft)
+            Mq[iu(j):iu(j) + m, 2 * ny + n:2 * ny + n + m] = -2.0 * w.Ru * w.uses[j]
+        Mq[iu(0):iu(0) + m, 2 * ny + n + m:] = -2.0 * w.Sdu
+        self._q_eps = s.slack_linear_weight * self._slack_scale
+        return Mq
 
-        # estimator: steady-state Kalman filter on [x; d]
+    def _estimator(self, model: PlantModel) -> None:
+        """Steady-state Kalman filter on [x; d] (input disturbance, offset-free tracking)."""
+        s, n, m, nd, p, Ad, Bd, Bdd = self.settings, self.n, self.m, self.nd, self.p, self.Ad, self.Bd, self.Bdd
         Aa = np.block([[Ad, Bdd], [np.zeros((nd, n)), np.eye(nd)]])
         Ca = np.hstack([model.C_meas, np.zeros((p, nd))])
         Qn = np.diag(s.process_noise) if s.process_noise else np.diag([1e-4] * n + [1e-3] * nd)
@@ -336,10 +384,14 @@ class LinearMpc:
         Pk = scipy.linalg.solve_discrete_are(Aa.T, Ca.T, Qn, Rn)
         self.L = Pk @ Ca.T @ np.linalg.inv(Ca @ Pk @ Ca.T + Rn)
         self.Aa, self.Ba, self.Ca = Aa, np.vstack([Bd, np.zeros((nd, m))]), Ca
+
+    def _fold_estimate_and_target(self, model: PlantModel, Mq: np.ndarray) -> None:
+        """Per-step work folded into constant matrices (all linear in the estimate, the reference
+        and u_prev): measurement update, steady-state target, gradient and dynamics bounds."""
+        n, m, nd, ny, hp, nz = self.n, self.m, self.nd, self.ny, self._hp, self._nz
+        Ad, Bd, Bdd = self.Ad, self.Bd, self.Bdd
         self._target_pinv = np.linalg.pinv(np.block([[np.eye(n) - Ad, -Bd], [model.C_y, np.zeros((ny, m))]]))
-        # Per-step work folded into constant matrices (all linear in the estimate, the reference and
-        # u_prev): measurement update, steady-state target, gradient and dynamics bounds.
-        self._E_prior = np.eye(n + nd) - self.L @ Ca  # est = E_prior x_hat + L y
+        self._E_prior = np.eye(n + nd) - self.L @ self.Ca  # est = E_prior x_hat + L y
         T_d = self._target_pinv @ np.vstack([Bdd, np.zeros((ny, nd))])  # [x_s; u_t] = T_d d + T_r r
         T_r = self._target_pinv @ np.vstack([np.zeros((n, ny)), np.eye(ny)])
         Mq_r, Mq_rate = Mq[:, :ny], Mq[:, ny:2 * ny]
@@ -352,17 +404,21 @@ class LinearMpc:
         dyn[:n, :n] = Ad
         dyn[:, n:] = np.tile(Bdd, (hp, 1))
         self._dyn_bounds = dyn
-        # Integrator states (depth, heading): A_d e_i = e_i, no soft bound on them. Their origin is
-        # arbitrary, so each QP is posed with it at the current estimate. Exact (the plan is
-        # unchanged), and it keeps the QP's data the size of the tracking error, not of the
-        # operating point (10 m or 400 m deep, the tenth lap of a circle): OSQP's relative
-        # tolerances then mean the same thing everywhere.
+
+    def _re_originated_states(self, model: PlantModel) -> None:
+        """Integrator states (depth, heading): A_d e_i = e_i, no soft bound on them. Their origin is
+        arbitrary, so each QP is posed with it at the current estimate. Exact (the plan is
+        unchanged), and it keeps the QP's data the size of the tracking error, not of the
+        operating point (10 m or 400 m deep, the tenth lap of a circle): OSQP's relative
+        tolerances then mean the same thing everywhere."""
+        n, Ad = self.n, self.Ad
         self._origin_states = np.array([i for i in range(n) if np.allclose(Ad[:, i], np.eye(n)[:, i], atol=1e-12)
                                         and not np.any(model.C_soft[:, i])], dtype=int)
         self._C_y_origin = model.C_y[:, self._origin_states]
 
-        A_pattern = [(r, c) for r, c, _ in A_entries]
-        A_values = np.array([v for _, _, v in A_entries])
+    def _load_solver(self, P_values: np.ndarray, A_pattern: list[tuple[int, int]], A_values: np.ndarray) -> None:
+        """Set OSQP up on the first model; write the new values in place on a model update."""
+        s, nz, nx, n_rows = self.settings, self._nz, self._nx, self._n_rows
         if s.qp_form == "condensed":
             qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values = self._condense(P_values, A_pattern, A_values)
             self._qp_offset, self._qp_rows_from = 0, 0  # where the inputs start; the first inequality row
@@ -398,7 +454,6 @@ class LinearMpc:
             infinity = self._solver.constant("OSQP_INFTY")
             np.clip(self._l0, -infinity, infinity, out=self._l0)
             np.clip(self._u0, -infinity, infinity, out=self._u0)
-        self._fold_step_matrices()
 
     def _condense(self, P_values, A_pattern, A_values):
         """Eliminate the predicted states with the dynamics rows: z = T v + G b, v = [u; eps].
@@ -507,7 +562,6 @@ class LinearMpc:
         self.u_prev = np.zeros(self.m)
         self.plan: np.ndarray | None = None
         self.plan_index = 0
-        self.failures = 0
 
     def step(self, y_meas: np.ndarray, reference: np.ndarray, reference_rate: np.ndarray | None = None) -> MpcResult:
         """One control step from a measurement (deviation from trim) to the input to apply now.
@@ -558,7 +612,6 @@ class LinearMpc:
             slack = max(0.0, float(x[-1]) * self._slack_scale)
             act = int(np.count_nonzero(np.abs(ext.solution.y[self._qp_rows_from:]) > 1e-7))
         else:
-            self.failures += 1
             slack, act = math.nan, 0
             if self.plan is not None and self.plan_index + 1 < self._hu:
                 self.plan_index += 1

@@ -28,8 +28,8 @@ large manoeuvres such as the seed's 200 m dive).
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
+from infante_control.common.lti import zoh_discretize
 from infante_control.scheduled.bank import interpolate_gain
 
 
@@ -63,14 +63,6 @@ def original_matrices(K: np.ndarray, n_meas: int, m: int, wf: float) -> tuple[np
     return A, B, C
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
-    n, k = B.shape
-    big = np.zeros((n + k, n + k))
-    big[:n, :n], big[:n, n:] = A, B
-    e = scipy.linalg.expm(big * ts)
-    return e[:n, :n], e[:n, n:]
-
-
 class VelocityFormLoop:
     """One scheduled loop (vertical or heading) in velocity form.
 
@@ -99,8 +91,8 @@ class VelocityFormLoop:
         lo, hi = points[0]["speed"], points[-1]["speed"]
         self.grid = np.round(np.arange(lo, hi + 1e-9, grid_step), 6)
         self.grid_step = grid_step
-        mats = [_zoh(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m, filter_rad_s), sample_time_s)
-                for s in self.grid]
+        mats = [zoh_discretize(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m, filter_rad_s),
+                               sample_time_s) for s in self.grid]
         # one matrix per grid speed acting on [eta; u; y'; e]: new [eta; u] = M @ that
         self._M = [np.hstack([a, b]) for a, b in mats]
         self.reset()
@@ -110,10 +102,6 @@ class VelocityFormLoop:
         if u0 is not None:
             self._x[self.m:2 * self.m] = u0
         self.y_prev: np.ndarray | None = None
-
-    @property
-    def eta(self) -> np.ndarray:
-        return self._x[:self.m].copy()
 
     @property
     def u(self) -> np.ndarray:
