@@ -21,6 +21,8 @@ from infante_ros.frames import enu_to_ned, euler_ned_from_enu_quaternion, flu_to
 
 @dataclass(frozen=True)
 class BagMessage:
+    """One decoded message: topic, type, log and publish time [ns], the message."""
+
     topic: str
     msgtype: str
     log_time_ns: int
@@ -109,6 +111,7 @@ class Series:
 
 
 def load_series(bag: str | Path) -> Series:
+    """The stack's topics of a bag as arrays in the core's conventions (NED/FRD, stamps in s)."""
     rows: dict[str, list] = {"odometry": [], "setpoint": [], "command": [], "actuators": [], "status": []}
     series = Series()
     for item in read_messages(bag):

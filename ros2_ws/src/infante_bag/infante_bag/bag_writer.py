@@ -69,6 +69,7 @@ class MessageDefinitions:
         raise BagError(f"no definition of '{msgtype}' ({pkg}/{kind}/{name}{suffix}) in {self.share_dirs}")
 
     def text(self, msgtype: str) -> str:
+        """The ``.msg`` text of ``msgtype`` (``pkg/msg/Type``), from the interface's share directory."""
         if msgtype not in self._cache:
             self._cache[msgtype] = self._file(msgtype, ".msg").read_text(encoding="utf-8")
         return self._cache[msgtype]
@@ -284,9 +285,11 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
+        """Messages written so far, over all topics."""
         return sum(t.count for t in self.topics.values())
 
     def metadata(self) -> dict:
+        """The bag's ``metadata.yaml`` document (rosbag2 version 9)."""
         start = self.first_ns or 0
         duration = (self.last_ns - self.first_ns) if self.first_ns is not None else 0
         return {"rosbag2_bagfile_information": {

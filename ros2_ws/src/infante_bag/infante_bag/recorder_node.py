@@ -37,6 +37,8 @@ def message_class(msgtype: str):
 
 
 class RecorderNode(Node):
+    """Records the stack's topics (or a chosen list) to a rosbag2 MCAP bag, raw CDR."""
+
     def __init__(self, bag: str | None = None, topics: list[str] | None = None, **kwargs):
         super().__init__("infante_recorder", **kwargs)
         self.declare_parameter("bag", bag or "", text("output bag directory (must not exist)"))
@@ -107,6 +109,7 @@ def _finish(node: RecorderNode) -> None:
 
 
 def main(args=None) -> int:
+    """Run the recorder until Ctrl-C or SIGTERM; the bag is finished either way."""
     return spin_node(RecorderNode, args, on_exit=_finish)
 
 

@@ -29,6 +29,8 @@ def hold(t_query: np.ndarray, t: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class StepMetrics:
+    """Response metrics of one depth step (times [s], depths [m], overshoot [%])."""
+
     time_s: float
     from_m: float
     to_m: float

@@ -30,6 +30,8 @@ NOISE = NoiseConfig(depth_m=0.02, attitude_rad=0.001, rate_rad_s=0.001, velocity
 
 @dataclasses.dataclass(frozen=True)
 class Sample:
+    """One dispersed run: coefficient multipliers, mass factor, current [m/s], seed."""
+
     index: int
     factors: dict  # coefficient -> multiplier
     mass_factor: float
@@ -39,6 +41,7 @@ class Sample:
 
 
 def draw_samples(n: int, seed: int, hydro: float = 0.2, mass: float = 0.02, current: float = 0.3) -> list[Sample]:
+    """``n`` reproducible dispersions: hydrodynamics +/-``hydro``, mass +/-``mass``, current <= ``current`` m/s."""
     rng = np.random.default_rng(seed)
     samples = []
     for i in range(n):
@@ -51,6 +54,7 @@ def draw_samples(n: int, seed: int, hydro: float = 0.2, mass: float = 0.02, curr
 
 
 def perturbed(params: InfanteParameters, sample: Sample) -> InfanteParameters:
+    """The plant parameters of one dispersed run."""
     changes = {name: getattr(params, name) * f for name, f in sample.factors.items()}
     changes.update(mass=params.mass * sample.mass_factor, inertia_x=params.inertia_x * sample.mass_factor,
                    inertia_y=params.inertia_y * sample.mass_factor, inertia_z=params.inertia_z * sample.mass_factor,
@@ -59,6 +63,7 @@ def perturbed(params: InfanteParameters, sample: Sample) -> InfanteParameters:
 
 
 def meets_goals(metrics: dict) -> bool:
+    """True when a run did not diverge and every goal of :data:`GOALS` holds."""
     return (not metrics.get("diverged") and all(
         math.isfinite(metrics.get(k, math.nan)) and metrics[k] <= limit for k, limit in GOALS.items()))
 

@@ -1,5 +1,7 @@
-"""Mission report: metrics side by side and comparison figures, as HTML (figures embedded) and
-PNG (pure: bags, numpy, matplotlib; no rclpy)."""
+"""Mission report: metrics side by side and comparison figures.
+
+HTML (figures embedded) and PNG; pure: bags, numpy, matplotlib, no rclpy.
+"""
 
 from __future__ import annotations
 

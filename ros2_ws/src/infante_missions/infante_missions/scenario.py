@@ -59,6 +59,8 @@ def _section(doc: dict, key: str, allowed: dict[str, tuple[float, float, float]]
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
+    """A validated mission scenario (see the module docstring for the file format)."""
+
     name: str
     description: str
     duration_s: float
@@ -90,6 +92,7 @@ def load_scenario(name_or_path: str) -> Scenario:
 
 
 def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
     return sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
 
 
@@ -102,6 +105,7 @@ def _scenario_dir() -> Path:
 
 
 def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
+    """A scenario from a parsed YAML document; raises ScenarioError naming the field and the value."""
     if not isinstance(doc, dict):
         raise ScenarioError(f"{origin}: a scenario must be a mapping, got {type(doc).__name__}")
     known = {"name", "description", "duration_s", "controllers", "initial", "current", "noise", "guidance",

@@ -50,6 +50,7 @@ class StackResult:
 
     @property
     def real_time_factor(self) -> float:
+        """Sim seconds per wall second of the run."""
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
 
 

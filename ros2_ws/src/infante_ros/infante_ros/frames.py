@@ -20,7 +20,13 @@ BODY_FRAME = "base_link"
 
 
 def wrap_angle(angle: float) -> float:
-    """Wrap an angle to (-pi, pi] [rad] (Fossen's ``ssa``)."""
+    """Wrap an angle to (-pi, pi] [rad] (Fossen's ``ssa``).
+
+    Examples
+    --------
+    >>> wrap_angle(3 * math.pi / 2) == -math.pi / 2, wrap_angle(-math.pi) == math.pi
+    (True, True)
+    """
     wrapped = math.fmod(angle + math.pi, 2.0 * math.pi)
     if wrapped <= 0.0:
         wrapped += 2.0 * math.pi
@@ -28,7 +34,15 @@ def wrap_angle(angle: float) -> float:
 
 
 def ned_to_enu(vector_ned: Sequence[float]) -> tuple[float, float, float]:
-    """A world vector (position [m] or velocity [m/s]) from NED to ENU."""
+    """A world vector (position [m] or velocity [m/s]) from NED to ENU.
+
+    Examples
+    --------
+    A point 3 m deep, 1 m north and 2 m east:
+
+    >>> ned_to_enu((1.0, 2.0, 3.0))
+    (2.0, 1.0, -3.0)
+    """
     n, e, d = vector_ned
     return (e, n, -d)
 
@@ -59,7 +73,13 @@ def euler_enu_to_ned(roll: float, pitch: float, yaw: float) -> tuple[float, floa
 
 
 def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of the ZYX rotation R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    """Unit quaternion (x, y, z, w) of the ZYX rotation R = Rz(yaw) Ry(pitch) Rx(roll) [rad].
+
+    Examples
+    --------
+    >>> [round(c, 12) for c in quaternion_from_euler(0.0, 0.0, math.pi / 2)]
+    [0.0, 0.0, 0.707106781187, 0.707106781187]
+    """
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)

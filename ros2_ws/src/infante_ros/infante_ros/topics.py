@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class TopicSpec:
+    """A stack topic: name, type (``pkg/msg/Type``) and offered QoS (reliability, durability, depth)."""
+
     name: str
     msgtype: str  # "pkg/msg/Type"
     reliability: str = "reliable"  # "reliable" | "best_effort"

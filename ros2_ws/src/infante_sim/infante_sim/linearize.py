@@ -66,9 +66,11 @@ class LinearModel:
     trim: TrimPoint
 
     def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of A [1/s]."""
         return np.linalg.eigvals(self.A)
 
     def as_dict(self) -> dict:
+        """A JSON-ready document: speed, state and input names, A and B."""
         return {"speed": self.speed, "states": list(self.states), "inputs": list(self.inputs),
                 "A": self.A.tolist(), "B": self.B.tolist()}
 
@@ -151,7 +153,30 @@ def linearize_full(params: InfanteParameters, speed: float) -> LinearModel:
 
 
 def vertical_plane(params: InfanteParameters, speed: float) -> LinearModel:
-    """Reduced model: states [w, q, z, theta], inputs [delta_b, delta_s], at ``speed`` [m/s]."""
+    """The vertical-plane linear model at a forward speed (the seed's A, B at 2 m/s).
+
+    Parameters
+    ----------
+    params : InfanteParameters
+        The plant's coefficients (SI units).
+    speed : float
+        Forward speed through the water of the trim [m/s].
+
+    Returns
+    -------
+    LinearModel
+        ``A`` shape (4, 4) and ``B`` shape (4, 2) on states [w, q, z, theta] (m/s, rad/s, m,
+        rad; deviations from trim) and inputs [delta_b, delta_s] (rad).
+
+    Examples
+    --------
+    >>> from infante_sim.params import load_parameters
+    >>> lm = vertical_plane(load_parameters(), 2.0)
+    >>> lm.A.shape, lm.B.shape
+    ((4, 4), (4, 2))
+    >>> round(float(lm.A[0, 0]), 3), round(float(lm.A[2, 3]), 3), round(float(lm.B[1, 0]), 3)
+    (-1.4, -2.0, 1.588)
+    """
     full = linearize_full(params, speed)
     rows = [IX[name] for name in VERTICAL_STATES]
     cols = [0, 1]

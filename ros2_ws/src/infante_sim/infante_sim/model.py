@@ -79,7 +79,34 @@ class InfanteModel:
     # ------------------------------------------------------------------ dynamics
     def derivatives(self, x: Sequence[float], command: Sequence[float],
                     current_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> list[float]:
-        """State derivative, a list of 16 floats (units of the state per second)."""
+        """The state derivative of eqs. (1)-(15).
+
+        Parameters
+        ----------
+        x : sequence of 16 floats
+            The state (see the module docstring for the order and units).
+        command : sequence of 4 floats
+            Commanded [delta_b, delta_s, delta_r, thrust] [rad, rad, rad, N].
+        current_ned : sequence of 3 floats
+            Ocean current in NED [m/s].
+
+        Returns
+        -------
+        list of 16 floats
+            d/dt of each state (its unit per second).
+
+        Examples
+        --------
+        In trimmed level flight at 2 m/s nothing changes but the position:
+
+        >>> from infante_sim.linearize import trimmed_state
+        >>> from infante_sim.params import load_parameters
+        >>> p = load_parameters()
+        >>> x = trimmed_state(p, 2.0, depth=10.0)
+        >>> d = InfanteModel(p).derivatives(x, [x[12], x[13], x[14], x[15]])
+        >>> round(float(d[0]), 6), bool(max(abs(float(v)) for v in d[2:]) < 1e-6)
+        (2.0, True)
+        """
         (m, X_uu, X_wq, X_qq, X_rr, X_vv, X_ww, X_w_ds, X_q_ds, X_dsds, X_dbdb, X_drdr,
          Y_uv, Y_ur, Y_vv, Y_rr, Y_dr, Z_uw, Z_uq, Z_ww, Z_qq, Z_ds, Z_db, K_p, K_pp,
          M_uw, M_uq, M_ww, M_qq, M_ds, M_db, N_uv, N_ur, N_vv, N_rr, N_dr, I_x, I_y, I_z,
@@ -179,4 +206,5 @@ def _clip(value: float, low: float, high: float) -> float:
 
 
 def is_finite_state(x: Sequence[float]) -> bool:
+    """True when every entry of a state is finite."""
     return all(math.isfinite(value) for value in x)

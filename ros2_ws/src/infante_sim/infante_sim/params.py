@@ -136,6 +136,7 @@ class InfanteParameters:
         return self.weight * self.buoyancy_ratio
 
     def as_dict(self) -> dict[str, float]:
+        """Every coefficient by name (SI units)."""
         return dataclasses.asdict(self)
 
     def replace(self, **changes: float) -> InfanteParameters:
@@ -169,6 +170,7 @@ def load_parameters(path: str | Path | None = None) -> InfanteParameters:
 
 
 def parameters_from_document(document: Any, origin: str = "<document>") -> InfanteParameters:
+    """Parameters from a parsed YAML document; raises ParameterError naming the field."""
     if not isinstance(document, dict) or not isinstance(document.get("parameters"), dict):
         raise ParameterError(f"{origin}: expected a mapping with a 'parameters' mapping")
     entries = document["parameters"]
@@ -198,8 +200,11 @@ def provenance(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
 
 
 def write_parameters(params: InfanteParameters, path: str | Path, note: str = "") -> Path:
-    """Write a parameter file in the package's format (units and sources kept from the default
-    file; ``note`` goes into the header), e.g. a perturbed plant for a Monte Carlo spot check."""
+    """Write a parameter file in the package's format.
+
+    Units and sources are kept from the default file; ``note`` goes into the header (e.g. a
+    perturbed plant for a Monte Carlo spot check).
+    """
     base = provenance()
     document = {"schema_version": 1, "name": f"INFANTE {note}".strip(),
                 "parameters": {name: {"value": float(value), "unit": base[name]["unit"],

@@ -261,6 +261,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
+    """Run the simulator until its duration is reached, Ctrl-C or SIGTERM (exit 1 if it diverged)."""
     return spin_node(SimNode, args, until=lambda node: node.finished,
                      exit_code=lambda node: 1 if node.diverged else 0)
 

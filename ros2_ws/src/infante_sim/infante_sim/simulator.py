@@ -66,6 +66,7 @@ class NoiseConfig:
 
     @property
     def enabled(self) -> bool:
+        """True when any noise is on."""
         return any(getattr(self, f.name) > 0 for f in dataclasses.fields(self))
 
 

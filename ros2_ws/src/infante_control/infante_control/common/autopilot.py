@@ -128,6 +128,7 @@ class HeadingUnwrapper:
         self.value: float | None = None
 
     def update(self, psi: float) -> float:
+        """The continuous heading [rad] for a new measured yaw ``psi`` [rad]."""
         self.value = psi if self.value is None else self.value + wrap_angle(psi - self.value)
         return self.value
 
@@ -154,14 +155,17 @@ class PlantFamily:
         return round(round(clipped / SPEED_GRID_STEP) * SPEED_GRID_STEP, 6)
 
     def full(self, speed: float) -> LinearModel:
+        """The 12-state linearization at the grid speed nearest to ``speed`` [m/s]."""
         return self._full(self.snap(speed))
 
     def vertical(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """A (4x4), B (4x2) on [w, q, z, theta] x [bow, stern] at ``speed`` [m/s]."""
         lm = self.full(speed)
         rows = [IX["w"], IX["q"], IX["z"], IX["theta"]]
         return lm.A[np.ix_(rows, rows)], lm.B[np.ix_(rows, [0, 1])]
 
     def horizontal(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """A (3x3), B (3x1) on [v, r, psi] x [rudder] at ``speed`` [m/s]."""
         lm = self.full(speed)
         rows = [IX["v"], IX["r"], IX["psi"]]
         return lm.A[np.ix_(rows, rows)], lm.B[np.ix_(rows, [2])]

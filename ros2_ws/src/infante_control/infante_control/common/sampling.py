@@ -30,6 +30,12 @@ class SampleClock:
         """True when ``time`` [s] reaches the next instant; then schedules the one after.
 
         Out-of-order or repeated times (``time`` <= the last one seen) are never due.
+
+        Examples
+        --------
+        >>> clock = SampleClock(0.1)
+        >>> [clock.is_due(t) for t in (0.0, 0.05, 0.1, 0.1, 0.25, 0.3)]
+        [True, False, True, False, True, True]
         """
         if not math.isfinite(time) or (self.last_time is not None and time <= self.last_time):
             return False

@@ -102,6 +102,7 @@ def generalized_plant(spec: LoopSpec, A: np.ndarray, B: np.ndarray) -> hinf.Gene
 
 
 def loop_model(family: PlantFamily, spec: LoopSpec, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """The plant (A, B) of one loop at ``speed`` [m/s]."""
     return family.vertical(speed) if spec.name == "vertical" else family.horizontal(speed)
 
 
@@ -187,6 +188,7 @@ def design_bank(params: InfanteParameters, speeds=DEFAULT_SPEEDS, log=print, che
 
 
 def save_bank(bank: dict, path: Path | None = None) -> Path:
+    """Write the bank document as JSON (default: the package's ``config/gs_bank.json``)."""
     path = Path(path) if path else BANK_FILE
     path.write_text(json.dumps(bank, indent=1, default=float) + "\n", encoding="utf-8")
     return path

@@ -1,5 +1,7 @@
-"""H-infinity synthesis with LMIs: full order, and static output feedback (SOF) by cone
-complementarity linearization (pure numpy/scipy/cvxpy, no rclpy).
+"""H-infinity synthesis with LMIs: full order, and static output feedback by CCL.
+
+Static output feedback (SOF) by cone complementarity linearization; numpy, scipy and cvxpy
+(this module is design time only), no rclpy.
 
 Generalized plant (continuous time)::
 
@@ -47,6 +49,8 @@ EPS = 1e-7
 
 @dataclasses.dataclass(frozen=True)
 class GeneralizedPlant:
+    """A continuous-time generalized plant (A, B1, B2, C1, D11, D12, C2, D21), D22 = 0."""
+
     A: np.ndarray
     B1: np.ndarray
     B2: np.ndarray
@@ -58,6 +62,7 @@ class GeneralizedPlant:
 
     @property
     def n(self) -> int:
+        """Number of states."""
         return self.A.shape[0]
 
     def closed_loop(self, K: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -171,7 +176,7 @@ class _CclProblem:
 
 def gain_from_lyapunov(gp: GeneralizedPlant, P: np.ndarray, regularize: np.ndarray | None = None,
                        weight: float = 0.0) -> tuple[np.ndarray | None, float]:
-    """min gamma over K with the Lyapunov matrix P fixed (an LMI in K and gamma)."""
+    """Min gamma over K with the Lyapunov matrix P fixed (an LMI in K and gamma)."""
     m, p = gp.B2.shape[1], gp.C2.shape[0]
     K = cp.Variable((m, p))
     g = cp.Variable()
@@ -185,7 +190,7 @@ def gain_from_lyapunov(gp: GeneralizedPlant, P: np.ndarray, regularize: np.ndarr
 
 
 def lyapunov_from_gain(gp: GeneralizedPlant, K: np.ndarray) -> tuple[np.ndarray | None, float]:
-    """min gamma over P > 0 with K fixed (the bounded real lemma)."""
+    """Min gamma over P > 0 with K fixed (the bounded real lemma)."""
     n = gp.n
     P = cp.Variable((n, n), symmetric=True)
     g = cp.Variable()
@@ -256,6 +261,7 @@ def sof_hinf(gp: GeneralizedPlant, gamma_high: float = 100.0, bisection_steps: i
 
 # ---------------------------------------------------------------------- certificates
 def is_stable(A: np.ndarray, margin: float = 1e-9) -> bool:
+    """True when every eigenvalue of ``A`` has real part below ``-margin``."""
     return bool(np.max(np.linalg.eigvals(A).real) < -margin)
 
 
@@ -293,6 +299,7 @@ def _has_imaginary_eigenvalue(A, B, C, D, g) -> bool:
 
 
 def sigma_max(A, B, C, D, w: float) -> float:
+    """Largest singular value of C (jw I - A)^-1 B + D at ``w`` [rad/s]."""
     G = C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B) + D
     return float(np.linalg.norm(G, 2))
 

@@ -120,6 +120,7 @@ class DepthProfile:
                 previous = t
 
     def __call__(self, t: float) -> float:
+        """The commanded value at sim time ``t`` [s] (depth [m] or speed [m/s])."""
         if self.kind == "constant" or t < self.start_s and self.kind != "steps":
             return self.depth_m
         if self.kind == "step":
@@ -139,8 +140,11 @@ class DepthProfile:
 
 @dataclasses.dataclass(frozen=True)
 class SpeedProfile:
-    """Commanded forward speed [m/s]: ``initial_mps``, ramped linearly to ``final_mps``
-    between ``ramp_start_s`` and ``ramp_end_s`` (equal values: constant)."""
+    """Commanded forward speed [m/s], constant or ramped.
+
+    ``initial_mps``, ramped linearly to ``final_mps`` between ``ramp_start_s`` and
+    ``ramp_end_s`` (equal values: constant).
+    """
 
     initial_mps: float = 2.0
     final_mps: float = 2.0
@@ -156,6 +160,7 @@ class SpeedProfile:
                 f"speed_ramp_end_s = {self.ramp_end_s} s must not precede speed_ramp_start_s = {self.ramp_start_s} s")
 
     def __call__(self, t: float) -> float:
+        """The commanded value at sim time ``t`` [s] (depth [m] or speed [m/s])."""
         if t <= self.ramp_start_s or self.ramp_end_s <= self.ramp_start_s:
             return self.initial_mps if t <= self.ramp_start_s else self.final_mps
         if t >= self.ramp_end_s:
@@ -166,6 +171,8 @@ class SpeedProfile:
 
 @dataclasses.dataclass(frozen=True)
 class Setpoint:
+    """What guidance asks of the autopilot at one instant (depth [m], angles [rad], speed [m/s])."""
+
     time: float
     depth_m: float
     pitch_rad: float

@@ -1,5 +1,7 @@
-"""The MPC autopilot: depth and pitch MPC on bow and stern planes, heading MPC on the rudder,
-PI surge loop on thrust; models follow the forward speed (no rclpy).
+"""The MPC autopilot: depth/pitch MPC, heading MPC and surge loop, on speed-following models.
+
+Depth and pitch MPC on bow and stern planes, heading MPC on the rudder, PI surge loop on
+thrust; the models follow the forward speed (no rclpy).
 
 Vertical loop: states [w, q, z, theta] (deviations from trim at the scheduled speed),
 inputs [delta_b, delta_s], measured [z, theta, q] (INFANTE does not measure heave velocity),
@@ -51,6 +53,8 @@ MAX_DEPTH_ERROR_M = 4.0
 
 @dataclasses.dataclass(frozen=True)
 class MpcPreset:
+    """A named MPC configuration: vertical and heading settings, and an optional depth reference."""
+
     name: str
     description: str
     vertical: MpcSettings

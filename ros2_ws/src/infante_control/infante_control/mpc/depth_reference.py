@@ -1,5 +1,6 @@
-"""Depth reference model for the MPC autopilot: a rate- and acceleration-limited depth profile and
-the dive pitch that goes with it (pure Python, no rclpy).
+"""Depth reference model for the MPC autopilot: a limited depth profile and its dive pitch.
+
+The profile is rate- and acceleration-limited; pure Python, no rclpy.
 
 A depth setpoint step becomes a trapezoidal-velocity profile (accelerate at ``max_accel_mps2``,
 cruise at ``max_rate_per_speed * U``, brake on the curve ``v = sqrt(2 a |e|)`` so the profile

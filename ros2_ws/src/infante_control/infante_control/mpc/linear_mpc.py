@@ -386,8 +386,11 @@ class LinearMpc:
         self.Aa, self.Ba, self.Ca = Aa, np.vstack([Bd, np.zeros((nd, m))]), Ca
 
     def _fold_estimate_and_target(self, model: PlantModel, Mq: np.ndarray) -> None:
-        """Per-step work folded into constant matrices (all linear in the estimate, the reference
-        and u_prev): measurement update, steady-state target, gradient and dynamics bounds."""
+        """Fold the per-step work into constant matrices.
+
+        All of it is linear in the estimate, the reference and u_prev: the measurement update,
+        the steady-state target, the gradient and the dynamics rows' bounds.
+        """
         n, m, nd, ny, hp, nz = self.n, self.m, self.nd, self.ny, self._hp, self._nz
         Ad, Bd, Bdd = self.Ad, self.Bd, self.Bdd
         self._target_pinv = np.linalg.pinv(np.block([[np.eye(n) - Ad, -Bd], [model.C_y, np.zeros((ny, m))]]))
@@ -406,11 +409,14 @@ class LinearMpc:
         self._dyn_bounds = dyn
 
     def _re_originated_states(self, model: PlantModel) -> None:
-        """Integrator states (depth, heading): A_d e_i = e_i, no soft bound on them. Their origin is
+        """Integrator states (depth, heading): their origin is moved to the estimate in each QP.
+
+        A_d e_i = e_i and no soft bound on them, so their origin is
         arbitrary, so each QP is posed with it at the current estimate. Exact (the plan is
         unchanged), and it keeps the QP's data the size of the tracking error, not of the
         operating point (10 m or 400 m deep, the tenth lap of a circle): OSQP's relative
-        tolerances then mean the same thing everywhere."""
+        tolerances then mean the same thing everywhere.
+        """
         n, Ad = self.n, self.Ad
         self._origin_states = np.array([i for i in range(n) if np.allclose(Ad[:, i], np.eye(n)[:, i], atol=1e-12)
                                         and not np.any(model.C_soft[:, i])], dtype=int)
@@ -557,6 +563,7 @@ class LinearMpc:
 
     # ------------------------------------------------------------------ run time
     def reset(self) -> None:
+        """Forget the estimate, the last plan and the warm start (the next step starts cold)."""
         self.x_hat = np.zeros(self.n + self.nd)  # a priori estimate of [x; d]
         self.initialized = False
         self.u_prev = np.zeros(self.m)
@@ -636,8 +643,11 @@ class LinearMpc:
 
 
 def _pattern_csc(pattern: list[tuple[int, int]], values: np.ndarray, shape: tuple[int, int]):
-    """A CSC matrix holding exactly ``pattern`` (explicit zeros kept) and the permutation from
-    pattern order to CSC storage order, so that later values can be written in place."""
+    """A CSC matrix holding exactly ``pattern`` (explicit zeros kept), and its permutation.
+
+    The permutation maps pattern order to CSC storage order, so that later values can be
+    written in place.
+    """
     rows = np.array([r for r, _ in pattern])
     cols = np.array([c for _, c in pattern])
     tags = np.arange(1, len(pattern) + 1, dtype=float)

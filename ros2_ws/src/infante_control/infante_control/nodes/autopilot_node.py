@@ -39,8 +39,11 @@ SURFACE_MARGIN_M = 5.0
 
 
 class AutopilotNode(Node):
-    """``make_autopilot(node)`` declares the controller's own parameters and returns the core
-    (an object with ``name``, ``sample_time_s``, ``params`` and ``step(meas, setpoint)``)."""
+    """The ROS shell shared by the MPC and gain-scheduled nodes.
+
+    ``make_autopilot(node)`` declares the controller's own parameters and returns the core
+    (an object with ``name``, ``sample_time_s``, ``params`` and ``step(meas, setpoint)``).
+    """
 
     def __init__(self, node_name: str, make_autopilot, **kwargs):
         super().__init__(node_name, **kwargs)

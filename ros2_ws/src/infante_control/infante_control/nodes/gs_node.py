@@ -21,6 +21,7 @@ from infante_sim.params import load_parameters
 
 
 def make_gs_autopilot(node: Node) -> GsAutopilot:
+    """Declare the gain-scheduled controller's parameters on ``node`` and build its core."""
     node.declare_parameter("bank_file", "", text("controller bank JSON; empty = the package's"))
     node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
     node.declare_parameter("sample_time_s", 0.1, float_range("control period [s]", 0.01, 1.0))
@@ -32,11 +33,14 @@ def make_gs_autopilot(node: Node) -> GsAutopilot:
 
 
 class GsNode(AutopilotNode):
+    """The gain-scheduled H-infinity controller node."""
+
     def __init__(self, **kwargs):
         super().__init__("infante_gs", make_gs_autopilot, **kwargs)
 
 
 def main(args=None) -> int:
+    """Run the node until Ctrl-C or SIGTERM."""
     return spin_node(GsNode, args)
 
 

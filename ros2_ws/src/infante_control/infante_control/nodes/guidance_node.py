@@ -53,6 +53,8 @@ DESCRIPTORS = {
 
 
 class GuidanceNode(Node):
+    """Publishes the guidance setpoint at every control instant and the path (transient local)."""
+
     def __init__(self, **kwargs):
         super().__init__("infante_guidance", **kwargs)
         for name, descriptor in DESCRIPTORS.items():

@@ -20,6 +20,7 @@ from infante_sim.params import load_parameters
 
 
 def make_mpc_autopilot(node: Node) -> MpcAutopilot:
+    """Declare the MPC's parameters on ``node`` and build its core."""
     node.declare_parameter("preset", "tuned", text("MPC preset: 'tuned' (default) or 'seed' (the paper's)"))
     node.declare_parameter("presets_file", "", text("MPC presets YAML; empty = the package's"))
     node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
@@ -30,11 +31,14 @@ def make_mpc_autopilot(node: Node) -> MpcAutopilot:
 
 
 class MpcNode(AutopilotNode):
+    """The constrained MPC controller node."""
+
     def __init__(self, **kwargs):
         super().__init__("infante_mpc", make_mpc_autopilot, **kwargs)
 
 
 def main(args=None) -> int:
+    """Run the node until Ctrl-C or SIGTERM."""
     return spin_node(MpcNode, args)
 
 

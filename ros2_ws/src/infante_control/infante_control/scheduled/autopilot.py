@@ -1,5 +1,6 @@
-"""The gain-scheduled autopilot: velocity-form H-infinity depth and heading loops scheduled on
-forward speed, and the PI surge loop (no rclpy).
+"""The gain-scheduled autopilot: velocity-form H-infinity loops scheduled on speed.
+
+Depth and heading loops scheduled on forward speed, and the PI surge loop (no rclpy).
 
 Vertical loop: the depth setpoint first passes a reference model, a rate limiter at
 ``U sin(DIVE_PITCH_RAD)`` (the depth rate the vehicle can hold at a moderate pitch), giving
@@ -30,6 +31,8 @@ DIVE_PITCH_RAD = 0.25
 
 
 class GsAutopilot:
+    """The gain-scheduled depth, heading and surge autopilot (see the module docstring)."""
+
     name = "gs"
 
     def __init__(self, params: InfanteParameters, bank: dict | None = None, sample_time_s: float = 0.1,
@@ -51,6 +54,7 @@ class GsAutopilot:
         self.depth_command: float | None = None
 
     def step(self, meas: OdometrySample, setpoint) -> Command:
+        """Fin and thrust command for one sample (raises MeasurementError or SetpointError on a bad input)."""
         start = time.perf_counter()
         validate_measurement(meas)
         validate_setpoint(setpoint)

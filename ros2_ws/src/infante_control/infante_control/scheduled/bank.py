@@ -22,7 +22,28 @@ BANK_FILE = Path(__file__).resolve().parents[2] / "config" / "gs_bank.json"
 
 
 def interpolate_gain(points: list[dict], speed: float) -> np.ndarray:
-    """K at ``speed``: linear between the two nearest designs, held beyond the ends."""
+    """The gain at a speed: linear between the two nearest designs, held beyond the ends.
+
+    Parameters
+    ----------
+    points : list of dict
+        Point designs sorted by ``speed`` [m/s], each with its gain ``K`` (a nested list).
+    speed : float
+        The scheduling speed through the water [m/s].
+
+    Returns
+    -------
+    ndarray
+        The interpolated gain, of the points' shape.
+
+    Examples
+    --------
+    >>> points = [{"speed": 1.0, "K": [[1.0, 0.0]]}, {"speed": 2.0, "K": [[3.0, -1.0]]}]
+    >>> interpolate_gain(points, 1.25).tolist()
+    [[1.5, -0.25]]
+    >>> interpolate_gain(points, 2.7).tolist()
+    [[3.0, -1.0]]
+    """
     speeds = [p["speed"] for p in points]
     if speed <= speeds[0]:
         return np.array(points[0]["K"])
@@ -34,6 +55,7 @@ def interpolate_gain(points: list[dict], speed: float) -> np.ndarray:
 
 
 def bank_hash(bank: dict) -> str:
+    """A short hash of what the bank flies: plant hash, design speeds and gains (to 6 decimals)."""
     core = {k: bank[k] for k in ("plant_hash", "speeds")}
     core["gains"] = {name: [np.round(np.array(p["K"]), 6).tolist() for p in loop["points"]]
                      for name, loop in bank["loops"].items()}

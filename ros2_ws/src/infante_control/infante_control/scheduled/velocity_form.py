@@ -1,5 +1,6 @@
-"""Gain-scheduled controllers in velocity form (Kaminer, Pascoal, Khargonekar & Coleman,
-Automatica 31(1), 1995; the seed's ref. [21]). Pure numpy, no rclpy.
+"""Gain-scheduled controllers in velocity form (numpy, no rclpy).
+
+After Kaminer, Pascoal, Khargonekar & Coleman, Automatica 31(1), 1995 (the seed's ref. [21]).
 
 A point design (see :mod:`infante_control.design.bank_design`) is the LTI controller
 
@@ -98,6 +99,7 @@ class VelocityFormLoop:
         self.reset()
 
     def reset(self, u0: np.ndarray | None = None) -> None:
+        """Zero the controller state; ``u0`` [rad] presets the held actuator command."""
         self._x = np.zeros(2 * self.m + self.n_meas + 1)  # [eta; u; y'; e]
         if u0 is not None:
             self._x[self.m:2 * self.m] = u0
@@ -105,6 +107,7 @@ class VelocityFormLoop:
 
     @property
     def u(self) -> np.ndarray:
+        """The current actuator command [rad] (a copy)."""
         return self._x[self.m:2 * self.m].copy()
 
     def matrix(self, speed: float) -> np.ndarray:

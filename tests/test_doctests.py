@@ -1,0 +1,20 @@
+"""The Examples of the core's docstrings, run (numpy style: they must stay true)."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+
+import pytest
+
+#: Modules whose docstrings carry Examples; each must have at least one and pass all.
+MODULES = ("infante_ros.frames", "infante_ros.samples", "infante_ros.ranges", "infante_sim.model",
+           "infante_sim.linearize", "infante_control.common.lti", "infante_control.common.autopilot",
+           "infante_control.common.sampling", "infante_control.scheduled.bank")
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0, f"{name} has no Examples"
+    assert result.failed == 0
