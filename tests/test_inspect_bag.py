@@ -48,3 +48,22 @@ def test_every_command(bag, tmp_path):
     out = inspect("recover", bag / "run_0.mcap", "--out", tmp_path / "recovered")
     assert "recovered" in out
     assert "2001" in inspect("info", tmp_path / "recovered")
+
+
+def test_diff_tells_identical_runs_from_different_ones(bag, ros, tmp_path):
+    """Two lockstep runs of one scenario are identical (wall-clock solve times left out); another
+    controller's run differs, and the tool says where; exit 0 / 1 / 2 (unreadable)."""
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=20.0)
+    run_in_process(scenario, "gs", tmp_path / "again", domain_id=ros.domain_id)
+    run_in_process(scenario, "mpc", tmp_path / "other", domain_id=ros.domain_id)
+    same = inspect("diff", bag, tmp_path / "again")
+    assert "the bags are identical" in same and "solve_time_us" in same
+    done = subprocess.run([sys.executable, SCRIPT, "diff", bag, tmp_path / "other"], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 1 and "the bags differ" in done.stdout
+    differing = [line.split()[0] for line in done.stdout.splitlines() if "differ from" in line]
+    assert "/infante/actuator_command" in differing
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes((bag / "run_0.mcap").read_bytes()[:5000])
+    done = subprocess.run([sys.executable, SCRIPT, "diff", bag, broken], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "Traceback" not in done.stderr and "recover" in done.stderr

@@ -45,17 +45,26 @@ class TopicDiff:
     ignored_fields: tuple[str, ...]
 
 
+class BagDiffError(ValueError):
+    """A bag that cannot be compared (missing, not MCAP, unfinished); the message names it."""
+
+
 def _payloads(bag: Path) -> tuple[dict[str, str], dict[str, list[bytes]]]:
     """Per topic: its type and its payloads in log-time order (raw CDR)."""
+    from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     types: dict[str, str] = {}
     data: dict[str, list[bytes]] = {}
-    with open(mcap_path(bag), "rb") as stream:
-        reader = make_reader(stream)
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            types.setdefault(channel.topic, schema.name if schema is not None else "")
-            data.setdefault(channel.topic, []).append(message.data)
+    try:
+        with open(mcap_path(bag), "rb") as stream:
+            reader = make_reader(stream)
+            for schema, channel, message in reader.iter_messages(log_time_order=True):
+                types.setdefault(channel.topic, schema.name if schema is not None else "")
+                data.setdefault(channel.topic, []).append(message.data)
+    except (McapError, OSError, KeyError, TypeError) as exc:
+        raise BagDiffError(f"cannot read bag '{bag}' ({type(exc).__name__}: {exc}); if it is unfinished, "
+                           "run `inspect_bag.py recover` on it first") from exc
     return types, data
 
 
