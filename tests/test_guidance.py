@@ -104,3 +104,17 @@ def test_node_refuses_bad_parameters_at_construction_and_at_set_time(ros):
     assert not result.successful and "depth_m = -3.0 m" in result.reason
     assert node.set_parameters([Parameter("depth_m", value=30.0)])[0].successful
     assert node.core.depth(0.0) == 30.0
+
+
+def test_setpoint_and_path_are_in_the_odometry_frame(ros):
+    """One world frame for everything the stack publishes about the world: odom (REP 105)."""
+    from infante_ros.frames import WORLD_FRAME
+
+    node = ros.add(GuidanceNode(context=ros.context))
+    captured = []
+    node.pub_setpoint = type("Capture", (), {"publish": lambda self, m: captured.append(m)})()
+    from infante_ros.conversions import odometry_to_ros
+    from infante_ros.samples import OdometrySample
+
+    node._on_odometry(odometry_to_ros(OdometrySample(0.0, 0, 0, 10.0, 0, 0, 0, 2.0, 0, 0, 0, 0, 0)))
+    assert WORLD_FRAME == "odom" and [m.header.frame_id for m in captured] == ["odom"]

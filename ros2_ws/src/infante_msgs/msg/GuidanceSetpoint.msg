@@ -1,5 +1,5 @@
 # What guidance asks of a controller at one instant.
-std_msgs/Header header            # stamp: sim time the setpoint applies to; frame_id: "map"
+std_msgs/Header header            # stamp: sim time the setpoint applies to; frame_id: "odom" (the world frame of the path and the odometry)
 float64 depth_m                   # commanded depth, positive DOWN [m]
 float64 pitch_rad                 # commanded pitch (NED/FRD, nose up positive) [rad]; 0 in cruise
 float64 heading_rad               # commanded heading, compass convention (NED yaw): 0 = north,

@@ -20,6 +20,7 @@ from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros
+from infante_ros.frames import WORLD_FRAME
 from infante_ros.parameters import flag, float_list, float_range, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import DEPTH_M, HEADING_RAD
@@ -104,7 +105,7 @@ class GuidanceNode(Node):
         sp = self.core.update(t, state.x, state.y)
         out = GuidanceSetpoint()
         out.header.stamp = msg.header.stamp
-        out.header.frame_id = "map"
+        out.header.frame_id = WORLD_FRAME  # the frame its path and odometry are in
         out.depth_m, out.pitch_rad, out.heading_rad = sp.depth_m, sp.pitch_rad, sp.heading_rad
         out.yaw_rate_ff_rad_s, out.surge_speed_mps = sp.yaw_rate_ff_rad_s, sp.surge_speed_mps
         out.cross_track_error_m, out.along_track_m = sp.cross_track_error_m, sp.along_track_m
