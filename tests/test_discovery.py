@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import random
+
 import pytest
 
 from infante_ros import discovery
@@ -27,8 +29,10 @@ def test_a_domain_with_another_node_on_it_is_passed_over(ros, monkeypatch):
     assert any("/someone_else" in discovery.other_nodes_on(busy, wait_s=1.5) for _ in range(3))
     monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
     monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy, free])
-    for seed in range(4):  # whichever order the candidates come in
-        assert discovery.pick_domain(wait_s=1.5, seed=seed) == free
+    # whichever order the candidates come in (discovery on a loaded machine can take seconds)
+    orders = {seed: random.Random(seed).sample([busy, free], 2)[0] for seed in range(6)}
+    for seed in {orders[s]: s for s in orders}.values():
+        assert discovery.pick_domain(wait_s=3.0, seed=seed) == free
     monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy])
     with pytest.raises(RuntimeError, match="no free DDS domain"):
-        discovery.pick_domain(wait_s=1.5)
+        discovery.pick_domain(wait_s=3.0)

@@ -15,8 +15,12 @@ import time
 DOMAIN_RANGE = range(1, 102)
 
 
-def other_nodes_on(domain_id: int, wait_s: float = 0.5) -> list[str]:
-    """Names of the ROS nodes seen on ``domain_id`` within ``wait_s`` of wall time [s]."""
+def other_nodes_on(domain_id: int, wait_s: float = 1.0) -> list[str]:
+    """Names of the ROS nodes seen on ``domain_id`` within ``wait_s`` of wall time [s].
+
+    Returns as soon as one is seen. Discovery is not instantaneous (a second on a loaded
+    machine): an empty answer means nobody answered within ``wait_s``.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -34,6 +38,8 @@ def other_nodes_on(domain_id: int, wait_s: float = 0.5) -> list[str]:
             executor.spin_once(timeout_sec=0.05)
             seen.update(f"{ns.rstrip('/')}/{name}" for name, ns in probe.get_node_names_and_namespaces()
                         if name != probe.get_name())
+            if seen:
+                break
         executor.shutdown()
         probe.destroy_node()
         return sorted(seen)
@@ -41,7 +47,7 @@ def other_nodes_on(domain_id: int, wait_s: float = 0.5) -> list[str]:
         rclpy.try_shutdown(context=context)
 
 
-def pick_domain(wait_s: float = 0.5, attempts: int = 20, seed: int | None = None) -> int:
+def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None) -> int:
     """``ROS_DOMAIN_ID`` if set, else a random domain of :data:`DOMAIN_RANGE` where no other node is seen.
 
     Raises
