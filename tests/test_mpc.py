@@ -64,21 +64,33 @@ def test_offset_free_with_model_error_and_current(params):
     assert np.max(np.abs(o["z"][late] - 18.0)) < 0.05
 
 
-def test_qp_failure_falls_back_to_the_shifted_plan_and_never_nan(params):
-    preset = load_preset("tuned")
-    tight = dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, max_iterations=1))
-    ap = MpcAutopilot(params, tight)
+def test_unsolved_qps_escalate_shifted_plan_then_cold_start_then_safe(params):
+    """A QP that is not solved: the shifted plan (control horizon - 1 steps), then a cold start from
+    the measurement at every step (the input held, at most COLD_START_STEPS), then the safe
+    command; the status says which and why; never a NaN."""
+    from infante_control.mpc.linear_mpc import COLD_START_STEPS
+    from infante_sim.simulator import SAFE_COMMAND
+
+    ap = MpcAutopilot(params, load_preset("tuned"))
     meas = OdometrySample(0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    sp = Guidance(DepthProfile("constant", depth_m=18.0), SpeedProfile(2.0)).update(0.0, 0.0, 0.0)
-    modes = set()
-    for _ in range(5):
-        cmd = ap.step(meas, sp)
-        modes.add(cmd.mode)
+    sp = Guidance(DepthProfile("constant", depth_m=12.0), SpeedProfile(2.0)).update(0.0, 0.0, 0.0)
+    assert ap.step(meas, sp).mode == "tracking"
+    solved_value = ap.vertical._solved_value
+    ap.vertical._solved_value = object()  # from now on no solution counts as solved
+    hu, cold = ap.preset.vertical.control_horizon, COLD_START_STEPS
+    n = hu - 1 + cold + 2
+    cmds = [ap.step(dataclasses.replace(meas, time=0.1 * (k + 1)), sp) for k in range(n)]
+    for cmd in cmds:
         assert all(math.isfinite(v) for v in (cmd.bow, cmd.stern, cmd.rudder, cmd.thrust))
         assert abs(cmd.bow) <= params.fin_limit and abs(cmd.stern) <= params.fin_limit
-    assert "hold_plan" in modes
-    assert "QP not solved" in cmd.fault_reason
-
+    assert [c.mode for c in cmds] == ["hold_plan"] * (hu - 1) + ["reinitialized"] * cold + ["safe"] * 2
+    assert "shifted plan" in cmds[0].fault_reason and "cold start" in cmds[hu].solver_status
+    held = cmds[hu - 1]
+    assert all((c.bow, c.stern) == (held.bow, held.stern) for c in cmds[hu - 1:hu - 1 + cold])  # input held
+    assert "cold start" in cmds[-1].fault_reason
+    assert (cmds[-1].bow, cmds[-1].stern, cmds[-1].thrust) == (SAFE_COMMAND[0], SAFE_COMMAND[1], SAFE_COMMAND[3])
+    ap.vertical._solved_value = solved_value  # the solver works again: a cold start, then tracking
+    assert ap.step(dataclasses.replace(meas, time=0.1 * (n + 1)), sp).mode == "tracking"
 
 def test_bad_measurement_is_refused_naming_the_field(params):
     ap = MpcAutopilot(params, load_preset("tuned"))

@@ -7,13 +7,14 @@ the simulator step) on the measurement at that instant, and its command is held.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from infante_control.guidance.core import Guidance
 from infante_missions.metrics import run_metrics
-from infante_ros.samples import OdometrySample
+from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.simulator import Simulator
 
 
@@ -23,8 +24,33 @@ def autopilot_measurement(sim: Simulator) -> OdometrySample:
     return m.odometry().with_depth(m.depth)
 
 
-def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float) -> dict:
-    """Run for ``duration_s`` [s]; returns series dicts and metrics (like a bag would give)."""
+@dataclasses.dataclass(frozen=True)
+class FinUpset:
+    """A foreign command on one fin: ``fin`` held at ``value_rad`` from ``start_s`` for ``duration_s``.
+
+    While it lasts it overrides the autopilot's command to that fin at every simulator step (as
+    a second publisher at the simulator's rate would); the other fins stay the autopilot's.
+    """
+
+    fin: str  # "bow" | "stern" | "rudder"
+    value_rad: float
+    start_s: float
+    duration_s: float
+
+    def active(self, t: float) -> bool:
+        """True while the upset holds the fin at sim time ``t`` [s]."""
+        return self.start_s <= t < self.start_s + self.duration_s
+
+
+_FIN_INDEX = {"bow": 0, "stern": 1, "rudder": 2}
+
+
+def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset: FinUpset | None = None) -> dict:
+    """Run for ``duration_s`` [s]; returns series dicts and metrics (like a bag would give).
+
+    The autopilot is given the measured fin positions (``actuators``) with every measurement, as
+    the nodes are; ``upset`` overrides one fin for a while (see :class:`FinUpset`).
+    """
     ratio = autopilot.sample_time_s / sim.dt
     every = int(round(ratio))
     if every < 1 or abs(ratio - every) > 1e-9:
@@ -39,7 +65,7 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float) -> dic
         act_rows.append((meas.time, s[12], s[13], s[14], s[15]))
         if k % every == 0:
             setpoint = guidance.update(meas.time, meas.x, meas.y)
-            command = autopilot.step(meas, setpoint)
+            command = autopilot.step(meas, setpoint, ActuatorSample(meas.time, s[12], s[13], s[14], s[15], "sim"))
             sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
             sp_rows.append((meas.time, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
                             setpoint.surge_speed_mps, setpoint.cross_track_error_m))
@@ -47,6 +73,10 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float) -> dic
             status.append((meas.time, command.solve_time_us, command.iterations,
                            command.max_slack if math.isfinite(command.max_slack) else 0.0,
                            1.0 if command.mode != "tracking" else 0.0))
+        if upset is not None and upset.active(meas.time):
+            foreign = list(sim.command)
+            foreign[_FIN_INDEX[upset.fin]] = upset.value_rad
+            sim.apply_command(foreign)  # after it, the foreign command holds until the autopilot's next
         if k < steps:
             sim.step()
     cols = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),

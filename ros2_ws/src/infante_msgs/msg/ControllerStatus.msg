@@ -1,7 +1,7 @@
 # Health and internals of one controller step, published every control period.
 std_msgs/Header header            # stamp: sim time of the step
 string controller                 # "mpc" or "gs"
-string mode                       # "tracking", "hold_plan", "safe", "waiting_for_data"
+string mode                       # "tracking", "hold_plan" (shifted plan), "reinitialized" (cold start), "safe"
 string solver_status              # e.g. OSQP's status string; "n/a" for the gain schedule
 float64 solve_time_us             # wall time of the update and solve of this step [us]
 int32 iterations                  # solver iterations of this step (0 where it does not apply)

@@ -44,8 +44,9 @@ from infante_control.common.autopilot import (
 from infante_control.common.surge import SurgeController
 from infante_control.mpc.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
-from infante_ros.samples import OdometrySample
+from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.params import InfanteParameters
+from infante_sim.simulator import SAFE_COMMAND
 
 PRESETS_FILE = Path(__file__).resolve().parents[2] / "config" / "mpc_presets.yaml"
 MAX_DEPTH_ERROR_M = 4.0
@@ -109,6 +110,10 @@ _C_HEAD_SOFT = np.array([[0, 1, 0]], dtype=float)  # r
 _BD_HEAD = np.array([[0], [1], [0]], dtype=float)  # yaw acceleration
 
 
+#: The status mode of each LinearMpc fallback ("safe" is handled on its own).
+_MODE_OF_FALLBACK = {"": "tracking", "shifted_plan": "hold_plan", "hold": "hold_plan", "reinitialized": "reinitialized"}
+
+
 class MpcAutopilot:
     """Parameters: plant parameters, a preset; ``initial_speed`` [m/s] picks the first model."""
 
@@ -162,12 +167,32 @@ class MpcAutopilot:
         self.vertical.u_prev = self.vertical.u_prev + shift
         self.heading.set_model(self._heading_model(snapped))
 
-    def step(self, meas: OdometrySample, setpoint) -> Command:
-        """Fin and thrust command for one sample (raises MeasurementError or SetpointError on a bad input)."""
+    def step(self, meas: OdometrySample, setpoint, actuators: ActuatorSample | None = None) -> Command:
+        """Fin and thrust command for one sample.
+
+        Parameters
+        ----------
+        meas : OdometrySample
+            NED/FRD navigation sample (``z`` from the depth sensor).
+        setpoint
+            A guidance setpoint (GuidanceSetpoint field names).
+        actuators : ActuatorSample, optional
+            The measured fin positions [rad] now: the input the plant actually got. An override
+            or a stuck fin is then seen by the estimator and the plan starts from it.
+
+        Raises
+        ------
+        MeasurementError, SetpointError
+            On a bad input (naming the field).
+        """
         validate_measurement(meas)
         validate_setpoint(setpoint)
         self._reschedule(meas.u)
         b0, s0 = self._trim
+        applied_vert = applied_head = None
+        if actuators is not None:
+            applied_vert = np.array([actuators.bow - b0, actuators.stern - s0])
+            applied_head = np.array([actuators.rudder])
         y_vert = np.array([meas.z, meas.theta, meas.q])
         z, speed = meas.z, meas.u
         if self.depth_reference is None:
@@ -179,18 +204,27 @@ class MpcAutopilot:
         if governed != depth_ref and self.depth_reference is not None:
             self.depth_reference.shift(governed)  # the profile waits for the vehicle
         ref_vert = np.array([governed, setpoint.pitch_rad + pitch_ff, 0.0])
-        rv = self.vertical.step(y_vert, ref_vert, np.array([depth_rate, 0.0, 0.0]) if depth_rate else None)
+        rv = self.vertical.step(y_vert, ref_vert, np.array([depth_rate, 0.0, 0.0]) if depth_rate else None,
+                                applied_vert)
         psi = self.unwrap.update(meas.psi)
         psi_ref = self.unwrap.reference(setpoint.heading_rad)
         ff = setpoint.yaw_rate_ff_rad_s
-        rh = self.heading.step(np.array([psi, meas.r]), np.array([psi_ref, ff]), np.array([ff, 0.0]))
+        rh = self.heading.step(np.array([psi, meas.r]), np.array([psi_ref, ff]), np.array([ff, 0.0]), applied_head)
         thrust = self.surge.step(setpoint.surge_speed_mps, meas.u)
         fallback = rv.fallback or rh.fallback
+        if "safe" in (rv.fallback, rh.fallback):
+            bow, stern, rudder, safe_thrust = SAFE_COMMAND
+            return Command(bow, stern, rudder, safe_thrust, mode="safe", solver_status=f"{rv.status}/{rh.status}",
+                           solve_time_us=rv.solve_time_us + rh.solve_time_us, scheduled_speed=self.scheduled_speed,
+                           fault_reason=f"QP not solved after the shifted plan and a cold start "
+                                        f"({rv.status} / {rh.status}): safe command")
+        mode = _MODE_OF_FALLBACK[fallback]
         return Command(
             bow=float(rv.u[0] + b0), stern=float(rv.u[1] + s0), rudder=float(rh.u[0]), thrust=thrust,
-            mode="hold_plan" if fallback else "tracking",
+            mode=mode,
             solver_status=rv.status if rv.status != "solved" or rh.status == "solved" else f"heading:{rh.status}",
             solve_time_us=rv.solve_time_us + rh.solve_time_us, iterations=rv.iterations + rh.iterations,
             scheduled_speed=self.scheduled_speed, active_constraints=rv.active_constraints + rh.active_constraints,
             max_slack=float(np.nanmax([rv.max_slack, rh.max_slack, 0.0])),
-            fault_reason=f"QP not solved ({rv.status}/{rh.status}); applied {fallback}" if fallback else "")
+            fault_reason=f"QP not solved ({rv.status}/{rh.status}); applied the {fallback.replace('_', ' ')}"
+            if fallback else "")

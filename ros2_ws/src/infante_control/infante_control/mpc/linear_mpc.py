@@ -163,7 +163,12 @@ class MpcResult:
     solve_time_us: float  # update + solve, wall time
     max_slack: float
     active_constraints: int
-    fallback: str = ""  # "" | "shifted_plan" | "hold"
+    fallback: str = ""  # "" | "shifted_plan" | "reinitialized" | "safe" (see LinearMpc.step)
+
+
+#: Consecutive steps a cold start may fail, the applied input held, before the MPC gives up and asks
+#: for the safe command (3 s at the tuned preset's 10 Hz).
+COLD_START_STEPS = 30
 
 
 class _CostWeights(NamedTuple):
@@ -191,6 +196,7 @@ class LinearMpc:
         self._solver: osqp.OSQP | None = None
         self.set_model(model)
         self.reset()
+        self.cold_starts_failed = 0  # consecutive steps whose cold start was not solved either
 
     # ------------------------------------------------------------------ model-dependent matrices
     def set_model(self, model: PlantModel) -> None:
@@ -570,7 +576,8 @@ class LinearMpc:
         self.plan: np.ndarray | None = None
         self.plan_index = 0
 
-    def step(self, y_meas: np.ndarray, reference: np.ndarray, reference_rate: np.ndarray | None = None) -> MpcResult:
+    def step(self, y_meas: np.ndarray, reference: np.ndarray, reference_rate: np.ndarray | None = None,
+             u_applied: np.ndarray | None = None) -> MpcResult:
         """One control step from a measurement (deviation from trim) to the input to apply now.
 
         Parameters
@@ -581,12 +588,61 @@ class LinearMpc:
             Controlled-output reference now.
         reference_rate : array, shape (ny,), optional
             Its rate over the horizon (a ramp reference) [units/s].
+        u_applied : array, shape (m,), optional
+            The inputs actually applied over the last period (measured actuator positions,
+            deviation from trim). They replace the controller's own last command in the
+            estimator's prediction and as the previous input of the rate constraint and cost,
+            so that an override or a stuck actuator is seen instead of assumed away.
+
+        Returns
+        -------
+        MpcResult
+            The input; ``fallback`` says what was applied when the QP was not solved:
+            ``shifted_plan`` (the last plan, at most ``control_horizon - 1`` steps), then
+            ``reinitialized`` (a cold start from the measurement: its solution, or the applied
+            input held while it is not solved, for at most :data:`COLD_START_STEPS` steps), then
+            ``safe`` (no solution: the caller must apply its safe command).
         """
         start = time.perf_counter()
         if not self.initialized:
             # start the estimate at the first measurement (unmeasured states 0, no disturbance)
             self.x_hat = np.concatenate([np.linalg.pinv(self.model.C_meas) @ y_meas, np.zeros(self.nd)])
             self.initialized = True
+        if u_applied is not None and self.plan is not None:
+            u_applied = np.asarray(u_applied, dtype=float)
+            if u_applied.shape == self.u_prev.shape and np.all(np.isfinite(u_applied)):
+                # the prediction assumed u_prev; the plant got u_applied
+                self.x_hat = self.x_hat + self.Ba @ (u_applied - self.u_prev)
+                self.u_prev = u_applied
+        result = self._solve_step(y_meas, reference, reference_rate, start)
+        if result.solved:
+            self.cold_starts_failed = 0
+            return result
+        if result.fallback == "shifted_plan":
+            return result
+        # The plan is used up: a cold start from the measurement (estimate, warm start and plan
+        # reset), tried at every step for COLD_START_STEPS steps while the applied input holds.
+        u_prev = self.u_prev.copy()
+        self.reset()
+        self.u_prev = u_prev
+        self.x_hat = np.concatenate([np.linalg.pinv(self.model.C_meas) @ y_meas, np.zeros(self.nd)])
+        self.initialized = True
+        retry = self._solve_step(y_meas, reference, reference_rate, start)
+        if retry.solved:
+            self.cold_starts_failed = 0
+            return dataclasses.replace(retry, fallback="reinitialized", status=f"{result.status}; cold start solved")
+        self.cold_starts_failed += 1
+        self.u_prev = u_prev
+        if self.cold_starts_failed <= COLD_START_STEPS:
+            return dataclasses.replace(retry, u=u_prev.copy(), fallback="reinitialized",
+                                       status=f"{result.status}; cold start {self.cold_starts_failed} of "
+                                              f"{COLD_START_STEPS} not solved ({retry.status}), input held")
+        return dataclasses.replace(retry, fallback="safe",
+                                   status=f"{result.status}; {COLD_START_STEPS} cold starts in a row not solved")
+
+    def _solve_step(self, y_meas: np.ndarray, reference: np.ndarray, reference_rate: np.ndarray | None,
+                    start: float) -> MpcResult:
+        """Pose and solve this step's QP; apply the plan, or the shifted plan, or hold."""
         w = self._w
         sx, sy, sr, srr, su = self._w_slices
         w[sx] = self.x_hat

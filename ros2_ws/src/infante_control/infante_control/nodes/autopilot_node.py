@@ -26,7 +26,14 @@ from infante_control.common.autopilot import Command, MeasurementError, Setpoint
 from infante_control.common.sampling import SampleClock
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
-from infante_ros.conversions import OdometryError, command_to_ros, odometry_from_ros, time_from_ros, time_to_ros
+from infante_ros.conversions import (
+    OdometryError,
+    command_from_ros,
+    command_to_ros,
+    odometry_from_ros,
+    time_from_ros,
+    time_to_ros,
+)
 from infante_ros.frames import BODY_FRAME
 from infante_ros.parameters import flag, float_range
 from infante_ros.qos import qos_from_spec
@@ -59,6 +66,7 @@ class AutopilotNode(Node):
         self.setpoint_time = -math.inf
         self.depth: float | None = None
         self.depth_time = -math.inf
+        self.actuators: ActuatorSample | None = None  # the measured fin positions: what the plant got
         self.pending: OdometrySample | None = None
         self.last_odometry_time: float | None = None
         self.rejected_inputs = 0
@@ -73,6 +81,8 @@ class AutopilotNode(Node):
         self.create_subscription(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint,
                                  qos_from_spec(topics.SETPOINT))
         self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH))
+        self.create_subscription(ActuatorCommand, topics.ACTUATOR_STATE.name, self._on_actuators,
+                                 qos_from_spec(topics.ACTUATOR_STATE))
         self.create_timer(self.odometry_timeout / 2, self._check_odometry)
 
     # ------------------------------------------------------------------ inputs
@@ -107,12 +117,25 @@ class AutopilotNode(Node):
         self.depth, self.depth_time = msg.depth_m, stamp
         self._try_pending()
 
+    def _on_actuators(self, msg: ActuatorCommand) -> None:
+        sample = command_from_ros(msg)
+        if not all(math.isfinite(v) for v in (*sample.values, sample.time)):
+            self._reject("actuator state", f"a field is not finite: {sample.values} at stamp {sample.time!r}")
+            return
+        if self.actuators is not None and sample.time < self.actuators.time:
+            return
+        self.actuators = sample
+        self._try_pending()
+
     def _ready(self, t: float) -> bool:
         if self.setpoint is None:
             return False
         if not self.wait_for_setpoint:
             return True
-        return self.setpoint_time >= t - 1e-9 and self.depth_time >= t - 1e-9
+        # the measured fins are waited for once they are published at all (a plant without
+        # actuator feedback is flown on the controller's own commands)
+        fins_ready = self.actuators is None or self.actuators.time >= t - 1e-9
+        return self.setpoint_time >= t - 1e-9 and self.depth_time >= t - 1e-9 and fins_ready
 
     def _try_pending(self) -> None:
         if self.pending is not None and self._ready(self.pending.time):
@@ -144,7 +167,9 @@ class AutopilotNode(Node):
         if self.depth is not None and abs(self.depth_time - meas.time) < 1.0:
             meas = meas.with_depth(self.depth)  # the depth sensor, not the navigation solution
         try:
-            command = self.autopilot.step(meas, self.setpoint)
+            fins = self.actuators if self.actuators is not None and abs(self.actuators.time - meas.time) < 1.0 \
+                else None
+            command = self.autopilot.step(meas, self.setpoint, fins)
         except (MeasurementError, SetpointError) as exc:
             self._reject("measurement", str(exc))
             command = self._safe_command(f"controller refused its input: {exc}")

@@ -22,7 +22,7 @@ from infante_control.common.autopilot import Command, HeadingUnwrapper, validate
 from infante_control.common.surge import SurgeController
 from infante_control.scheduled.bank import load_bank
 from infante_control.scheduled.velocity_form import VelocityFormLoop
-from infante_ros.samples import OdometrySample
+from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.params import InfanteParameters
 
 DEPTH_ERROR_LIMIT_M = 2.0
@@ -53,7 +53,7 @@ class GsAutopilot:
         self.scheduled_speed = initial_speed
         self.depth_command: float | None = None
 
-    def step(self, meas: OdometrySample, setpoint) -> Command:
+    def step(self, meas: OdometrySample, setpoint, actuators: ActuatorSample | None = None) -> Command:
         """Fin and thrust command for one sample (raises MeasurementError or SetpointError on a bad input)."""
         start = time.perf_counter()
         validate_measurement(meas)

@@ -1,0 +1,94 @@
+"""Recovery from fin upsets (off-nominal integrity): a foreign command holds one fin for a while.
+
+Goal (both controllers): after every bow or stern upset of 0.1-0.3 rad lasting 0.5-2 s, depth
+back within 0.1 m of the setpoint and pitch within 0.02 rad of trim in at most 60 s, and pitch
+never beyond 0.5 rad. Pure core: the simulator, the autopilot, and the upset overriding one fin at
+every simulator step (as a foreign publisher at 1 kHz would).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
+from infante_control.mpc.autopilot import MpcAutopilot, load_preset
+from infante_control.scheduled.autopilot import GsAutopilot
+from infante_missions.closed_loop import FinUpset, run
+from infante_sim.params import load_parameters
+from infante_sim.simulator import Simulator
+
+PARAMS = load_parameters()
+UPSETS = [(fin, value, duration) for fin, value, duration in
+          itertools.product(("bow", "stern"), (0.1, 0.2, 0.3, -0.3), (0.5, 2.0))]
+START_S, DEPTH_M, RECOVERY_S = 30.0, 10.0, 60.0
+
+
+def recovery(controller: str, fin: str, value: float, duration: float) -> dict:
+    """One upset at 10 m and 2 m/s; when the vehicle is back (depth 0.1 m, pitch 0.02 rad) for good."""
+    sim = Simulator(PARAMS, dt=0.01, initial_depth=DEPTH_M)
+    autopilot = MpcAutopilot(PARAMS, load_preset("tuned")) if controller == "mpc" else GsAutopilot(PARAMS)
+    guidance = Guidance(DepthProfile("constant", depth_m=DEPTH_M), SpeedProfile(2.0))
+    end = START_S + duration
+    out = run(sim, autopilot, guidance, end + RECOVERY_S, FinUpset(fin, value, START_S, duration))
+    o = out["odometry"]
+    t, z, theta = o["t"], o["z"], o["theta"]
+    trim = theta[np.searchsorted(t, START_S) - 1]
+    off = (np.abs(z - DEPTH_M) > 0.1) | (np.abs(theta - trim) > 0.02)
+    late = np.nonzero(off & (t >= START_S))[0]
+    back_after = float(t[late[-1]] - end) if len(late) else 0.0
+    return {"back_after_s": back_after, "recovered": not off[-1] and back_after < RECOVERY_S - 1.0,
+            "pitch_max_rad": float(np.max(np.abs(theta))), "fallback_steps": out["metrics"]["fallback_steps"]}
+
+
+def sweep(controller: str) -> list[tuple]:
+    return [(upset, recovery(controller, *upset)) for upset in UPSETS]
+
+
+def test_mpc_recovers_from_every_upset():
+    """Measured: the worst case is a 2 s bow upset of 0.3 rad, back after 4.8 s, pitch 0.075 rad.
+
+    Before the escalation (shifted plan, cold start, safe) and the measured fins as the applied
+    input, a 0.3 rad bow upset of 0.5-1 s drove the pitch past 1.1 rad and the depth to 23 m."""
+    results = sweep("mpc")
+    failed = [(u, r) for u, r in results if not r["recovered"] or r["pitch_max_rad"] > 0.5]
+    assert not failed, failed
+    assert max(r["back_after_s"] for _, r in results) <= 15.0  # measured 4.8 s: far within the 60 s goal
+
+
+@pytest.mark.xfail(strict=True, reason="the gain-scheduled velocity form's neutral mode holds a pitch offset "
+                   "after bow upsets of 0.2-0.3 rad (0.03-0.08 rad): the gain-scheduling issue's fix")
+def test_gs_recovers_from_every_upset():
+    results = sweep("gs")
+    failed = [(u, r) for u, r in results if not r["recovered"] or r["pitch_max_rad"] > 0.5]
+    assert not failed, failed
+
+
+def test_the_mpc_estimator_takes_the_measured_fins_as_the_applied_input():
+    """During an override the input disturbance estimate stays small: the estimator knows the input.
+
+    With the MPC's own command assumed applied instead, the same 0.3 rad bow override shows up as
+    a large heave/pitch acceleration disturbance."""
+
+    def disturbance_peak(feed_fins: bool) -> float:
+        sim = Simulator(PARAMS, dt=0.01, initial_depth=DEPTH_M)
+        ap = MpcAutopilot(PARAMS, load_preset("tuned"))
+        guidance = Guidance(DepthProfile("constant", depth_m=DEPTH_M), SpeedProfile(2.0))
+        inner = ap.step
+        ap.step = lambda meas, sp, fins=None: inner(meas, sp, fins if feed_fins else None)
+        peak = [0.0]
+        original = ap.vertical.step
+
+        def spy(*args, **kwargs):
+            result = original(*args, **kwargs)
+            peak[0] = max(peak[0], float(np.max(np.abs(ap.vertical.x_hat[ap.vertical.n:]))))
+            return result
+
+        ap.vertical.step = spy
+        run(sim, ap, guidance, 36.0, FinUpset("bow", 0.3, 30.0, 2.0))
+        return peak[0]
+
+    with_fins, without = disturbance_peak(True), disturbance_peak(False)
+    assert with_fins < 0.25 * without, (with_fins, without)
