@@ -115,21 +115,28 @@ def test_controller_inputs_fuzzed_never_crash_nor_emit_a_bad_command(controller_
 
 
 def test_simulator_command_input_fuzzed(ros):
-    from infante_sim.sim_node import SimNode
+    """Any values, any stamps: out-of-window stamps are dropped and counted, non-finite values
+    rejected and counted, the rest clipped; the state stays finite and the fins within limits."""
+    from infante_sim.sim_node import MAX_LEAD_S, PACED_STAMP_WINDOW_S, SimNode
 
-    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[Parameter("initial_depth_m", value=10.0)]))
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[
+        Parameter("initial_depth_m", value=10.0), Parameter("mode", value="paced")]))
 
     @FUZZ
-    @given(b=NASTY, s=NASTY, r=NASTY, thrust=NASTY, sec=st.integers(-10, 10**6))
+    @given(b=NASTY, s=NASTY, r=NASTY, thrust=NASTY, sec=st.one_of(st.integers(-10, 10**6), st.none()))
     def feed(b, s, r, thrust, sec):
-        before = sim.sim.rejected_commands
+        now = sim.sim.time
+        sec = int(now) if sec is None else sec  # None: a stamp of now (to the second)
+        rejected, dropped = sim.sim.rejected_commands, sim.dropped_commands
         msg = ActuatorCommand(bow_plane_rad=b, stern_plane_rad=s, rudder_rad=r, thrust_n=thrust, source="fuzz")
         msg.header.stamp.sec = sec
         sim._on_command(msg)
         sim.sim.step()
         assert all(math.isfinite(v) for v in sim.sim.state)
-        if not all(math.isfinite(v) for v in (b, s, r, thrust)):
-            assert sim.sim.rejected_commands == before + 1
+        if not -PACED_STAMP_WINDOW_S <= sec - now <= MAX_LEAD_S:
+            assert sim.dropped_commands == dropped + 1 and sim.sim.rejected_commands == rejected
+        elif not all(math.isfinite(v) for v in (b, s, r, thrust)):
+            assert sim.sim.rejected_commands == rejected + 1
         c = sim.sim.command
         assert max(abs(v) for v in c[:3]) <= LIMIT and PARAMS.thrust_min <= c[3] <= PARAMS.thrust_max
 

@@ -54,12 +54,13 @@ def test_lockstep_advances_exactly_one_step_per_tick_and_applies_commands(ros):
     listener.create_subscription(DepthStamped, TOPIC_DEPTH, lambda m: depths.append(m), SENSOR_QOS)
     sim = make_sim(ros)
     assert ros.spin_until(lambda: sim.finished, timeout=30)
-    ros.spin_until(lambda: len(ctrl.samples) >= 201 and sim.applied_commands >= 21, timeout=2)
-    # 2.0 s at 0.01 s: 200 steps, 201 published samples (t = 0 included), 21 command instants
+    ros.spin_until(lambda: len(ctrl.samples) >= 201 and sim.applied_commands + sim.dropped_commands >= 21, timeout=2)
+    # 2.0 s at 0.01 s: 200 steps, 201 published samples (t = 0 included), 21 command instants; the
+    # simulator awaits the first 20 (the one for t = 2.0 s comes after the end: dropped)
     assert sim.sim.steps == 200
     assert len(ctrl.samples) == 201
     assert ctrl.sent == 21
-    assert sim.applied_commands == 21 and sim.missed_commands == 0
+    assert sim.applied_commands == 20 and sim.missed_commands == 0 and sim.dropped_commands == 1
     times = [s.time for s in ctrl.samples]
     assert all(abs(b - a - 0.01) < 1e-9 for a, b in zip(times, times[1:]))
     # the stern plane was applied: positive stern plane pitches the nose down (theta < 0)

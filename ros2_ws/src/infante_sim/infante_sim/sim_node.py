@@ -23,6 +23,7 @@ subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
 
 from __future__ import annotations
 
+import math
 import sys
 import time as wall
 
@@ -48,6 +49,7 @@ from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_ros.samples import ActuatorSample
 from infante_ros.spin import spin_node
+from infante_ros.stamps import MAX_LEAD_S
 from infante_sim.params import load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 
@@ -56,6 +58,9 @@ SENSOR_QOS = qos_from_spec(topics.ODOMETRY)
 COMMAND_QOS = qos_from_spec(topics.ACTUATOR_COMMAND)
 
 MAX_BURST = 200
+#: Paced mode: how old [s of sim time] a command's stamp may be (a controller answers the odometry
+#: it was given; at a high real-time factor its answer is a few steps late).
+PACED_STAMP_WINDOW_S = 1.0
 TOPIC_ODOMETRY = topics.ODOMETRY.name
 TOPIC_DEPTH = topics.DEPTH.name
 TOPIC_COMMAND = topics.ACTUATOR_COMMAND.name
@@ -93,7 +98,7 @@ class SimNode(Node):
         dp("noise_rate_std_rad_s", 0.0, _float("angular rate noise std [rad/s]", 0.0, 1.0))
         dp("noise_velocity_std_mps", 0.0, _float("velocity noise std [m/s]", 0.0, 5.0))
         dp("seed", 0, _int("random seed of current and noise", 0, 2**31 - 1))
-        dp("command_timeout_s", 0.0, _float("sim time without a command before the safe command [s]; "
+        dp("command_timeout_s", 1.0, _float("sim time without an accepted command before the safe command [s]; "
                                             "0 = hold forever", 0.0, 3600.0))
         dp("params_file", "", text("plant parameter YAML; empty = the package's"))
 
@@ -135,6 +140,8 @@ class SimNode(Node):
         self._wait_started = 0.0
         self.missed_commands = 0
         self.applied_commands = 0
+        self.dropped_commands = 0  # stamped for another instant (stale, foreign, far future): never applied
+        self._dropping = False
         self._continue = self.create_timer(1e-4, self._on_continue)
         self._continue.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog)
@@ -226,8 +233,37 @@ class SimNode(Node):
             self._advance()
 
     # ------------------------------------------------------------------ inputs
+    def _command_refusal(self, stamp: float) -> str | None:
+        """Why a command with this stamp [s] is not for now (None when it is).
+
+        Lockstep: only the command stamped with the instant the simulator waits for. Paced: a
+        stamp within the last PACED_STAMP_WINDOW_S of sim time and at most MAX_LEAD_S ahead.
+        """
+        now = self.sim.time
+        if not math.isfinite(stamp):
+            return f"stamp {stamp!r} is not a valid sim time"
+        if self.mode == "lockstep":
+            if self.waiting_for is None:
+                return f"stamped {stamp:.3f} s while no command is awaited (sim time {now:.3f} s)"
+            if abs(stamp - self.waiting_for) > 1e-6:
+                return f"stamped {stamp:.3f} s, not for the awaited instant {self.waiting_for:.3f} s"
+            return None
+        if stamp > now + MAX_LEAD_S or stamp < now - PACED_STAMP_WINDOW_S:
+            return (f"stamped {stamp:.3f} s, outside [{now - PACED_STAMP_WINDOW_S:.3f}, {now + MAX_LEAD_S:.3f}] s "
+                    f"around the sim time")
+        return None
+
     def _on_command(self, msg: ActuatorCommand) -> None:
         stamp = time_from_ros(msg.header.stamp)
+        refusal = self._command_refusal(stamp)
+        if refusal is not None:
+            self.dropped_commands += 1
+            if not self._dropping:
+                self.get_logger().warning(f"dropped command from '{msg.source}': {refusal} "
+                                          f"(dropped {self.dropped_commands}; logged once per burst)")
+            self._dropping = True
+            return
+        self._dropping = False
         check = self.sim.apply_command(command_from_ros(msg).values)
         if not check.accepted:
             self.get_logger().warning(f"rejected command from '{msg.source}': {check.reason} "

@@ -39,6 +39,7 @@ from infante_ros.parameters import flag, float_range
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import DEPTH_M
 from infante_ros.samples import ActuatorSample, OdometrySample
+from infante_ros.stamps import StampGate
 from infante_sim.simulator import SAFE_COMMAND
 
 #: How far above the surface a depth reading may be (waves, a sensor offset) before it is refused [m].
@@ -70,6 +71,7 @@ class AutopilotNode(Node):
         self.pending: OdometrySample | None = None
         self.last_odometry_time: float | None = None
         self.rejected_inputs = 0
+        self._gates = {what: StampGate(what) for what in ("odometry", "setpoint", "depth", "actuator state")}
         self.steps = 0
         self.safe = False
         self.fault = ""
@@ -91,12 +93,28 @@ class AutopilotNode(Node):
         self.get_logger().warning(f"rejected {what}: {reason} (rejected {self.rejected_inputs})",
                                   throttle_duration_sec=1.0)
 
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp_refused(self, gate: StampGate, stamp: float) -> bool:
+        """True (and counted, logged once per burst) for a stamp ahead of this node's clock."""
+        reason = gate.refusal(stamp, self._now())
+        if reason is None:
+            return False
+        self.rejected_inputs += 1
+        if gate.should_log():
+            self.get_logger().warning(f"rejected {reason} (rejected {self.rejected_inputs}; "
+                                      "logged once per burst)")
+        return True
+
     def _on_setpoint(self, msg: GuidanceSetpoint) -> None:
         stamp = time_from_ros(msg.header.stamp)
         try:
             validate_setpoint(msg)
         except SetpointError as exc:
             self._reject("setpoint", str(exc))
+            return
+        if self._stamp_refused(self._gates["setpoint"], stamp):
             return
         if stamp < self.setpoint_time:
             return  # older than the one we have: out of order
@@ -112,6 +130,8 @@ class AutopilotNode(Node):
             self._reject("depth", f"depth_m = {msg.depth_m!r} m is outside [{DEPTH_M.low - SURFACE_MARGIN_M:g}, "
                                   f"{DEPTH_M.high:g}] m")
             return
+        if self._stamp_refused(self._gates["depth"], stamp):
+            return
         if stamp < self.depth_time:
             return
         self.depth, self.depth_time = msg.depth_m, stamp
@@ -121,6 +141,8 @@ class AutopilotNode(Node):
         sample = command_from_ros(msg)
         if not all(math.isfinite(v) for v in (*sample.values, sample.time)):
             self._reject("actuator state", f"a field is not finite: {sample.values} at stamp {sample.time!r}")
+            return
+        if self._stamp_refused(self._gates["actuator state"], sample.time):
             return
         if self.actuators is not None and sample.time < self.actuators.time:
             return
@@ -148,8 +170,7 @@ class AutopilotNode(Node):
         except OdometryError as exc:
             self._reject("odometry", str(exc))
             return
-        if not math.isfinite(meas.time) or meas.time < 0:
-            self._reject("odometry", f"stamp {meas.time!r} is not a valid sim time")
+        if self._stamp_refused(self._gates["odometry"], meas.time):
             return
         if self.last_odometry_time is not None and meas.time <= self.last_odometry_time:
             return  # repeated or out of order

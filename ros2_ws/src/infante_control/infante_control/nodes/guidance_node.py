@@ -25,6 +25,7 @@ from infante_ros.parameters import flag, float_list, float_range, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import DEPTH_M, HEADING_RAD
 from infante_ros.spin import spin_node
+from infante_ros.stamps import StampGate
 
 #: Descriptors (unit and meaning) of the guidance parameters; defaults in GUIDANCE_DEFAULTS. All but the
 #: period are applied live, through the guidance core's validation (a bad value is refused, naming it).
@@ -63,6 +64,7 @@ class GuidanceNode(Node):
         self.core = build_guidance(self._values())
         self.clock_ = SampleClock(self.get_parameter("period_s").value)
         self.rejected_inputs = 0
+        self.stamp_gate = StampGate("odometry")
         self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
                                                   qos_from_spec(topics.SETPOINT))
         self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
@@ -100,6 +102,12 @@ class GuidanceNode(Node):
             self.get_logger().warning(f"rejected odometry: {exc}", throttle_duration_sec=1.0)
             return
         t = state.time
+        reason = self.stamp_gate.refusal(t, self.get_clock().now().nanoseconds * 1e-9)
+        if reason is not None:
+            self.rejected_inputs += 1
+            if self.stamp_gate.should_log():
+                self.get_logger().warning(f"rejected {reason} (logged once per burst)")
+            return
         if not self.clock_.is_due(t):
             return
         sp = self.core.update(t, state.x, state.y)

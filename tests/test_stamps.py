@@ -1,0 +1,158 @@
+"""Stamp attacks: no single message, however stamped, can silence a node or take it over."""
+
+from __future__ import annotations
+
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from test_faults import odometry, setpoint_msg
+
+from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
+from infante_ros import topics
+from infante_ros.conversions import time_from_ros, time_to_ros
+from infante_ros.qos import qos_from_spec
+
+FAR_FUTURE_S = 2_000_000.0
+
+
+def far_future_odometry() -> Odometry:
+    msg = odometry(0.0, 10.0, 0.0, 2.0, 0.0)
+    msg.header.stamp = time_to_ros(FAR_FUTURE_S)
+    return msg
+
+
+class Driver:
+    """Publishes /clock, odometry, depth and setpoint at 100 Hz of sim time; captures commands."""
+
+    def __init__(self, ros):
+        self.ros = ros
+        node = ros.add(Node("stamp_driver", context=ros.context))
+        self.clock = node.create_publisher(Clock, "/clock", qos_from_spec(topics.CLOCK))
+        self.odom = node.create_publisher(Odometry, topics.ODOMETRY.name, qos_from_spec(topics.ODOMETRY))
+        self.depth = node.create_publisher(DepthStamped, topics.DEPTH.name, qos_from_spec(topics.DEPTH))
+        self.setpoint = node.create_publisher(GuidanceSetpoint, topics.SETPOINT.name, qos_from_spec(topics.SETPOINT))
+        self.commands: list[ActuatorCommand] = []
+        self.status: list[ControllerStatus] = []
+        node.create_subscription(ActuatorCommand, topics.ACTUATOR_COMMAND.name, self.commands.append,
+                                 qos_from_spec(topics.ACTUATOR_COMMAND))
+        node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS.name, self.status.append,
+                                 qos_from_spec(topics.CONTROLLER_STATUS))
+        self.t = 0.0
+
+    def connect(self):
+        assert self.ros.spin_until(lambda: self.odom.get_subscription_count() >= 1
+                                   and self.clock.get_subscription_count() >= 1)
+        self.ros.spin_until(lambda: False, 0.5)
+
+    def tick(self, depth_setpoint: float = 10.0):
+        t = self.t
+        self.clock.publish(Clock(clock=time_to_ros(t)))
+        self.odom.publish(odometry(t, 10.0, 0.0, 2.0, 0.0))
+        d = DepthStamped(depth_m=10.0)
+        d.header.stamp = time_to_ros(t)
+        self.depth.publish(d)
+        self.setpoint.publish(setpoint_msg(t, depth_setpoint, 0.0, 2.0))
+        self.ros.spin_until(lambda: False, 0.004)
+        self.t = round(t + 0.01, 6)
+
+    def commands_after(self, t: float) -> list[ActuatorCommand]:
+        return [c for c in self.commands if time_from_ros(c.header.stamp) > t]
+
+
+@pytest.fixture(params=["mpc", "gs"])
+def controller(request, ros):
+    if request.param == "mpc":
+        from infante_control.nodes.mpc_node import MpcNode as cls
+    else:
+        from infante_control.nodes.gs_node import GsNode as cls
+    node = ros.add(cls(context=ros.context, parameter_overrides=[Parameter("use_sim_time", value=True)]))
+    driver = Driver(ros)
+    driver.connect()
+    return node, driver
+
+
+def test_one_far_future_odometry_cannot_silence_a_controller(controller):
+    node, driver = controller
+    for _ in range(100):
+        driver.tick()
+    attack = driver.t
+    driver.odom.publish(far_future_odometry())
+    for _ in range(100):
+        driver.tick()
+    after = driver.commands_after(attack)
+    assert len(after) >= 8 and all(c.source == node.autopilot.name for c in after)
+    assert not node.safe and node.rejected_inputs == 1
+    assert driver.status[-1].rejected_inputs == 1
+
+
+def test_one_far_future_setpoint_cannot_take_a_controller_over(controller):
+    """The guidance setpoint stamped 2e6 s asks 17 m; the real ones keep asking 10 m and win."""
+    node, driver = controller
+    for _ in range(100):
+        driver.tick()
+    driver.setpoint.publish(setpoint_msg(FAR_FUTURE_S, 17.0, 0.0, 2.0))
+    for _ in range(100):
+        driver.tick()
+    assert node.setpoint.depth_m == 10.0 and node.setpoint_time < FAR_FUTURE_S
+    assert node.rejected_inputs == 1 and len(driver.commands_after(1.0)) >= 8
+
+
+def test_guidance_keeps_publishing_after_a_far_future_odometry(ros):
+    from infante_control.nodes.guidance_node import GuidanceNode
+
+    guidance = ros.add(GuidanceNode(context=ros.context, parameter_overrides=[Parameter("use_sim_time", value=True)]))
+    driver = Driver(ros)
+    setpoints: list[GuidanceSetpoint] = []
+    driver.ros.nodes[-1].create_subscription(GuidanceSetpoint, topics.SETPOINT.name, setpoints.append,
+                                             qos_from_spec(topics.SETPOINT))
+    driver.setpoint = type("Muted", (), {"publish": lambda self, m: None})()  # only guidance publishes here
+    driver.connect()
+    for _ in range(50):
+        driver.tick()
+    driver.odom.publish(far_future_odometry())
+    attack = driver.t
+    for _ in range(50):
+        driver.tick()
+    assert guidance.rejected_inputs == 1
+    assert len([s for s in setpoints if time_from_ros(s.header.stamp) > attack]) >= 4
+
+
+def test_the_simulator_takes_only_the_command_for_the_instant_it_awaits(ros):
+    """Lockstep: a far-future, a stale and a negative stamp are dropped and counted; none releases the wait."""
+    from infante_sim.sim_node import SimNode
+    from infante_sim.simulator import SAFE_COMMAND
+
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[
+        Parameter("initial_depth_m", value=10.0), Parameter("lockstep_hold_s", value=30.0)]))
+    sim._start()
+    assert sim.waiting_for == 0.0
+    for sec in (FAR_FUTURE_S, 5.0, -3.0):
+        msg = ActuatorCommand(bow_plane_rad=0.3, stern_plane_rad=0.0, rudder_rad=0.0, thrust_n=0.0, source="foe")
+        msg.header.stamp = time_to_ros(sec) if sec >= 0 else time_to_ros(0.0)
+        if sec < 0:
+            msg.header.stamp.sec = -3
+        sim._on_command(msg)
+        assert sim.waiting_for == 0.0 and sim.sim.time == 0.0
+    assert sim.dropped_commands == 3 and sim.applied_commands == 0 and sim.sim.command[0] != 0.3
+    good = ActuatorCommand(bow_plane_rad=0.05, stern_plane_rad=0.0, rudder_rad=0.0, thrust_n=150.0, source="mpc")
+    good.header.stamp = time_to_ros(0.0)
+    sim._on_command(good)
+    assert sim.applied_commands == 1 and sim.sim.time == pytest.approx(0.1)
+    assert sim.sim.command[0] == 0.05 and SAFE_COMMAND[0] != 0.05
+
+
+def test_the_paced_simulator_falls_back_to_the_safe_command_by_default(ros):
+    from infante_sim.sim_node import SimNode
+    from infante_sim.simulator import SAFE_COMMAND
+
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[
+        Parameter("initial_depth_m", value=10.0), Parameter("mode", value="paced")]))
+    assert sim.get_parameter("command_timeout_s").value == 1.0
+    for _ in range(150):  # 1.5 s without a command
+        sim.sim.step()
+    assert sim.sim.in_safe_mode  # thrust off, planes nose-up (SAFE_COMMAND) until a command is accepted
+    for _ in range(200):
+        sim.sim.step()
+    assert abs(sim.sim.state[12] - SAFE_COMMAND[0]) < 1e-3 and abs(sim.sim.state[13] - SAFE_COMMAND[1]) < 1e-3
