@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
-import math
 import sys
 from pathlib import Path
 
@@ -48,15 +46,11 @@ def cmd_metrics(args) -> int:
         elif not isinstance(value, dict):
             print(f"{key:32s} {value!s:>12s}")
     if args.json:
-        Path(args.json).write_text(json.dumps(metrics, indent=2, default=_json_default) + "\n", encoding="utf-8")
+        from infante_missions.report import metrics_json
+
+        Path(args.json).write_text(metrics_json(metrics) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
     return 0
-
-
-def _json_default(value):
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    return str(value)
 
 
 def plot_bag(bag: Path, out_dir: Path, label: str = "") -> list[Path]:

@@ -107,9 +107,33 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
             "wall_time_s": wall, "completed": not stop_reason, "stop_reason": stop_reason}
 
 
+def fail(message: str, code: int = 2) -> int:
+    """One line on stderr, a non-zero exit."""
+    print(f"run_mission.py: {message}", file=sys.stderr)
+    return code
+
+
+def make_run_dir(base: Path, scenario_name: str) -> Path:
+    """A new directory ``base/<scenario>_<time>`` (suffixed when it exists); never an existing one."""
+    if base.exists() and not base.is_dir():
+        raise ValueError("is not a directory")
+    base.mkdir(parents=True, exist_ok=True)
+    run_dir = safe_child(base, f"{scenario_name}_{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    suffix = 1
+    while run_dir.exists():
+        run_dir = safe_child(base, f"{run_dir.name.split('__')[0]}__{suffix}")
+        suffix += 1
+    run_dir.mkdir(parents=True)
+    return run_dir
+
+
+def _readable_bag(bag: Path) -> bool:
+    return (Path(bag) / "metadata.yaml").is_file()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scenario", required=True, help="a scenario name (see --list) or a YAML file")
+    parser.add_argument("--scenario", help="a scenario name (see --list) or a YAML file")
     parser.add_argument("--controller", choices=["mpc", "gs", "both", "open_loop"], default="both")
     parser.add_argument("--processes", action="store_true", help="one process per node, DDS on loopback")
     parser.add_argument("--rtf", type=float, default=None, help="paced at this real-time factor (default lockstep)")
@@ -125,17 +149,21 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--rtf must be within [0.01, 1000], got {args.rtf}")
 
     from infante_missions.report import write_report
-    from infante_missions.scenario import ScenarioError, list_scenarios, load_scenario
+    from infante_missions.scenario import ScenarioError, check_mpc_preset, list_scenarios, load_scenario
     from infante_sim.params import load_parameters
 
     if args.list:
         for name in list_scenarios():
             print(name)
         return 0
+    if not args.scenario:
+        parser.error("--scenario is required (a name from --list, or a YAML file)")
     try:
         scenario = load_scenario(args.scenario)
+        if args.mpc_preset is not None:
+            check_mpc_preset(args.mpc_preset, "--mpc-preset")
     except ScenarioError as exc:
-        parser.error(str(exc))
+        return fail(str(exc))
     if args.duration is not None:
         if not 0.1 <= args.duration <= 1e6:
             parser.error(f"--duration must be within [0.1, 1e6] s, got {args.duration}")
@@ -148,37 +176,49 @@ def main(argv: list[str] | None = None) -> int:
     if missing or not controllers:
         parser.error(f"scenario '{scenario.name}' runs {list(scenario.controllers)}, not {missing or args.controller}")
 
-    base = Path(args.out)
-    base.mkdir(parents=True, exist_ok=True)
-    run_dir = safe_child(base, f"{scenario.name}_{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-    suffix = 1
-    while run_dir.exists():
-        run_dir = safe_child(base, f"{run_dir.name.split('__')[0]}__{suffix}")
-        suffix += 1
-    run_dir.mkdir(parents=True)
+    try:
+        run_dir = make_run_dir(Path(args.out), scenario.name)
+    except (OSError, ValueError) as exc:
+        return fail(f"--out {args.out}: {exc}")
+    if args.domain_id is None:
+        from infante_ros.discovery import pick_domain
+
+        try:
+            args.domain_id = pick_domain()
+        except (RuntimeError, ValueError) as exc:
+            return fail(str(exc))
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     stop = {"flag": False}
 
     def on_signal(signum, frame):
-        stop["flag"] = True
+        stop["flag"] = True  # the run loop ends, the bags are finished, the report covers what ran
 
     signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
     runs: dict[str, dict] = {}
-    try:
-        for controller in controllers:
-            bag = safe_child(run_dir, f"bag_{controller}")
-            print(f"running {scenario.name} with {controller}: {scenario.duration_s:g} s of sim time", flush=True)
+    for controller in controllers:
+        bag = safe_child(run_dir, f"bag_{controller}")
+        print(f"running {scenario.name} with {controller}: {scenario.duration_s:g} s of sim time "
+              f"(DDS domain {args.domain_id})", flush=True)
+        try:
             if args.processes:
                 runs[controller] = run_processes(scenario, controller, bag, args.domain_id, args.rtf, stop)
             else:
                 runs[controller] = run_in_process_with_bar(scenario, controller, bag, args, stop)
-            if stop["flag"]:
-                break
-    except KeyboardInterrupt:
-        print("\ninterrupted: bags finished, writing the report of what ran", flush=True)
+        except (RuntimeError, OSError, ValueError) as exc:  # a node died, the disk is full, ...
+            print(f"run_mission.py: {scenario.name}/{controller}: {exc}", file=sys.stderr)
+            runs[controller] = {"bag": bag, "completed": False, "stop_reason": str(exc).splitlines()[0]}
+        if stop["flag"]:
+            print("\ninterrupted: bags finished, writing the report of what ran", flush=True)
+            break
+    runs = {name: run for name, run in runs.items() if _readable_bag(run["bag"])}
     if not runs:
-        print("nothing ran")
-        return 130
-    result = write_report(scenario, runs, run_dir, load_parameters().fin_limit)
+        print("run_mission.py: nothing was recorded", file=sys.stderr)
+        return 130 if stop["flag"] else 3
+    try:
+        result = write_report(scenario, runs, run_dir, load_parameters().fin_limit)
+    except OSError as exc:
+        return fail(f"writing the report in {run_dir}: {exc}")
     print()
     print(result["table"])
     print()
@@ -197,9 +237,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: dict) -> dict:
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
     from infante_missions.stack import run_in_process
 
     bar, update = _progress(scenario.duration_s, f"{scenario.name}/{controller}")
@@ -208,12 +245,8 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
         result = run_in_process(scenario, controller, bag, executor=args.executor, domain_id=args.domain_id,
                                 progress=update, should_stop=lambda: stop["flag"], sim_overrides=paced,
                                 timeout_s=None if args.rtf is None else scenario.duration_s / args.rtf + 120)
-    except ExternalShutdownException:
-        stop["flag"] = True
-        raise KeyboardInterrupt from None
     finally:
         bar.close()
-        rclpy.try_shutdown()
     if not result.completed:
         print(f"run_mission.py: {scenario.name}/{controller} cut short: {result.stop_reason}", file=sys.stderr)
     return {"bag": bag, "real_time_factor": result.real_time_factor, "wall_time_s": result.wall_time_s,

@@ -165,5 +165,59 @@ def test_a_run_cut_short_by_its_wall_deadline_says_so(ros, tmp_path):
            "stop_reason": result.stop_reason}
     out = write_report(scenario, {"gs": run}, tmp_path, load_parameters().fin_limit)
     assert "gs: cut short" in out["report"].read_text(encoding="utf-8")
-    metrics = json.loads((tmp_path / "metrics.json").read_text(encoding="utf-8"))
+    def no_bare_nan(name):
+        raise AssertionError(f"metrics.json holds a bare {name}: not JSON")
+
+    metrics = json.loads((tmp_path / "metrics.json").read_text(encoding="utf-8"), parse_constant=no_bare_nan)
     assert metrics["gs"]["completed"] is False and "wall deadline" in metrics["gs"]["stop_reason"]
+
+
+def test_a_foreign_command_publisher_stops_the_run_naming_it(ros, tmp_path):
+    from rclpy.node import Node
+
+    from infante_msgs.msg import ActuatorCommand
+    from infante_ros import topics
+    from infante_ros.qos import qos_from_spec
+
+    foe = ros.add(Node("foe", context=ros.context))
+    foe.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name, qos_from_spec(topics.ACTUATOR_COMMAND))
+    result = run_in_process(short("circle_depth", 600.0), "gs", tmp_path / "b", domain_id=ros.domain_id)
+    assert not result.completed and "2 publishers on /infante/actuator_command" in result.stop_reason
+    assert "/foe" in result.stop_reason
+    assert (tmp_path / "b" / "metadata.yaml").is_file()  # the bag is finished all the same
+
+
+def test_another_stack_on_the_domain_stops_the_run_naming_its_nodes(ros, tmp_path):
+    from rclpy.node import Node
+
+    ros.add(Node("infante_guidance", context=ros.context))  # what another stack's guidance looks like
+    result = run_in_process(short("circle_depth", 600.0), "gs", tmp_path / "b", domain_id=ros.domain_id)
+    assert not result.completed and "another INFANTE stack" in result.stop_reason
+    assert "/infante_guidance" in result.stop_reason
+
+
+@pytest.mark.slow  # > 10 s; still part of make test
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signal_ends_a_mission_cleanly_with_the_report_of_what_ran(tmp_path, sig, domain_id):
+    """Exit 130, no traceback, the bag finished, and the report covers the run that was cut."""
+    import json
+    import signal
+    import time
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "circle_depth",
+                             "--controller", "both", "--out", str(tmp_path)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list(tmp_path.glob("*/bag_mpc/*.mcap")):
+        time.sleep(0.2)
+    time.sleep(3.0)  # a few seconds into the MPC run
+    proc.send_signal(getattr(signal, sig))
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, out + err
+    assert "Traceback" not in err and "RCLError" not in err, err
+    run_dir = next(tmp_path.glob("circle_depth_*"))
+    assert (run_dir / "bag_mpc" / "metadata.yaml").is_file() and not (run_dir / "bag_gs").exists()
+    metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
+    assert list(metrics) == ["mpc"] and metrics["mpc"]["completed"] is False
+    assert "stopped on request" in metrics["mpc"]["stop_reason"] and (run_dir / "report.html").is_file()

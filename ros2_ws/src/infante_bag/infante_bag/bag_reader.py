@@ -124,7 +124,7 @@ def load_series(bag: str | Path) -> Series:
                                      m.cross_track_error_m))
         elif item.msgtype == "infante_msgs/msg/ActuatorCommand":
             key = "actuators" if m.source == "sim_actual" else "command"
-            rows[key].append((_stamp(m), m.bow_plane_rad, m.stern_plane_rad, m.rudder_rad, m.thrust_n))
+            rows[key].append((_stamp(m), m.bow_plane_rad, m.stern_plane_rad, m.rudder_rad, m.thrust_n, m.source))
         elif item.msgtype == "infante_msgs/msg/ControllerStatus":
             rows["status"].append((_stamp(m), m.solve_time_us, m.iterations, m.max_slack, m.rejected_inputs,
                                    m.mode))
@@ -133,14 +133,14 @@ def load_series(bag: str | Path) -> Series:
                                            for ps in m.poses])
     names = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
              "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m"),
-             "command": ("t", "bow", "stern", "rudder", "thrust"),
-             "actuators": ("t", "bow", "stern", "rudder", "thrust"),
+             "command": ("t", "bow", "stern", "rudder", "thrust", "source"),
+             "actuators": ("t", "bow", "stern", "rudder", "thrust", "source"),
              "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "mode")}
     for key, cols in names.items():
         data = rows[key]
         table = {}
         for i, col in enumerate(cols):
             values = [r[i] for r in data]
-            table[col] = np.array(values, dtype=object if col == "mode" else float)
+            table[col] = np.array(values, dtype=object if col in ("mode", "source") else float)
         setattr(series, key, table)
     return series

@@ -39,6 +39,35 @@ TABLE_ROWS = (
 )
 
 
+def json_ready(value):
+    """Plain JSON values: NaN and infinities become None (null), numpy scalars floats, paths strings."""
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, (bool, str, type(None))):
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return str(value)
+
+
+def metrics_json(metrics: dict) -> str:
+    """Metrics as strict JSON (no bare NaN: an undefined figure is null).
+
+    Examples
+    --------
+    >>> print(metrics_json({"overshoot_m": float("nan"), "steps": 2}))
+    {
+      "overshoot_m": null,
+      "steps": 2
+    }
+    """
+    return json.dumps(json_ready(metrics), indent=2, allow_nan=False)
+
+
 def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
     """A bag's metrics (see :func:`infante_missions.metrics.run_metrics`) and its series.
 
@@ -164,7 +193,7 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
         metrics[name], series[name] = m, s
     figures = comparison_figures(series, out_dir / "figures", fin_limit, scenario.name)
     table = format_table(metrics)
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default) + "\n",
+    (out_dir / "metrics.json").write_text(metrics_json(metrics) + "\n",
                                           encoding="utf-8")
     rows = []
     for key, label, fmt in TABLE_ROWS:
@@ -204,9 +233,3 @@ def _fmt(value, fmt: str) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return fmt.format(value)
-
-
-def _json_default(value):
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    return str(value)

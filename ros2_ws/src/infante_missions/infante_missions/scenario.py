@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -27,9 +28,14 @@ import yaml
 
 from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_sim.params import load_parameters
+from infante_sim.yaml_io import load_yaml
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 CONTROLLERS = ("mpc", "gs", "open_loop")
+#: What the ``mpc`` and ``gs`` sections may set.
+MPC_KEYS = ("preset",)
+GS_KEYS = ()
+_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
 class ScenarioError(ValueError):
@@ -77,17 +83,31 @@ class Scenario:
 
 
 def load_scenario(name_or_path: str) -> Scenario:
-    """A scenario by name (``config/scenarios/<name>.yaml``) or by path."""
-    path = Path(name_or_path)
-    if not path.suffix:
+    """A scenario by name (``config/scenarios/<name>.yaml``) or by path to a YAML file.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the field and the value (or why the file cannot be read).
+    """
+    given = Path(name_or_path)
+    known = list_scenarios()
+    if given.is_dir():
+        raise ScenarioError(f"scenario '{name_or_path}' is a directory; give a scenario name {known} or a YAML file")
+    if given.is_file():
+        path = given
+    elif given.suffix or len(given.parts) > 1:
+        raise ScenarioError(f"no scenario file '{name_or_path}'")
+    else:
         path = _scenario_dir() / f"{name_or_path}.yaml"
-    if not path.is_file():
-        known = sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
-        raise ScenarioError(f"no scenario '{name_or_path}' (known: {known})")
+        if not path.is_file():
+            raise ScenarioError(f"no scenario named '{name_or_path}' (known: {known}); or give a YAML file's path")
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc = load_yaml(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot be read ({exc})") from exc
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML ({exc})") from exc
+        raise ScenarioError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from exc
     return scenario_from_document(doc, str(path))
 
 
@@ -114,8 +134,8 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     if unknown:
         raise ScenarioError(f"{origin}: unknown field(s) {unknown}")
     name = doc.get("name")
-    if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum() or len(name) > 64:
-        raise ScenarioError(f"{origin}: name must be letters, digits, '_' or '-' (at most 64), got {name!r}")
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ScenarioError(f"{origin}: name must be ASCII letters, digits, '_' or '-' (at most 64), got {name!r}")
     duration = _number(f"{origin}: duration_s", doc.get("duration_s"), 0.1, 1e6)
     controllers = doc.get("controllers", ["mpc", "gs"])
     if not isinstance(controllers, list) or not controllers or any(c not in CONTROLLERS for c in controllers):
@@ -146,6 +166,9 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
         if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             values[key] = float(value)
         elif isinstance(default, list):
+            if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                      for v in value):
+                raise ScenarioError(f"{origin}: guidance.{key} must be a list of numbers, got {value!r}")
             values[key] = [float(v) for v in value]
         elif type(value) is not type(default):
             raise ScenarioError(f"{origin}: guidance.{key} must be a {type(default).__name__}, got {value!r}")
@@ -157,6 +180,13 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     gs = doc.get("gs") or {}
     if not isinstance(mpc, dict) or not isinstance(gs, dict):
         raise ScenarioError(f"{origin}: mpc and gs must be mappings")
+    for section, allowed in (("mpc", MPC_KEYS), ("gs", GS_KEYS)):
+        unknown = sorted(set(doc.get(section) or {}) - set(allowed))
+        if unknown:
+            raise ScenarioError(f"{origin}: unknown field(s) {[f'{section}.{u}' for u in unknown]} "
+                                f"(known: {[f'{section}.{k}' for k in allowed]})")
+    if "preset" in mpc:
+        check_mpc_preset(mpc["preset"], f"{origin}: mpc.preset")
     seed = doc.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
         raise ScenarioError(f"{origin}: seed must be an integer in [0, 2^31), got {seed!r}")
@@ -164,6 +194,16 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
                     controllers=tuple(controllers), initial=initial, current=current, noise=noise,
                     guidance={k: values[k] for k in GUIDANCE_DEFAULTS}, open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
                     seed=seed)
+
+
+def check_mpc_preset(preset: Any, where: str) -> str:
+    """The preset's name when the MPC presets file has it; else ScenarioError naming the known ones."""
+    from infante_control.mpc.autopilot import preset_names
+
+    names = preset_names()
+    if not isinstance(preset, str) or preset not in names:
+        raise ScenarioError(f"{where} must be one of {names}, got {preset!r}")
+    return preset
 
 
 def controller_period(scenario: Scenario, controller: str) -> float:

@@ -21,6 +21,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from infante_bag.recorder_node import RecorderNode
 from infante_missions.scenario import Scenario, stack_parameters
@@ -96,7 +97,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     from rclpy.experimental import EventsExecutor
 
     context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
+    # no rclpy signal handlers: the caller's (a stop request) ends the run and the bag is finished
+    rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     nodes: dict = {}
     spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
     wall_start = time.perf_counter()
@@ -135,7 +137,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             steps=sim.sim.steps, diverged=sim.diverged,
             recorded=dict(recorder.received) if recorder is not None else {},
             missed_commands=sim.missed_commands, rejected_commands=sim.sim.rejected_commands,
-            completed=not stop_reason and not sim.diverged, stop_reason=stop_reason or sim.diverged)
+            completed=not (stop_reason or sim.diverged or sim.interference),
+            stop_reason=stop_reason or sim.interference or sim.diverged)
         return result
     finally:
         recorder = nodes.get("recorder")

@@ -69,3 +69,26 @@ def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None
             return domain_id
     raise RuntimeError(f"no free DDS domain among {sorted(candidates)}: other ROS nodes were seen on each; "
                        "set ROS_DOMAIN_ID to choose one")
+
+
+#: The command topic: one publisher (the controller) and nobody else.
+COMMAND_TOPIC = "/infante/actuator_command"
+
+
+def graph_interference(node) -> str:
+    """Why the run ``node`` belongs to cannot be trusted, from the ROS graph; "" when it can.
+
+    Another INFANTE stack on the domain shows as a second node of one of our names (every
+    stack node is named ``infante_*``, once per stack); a foreign controller or a hostile
+    publisher as a second publisher on the command topic. Domain probes are left out.
+    """
+    seen = [f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
+            if name.startswith("infante_") and not name.startswith("infante_domain_probe")]
+    twice = sorted({n for n in seen if seen.count(n) > 1})
+    if twice:
+        return f"another INFANTE stack is on this DDS domain (nodes {twice} twice); give each run its own domain"
+    publishers = node.get_publishers_info_by_topic(COMMAND_TOPIC)
+    if len(publishers) > 1:
+        names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
+        return f"{len(publishers)} publishers on {COMMAND_TOPIC} ({names}): a second one overrides the controller"
+    return ""

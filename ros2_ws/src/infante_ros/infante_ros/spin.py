@@ -6,7 +6,25 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+
+def check_overrides(node) -> None:
+    """Refuse parameters given to a node that it does not declare (a misspelt ``dt_sec``).
+
+    rclpy ignores an override of an undeclared parameter; a user who sets one expects it to act.
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown parameters and listing the known ones.
+    """
+    given = set(getattr(node, "_parameter_overrides", {}))
+    known = set(node._parameters)
+    unknown = sorted(given - known)
+    if unknown:
+        raise ValueError(f"node {node.get_name()}: unknown parameter(s) {unknown}; known: {sorted(known)}")
 
 
 def spin_node(factory: Callable[[], object], args=None, until: Callable[[object], bool] | None = None,
@@ -26,8 +44,9 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
     try:
         try:
             node = factory()
-        except ValueError as exc:
-            print(f"{exc}", file=sys.stderr)
+            check_overrides(node)
+        except (ValueError, ParameterException) as exc:  # a bad parameter, bank, scenario: one line
+            print(" ".join(str(exc).split()), file=sys.stderr)
             return 2
         executor.add_node(node)
         if until is None:

@@ -164,8 +164,10 @@ def load_parameters(path: str | Path | None = None) -> InfanteParameters:
     Raises ParameterError naming the field for a missing, unknown or malformed entry.
     """
     path = Path(path) if path is not None else _find_default_file()
-    with open(path, encoding="utf-8") as stream:
-        document = yaml.safe_load(stream)
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ParameterError(f"plant parameter file {path} cannot be read: {' '.join(str(exc).split())}") from exc
     return parameters_from_document(document, origin=str(path))
 
 

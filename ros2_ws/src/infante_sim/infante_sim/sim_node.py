@@ -42,9 +42,10 @@ from infante_ros.conversions import (
     time_from_ros,
     time_to_ros,
 )
+from infante_ros.discovery import graph_interference
+from infante_ros.parameters import flag, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
-from infante_ros.parameters import text
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_ros.samples import ActuatorSample
@@ -101,6 +102,7 @@ class SimNode(Node):
         dp("command_timeout_s", 1.0, _float("sim time without an accepted command before the safe command [s]; "
                                             "0 = hold forever", 0.0, 3600.0))
         dp("params_file", "", text("plant parameter YAML; empty = the package's"))
+        dp("refuse_interference", True, flag("stop when another stack or a second command publisher is on the domain"))
 
         gp = self.get_parameter
         self.mode = gp("mode").value
@@ -145,6 +147,9 @@ class SimNode(Node):
         self._continue = self.create_timer(1e-4, self._on_continue)
         self._continue.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog)
+        self.interference = ""
+        if gp("refuse_interference").value:
+            self.create_timer(1.0, self._check_interference)  # wall time (the simulator does not use sim time)
         if self.mode == "paced":
             self.create_timer(self.sim.dt / gp("real_time_factor").value, self._on_paced_timer)
         self.get_logger().info(f"INFANTE simulator ready: mode={self.mode}, dt={self.sim.dt} s, "
@@ -214,6 +219,14 @@ class SimNode(Node):
         self._after_publish()
         if self.mode == "lockstep":
             self._advance()
+
+    def _check_interference(self) -> None:
+        if self.interference or self.finished:
+            return
+        self.interference = graph_interference(self)
+        if self.interference:
+            self.finished = True
+            self.get_logger().error(f"{self.interference}; the simulation stopped")
 
     def _on_watchdog(self) -> None:
         if not self.started:
@@ -299,7 +312,7 @@ class SimNode(Node):
 def main(args=None) -> int:
     """Run the simulator until its duration is reached, Ctrl-C or SIGTERM (exit 1 if it diverged)."""
     return spin_node(SimNode, args, until=lambda node: node.finished,
-                     exit_code=lambda node: 1 if node.diverged else 0)
+                     exit_code=lambda node: 1 if node.diverged else 3 if node.interference else 0)
 
 
 if __name__ == "__main__":

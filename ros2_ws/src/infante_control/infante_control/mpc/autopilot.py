@@ -31,7 +31,6 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from infante_control.common.autopilot import (
     SPEED_GRID_STEP,
@@ -47,6 +46,7 @@ from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
 from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.params import InfanteParameters
 from infante_sim.simulator import SAFE_COMMAND
+from infante_sim.yaml_io import load_yaml
 
 PRESETS_FILE = Path(__file__).resolve().parents[2] / "config" / "mpc_presets.yaml"
 MAX_DEPTH_ERROR_M = 4.0
@@ -63,12 +63,24 @@ class MpcPreset:
     reference: DepthReferenceSettings | None = None  # None: the raw setpoint (and the governor)
 
 
+def preset_names(path: str | Path | None = None) -> list[str]:
+    """The presets a presets file defines (default: the package's ``config/mpc_presets.yaml``)."""
+    return sorted(_presets_document(path))
+
+
+def _presets_document(path: str | Path | None) -> dict:
+    path = Path(path) if path else _presets_file()
+    document = load_yaml(path.read_text(encoding="utf-8"))
+    if not isinstance(document, dict):
+        raise ValueError(f"{path}: expected a mapping of preset names, got {type(document).__name__}")
+    return document
+
+
 def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPreset:
     """A preset from ``config/mpc_presets.yaml``; raises ValueError naming a bad field."""
-    path = Path(path) if path else _presets_file()
-    document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    if name not in document:
-        raise ValueError(f"MPC preset '{name}' not in {path} (has {sorted(document)})")
+    document = _presets_document(path)
+    if not isinstance(name, str) or name not in document:
+        raise ValueError(f"MPC preset must be one of {sorted(document)}, got {name!r}")
     entry = document[name]
     vertical = _settings(MpcSettings, entry.get("vertical") or {}, f"MPC preset '{name}'.vertical")
     heading = _settings(MpcSettings, entry.get("heading") or {}, f"MPC preset '{name}'.heading")

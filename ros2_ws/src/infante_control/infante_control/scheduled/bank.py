@@ -69,7 +69,12 @@ class BankError(ValueError):
 def load_bank(path: Path | None = None, params: InfanteParameters | None = None) -> dict:
     """Load a bank; with ``params``, refuse one designed for another plant."""
     path = Path(path) if path else _bank_file()
-    bank = json.loads(path.read_text(encoding="utf-8"))
+    try:
+        bank = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise BankError(f"controller bank {path} cannot be read: {exc}") from exc
+    if not isinstance(bank, dict):
+        raise BankError(f"controller bank {path} is not a JSON object")
     if bank.get("format_version") != BANK_FORMAT_VERSION:
         raise BankError(f"bank {path} has format_version {bank.get('format_version')!r}, "
                         f"this code reads {BANK_FORMAT_VERSION}")

@@ -1,0 +1,91 @@
+"""Bad input from a user: one line naming the field and the value, a non-zero exit, nothing left behind."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+RUN = str(REPO / "scripts" / "run_mission.py")
+NODE = str(REPO / "scripts" / "start_node.py")
+
+BASE = """name: {name}
+duration_s: {duration}
+controllers: [gs]
+initial: {{depth_m: 10}}
+"""
+
+
+def call(*args, cwd=None, domain_id: int = 0) -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id or 1))
+    return subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True, timeout=120, env=env,
+                          cwd=cwd)
+
+
+def assert_one_line_error(done: subprocess.CompletedProcess, *needles: str) -> None:
+    assert done.returncode not in (0, None), done.stdout + done.stderr
+    lines = [line for line in done.stderr.strip().splitlines() if not line.startswith("[INFO]")]  # node logs
+    err = "\n".join(lines)
+    assert "Traceback" not in err, err
+    assert len(lines) == 1, err
+    for needle in needles:
+        assert needle in err, err
+
+
+def scenario(tmp_path: Path, extra: str = "", name: str = "bad", duration: str = "5") -> Path:
+    path = tmp_path / "scenario.yaml"
+    path.write_text(BASE.format(name=name, duration=duration) + extra, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(("extra", "needles"), [
+    ("guidance: {depth_profile: steps, depth_steps: 5}\n", ("guidance.depth_steps", "5")),
+    ("guidance: {depth_profile: steps, depth_steps: abc}\n", ("guidance.depth_steps", "abc")),
+    ("mpc: {preset: bogus}\n", ("mpc.preset", "bogus", "tuned")),
+    ("mpc: {preset: [tuned]}\n", ("mpc.preset", "['tuned']")),
+    ("mpc: {preset: tuned, horizon: 3}\n", ("mpc.horizon", "known", "mpc.preset")),
+    ("gs: {gain: 3}\n", ("gs.gain",)),
+])
+def test_bad_scenario_fields(tmp_path, extra, needles):
+    out = tmp_path / "out"
+    done = call(RUN, "--scenario", scenario(tmp_path, extra), "--controller", "gs", "--out", out)
+    assert_one_line_error(done, *needles)
+    assert not out.exists() or not any(out.iterdir())  # no half-made run directory
+
+
+def test_numbers_are_numbers_and_names_are_ascii(tmp_path):
+    done = call(RUN, "--scenario", scenario(tmp_path, duration="1e12"), "--out", tmp_path / "o")
+    assert_one_line_error(done, "duration_s = 1000000000000.0 is outside")  # read as a number, then bounded
+    done = call(RUN, "--scenario", scenario(tmp_path, name="ñandú"), "--out", tmp_path / "o")
+    assert_one_line_error(done, "name must be ASCII", "ñandú")
+
+
+def test_bad_command_lines(tmp_path):
+    out = tmp_path / "out"
+    assert_one_line_error(call(RUN, "--scenario", "circle_depth", "--mpc-preset", "bogus", "--out", out),
+                          "--mpc-preset", "bogus")
+    assert not out.exists()
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    assert_one_line_error(call(RUN, "--scenario", "circle_depth", "--out", a_file), "--out", "not a directory")
+    assert_one_line_error(call(RUN, "--scenario", "circle_depth", "--out", a_file / "below"), "--out")
+    assert_one_line_error(call(RUN, "--scenario", tmp_path), "is a directory")
+    assert_one_line_error(call(RUN, "--scenario", "no_such_scenario"), "no scenario named 'no_such_scenario'")
+    assert_one_line_error(call(RUN, "--scenario", tmp_path / "missing.yaml"), "no scenario file")
+    listed = call(RUN, "--list")
+    assert listed.returncode == 0 and "circle_depth" in listed.stdout.split()
+
+
+@pytest.mark.parametrize(("args", "needles"), [
+    (("sim", "--param", "dt_s:=1"), ("dt_s", "'1'", "DOUBLE")),
+    (("sim", "--param", "dt_s:=5.0"), ("dt_s", "5.0")),
+    (("sim", "--param", "dt_sec:=0.01"), ("unknown parameter", "dt_sec", "dt_s")),
+    (("gs", "--param", "bank_file:=/nonexistent/bank.json"), ("/nonexistent/bank.json",)),
+    (("mpc", "--param", "preset:=bogus"), ("bogus", "tuned")),
+])
+def test_bad_node_parameters(args, needles, domain_id):
+    assert_one_line_error(call(NODE, *args, domain_id=domain_id), *needles)
