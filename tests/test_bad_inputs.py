@@ -49,6 +49,7 @@ def scenario(tmp_path: Path, extra: str = "", name: str = "bad", duration: str =
     ("mpc: {preset: [tuned]}\n", ("mpc.preset", "['tuned']")),
     ("mpc: {preset: tuned, horizon: 3}\n", ("mpc.horizon", "known", "mpc.preset")),
     ("gs: {gain: 3}\n", ("gs.gain",)),
+    ("guidance: {depth_rating_m: 11000.0, depth_m: 5000.0}\n", ("depth_rating_m = 11000.0", "500 m")),
 ])
 def test_bad_scenario_fields(tmp_path, extra, needles):
     out = tmp_path / "out"

@@ -156,3 +156,32 @@ def test_the_paced_simulator_falls_back_to_the_safe_command_by_default(ros):
     for _ in range(200):
         sim.sim.step()
     assert abs(sim.sim.state[12] - SAFE_COMMAND[0]) < 1e-3 and abs(sim.sim.state[13] - SAFE_COMMAND[1]) < 1e-3
+
+
+def test_a_depth_reading_that_disagrees_with_odometry_is_refused(controller):
+    """An injected 10 999 m depth reading at 10 m: refused and counted; the fins stay calm."""
+    node, driver = controller
+    for _ in range(50):
+        driver.tick()
+    real_depth = driver.depth.publish
+
+    def lying(msg):
+        msg.depth_m = 10_999.0
+        real_depth(msg)
+
+    driver.depth.publish = lying
+    for _ in range(50):
+        driver.tick()
+    assert node.rejected_inputs >= 4  # each control instant's reading
+    after = driver.commands_after(0.5)
+    assert after and max(abs(c.bow_plane_rad) for c in after) < 0.1
+
+
+def test_a_setpoint_beyond_the_vehicle_depth_rating_is_refused(controller):
+    node, driver = controller
+    for _ in range(30):
+        driver.tick()
+    driver.setpoint.publish(setpoint_msg(driver.t, 10_000.0, 0.0, 2.0))
+    for _ in range(30):
+        driver.tick()
+    assert node.rejected_inputs == 1 and node.setpoint.depth_m == 10.0

@@ -100,8 +100,15 @@ SETPOINT_BOUNDS = {"depth_m": tuple(DEPTH_M), "pitch_rad": (-1.0, 1.0), "heading
 _SETPOINT_ITEMS = tuple(SETPOINT_BOUNDS.items())
 
 
-def validate_setpoint(sp) -> None:
+def validate_setpoint(sp, depth_rating_m: float | None = None) -> None:
     """Check every field of a guidance setpoint (any object with the GuidanceSetpoint field names).
+
+    Parameters
+    ----------
+    sp
+        The setpoint.
+    depth_rating_m : float, optional
+        The vehicle's depth rating [m]; a deeper ``depth_m`` is refused.
 
     Raises
     ------
@@ -109,10 +116,15 @@ def validate_setpoint(sp) -> None:
         Naming the first non-finite or out-of-range field.
     """
     try:
-        if all(low <= getattr(sp, name) <= high for name, (low, high) in _SETPOINT_ITEMS):
+        if all(low <= getattr(sp, name) <= high for name, (low, high) in _SETPOINT_ITEMS) and (
+                depth_rating_m is None or sp.depth_m <= depth_rating_m):
             return
     except (AttributeError, TypeError):
         pass
+    if depth_rating_m is not None and isinstance(getattr(sp, "depth_m", None), (int, float)) \
+            and sp.depth_m > depth_rating_m:
+        raise SetpointError(f"setpoint field 'depth_m' = {sp.depth_m!r} m is beyond the vehicle's depth rating "
+                            f"{depth_rating_m:g} m")
     for name, (low, high) in SETPOINT_BOUNDS.items():
         value = getattr(sp, name, None)
         if not isinstance(value, (int, float)) or not math.isfinite(value):

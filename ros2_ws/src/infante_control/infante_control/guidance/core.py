@@ -20,6 +20,7 @@ from collections.abc import Sequence
 
 from infante_ros.frames import wrap_angle
 from infante_ros.ranges import COMMANDED_SPEED_MPS
+from infante_sim.params import load_parameters
 
 #: Smallest circle radius accepted [m]. The plant's steady turn at full rudder (0.436 rad)
 #: and 2 m/s has a radius of about 24 m (tests/test_guidance.py checks it stays below this).
@@ -234,6 +235,10 @@ def steps_from_flat(values: Sequence[float]) -> tuple[tuple[float, float], ...]:
 
 #: Every guidance setting with its default (the guidance node's parameters, a scenario's
 #: ``guidance`` section). Units are in the names.
+#: The depth rating of the vehicle the package describes [m]: the one place it is set is the plant's
+#: parameter file; guidance, scenarios, controllers and the simulator all refuse depths beyond it.
+VEHICLE_DEPTH_RATING_M = load_parameters().depth_rating
+
 GUIDANCE_DEFAULTS = {
     "period_s": 0.1,
     "path": "circle",
@@ -251,7 +256,7 @@ GUIDANCE_DEFAULTS = {
     "pulse_period_s": 100.0,
     "depth_rate_mps": 0.5,
     "depth_steps": [0.0, 10.0],
-    "depth_rating_m": 500.0,
+    "depth_rating_m": VEHICLE_DEPTH_RATING_M,
     "speed_mps": 2.0,
     "speed_final_mps": 2.0,
     "speed_ramp_start_s": 0.0,
@@ -259,8 +264,15 @@ GUIDANCE_DEFAULTS = {
 }
 
 
-def build_guidance(values: dict) -> Guidance:
-    """The guidance core from parameter values; raises GuidanceConfigError naming the value."""
+def build_guidance(values: dict, vehicle_rating_m: float = VEHICLE_DEPTH_RATING_M) -> Guidance:
+    """The guidance core from parameter values; raises GuidanceConfigError naming the value.
+
+    ``depth_rating_m`` (the deepest depth guidance may ask) may not exceed the vehicle's own
+    rating, ``vehicle_rating_m`` [m] (the plant parameters' ``depth_rating``).
+    """
+    if not values["depth_rating_m"] <= vehicle_rating_m:
+        raise GuidanceConfigError(f"depth_rating_m = {values['depth_rating_m']!r} m exceeds the vehicle's depth "
+                                  f"rating {vehicle_rating_m:g} m (infante_params.yaml: depth_rating)")
     depth = DepthProfile(kind=values["depth_profile"], depth_m=values["depth_m"], final_m=values["depth_final_m"],
                          start_s=values["depth_start_s"], amplitude_m=values["pulse_amplitude_m"],
                          period_s=values["pulse_period_s"], rate_mps=values["depth_rate_mps"],

@@ -198,7 +198,7 @@ class MpcAutopilot:
             On a bad input (naming the field).
         """
         validate_measurement(meas)
-        validate_setpoint(setpoint)
+        validate_setpoint(setpoint, self.params.depth_rating)
         self._reschedule(meas.u)
         b0, s0 = self._trim
         applied_vert = applied_head = None

@@ -44,6 +44,10 @@ from infante_sim.simulator import SAFE_COMMAND
 
 #: How far above the surface a depth reading may be (waves, a sensor offset) before it is refused [m].
 SURFACE_MARGIN_M = 5.0
+#: Largest disagreement [m] between the depth sensor and the navigation solution's depth before the
+#: reading is refused (or six of the sensor's own standard deviations, when larger): a 10 999 m
+#: reading at 10 m is not noise.
+DEPTH_AGREEMENT_M = 2.0
 
 
 class AutopilotNode(Node):
@@ -67,6 +71,7 @@ class AutopilotNode(Node):
         self.setpoint_time = -math.inf
         self.depth: float | None = None
         self.depth_time = -math.inf
+        self.depth_bound = DEPTH_AGREEMENT_M
         self.actuators: ActuatorSample | None = None  # the measured fin positions: what the plant got
         self.pending: OdometrySample | None = None
         self.last_odometry_time: float | None = None
@@ -110,7 +115,7 @@ class AutopilotNode(Node):
     def _on_setpoint(self, msg: GuidanceSetpoint) -> None:
         stamp = time_from_ros(msg.header.stamp)
         try:
-            validate_setpoint(msg)
+            validate_setpoint(msg, self.autopilot.params.depth_rating)
         except SetpointError as exc:
             self._reject("setpoint", str(exc))
             return
@@ -135,6 +140,7 @@ class AutopilotNode(Node):
         if stamp < self.depth_time:
             return
         self.depth, self.depth_time = msg.depth_m, stamp
+        self.depth_bound = max(DEPTH_AGREEMENT_M, 6.0 * math.sqrt(max(msg.variance_m2, 0.0)))
         self._try_pending()
 
     def _on_actuators(self, msg: ActuatorCommand) -> None:
@@ -186,7 +192,11 @@ class AutopilotNode(Node):
     # ------------------------------------------------------------------ control
     def _step(self, meas: OdometrySample) -> None:
         if self.depth is not None and abs(self.depth_time - meas.time) < 1.0:
-            meas = meas.with_depth(self.depth)  # the depth sensor, not the navigation solution
+            if abs(self.depth - meas.z) <= self.depth_bound:
+                meas = meas.with_depth(self.depth)  # the depth sensor, not the navigation solution
+            else:
+                self._reject("depth", f"depth_m = {self.depth!r} m disagrees with the odometry's {meas.z:.3f} m "
+                                      f"by more than {self.depth_bound:g} m; flying on the odometry")
         try:
             fins = self.actuators if self.actuators is not None and abs(self.actuators.time - meas.time) < 1.0 \
                 else None

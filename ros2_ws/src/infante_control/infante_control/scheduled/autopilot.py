@@ -57,7 +57,7 @@ class GsAutopilot:
         """Fin and thrust command for one sample (raises MeasurementError or SetpointError on a bad input)."""
         start = time.perf_counter()
         validate_measurement(meas)
-        validate_setpoint(setpoint)
+        validate_setpoint(setpoint, self.params.depth_rating)
         speed = min(max(meas.u, self.speed_range[0]), self.speed_range[1])
         self.scheduled_speed = speed
         if self.depth_command is None:
