@@ -92,3 +92,60 @@ def test_the_mpc_estimator_takes_the_measured_fins_as_the_applied_input():
 
     with_fins, without = disturbance_peak(True), disturbance_peak(False)
     assert with_fins < 0.25 * without, (with_fins, without)
+
+
+@pytest.mark.slow  # > 10 s; still part of make test
+def test_mpc_recovers_from_a_foreign_publisher_through_ros(ros, tmp_path):
+    """Paced at 10x: a foreign node commands bow +0.2 rad at 1 kHz (wall) for 0.2 s of wall time
+    (about 2 s of sim time); the MPC node, fed the measured fins, brings depth and pitch back."""
+    import time
+
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from infante_bag.bag_reader import load_series
+    from infante_bag.recorder_node import RecorderNode
+    from infante_control.nodes.guidance_node import GuidanceNode
+    from infante_control.nodes.mpc_node import MpcNode
+    from infante_missions.scenario import load_scenario, stack_parameters
+    from infante_msgs.msg import ActuatorCommand
+    from infante_ros import topics
+    from infante_ros.conversions import time_to_ros
+    from infante_ros.qos import qos_from_spec
+    from infante_sim.sim_node import SimNode
+
+    scenario = load_scenario("seed_mpc_pulse")
+    plan = stack_parameters(scenario, "mpc", str(tmp_path / "bag"))
+    plan["guidance"].update(depth_profile="constant", depth_m=10.0)
+    plan["sim"].update(mode="paced", real_time_factor=10.0, duration_s=0.0, refuse_interference=False)
+    sim_time = [Parameter("use_sim_time", value=True)]
+    rec = ros.add(RecorderNode(context=ros.context, parameter_overrides=sim_time + [
+        Parameter("bag", value=str(tmp_path / "bag"))]))
+    ros.add(GuidanceNode(context=ros.context, parameter_overrides=sim_time + [
+        Parameter(k, value=v) for k, v in plan["guidance"].items()]))
+    ros.add(MpcNode(context=ros.context, parameter_overrides=sim_time + [
+        Parameter(k, value=v) for k, v in plan["mpc"].items()]))
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[Parameter(k, value=v)
+                                                                    for k, v in plan["sim"].items()]))
+    foe = ros.add(Node("foe", context=ros.context))
+    pub = foe.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name, qos_from_spec(topics.ACTUATOR_COMMAND))
+    assert ros.spin_until(lambda: sim.started, 30)
+    assert ros.spin_until(lambda: sim.sim.time >= 20.0, 60)
+    start = sim.sim.time
+    wall_end = time.monotonic() + 0.2
+    while time.monotonic() < wall_end:
+        msg = ActuatorCommand(bow_plane_rad=0.2, stern_plane_rad=0.0, rudder_rad=0.0, thrust_n=150.0, source="foe")
+        msg.header.stamp = time_to_ros(sim.sim.time)
+        pub.publish(msg)
+        ros.executor.spin_once(timeout_sec=0.001)
+    end = sim.sim.time
+    assert ros.spin_until(lambda: sim.sim.time >= end + 60.0, 60)
+    rec.close()
+    s = load_series(tmp_path / "bag")
+    o = s.odometry
+    foreign = s.command["source"] == "foe"
+    assert foreign.sum() > 50  # the upset is in the bag, told apart by its source
+    assert end - start > 0.5
+    assert np.max(np.abs(o["theta"])) < 0.5
+    late = o["t"] > end + 55.0
+    assert np.max(np.abs(o["z"][late] - 10.0)) < 0.1 and np.max(np.abs(o["theta"][late])) < 0.02
