@@ -44,11 +44,11 @@ class LoopSpec:
     plant_states: tuple[str, ...]
     inputs: tuple[str, ...]
     measured: tuple[int, ...]  # plant-state indices of the measured outputs
-    integrated: int  # plant-state index whose error is integrated
+    integrated: tuple[int, ...]  # plant-state indices whose errors are integrated
     tracked: tuple[int, ...]  # plant-state indices penalized in z
     disturbed: tuple[int, ...]  # plant-state indices where disturbance accelerations enter
     filter_rad_s: float
-    w_int: float
+    w_int: tuple[float, ...]
     w_tracked: tuple[float, ...]
     w_fin: float
     w_v: float
@@ -57,42 +57,43 @@ class LoopSpec:
 
 
 VERTICAL = LoopSpec(name="vertical", plant_states=("w", "q", "z", "theta"), inputs=("delta_b", "delta_s"),
-                    measured=(2, 3, 1), integrated=2, tracked=(2, 3), disturbed=(0, 1), filter_rad_s=2.0,
-                    w_int=0.03, w_tracked=(0.2, 2.0), w_fin=1.0, w_v=0.2, w_disturbance=0.05,
+                    measured=(2, 3, 1), integrated=(2,), tracked=(2, 3), disturbed=(0, 1), filter_rad_s=2.0,
+                    w_int=(0.03,), w_tracked=(0.2, 2.0), w_fin=1.0, w_v=0.2, w_disturbance=0.05,
                     w_noise=(0.02, 0.002, 0.002))
 HEADING = LoopSpec(name="heading", plant_states=("v", "r", "psi"), inputs=("delta_r",), measured=(2, 1),
-                   integrated=2, tracked=(2,), disturbed=(1,), filter_rad_s=2.0, w_int=0.05, w_tracked=(1.0,),
+                   integrated=(2,), tracked=(2,), disturbed=(1,), filter_rad_s=2.0, w_int=(0.05,), w_tracked=(1.0,),
                    w_fin=1.0, w_v=0.2, w_disturbance=0.05, w_noise=(0.002, 0.002))
 
 
 def generalized_plant(spec: LoopSpec, A: np.ndarray, B: np.ndarray) -> hinf.GeneralizedPlant:
     """The augmented plant [plant; integrator; filters] with SOF measurement [y_meas; x_int; x_filter]."""
     n, m = B.shape
-    nm, nd = len(spec.measured), len(spec.disturbed)
+    nm, nd, ni = len(spec.measured), len(spec.disturbed), len(spec.integrated)
     wf = spec.filter_rad_s
-    na = n + 1 + m
+    na = n + ni + m
     Aa = np.zeros((na, na))
     Aa[:n, :n] = A
-    Aa[:n, n + 1:] = B
-    Aa[n, spec.integrated] = 1.0
-    Aa[n + 1:, n + 1:] = -wf * np.eye(m)
+    Aa[:n, n + ni:] = B
+    for i, state in enumerate(spec.integrated):
+        Aa[n + i, state] = 1.0
+    Aa[n + ni:, n + ni:] = -wf * np.eye(m)
     B2 = np.zeros((na, m))
-    B2[n + 1:, :] = wf * np.eye(m)
+    B2[n + ni:, :] = wf * np.eye(m)
     B1 = np.zeros((na, nd + nm))
     for j, state in enumerate(spec.disturbed):
         B1[state, j] = spec.w_disturbance
     C_meas = np.zeros((nm, n))
     for i, state in enumerate(spec.measured):
         C_meas[i, state] = 1.0
-    C2 = np.vstack([np.hstack([C_meas, np.zeros((nm, 1 + m))]), np.hstack([np.zeros((1 + m, n)), np.eye(1 + m)])])
-    D21 = np.zeros((nm + 1 + m, nd + nm))
+    C2 = np.vstack([np.hstack([C_meas, np.zeros((nm, ni + m))]), np.hstack([np.zeros((ni + m, n)), np.eye(ni + m)])])
+    D21 = np.zeros((nm + ni + m, nd + nm))
     D21[:nm, nd:] = np.diag(spec.w_noise)
-    rows = [np.hstack([np.zeros((1, n)), [[spec.w_int]], np.zeros((1, m))])]
+    rows = [np.hstack([np.zeros((ni, n)), np.diag(spec.w_int), np.zeros((ni, m))])]
     for state, weight in zip(spec.tracked, spec.w_tracked):
         row = np.zeros((1, na))
         row[0, state] = weight
         rows.append(row)
-    rows.append(np.hstack([np.zeros((m, n + 1)), spec.w_fin * np.eye(m)]))
+    rows.append(np.hstack([np.zeros((m, n + ni)), spec.w_fin * np.eye(m)]))
     rows.append(np.zeros((m, na)))
     C1 = np.vstack(rows)
     D12 = np.zeros((C1.shape[0], m))

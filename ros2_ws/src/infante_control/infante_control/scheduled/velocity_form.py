@@ -34,33 +34,33 @@ from infante_control.common.lti import zoh_discretize
 from infante_control.scheduled.bank import interpolate_gain
 
 
-def split_gain(K: np.ndarray, n_meas: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """K = [K_y (m x n_meas), K_i (m x 1), K_f (m x m)] as in the SOF measurement order."""
-    return K[:, :n_meas], K[:, n_meas:n_meas + 1], K[:, n_meas + 1:n_meas + 1 + m]
+def split_gain(K: np.ndarray, n_meas: int, m: int, n_int: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """K = [K_y (m x n_meas), K_i (m x n_int), K_f (m x m)] as in the SOF measurement order."""
+    return K[:, :n_meas], K[:, n_meas:n_meas + n_int], K[:, n_meas + n_int:n_meas + n_int + m]
 
 
-def velocity_matrices(K: np.ndarray, n_meas: int, m: int, wf: float) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous [eta; u] dynamics: d/dt [eta; u] = A [eta; u] + B [y'; e]."""
-    K_y, K_i, K_f = split_gain(K, n_meas, m)
+def velocity_matrices(K: np.ndarray, n_meas: int, m: int, wf: float, n_int: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous [eta; u] dynamics: d/dt [eta; u] = A [eta; u] + B [y'; e] (e: the n_int errors)."""
+    K_y, K_i, K_f = split_gain(K, n_meas, m, n_int)
     A = np.zeros((2 * m, 2 * m))
     A[:m, :m] = -wf * np.eye(m) + wf * K_f
     A[m:, :m] = np.eye(m)
-    B = np.zeros((2 * m, n_meas + 1))
+    B = np.zeros((2 * m, n_meas + n_int))
     B[:m, :n_meas] = wf * K_y
     B[:m, n_meas:] = wf * K_i
     return A, B
 
 
-def original_matrices(K: np.ndarray, n_meas: int, m: int, wf: float) -> tuple[np.ndarray, ...]:
+def original_matrices(K: np.ndarray, n_meas: int, m: int, wf: float, n_int: int = 1) -> tuple[np.ndarray, ...]:
     """The point design's own realization: x = [x_int; x_f], inputs [y; e], output u = x_f."""
-    K_y, K_i, K_f = split_gain(K, n_meas, m)
-    A = np.zeros((1 + m, 1 + m))
-    A[1:, :1] = wf * K_i
-    A[1:, 1:] = -wf * np.eye(m) + wf * K_f
-    B = np.zeros((1 + m, n_meas + 1))
-    B[0, n_meas] = 1.0
-    B[1:, :n_meas] = wf * K_y
-    C = np.hstack([np.zeros((m, 1)), np.eye(m)])
+    K_y, K_i, K_f = split_gain(K, n_meas, m, n_int)
+    A = np.zeros((n_int + m, n_int + m))
+    A[n_int:, :n_int] = wf * K_i
+    A[n_int:, n_int:] = -wf * np.eye(m) + wf * K_f
+    B = np.zeros((n_int + m, n_meas + n_int))
+    B[:n_int, n_meas:] = np.eye(n_int)
+    B[n_int:, :n_meas] = wf * K_y
+    C = np.hstack([np.zeros((m, n_int)), np.eye(m)])
     return A, B, C
 
 
@@ -78,29 +78,33 @@ class VelocityFormLoop:
     sample_time_s : float
     u_limit, rate_limit : float
         Actuator deflection [rad] and rate [rad/s] limits.
-    error_limit : float
-        Saturation of the integrated error [its unit].
+    error_limit : float or sequence of float
+        Saturation of each integrated error [its unit].
     grid_step : float
         Speed grid for the discretized matrices [m/s].
     """
 
     def __init__(self, points: list[dict], n_meas: int, m: int, filter_rad_s: float, sample_time_s: float,
-                 u_limit: float, rate_limit: float, error_limit: float, grid_step: float = 0.01):
-        self.points, self.n_meas, self.m = points, n_meas, m
+                 u_limit: float, rate_limit: float, error_limit, grid_step: float = 0.01, n_int: int = 1):
+        self.points, self.n_meas, self.m, self.n_int = points, n_meas, m, n_int
+        limits = [error_limit] * n_int if np.isscalar(error_limit) else list(error_limit)
+        if len(limits) != n_int:
+            raise ValueError(f"error_limit needs {n_int} entries, got {error_limit!r}")
+        self.error_limits = [float(v) for v in limits]
         self.ts, self.wf = sample_time_s, filter_rad_s
         self.u_limit, self.rate_limit, self.error_limit = u_limit, rate_limit, error_limit
         lo, hi = points[0]["speed"], points[-1]["speed"]
         self.grid = np.round(np.arange(lo, hi + 1e-9, grid_step), 6)
         self.grid_step = grid_step
-        mats = [zoh_discretize(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m, filter_rad_s),
-                               sample_time_s) for s in self.grid]
+        mats = [zoh_discretize(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m, filter_rad_s,
+                                                  n_int), sample_time_s) for s in self.grid]
         # one matrix per grid speed acting on [eta; u; y'; e]: new [eta; u] = M @ that
         self._M = [np.hstack([a, b]) for a, b in mats]
         self.reset()
 
     def reset(self, u0: np.ndarray | None = None) -> None:
         """Zero the controller state; ``u0`` [rad] presets the held actuator command."""
-        self._x = np.zeros(2 * self.m + self.n_meas + 1)  # [eta; u; y'; e]
+        self._x = np.zeros(2 * self.m + self.n_meas + self.n_int)  # [eta; u; y'; e]
         if u0 is not None:
             self._x[self.m:2 * self.m] = u0
         self.y_prev: np.ndarray | None = None
@@ -115,22 +119,26 @@ class VelocityFormLoop:
         index = int(round((speed - self.grid[0]) / self.grid_step))
         return self._M[min(max(index, 0), len(self._M) - 1)]
 
-    def step(self, speed: float, y: np.ndarray, error: float) -> tuple[np.ndarray, bool]:
-        """The actuator command for this sample; also whether it is saturated."""
-        m, n_meas, x = self.m, self.n_meas, self._x
+    def step(self, speed: float, y: np.ndarray, error) -> tuple[np.ndarray, bool]:
+        """The actuator command for this sample; also whether it is saturated.
+
+        ``error`` is the integrated error (a float), or one per integrator (a sequence).
+        """
+        m, n_meas, n_int, x = self.m, self.n_meas, self.n_int, self._x
         y = [float(v) for v in y]  # a short list: cheaper than an array for what follows
         ts = self.ts
         x[2 * m:2 * m + n_meas] = 0.0 if self.y_prev is None else [(a - b) / ts for a, b in zip(y, self.y_prev)]
         self.y_prev = y
-        e = min(max(error, -self.error_limit), self.error_limit)
-        x[-1] = e
+        errors = [error] if n_int == 1 and np.isscalar(error) else list(error)
+        e = [min(max(float(v), -lim_e), lim_e) for v, lim_e in zip(errors, self.error_limits)]
+        x[2 * m + n_meas:] = e
         M = self.matrix(speed)
         new = (M @ x).tolist()  # element-wise logic below on Python floats (numpy scalars are slow)
         lim, rate = self.u_limit, self.rate_limit
-        # anti-windup: cut the integrator's push into a saturated actuator
-        if e != 0.0 and any((new[m + i] > lim and new[i] > 0) or (new[m + i] < -lim and new[i] < 0)
-                            for i in range(m)):
-            x[-1] = 0.0
+        # anti-windup: cut the integrators' push into a saturated actuator
+        if any(e) and any((new[m + i] > lim and new[i] > 0) or (new[m + i] < -lim and new[i] < 0)
+                          for i in range(m)):
+            x[2 * m + n_meas:] = 0.0
             new = (M @ x).tolist()
         saturated = False
         u_prev = x[m:2 * m].tolist()
