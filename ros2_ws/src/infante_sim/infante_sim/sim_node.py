@@ -271,7 +271,7 @@ class SimNode(Node):
         refusal = self._command_refusal(stamp)
         if refusal is not None:
             self.dropped_commands += 1
-            if not self._dropping:
+            if not self._dropping and not self.finished:  # after the end, the last answer is expected
                 self.get_logger().warning(f"dropped command from '{msg.source}': {refusal} "
                                           f"(dropped {self.dropped_commands}; logged once per burst)")
             self._dropping = True
