@@ -40,10 +40,11 @@ def test_tuned_preset_meets_the_pulse_goals_on_the_nonlinear_plant(params):
     assert m["steady_state_error_m"] < 0.05
     assert m["pitch_max_abs_rad"] <= 0.2
     assert m["max_slack"] <= 0.01
-    lim = params.fin_limit
-    assert np.max(np.abs(out["actuators"]["bow"])) <= lim + 1e-9
-    assert np.max(np.abs(out["command"]["stern"])) <= lim + 1e-9
-    assert np.all(np.isfinite(out["command"]["bow"]))
+    # the fins stay well off their stops (the plant clips at the limit, so "within the limit" would
+    # prove nothing): measured bow peak 0.21 rad of 0.44, never in saturation
+    assert np.max(np.abs(out["command"]["bow"])) <= 0.25 and np.max(np.abs(out["command"]["stern"])) <= 0.25
+    assert m["bow_saturation_time_s"] == 0.0 and m["stern_saturation_time_s"] == 0.0
+    assert m["fallback_steps"] == 0 and np.all(np.isfinite(out["command"]["bow"]))
 
 
 def test_seed_preset_runs_safely_whatever_its_performance(params):
