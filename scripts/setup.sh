@@ -18,6 +18,11 @@ log() { printf '[setup] %s\n' "$*"; }
 
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -d' ' -f1; }
 
+# ---------------------------------------------------------------- 0. what the machine must have
+# (Python 3.10-3.13 with venv, ensurepip and its headers, C and C++ compilers, make): one
+# line per missing item naming the package, before anything is installed
+bash "$repo/scripts/check_prerequisites.sh" || { log "install what is named above, then run make setup again"; exit 1; }
+
 native_ros=0
 if [ "${ROS_DISTRO:-}" = "jazzy" ]; then
   native_ros=1
