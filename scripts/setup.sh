@@ -72,6 +72,13 @@ if [ "$native_ros" = 0 ] && [ ! -f "$venv/.infante-workaround" ]; then
   touch "$venv/.infante-workaround"
 fi
 
+# INFANTE_SETUP_STAGE=packages stops here: the Dockerfile installs the lock in a layer of its own,
+# before the sources are copied, so that a source edit does not reinstall every package.
+if [ "${INFANTE_SETUP_STAGE:-all}" = "packages" ]; then
+  log "packages installed (INFANTE_SETUP_STAGE=packages: workspace not built)"
+  exit 0
+fi
+
 # ---------------------------------------------------------------- 3. the workspace
 # Build inputs: every package manifest, CMake file, interface definition and setup file.
 # Python sources are installed with --symlink-install, so editing them needs no rebuild.
