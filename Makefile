@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 ENV := source scripts/env.sh &&
 
-.PHONY: setup test demo lint bench clean
+.PHONY: setup test demo lint bench clean check-fresh
 
 setup:
 	bash scripts/setup.sh
@@ -18,6 +18,10 @@ lint: setup
 
 bench: setup
 	$(ENV) python scripts/bench.py all
+
+# The README's set-up proved on bare Debian roots (debootstrap; downloads a few hundred MB; root).
+check-fresh:
+	bash scripts/check_fresh_machine.sh bookworm && bash scripts/check_fresh_machine.sh trixie
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log out
