@@ -118,3 +118,18 @@ def test_setpoint_and_path_are_in_the_odometry_frame(ros):
 
     node._on_odometry(odometry_to_ros(OdometrySample(0.0, 0, 0, 10.0, 0, 0, 0, 2.0, 0, 0, 0, 0, 0)))
     assert WORLD_FRAME == "odom" and [m.header.frame_id for m in captured] == ["odom"]
+
+
+def test_a_long_circle_on_the_pure_core_runs_past_the_first_laps():
+    """400 s on the 100 m circle: the yaw passes 7 rad (a lap and more); the pure core wraps it as
+    the odometry's quaternion does, so the autopilot never refuses it."""
+    from infante_control.mpc.autopilot import MpcAutopilot, load_preset
+    from infante_missions.closed_loop import run
+    from infante_sim.simulator import Simulator
+
+    params = load_parameters()
+    sim = Simulator(params, dt=0.01, initial_depth=10.0)
+    guidance = Guidance(DepthProfile(), SpeedProfile(2.0), CirclePath(0.0, 100.0, 100.0, True, lookahead_m=20.0))
+    out = run(sim, MpcAutopilot(params, load_preset("tuned")), guidance, 400.0)
+    assert abs(sim.state[5]) > 7.0 and out["metrics"]["fallback_steps"] == 0
+    assert max(abs(z - 10.0) for z in out["odometry"]["z"][-1000:]) < 0.05

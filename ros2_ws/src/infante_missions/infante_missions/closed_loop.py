@@ -14,14 +14,20 @@ import numpy as np
 
 from infante_control.guidance.core import Guidance
 from infante_missions.metrics import run_metrics
+from infante_ros.frames import wrap_angle
 from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.simulator import Simulator
 
 
 def autopilot_measurement(sim: Simulator) -> OdometrySample:
-    """What an autopilot node is given: the navigation sample with the depth sensor's depth."""
+    """What an autopilot node is given: the navigation sample with the depth sensor's depth.
+
+    The yaw is wrapped to (-pi, pi], as a node gets it through the odometry's quaternion (the
+    simulator's own yaw keeps counting the laps of a circle).
+    """
     m = sim.measure()
-    return m.odometry().with_depth(m.depth)
+    sample = m.odometry().with_depth(m.depth)
+    return dataclasses.replace(sample, psi=wrap_angle(sample.psi))
 
 
 @dataclasses.dataclass(frozen=True)
