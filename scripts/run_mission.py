@@ -53,6 +53,8 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
     plan = stack_parameters(scenario, controller, str(bag))
     if rtf is not None:
         plan["sim"].update(mode="paced", real_time_factor=rtf)
+        if "recorder" in plan:
+            plan["recorder"]["log_time"] = "receive"
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)

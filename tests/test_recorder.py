@@ -111,3 +111,24 @@ def test_kill_minus_9_then_recover_keeps_all_but_the_last_second(ros, tmp_path):
     recovered_last = load_series(tmp_path / "recovered").odometry["t"].max()
     published_a_second_before = max(stamp for wall, stamp in seen if wall <= kill_wall - 1.0)
     assert recovered_last >= published_a_second_before
+
+
+def test_lockstep_bags_are_logged_at_the_header_stamps(ros, tmp_path):
+    """Every stamped message of a lockstep run has log time = its header stamp (/clock: its time),
+    so ros2 bag play, Foxglove and PlotJuggler align the signals; rosbags still reads them all."""
+    import dataclasses
+
+    from infante_bag.bag_reader import read_messages
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=10.0)
+    run_in_process(scenario, "mpc", tmp_path / "b", domain_id=ros.domain_id)
+    total, equal = 0, 0
+    for item in read_messages(tmp_path / "b"):
+        stamp = item.message.clock if item.topic == "/clock" else item.message.header.stamp
+        total += 1
+        equal += item.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
+    assert total == 4 * 1001 + 3 * 101 + 1 and equal == total  # 100 Hz sensors and clock, 10 Hz control, the path
+    counts = rosbags_counts(tmp_path / "b")
+    assert sum(counts.values()) == total

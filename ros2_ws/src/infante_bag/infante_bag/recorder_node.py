@@ -19,7 +19,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from infante_bag.bag_writer import BagWriter, qos_profile
+from infante_bag.bag_writer import BagWriter, qos_profile, stamp_from_cdr
 from infante_ros import topics as stack_topics
 from infante_ros.parameters import flag, float_range, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
@@ -48,8 +48,15 @@ class RecorderNode(Node):
         self.declare_parameter("flush_period_s", 0.5, float_range(
             "wall time between flushes to disk [s] (what a kill -9 can lose)", 0.01, 60.0))
         self.declare_parameter("compression", "none", text("'none', 'zstd' or 'lz4'"))
+        self.declare_parameter("log_time", "receive", text(
+            "'receive' (sim time of reception, as rosbag2) or 'stamp' (the header stamp: lockstep runs, "
+            "where reception is quantized by the executor)"))
         self.declare_parameter("chunk_size_bytes", 256 * 1024, int_range(
             "bytes after which a chunk is written regardless of the flush timer [B]", 4096, 1 << 30))
+        self.log_time_from_stamp = {"receive": False, "stamp": True}.get(self.get_parameter("log_time").value)
+        if self.log_time_from_stamp is None:
+            raise ValueError(f"parameter 'log_time' must be 'receive' or 'stamp', got "
+                             f"{self.get_parameter('log_time').value!r}")
         bag_path = self.get_parameter("bag").value
         if not bag_path:
             raise ValueError("parameter 'bag' must name the output bag directory, got ''")
@@ -96,7 +103,10 @@ class RecorderNode(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
-        self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+        log_time = None
+        if self.log_time_from_stamp and self.writer.topics[topic].stamped:
+            log_time = stamp_from_cdr(data)  # a header stamp (or /clock's time) leads every stack message
+        self.writer.write(topic, data, self.get_clock().now().nanoseconds if log_time is None else log_time)
 
     def close(self) -> Path:
         """Finish the bag (idempotent)."""

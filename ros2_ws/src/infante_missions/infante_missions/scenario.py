@@ -246,5 +246,5 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None) -> di
         else:
             plan["gs"] = {"initial_speed_mps": i["speed_mps"]}
     if bag is not None:
-        plan["recorder"] = {"bag": bag}
+        plan["recorder"] = {"bag": bag, "log_time": "stamp"}  # lockstep: log time = header stamp
     return plan

@@ -64,6 +64,8 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
     """The run's nodes, created on ``context`` (not spun); ``sim_overrides`` change simulator parameters."""
     plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None)
     plan["sim"].update(sim_overrides or {})
+    if plan["sim"].get("mode") == "paced" and "recorder" in plan:
+        plan["recorder"]["log_time"] = "receive"  # paced: the sim time the message was received
     sim_time = [Parameter("use_sim_time", value=True)]
     nodes: dict = {}
     if "recorder" in plan:
