@@ -50,7 +50,7 @@ from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_ros.samples import ActuatorSample
 from infante_ros.spin import spin_node
-from infante_ros.stamps import MAX_LEAD_S
+from infante_ros.stamps import MAX_LEAD_S, BurstLog
 from infante_sim.params import load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 
@@ -143,7 +143,7 @@ class SimNode(Node):
         self.missed_commands = 0
         self.applied_commands = 0
         self.dropped_commands = 0  # stamped for another instant (stale, foreign, far future): never applied
-        self._dropping = False
+        self._drop_log = BurstLog()
         self._continue = self.create_timer(1e-4, self._on_continue)
         self._continue.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog)
@@ -271,12 +271,11 @@ class SimNode(Node):
         refusal = self._command_refusal(stamp)
         if refusal is not None:
             self.dropped_commands += 1
-            if not self._dropping and not self.finished:  # after the end, the last answer is expected
+            if self._drop_log.refused() and not self.finished:  # after the end, the last answer is expected
                 self.get_logger().warning(f"dropped command from '{msg.source}': {refusal} "
                                           f"(dropped {self.dropped_commands}; logged once per burst)")
-            self._dropping = True
             return
-        self._dropping = False
+        self._drop_log.accepted()
         check = self.sim.apply_command(command_from_ros(msg).values)
         if not check.accepted:
             self.get_logger().warning(f"rejected command from '{msg.source}': {check.reason} "

@@ -30,6 +30,7 @@ from infante_ros.conversions import (
     OdometryError,
     command_from_ros,
     command_to_ros,
+    depth_from_ros,
     odometry_from_ros,
     time_from_ros,
     time_to_ros,
@@ -38,7 +39,7 @@ from infante_ros.frames import BODY_FRAME
 from infante_ros.parameters import flag, float_range
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import DEPTH_M
-from infante_ros.samples import ActuatorSample, OdometrySample
+from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample
 from infante_ros.stamps import StampGate
 from infante_sim.simulator import SAFE_COMMAND
 
@@ -69,15 +70,12 @@ class AutopilotNode(Node):
         self.clock_ = SampleClock(self.autopilot.sample_time_s)
         self.setpoint: GuidanceSetpoint | None = None
         self.setpoint_time = -math.inf
-        self.depth: float | None = None
-        self.depth_time = -math.inf
-        self.depth_bound = DEPTH_AGREEMENT_M
+        self.depth: DepthSample | None = None  # the depth sensor's latest reading
         self.actuators: ActuatorSample | None = None  # the measured fin positions: what the plant got
         self.pending: OdometrySample | None = None
         self.last_odometry_time: float | None = None
         self.rejected_inputs = 0
         self._gates = {what: StampGate(what) for what in ("odometry", "setpoint", "depth", "actuator state")}
-        self.steps = 0
         self.safe = False
         self.fault = ""
         self.pub_command = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
@@ -101,16 +99,12 @@ class AutopilotNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _stamp_refused(self, gate: StampGate, stamp: float) -> bool:
-        """True (and counted, logged once per burst) for a stamp ahead of this node's clock."""
-        reason = gate.refusal(stamp, self._now())
-        if reason is None:
-            return False
-        self.rejected_inputs += 1
-        if gate.should_log():
-            self.get_logger().warning(f"rejected {reason} (rejected {self.rejected_inputs}; "
-                                      "logged once per burst)")
-        return True
+    def _stamp_refused(self, what: str, stamp: float) -> bool:
+        """True (counted in rejected_inputs, logged once per burst) for a stamp ahead of this node's clock."""
+        if self._gates[what].refuse(stamp, self._now(), self.get_logger().warning):
+            self.rejected_inputs += 1
+            return True
+        return False
 
     def _on_setpoint(self, msg: GuidanceSetpoint) -> None:
         stamp = time_from_ros(msg.header.stamp)
@@ -119,7 +113,7 @@ class AutopilotNode(Node):
         except SetpointError as exc:
             self._reject("setpoint", str(exc))
             return
-        if self._stamp_refused(self._gates["setpoint"], stamp):
+        if self._stamp_refused("setpoint", stamp):
             return
         if stamp < self.setpoint_time:
             return  # older than the one we have: out of order
@@ -127,20 +121,20 @@ class AutopilotNode(Node):
         self._try_pending()
 
     def _on_depth(self, msg: DepthStamped) -> None:
-        stamp = time_from_ros(msg.header.stamp)
-        if not (math.isfinite(msg.depth_m) and math.isfinite(stamp)):
-            self._reject("depth", f"depth_m = {msg.depth_m!r} at stamp {stamp!r} is not finite")
+        sample = depth_from_ros(msg)
+        if not all(math.isfinite(v) for v in (sample.depth_m, sample.time, sample.variance_m2)):
+            self._reject("depth", f"depth_m = {sample.depth_m!r} (variance {sample.variance_m2!r}) at stamp "
+                                  f"{sample.time!r} is not finite")
             return
-        if msg.depth_m < DEPTH_M.low - SURFACE_MARGIN_M or msg.depth_m > DEPTH_M.high:
-            self._reject("depth", f"depth_m = {msg.depth_m!r} m is outside [{DEPTH_M.low - SURFACE_MARGIN_M:g}, "
-                                  f"{DEPTH_M.high:g}] m")
+        if sample.depth_m < DEPTH_M.low - SURFACE_MARGIN_M or sample.depth_m > DEPTH_M.high:
+            self._reject("depth", f"depth_m = {sample.depth_m!r} m is outside "
+                                  f"[{DEPTH_M.low - SURFACE_MARGIN_M:g}, {DEPTH_M.high:g}] m")
             return
-        if self._stamp_refused(self._gates["depth"], stamp):
+        if self._stamp_refused("depth", sample.time):
             return
-        if stamp < self.depth_time:
+        if self.depth is not None and sample.time < self.depth.time:
             return
-        self.depth, self.depth_time = msg.depth_m, stamp
-        self.depth_bound = max(DEPTH_AGREEMENT_M, 6.0 * math.sqrt(max(msg.variance_m2, 0.0)))
+        self.depth = sample
         self._try_pending()
 
     def _on_actuators(self, msg: ActuatorCommand) -> None:
@@ -148,7 +142,7 @@ class AutopilotNode(Node):
         if not all(math.isfinite(v) for v in (*sample.values, sample.time)):
             self._reject("actuator state", f"a field is not finite: {sample.values} at stamp {sample.time!r}")
             return
-        if self._stamp_refused(self._gates["actuator state"], sample.time):
+        if self._stamp_refused("actuator state", sample.time):
             return
         if self.actuators is not None and sample.time < self.actuators.time:
             return
@@ -163,7 +157,8 @@ class AutopilotNode(Node):
         # the measured fins are waited for once they are published at all (a plant without
         # actuator feedback is flown on the controller's own commands)
         fins_ready = self.actuators is None or self.actuators.time >= t - 1e-9
-        return self.setpoint_time >= t - 1e-9 and self.depth_time >= t - 1e-9 and fins_ready
+        depth_ready = self.depth is not None and self.depth.time >= t - 1e-9
+        return self.setpoint_time >= t - 1e-9 and depth_ready and fins_ready
 
     def _try_pending(self) -> None:
         if self.pending is not None and self._ready(self.pending.time):
@@ -176,7 +171,7 @@ class AutopilotNode(Node):
         except OdometryError as exc:
             self._reject("odometry", str(exc))
             return
-        if self._stamp_refused(self._gates["odometry"], meas.time):
+        if self._stamp_refused("odometry", meas.time):
             return
         if self.last_odometry_time is not None and meas.time <= self.last_odometry_time:
             return  # repeated or out of order
@@ -191,12 +186,14 @@ class AutopilotNode(Node):
 
     # ------------------------------------------------------------------ control
     def _step(self, meas: OdometrySample) -> None:
-        if self.depth is not None and abs(self.depth_time - meas.time) < 1.0:
-            if abs(self.depth - meas.z) <= self.depth_bound:
-                meas = meas.with_depth(self.depth)  # the depth sensor, not the navigation solution
+        depth = self.depth
+        if depth is not None and abs(depth.time - meas.time) < 1.0:
+            bound = max(DEPTH_AGREEMENT_M, 6.0 * math.sqrt(max(depth.variance_m2, 0.0)))
+            if abs(depth.depth_m - meas.z) <= bound:
+                meas = meas.with_depth(depth.depth_m)  # the depth sensor, not the navigation solution
             else:
-                self._reject("depth", f"depth_m = {self.depth!r} m disagrees with the odometry's {meas.z:.3f} m "
-                                      f"by more than {self.depth_bound:g} m; flying on the odometry")
+                self._reject("depth", f"depth_m = {depth.depth_m!r} m disagrees with the odometry's {meas.z:.3f} m "
+                                      f"by more than {bound:g} m; flying on the odometry")
         try:
             fins = self.actuators if self.actuators is not None and abs(self.actuators.time - meas.time) < 1.0 \
                 else None
@@ -207,7 +204,6 @@ class AutopilotNode(Node):
         values = (command.bow, command.stern, command.rudder, command.thrust)
         if not all(math.isfinite(v) for v in values):
             command = self._safe_command(f"controller produced a non-finite command {values}")
-        self.steps += 1
         self._publish(meas.time, command)
 
     def _safe_command(self, reason: str) -> Command:
@@ -215,7 +211,7 @@ class AutopilotNode(Node):
         return Command(b, s, r, t, mode="safe", fault_reason=reason)
 
     def _check_odometry(self) -> None:
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = self._now()
         if self.last_odometry_time is None or now <= 0.0:
             return
         silent = now - self.last_odometry_time

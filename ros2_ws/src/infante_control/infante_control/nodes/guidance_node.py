@@ -102,11 +102,8 @@ class GuidanceNode(Node):
             self.get_logger().warning(f"rejected odometry: {exc}", throttle_duration_sec=1.0)
             return
         t = state.time
-        reason = self.stamp_gate.refusal(t, self.get_clock().now().nanoseconds * 1e-9)
-        if reason is not None:
+        if self.stamp_gate.refuse(t, self.get_clock().now().nanoseconds * 1e-9, self.get_logger().warning):
             self.rejected_inputs += 1
-            if self.stamp_gate.should_log():
-                self.get_logger().warning(f"rejected {reason} (logged once per burst)")
             return
         if not self.clock_.is_due(t):
             return
