@@ -58,7 +58,7 @@ class StampGate:
     True
     >>> gate.refuse(10.1, now=10.0, warn=warnings.append), gate.refused
     (False, 2)
-    >>> len(warnings), warnings[0][:57]
+    >>> len(warnings), warnings[0][:56]
     (1, 'rejected odometry stamped 2000000.000 s is 1999990.000 s')
     """
 
