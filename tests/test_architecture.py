@@ -22,7 +22,7 @@ ROS_MODULES = ("infante_ros.conversions", "infante_ros.qos", "infante_ros.parame
                "infante_missions.stack")
 ROS_IMPORTS = ("rclpy", "rcl_interfaces", "nav_msgs", "std_msgs", "geometry_msgs", "rosgraph_msgs",
                "builtin_interfaces", "infante_msgs", "std_srvs", "visualization_msgs", "tf2_msgs")
-DESIGN_TOOLS = ("cvxpy", "clarabel")
+DESIGN_TOOLS = ("cvxpy", "clarabel", "control", "slycot")
 
 
 @pytest.mark.parametrize("package", sorted(arch.python_packages()))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from infante_control.mpc.depth_reference import DepthReferenceModel, DepthReferenceSettings
+from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 
 TS = 0.1
 

@@ -89,3 +89,16 @@ def test_non_finite_odometry_is_refused_naming_the_field():
     msg.pose.pose.orientation.z = msg.pose.pose.orientation.w = 0.0
     with pytest.raises(OdometryError, match="orientation"):
         odometry_from_ros(msg)
+
+
+def test_water_velocity_round_trip_and_frames():
+    """The speed log's FRD velocity goes out FLU in base_link (REP 103) and comes back exactly."""
+    from infante_ros.conversions import water_velocity_from_ros, water_velocity_to_ros
+    from infante_ros.samples import WaterVelocitySample
+
+    sample = WaterVelocitySample(12.34, 1.9, 0.1, -0.05)
+    msg = water_velocity_to_ros(sample)
+    assert msg.header.frame_id == "base_link"
+    assert (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z) == (1.9, -0.1, 0.05)
+    back = water_velocity_from_ros(msg)
+    assert back == sample

@@ -129,6 +129,6 @@ def test_lockstep_bags_are_logged_at_the_header_stamps(ros, tmp_path):
         stamp = item.message.clock if item.topic == "/clock" else item.message.header.stamp
         total += 1
         equal += item.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
-    assert total == 4 * 1001 + 3 * 101 + 1 and equal == total  # 100 Hz sensors and clock, 10 Hz control, the path
+    assert total == 5 * 1001 + 3 * 101 + 1 and equal == total  # 100 Hz sensors and clock, 10 Hz control, the path
     counts = rosbags_counts(tmp_path / "b")
     assert sum(counts.values()) == total

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -11,8 +12,9 @@ from test_faults import odometry, setpoint_msg
 
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
-from infante_ros.conversions import time_from_ros, time_to_ros
+from infante_ros.conversions import time_from_ros, time_to_ros, water_velocity_to_ros
 from infante_ros.qos import qos_from_spec
+from infante_ros.samples import WaterVelocitySample
 
 FAR_FUTURE_S = 2_000_000.0
 
@@ -28,7 +30,9 @@ class Driver:
 
     def __init__(self, ros):
         self.ros = ros
-        node = ros.add(Node("stamp_driver", context=ros.context))
+        node = self.node = ros.add(Node("stamp_driver", context=ros.context))
+        self.water = node.create_publisher(TwistStamped, topics.WATER_VELOCITY.name,
+                                           qos_from_spec(topics.WATER_VELOCITY))
         self.clock = node.create_publisher(Clock, "/clock", qos_from_spec(topics.CLOCK))
         self.odom = node.create_publisher(Odometry, topics.ODOMETRY.name, qos_from_spec(topics.ODOMETRY))
         self.depth = node.create_publisher(DepthStamped, topics.DEPTH.name, qos_from_spec(topics.DEPTH))
@@ -46,10 +50,12 @@ class Driver:
                                    and self.clock.get_subscription_count() >= 1)
         self.ros.spin_until(lambda: False, 0.5)
 
-    def tick(self, depth_setpoint: float = 10.0):
+    def tick(self, depth_setpoint: float = 10.0, water_speed: float | None = None):
         t = self.t
         self.clock.publish(Clock(clock=time_to_ros(t)))
         self.odom.publish(odometry(t, 10.0, 0.0, 2.0, 0.0))
+        if water_speed is not None:
+            self.water.publish(water_velocity_to_ros(WaterVelocitySample(t, water_speed, 0.0, 0.0)))
         d = DepthStamped(depth_m=10.0)
         d.header.stamp = time_to_ros(t)
         self.depth.publish(d)
@@ -185,3 +191,19 @@ def test_a_setpoint_beyond_the_vehicle_depth_rating_is_refused(controller):
     for _ in range(30):
         driver.tick()
     assert node.rejected_inputs == 1 and node.setpoint.depth_m == 10.0
+
+
+def test_the_controllers_schedule_on_the_speed_log_and_refuse_a_broken_one(controller):
+    """Odometry says 2.0 m/s over ground, the speed log 1.5 m/s through the water (a following current):
+    both controllers schedule on 1.5 (the MPC snaps to its grid, the GS low-passes); a 40 m/s reading is
+    refused and counted, and the schedule stays."""
+    node, driver = controller
+    for _ in range(600):
+        driver.tick(water_speed=1.5)
+    assert driver.status and driver.status[-1].scheduled_speed_mps == pytest.approx(1.5, abs=0.05)
+    rejected = driver.status[-1].rejected_inputs
+    for _ in range(50):
+        driver.tick(water_speed=40.0)
+    assert driver.status[-1].rejected_inputs >= rejected + 40
+    assert driver.status[-1].scheduled_speed_mps == pytest.approx(1.5, abs=0.05)
+    assert driver.status[-1].mode == "tracking"

@@ -58,12 +58,14 @@ def test_mpc_recovers_from_every_upset():
     assert max(r["back_after_s"] for _, r in results) <= 15.0  # measured 4.8 s: far within the 60 s goal
 
 
-@pytest.mark.xfail(strict=True, reason="the gain-scheduled velocity form's neutral mode holds a pitch offset "
-                   "after bow upsets of 0.2-0.3 rad (0.03-0.08 rad): the gain-scheduling issue's fix")
 def test_gs_recovers_from_every_upset():
+    """Measured: the worst case is a 2 s bow upset of 0.3 rad, back after 4.4 s (pitch 0.061 rad); the
+    largest pitch 0.124 rad (stern 0.3 rad for 2 s). With one integrator for two fins (the neutral mode)
+    bow upsets of 0.2-0.3 rad left pitch offsets of 0.03-0.08 rad for good."""
     results = sweep("gs")
     failed = [(u, r) for u, r in results if not r["recovered"] or r["pitch_max_rad"] > 0.5]
     assert not failed, failed
+    assert max(r["back_after_s"] for _, r in results) <= 15.0
 
 
 def test_the_mpc_estimator_takes_the_measured_fins_as_the_applied_input():

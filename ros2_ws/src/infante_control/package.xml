@@ -7,11 +7,13 @@
   <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>infante_msgs</exec_depend>
   <exec_depend>infante_ros</exec_depend>
   <exec_depend>infante_sim</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>python3-clarabel-pip</exec_depend>
+  <exec_depend>python3-control-pip</exec_depend>
   <exec_depend>python3-cvxpy-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-osqp-pip</exec_depend>

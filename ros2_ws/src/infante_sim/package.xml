@@ -7,6 +7,7 @@
   <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>infante_msgs</exec_depend>
   <exec_depend>infante_ros</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -20,13 +20,14 @@ from infante_sim.simulator import Simulator
 
 
 def autopilot_measurement(sim: Simulator) -> OdometrySample:
-    """What an autopilot node is given: the navigation sample with the depth sensor's depth.
+    """What an autopilot node is given: navigation, the depth sensor's depth, the speed log's speed.
 
-    The yaw is wrapped to (-pi, pi], as a node gets it through the odometry's quaternion (the
+    The speed is the forward speed through the water (the schedule's variable). The yaw is
+    wrapped to (-pi, pi], as a node gets it through the odometry's quaternion (the
     simulator's own yaw keeps counting the laps of a circle).
     """
     m = sim.measure()
-    sample = m.odometry().with_depth(m.depth)
+    sample = m.odometry().with_depth(m.depth).with_water_speed(m.nu_water[0])
     return dataclasses.replace(sample, psi=wrap_angle(sample.psi))
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
@@ -26,7 +26,7 @@ from infante_ros.frames import (
     ned_to_enu,
     quaternion_from_euler,
 )
-from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample
+from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
 
 
 class OdometryError(ValueError):
@@ -112,6 +112,23 @@ def depth_to_ros(sample: DepthSample) -> DepthStamped:
 def depth_from_ros(msg: DepthStamped) -> DepthSample:
     """``infante_msgs/DepthStamped`` -> a depth reading (not validated: see the node)."""
     return DepthSample(time_from_ros(msg.header.stamp), msg.depth_m, msg.variance_m2)
+
+
+def water_velocity_to_ros(sample: WaterVelocitySample) -> TwistStamped:
+    """Velocity through the water (FRD) -> ``geometry_msgs/TwistStamped`` (FLU, frame ``base_link``)."""
+    msg = TwistStamped()
+    msg.header.stamp = time_to_ros(sample.time)
+    msg.header.frame_id = BODY_FRAME
+    lin = msg.twist.linear
+    lin.x, lin.y, lin.z = frd_to_flu((sample.u, sample.v, sample.w))
+    return msg
+
+
+def water_velocity_from_ros(msg: TwistStamped) -> WaterVelocitySample:
+    """``geometry_msgs/TwistStamped`` (FLU) -> velocity through the water (FRD; not validated: see the node)."""
+    lin = msg.twist.linear
+    u, v, w = frd_to_flu((lin.x, lin.y, lin.z))  # the FLU <-> FRD flip is its own inverse
+    return WaterVelocitySample(time_from_ros(msg.header.stamp), u, v, w)
 
 
 def command_to_ros(sample: ActuatorSample) -> ActuatorCommand:

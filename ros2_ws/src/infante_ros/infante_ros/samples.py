@@ -29,6 +29,10 @@ class OdometrySample:
         Body-frame (FRD) linear velocity over ground [m/s].
     p, q, r : float
         Body-frame (FRD) angular velocity [rad/s].
+    water_speed_mps : float or None
+        Forward speed through the water (body x, from the speed log / DVL water track) [m/s];
+        None when no such reading goes with the sample. The controllers schedule on it: the
+        dynamic pressure that sets the fins' authority is the water's, not the ground's.
 
     Examples
     --------
@@ -37,6 +41,8 @@ class OdometrySample:
     (10.0, 2.0)
     >>> s.with_depth(10.5).z
     10.5
+    >>> s.scheduling_speed_mps, s.with_water_speed(1.7).scheduling_speed_mps
+    (2.0, 1.7)
     """
 
     time: float
@@ -52,10 +58,38 @@ class OdometrySample:
     p: float
     q: float
     r: float
+    water_speed_mps: float | None = None
+
+    @property
+    def scheduling_speed_mps(self) -> float:
+        """The speed the controllers schedule on: through the water when known, else over ground [m/s]."""
+        return self.water_speed_mps if self.water_speed_mps is not None else self.u
+
+    def with_water_speed(self, speed_mps: float) -> OdometrySample:
+        """The same sample with the speed log's forward speed through the water [m/s]."""
+        return dataclasses.replace(self, water_speed_mps=speed_mps)
 
     def with_depth(self, depth_m: float) -> OdometrySample:
         """The same sample with ``z`` replaced by a depth reading [m] (the depth sensor's)."""
         return dataclasses.replace(self, z=depth_m)
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class WaterVelocitySample:
+    """The vehicle's velocity through the water (speed log / DVL water track), body FRD.
+
+    Attributes
+    ----------
+    time : float
+        Sim time [s].
+    u, v, w : float
+        Body-frame (FRD) velocity relative to the water [m/s].
+    """
+
+    time: float
+    u: float
+    v: float
+    w: float
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

@@ -30,11 +30,13 @@ class TopicSpec:
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliability="best_effort", depth=1)
 ODOMETRY = TopicSpec("/infante/odometry", "nav_msgs/msg/Odometry", depth=20)
 DEPTH = TopicSpec("/infante/depth", "infante_msgs/msg/DepthStamped", depth=20)
+WATER_VELOCITY = TopicSpec("/infante/water_velocity", "geometry_msgs/msg/TwistStamped", depth=20)
 ACTUATOR_STATE = TopicSpec("/infante/actuator_state", "infante_msgs/msg/ActuatorCommand", depth=20)
 ACTUATOR_COMMAND = TopicSpec("/infante/actuator_command", "infante_msgs/msg/ActuatorCommand", depth=10)
 SETPOINT = TopicSpec("/infante/setpoint", "infante_msgs/msg/GuidanceSetpoint", depth=10)
 PATH = TopicSpec("/infante/path", "nav_msgs/msg/Path", durability="transient_local", depth=1)
 CONTROLLER_STATUS = TopicSpec("/infante/controller_status", "infante_msgs/msg/ControllerStatus", depth=10)
 
-STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH, CONTROLLER_STATUS)
+STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH,
+                CONTROLLER_STATUS)
 BY_NAME = {spec.name: spec for spec in STACK_TOPICS}

@@ -17,7 +17,9 @@ paced
 
 Topics: publishes ``/clock`` (rosgraph_msgs/Clock, best effort, depth 1),
 ``/infante/odometry`` (nav_msgs/Odometry, ENU/FLU), ``/infante/depth``
-(infante_msgs/DepthStamped), ``/infante/actuator_state`` (actual fin positions and thrust);
+(infante_msgs/DepthStamped), ``/infante/water_velocity`` (geometry_msgs/TwistStamped, body FLU:
+the speed log's velocity through the water), ``/infante/actuator_state`` (actual fin positions
+and thrust);
 subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
 """
 
@@ -27,6 +29,7 @@ import math
 import sys
 import time as wall
 
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -41,6 +44,7 @@ from infante_ros.conversions import (
     odometry_to_ros,
     time_from_ros,
     time_to_ros,
+    water_velocity_to_ros,
 )
 from infante_ros.discovery import graph_interference
 from infante_ros.parameters import flag, text
@@ -131,6 +135,7 @@ class SimNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOMETRY, SENSOR_QOS)
         self.pub_depth = self.create_publisher(DepthStamped, TOPIC_DEPTH, SENSOR_QOS)
+        self.pub_water = self.create_publisher(TwistStamped, topics.WATER_VELOCITY.name, SENSOR_QOS)
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
         self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -163,6 +168,7 @@ class SimNode(Node):
         self.pub_clock.publish(clock)
         self.pub_odom.publish(odometry_to_ros(meas.odometry()))
         self.pub_depth.publish(depth_to_ros(meas.depth_sample()))
+        self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
         self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual")))
 
     def _command_due(self) -> bool:

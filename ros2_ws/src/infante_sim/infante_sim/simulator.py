@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from infante_ros.frames import ned_to_body
-from infante_ros.samples import DepthSample, OdometrySample
+from infante_ros.samples import DepthSample, OdometrySample, WaterVelocitySample
 from infante_sim.linearize import trimmed_state
 from infante_sim.model import IX, InfanteModel, is_finite_state
 from infante_sim.params import InfanteParameters
@@ -84,7 +84,8 @@ class Measurement:
     """What the vehicle's sensors report at one instant (NED/FRD, ground-referenced velocity).
 
     ``nu_ground`` is the body-frame velocity over ground (water-relative velocity plus the
-    current expressed in the body frame).
+    current expressed in the body frame); ``nu_water`` the linear part relative to the water
+    (the speed log / DVL water track), body FRD [m/s].
     """
 
     time: float
@@ -94,6 +95,7 @@ class Measurement:
     depth: float
     depth_variance: float
     actuators: tuple[float, float, float, float]
+    nu_water: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def odometry(self) -> OdometrySample:
         """The navigation part as a typed NED/FRD sample (position from navigation, not the depth sensor)."""
@@ -101,6 +103,10 @@ class Measurement:
         phi, theta, psi = self.euler
         u, v, w, p, q, r = self.nu_ground
         return OdometrySample(self.time, x, y, z, phi, theta, psi, u, v, w, p, q, r)
+
+    def water_velocity(self) -> WaterVelocitySample:
+        """The speed log's reading: velocity through the water, body FRD [m/s]."""
+        return WaterVelocitySample(self.time, *self.nu_water)
 
     def depth_sample(self) -> DepthSample:
         """The depth sensor's reading."""
@@ -240,6 +246,7 @@ class Simulator:
         pos = (s[0], s[1], s[2])
         euler = (s[3], s[4], s[5])
         depth = s[2]
+        water = (s[6], s[7], s[8])
         nz = self.noise
         if nz.enabled:
             g = self._rng_noise.standard_normal(13)
@@ -248,6 +255,9 @@ class Simulator:
             nu = tuple([v + nz.velocity_mps * k for v, k in zip(nu[:3], g[6:9])]
                        + [v + nz.rate_rad_s * k for v, k in zip(nu[3:], g[9:12])])
             depth = depth + nz.depth_m * g[12]
-        return Measurement(time=self.time, position_ned=pos, euler=euler, nu_ground=nu, depth=depth,
+            # the speed log's noise: the same as the ground velocity's, and the same draw (the
+            # draws per sample stay 13, so seeded runs repeat those of before it existed)
+            water = tuple(v + nz.velocity_mps * k for v, k in zip(water, g[6:9]))
+        return Measurement(nu_water=water, time=self.time, position_ned=pos, euler=euler, nu_ground=nu, depth=depth,
                            depth_variance=nz.depth_m ** 2,
                            actuators=(s[12], s[13], s[14], s[15]))

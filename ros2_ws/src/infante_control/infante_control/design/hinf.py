@@ -80,7 +80,6 @@ class SofDesign:
     gamma_full_order: float  # full-order LMI optimum on the same plant (a lower bound)
     ccl_iterations: int
     vk_iterations: int
-    warm_started: bool
 
 
 def _sym(m):
@@ -174,8 +173,7 @@ class _CclProblem:
         return _sym(S), iterations
 
 
-def gain_from_lyapunov(gp: GeneralizedPlant, P: np.ndarray, regularize: np.ndarray | None = None,
-                       weight: float = 0.0) -> tuple[np.ndarray | None, float]:
+def gain_from_lyapunov(gp: GeneralizedPlant, P: np.ndarray) -> tuple[np.ndarray | None, float]:
     """Min gamma over K with the Lyapunov matrix P fixed (an LMI in K and gamma)."""
     m, p = gp.B2.shape[1], gp.C2.shape[0]
     K = cp.Variable((m, p))
@@ -183,8 +181,7 @@ def gain_from_lyapunov(gp: GeneralizedPlant, P: np.ndarray, regularize: np.ndarr
     A, B, C, D = (gp.A + gp.B2 @ K @ gp.C2, gp.B1 + gp.B2 @ K @ gp.D21, gp.C1 + gp.D12 @ K @ gp.C2,
                   gp.D11 + gp.D12 @ K @ gp.D21)
     M = _brl_blocks(A, B, C, D, P, g)
-    objective = g + (weight * cp.sum_squares(K - regularize) if regularize is not None and weight > 0 else 0)
-    if not _solve(cp.Problem(cp.Minimize(objective), [_sym(M) << -EPS * np.eye(M.shape[0])])):
+    if not _solve(cp.Problem(cp.Minimize(g), [_sym(M) << -EPS * np.eye(M.shape[0])])):
         return None, math.inf
     return K.value, float(g.value)
 
@@ -200,8 +197,8 @@ def lyapunov_from_gain(gp: GeneralizedPlant, K: np.ndarray) -> tuple[np.ndarray 
     return _sym(P.value), float(g.value)
 
 
-def vk_iteration(gp: GeneralizedPlant, K: np.ndarray, iterations: int = 15, tol: float = 1e-3,
-                 smooth_to: np.ndarray | None = None, smooth_weight: float = 0.0) -> tuple[np.ndarray, float, int]:
+def vk_iteration(gp: GeneralizedPlant, K: np.ndarray, iterations: int = 15,
+                 tol: float = 1e-3) -> tuple[np.ndarray, float, int]:
     """Alternate P (K fixed) and K (P fixed), each minimizing gamma; returns the best (K, gamma)."""
     best_K, best_g = K, math.inf
     for it in range(1, iterations + 1):
@@ -209,7 +206,7 @@ def vk_iteration(gp: GeneralizedPlant, K: np.ndarray, iterations: int = 15, tol:
         if P is None:
             break
         best_g = min(best_g, g_p)
-        K_new, g_k = gain_from_lyapunov(gp, P, smooth_to, smooth_weight)
+        K_new, _ = gain_from_lyapunov(gp, P)
         if K_new is None:
             break
         _, g_new = lyapunov_from_gain(gp, K_new)
@@ -221,42 +218,56 @@ def vk_iteration(gp: GeneralizedPlant, K: np.ndarray, iterations: int = 15, tol:
 
 
 def sof_hinf(gp: GeneralizedPlant, gamma_high: float = 100.0, bisection_steps: int = 8,
-             warm_start: np.ndarray | None = None, gamma_full: float | None = None) -> SofDesign:
-    """A static output-feedback H-infinity gain for ``gp``.
+             gamma_full: float | None = None) -> SofDesign:
+    """A static output-feedback H-infinity gain for ``gp``, solved from scratch.
 
-    With ``warm_start`` (a neighbouring design) the V-K iteration starts from it when it
-    stabilizes ``gp``; otherwise CCL with bisection on gamma between the full-order optimum
-    and ``gamma_high`` finds a first gain. Raises RuntimeError if no stabilizing gain is found.
+    CCL at gammas rising from just above the full-order optimum (x 1.02, 1.1, 1.3, 2, 5, ...
+    up to ``gamma_high``) until one gives a stabilizing gain, then bisection between the last
+    gamma that failed and the best that worked; the V-K iteration polishes the result. The
+    search rises instead of starting high: at a gamma far above the optimum the LMIs are
+    badly scaled and can fail where a lower gamma succeeds. Raises RuntimeError if no
+    stabilizing gain is found.
     """
     g_full = gamma_full if gamma_full is not None else full_order_gamma(gp)
-    if warm_start is not None and is_stable(gp.closed_loop(warm_start)[0]):
-        K, g, vk = vk_iteration(gp, warm_start, smooth_to=warm_start, smooth_weight=1e-3)
-        if math.isfinite(g):
-            return SofDesign(K, g, g_full, 0, vk, True)
     ccl = _CclProblem(gp)
-    low, high = g_full, gamma_high
-    best: tuple[np.ndarray, float] | None = None
     total = 0
-    for _ in range(bisection_steps):
-        gamma = math.sqrt(low * high) if best is not None or high < 10 * low else min(high, 10 * low)
+
+    def attempt(gamma: float) -> tuple[np.ndarray, float] | None:
+        nonlocal total
         S, it = ccl.run(gamma)
         total += it
-        K = None
-        if S is not None:
-            K, _ = gain_from_lyapunov(gp, S)
-        if K is not None and is_stable(gp.closed_loop(K)[0]):
-            _, g_cert = lyapunov_from_gain(gp, K)
-            if best is None or g_cert < best[1]:
-                best = (K, g_cert)
-            high = min(gamma, g_cert)
-        else:
-            low = gamma
-        if high / low < 1.05:
+        K = gain_from_lyapunov(gp, S)[0] if S is not None else None
+        if K is None or not is_stable(gp.closed_loop(K)[0]):
+            return None
+        _, g_cert = lyapunov_from_gain(gp, K)
+        return (K, g_cert) if math.isfinite(g_cert) else None
+
+    best: tuple[np.ndarray, float] | None = None
+    low = g_full
+    for factor in (1.02, 1.1, 1.3, 2.0, 5.0, 20.0, 100.0):
+        gamma = min(g_full * factor, gamma_high)
+        best = attempt(gamma)
+        if best is not None:
+            high = min(gamma, best[1])
+            break
+        low = gamma
+        if gamma >= gamma_high:
             break
     if best is None:
         raise RuntimeError(f"no stabilizing static output feedback found (gamma up to {gamma_high})")
+    for _ in range(bisection_steps):
+        if high / low < 1.01:
+            break
+        gamma = math.sqrt(low * high)
+        found = attempt(gamma)
+        if found is not None:
+            if found[1] < best[1]:
+                best = found
+            high = min(gamma, found[1])
+        else:
+            low = gamma
     K, g, vk = vk_iteration(gp, best[0])
-    return SofDesign(K, min(g, best[1]), g_full, total, vk, False)
+    return SofDesign(K, min(g, best[1]), g_full, total, vk)
 
 
 # ---------------------------------------------------------------------- certificates

@@ -9,7 +9,8 @@ controlled [z, theta, q] with references [depth, pitch, 0], soft bounds on theta
 a disturbance in heave and pitch acceleration estimated for offset-free tracking.
 Heading loop: states [v, r, psi], input delta_r, measured [psi, r], controlled [psi, r]
 with references [psi_ref, yaw-rate feed-forward], soft bound on r, yaw-acceleration
-disturbance. The scheduled speed is the measured forward speed snapped to a 0.05 m/s grid;
+disturbance. The scheduled speed is the forward speed through the water (the speed log's; see
+:attr:`~infante_ros.samples.OdometrySample.scheduling_speed_mps`) snapped to a 0.05 m/s grid;
 the models are re-linearized from the plant family when it moves to another grid point.
 
 Depth reference (preset ``reference``, the ``tuned`` one has it, ``seed`` does not): the depth
@@ -40,8 +41,8 @@ from infante_control.common.autopilot import (
     validate_measurement,
     validate_setpoint,
 )
+from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
-from infante_control.mpc.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
 from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.params import InfanteParameters
@@ -199,14 +200,14 @@ class MpcAutopilot:
         """
         validate_measurement(meas)
         validate_setpoint(setpoint, self.params.depth_rating)
-        self._reschedule(meas.u)
+        self._reschedule(meas.scheduling_speed_mps)
         b0, s0 = self._trim
         applied_vert = applied_head = None
         if actuators is not None:
             applied_vert = np.array([actuators.bow - b0, actuators.stern - s0])
             applied_head = np.array([actuators.rudder])
         y_vert = np.array([meas.z, meas.theta, meas.q])
-        z, speed = meas.z, meas.u
+        z, speed = meas.z, meas.scheduling_speed_mps
         if self.depth_reference is None:
             depth_ref, depth_rate, pitch_ff = setpoint.depth_m, 0.0, 0.0
         else:
@@ -222,7 +223,7 @@ class MpcAutopilot:
         psi_ref = self.unwrap.reference(setpoint.heading_rad)
         ff = setpoint.yaw_rate_ff_rad_s
         rh = self.heading.step(np.array([psi, meas.r]), np.array([psi_ref, ff]), np.array([ff, 0.0]), applied_head)
-        thrust = self.surge.step(setpoint.surge_speed_mps, meas.u)
+        thrust = self.surge.step(setpoint.surge_speed_mps, meas.scheduling_speed_mps)
         fallback = rv.fallback or rh.fallback
         if "safe" in (rv.fallback, rh.fallback):
             bow, stern, rudder, safe_thrust = SAFE_COMMAND

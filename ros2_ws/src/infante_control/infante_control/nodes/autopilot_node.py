@@ -3,7 +3,8 @@
 Timing: at every odometry sample that reaches the next control instant (multiples of the
 autopilot's sample time, sim time) the node steps the autopilot and publishes the command
 stamped with that instant, so the simulator in lockstep can wait for it. Depth comes from
-the depth sensor topic (it carries the sensor's noise), the rest from odometry. With
+the depth sensor topic (it carries the sensor's noise), the speed through the water (the
+scheduling variable of both controllers) from the speed log, the rest from odometry. With
 ``wait_for_setpoint`` (lockstep), the step waits until the depth sample and the guidance
 setpoint stamped with the same instant have arrived, whichever comes last.
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
@@ -34,12 +36,13 @@ from infante_ros.conversions import (
     odometry_from_ros,
     time_from_ros,
     time_to_ros,
+    water_velocity_from_ros,
 )
 from infante_ros.frames import BODY_FRAME
 from infante_ros.parameters import flag, float_range
 from infante_ros.qos import qos_from_spec
-from infante_ros.ranges import DEPTH_M
-from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample
+from infante_ros.ranges import DEPTH_M, SPEED_MPS
+from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
 from infante_ros.stamps import StampGate
 from infante_sim.simulator import SAFE_COMMAND
 
@@ -49,6 +52,9 @@ SURFACE_MARGIN_M = 5.0
 #: reading is refused (or six of the sensor's own standard deviations, when larger): a 10 999 m
 #: reading at 10 m is not noise.
 DEPTH_AGREEMENT_M = 2.0
+#: How far outside the plant family's speed range a speed-log reading may be before it is refused
+#: [m/s] (the schedule clips to its range; a reading of 40 m/s is a broken sensor, not a speed).
+WATER_SPEED_MARGIN_MPS = 2.0
 
 
 class AutopilotNode(Node):
@@ -72,10 +78,13 @@ class AutopilotNode(Node):
         self.setpoint_time = -math.inf
         self.depth: DepthSample | None = None  # the depth sensor's latest reading
         self.actuators: ActuatorSample | None = None  # the measured fin positions: what the plant got
+        self.water: WaterVelocitySample | None = None  # the speed log's latest reading
         self.pending: OdometrySample | None = None
         self.last_odometry_time: float | None = None
         self.rejected_inputs = 0
-        self._gates = {what: StampGate(what) for what in ("odometry", "setpoint", "depth", "actuator state")}
+        self._heard = {what: -math.inf for what in ("setpoint", "depth", "actuator state", "water velocity")}
+        self._gates = {what: StampGate(what) for what in ("odometry", "setpoint", "depth", "actuator state",
+                                                               "water velocity")}
         self.safe = False
         self.fault = ""
         self.pub_command = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
@@ -88,6 +97,8 @@ class AutopilotNode(Node):
         self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH))
         self.create_subscription(ActuatorCommand, topics.ACTUATOR_STATE.name, self._on_actuators,
                                  qos_from_spec(topics.ACTUATOR_STATE))
+        self.create_subscription(TwistStamped, topics.WATER_VELOCITY.name, self._on_water,
+                                 qos_from_spec(topics.WATER_VELOCITY))
         self.create_timer(self.odometry_timeout / 2, self._check_odometry)
 
     # ------------------------------------------------------------------ inputs
@@ -106,14 +117,32 @@ class AutopilotNode(Node):
             return True
         return False
 
+    def _heard_at(self, what: str, stamp: float) -> bool:
+        """Note that ``what`` was heard for instant ``stamp`` (False: a stamp refused, counted and logged).
+
+        A message whose content is then refused still counts as heard: the lockstep step does not
+        wait for it (it flies on the last valid one), so no single bad message can stall a node.
+        """
+        if not math.isfinite(stamp):
+            self._reject(what, f"stamp {stamp!r} is not finite")
+            return False
+        if self._stamp_refused(what, stamp):
+            return False
+        self._heard[what] = max(self._heard[what], stamp)
+        return True
+
+    def _refuse_content(self, what: str, reason: str) -> None:
+        self._reject(what, reason)
+        self._try_pending()
+
     def _on_setpoint(self, msg: GuidanceSetpoint) -> None:
         stamp = time_from_ros(msg.header.stamp)
+        if not self._heard_at("setpoint", stamp):
+            return
         try:
             validate_setpoint(msg, self.autopilot.params.depth_rating)
         except SetpointError as exc:
-            self._reject("setpoint", str(exc))
-            return
-        if self._stamp_refused("setpoint", stamp):
+            self._refuse_content("setpoint", str(exc))
             return
         if stamp < self.setpoint_time:
             return  # older than the one we have: out of order
@@ -122,15 +151,15 @@ class AutopilotNode(Node):
 
     def _on_depth(self, msg: DepthStamped) -> None:
         sample = depth_from_ros(msg)
-        if not all(math.isfinite(v) for v in (sample.depth_m, sample.time, sample.variance_m2)):
-            self._reject("depth", f"depth_m = {sample.depth_m!r} (variance {sample.variance_m2!r}) at stamp "
-                                  f"{sample.time!r} is not finite")
+        if not self._heard_at("depth", sample.time):
+            return
+        if not all(math.isfinite(v) for v in (sample.depth_m, sample.variance_m2)):
+            self._refuse_content("depth", f"depth_m = {sample.depth_m!r} (variance {sample.variance_m2!r}) at stamp "
+                                          f"{sample.time!r} is not finite")
             return
         if sample.depth_m < DEPTH_M.low - SURFACE_MARGIN_M or sample.depth_m > DEPTH_M.high:
-            self._reject("depth", f"depth_m = {sample.depth_m!r} m is outside "
-                                  f"[{DEPTH_M.low - SURFACE_MARGIN_M:g}, {DEPTH_M.high:g}] m")
-            return
-        if self._stamp_refused("depth", sample.time):
+            self._refuse_content("depth", f"depth_m = {sample.depth_m!r} m is outside "
+                                          f"[{DEPTH_M.low - SURFACE_MARGIN_M:g}, {DEPTH_M.high:g}] m")
             return
         if self.depth is not None and sample.time < self.depth.time:
             return
@@ -139,14 +168,32 @@ class AutopilotNode(Node):
 
     def _on_actuators(self, msg: ActuatorCommand) -> None:
         sample = command_from_ros(msg)
-        if not all(math.isfinite(v) for v in (*sample.values, sample.time)):
-            self._reject("actuator state", f"a field is not finite: {sample.values} at stamp {sample.time!r}")
+        if not self._heard_at("actuator state", sample.time):
             return
-        if self._stamp_refused("actuator state", sample.time):
+        if not all(math.isfinite(v) for v in sample.values):
+            self._refuse_content("actuator state", f"a field is not finite: {sample.values} at stamp {sample.time!r}")
             return
         if self.actuators is not None and sample.time < self.actuators.time:
             return
         self.actuators = sample
+        self._try_pending()
+
+    def _on_water(self, msg: TwistStamped) -> None:
+        sample = water_velocity_from_ros(msg)
+        if not self._heard_at("water velocity", sample.time):
+            return
+        values = (sample.u, sample.v, sample.w)
+        if not all(math.isfinite(v) for v in values):
+            self._refuse_content("water velocity", f"a field is not finite: {values} at stamp {sample.time!r}")
+            return
+        low, high = SPEED_MPS.low - WATER_SPEED_MARGIN_MPS, SPEED_MPS.high + WATER_SPEED_MARGIN_MPS
+        if not low <= sample.u <= high:
+            self._refuse_content("water velocity", f"forward speed through the water u = {sample.u!r} m/s is "
+                                                   f"outside [{low:g}, {high:g}] m/s")
+            return
+        if self.water is not None and sample.time < self.water.time:
+            return
+        self.water = sample
         self._try_pending()
 
     def _ready(self, t: float) -> bool:
@@ -154,11 +201,12 @@ class AutopilotNode(Node):
             return False
         if not self.wait_for_setpoint:
             return True
-        # the measured fins are waited for once they are published at all (a plant without
-        # actuator feedback is flown on the controller's own commands)
-        fins_ready = self.actuators is None or self.actuators.time >= t - 1e-9
-        depth_ready = self.depth is not None and self.depth.time >= t - 1e-9
-        return self.setpoint_time >= t - 1e-9 and depth_ready and fins_ready
+        heard = self._heard
+        # the measured fins and the speed log are waited for once they are heard at all (a plant
+        # without them is flown on the controller's own commands and on the odometry's speed)
+        optional_ready = all(heard[what] == -math.inf or heard[what] >= t - 1e-9
+                             for what in ("actuator state", "water velocity"))
+        return heard["setpoint"] >= t - 1e-9 and heard["depth"] >= t - 1e-9 and optional_ready
 
     def _try_pending(self) -> None:
         if self.pending is not None and self._ready(self.pending.time):
@@ -194,6 +242,9 @@ class AutopilotNode(Node):
             else:
                 self._reject("depth", f"depth_m = {depth.depth_m!r} m disagrees with the odometry's {meas.z:.3f} m "
                                       f"by more than {bound:g} m; flying on the odometry")
+        water = self.water
+        if water is not None and abs(water.time - meas.time) < 1.0:
+            meas = meas.with_water_speed(water.u)  # the schedule's speed: through the water
         try:
             fins = self.actuators if self.actuators is not None and abs(self.actuators.time - meas.time) < 1.0 \
                 else None

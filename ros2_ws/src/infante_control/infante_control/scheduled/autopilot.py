@@ -2,14 +2,20 @@
 
 Depth and heading loops scheduled on forward speed, and the PI surge loop (no rclpy).
 
-Vertical loop: the depth setpoint first passes a reference model, a rate limiter at
-``U sin(DIVE_PITCH_RAD)`` (the depth rate the vehicle can hold at a moderate pitch), giving
-z_cmd; measurements [z - z_cmd, theta, q] and error z - z_cmd. A ramp of z_cmd followed at its
-own rate is then an equilibrium of the velocity form, so long dives (the seed's 200 m) are a
-steady descent instead of a saturated transient.
+Vertical loop: the depth setpoint first passes a reference model (the MPC's depth profile,
+:mod:`infante_control.common.depth_reference`, rate ``U sin(DIVE_PITCH_RAD)`` and acceleration
+``DIVE_ACCEL_MPS2``), giving z_ref, its rate, and the glide pitch theta_ref = -asin(z_ref' / U)
+that flies that rate; measurements [z - z_ref, theta - theta_ref,
+q - theta_ref'] (error coordinates: the rate damping does not resist a commanded pitch change)
+and integrated errors
+[z - z_ref, theta - theta_ref]. The pitch integrator fixes the fin split (no neutral mode): at
+every equilibrium the pitch is its reference, so an upset or a saturation cannot leave the hull
+pitched with the fins crossed. A long dive (the seed's 200 m) is a steady glide at the pitch
+the fins can hold, not a saturated transient with the bow plane on its stop.
 Heading loop: measurements [psi - psi_ref, r - r_ff] (error coordinates, so a circle at a
-constant turn rate is an equilibrium), error psi - psi_ref. Scheduling variable: the
-measured forward speed, clipped to the bank's range.
+constant turn rate is an equilibrium), error psi - psi_ref. Scheduling variable: the forward
+speed through the water (the speed log's; over ground only when there is no reading), clipped to
+the bank's range: the fins' authority follows the dynamic pressure, which a current does not change.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import time
 import numpy as np
 
 from infante_control.common.autopilot import Command, HeadingUnwrapper, validate_measurement, validate_setpoint
+from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
 from infante_control.scheduled.bank import load_bank
 from infante_control.scheduled.velocity_form import VelocityFormLoop
@@ -26,8 +33,18 @@ from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.params import InfanteParameters
 
 DEPTH_ERROR_LIMIT_M = 2.0
+PITCH_ERROR_LIMIT_RAD = 0.2
 HEADING_ERROR_LIMIT_RAD = 0.5
+#: Glide pitch of the depth profile's cruise rate [rad] and the profile's acceleration at 2 m/s
+#: [m/s^2] (it scales with U^2, the fins' authority).
 DIVE_PITCH_RAD = 0.25
+DIVE_ACCEL_MPS2 = 0.05
+#: Cap on the pitch reference [rad] (above the cruise glide, so the profile's rate is flown).
+MAX_PITCH_REFERENCE_RAD = 0.3
+#: Time constant of the low-pass on the measured speed that the schedule and the depth profile
+#: use [s]: the schedule assumes a slowly varying speed, and the profile's rate limit (U times a
+#: constant) would otherwise carry the speed log's noise into the pitch reference and its rate.
+SPEED_FILTER_S = 2.0
 
 
 class GsAutopilot:
@@ -43,33 +60,40 @@ class GsAutopilot:
         lim, rate = params.fin_limit, params.fin_rate_limit
         v = self.bank["loops"]["vertical"]
         h = self.bank["loops"]["heading"]
-        self.vertical = VelocityFormLoop(v["points"], 3, 2, v["spec"]["filter_rad_s"], sample_time_s, lim, rate,
-                                         DEPTH_ERROR_LIMIT_M)
-        self.heading = VelocityFormLoop(h["points"], 2, 1, h["spec"]["filter_rad_s"], sample_time_s, lim, rate,
-                                        HEADING_ERROR_LIMIT_RAD)
+        self.vertical = VelocityFormLoop(v["points"], 3, 2, None, sample_time_s, lim, rate,
+                                         (DEPTH_ERROR_LIMIT_M, PITCH_ERROR_LIMIT_RAD), n_int=2)
+        self.heading = VelocityFormLoop(h["points"], 2, 1, None, sample_time_s, lim, rate, HEADING_ERROR_LIMIT_RAD)
+        self.depth_reference = DepthReferenceModel(DepthReferenceSettings(
+            max_rate_per_speed=float(np.sin(DIVE_PITCH_RAD)), max_accel_mps2=DIVE_ACCEL_MPS2,
+            max_dive_pitch_rad=MAX_PITCH_REFERENCE_RAD, accel_reference_speed_mps=2.0), sample_time_s)
         self.surge = SurgeController(params.X_uu, params.thrust_min, params.thrust_max, sample_time_s)
         self.unwrap = HeadingUnwrapper()
         self.speed_range = (self.bank["speeds"][0], self.bank["speeds"][-1])
         self.scheduled_speed = initial_speed
+        self.filtered_speed: float | None = None
         self.depth_command: float | None = None
+        self.pitch_command = 0.0
 
     def step(self, meas: OdometrySample, setpoint, actuators: ActuatorSample | None = None) -> Command:
         """Fin and thrust command for one sample (raises MeasurementError or SetpointError on a bad input)."""
         start = time.perf_counter()
         validate_measurement(meas)
         validate_setpoint(setpoint, self.params.depth_rating)
-        speed = min(max(meas.u, self.speed_range[0]), self.speed_range[1])
-        self.scheduled_speed = speed
-        if self.depth_command is None:
-            self.depth_command = meas.z
-        max_step = max(speed, 0.5) * np.sin(DIVE_PITCH_RAD) * self.sample_time_s
-        self.depth_command += min(max(setpoint.depth_m - self.depth_command, -max_step), max_step)
-        e_z = meas.z - self.depth_command
-        fins, sat_v = self.vertical.step(speed, (e_z, meas.theta, meas.q), e_z)
+        measured = min(max(meas.scheduling_speed_mps, self.speed_range[0]), self.speed_range[1])
+        if self.filtered_speed is None:
+            self.filtered_speed = measured
+        self.filtered_speed += (measured - self.filtered_speed) * min(self.sample_time_s / SPEED_FILTER_S, 1.0)
+        speed = self.scheduled_speed = self.filtered_speed
+        self.depth_command, _ = self.depth_reference.step(setpoint.depth_m, meas.z, speed)
+        pitch_command = self.depth_reference.dive_pitch_rad(speed)
+        pitch_rate_command = (pitch_command - self.pitch_command) / self.sample_time_s
+        self.pitch_command = pitch_command
+        e_z, e_theta = meas.z - self.depth_command, meas.theta - pitch_command
+        fins, sat_v = self.vertical.step(speed, (e_z, e_theta, meas.q - pitch_rate_command), (e_z, e_theta))
         psi = self.unwrap.update(meas.psi)
         e_psi = psi - self.unwrap.reference(setpoint.heading_rad)
         rudder, sat_h = self.heading.step(speed, (e_psi, meas.r - setpoint.yaw_rate_ff_rad_s), e_psi)
-        thrust = self.surge.step(setpoint.surge_speed_mps, meas.u)
+        thrust = self.surge.step(setpoint.surge_speed_mps, meas.scheduling_speed_mps)
         elapsed = (time.perf_counter() - start) * 1e6
         return Command(bow=float(fins[0]), stern=float(fins[1]), rudder=float(rudder[0]), thrust=thrust,
                        mode="tracking", solver_status="n/a", solve_time_us=elapsed, scheduled_speed=speed,

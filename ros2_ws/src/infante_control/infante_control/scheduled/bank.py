@@ -16,13 +16,13 @@ import numpy as np
 from infante_sim.params import InfanteParameters
 
 #: The bank document's format; a bank of another format is refused.
-BANK_FORMAT_VERSION = 1
+BANK_FORMAT_VERSION = 2
 #: The bank shipped with the package (the source tree's copy when it exists).
 BANK_FILE = Path(__file__).resolve().parents[2] / "config" / "gs_bank.json"
 
 
-def interpolate_gain(points: list[dict], speed: float) -> np.ndarray:
-    """The gain at a speed: linear between the two nearest designs, held beyond the ends.
+def interpolate_gain(points: list[dict], speed: float, key: str = "K"):
+    """The gain (or another entry ``key``) at a speed: linear between the two nearest designs, held beyond the ends.
 
     Parameters
     ----------
@@ -30,11 +30,13 @@ def interpolate_gain(points: list[dict], speed: float) -> np.ndarray:
         Point designs sorted by ``speed`` [m/s], each with its gain ``K`` (a nested list).
     speed : float
         The scheduling speed through the water [m/s].
+    key : str
+        The entry interpolated: ``"K"`` (default), or a scalar one such as ``"filter_rad_s"``.
 
     Returns
     -------
-    ndarray
-        The interpolated gain, of the points' shape.
+    ndarray or float
+        The interpolated gain, of the points' shape (a float for a scalar entry).
 
     Examples
     --------
@@ -43,15 +45,20 @@ def interpolate_gain(points: list[dict], speed: float) -> np.ndarray:
     [[1.5, -0.25]]
     >>> interpolate_gain(points, 2.7).tolist()
     [[3.0, -1.0]]
+    >>> filters = [{"speed": 1.0, "filter_rad_s": 1.0}, {"speed": 2.0, "filter_rad_s": 2.0}]
+    >>> interpolate_gain(filters, 1.5, "filter_rad_s")
+    1.5
     """
     speeds = [p["speed"] for p in points]
     if speed <= speeds[0]:
-        return np.array(points[0]["K"])
-    if speed >= speeds[-1]:
-        return np.array(points[-1]["K"])
-    j = int(np.searchsorted(speeds, speed)) - 1
-    a = (speed - speeds[j]) / (speeds[j + 1] - speeds[j])
-    return (1 - a) * np.array(points[j]["K"]) + a * np.array(points[j + 1]["K"])
+        value = np.array(points[0][key])
+    elif speed >= speeds[-1]:
+        value = np.array(points[-1][key])
+    else:
+        j = int(np.searchsorted(speeds, speed)) - 1
+        a = (speed - speeds[j]) / (speeds[j + 1] - speeds[j])
+        value = (1 - a) * np.array(points[j][key]) + a * np.array(points[j + 1][key])
+    return float(value) if value.ndim == 0 else value
 
 
 def bank_hash(bank: dict) -> str:

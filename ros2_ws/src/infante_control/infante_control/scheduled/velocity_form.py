@@ -73,8 +73,9 @@ class VelocityFormLoop:
         Point designs (``speed`` [m/s], ``K``) from the bank.
     n_meas, m : int
         Number of measurements and of actuators.
-    filter_rad_s : float
-        Shaping-filter bandwidth used in the design [rad/s].
+    filter_rad_s : float or None
+        Shaping-filter bandwidth used in the design [rad/s]; None: each point's own
+        ``filter_rad_s``, interpolated on speed like the gain.
     sample_time_s : float
     u_limit, rate_limit : float
         Actuator deflection [rad] and rate [rad/s] limits.
@@ -96,11 +97,16 @@ class VelocityFormLoop:
         lo, hi = points[0]["speed"], points[-1]["speed"]
         self.grid = np.round(np.arange(lo, hi + 1e-9, grid_step), 6)
         self.grid_step = grid_step
-        mats = [zoh_discretize(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m, filter_rad_s,
-                                                  n_int), sample_time_s) for s in self.grid]
+        mats = [zoh_discretize(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m,
+                                                  self.filter_at(float(s)), n_int), sample_time_s)
+                for s in self.grid]
         # one matrix per grid speed acting on [eta; u; y'; e]: new [eta; u] = M @ that
         self._M = [np.hstack([a, b]) for a, b in mats]
         self.reset()
+
+    def filter_at(self, speed: float) -> float:
+        """The shaping filter's bandwidth flown at ``speed`` [rad/s]."""
+        return float(self.wf) if self.wf is not None else interpolate_gain(self.points, speed, "filter_rad_s")
 
     def reset(self, u0: np.ndarray | None = None) -> None:
         """Zero the controller state; ``u0`` [rad] presets the held actuator command."""

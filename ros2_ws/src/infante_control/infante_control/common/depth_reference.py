@@ -38,18 +38,25 @@ class DepthReferenceSettings:
         Cap on the dive pitch feed-forward [rad]; keep it inside the MPC's soft pitch bound.
     min_speed_mps : float
         Forward speed used below this one, so the rate limit never vanishes [m/s].
+    accel_reference_speed_mps : float
+        When > 0, ``max_accel_mps2`` holds at this speed and the acceleration limit scales with
+        (U / this)^2, as the fins' authority does [m/s]; 0: the same limit at every speed.
     """
 
     max_rate_per_speed: float = 0.225
     max_accel_mps2: float = 0.1
     max_dive_pitch_rad: float = 0.15
     min_speed_mps: float = 0.5
+    accel_reference_speed_mps: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("max_rate_per_speed", "max_accel_mps2", "min_speed_mps"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        if not (math.isfinite(self.accel_reference_speed_mps) and self.accel_reference_speed_mps >= 0):
+            raise ValueError(f"accel_reference_speed_mps must be a finite number >= 0, "
+                             f"got {self.accel_reference_speed_mps!r}")
         if not (math.isfinite(self.max_dive_pitch_rad) and 0 <= self.max_dive_pitch_rad < math.pi / 2):
             raise ValueError(f"max_dive_pitch_rad must be in [0, pi/2) rad, got {self.max_dive_pitch_rad!r}")
 
@@ -82,12 +89,15 @@ class DepthReferenceModel:
         s, dt = self.settings, self.sample_time_s
         if self.depth_m is None:
             self.depth_m, self.rate_mps = float(measured_depth_m), 0.0
-        v_max = s.max_rate_per_speed * max(speed_mps, s.min_speed_mps)
-        a_dt = s.max_accel_mps2 * dt
+        speed = max(speed_mps, s.min_speed_mps)
+        v_max = s.max_rate_per_speed * speed
+        a = s.max_accel_mps2
+        if s.accel_reference_speed_mps > 0:
+            a *= (speed / s.accel_reference_speed_mps) ** 2
+        a_dt = a * dt
         error = target_depth_m - self.depth_m
         # braking curve of the discrete profile: from rate v, braking at a per sample covers
         # v^2 / (2 a) + v dt / 2, so the fastest rate that still stops at the target is the root
-        a = s.max_accel_mps2
         braking = a * (math.sqrt(0.25 * dt * dt + 2.0 * abs(error) / a) - 0.5 * dt)
         wanted = math.copysign(min(v_max, braking), error)
         self.rate_mps += min(max(wanted - self.rate_mps, -a_dt), a_dt)

@@ -1,0 +1,190 @@
+"""Linear analysis of the gain-scheduled loops: closed-loop poles, disk margins, sensitivities (no rclpy).
+
+Design-time (python-control and its SLICOT routines for the multivariable disk margin). All
+loops here are the *frozen-speed* linearizations: the plant linearized at a speed with the
+fins' first-order servo lag, and the point controller flown there (the interpolated gain and
+filter; the velocity form's linearization at an equilibrium is exactly this controller).
+
+Conventions (those of MATLAB's ``diskmargin`` and python-control's ``disk_margins``): a loop
+L is closed with negative feedback, S = (I + L)^-1, T = I - S. The balanced (skew 0) disk
+margin alpha is 1 / mu(S - I/2): every simultaneous gain and phase change of the loops inside
+the disk of radius alpha/2 around 1 (alpha = 0.5: gain in [0.6, 1.67], phase +/-28 deg) keeps
+the loop stable. *Loop at a time* breaks one channel with the others closed (the diagonal of S);
+*simultaneous* perturbs all channels at once (mu with a diagonal complex structure, an upper
+bound from SLICOT AB13MD). At the plant input the channels are the fin commands; at the plant
+output, the measurements.
+
+Units: speeds [m/s], frequencies [rad/s], delays [s].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+
+from infante_control.common.autopilot import PlantFamily
+from infante_control.common.lti import zoh_discretize
+from infante_control.design.bank_design import LoopSpec, loop_model
+from infante_control.scheduled.bank import interpolate_gain
+from infante_control.scheduled.velocity_form import split_gain, velocity_matrices
+
+#: Frequency grid for margins and peaks [rad/s].
+OMEGA = np.logspace(-4, 2.5, 1500)
+
+
+@dataclasses.dataclass(frozen=True)
+class FrozenLoop:
+    """Plant with fin lag (u_cmd -> y_meas) and controller (y_meas -> u_cmd) at one speed, continuous time."""
+
+    speed: float
+    plant: control.StateSpace
+    controller: control.StateSpace
+    plant_A: np.ndarray  # the bare plant (no lag), for the discrete analysis
+    plant_B: np.ndarray
+
+
+def frozen_loop(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: float,
+                lag_s: float | None = None) -> FrozenLoop:
+    """The loop at ``speed`` [m/s] with the interpolated controller; ``lag_s`` the fin lag (default the spec's)."""
+    A, B = loop_model(family, spec, speed)
+    n, m = B.shape
+    lag = spec.fin_lag_s if lag_s is None else lag_s
+    C = np.zeros((len(spec.measured), n))
+    for i, state in enumerate(spec.measured):
+        C[i, state] = 1.0
+    if lag > 0:
+        Ap = np.block([[A, B], [np.zeros((m, n)), -np.eye(m) / lag]])
+        Bp = np.vstack([np.zeros((n, m)), np.eye(m) / lag])
+        Cp = np.hstack([C, np.zeros((C.shape[0], m))])
+    else:
+        Ap, Bp, Cp = A, B, C
+    plant = control.ss(Ap, Bp, Cp, np.zeros((Cp.shape[0], m)))
+    return FrozenLoop(speed, plant, point_controller(spec, points, speed), A, B)
+
+
+def point_controller(spec: LoopSpec, points: list[dict], speed: float) -> control.StateSpace:
+    """The controller y_meas -> u_cmd at ``speed`` (the integrators take the measured tracked outputs)."""
+    K = interpolate_gain(points, speed)
+    wf = interpolate_gain(points, speed, "filter_rad_s")
+    nm, ni, m = len(spec.measured), len(spec.integrated), len(spec.inputs)
+    K_y, K_i, K_f = split_gain(K, nm, m, ni)
+    select = np.zeros((ni, nm))  # e = select @ y: the integrated errors are measured outputs
+    for i, state in enumerate(spec.integrated):
+        select[i, spec.measured.index(state)] = 1.0
+    Ac = np.block([[np.zeros((ni, ni)), np.zeros((ni, m))], [wf * K_i, -wf * np.eye(m) + wf * K_f]])
+    Bc = np.vstack([select, wf * K_y])
+    Cc = np.hstack([np.zeros((m, ni)), np.eye(m)])
+    return control.ss(Ac, Bc, Cc, np.zeros((m, nm)))
+
+
+def closed_loop_poles(loop: FrozenLoop) -> np.ndarray:
+    """Continuous closed-loop poles (u = K(s) y, positive feedback as designed) [1/s]."""
+    cl = control.feedback(loop.plant, loop.controller, sign=+1)
+    return np.linalg.eigvals(cl.A)
+
+
+def discrete_closed_loop(spec: LoopSpec, points: list[dict], family: PlantFamily, speed: float,
+                         sample_time_s: float = 0.1) -> np.ndarray:
+    """The sampled closed loop of the velocity form as flown: plant (with lag) under ZOH, controller at Ts.
+
+    State [x_plant; x_controller(k-1); y(k-1)], the controller's update as in
+    :class:`~infante_control.scheduled.velocity_form.VelocityFormLoop` (the command computed from
+    sample k is applied over [k, k+1)). Returns the closed-loop transition matrix.
+    """
+    loop = frozen_loop(family, spec, points, speed)
+    Phi, Gam = zoh_discretize(loop.plant.A, loop.plant.B, sample_time_s)
+    C = loop.plant.C
+    nm, ni, m = len(spec.measured), len(spec.integrated), len(spec.inputs)
+    K = interpolate_gain(points, speed)
+    wf = interpolate_gain(points, speed, "filter_rad_s")
+    Ad, Bd = zoh_discretize(*velocity_matrices(K, nm, m, wf, ni), sample_time_s)
+    Bdy, Bde = Bd[:, :nm], Bd[:, nm:]
+    select = np.zeros((ni, nm))
+    for i, state in enumerate(spec.integrated):
+        select[i, spec.measured.index(state)] = 1.0
+    E = np.hstack([np.zeros((m, m)), np.eye(m)])  # u = E x_c
+    n, nc = Phi.shape[0], Ad.shape[0]
+    # x_c(k) = Ad x_c(k-1) + Bdy (C x(k) - y(k-1)) / Ts + Bde select C x(k)
+    Xx = Bdy @ C / sample_time_s + Bde @ select @ C
+    Xc, Xy = Ad, -Bdy / sample_time_s
+    top = np.hstack([Phi + Gam @ E @ Xx, Gam @ E @ Xc, Gam @ E @ Xy])
+    mid = np.hstack([Xx, Xc, Xy])
+    bottom = np.hstack([C, np.zeros((nm, nc)), np.zeros((nm, nm))])
+    del n
+    return np.vstack([top, mid, bottom])
+
+
+def spectral_radius(matrix: np.ndarray) -> float:
+    """Largest eigenvalue magnitude."""
+    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
+
+
+def _loops(loop: FrozenLoop) -> dict[str, control.StateSpace]:
+    """Negative-feedback loop transfer functions broken at the plant input and at the plant output."""
+    return {"input": -(loop.controller * loop.plant), "output": -(loop.plant * loop.controller)}
+
+
+def _response(sys: control.StateSpace, omega: np.ndarray) -> np.ndarray:
+    """Frequency response as an array (omega, outputs, inputs)."""
+    resp = sys.frequency_response(omega)
+    H = np.asarray(resp.complex)
+    if H.ndim == 1:
+        H = H.reshape(1, 1, -1)
+    return H.transpose(2, 0, 1)
+
+
+def margins(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
+    """Disk margins (loop at a time and simultaneous), delay margins, peak |S| and |T|, at input and output."""
+    out = {}
+    for where, L in _loops(loop).items():
+        k = L.ninputs
+        Ljw = _response(L, omega)
+        eye = np.eye(k)
+        S = np.linalg.inv(eye[None, :, :] + Ljw)
+        T = eye[None, :, :] - S
+        balanced = S - 0.5 * eye[None, :, :]
+        alpha_each = [float(1.0 / np.max(np.abs(balanced[:, i, i]))) for i in range(k)]
+        if k == 1:
+            alpha_all = alpha_each[0]
+        else:
+            alpha_all, _, _ = control.disk_margins(L, omega, skew=0.0)
+            alpha_all = float(alpha_all)
+        delays = [_delay_margin(1.0 / S[:, i, i] - 1.0, omega) for i in range(k)]
+        out[where] = {"disk_margin_loop_at_a_time": alpha_each, "disk_margin_simultaneous": alpha_all,
+                      "disk_gain_margin_db": float(20 * math.log10((1 + alpha_all / 2) / max(1 - alpha_all / 2, 1e-12)))
+                      if alpha_all < 2 else math.inf,
+                      "disk_phase_margin_deg": float(math.degrees(2 * math.atan(alpha_all / 2))),
+                      "delay_margin_s": delays, "peak_S": float(np.max(np.linalg.norm(S, 2, axis=(1, 2)))),
+                      "peak_T": float(np.max(np.linalg.norm(T, 2, axis=(1, 2))))}
+    return out
+
+
+def _delay_margin(Ljw: np.ndarray, omega: np.ndarray) -> float:
+    """Smallest delay [s] that destabilizes a SISO loop with response ``Ljw`` (inf without crossover)."""
+    mag = np.abs(Ljw)
+    best = math.inf
+    for i in np.nonzero((mag[:-1] - 1.0) * (mag[1:] - 1.0) <= 0)[0]:
+        f = (1.0 - mag[i]) / (mag[i + 1] - mag[i]) if mag[i + 1] != mag[i] else 0.0
+        w = omega[i] + f * (omega[i + 1] - omega[i])
+        phase = np.angle(Ljw[i] + f * (Ljw[i + 1] - Ljw[i]))
+        pm = (phase + math.pi) % (2 * math.pi)  # phase margin in [0, 2 pi)
+        if w > 0:
+            best = min(best, pm / w)
+    return float(best)
+
+
+def sensitivity_curves(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
+    """Largest singular values of S and T at input and output, and the loop's, over ``omega`` (for plots)."""
+    out = {}
+    for where, L in _loops(loop).items():
+        Ljw = _response(L, omega)
+        eye = np.eye(L.ninputs)
+        S = np.linalg.inv(eye[None, :, :] + Ljw)
+        out[where] = {"S": np.linalg.norm(S, 2, axis=(1, 2)), "T": np.linalg.norm(eye[None] - S, 2, axis=(1, 2)),
+                      "L_diag": np.abs(np.stack([Ljw[:, i, i] for i in range(L.ninputs)], axis=1)),
+                      "L_phase_deg": np.degrees(np.unwrap(np.angle(np.stack([Ljw[:, i, i] for i in range(L.ninputs)],
+                                                                            axis=1)), axis=0))}
+    return out

@@ -1,0 +1,265 @@
+"""Design review of both controllers (no rclpy): what MATLAB's MPC ``review()`` and ``diskmargin`` report.
+
+Gain-scheduled controller, at each review speed: closed-loop poles of the frozen loop, disk
+margins at the plant input and output (loop at a time and simultaneous) with the fins' 0.1 s
+servo lag, delay margins, peak |S| and |T|, gamma and the full-order gamma of the design
+points; over the 0.05 m/s grid the spectral radius of the sampled velocity-form loop and the
+worst simultaneous input disk margin; the LPV rate bound (:mod:`.lpv`).
+
+MPC (each preset), at each review speed: its *unconstrained linear equivalent*. With no
+constraint active the QP's solution is linear in the data, v = -H^-1 q with q linear in
+[x_hat; y; r; r_rate; u_prev] (:class:`~infante_control.mpc.linear_mpc.LinearMpc` folds that
+map into one matrix), so the MPC with its Kalman estimator is an LTI controller K(z). Closed on
+the MPC's own model (the seed's A, B at its Ts), its poles say whether the tuning is stable
+before any constraint is reached; closed on the plant with the fin lag, its margins. Also the
+QP Hessian's definiteness, conflicts among the constraints, and the steady-state offset of the
+unconstrained loop to a depth step and to a constant input disturbance.
+
+Frames and units: vertical loop states [w, q, z, theta] (body FRD, NED depth), fins [bow,
+stern] [rad]; heading loop [v, r, psi], rudder [rad]; poles [1/s] (continuous equivalents
+s = ln(z) / Ts for sampled loops); delays [s]; speeds [m/s].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+
+from infante_control.common.autopilot import PlantFamily
+from infante_control.common.lti import zoh_discretize
+from infante_control.design import analysis, lpv
+from infante_control.design.bank_design import HEADING, VERTICAL, LoopSpec, gain_variation
+from infante_control.mpc.autopilot import MpcAutopilot, MpcPreset
+from infante_control.mpc.linear_mpc import LinearMpc
+
+REVIEW_SPEEDS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5)
+GRID_STEP = 0.05
+#: Frequencies of the figures (coarser than the analysis grid: the HTML's curves) [rad/s].
+PLOT_OMEGA = np.logspace(-3, 2, 300)
+
+
+def _complex_list(values) -> list[list[float]]:
+    return [[float(v.real), float(v.imag)] for v in sorted(values, key=lambda c: (-c.real, c.imag))]
+
+
+# ---------------------------------------------------------------------- gain scheduling
+def gs_point_review(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: float) -> dict:
+    """Poles, margins and peaks of the frozen loop at ``speed`` (fin lag included)."""
+    loop = analysis.frozen_loop(family, spec, points, speed)
+    poles = analysis.closed_loop_poles(loop)
+    return {"speed_mps": speed, "poles": _complex_list(poles), "max_real_pole": float(np.max(poles.real)),
+            "margins": analysis.margins(loop),
+            "spectral_radius_sampled": analysis.spectral_radius(
+                analysis.discrete_closed_loop(spec, points, family, speed))}
+
+
+def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP) -> dict:
+    """The gain-scheduled controller's review (both loops); the grid figures every ``grid_step`` m/s."""
+    loops = {}
+    for spec in (VERTICAL, HEADING):
+        loop = bank["loops"][spec.name]
+        points = loop["points"]
+        grid = np.round(np.arange(points[0]["speed"], points[-1]["speed"] + 1e-9, grid_step), 6)
+        rho = {float(u): analysis.spectral_radius(analysis.discrete_closed_loop(spec, points, family, float(u)))
+               for u in grid}
+        dm_in = {float(u): analysis.margins(analysis.frozen_loop(family, spec, points, float(u)))["input"]
+                 ["disk_margin_simultaneous"] for u in grid}
+        loops[spec.name] = {
+            "design_points": [{k: p[k] for k in ("speed", "gamma_lmi", "gamma_full_order", "gamma_hamiltonian",
+                                                   "filter_rad_s")} for p in points],
+            "gain_variation_rel": gain_variation(points[0]["K"], points[-1]["K"]),
+            "spectral_radius_max": max(rho.values()), "spectral_radius_by_speed": rho,
+            "disk_margin_input_simultaneous_min": min(dm_in.values()), "disk_margin_input_by_speed": dm_in,
+            "points": [gs_point_review(family, spec, points, s) for s in REVIEW_SPEEDS],
+            "lpv": lpv.rate_bound(family, spec, points, grid_step)}
+    return loops
+
+
+# ---------------------------------------------------------------------- MPC
+@dataclasses.dataclass(frozen=True)
+class MpcLinearLaw:
+    """The unconstrained MPC as an LTI controller: u = F w, x_hat+ = N w + Ba u, w = [x_hat; y; r; r'; u_prev]."""
+
+    F: np.ndarray
+    N: np.ndarray
+    Ba: np.ndarray
+    slices: tuple[slice, ...]
+    hessian: np.ndarray
+    sample_time_s: float
+
+
+def mpc_linear_law(mpc: LinearMpc) -> MpcLinearLaw:
+    """The first move of the unconstrained QP solution, as a matrix on the step's data (condensed form)."""
+    if mpc.settings.qp_form != "condensed":
+        mpc = LinearMpc(mpc.model, dataclasses.replace(mpc.settings, qp_form="condensed"))
+    nu, m, na = mpc._nu, mpc.m, mpc.n + mpc.nd
+    H = mpc._T.T @ mpc._P_full @ mpc._T
+    H_uu = H[:nu, :nu]
+    M = mpc._M_step[:, :-1]
+    Q_u = M[:nu]  # the gradient's input part (its constant part is on the slack only)
+    F = -np.linalg.solve(H_uu, Q_u)[:m]
+    N = M[-na:]
+    return MpcLinearLaw(F, N, mpc.Ba, mpc._w_slices, H, mpc.settings.sample_time_s)
+
+
+def mpc_controller(law: MpcLinearLaw) -> control.StateSpace:
+    """K(z): y_meas -> u (reference 0), state [x_hat; u_prev], sample time Ts (positive feedback)."""
+    sx, sy, _, _, su = law.slices
+    Fx, Fy, Fu = law.F[:, sx], law.F[:, sy], law.F[:, su]
+    Nx, Ny, Nu = law.N[:, sx], law.N[:, sy], law.N[:, su]
+    Ba = law.Ba
+    A = np.block([[Nx + Ba @ Fx, Nu + Ba @ Fu], [Fx, Fu]])
+    B = np.vstack([Ny + Ba @ Fy, Fy])
+    C = np.hstack([Fx, Fu])
+    return control.ss(A, B, C, Fy, law.sample_time_s)
+
+
+def _sampled_plant(A: np.ndarray, B: np.ndarray, C: np.ndarray, ts: float, lag_s: float) -> control.StateSpace:
+    """The plant (optionally with the fins' first-order lag) under ZOH at ``ts``."""
+    n, m = B.shape
+    if lag_s > 0:
+        A = np.block([[A, B], [np.zeros((m, n)), -np.eye(m) / lag_s]])
+        B = np.vstack([np.zeros((n, m)), np.eye(m) / lag_s])
+        C = np.hstack([C, np.zeros((C.shape[0], m))])
+    Ad, Bd = zoh_discretize(A, B, ts)
+    return control.ss(Ad, Bd, C, np.zeros((C.shape[0], m)), ts)
+
+
+def mpc_loop_parts(autopilot: MpcAutopilot, loop: str, speed: float):
+    """(model, settings, the QP object, its linear law, K(z)) of one MPC loop at ``speed``."""
+    model = autopilot._vertical_model(speed) if loop == "vertical" else autopilot._heading_model(speed)
+    settings = autopilot.preset.vertical if loop == "vertical" else autopilot.preset.heading
+    mpc = LinearMpc(model, settings)
+    law = mpc_linear_law(mpc)
+    return model, settings, mpc, law, mpc_controller(law)
+
+
+def mpc_loops_with_lag(autopilot: MpcAutopilot, loop: str, speed: float, lag_s: float):
+    """The negative-feedback loops (input, output) of the unconstrained MPC on the plant with the fin lag."""
+    model, settings, _, _, K = mpc_loop_parts(autopilot, loop, speed)
+    lagged = _sampled_plant(model.A, model.B, model.C_meas, settings.sample_time_s, lag_s)
+    return {"input": -(K * lagged), "output": -(lagged * K)}
+
+
+def mpc_point_review(autopilot: MpcAutopilot, loop: str, speed: float, lag_s: float) -> dict:
+    """The unconstrained MPC of one loop at ``speed``: poles on its own model, margins on the plant with lag."""
+    model, settings, mpc, law, K = mpc_loop_parts(autopilot, loop, speed)
+    ts = settings.sample_time_s
+    own = _sampled_plant(model.A, model.B, model.C_meas, ts, 0.0)
+    cl = control.feedback(own, K, sign=+1)
+    z = np.linalg.eigvals(cl.A)
+    s = np.log(z.astype(complex)) / ts
+    rho = float(np.max(np.abs(z)))
+    hess_eig = np.linalg.eigvalsh((law.hessian[:mpc._nu, :mpc._nu] + law.hessian[:mpc._nu, :mpc._nu].T) / 2)
+    # steady state of the unconstrained loop: a unit step of the first controlled output's reference
+    ref_gain = _reference_offset(law, own, model)
+    out = {"speed_mps": speed, "sample_time_s": ts, "stable": rho < 1.0, "spectral_radius": rho,
+           "poles_s": _complex_list(s[np.abs(z) > 1e-9]), "max_real_pole_s": float(np.max(s.real)),
+           "unstable_poles_s": _complex_list(s[np.abs(z) >= 1.0]),
+           "hessian_min_eigenvalue": float(hess_eig[0]), "hessian_condition": float(hess_eig[-1] / hess_eig[0])
+           if hess_eig[0] > 0 else math.inf, "hessian_positive_definite": bool(hess_eig[0] > 0),
+           "constraint_conflicts": constraint_conflicts(model, settings),
+           "steady_state_offset_reference": ref_gain}
+    if rho < 1.0:
+        lagged = _sampled_plant(model.A, model.B, model.C_meas, ts, lag_s)
+        cl_lag = control.feedback(lagged, K, sign=+1)
+        lag_rho = float(np.max(np.abs(np.linalg.eigvals(cl_lag.A))))
+        out["spectral_radius_with_lag"] = lag_rho
+        if lag_rho < 1.0:
+            omega = np.logspace(-4, math.log10(0.99 * math.pi / ts), 800)
+            out["margins"] = _sampled_margins(-(K * lagged), -(lagged * K), omega)
+    return out
+
+
+def _reference_offset(law: MpcLinearLaw, plant: control.StateSpace, model) -> float | None:
+    """1 - (steady-state first output) for a unit step of its reference (0: offset-free), or None if unstable."""
+    sx, sy, sr, _, su = law.slices
+    n, na, m = plant.A.shape[0], law.N.shape[0], law.F.shape[0]
+    Fx, Fy, Fr, Fu = law.F[:, sx], law.F[:, sy], law.F[:, sr], law.F[:, su]
+    Nx, Ny, Nr, Nu = law.N[:, sx], law.N[:, sy], law.N[:, sr], law.N[:, su]
+    Ad, Bd, C = plant.A, plant.B, plant.C
+    Ba = law.Ba
+    # state [x; x_hat; u_prev]; u = Fx xh + Fy C x + Fr r + Fu up
+    A = np.block([[Ad + Bd @ Fy @ C, Bd @ Fx, Bd @ Fu],
+                  [(Ny + Ba @ Fy) @ C, Nx + Ba @ Fx, Nu + Ba @ Fu],
+                  [Fy @ C, Fx, Fu]])
+    r = np.zeros(Fr.shape[1])
+    r[0] = 1.0
+    B = np.concatenate([Bd @ Fr @ r, (Nr + Ba @ Fr) @ r, Fr @ r])
+    if np.max(np.abs(np.linalg.eigvals(A))) >= 1.0:
+        return None
+    x_ss = np.linalg.solve(np.eye(A.shape[0]) - A, B)
+    y0 = (model.C_y @ x_ss[:n])[0]
+    del na, m
+    return float(1.0 - y0)
+
+
+def constraint_conflicts(model, settings) -> list[str]:
+    """Constraints that cannot all hold, or that the trim itself violates (MATLAB review's checks)."""
+    out = []
+    for i, (lo, hi) in enumerate(zip(model.u_min, model.u_max)):
+        if not lo < 0.0 < hi:
+            out.append(f"input {i}: the trim (0) is not strictly inside [{lo:.4g}, {hi:.4g}]")
+    for i, d in enumerate(model.du_max):
+        if d <= 0:
+            out.append(f"input {i}: rate limit {d:.4g} per step is not positive")
+    for i, lim in enumerate(settings.soft_limits):
+        if lim <= 0:
+            out.append(f"soft output {i}: limit {lim:.4g} is not positive (the trim violates it)")
+    if settings.control_horizon > settings.prediction_horizon:
+        out.append("control horizon longer than the prediction horizon")
+    return out
+
+
+def _sampled_margins(L_in: control.StateSpace, L_out: control.StateSpace, omega: np.ndarray) -> dict:
+    """Disk margins (loop at a time and simultaneous) of sampled loops (omega below Nyquist)."""
+    out = {}
+    for where, L in (("input", L_in), ("output", L_out)):
+        k = L.ninputs
+        H = np.asarray(L.frequency_response(omega).complex)
+        H = H.reshape(k, k, -1).transpose(2, 0, 1) if H.ndim == 3 else H.reshape(1, 1, -1).transpose(2, 0, 1)
+        eye = np.eye(k)
+        S = np.linalg.inv(eye[None] + H)
+        each = [float(1.0 / np.max(np.abs(S[:, i, i] - 0.5))) for i in range(k)]
+        alpha = each[0] if k == 1 else float(control.disk_margins(L, omega, skew=0.0)[0])
+        out[where] = {"disk_margin_loop_at_a_time": each, "disk_margin_simultaneous": alpha,
+                      "peak_S": float(np.max(np.linalg.norm(S, 2, axis=(1, 2)))),
+                      "peak_T": float(np.max(np.linalg.norm(eye[None] - S, 2, axis=(1, 2))))}
+    return out
+
+
+def mpc_review(params, preset_name: str, preset: MpcPreset, family: PlantFamily) -> dict:
+    """One MPC preset's review at every review speed, both loops."""
+    autopilot = MpcAutopilot(params, preset)
+    loops = {}
+    for loop in ("vertical", "heading"):
+        loops[loop] = [mpc_point_review(autopilot, loop, speed, params.fin_time_constant) for speed in REVIEW_SPEEDS]
+    vertical = loops["vertical"]
+    at_2 = next(p for p in vertical if abs(p["speed_mps"] - 2.0) < 1e-9)
+    return {"preset": preset_name, "description": preset.description, "loops": loops,
+            "stable_all_speeds": all(p["stable"] for ps in loops.values() for p in ps),
+            "vertical_poles_at_2mps": at_2["poles_s"], "vertical_unstable_poles_at_2mps": at_2["unstable_poles_s"],
+            "vertical_stable_at_2mps": at_2["stable"]}
+
+
+def review(params, bank: dict, presets: dict[str, MpcPreset], grid_step: float = GRID_STEP) -> dict:
+    """The whole review document (JSON-ready apart from numpy floats: see ``json_ready``)."""
+    family = PlantFamily(params)
+    gs = gs_review(family, bank, grid_step)
+    mpc = {name: mpc_review(params, name, preset, family) for name, preset in presets.items()}
+    seed = mpc.get("seed")
+    return {
+        "gs_gain_variation_rel": max(loop["gain_variation_rel"] for loop in gs.values()),
+        "gs_spectral_radius_max": max(loop["spectral_radius_max"] for loop in gs.values()),
+        "gs_disk_margin_input_min": min(loop["disk_margin_input_simultaneous_min"] for loop in gs.values()),
+        "lpv_rate_bound_mps2": min(loop["lpv"]["rate_bound_mps2"] for loop in gs.values()),
+        "lpv_quadratically_stable": all(loop["lpv"].get("quadratically_stable", False) for loop in gs.values()),
+        "mpc_seed_unconstrained_poles": seed["vertical_poles_at_2mps"] if seed else None,
+        "mpc_seed_unstable_poles": seed["vertical_unstable_poles_at_2mps"] if seed else None,
+        "mpc_seed_stable": seed["vertical_stable_at_2mps"] if seed else None,
+        "plant_hash": params.hash(), "bank_content_hash": bank.get("content_hash"),
+        "fin_lag_s": params.fin_time_constant, "review_speeds_mps": list(REVIEW_SPEEDS), "grid_step_mps": grid_step,
+        "gs": gs, "mpc": mpc}
