@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     warnings.filterwarnings("ignore")
-    from infante_missions.monte_carlo import GOALS, draw_samples
+    from infante_missions.monte_carlo import GOALS, draw_samples, wilson_interval
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -89,11 +89,15 @@ def main(argv: list[str] | None = None) -> int:
     summary = {"mc_runs": args.runs, "mc_seconds": round(elapsed, 1), "goals": GOALS}
     print(f"{args.runs} runs per controller in {elapsed:.1f} s ({args.workers} workers); goals: {GOALS}")
     for c, rows in by.items():
-        ok = sum(r["success"] for r in rows) / len(rows)
+        successes = sum(r["success"] for r in rows)
+        ok = successes / len(rows)
+        low, high = wilson_interval(successes, len(rows))
         summary[f"mc_success_{c}"] = round(ok, 4)
+        summary[f"mc_success_{c}_wilson95"] = [round(low, 4), round(high, 4)]
         worst = sorted(rows, key=lambda r: (r["success"], -(r.get("depth_overshoot_pct") or 0)
                                             - 100 * (r.get("steady_state_error_m") or 0)))[:3]
-        print(f"  {c:4s}: {100 * ok:5.1f} % meet the depth goals")
+        print(f"  {c:4s}: {successes}/{len(rows)} = {100 * ok:5.1f} % meet the depth goals "
+              f"(95 % Wilson interval {100 * low:.1f}-{100 * high:.1f} %)")
         for r in worst:
             print(f"        worst #{r['index']:3d}: overshoot {r.get('depth_overshoot_pct', math.nan):6.2f} %, "
                   f"sse {r.get('steady_state_error_m', math.nan):.3f} m, "

@@ -62,6 +62,26 @@ def perturbed(params: InfanteParameters, sample: Sample) -> InfanteParameters:
     return params.replace(**changes)
 
 
+def wilson_interval(successes: int, runs: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval of a success fraction (95 % by default); well behaved at 0 and 100 %.
+
+    Wilson, J. Am. Stat. Assoc. 22 (1927). A plain normal interval p +/- z sqrt(p (1 - p) / n)
+    collapses to a point when every run succeeds; Wilson's does not.
+
+    >>> [round(v, 4) for v in wilson_interval(200, 200)]
+    [0.9812, 1.0]
+    >>> [round(v, 4) for v in wilson_interval(188, 200)]
+    [0.8981, 0.9653]
+    """
+    if runs < 1 or not 0 <= successes <= runs:
+        raise ValueError(f"need 0 <= successes <= runs and runs >= 1, got {successes} of {runs}")
+    p = successes / runs
+    denom = 1.0 + z * z / runs
+    centre = (p + z * z / (2 * runs)) / denom
+    half = z * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def meets_goals(metrics: dict) -> bool:
     """True when a run did not diverge and every goal of :data:`GOALS` holds."""
     return (not metrics.get("diverged") and all(
