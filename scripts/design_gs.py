@@ -3,9 +3,10 @@
 
 For each speed of the grid: linearize the 6-DOF plant, build the generalized plant
 (integrator + shaping filters appended, see infante_control.design.bank_design), synthesize a
-static output feedback on it with LMIs (CCL + V-K, infante_control.design.hinf), certify it (closed-
-loop eigenvalues, H-infinity norm by Hamiltonian bisection and frequency sweep, full-order
-optimum beside it), then check the interpolated controller every --check-step m/s.
+static output feedback on it with LMIs (CCL + V-K, infante_control.design.hinf; every point
+on its own, with the weights of its speed), certify it (closed-loop eigenvalues, H-infinity
+norm by Hamiltonian bisection and frequency sweep, full-order optimum beside it), then check
+the interpolated controller every --check-step m/s. scripts/review_design.py reviews the result.
 
   design_gs.py                          # default grid 1.0 1.5 2.0 2.5, writes the package's bank
   design_gs.py --speeds 1.0 2.0 2.5 --out /tmp/bank.json
@@ -48,7 +49,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{p['gamma_sweep']:10.5f} {p['gamma_full_order']:11.5f}")
         fg = loop["fine_grid"]
         print(f"{name:9s} interpolated, every {fg['step']} m/s: all stable = {fg['all_stable']}, "
-              f"worst gamma {fg['worst_gamma']:.5f}")
+              f"worst gamma {fg['worst_gamma']:.5f}; largest relative change of a gain entry "
+              f"{loop['points'][0]['speed']:g} -> {loop['points'][-1]['speed']:g} m/s: "
+              f"{loop['gain_variation_rel']:.3f}")
     print(f"design time {time.perf_counter() - start:.1f} s; wrote {path} (content hash {bank['content_hash']})")
     return 0
 
