@@ -133,3 +133,61 @@ def test_a_long_circle_on_the_pure_core_runs_past_the_first_laps():
     out = run(sim, MpcAutopilot(params, load_preset("tuned")), guidance, 400.0)
     assert abs(sim.state[5]) > 7.0 and out["metrics"]["fallback_steps"] == 0
     assert max(abs(z - 10.0) for z in out["odometry"]["z"][-1000:]) < 0.05
+
+
+# ---------------------------------------------------------------- path-following laws
+def _circle_run(controller: str, law: str, duration_s: float, current=(0.0, 0.0, 0.0), crab: bool = True) -> dict:
+    from infante_control.guidance.core import CirclePath, DepthProfile, Guidance, LineOfSight, SpeedProfile
+    from infante_control.mpc.autopilot import MpcAutopilot, load_preset
+    from infante_control.scheduled.autopilot import GsAutopilot
+    from infante_missions.closed_loop import run
+    from infante_sim.params import load_parameters
+    from infante_sim.simulator import CurrentConfig, Simulator
+
+    params = load_parameters()
+    path = CirclePath(0.0, 100.0, 100.0, True, 20.0)
+    guidance = Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0, 2.0), path, 0.0,
+                        LineOfSight(law, 20.0), compensate_crab=crab)
+    autopilot = GsAutopilot(params) if controller == "gs" else MpcAutopilot(params, load_preset("tuned"))
+    sim = Simulator(params, dt=0.01, initial_depth=10.0, current=CurrentConfig(current))
+    return run(sim, autopilot, guidance, duration_s)["metrics"]
+
+
+@pytest.mark.parametrize("controller", ["mpc", "gs"])
+def test_the_default_law_holds_the_circle_to_centimetres(controller):
+    """ALOS with the crab compensated, 100 m circle at 2 m/s: steady cross-track RMS after the first lap
+    measured 0.0000 m for both (goal 0.05). Plain LOS on heading, as before: 0.756 m (MPC: sideslip
+    plus its heading lag) and 0.386 m (GS: sideslip), as the issue measured."""
+    default = _circle_run(controller, "alos", 500.0)
+    assert default["cross_track_rms_steady_m"] <= 0.05
+    plain = _circle_run(controller, "los", 500.0, crab=False)
+    assert plain["cross_track_rms_steady_m"] >= 0.3  # the check sees the error it is meant to catch
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["mpc", "gs"])
+def test_circle_current_holds_the_path_to_a_decimetre(controller):
+    """0.3 m/s current towards the east (the circle_current scenario): steady cross-track RMS measured
+    0.028 m (GS) and 0.044 m (MPC) with the default gain 0.05 (goal 0.10; 0.065 / 0.103 with 0.02). The
+    crab needed turns with the vehicle around the circle: ALOS alone (no measured crab) left about 1.1 m,
+    plain LOS 2.0-2.2 m (measured with a northward current)."""
+    m = _circle_run(controller, "alos", 800.0, current=(0.0, 0.3, 0.0))
+    assert m["cross_track_rms_steady_m"] <= 0.10, m["cross_track_rms_steady_m"]
+
+
+def test_alos_adapts_towards_the_path_and_stays_bounded():
+    """Vehicle right of the path (e > 0): beta_hat grows, the heading turns further left (compass: smaller),
+    and the correction never exceeds its bound; ILOS likewise; an unknown law is named."""
+    from infante_control.guidance.core import GuidanceConfigError, LineOfSight
+
+    alos = LineOfSight("alos", 20.0, alos_gain=0.5, max_correction_rad=0.2)
+    first = alos.heading(1.0, 2.0, 2.0, 0.1)
+    for _ in range(1000):
+        last = alos.heading(1.0, 2.0, 2.0, 0.1)
+    assert last < first and alos.crab_rad == pytest.approx(0.2)
+    ilos = LineOfSight("ilos", 20.0, ilos_sigma=0.5, max_correction_rad=0.2)
+    for _ in range(100000):
+        ilos.heading(1.0, 2.0, 2.0, 0.1)
+    assert 0 < ilos.correction_rad <= 0.2 + 1e-9
+    with pytest.raises(GuidanceConfigError, match="'pid'"):
+        LineOfSight("pid")

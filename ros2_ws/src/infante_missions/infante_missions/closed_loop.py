@@ -71,11 +71,11 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
                     meas.p, meas.q, meas.r))
         act_rows.append((meas.time, s[12], s[13], s[14], s[15]))
         if k % every == 0:
-            setpoint = guidance.update(meas.time, meas.x, meas.y)
+            setpoint = guidance.update(meas.time, meas.x, meas.y, math.atan2(meas.v, meas.u))  # crab over ground
             command = autopilot.step(meas, setpoint, ActuatorSample(meas.time, s[12], s[13], s[14], s[15], "sim"))
             sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
             sp_rows.append((meas.time, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
-                            setpoint.surge_speed_mps, setpoint.cross_track_error_m))
+                            setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m))
             cmd_rows.append((meas.time, command.bow, command.stern, command.rudder, command.thrust))
             status.append((meas.time, command.solve_time_us, command.iterations,
                            command.max_slack if math.isfinite(command.max_slack) else 0.0,
@@ -87,15 +87,18 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
         if k < steps:
             sim.step()
     cols = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
-            "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m"),
+            "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
+                         "along_track_m"),
             "command": ("t", "bow", "stern", "rudder", "thrust"),
             "actuators": ("t", "bow", "stern", "rudder", "thrust"),
             "status": ("t", "solve_time_us", "iterations", "max_slack", "fallback")}
     rows = {"odometry": odo, "setpoint": sp_rows, "command": cmd_rows, "actuators": act_rows, "status": status}
     out = {key: {c: np.array([r[i] for r in rows[key]], dtype=float) for i, c in enumerate(names)}
            for key, names in cols.items()}
+    path = guidance.path
     out["metrics"] = run_metrics(out["odometry"], out["setpoint"], out["actuators"], out["command"],
-                                 sim.params.fin_limit)
+                                 sim.params.fin_limit,
+                                 path_length_m=2 * math.pi * path.radius_m if path is not None else None)
     out["metrics"]["max_slack"] = float(np.max(out["status"]["max_slack"])) if status else 0.0
     out["metrics"]["fallback_steps"] = int(np.sum(out["status"]["fallback"])) if status else 0
     return out

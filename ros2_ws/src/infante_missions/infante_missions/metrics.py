@@ -90,7 +90,7 @@ def _worst(values: list[float]) -> float:
 
 
 def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, fin_limit: float,
-                settle_band: float = 0.02) -> dict:
+                settle_band: float = 0.02, path_length_m: float | None = None) -> dict:
     """All metrics of one run, snake case with units in the names.
 
     Parameters
@@ -101,6 +101,10 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
     command : dict with arrays t, bow, stern, rudder (commanded)
     fin_limit : float
         Deflection limit [rad]; "in saturation" means within 1% of it.
+    path_length_m : float, optional
+        Length of the path (one lap of a circle) [m]: the cross-track error once the vehicle has
+        travelled that far along it (setpoint ``along_track_m``) gives ``cross_track_rms_steady_m``
+        and ``cross_track_max_steady_m`` (None, null in JSON, when the run is shorter).
     """
     t, z = odometry["t"], odometry["z"]
     out: dict[str, float | int | list] = {"duration_s": float(t[-1] - t[0]) if len(t) else 0.0}
@@ -120,6 +124,11 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
         if "cross_track_error_m" in setpoint and len(setpoint["cross_track_error_m"]):
             out["cross_track_rms_m"] = _rms(setpoint["cross_track_error_m"])
             out["cross_track_max_m"] = float(np.max(np.abs(setpoint["cross_track_error_m"])))
+            if path_length_m and "along_track_m" in setpoint:
+                steady = np.abs(setpoint["along_track_m"]) >= path_length_m
+                e = setpoint["cross_track_error_m"][steady]
+                out["cross_track_rms_steady_m"] = _rms(e) if len(e) else math.nan
+                out["cross_track_max_steady_m"] = float(np.max(np.abs(e))) if len(e) else math.nan
     if len(t):
         out["pitch_max_abs_rad"] = float(np.max(np.abs(odometry["theta"])))
     # a held rudder (the seed's turning circle): the steady circle's diameter over the second half

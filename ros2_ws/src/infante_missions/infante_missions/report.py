@@ -71,11 +71,17 @@ def metrics_json(metrics: dict) -> str:
 def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
     """A bag's metrics (see :func:`infante_missions.metrics.run_metrics`) and its series.
 
+    The path's length (for the steady cross-track figures) is that of the recorded ``/infante/path``.
+
     Adds, from the controller status: step-time percentiles [us], steps not in ``tracking``,
     the largest soft-constraint slack and the controller's rejected-input count.
     """
     series = load_series(bag)
-    m = run_metrics(series.odometry, series.setpoint, series.actuators, series.command, fin_limit)
+    path = series.path_xy_ned
+    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if path is not None and len(path) > 1 \
+        else None
+    m = run_metrics(series.odometry, series.setpoint, series.actuators, series.command, fin_limit,
+                    path_length_m=length)
     if len(series.status.get("t", [])):
         m["solve_time_us_p50"] = float(np.percentile(series.status["solve_time_us"], 50))
         m["solve_time_us_p99"] = float(np.percentile(series.status["solve_time_us"], 99))

@@ -10,6 +10,21 @@ cross-track error ``e`` is positive when the vehicle is to the right of the path
 along it: ``e = R - d`` clockwise, ``e = d - R`` counter-clockwise (``d`` the distance to
 the centre). Line-of-sight with lookahead ``Delta`` (Fossen, 2011, ch. 10):
 ``chi_d = chi_p - atan(e / Delta)``, plus a yaw-rate feed-forward ``+-U/R``.
+
+Plain LOS steers the *heading*; a sideslip (the hull's angle of attack in a turn, a cross
+current) or a heading loop that lags a turning reference leaves a steady cross-track error of
+about ``Delta tan(offset)`` (0.39 m of sideslip alone on the 100 m circle). Two laws remove it
+(:class:`LineOfSight`):
+
+* ALOS, adaptive LOS (Fossen, Pettersen & Galeazzi, IEEE TCST 23(2), 2015):
+  ``chi_d = chi_p - beta_hat - atan(e / Delta)``,
+  ``beta_hat' = gamma U e / sqrt(Delta^2 + e^2)``; beta_hat converges to the constant angle
+  between heading and course (sideslip, crab, heading lag). The default.
+* ILOS, integral LOS (Lekkas & Fossen, 2014): ``chi_d = chi_p - atan((e + sigma y_int) / Delta)``,
+  ``y_int' = Delta e / ((e + sigma y_int)^2 + Delta^2)``.
+
+Both states are bounded (anti-windup by projection: ``|beta_hat|`` and ``atan(sigma y_int /
+Delta)`` at most ``max_correction_rad``).
 """
 
 from __future__ import annotations
@@ -28,6 +43,10 @@ MIN_CIRCLE_RADIUS_M = 30.0
 #: Forward-speed envelope [m/s]: the controllers are designed from 1.0 to 2.5 m/s.
 SPEED_ENVELOPE_MPS = tuple(COMMANDED_SPEED_MPS)
 DEPTH_PROFILES = ("constant", "step", "pulse", "ramp", "steps")
+GUIDANCE_LAWS = ("los", "ilos", "alos")
+#: Largest measured crab angle (heading to course) guidance compensates [rad]: beyond it the
+#: reading is not a crab (the vehicle is barely moving or sliding sideways).
+MAX_CRAB_RAD = 0.5
 
 
 class GuidanceConfigError(ValueError):
@@ -74,6 +93,59 @@ class CirclePath:
         sign = 1.0 if self.clockwise else -1.0
         return [(self.center_north_m + self.radius_m * math.cos(sign * 2 * math.pi * k / n),
                  self.center_east_m + self.radius_m * math.sin(sign * 2 * math.pi * k / n)) for k in range(n + 1)]
+
+
+class LineOfSight:
+    """The heading law of path following and its state (see the module docstring).
+
+    Parameters
+    ----------
+    law : str
+        ``"los"``, ``"ilos"`` or ``"alos"``.
+    lookahead_m : float
+        Delta [m].
+    alos_gain : float
+        gamma [1/m]: the adaptation rate of beta_hat per metre of cross-track error and per m/s.
+    ilos_sigma : float
+        sigma [-]: the integral's weight in ILOS.
+    max_correction_rad : float
+        Bound on the correction (beta_hat, or atan(sigma y_int / Delta)) [rad].
+    """
+
+    def __init__(self, law: str = "alos", lookahead_m: float = 20.0, alos_gain: float = 0.05,
+                 ilos_sigma: float = 0.2, max_correction_rad: float = 0.3):
+        if law not in GUIDANCE_LAWS:
+            raise GuidanceConfigError(f"guidance_law = {law!r} is not one of {GUIDANCE_LAWS}")
+        _check("lookahead_m", lookahead_m, 1.0, 1e4, "m")
+        _check("alos_gain", alos_gain, 0.0, 10.0, "1/m")
+        _check("ilos_sigma", ilos_sigma, 0.0, 10.0, "-")
+        _check("los_max_correction_rad", max_correction_rad, 0.0, 1.0, "rad")
+        self.law, self.lookahead_m = law, lookahead_m
+        self.alos_gain, self.ilos_sigma, self.max_correction_rad = alos_gain, ilos_sigma, max_correction_rad
+        self.crab_rad = 0.0  # ALOS: beta_hat [rad]
+        self.integral_m = 0.0  # ILOS: y_int [m]
+        self.correction_rad = 0.0  # what the law adds to plain LOS, for the status [rad]
+
+    def heading(self, chi_p: float, e: float, speed_mps: float, dt_s: float) -> float:
+        """The heading setpoint [rad] for path heading ``chi_p`` [rad] and cross-track error ``e`` [m]."""
+        delta = self.lookahead_m
+        if self.law == "alos":
+            rate = self.alos_gain * speed_mps * e / math.hypot(delta, e)
+            lim = self.max_correction_rad
+            self.crab_rad = min(max(self.crab_rad + rate * dt_s, -lim), lim)
+            self.correction_rad = self.crab_rad
+            return wrap_angle(chi_p - self.crab_rad - math.atan2(e, delta))
+        if self.law == "ilos":
+            sigma = self.ilos_sigma
+            self.integral_m += dt_s * delta * e / ((e + sigma * self.integral_m) ** 2 + delta * delta)
+            if sigma > 0:
+                bound = delta * math.tan(self.max_correction_rad) / sigma
+                self.integral_m = min(max(self.integral_m, -bound), bound)
+            plain = math.atan2(e, delta)
+            chi = math.atan2(e + sigma * self.integral_m, delta)
+            self.correction_rad = chi - plain
+            return wrap_angle(chi_p - chi)
+        return wrap_angle(chi_p - math.atan2(e, delta))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -196,26 +268,43 @@ class Guidance:
         None holds ``heading_rad``.
     heading_rad : float
         Heading held when there is no path [rad, compass].
+    los : LineOfSight, optional
+        The path-following law; default ALOS with the path's lookahead.
+    compensate_crab : bool
+        Turn the law's course into a heading with the measured crab angle (see :meth:`update`).
     """
 
     def __init__(self, depth: DepthProfile, speed: SpeedProfile, path: CirclePath | None = None,
-                 heading_rad: float = 0.0):
+                 heading_rad: float = 0.0, los: LineOfSight | None = None, compensate_crab: bool = True):
         _check("heading_rad", heading_rad, -2 * math.pi, 2 * math.pi, "rad")
         self.depth = depth
         self.speed = speed
         self.path = path
         self.heading = wrap_angle(heading_rad)
+        self.los = los if los is not None else LineOfSight("alos", path.lookahead_m if path else 20.0)
+        self.compensate_crab = bool(compensate_crab)
         self._last_bearing: float | None = None
+        self._last_time: float | None = None
         self.along_track_m = 0.0
 
-    def update(self, t: float, north: float, east: float) -> Setpoint:
-        """Setpoint at time ``t`` [s] for a vehicle at (north, east) [m]."""
+    def update(self, t: float, north: float, east: float, crab_rad: float | None = None) -> Setpoint:
+        """Setpoint at time ``t`` [s] for a vehicle at (north, east) [m].
+
+        ``crab_rad`` is the measured angle from heading to course over ground, atan2(v, u) of the
+        body-frame ground velocity [rad]. Given, the law's course is turned into a heading with
+        it (sideslip and current compensated by measurement; ALOS then adapts only to what
+        remains, such as the heading loop's lag); None steers the heading directly.
+        """
         speed = self.speed(t)
+        dt = 0.0 if self._last_time is None else min(max(t - self._last_time, 0.0), 1.0)
+        self._last_time = t
         if self.path is None:
             heading, e, ff = self.heading, 0.0, 0.0
         else:
-            heading, e = self.path.los_heading(north, east)
-            _, _, bearing = self.path.geometry(north, east)
+            chi_p, e, bearing = self.path.geometry(north, east)
+            heading = self.los.heading(chi_p, e, speed, dt)
+            if self.compensate_crab and crab_rad is not None and math.isfinite(crab_rad):
+                heading = wrap_angle(heading - min(max(crab_rad, -MAX_CRAB_RAD), MAX_CRAB_RAD))
             if self._last_bearing is not None:
                 step = wrap_angle(bearing - self._last_bearing) * (1.0 if self.path.clockwise else -1.0)
                 self.along_track_m += step * self.path.radius_m
@@ -248,6 +337,11 @@ GUIDANCE_DEFAULTS = {
     "circle_radius_m": 100.0,
     "circle_clockwise": True,
     "lookahead_m": 20.0,
+    "guidance_law": "alos",
+    "alos_gain": 0.05,
+    "ilos_sigma": 0.2,
+    "los_max_correction_rad": 0.3,
+    "crab_compensation": True,
     "depth_profile": "constant",
     "depth_m": 10.0,
     "depth_final_m": 10.0,
@@ -286,4 +380,6 @@ def build_guidance(values: dict, vehicle_rating_m: float = VEHICLE_DEPTH_RATING_
     if values["path"] == "circle":
         path = CirclePath(values["circle_center_north_m"], values["circle_center_east_m"], values["circle_radius_m"],
                           values["circle_clockwise"], values["lookahead_m"])
-    return Guidance(depth, speed, path, values["heading_rad"])
+    los = LineOfSight(values["guidance_law"], values["lookahead_m"], values["alos_gain"], values["ilos_sigma"],
+                      values["los_max_correction_rad"])
+    return Guidance(depth, speed, path, values["heading_rad"], los, values["crab_compensation"])

@@ -8,6 +8,7 @@ settings are refused at parameter time, with the value and the bound named.
 
 from __future__ import annotations
 
+import math
 import sys
 
 from nav_msgs.msg import Odometry, Path
@@ -38,6 +39,13 @@ DESCRIPTORS = {
     "circle_radius_m": float_range("circle radius [m]", read_only=False),
     "circle_clockwise": flag("travel clockwise seen from above", read_only=False),
     "lookahead_m": float_range("line-of-sight lookahead distance [m]", read_only=False),
+    "guidance_law": text("'los', 'ilos' (integral) or 'alos' (adaptive sideslip, the default); another law "
+                         "starts from zero", read_only=False),
+    "alos_gain": float_range("ALOS adaptation gain gamma [1/m]", read_only=False),
+    "ilos_sigma": float_range("ILOS integral weight sigma [-]", read_only=False),
+    "los_max_correction_rad": float_range("bound on the ALOS/ILOS correction [rad]", read_only=False),
+    "crab_compensation": flag("steer the course: subtract the measured crab angle atan2(v, u) over ground from the "
+                              "heading setpoint", read_only=False),
     "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'", read_only=False),
     "depth_m": float_range("base depth, positive down [m]", read_only=False),
     "depth_final_m": float_range("final depth of 'step' and 'ramp' [m]", read_only=False),
@@ -84,6 +92,8 @@ class GuidanceNode(Node):
         except (GuidanceConfigError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         core.along_track_m = self.core.along_track_m
+        if core.los.law == self.core.los.law:  # the law's state carries over (a new law starts from 0)
+            core.los.crab_rad, core.los.integral_m = self.core.los.crab_rad, self.core.los.integral_m
         self.core = core
         return SetParametersResult(successful=True)
 
@@ -107,7 +117,7 @@ class GuidanceNode(Node):
             return
         if not self.clock_.is_due(t):
             return
-        sp = self.core.update(t, state.x, state.y)
+        sp = self.core.update(t, state.x, state.y, math.atan2(state.v, state.u))  # crab over ground
         out = GuidanceSetpoint()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = WORLD_FRAME  # the frame its path and odometry are in
