@@ -46,11 +46,11 @@ def _progress(total: float, label: str):
 
 
 def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, rtf: float | None,
-                  stop: dict) -> dict:
+                  stop: dict, compression: str = "zstd") -> dict:
     """Each node its own process (scripts/start_node.py); waits for the simulator to finish."""
     from infante_missions.scenario import stack_parameters
 
-    plan = stack_parameters(scenario, controller, str(bag))
+    plan = stack_parameters(scenario, controller, str(bag), compression)
     if rtf is not None:
         plan["sim"].update(mode="paced", real_time_factor=rtf)
         if "recorder" in plan:
@@ -144,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mpc-preset", default=None, help="override the scenario's MPC preset (tuned, seed)")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (0..101)")
     parser.add_argument("--executor", choices=["events", "single"], default="events")
+    parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
+                        help="bag chunk compression (default zstd: about a fifth of the disk)")
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
     args = parser.parse_args(argv)
     configure_ros_environment(args.domain_id)
@@ -204,7 +206,8 @@ def main(argv: list[str] | None = None) -> int:
               f"(DDS domain {args.domain_id})", flush=True)
         try:
             if args.processes:
-                runs[controller] = run_processes(scenario, controller, bag, args.domain_id, args.rtf, stop)
+                runs[controller] = run_processes(scenario, controller, bag, args.domain_id, args.rtf, stop,
+                                                 args.compression)
             else:
                 runs[controller] = run_in_process_with_bar(scenario, controller, bag, args, stop)
         except (RuntimeError, OSError, ValueError) as exc:  # a node died, the disk is full, ...
@@ -246,6 +249,7 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
     try:
         result = run_in_process(scenario, controller, bag, executor=args.executor, domain_id=args.domain_id,
                                 progress=update, should_stop=lambda: stop["flag"], sim_overrides=paced,
+                                compression=args.compression,
                                 timeout_s=None if args.rtf is None else scenario.duration_s / args.rtf + 120)
     finally:
         bar.close()

@@ -63,6 +63,19 @@ def test_schema_carries_every_dependency():
     assert MessageDefinitions().type_hash("infante_msgs/msg/ActuatorCommand").startswith("RIHS01_")
 
 
+def test_schema_text_is_rosbag2s_byte_for_byte():
+    """What rosbag2 Jazzy's get_full_text writes for geometry_msgs/msg/PointStamped, assembled here from
+    the .msg files: the file as it is; then, sorted by the name as written, each dependency after a
+    newline, 80 '=' and 'MSG: <name>', its own dependencies nested after it."""
+    defs = MessageDefinitions()
+    sep = "\n" + "=" * 80 + "\nMSG: "
+    expected = (defs.text("geometry_msgs/msg/PointStamped") + sep + "geometry_msgs/Point\n"
+                + defs.text("geometry_msgs/msg/Point") + sep + "std_msgs/Header\n" + defs.text("std_msgs/msg/Header")
+                + sep + "builtin_interfaces/Time\n" + defs.text("builtin_interfaces/msg/Time"))
+    assert defs.schema("geometry_msgs/msg/PointStamped") == expected
+    assert "\n\n" + "=" * 80 in expected  # the blank line rosbag2 leaves before each delimiter
+
+
 def test_bag_is_read_by_rosbags_anyreader_with_every_message_deserialized(tmp_path):
     from rosbags.highlevel import AnyReader
 

@@ -11,7 +11,8 @@ import pytest
 MODULES = ("infante_ros.frames", "infante_ros.samples", "infante_ros.ranges", "infante_ros.stamps",
            "infante_sim.model", "infante_sim.linearize", "infante_sim.yaml_io", "infante_control.common.lti",
            "infante_control.common.autopilot", "infante_control.common.sampling", "infante_control.scheduled.bank",
-           "infante_missions.report", "infante_missions.monte_carlo", "infante_control.design.bank_design")
+           "infante_missions.report", "infante_missions.monte_carlo", "infante_control.design.bank_design",
+           "infante_bag.bag_writer")
 
 
 @pytest.mark.parametrize("name", MODULES)

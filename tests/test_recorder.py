@@ -129,6 +129,25 @@ def test_lockstep_bags_are_logged_at_the_header_stamps(ros, tmp_path):
         stamp = item.message.clock if item.topic == "/clock" else item.message.header.stamp
         total += 1
         equal += item.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
-    assert total == 5 * 1001 + 3 * 101 + 1 and equal == total  # 100 Hz sensors and clock, 10 Hz control, the path
+    # 100 Hz sensors and clock, 10 Hz control and speed log, the path
+    assert total == 4 * 1001 + 4 * 101 + 1 and equal == total
     counts = rosbags_counts(tmp_path / "b")
     assert sum(counts.values()) == total
+
+
+def test_default_bags_take_at_most_25_kb_per_second_of_mission(ros, tmp_path):
+    """zstd chunks by default: measured 22.9 KB/s over the 600 s demo (13.7 MB; 65.5 MB uncompressed
+    before), here over 60 s; the uncompressed bag of the same run is more than three times larger."""
+    import dataclasses
+
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=60.0)
+    run_in_process(scenario, "gs", tmp_path / "z", domain_id=ros.domain_id)
+    run_in_process(scenario, "gs", tmp_path / "n", domain_id=ros.domain_id, compression="none")
+    zstd = (tmp_path / "z" / "z_0.mcap").stat().st_size
+    plain = (tmp_path / "n" / "n_0.mcap").stat().st_size
+    assert zstd / 60.0 <= 25_000, zstd
+    assert plain > 3 * zstd
+    assert rosbags_counts(tmp_path / "z") == rosbags_counts(tmp_path / "n")  # the same messages, every one read

@@ -8,7 +8,11 @@ laid out as rosbag2_storage_mcap (Jazzy) writes it:
   ``MSG: pkg/Type``); channels with ``cdr`` encoding and metadata ``offered_qos_profiles``
   (YAML) and ``topic_type_hash`` (RIHS01); chunked with message indexes and statistics.
 - ``metadata.yaml`` consistent with the file (the same QoS, counts and times), also stored
-  in the file as the ``rosbag2`` metadata record, as rosbag2 does.
+  in the file as the ``rosbag2`` metadata record, as rosbag2 does: once at open (empty) and
+  once at close.
+- chunks of 768 KiB compressed with zstd by default (``compression``; rosbag2's MCAP plugin
+  does it through its storage preset, and metadata.yaml's ``compression_format`` stays empty,
+  as it names rosbag2's own file or message compression, not MCAP's chunk compression).
 
 The writer uses the ``mcap`` package (maintained by Foxglove; it does chunking, indexes
 and summary correctly) and adds only the ROS 2 conventions. Crash safety: the open chunk
@@ -34,6 +38,8 @@ LIBRARY = "infante_bag 0.1 (mcap python)"
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
               "uint32", "int64", "uint64", "string", "wstring"}
 SEPARATOR = "=" * 80
+#: Chunk size [B]: rosbag2's default for MCAP (768 KiB).
+CHUNK_SIZE_BYTES = 768 * 1024
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
@@ -74,26 +80,27 @@ class MessageDefinitions:
             self._cache[msgtype] = self._file(msgtype, ".msg").read_text(encoding="utf-8")
         return self._cache[msgtype]
 
-    def dependencies(self, msgtype: str) -> list[str]:
-        """Every type ``msgtype`` depends on, recursively, de-duplicated, depth first."""
-        seen: list[str] = []
-
-        def visit(t: str) -> None:
-            for dep in field_types(self.text(t), _split_type(t)[0]):
-                if dep not in seen:
-                    seen.append(dep)
-                    visit(dep)
-
-        visit(msgtype)
-        return seen
-
     def schema(self, msgtype: str) -> str:
-        """The ``ros2msg`` schema text rosbag2 stores for ``msgtype``."""
-        parts = [self.text(msgtype).rstrip("\n")]
-        for dep in self.dependencies(msgtype):
-            pkg, _, name = _split_type(dep)
-            parts.append(f"{SEPARATOR}\nMSG: {pkg}/{name}\n{self.text(dep).rstrip(chr(10))}")
-        return "\n".join(parts) + "\n"
+        """The ``ros2msg`` schema text rosbag2 (Jazzy) stores for ``msgtype``, byte for byte.
+
+        As ``rosbag2_cpp::LocalMessageDefinitionSource::get_full_text`` builds it: the type's
+        ``.msg`` file as it is, then depth first each dependency not yet written, in the sorted
+        order of the names *as the fields write them* (``std_msgs/Header``; an unqualified
+        ``Point`` is ``geometry_msgs/Point``), each after a newline, a line of 80 ``=`` and
+        ``MSG: <name>``.
+        """
+        seen: set[str] = set()
+
+        def full_text(name: str) -> str:
+            text = self.text(name)
+            out = text
+            for dep in msg_dependencies(text, _split_type(name)[0]):
+                if dep not in seen:
+                    seen.add(dep)
+                    out += f"\n{SEPARATOR}\nMSG: {dep}\n" + full_text(dep)
+            return out
+
+        return full_text(msgtype)
 
     def type_hash(self, msgtype: str) -> str:
         """The RIHS01 hash from ``<pkg>/msg/<Type>.json``; empty if the file has none."""
@@ -126,25 +133,25 @@ def _schema_starts_with_stamp(text: str) -> bool:
     return False
 
 
-def field_types(text: str, package: str) -> list[str]:
-    """Non-primitive field types of a ``.msg`` text, as ``pkg/msg/Type``, in order."""
-    found = []
-    for line in text.splitlines():
-        tokens = line.split("#", 1)[0].split()
-        if len(tokens) < 2 or "=" in tokens[1] or "=" in tokens[0]:
-            continue  # blank, comment or constant
-        base = re.sub(r"\[.*\]$", "", tokens[0])
-        base = re.sub(r"<=\d+$", "", base)
-        if base in PRIMITIVES:
+#: rosbag2's pattern for a field's type at the start of a line (``foo_msgs/Bar`` in ``foo_msgs/Bar[] bar``).
+_MSG_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+#: The primitive types rosbag2 skips (its list: no ``wstring``).
+_ROSBAG2_PRIMITIVES = PRIMITIVES - {"wstring"}
+
+
+def msg_dependencies(text: str, package: str) -> list[str]:
+    r"""The types a ``.msg`` text depends on, as rosbag2 finds them: sorted names as written.
+
+    >>> msg_dependencies("std_msgs/Header header\nPoint point  # here\nfloat64 x\n", "geometry_msgs")
+    ['geometry_msgs/Point', 'std_msgs/Header']
+    """
+    found = set()
+    for match in _MSG_FIELD_TYPE.finditer(text):
+        name = match.group(1)
+        if name in _ROSBAG2_PRIMITIVES:
             continue
-        if "/" in base:
-            pkg, name = base.split("/", 1)
-        else:
-            pkg, name = package, base
-        full = f"{pkg}/msg/{name}"
-        if full not in found:
-            found.append(full)
-    return found
+        found.add(name if "/" in name else f"{package}/{name}")
+    return sorted(found)
 
 
 # ---------------------------------------------------------------------- QoS
@@ -199,14 +206,15 @@ class BagWriter:
     chunk_size : int
         Bytes after which a chunk is closed regardless of time.
     compression : str
-        ``"none"`` (rosbag2's default), ``"zstd"`` or ``"lz4"`` (per chunk).
+        ``"zstd"`` (the default: a 600 s mission is about a fifth of its uncompressed size),
+        ``"lz4"`` or ``"none"`` (rosbag2's own default), per chunk; every MCAP reader decodes them.
     definitions : MessageDefinitions, optional
     """
 
     path: Path
     flush_period_s: float = 0.5
-    chunk_size: int = 256 * 1024
-    compression: str = "none"
+    chunk_size: int = CHUNK_SIZE_BYTES
+    compression: str = "zstd"
     definitions: MessageDefinitions | None = None
     wall_clock: Callable[[], float] = time.monotonic
     topics: dict[str, _Topic] = field(default_factory=dict)
@@ -231,6 +239,7 @@ class BagWriter:
         self.first_ns: int | None = None
         self.last_ns: int | None = None
         self.closed = False
+        self._write_metadata_record(self.metadata())  # at open, as rosbag2 does: a killed bag still carries one
 
     def add_topic(self, name: str, msgtype: str, offered_qos: list[dict] | None = None,
                   schema_text: str | None = None, type_hash: str | None = None) -> None:
@@ -312,14 +321,18 @@ class BagWriter:
             "ros_distro": "jazzy",
         }}
 
+    def _write_metadata_record(self, info: dict) -> None:
+        """The ``rosbag2`` metadata record (the bag's metadata as YAML), as Jazzy writes it at open and close."""
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
+            info["rosbag2_bagfile_information"], default_flow_style=False, sort_keys=False)})
+
     def close(self) -> Path:
         """Finish the file (summary, indexes, statistics) and write ``metadata.yaml``. Idempotent."""
         if self.closed:
             return self.path
         info = self.metadata()
         text = yaml.safe_dump(info, default_flow_style=False, sort_keys=False)
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
-            info["rosbag2_bagfile_information"], default_flow_style=False, sort_keys=False)})
+        self._write_metadata_record(info)
         self._writer.finish()
         self._stream.close()
         tmp = self.path / "metadata.yaml.tmp"

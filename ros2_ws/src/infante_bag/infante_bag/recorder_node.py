@@ -16,10 +16,11 @@ import importlib
 import sys
 from pathlib import Path
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from infante_bag.bag_writer import BagWriter, qos_profile, stamp_from_cdr
+from infante_bag.bag_writer import CHUNK_SIZE_BYTES, BagWriter, qos_profile, stamp_from_cdr
 from infante_ros import topics as stack_topics
 from infante_ros.parameters import flag, float_range, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
@@ -47,11 +48,11 @@ class RecorderNode(Node):
         self.declare_parameter("discover_others", False, flag("also record any other topic that appears"))
         self.declare_parameter("flush_period_s", 0.5, float_range(
             "wall time between flushes to disk [s] (what a kill -9 can lose)", 0.01, 60.0))
-        self.declare_parameter("compression", "none", text("'none', 'zstd' or 'lz4'"))
+        self.declare_parameter("compression", "zstd", text("MCAP chunk compression: 'zstd' (default), 'lz4' or 'none'"))
         self.declare_parameter("log_time", "receive", text(
             "'receive' (sim time of reception, as rosbag2) or 'stamp' (the header stamp: lockstep runs, "
             "where reception is quantized by the executor)"))
-        self.declare_parameter("chunk_size_bytes", 256 * 1024, int_range(
+        self.declare_parameter("chunk_size_bytes", CHUNK_SIZE_BYTES, int_range(
             "bytes after which a chunk is written regardless of the flush timer [B]", 4096, 1 << 30))
         self.log_time_from_stamp = {"receive": False, "stamp": True}.get(self.get_parameter("log_time").value)
         if self.log_time_from_stamp is None:
@@ -74,7 +75,9 @@ class RecorderNode(Node):
             self._subscribe(spec)
         if self._others or self.discover_others:
             self.create_timer(0.5, self._discover)
-        self.create_timer(self.writer.flush_period_s, self.writer.flush)
+        # wall time (a steady clock), not the node's sim clock: below real time a sim-time timer would
+        # flush less often than flush_period_s of wall time, and a kill would lose more
+        self.create_timer(self.writer.flush_period_s, self.writer.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self._recorded)} topics to {bag_path}")
 
     def _subscribe(self, spec: TopicSpec) -> None:

@@ -215,8 +215,14 @@ def controller_period(scenario: Scenario, controller: str) -> float:
     return 0.1
 
 
-def stack_parameters(scenario: Scenario, controller: str, bag: str | None) -> dict[str, dict[str, Any]]:
+BAG_COMPRESSIONS = ("zstd", "lz4", "none")
+
+
+def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
+                     compression: str = "zstd") -> dict[str, dict[str, Any]]:
     """Every node's parameters for one run: {"sim": {...}, "guidance": {...}, controller: {...}, "recorder": {...}}.
+
+    ``compression`` is the bag's MCAP chunk compression (``zstd``, the default, ``lz4`` or ``none``).
 
     Lockstep: the simulator waits at multiples of the controller's period for the command,
     guidance publishes at the same period, the controller waits for that setpoint.
@@ -246,5 +252,7 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None) -> di
         else:
             plan["gs"] = {"initial_speed_mps": i["speed_mps"]}
     if bag is not None:
-        plan["recorder"] = {"bag": bag, "log_time": "stamp"}  # lockstep: log time = header stamp
+        if compression not in BAG_COMPRESSIONS:
+            raise ScenarioError(f"compression = {compression!r} is not one of {BAG_COMPRESSIONS}")
+        plan["recorder"] = {"bag": bag, "log_time": "stamp", "compression": compression}  # lockstep: log = stamp
     return plan

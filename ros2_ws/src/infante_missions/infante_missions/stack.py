@@ -60,9 +60,9 @@ def _overrides(values: dict) -> list[Parameter]:
 
 
 def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context,
-               sim_overrides: dict | None = None) -> dict:
+               sim_overrides: dict | None = None, compression: str = "zstd") -> dict:
     """The run's nodes, created on ``context`` (not spun); ``sim_overrides`` change simulator parameters."""
-    plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None)
+    plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None, compression)
     plan["sim"].update(sim_overrides or {})
     if plan["sim"].get("mode") == "paced" and "recorder" in plan:
         plan["recorder"]["log_time"] = "receive"  # paced: the sim time the message was received
@@ -94,8 +94,11 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
 def run_in_process(scenario: Scenario, controller: str, bag: Path | None, executor: str = "events",
                    domain_id: int | None = None, progress: Callable[[float], None] | None = None,
                    should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
-                   sim_overrides: dict | None = None) -> StackResult:
-    """Run one scenario with one controller; returns counts and timing. The bag is always finished."""
+                   sim_overrides: dict | None = None, compression: str = "zstd") -> StackResult:
+    """Run one scenario with one controller; returns counts and timing. The bag is always finished.
+
+    ``compression``: the bag's MCAP chunk compression (``zstd``, ``lz4`` or ``none``).
+    """
     from rclpy.experimental import EventsExecutor
 
     context = Context()
@@ -105,7 +108,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
     wall_start = time.perf_counter()
     try:
-        nodes = make_nodes(scenario, controller, bag, context, sim_overrides)
+        nodes = make_nodes(scenario, controller, bag, context, sim_overrides, compression)
         for node in nodes.values():
             spinner.add_node(node)
         sim = nodes["sim"]

@@ -18,7 +18,7 @@ paced
 Topics: publishes ``/clock`` (rosgraph_msgs/Clock, best effort, depth 1),
 ``/infante/odometry`` (nav_msgs/Odometry, ENU/FLU), ``/infante/depth``
 (infante_msgs/DepthStamped), ``/infante/water_velocity`` (geometry_msgs/TwistStamped, body FLU:
-the speed log's velocity through the water), ``/infante/actuator_state`` (actual fin positions
+the speed log's velocity through the water, at the command period), ``/infante/actuator_state`` (actual fin positions
 and thrust);
 subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
 """
@@ -168,8 +168,18 @@ class SimNode(Node):
         self.pub_clock.publish(clock)
         self.pub_odom.publish(odometry_to_ros(meas.odometry()))
         self.pub_depth.publish(depth_to_ros(meas.depth_sample()))
-        self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
+        if self._speed_log_due():
+            self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
         self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual")))
+
+    def _speed_log_due(self) -> bool:
+        """Whether the speed log reports now: at the command period (10 Hz by default; 0.1 s without one).
+
+        That is when the controllers read it; a DVL water track gives 1-10 Hz.
+        """
+        period = self.command_period if self.command_period > 0 else 0.1
+        k = self.sim.time / period
+        return abs(k - round(k)) < 1e-6
 
     def _command_due(self) -> bool:
         if self.command_period <= 0:
