@@ -5,8 +5,12 @@
   inspect_bag.py plot BAG [--out DIR]      PNG figures: depth vs setpoint, pitch, fins vs limits, XY track, speed
   inspect_bag.py metrics BAG [--json F]    depth IAE, overshoot, rise/settling time, steady-state error, fins, ...
   inspect_bag.py export BAG --csv DIR      one CSV per signal group (odometry, setpoint, command, actuators, status)
-  inspect_bag.py recover FILE [--out BAG]  salvage an unfinished .mcap into a valid bag (never overwrites)
+  inspect_bag.py recover FILE|BAG [--out BAG]  salvage an unfinished .mcap into a new sibling bag (never
+                                           into the input, never over anything; exit 1 if nothing is salvaged)
   inspect_bag.py diff BAG_A BAG_B          per topic: counts, payloads identical? (exit 0 identical, 1 not)
+
+A damaged, unfinished, empty or missing input is one line on stderr and exit status 2 (an empty
+bag: 1), never a traceback; an unreadable metadata.yaml is a warning and the .mcap is read.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ def cmd_info(args) -> int:
     s = summary(args.bag)
     print(f"bag: {args.bag}")
     print(f"duration: {s['duration_s']:.3f} s   messages: {s['message_count']}")
+    if not s["message_count"]:
+        print("the bag holds no messages")
     print(f"{'topic':34s} {'type':38s} {'count':>8s} {'rate [Hz]':>10s}")
     for t in s["topics"]:
         print(f"{t['topic']:34s} {t['type']:38s} {t['count']:8d} {t['rate_hz']:10.2f}")
@@ -38,7 +44,19 @@ def compute_metrics(bag: Path) -> dict:
     return metrics
 
 
+class EmptyBag(Exception):
+    """A bag without messages: nothing to compute, plot or export."""
+
+
+def _require_messages(bag) -> None:
+    from infante_bag.bag_reader import summary
+
+    if not summary(bag)["message_count"]:
+        raise EmptyBag(f"'{bag}' holds no messages: nothing to do")
+
+
 def cmd_metrics(args) -> int:
+    _require_messages(args.bag)
     metrics = compute_metrics(Path(args.bag))
     for key, value in metrics.items():
         if isinstance(value, float):
@@ -65,7 +83,9 @@ def plot_bag(bag: Path, out_dir: Path, label: str = "") -> list[Path]:
 
 
 def cmd_plot(args) -> int:
-    out = Path(args.out) if args.out else Path(args.bag).with_name(Path(args.bag).name + "_plots")
+    _require_messages(args.bag)
+    # default: ./<bag>_plots in the working directory (never inside or beside the input)
+    out = Path(args.out) if args.out else Path.cwd() / (Path(args.bag).resolve().name + "_plots")
     for path in plot_bag(Path(args.bag), out):
         print(f"wrote {path}")
     return 0
@@ -74,6 +94,7 @@ def cmd_plot(args) -> int:
 def cmd_export(args) -> int:
     from infante_bag.bag_reader import load_series
 
+    _require_messages(args.bag)
     series = load_series(args.bag)
     out = Path(args.csv)
     out.mkdir(parents=True, exist_ok=True)
@@ -91,11 +112,29 @@ def cmd_export(args) -> int:
 
 
 def cmd_recover(args) -> int:
+    import shutil
+
+    from infante_bag.bag_reader import mcap_path
     from infante_bag.bag_writer import recover
 
-    source = Path(args.file)
-    out = Path(args.out) if args.out else source.parent.with_name(source.parent.name + "_recovered")
+    given = Path(args.file).resolve()
+    source = mcap_path(given, warn=lambda message: print(f"warning: {message}", file=sys.stderr))
+    # the bag the file belongs to (a directory with its metadata.yaml, or named <dir>_0.mcap), if any
+    in_bag = (source.parent / "metadata.yaml").exists() or source.name == f"{source.parent.name}_0.mcap"
+    bag_dir = given if given.is_dir() else (source.parent if in_bag else None)
+    if args.out:
+        out = Path(args.out)
+    else:  # a new sibling: beside the bag directory, or beside a loose file
+        base = bag_dir if bag_dir is not None else source.with_suffix("")
+        out = base.with_name(base.name + "_recovered")
+    if bag_dir is not None and (out.resolve() == bag_dir or bag_dir in out.resolve().parents):
+        raise ValueError(f"--out {out} is inside the input bag {bag_dir}; recover writes a new bag beside it")
     result = recover(source, out)
+    if not result["messages"]:
+        shutil.rmtree(out, ignore_errors=True)  # nothing salvaged: leave nothing behind
+        print(f"inspect_bag.py recover: nothing salvaged from {source}"
+              + (f" ({result['error']})" if result["error"] else ""), file=sys.stderr)
+        return 1
     print(f"recovered {result['messages']} messages into {result['bag']}")
     for topic, count in sorted(result["topics"].items()):
         print(f"  {topic:34s} {count:8d}")
@@ -146,10 +185,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("bag_b")
     p.set_defaults(func=cmd_diff)
     args = parser.parse_args(argv)
+    from infante_bag.bag_reader import BagReadError
+    from infante_bag.bag_writer import BagError
+
     try:
         return args.func(args)
-    except (OSError, ValueError) as exc:  # a missing or unreadable bag: one line, no traceback
+    except EmptyBag as exc:
         print(f"inspect_bag.py {args.command}: {exc}", file=sys.stderr)
+        return 1
+    except (BagReadError, BagError, OSError, ValueError) as exc:  # a missing or damaged bag: one line
+        print(f"inspect_bag.py {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # the last guard: whatever a damaged file raises, no traceback reaches a user
+        print(f"inspect_bag.py {args.command}: cannot read the input ({type(exc).__name__}: {exc})", file=sys.stderr)
         return 2
 
 

@@ -30,41 +30,107 @@ class BagMessage:
     message: object
 
 
-def mcap_path(bag: str | Path) -> Path:
-    """The ``.mcap`` file of a bag directory (from its metadata.yaml), or the file itself."""
+#: The 8 bytes an MCAP file starts and ends with.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class BagReadError(ValueError):
+    """A bag that cannot be read as asked; the message says what is wrong and what to do."""
+
+
+def _warn(message: str) -> None:
+    import sys
+
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def mcap_path(bag: str | Path, warn=_warn) -> Path:
+    """The ``.mcap`` file of a bag directory (from its metadata.yaml), or the file itself.
+
+    An unreadable or malformed metadata.yaml is reported through ``warn`` and the directory's
+    ``.mcap`` file is used instead.
+    """
     bag = Path(bag)
     if bag.is_file():
         return bag
+    if not bag.exists():
+        raise BagReadError(f"'{bag}' does not exist")
+    if not bag.is_dir():
+        raise BagReadError(f"'{bag}' is neither a file nor a directory")
     meta = bag / "metadata.yaml"
     if meta.is_file():
-        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
-        return bag / info["relative_file_paths"][0]
+        try:
+            info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+            candidate = bag / info["relative_file_paths"][0]
+            if candidate.is_file():
+                return candidate
+            warn(f"{meta} names {candidate.name}, which is not there; using the directory's .mcap file")
+        except (UnicodeDecodeError, yaml.YAMLError, KeyError, IndexError, TypeError, OSError) as exc:
+            warn(f"{meta} cannot be read ({type(exc).__name__}); using the directory's .mcap file")
     files = sorted(bag.glob("*.mcap"))
     if not files:
-        raise FileNotFoundError(f"'{bag}' is neither an .mcap file nor a bag directory with one")
+        raise BagReadError(f"'{bag}' is neither an .mcap file nor a bag directory with one")
     return files[0]
 
 
+def check_mcap(path: Path) -> None:
+    """Raise BagReadError, saying what is wrong, unless ``path`` is a finished MCAP file."""
+    size = path.stat().st_size
+    if size == 0:
+        raise BagReadError(f"'{path}' is empty")
+    with open(path, "rb") as stream:
+        head = stream.read(len(MCAP_MAGIC))
+        if head != MCAP_MAGIC:
+            raise BagReadError(f"'{path}' is not an MCAP file (it does not start with the MCAP magic)")
+        stream.seek(max(size - len(MCAP_MAGIC), 0))
+        tail = stream.read(len(MCAP_MAGIC))
+    if size < 2 * len(MCAP_MAGIC) or tail != MCAP_MAGIC:
+        raise BagReadError(f"'{path}' is unfinished (no footer: the writer was killed or the file truncated); "
+                           f"run: inspect_bag.py recover {path}")
+
+
+def _mcap_errors() -> tuple[type[BaseException], ...]:
+    import struct
+
+    from mcap.exceptions import McapError
+
+    return (McapError, struct.error, EOFError, ValueError, KeyError, IndexError, UnicodeDecodeError)
+
+
 def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[BagMessage]:
-    """Every message of the bag, decoded, in log-time order."""
+    """Every message of the bag, decoded, in log-time order (BagReadError on a damaged file)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    with open(mcap_path(bag), "rb") as stream:
+    path = mcap_path(bag)
+    check_mcap(path)
+    with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics, log_time_order=True):
-            yield BagMessage(channel.topic, schema.name, message.log_time, message.publish_time, decoded)
+        try:
+            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics,
+                                                                                  log_time_order=True):
+                yield BagMessage(channel.topic, schema.name, message.log_time, message.publish_time, decoded)
+        except BagReadError:
+            raise
+        except _mcap_errors() as exc:
+            raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
+                               f"run: inspect_bag.py recover {path}") from exc
 
 
 def summary(bag: str | Path) -> dict:
     """Topics, types, counts, rates and duration, from the file's own summary."""
     from mcap.reader import make_reader
 
-    with open(mcap_path(bag), "rb") as stream:
-        reader = make_reader(stream)
-        info = reader.get_summary()
-        if info is None:
-            raise ValueError(f"'{bag}' has no summary (an unfinished file? try `inspect_bag.py recover`)")
+    path = mcap_path(bag)
+    check_mcap(path)
+    with open(path, "rb") as stream:
+        try:
+            info = make_reader(stream).get_summary()
+        except _mcap_errors() as exc:
+            raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
+                               f"run: inspect_bag.py recover {path}") from exc
+        if info is None or info.statistics is None:
+            raise BagReadError(f"'{path}' has no summary (an unfinished file?); run: inspect_bag.py recover {path}")
         stats = info.statistics
         duration = (stats.message_end_time - stats.message_start_time) * 1e-9 if stats.message_count else 0.0
         topics = []
