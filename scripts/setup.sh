@@ -96,7 +96,10 @@ if [ "$(cat "$stamp_build" 2>/dev/null)" != "$want_build" ]; then
     export AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
     export CMAKE_PREFIX_PATH="$venv${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
   fi
-  (cd "$ws" && colcon --log-base log build --symlink-install \
+  skip=()
+  # tf2_msgs: the workspace's copy only where the ROS installation has none (the PyPI wheels)
+  if [ "$native_ros" = 1 ] && "$venv/bin/python" -c "import tf2_msgs" 2>/dev/null; then skip=(--packages-skip tf2_msgs); fi
+  (cd "$ws" && colcon --log-base log build --symlink-install "${skip[@]}" \
       --event-handlers console_direct- console_cohesion- status- \
       --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" \
       > "$ws/build.log" 2>&1) || { tail -40 "$ws/build.log"; log "colcon build failed (full log: $ws/build.log)"; exit 1; }

@@ -102,3 +102,20 @@ def test_water_velocity_round_trip_and_frames():
     assert (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z) == (1.9, -0.1, 0.05)
     back = water_velocity_from_ros(msg)
     assert back == sample
+
+
+def test_static_transforms_are_the_marine_frames():
+    """odom -> odom_ned: the child's x (north) is ENU y, its z (down) is -z; base_link -> base_link_frd:
+    the child's y (starboard) is -y, its z (down) is -z (REP-156 draft)."""
+    from scipy.spatial.transform import Rotation
+
+    from infante_ros.conversions import static_transforms
+
+    for t in static_transforms(0.0).transforms:
+        r = t.transform.rotation
+        rot = Rotation.from_quat([r.x, r.y, r.z, r.w])
+        if t.child_frame_id == "odom_ned":
+            np.testing.assert_allclose(rot.apply([[1, 0, 0], [0, 0, 1]]), [[0, 1, 0], [0, 0, -1]], atol=1e-12)
+        else:
+            assert t.child_frame_id == "base_link_frd"
+            np.testing.assert_allclose(rot.apply([[0, 1, 0], [0, 0, 1]]), [[0, -1, 0], [0, 0, -1]], atol=1e-12)

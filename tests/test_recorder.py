@@ -126,11 +126,16 @@ def test_lockstep_bags_are_logged_at_the_header_stamps(ros, tmp_path):
     run_in_process(scenario, "mpc", tmp_path / "b", domain_id=ros.domain_id)
     total, equal = 0, 0
     for item in read_messages(tmp_path / "b"):
-        stamp = item.message.clock if item.topic == "/clock" else item.message.header.stamp
+        if item.topic == "/clock":
+            stamp = item.message.clock
+        elif item.topic in ("/tf", "/tf_static"):
+            stamp = item.message.transforms[0].header.stamp
+        else:
+            stamp = item.message.header.stamp
         total += 1
         equal += item.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
-    # 100 Hz sensors and clock, 10 Hz control and speed log, the path
-    assert total == 4 * 1001 + 4 * 101 + 1 and equal == total
+    # 100 Hz sensors, /tf and clock; 10 Hz control and speed log; the path and /tf_static
+    assert total == 5 * 1001 + 4 * 101 + 2 and equal == total
     counts = rosbags_counts(tmp_path / "b")
     assert sum(counts.values()) == total
 
@@ -151,3 +156,44 @@ def test_default_bags_take_at_most_25_kb_per_second_of_mission(ros, tmp_path):
     assert zstd / 60.0 <= 25_000, zstd
     assert plain > 3 * zstd
     assert rosbags_counts(tmp_path / "z") == rosbags_counts(tmp_path / "n")  # the same messages, every one read
+
+
+def test_the_bags_carry_the_transform_tree_with_jazzys_type_hash(ros, tmp_path):
+    """/tf (odom -> base_link with every odometry sample, its pose) and /tf_static (base_link ->
+    base_link_frd, odom -> odom_ned): tf2_msgs/msg/TFMessage's RIHS01 hash in the bag is Jazzy's own,
+    as rosbags' Jazzy typestore computes it, so Foxglove, RViz and ros2 bag place the vehicle."""
+    import dataclasses
+
+    from mcap.reader import make_reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from infante_bag.bag_reader import read_messages
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=5.0)
+    run_in_process(scenario, "gs", tmp_path / "b", domain_id=ros.domain_id)
+    jazzy = get_typestore(Stores.ROS2_JAZZY).hash_rihs01("tf2_msgs/msg/TFMessage")
+    with open(tmp_path / "b" / "b_0.mcap", "rb") as stream:
+        channels = {c.topic: c for c in make_reader(stream).get_summary().channels.values()}
+    assert channels["/tf"].metadata["topic_type_hash"] == jazzy == channels["/tf_static"].metadata["topic_type_hash"]
+    odometry, tf, static = {}, {}, []
+    for item in read_messages(tmp_path / "b", topics=["/infante/odometry", "/tf", "/tf_static"]):
+        if item.topic == "/tf_static":
+            static.append(item.message)
+            continue
+        m = item.message
+        stamp = (m.header.stamp if item.topic == "/infante/odometry" else m.transforms[0].header.stamp)
+        key = (stamp.sec, stamp.nanosec)
+        if item.topic == "/tf":
+            (t,) = m.transforms
+            assert (t.header.frame_id, t.child_frame_id) == ("odom", "base_link")
+            tf[key] = (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z,
+                       t.transform.rotation.w)
+        else:
+            p = m.pose.pose
+            odometry[key] = (p.position.x, p.position.y, p.position.z, p.orientation.w)
+    assert len(tf) == len(odometry) == 501 and tf == odometry
+    assert len(static) == 1
+    assert sorted((t.header.frame_id, t.child_frame_id) for t in static[0].transforms) == [
+        ("base_link", "base_link_frd"), ("odom", "odom_ned")]

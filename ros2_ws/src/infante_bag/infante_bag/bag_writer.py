@@ -172,12 +172,23 @@ def _qos_yaml(profiles: list[dict]) -> str:
     return yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False).strip()
 
 
-def stamp_from_cdr(data: bytes) -> int | None:
-    """Nanoseconds of a leading builtin_interfaces/Time in CDR bytes (after the 4-byte header)."""
-    if len(data) < 12:
+#: Types whose stamp is not their first field but the first element's of a leading sequence: the
+#: CDR offset of that stamp (4-byte encapsulation, 4-byte sequence length).
+SEQUENCE_STAMP_OFFSETS = {"tf2_msgs/msg/TFMessage": 8}
+
+
+def stamp_from_cdr(data: bytes, offset: int = 4) -> int | None:
+    """Nanoseconds of the builtin_interfaces/Time at ``offset`` in CDR bytes.
+
+    Default 4: a leading stamp, after the 4-byte header; 8: the first element's of a leading
+    sequence (None when the sequence is empty).
+    """
+    if len(data) < offset + 8:
         return None
     little = data[1] in (1, 3)
-    sec, nanosec = struct.unpack("<iI" if little else ">iI", data[4:12])
+    if offset == 8 and struct.unpack("<I" if little else ">I", data[4:8])[0] == 0:
+        return None
+    sec, nanosec = struct.unpack("<iI" if little else ">iI", data[offset:offset + 8])
     return sec * 1_000_000_000 + nanosec
 
 
@@ -191,6 +202,7 @@ class _Topic:
     type_hash: str
     stamped: bool
     count: int = 0
+    stamp_offset: int = 4  # where the stamp is in the CDR bytes (see SEQUENCE_STAMP_OFFSETS)
 
 
 @dataclass
@@ -260,8 +272,10 @@ class BagWriter:
         channel_id = self._writer.register_channel(
             name, "cdr", self._schemas[msgtype],
             {"offered_qos_profiles": _qos_yaml(qos), "topic_type_hash": type_hash})
+        offset = SEQUENCE_STAMP_OFFSETS.get(msgtype, 4)
         self.topics[name] = _Topic(name, msgtype, channel_id, qos, type_hash,
-                                   _schema_starts_with_stamp(self._schema_texts[msgtype]))
+                                   offset != 4 or _schema_starts_with_stamp(self._schema_texts[msgtype]),
+                                   stamp_offset=offset)
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one CDR-serialized message (with its 4-byte encapsulation header).
@@ -275,7 +289,7 @@ class BagWriter:
             raise BagError(f"topic '{topic}' was not added to bag '{self.path}'")
         log_time_ns = max(0, int(log_time_ns))
         if publish_time_ns is None:
-            publish_time_ns = stamp_from_cdr(data) if entry.stamped else None
+            publish_time_ns = stamp_from_cdr(data, entry.stamp_offset) if entry.stamped else None
             publish_time_ns = log_time_ns if publish_time_ns is None or publish_time_ns < 0 else publish_time_ns
         self._writer.add_message(entry.channel_id, log_time=log_time_ns, data=bytes(data),
                                  publish_time=int(publish_time_ns), sequence=0)

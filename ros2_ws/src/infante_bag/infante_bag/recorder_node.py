@@ -107,8 +107,9 @@ class RecorderNode(Node):
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
         log_time = None
-        if self.log_time_from_stamp and self.writer.topics[topic].stamped:
-            log_time = stamp_from_cdr(data)  # a header stamp (or /clock's time) leads every stack message
+        entry = self.writer.topics[topic]
+        if self.log_time_from_stamp and entry.stamped:
+            log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
         self.writer.write(topic, data, self.get_clock().now().nanoseconds if log_time is None else log_time)
 
     def close(self) -> Path:

@@ -10,13 +10,18 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
+from tf2_msgs.msg import TFMessage
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_ros.frames import (
     BODY_FRAME,
+    BODY_FRD_FRAME,
+    ENU_TO_NED_QUATERNION,
+    FLU_TO_FRD_QUATERNION,
     WORLD_FRAME,
+    WORLD_NED_FRAME,
     enu_to_ned,
     euler_enu_to_ned,
     euler_from_quaternion,
@@ -112,6 +117,31 @@ def depth_to_ros(sample: DepthSample) -> DepthStamped:
 def depth_from_ros(msg: DepthStamped) -> DepthSample:
     """``infante_msgs/DepthStamped`` -> a depth reading (not validated: see the node)."""
     return DepthSample(time_from_ros(msg.header.stamp), msg.depth_m, msg.variance_m2)
+
+
+def transform_from_odometry(msg: Odometry) -> TFMessage:
+    """``/tf``: the odometry's pose as the transform ``odom`` -> ``base_link`` (ENU/FLU), same stamp."""
+    tf = TransformStamped()
+    tf.header = msg.header
+    tf.child_frame_id = msg.child_frame_id
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = p.x, p.y, p.z
+    tf.transform.rotation = q
+    return TFMessage(transforms=[tf])
+
+
+def static_transforms(time: float) -> TFMessage:
+    """``/tf_static``: ``base_link`` -> ``base_link_frd`` and ``odom`` -> ``odom_ned`` (REP-156 draft)."""
+    out = []
+    for parent, child, (x, y, z, w) in ((BODY_FRAME, BODY_FRD_FRAME, FLU_TO_FRD_QUATERNION),
+                                        (WORLD_FRAME, WORLD_NED_FRAME, ENU_TO_NED_QUATERNION)):
+        tf = TransformStamped()
+        tf.header.stamp = time_to_ros(time)
+        tf.header.frame_id, tf.child_frame_id = parent, child
+        r = tf.transform.rotation
+        r.x, r.y, r.z, r.w = x, y, z, w
+        out.append(tf)
+    return TFMessage(transforms=out)
 
 
 def water_velocity_to_ros(sample: WaterVelocitySample) -> TwistStamped:

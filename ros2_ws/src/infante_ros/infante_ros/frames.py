@@ -16,6 +16,13 @@ from collections.abc import Sequence
 WORLD_FRAME = "odom"
 #: ROS body frame (REP 103, FLU) of the vehicle.
 BODY_FRAME = "base_link"
+#: The marine frames of the REP-156 draft, published on /tf_static: the body FRD and the world NED.
+BODY_FRD_FRAME = "base_link_frd"
+WORLD_NED_FRAME = "odom_ned"
+#: Rotations (x, y, z, w) of those frames in their parents: FRD is FLU turned by pi about x; NED is
+#: ENU with x and y swapped and z flipped (pi about the axis (1, 1, 0) / sqrt 2).
+FLU_TO_FRD_QUATERNION = (1.0, 0.0, 0.0, 0.0)
+ENU_TO_NED_QUATERNION = (math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0)
 
 
 

@@ -9,6 +9,7 @@ to discovery delays. QoS choices:
   still matches), keep last 20 (a lockstep burst is one command period of samples).
 - commands, setpoints, status: reliable, small depth.
 - the path: reliable, transient local, depth 1 (late-joining viewers get it).
+- ``/tf``: reliable, depth 100 (as tf2's broadcaster); ``/tf_static``: transient local, depth 1.
 """
 
 from __future__ import annotations
@@ -35,8 +36,10 @@ ACTUATOR_STATE = TopicSpec("/infante/actuator_state", "infante_msgs/msg/Actuator
 ACTUATOR_COMMAND = TopicSpec("/infante/actuator_command", "infante_msgs/msg/ActuatorCommand", depth=10)
 SETPOINT = TopicSpec("/infante/setpoint", "infante_msgs/msg/GuidanceSetpoint", depth=10)
 PATH = TopicSpec("/infante/path", "nav_msgs/msg/Path", durability="transient_local", depth=1)
+TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
+TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", durability="transient_local", depth=1)
 CONTROLLER_STATUS = TopicSpec("/infante/controller_status", "infante_msgs/msg/ControllerStatus", depth=10)
 
 STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH,
-                CONTROLLER_STATUS)
+                CONTROLLER_STATUS, TF, TF_STATIC)
 BY_NAME = {spec.name: spec for spec in STACK_TOPICS}

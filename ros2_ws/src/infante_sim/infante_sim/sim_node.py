@@ -18,7 +18,9 @@ paced
 Topics: publishes ``/clock`` (rosgraph_msgs/Clock, best effort, depth 1),
 ``/infante/odometry`` (nav_msgs/Odometry, ENU/FLU), ``/infante/depth``
 (infante_msgs/DepthStamped), ``/infante/water_velocity`` (geometry_msgs/TwistStamped, body FLU:
-the speed log's velocity through the water, at the command period), ``/infante/actuator_state`` (actual fin positions
+the speed log's velocity through the water, at the command period), ``/tf`` (``odom`` ->
+``base_link`` with every odometry sample), ``/tf_static`` (``base_link`` -> ``base_link_frd``,
+``odom`` -> ``odom_ned``, transient local), ``/infante/actuator_state`` (actual fin positions
 and thrust);
 subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
 """
@@ -33,6 +35,7 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
@@ -42,8 +45,10 @@ from infante_ros.conversions import (
     command_to_ros,
     depth_to_ros,
     odometry_to_ros,
+    static_transforms,
     time_from_ros,
     time_to_ros,
+    transform_from_odometry,
     water_velocity_to_ros,
 )
 from infante_ros.discovery import graph_interference
@@ -136,6 +141,9 @@ class SimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOMETRY, SENSOR_QOS)
         self.pub_depth = self.create_publisher(DepthStamped, TOPIC_DEPTH, SENSOR_QOS)
         self.pub_water = self.create_publisher(TwistStamped, topics.WATER_VELOCITY.name, SENSOR_QOS)
+        self.pub_tf = self.create_publisher(TFMessage, topics.TF.name, qos_from_spec(topics.TF))
+        self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC.name, qos_from_spec(topics.TF_STATIC))
+        self.pub_tf_static.publish(static_transforms(0.0))
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
         self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -166,7 +174,9 @@ class SimNode(Node):
         clock = Clock()
         clock.clock = time_to_ros(meas.time)
         self.pub_clock.publish(clock)
-        self.pub_odom.publish(odometry_to_ros(meas.odometry()))
+        odometry = odometry_to_ros(meas.odometry())
+        self.pub_odom.publish(odometry)
+        self.pub_tf.publish(transform_from_odometry(odometry))
         self.pub_depth.publish(depth_to_ros(meas.depth_sample()))
         if self._speed_log_due():
             self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
