@@ -141,8 +141,8 @@ def test_lockstep_bags_are_logged_at_the_header_stamps(ros, tmp_path):
 
 
 def test_default_bags_take_at_most_25_kb_per_second_of_mission(ros, tmp_path):
-    """zstd chunks by default: measured 22.9 KB/s over the 600 s demo (13.7 MB; 65.5 MB uncompressed
-    before), here over 60 s; the uncompressed bag of the same run is more than three times larger."""
+    """zstd chunks by default: measured 24.8 KB/s over the 600 s demo with /tf (14.9 MB; 69 MB
+    uncompressed), here over 60 s; the uncompressed bag of the same run is more than three times larger."""
     import dataclasses
 
     from infante_missions.scenario import load_scenario

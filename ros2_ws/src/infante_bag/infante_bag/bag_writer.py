@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mcap.writer
 import yaml
 from mcap.writer import CompressionType, Writer
 
@@ -40,6 +41,29 @@ PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "in
 SEPARATOR = "=" * 80
 #: Chunk size [B]: rosbag2's default for MCAP (768 KiB).
 CHUNK_SIZE_BYTES = 768 * 1024
+#: zstd level of the chunks. mcap's Writer (1.6) calls ``zstandard.compress(data)``, zstd's default
+#: level 3, with no option; at 6 this stack's chunks are 12 % smaller (0.091 of the raw size against
+#: 0.103) at 130 MB/s, which keeps a mission under 25 KB/s with /tf recorded. Level 19 would save
+#: another 7 % at 6 MB/s.
+ZSTD_LEVEL = 6
+
+
+class _LevelledZstd:
+    """``zstandard`` as ``mcap.writer`` uses it (``compress(data)``), at :data:`ZSTD_LEVEL`."""
+
+    def __init__(self, module, level: int):
+        self._module = module
+        self._compressor = module.ZstdCompressor(level=level)
+
+    def compress(self, data: bytes) -> bytes:
+        return self._compressor.compress(data)
+
+    def __getattr__(self, name: str):
+        return getattr(self._module, name)
+
+
+if getattr(mcap.writer, "zstandard", None) is not None and not isinstance(mcap.writer.zstandard, _LevelledZstd):
+    mcap.writer.zstandard = _LevelledZstd(mcap.writer.zstandard, ZSTD_LEVEL)
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
