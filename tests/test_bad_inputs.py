@@ -90,3 +90,43 @@ def test_bad_command_lines(tmp_path):
 ])
 def test_bad_node_parameters(args, needles, domain_id):
     assert_one_line_error(call(NODE, *args, domain_id=domain_id), *needles)
+
+
+@pytest.fixture
+def small_mount(tmp_path):
+    """A mount point factory (tmpfs, root only): (options) -> path; unmounted afterwards."""
+    mounted = []
+
+    def make(options: str) -> Path:
+        point = tmp_path / f"mnt{len(mounted)}"
+        point.mkdir()
+        done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(point)], capture_output=True)
+        if done.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here ({done.stderr.decode().strip()})")
+        mounted.append(point)
+        return point
+
+    yield make
+    for point in mounted:
+        subprocess.run(["umount", str(point)], capture_output=True)
+
+
+def test_a_full_disk_stops_the_run_with_one_line_and_leaves_a_recoverable_bag(small_mount, tmp_path, domain_id):
+    """200 KiB of disk: the recorder says once that it stopped, the run stops (exit 3) naming the
+    unfinished bag and how to salvage it; no rclpy callback traceback; recover gets the messages back."""
+    full = small_mount("size=200k")
+    done = call(RUN, "--scenario", "circle_depth", "--controller", "gs", "--duration", "60", "--out", full,
+                domain_id=domain_id)
+    assert done.returncode == 3, done.stderr
+    assert "Traceback" not in done.stderr and "Error occurred at" not in done.stderr
+    assert "No space left on device" in done.stderr and "inspect_bag.py recover" in done.stderr
+    (mcap,) = full.glob("*/bag_gs/bag_gs_0.mcap")
+    salvaged = call(REPO / "scripts" / "inspect_bag.py", "recover", mcap, "--out", tmp_path / "salvaged")
+    assert salvaged.returncode == 0, salvaged.stderr
+    assert "recovered" in salvaged.stdout and (tmp_path / "salvaged" / "metadata.yaml").is_file()
+
+
+def test_a_read_only_out_is_one_line(small_mount, domain_id):
+    read_only = small_mount("size=1m,ro")
+    assert_one_line_error(call(RUN, "--scenario", "circle_depth", "--controller", "gs", "--out", read_only,
+                               domain_id=domain_id), "--out", "Read-only file system")

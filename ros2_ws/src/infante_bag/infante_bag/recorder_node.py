@@ -20,7 +20,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from infante_bag.bag_writer import CHUNK_SIZE_BYTES, BagWriter, qos_profile, stamp_from_cdr
+from infante_bag.bag_writer import CHUNK_SIZE_BYTES, BagError, BagWriter, qos_profile, stamp_from_cdr
 from infante_ros import topics as stack_topics
 from infante_ros.parameters import flag, float_range, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
@@ -67,6 +67,7 @@ class RecorderNode(Node):
                                 compression=self.get_parameter("compression").value,
                                 chunk_size=self.get_parameter("chunk_size_bytes").value)
         self.received: dict[str, int] = {}
+        self.failure = ""  # why recording stopped (a full disk), empty while it runs
         self._recorded: dict[str, object] = {}
         specs = [stack_topics.BY_NAME[t] for t in wanted if t in stack_topics.BY_NAME] if wanted \
             else list(stack_topics.STACK_TOPICS)
@@ -77,7 +78,7 @@ class RecorderNode(Node):
             self.create_timer(0.5, self._discover)
         # wall time (a steady clock), not the node's sim clock: below real time a sim-time timer would
         # flush less often than flush_period_s of wall time, and a kill would lose more
-        self.create_timer(self.writer.flush_period_s, self.writer.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(self.writer.flush_period_s, self._flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self._recorded)} topics to {bag_path}")
 
     def _subscribe(self, spec: TopicSpec) -> None:
@@ -105,15 +106,41 @@ class RecorderNode(Node):
             self.get_logger().info(f"recording discovered topic {name} ({types[0]})")
 
     def _on_message(self, topic: str, data: bytes) -> None:
+        if self.failure:
+            return
         self.received[topic] += 1
         log_time = None
         entry = self.writer.topics[topic]
         if self.log_time_from_stamp and entry.stamped:
             log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
-        self.writer.write(topic, data, self.get_clock().now().nanoseconds if log_time is None else log_time)
+        try:
+            self.writer.write(topic, data, self.get_clock().now().nanoseconds if log_time is None else log_time)
+        except (OSError, BagError) as exc:  # a full disk: say it once, stop writing (the run stops on it)
+            self.failure = f"{type(exc).__name__}: {exc}"
+            self.get_logger().error(f"recording stopped: {self.failure}")
+
+    def _flush(self) -> None:
+        if self.failure:
+            return
+        try:
+            self.writer.flush()
+        except (OSError, BagError) as exc:
+            self.failure = f"{type(exc).__name__}: {exc}"
+            self.get_logger().error(f"recording stopped: {self.failure}")
 
     def close(self) -> Path:
-        """Finish the bag (idempotent)."""
+        """Finish the bag (idempotent).
+
+        After a write failure the bag cannot be finished where it is: raises OSError naming it and
+        how to salvage it elsewhere.
+        """
+        if self.failure:
+            mcap = self.writer.path / self.writer.file_name
+            try:
+                self.writer.close()
+            except (OSError, BagError):
+                raise OSError(f"{self.failure}; the unfinished bag {mcap} keeps what was written: "
+                              f"inspect_bag.py recover {mcap} --out <a disk with space>") from None
         return self.writer.close()
 
 

@@ -127,6 +127,9 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             if should_stop is not None and should_stop():
                 stop_reason = f"stopped on request at sim time {sim.sim.time:.2f} s"
                 break
+            if "recorder" in nodes and nodes["recorder"].failure:
+                stop_reason = f"the recorder stopped at sim time {sim.sim.time:.2f} s: {nodes['recorder'].failure}"
+                break
             spinner.spin_once(timeout_sec=0.1)
             if progress is not None and sim.sim.time - last_report >= 1.0:
                 last_report = sim.sim.time
