@@ -4,7 +4,7 @@
 For the gain-scheduled controller (the package's bank) and every MPC preset, at each review
 speed (1.0 .. 2.5 m/s every 0.25): closed-loop poles (for the MPC, of its unconstrained
 linear equivalent), disk margins at the plant input and output (loop at a time and
-simultaneous) with the fins' 0.1 s lag, delay margins (GS), peak |S| and |T|; gamma and the
+simultaneous) with the fins' 0.1 s lag, delay margins, peak |S| and |T|; gamma and the
 full-order gamma of the design points; the MPC's Hessian, constraint conflicts and
 steady-state offset; over the 0.05 m/s grid the GS spectral radius and worst simultaneous
 input disk margin, and the LPV rate bound (see infante_control.design.review).
@@ -200,7 +200,8 @@ def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
                          "<th>stable</th><th>spectral radius</th><th>unstable poles s [1/s]</th>"
                          "<th>Hessian min eig</th>"
                          "<th>Hessian cond.</th><th>offset to a reference step</th><th>conflicts</th>"
-                         "<th>DM input each</th><th>DM input simult.</th><th>peak |S| in</th></tr>")
+                         "<th>DM input each</th><th>DM input simult.</th><th>delay margin input [s]</th>"
+                         "<th>peak |S| in</th></tr>")
             for p in points:
                 mi = p.get("margins", {}).get("input", {})
                 unstable = "; ".join(f"{a:+.3f} {b:+.3f}j" for a, b in p["unstable_poles_s"]) or "none"
@@ -210,7 +211,9 @@ def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
                     f"<td>{fmt(p['hessian_condition'])}</td><td>{fmt(p['steady_state_offset_reference'])}</td>"
                     f"<td>{fmt('; '.join(p['constraint_conflicts']) or 'none')}</td>"
                     f"<td>{', '.join(fmt(a) for a in mi.get('disk_margin_loop_at_a_time', [])) or 'n/a'}</td>"
-                    f"<td>{fmt(mi.get('disk_margin_simultaneous'))}</td><td>{fmt(mi.get('peak_S'))}</td></tr>")
+                    f"<td>{fmt(mi.get('disk_margin_simultaneous'))}</td>"
+                    f"<td>{', '.join(fmt(a) for a in mi.get('delay_margin_s', [])) or 'n/a'}</td>"
+                    f"<td>{fmt(mi.get('peak_S'))}</td></tr>")
             parts.append("</table>")
     parts.append("<h2>Figures</h2>")
     for title, png in figures:

@@ -152,7 +152,7 @@ def margins(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
         else:
             alpha_all, _, _ = control.disk_margins(L, omega, skew=0.0)
             alpha_all = float(alpha_all)
-        delays = [_delay_margin(1.0 / S[:, i, i] - 1.0, omega) for i in range(k)]
+        delays = [delay_margin(1.0 / S[:, i, i] - 1.0, omega) for i in range(k)]
         out[where] = {"disk_margin_loop_at_a_time": alpha_each, "disk_margin_simultaneous": alpha_all,
                       "disk_gain_margin_db": float(20 * math.log10((1 + alpha_all / 2) / max(1 - alpha_all / 2, 1e-12)))
                       if alpha_all < 2 else math.inf,
@@ -162,7 +162,7 @@ def margins(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
     return out
 
 
-def _delay_margin(Ljw: np.ndarray, omega: np.ndarray) -> float:
+def delay_margin(Ljw: np.ndarray, omega: np.ndarray) -> float:
     """Smallest delay [s] that destabilizes a SISO loop with response ``Ljw`` (inf without crossover)."""
     mag = np.abs(Ljw)
     best = math.inf

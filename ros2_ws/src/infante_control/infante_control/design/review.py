@@ -11,7 +11,8 @@ constraint active the QP's solution is linear in the data, v = -H^-1 q with q li
 [x_hat; y; r; r_rate; u_prev] (:class:`~infante_control.mpc.linear_mpc.LinearMpc` folds that
 map into one matrix), so the MPC with its Kalman estimator is an LTI controller K(z). Closed on
 the MPC's own model (the seed's A, B at its Ts), its poles say whether the tuning is stable
-before any constraint is reached; closed on the plant with the fin lag, its margins. Also the
+before any constraint is reached; closed on the plant with the fin lag, its margins (disk and
+delay, per channel below Nyquist). Also the
 QP Hessian's definiteness, conflicts among the constraints, and the steady-state offset of the
 unconstrained loop to a depth step and to a constant input disturbance.
 
@@ -225,7 +226,9 @@ def _sampled_margins(L_in: control.StateSpace, L_out: control.StateSpace, omega:
         S = np.linalg.inv(eye[None] + H)
         each = [float(1.0 / np.max(np.abs(S[:, i, i] - 0.5))) for i in range(k)]
         alpha = each[0] if k == 1 else float(control.disk_margins(L, omega, skew=0.0)[0])
-        out[where] = {"disk_margin_loop_at_a_time": each, "disk_margin_simultaneous": alpha,
+        # delay margin of each channel with the others closed (phase margin / crossover), below Nyquist
+        delays = [analysis.delay_margin(1.0 / S[:, i, i] - 1.0, omega) for i in range(k)]
+        out[where] = {"disk_margin_loop_at_a_time": each, "disk_margin_simultaneous": alpha, "delay_margin_s": delays,
                       "peak_S": float(np.max(np.linalg.norm(S, 2, axis=(1, 2)))),
                       "peak_T": float(np.max(np.linalg.norm(eye[None] - S, 2, axis=(1, 2))))}
     return out
