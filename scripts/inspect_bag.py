@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Inspect an INFANTE bag (a rosbag2 directory or its .mcap file).
 
-  inspect_bag.py info BAG                  topics, types, counts, rates, duration
+  inspect_bag.py info BAG                  topics, types, counts, rates, duration, log time - header stamp
   inspect_bag.py plot BAG [--out DIR]      PNG figures: depth vs setpoint, pitch, fins vs limits, XY track, speed
   inspect_bag.py metrics BAG [--json F]    depth IAE, overshoot, rise/settling time, steady-state error, fins, ...
   inspect_bag.py export BAG --csv DIR      one CSV per signal group (odometry, setpoint, command, actuators, status)
@@ -22,16 +22,19 @@ from pathlib import Path
 
 
 def cmd_info(args) -> int:
-    from infante_bag.bag_reader import summary
+    from infante_bag.bag_reader import stamp_latencies, summary
 
     s = summary(args.bag)
     print(f"bag: {args.bag}")
     print(f"duration: {s['duration_s']:.3f} s   messages: {s['message_count']}")
     if not s["message_count"]:
         print("the bag holds no messages")
-    print(f"{'topic':34s} {'type':38s} {'count':>8s} {'rate [Hz]':>10s}")
+    lags = stamp_latencies(args.bag) if s["message_count"] else {}
+    print(f"{'topic':34s} {'type':38s} {'count':>8s} {'rate [Hz]':>10s}  log - stamp [ms] median / max")
     for t in s["topics"]:
-        print(f"{t['topic']:34s} {t['type']:38s} {t['count']:8d} {t['rate_hz']:10.2f}")
+        lag = lags.get(t["topic"])
+        latency = f"{1e3 * lag['median_s']:8.1f} / {1e3 * lag['max_s']:.1f}" if lag else "   (no stamp)"
+        print(f"{t['topic']:34s} {t['type']:38s} {t['count']:8d} {t['rate_hz']:10.2f}  {latency}")
     return 0
 
 

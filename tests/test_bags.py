@@ -158,3 +158,35 @@ def test_write_to_unknown_topic_and_bad_compression_are_errors(tmp_path):
         w.write("/nope", b"\x00\x01\x00\x00", 0)
     w.close()
     assert math.isfinite(summary(tmp_path / "y")["duration_s"])
+
+
+def test_stamp_latencies_are_log_time_minus_header_stamp(tmp_path):
+    """Per stamped topic from the raw bytes: a topic logged 7 ms after its stamps shows 7 ms; /clock
+    (its time leads the message) 0; a message with no stamp is left out. inspect_bag.py info prints them."""
+    import subprocess
+    import sys
+
+    from std_msgs.msg import String
+
+    from infante_bag.bag_reader import stamp_latencies
+
+    writer = BagWriter(tmp_path / "lag")
+    for topic in ("/infante/depth", "/clock"):
+        writer.add_topic(topic, TOPICS[topic], [qos_profile()])
+    writer.add_topic("/chatter", "std_msgs/msg/String", [qos_profile()])
+
+    for i in range(50):
+        msgs = sample_messages(i)
+        late = i * 10_000_000 + 7_000_000
+        writer.write("/infante/depth", serialize_message(msgs["/infante/depth"]), log_time_ns=late)
+        writer.write("/clock", serialize_message(msgs["/clock"]), log_time_ns=i * 10_000_000)
+        writer.write("/chatter", serialize_message(String(data="hi")), log_time_ns=i * 10_000_000)
+    writer.close()
+    lags = stamp_latencies(tmp_path / "lag")
+    assert set(lags) == {"/infante/depth", "/clock"}
+    assert lags["/infante/depth"]["median_s"] == pytest.approx(0.007) and lags["/infante/depth"]["count"] == 50
+    assert lags["/clock"]["max_s"] == 0.0
+    script = Path(__file__).resolve().parent.parent / "scripts" / "inspect_bag.py"
+    out = subprocess.run([sys.executable, str(script), "info", str(tmp_path / "lag")], capture_output=True, text=True,
+                         timeout=60).stdout
+    assert "7.0 / 7.0" in out and "(no stamp)" in out

@@ -142,6 +142,40 @@ def summary(bag: str | Path) -> dict:
                 "start_ns": stats.message_start_time, "end_ns": stats.message_end_time}
 
 
+def stamp_latencies(bag: str | Path) -> dict[str, dict]:
+    """Per stamped topic: log time minus header stamp [s] (median, min, max, count), from the raw bytes.
+
+    0 everywhere in a lockstep bag (logged at the stamps); in a paced bag, how late each topic was
+    received. Topics without a leading stamp (and not a stamped sequence such as /tf) are left out.
+    """
+    import numpy as np
+    from mcap.reader import make_reader
+
+    from infante_bag.bag_writer import SEQUENCE_STAMP_OFFSETS, _schema_starts_with_stamp, stamp_from_cdr
+
+    path = mcap_path(bag)
+    check_mcap(path)
+    lags: dict[str, list[float]] = {}
+    offsets: dict[int, int | None] = {}
+    with open(path, "rb") as stream:
+        try:
+            for schema, channel, message in make_reader(stream).iter_messages():
+                if channel.id not in offsets:
+                    text = schema.data.decode("utf-8", "replace") if schema is not None else ""
+                    name = schema.name if schema is not None else ""
+                    offsets[channel.id] = SEQUENCE_STAMP_OFFSETS.get(name, 4 if _schema_starts_with_stamp(text)
+                                                                     else None)
+                offset = offsets[channel.id]
+                stamp = stamp_from_cdr(message.data, offset) if offset is not None else None
+                if stamp is not None:
+                    lags.setdefault(channel.topic, []).append((message.log_time - stamp) * 1e-9)
+        except _mcap_errors() as exc:
+            raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
+                               f"run: inspect_bag.py recover {path}") from exc
+    return {topic: {"median_s": float(np.median(v)), "min_s": float(np.min(v)), "max_s": float(np.max(v)),
+                    "count": len(v)} for topic, v in lags.items()}
+
+
 def _stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
