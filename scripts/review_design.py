@@ -80,19 +80,6 @@ def _plot_curves(axes, omega, curves: dict, label: str, color) -> None:
         axes[1, col].semilogx(omega, 20 * np.log10(np.maximum(c["T"], 1e-12)), "--", color=color, linewidth=0.8)
 
 
-def _curves_of(loops: dict, omega) -> dict:
-    out = {}
-    for where, L in loops.items():
-        H = np.asarray(L.frequency_response(omega).complex)
-        k = L.ninputs
-        H = H.reshape(k, k, -1).transpose(2, 0, 1)
-        eye = np.eye(k)
-        S = np.linalg.inv(eye[None] + H)
-        out[where] = {"L_diag": np.abs(H[:, :, :].diagonal(axis1=1, axis2=2)), "S": np.linalg.norm(S, 2, axis=(1, 2)),
-                      "T": np.linalg.norm(eye[None] - S, 2, axis=(1, 2))}
-    return out
-
-
 def figures(params, bank, presets: dict) -> list[tuple[str, str]]:
     """Loop gain and sigma_max of S and T at the plant input and output, per review speed, per controller."""
     import matplotlib
@@ -131,7 +118,7 @@ def figures(params, bank, presets: dict) -> list[tuple[str, str]]:
                 closed = loops["input"].feedback(np.eye(loops["input"].ninputs))
                 if np.max(np.abs(closed.poles())) >= 1.0:
                     continue  # unstable: sensitivities mean nothing (the table says so)
-                _plot_curves(axes, omega, _curves_of(loops, omega), f"{speed:.2f} m/s", color)
+                _plot_curves(axes, omega, analysis.loop_curves(loops, omega), f"{speed:.2f} m/s", color)
                 drawn = True
             if drawn:
                 axes[0, 0].legend(fontsize=7)

@@ -151,7 +151,7 @@ def stamp_latencies(bag: str | Path) -> dict[str, dict]:
     import numpy as np
     from mcap.reader import make_reader
 
-    from infante_bag.bag_writer import SEQUENCE_STAMP_OFFSETS, _schema_starts_with_stamp, stamp_from_cdr
+    from infante_bag.bag_writer import stamp_from_cdr, stamp_offset
 
     path = mcap_path(bag)
     check_mcap(path)
@@ -161,10 +161,8 @@ def stamp_latencies(bag: str | Path) -> dict[str, dict]:
         try:
             for schema, channel, message in make_reader(stream).iter_messages():
                 if channel.id not in offsets:
-                    text = schema.data.decode("utf-8", "replace") if schema is not None else ""
-                    name = schema.name if schema is not None else ""
-                    offsets[channel.id] = SEQUENCE_STAMP_OFFSETS.get(name, 4 if _schema_starts_with_stamp(text)
-                                                                     else None)
+                    offsets[channel.id] = stamp_offset(schema.name, schema.data.decode("utf-8", "replace")) \
+                        if schema is not None else None
                 offset = offsets[channel.id]
                 stamp = stamp_from_cdr(message.data, offset) if offset is not None else None
                 if stamp is not None:

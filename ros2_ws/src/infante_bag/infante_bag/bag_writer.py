@@ -201,6 +201,13 @@ def _qos_yaml(profiles: list[dict]) -> str:
 SEQUENCE_STAMP_OFFSETS = {"tf2_msgs/msg/TFMessage": 8}
 
 
+def stamp_offset(msgtype: str, schema_text: str) -> int | None:
+    """Where a message's stamp is in its CDR bytes (see :func:`stamp_from_cdr`), or None if it has none."""
+    if msgtype in SEQUENCE_STAMP_OFFSETS:
+        return SEQUENCE_STAMP_OFFSETS[msgtype]
+    return 4 if _schema_starts_with_stamp(schema_text) else None
+
+
 def stamp_from_cdr(data: bytes, offset: int = 4) -> int | None:
     """Nanoseconds of the builtin_interfaces/Time at ``offset`` in CDR bytes.
 
@@ -224,9 +231,12 @@ class _Topic:
     channel_id: int
     qos: list[dict]
     type_hash: str
-    stamped: bool
+    stamp_offset: int | None  # where the stamp is in the CDR bytes; None: the type has none
     count: int = 0
-    stamp_offset: int = 4  # where the stamp is in the CDR bytes (see SEQUENCE_STAMP_OFFSETS)
+
+    @property
+    def stamped(self) -> bool:
+        return self.stamp_offset is not None
 
 
 @dataclass
@@ -296,10 +306,8 @@ class BagWriter:
         channel_id = self._writer.register_channel(
             name, "cdr", self._schemas[msgtype],
             {"offered_qos_profiles": _qos_yaml(qos), "topic_type_hash": type_hash})
-        offset = SEQUENCE_STAMP_OFFSETS.get(msgtype, 4)
         self.topics[name] = _Topic(name, msgtype, channel_id, qos, type_hash,
-                                   offset != 4 or _schema_starts_with_stamp(self._schema_texts[msgtype]),
-                                   stamp_offset=offset)
+                                   stamp_offset(msgtype, self._schema_texts[msgtype]))
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one CDR-serialized message (with its 4-byte encapsulation header).

@@ -42,8 +42,6 @@ class FrozenLoop:
     speed: float
     plant: control.StateSpace
     controller: control.StateSpace
-    plant_A: np.ndarray  # the bare plant (no lag), for the discrete analysis
-    plant_B: np.ndarray
 
 
 def frozen_loop(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: float,
@@ -62,7 +60,7 @@ def frozen_loop(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: 
     else:
         Ap, Bp, Cp = A, B, C
     plant = control.ss(Ap, Bp, Cp, np.zeros((Cp.shape[0], m)))
-    return FrozenLoop(speed, plant, point_controller(spec, points, speed), A, B)
+    return FrozenLoop(speed, plant, point_controller(spec, points, speed))
 
 
 def point_controller(spec: LoopSpec, points: list[dict], speed: float) -> control.StateSpace:
@@ -106,14 +104,13 @@ def discrete_closed_loop(spec: LoopSpec, points: list[dict], family: PlantFamily
     for i, state in enumerate(spec.integrated):
         select[i, spec.measured.index(state)] = 1.0
     E = np.hstack([np.zeros((m, m)), np.eye(m)])  # u = E x_c
-    n, nc = Phi.shape[0], Ad.shape[0]
+    nc = Ad.shape[0]
     # x_c(k) = Ad x_c(k-1) + Bdy (C x(k) - y(k-1)) / Ts + Bde select C x(k)
     Xx = Bdy @ C / sample_time_s + Bde @ select @ C
     Xc, Xy = Ad, -Bdy / sample_time_s
     top = np.hstack([Phi + Gam @ E @ Xx, Gam @ E @ Xc, Gam @ E @ Xy])
     mid = np.hstack([Xx, Xc, Xy])
     bottom = np.hstack([C, np.zeros((nm, nc)), np.zeros((nm, nm))])
-    del n
     return np.vstack([top, mid, bottom])
 
 
@@ -128,30 +125,32 @@ def _loops(loop: FrozenLoop) -> dict[str, control.StateSpace]:
 
 
 def _response(sys: control.StateSpace, omega: np.ndarray) -> np.ndarray:
-    """Frequency response as an array (omega, outputs, inputs)."""
-    resp = sys.frequency_response(omega)
-    H = np.asarray(resp.complex)
+    """Frequency response as an array (omega, outputs, inputs); continuous or sampled (omega below Nyquist)."""
+    H = np.asarray(sys.frequency_response(omega).complex)
     if H.ndim == 1:
         H = H.reshape(1, 1, -1)
     return H.transpose(2, 0, 1)
 
 
-def margins(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
-    """Disk margins (loop at a time and simultaneous), delay margins, peak |S| and |T|, at input and output."""
+def _sensitivities(L: control.StateSpace, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """L(jw), S = (I + L)^-1 and T = I - S over ``omega`` (arrays (omega, k, k))."""
+    Ljw = _response(L, omega)
+    eye = np.eye(L.ninputs)[None]
+    S = np.linalg.inv(eye + Ljw)
+    return Ljw, S, eye - S
+
+
+def loop_margins(loops: dict[str, control.StateSpace], omega: np.ndarray) -> dict:
+    """Disk margins (loop at a time and simultaneous), delay margins, peak |S| and |T| of each named loop.
+
+    Continuous loops, or sampled ones with ``omega`` below their Nyquist frequency.
+    """
     out = {}
-    for where, L in _loops(loop).items():
+    for where, L in loops.items():
         k = L.ninputs
-        Ljw = _response(L, omega)
-        eye = np.eye(k)
-        S = np.linalg.inv(eye[None, :, :] + Ljw)
-        T = eye[None, :, :] - S
-        balanced = S - 0.5 * eye[None, :, :]
-        alpha_each = [float(1.0 / np.max(np.abs(balanced[:, i, i]))) for i in range(k)]
-        if k == 1:
-            alpha_all = alpha_each[0]
-        else:
-            alpha_all, _, _ = control.disk_margins(L, omega, skew=0.0)
-            alpha_all = float(alpha_all)
+        _, S, T = _sensitivities(L, omega)
+        alpha_each = [float(1.0 / np.max(np.abs(S[:, i, i] - 0.5))) for i in range(k)]
+        alpha_all = alpha_each[0] if k == 1 else float(control.disk_margins(L, omega, skew=0.0)[0])
         delays = [delay_margin(1.0 / S[:, i, i] - 1.0, omega) for i in range(k)]
         out[where] = {"disk_margin_loop_at_a_time": alpha_each, "disk_margin_simultaneous": alpha_all,
                       "disk_gain_margin_db": float(20 * math.log10((1 + alpha_all / 2) / max(1 - alpha_all / 2, 1e-12)))
@@ -160,6 +159,11 @@ def margins(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
                       "delay_margin_s": delays, "peak_S": float(np.max(np.linalg.norm(S, 2, axis=(1, 2)))),
                       "peak_T": float(np.max(np.linalg.norm(T, 2, axis=(1, 2))))}
     return out
+
+
+def margins(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
+    """:func:`loop_margins` of the frozen loop at the plant input and output."""
+    return loop_margins(_loops(loop), omega)
 
 
 def delay_margin(Ljw: np.ndarray, omega: np.ndarray) -> float:
@@ -176,15 +180,17 @@ def delay_margin(Ljw: np.ndarray, omega: np.ndarray) -> float:
     return float(best)
 
 
-def sensitivity_curves(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
-    """Largest singular values of S and T at input and output, and the loop's, over ``omega`` (for plots)."""
+def loop_curves(loops: dict[str, control.StateSpace], omega: np.ndarray) -> dict:
+    """Largest singular values of S and T, and |L| and phase of each channel, for each named loop (plots)."""
     out = {}
-    for where, L in _loops(loop).items():
-        Ljw = _response(L, omega)
-        eye = np.eye(L.ninputs)
-        S = np.linalg.inv(eye[None, :, :] + Ljw)
-        out[where] = {"S": np.linalg.norm(S, 2, axis=(1, 2)), "T": np.linalg.norm(eye[None] - S, 2, axis=(1, 2)),
-                      "L_diag": np.abs(np.stack([Ljw[:, i, i] for i in range(L.ninputs)], axis=1)),
-                      "L_phase_deg": np.degrees(np.unwrap(np.angle(np.stack([Ljw[:, i, i] for i in range(L.ninputs)],
-                                                                            axis=1)), axis=0))}
+    for where, L in loops.items():
+        Ljw, S, T = _sensitivities(L, omega)
+        diag = Ljw.diagonal(axis1=1, axis2=2)
+        out[where] = {"S": np.linalg.norm(S, 2, axis=(1, 2)), "T": np.linalg.norm(T, 2, axis=(1, 2)),
+                      "L_diag": np.abs(diag), "L_phase_deg": np.degrees(np.unwrap(np.angle(diag), axis=0))}
     return out
+
+
+def sensitivity_curves(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:
+    """:func:`loop_curves` of the frozen loop at the plant input and output."""
+    return loop_curves(_loops(loop), omega)

@@ -171,14 +171,14 @@ def mpc_point_review(autopilot: MpcAutopilot, loop: str, speed: float, lag_s: fl
         out["spectral_radius_with_lag"] = lag_rho
         if lag_rho < 1.0:
             omega = np.logspace(-4, math.log10(0.99 * math.pi / ts), 800)
-            out["margins"] = _sampled_margins(-(K * lagged), -(lagged * K), omega)
+            out["margins"] = analysis.loop_margins({"input": -(K * lagged), "output": -(lagged * K)}, omega)
     return out
 
 
 def _reference_offset(law: MpcLinearLaw, plant: control.StateSpace, model) -> float | None:
     """1 - (steady-state first output) for a unit step of its reference (0: offset-free), or None if unstable."""
     sx, sy, sr, _, su = law.slices
-    n, na, m = plant.A.shape[0], law.N.shape[0], law.F.shape[0]
+    n = plant.A.shape[0]
     Fx, Fy, Fr, Fu = law.F[:, sx], law.F[:, sy], law.F[:, sr], law.F[:, su]
     Nx, Ny, Nr, Nu = law.N[:, sx], law.N[:, sy], law.N[:, sr], law.N[:, su]
     Ad, Bd, C = plant.A, plant.B, plant.C
@@ -193,9 +193,7 @@ def _reference_offset(law: MpcLinearLaw, plant: control.StateSpace, model) -> fl
     if np.max(np.abs(np.linalg.eigvals(A))) >= 1.0:
         return None
     x_ss = np.linalg.solve(np.eye(A.shape[0]) - A, B)
-    y0 = (model.C_y @ x_ss[:n])[0]
-    del na, m
-    return float(1.0 - y0)
+    return float(1.0 - (model.C_y @ x_ss[:n])[0])
 
 
 def constraint_conflicts(model, settings) -> list[str]:
@@ -212,25 +210,6 @@ def constraint_conflicts(model, settings) -> list[str]:
             out.append(f"soft output {i}: limit {lim:.4g} is not positive (the trim violates it)")
     if settings.control_horizon > settings.prediction_horizon:
         out.append("control horizon longer than the prediction horizon")
-    return out
-
-
-def _sampled_margins(L_in: control.StateSpace, L_out: control.StateSpace, omega: np.ndarray) -> dict:
-    """Disk margins (loop at a time and simultaneous) of sampled loops (omega below Nyquist)."""
-    out = {}
-    for where, L in (("input", L_in), ("output", L_out)):
-        k = L.ninputs
-        H = np.asarray(L.frequency_response(omega).complex)
-        H = H.reshape(k, k, -1).transpose(2, 0, 1) if H.ndim == 3 else H.reshape(1, 1, -1).transpose(2, 0, 1)
-        eye = np.eye(k)
-        S = np.linalg.inv(eye[None] + H)
-        each = [float(1.0 / np.max(np.abs(S[:, i, i] - 0.5))) for i in range(k)]
-        alpha = each[0] if k == 1 else float(control.disk_margins(L, omega, skew=0.0)[0])
-        # delay margin of each channel with the others closed (phase margin / crossover), below Nyquist
-        delays = [analysis.delay_margin(1.0 / S[:, i, i] - 1.0, omega) for i in range(k)]
-        out[where] = {"disk_margin_loop_at_a_time": each, "disk_margin_simultaneous": alpha, "delay_margin_s": delays,
-                      "peak_S": float(np.max(np.linalg.norm(S, 2, axis=(1, 2)))),
-                      "peak_T": float(np.max(np.linalg.norm(eye[None] - S, 2, axis=(1, 2))))}
     return out
 
 
