@@ -11,6 +11,11 @@
   bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 600 s, lockstep, recorder on, one
                    process, EventsExecutor), stack_peak_rss_mb, stack_dropped_messages, and the
                    SingleThreadedExecutor's RTF for comparison
+  bench.py campaign  campaign_runs_per_s_1/_2 (the default Monte Carlo campaign, 200 runs, on an
+                   embedded dask cluster of 1 and of 2 workers, warmed up), campaign_speedup_2_over_1,
+                   campaign_overhead_ms_per_run (elapsed x workers minus the runs' own time, per run),
+                   campaign_noop_task_ms (round trip of an empty task), campaign_10000_runs_h (10 000
+                   runs at the 2-worker rate, extrapolated)
   bench.py all     every section
 
 Absolute times drift on a shared machine; compare ratios taken in one run.
@@ -292,11 +297,48 @@ def bench_stack() -> dict:
             "stack_rtf_mpc_single_threaded_executor": round(single["rtf"], 1)}
 
 
+def bench_campaign(runs: int = 200) -> dict:
+    import dataclasses
+    import tempfile
+
+    from infante_missions.campaign import load_campaign
+    from infante_missions.campaign_engine import close, open_client, run_campaign, warm_up
+
+    campaign = load_campaign("default")
+    campaign = dataclasses.replace(campaign, runs=runs // len(campaign.controllers))
+    out: dict = {"campaign_runs": len(campaign.run_keys())}
+    for workers in (1, 2):
+        client, owned = open_client(None, workers)
+        try:
+            warm_up(client)
+            with tempfile.TemporaryDirectory() as tmp:
+                outcome = run_campaign(campaign, Path(tmp), client, progress=False)
+            if workers == 2:
+                start = time.perf_counter()
+                client.gather(client.map(_noop, range(500), pure=False))
+                out["campaign_noop_task_ms"] = round(1000 * (time.perf_counter() - start) / 500, 3)
+        finally:
+            close(client, owned)
+        busy = sum(outcome.table.column("wall_s").to_pylist())
+        out[f"campaign_runs_per_s_{workers}"] = round(outcome.ran / outcome.elapsed_s, 3)
+        out[f"campaign_elapsed_s_{workers}"] = round(outcome.elapsed_s, 1)
+        out[f"campaign_overhead_ms_per_run_{workers}"] = round(
+            1000 * (outcome.elapsed_s * workers - busy) / outcome.ran, 1)
+    out["campaign_speedup_2_over_1"] = round(out["campaign_runs_per_s_2"] / out["campaign_runs_per_s_1"], 3)
+    out["campaign_10000_runs_h"] = round(10000 / out["campaign_runs_per_s_2"] / 3600, 2)
+    return out
+
+
+def _noop(i: int) -> int:
+    return i
+
+
 SECTIONS = {
     "model": lambda: {**bench_model(), **bench_sim_node(), **bench_sim_node(executor_name="events")},
     "mpc": bench_mpc,
     "gs": bench_gs,
     "stack": bench_stack,
+    "campaign": bench_campaign,
 }
 
 

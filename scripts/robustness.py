@@ -1,153 +1,168 @@
 #!/usr/bin/env python3
-"""Monte Carlo robustness of the MPC and the gain-scheduled controller (see
-infante_missions.monte_carlo for what is perturbed and what "meets the depth goals" means).
+"""Monte Carlo campaigns of the MPC and the gain-scheduled controller, on dask.distributed.
 
-  robustness.py                         # 200 runs per controller on the pure core, 2 workers
-  robustness.py --runs 50 --spot-checks 2 --json mc.json --out out/robustness
+A campaign file (YAML; see infante_missions.campaign) names the scenarios, the controllers,
+the dispersions, the success criteria, the runs and the master seed; `default` is the 8 m
+depth change with the plant dispersed (200 runs per controller).
 
-It prints the fraction meeting the goals per controller, the worst cases with their
-parameters, writes a plot, and spot-checks a few samples through the ROS stack (the
-simulator node loads the perturbed plant from a parameter file; the controllers keep the
-nominal model) and compares their figures with the pure-core runs.
+  robustness.py                                   # the default campaign, embedded cluster of 2 workers
+  robustness.py wide --runs 50 --json mc.json     # a shipped campaign (or a YAML path), fewer runs
+  robustness.py --scheduler tcp://HOST:8786       # on a cluster: `dask scheduler` + `dask worker tcp://HOST:8786`
+
+Results stream to OUT/runs.parquet/ (one row per run) as runs finish; a rerun of the same
+campaign skips the runs already there (raise --runs to extend it). OUT/report.html shows the
+success rates with Wilson 95 % intervals, the worst runs, what drives the failures, the
+histograms. --spot-checks K flies the first K samples per controller through the ROS stack,
+each on a DDS domain of its own, and compares them with the pure-core runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
+import signal
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import configure_ros_environment  # noqa: E402
 
 
-def _work(args):
-    from infante_missions.monte_carlo import run_sample
-    from infante_sim.params import load_parameters
-
-    sample, controller = args
-    return run_sample(load_parameters(), sample, controller)
+def fail(message: str, code: int = 2) -> int:
+    """One line on stderr, a non-zero exit."""
+    print(f"robustness.py: {message}", file=sys.stderr)
+    return code
 
 
-def spot_check(sample, controller: str, out: Path, domain_id: int | None) -> dict:
-    import dataclasses
-
-    from infante_missions.monte_carlo import NOISE, perturbed
+def spot_check(campaign, scenario_name: str, controller: str, index: int, out: Path, domain_id: int) -> dict:
+    """Run ``index`` of the campaign through the ROS stack (one process, its own domain); the bag's metrics."""
+    from infante_missions.campaign import _nominal, dispersed_scenario, draw_run, perturbed_plant
     from infante_missions.report import bag_metrics
-    from infante_missions.scenario import load_scenario
     from infante_missions.stack import run_in_process
-    from infante_sim.params import load_parameters, write_parameters
+    from infante_sim.params import write_parameters
 
-    params = load_parameters()
-    plant_file = write_parameters(perturbed(params, sample), out / f"plant_{sample.index}.yaml",
-                                  note=f"monte carlo sample {sample.index}")
-    scenario = dataclasses.replace(
-        load_scenario("seed_mpc_pulse"), name=f"mc_{sample.index}", duration_s=60.0,
-        guidance={**load_scenario("seed_mpc_pulse").guidance, "depth_profile": "step", "depth_final_m": 18.0,
-                  "depth_start_s": 5.0})
-    bag = out / f"spot_{controller}_{sample.index}"
-    run_in_process(scenario, controller, bag, domain_id=domain_id, sim_overrides={
-        "params_file": str(plant_file), "current_north_mps": sample.current_ned[0],
-        "current_east_mps": sample.current_ned[1], "noise_depth_std_m": NOISE.depth_m,
-        "noise_attitude_std_rad": NOISE.attitude_rad, "noise_rate_std_rad_s": NOISE.rate_rad_s,
-        "noise_velocity_std_mps": NOISE.velocity_mps, "seed": sample.seed})
-    metrics, _ = bag_metrics(bag, params.fin_limit)
+    draw = draw_run(campaign, index)
+    scenario = dispersed_scenario(campaign.scenario(scenario_name), campaign, draw)
+    plant_file = write_parameters(perturbed_plant(_nominal(), draw), out / f"plant_{index}.yaml",
+                                  note=f"campaign {campaign.name} run {index}")
+    bag = out / f"spot_{scenario_name}_{controller}_{index}"
+    run_in_process(scenario, controller, bag, domain_id=domain_id, sim_overrides={"params_file": str(plant_file)})
+    metrics, _ = bag_metrics(bag, _nominal().fin_limit)
     return metrics
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--runs", type=int, default=200, help="runs per controller (default 200)")
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--spot-checks", type=int, default=2, help="samples per controller through ROS")
-    parser.add_argument("--out", default="out/robustness")
-    parser.add_argument("--json", help="write mc_success_mpc, mc_success_gs, mc_runs and details")
-    parser.add_argument("--domain-id", type=int, default=None)
+    parser.add_argument("campaign", nargs="?", default="default", help="a campaign name or YAML file (default)")
+    parser.add_argument("--runs", type=int, help="runs per scenario and controller (overrides the file's)")
+    parser.add_argument("--seed", type=int, help="master seed (overrides the file's)")
+    parser.add_argument("--workers", type=int, default=2, help="embedded cluster's worker processes (default 2)")
+    parser.add_argument("--scheduler", help="run on this dask scheduler instead (tcp://HOST:PORT)")
+    parser.add_argument("--out", help="results directory (default out/campaigns/<name>)")
+    parser.add_argument("--json", help="write the summary (mc_success_<c>, mc_success_ci95_<c>, mc_runs, ...)")
+    parser.add_argument("--no-report", action="store_true", help="skip the HTML report")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--spot-checks", type=int, default=0, help="samples per controller through ROS (default 0)")
+    parser.add_argument("--domain-id", type=int, default=None, help="DDS domain of the spot checks (default: free)")
     args = parser.parse_args(argv)
-    if args.runs < 1 or args.workers < 1:
-        parser.error("--runs and --workers must be >= 1")
+    if args.workers < 1:
+        return fail(f"--workers must be >= 1, got {args.workers}")
+    if args.spot_checks < 0:
+        return fail(f"--spot-checks must be >= 0, got {args.spot_checks}")
     configure_ros_environment(args.domain_id)
     import warnings
 
     warnings.filterwarnings("ignore")
-    from infante_missions.monte_carlo import GOALS, draw_samples, wilson_interval
+    from infante_missions.campaign import CampaignError, load_campaign
+    from infante_missions.campaign_engine import CampaignRunError, close, open_client, run_campaign, summarize, warm_up
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    samples = draw_samples(args.runs, args.seed)
-    start = time.perf_counter()
-    jobs = [(s, c) for c in ("mpc", "gs") for s in samples]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        results = list(pool.map(_work, jobs, chunksize=4))
-    elapsed = time.perf_counter() - start
-    by = {c: [r for r in results if r["controller"] == c] for c in ("mpc", "gs")}
-    summary = {"mc_runs": args.runs, "mc_seconds": round(elapsed, 1), "goals": GOALS}
-    print(f"{args.runs} runs per controller in {elapsed:.1f} s ({args.workers} workers); goals: {GOALS}")
-    for c, rows in by.items():
-        successes = sum(r["success"] for r in rows)
-        ok = successes / len(rows)
-        low, high = wilson_interval(successes, len(rows))
-        summary[f"mc_success_{c}"] = round(ok, 4)
-        summary[f"mc_success_{c}_wilson95"] = [round(low, 4), round(high, 4)]
-        worst = sorted(rows, key=lambda r: (r["success"], -(r.get("depth_overshoot_pct") or 0)
-                                            - 100 * (r.get("steady_state_error_m") or 0)))[:3]
-        print(f"  {c:4s}: {successes}/{len(rows)} = {100 * ok:5.1f} % meet the depth goals "
-              f"(95 % Wilson interval {100 * low:.1f}-{100 * high:.1f} %)")
-        for r in worst:
-            print(f"        worst #{r['index']:3d}: overshoot {r.get('depth_overshoot_pct', math.nan):6.2f} %, "
-                  f"sse {r.get('steady_state_error_m', math.nan):.3f} m, "
-                  f"pitch {r.get('pitch_max_abs_rad', math.nan):.3f} rad; buoyancy x{r['buoyancy_factor']:.3f}, "
-                  f"mass x{r['mass_factor']:.3f}, "
-                  f"current {r['current_mps']:.2f} m/s {r.get('diverged', '')}")
-        summary[f"mc_worst_{c}"] = [{k: r.get(k) for k in ("index", "depth_overshoot_pct", "steady_state_error_m",
-                                                          "pitch_max_abs_rad", "buoyancy_factor", "mass_factor",
-                                                          "current_mps")} for r in worst]
-    _plot(by, out / "monte_carlo.png")
-    print(f"plot: {out / 'monte_carlo.png'}")
-    spots = []
-    for c in ("mpc", "gs"):
-        for sample in samples[: args.spot_checks]:
-            ros = spot_check(sample, c, out, args.domain_id)
-            core = next(r for r in by[c] if r["index"] == sample.index)
-            spots.append({"controller": c, "index": sample.index,
-                          "overshoot_pct_core": core.get("depth_overshoot_pct"),
-                          "overshoot_pct_ros": ros.get("depth_overshoot_pct"),
-                          "sse_m_core": core.get("steady_state_error_m"), "sse_m_ros": ros.get("steady_state_error_m")})
-            print(f"  spot check {c} #{sample.index} through ROS: overshoot {ros.get('depth_overshoot_pct'):.2f} % "
-                  f"(core {core.get('depth_overshoot_pct'):.2f} %), sse {ros.get('steady_state_error_m'):.3f} m "
-                  f"(core {core.get('steady_state_error_m'):.3f} m)")
-    summary["spot_checks"] = spots
+    if args.runs is not None and not 1 <= args.runs <= 10_000_000:
+        return fail(f"--runs must be within 1..10000000, got {args.runs}")
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        return fail(f"--seed must be within 0..2^63-1, got {args.seed}")
+    try:
+        campaign = load_campaign(args.campaign)
+    except CampaignError as exc:
+        return fail(str(exc))
+    campaign = dataclasses.replace(campaign, runs=args.runs if args.runs is not None else campaign.runs,
+                                   seed=args.seed if args.seed is not None else campaign.seed)
+    out = Path(args.out or f"out/campaigns/{campaign.name}")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return fail(f"--out {out}: cannot create it ({exc.strerror})")
+    stop = {"flag": False}
+
+    def request_stop(signum, frame):
+        stop["flag"] = True
+
+    previous = signal.signal(signal.SIGINT, request_stop)
+    try:
+        client, owned = open_client(args.scheduler, args.workers)
+    except CampaignRunError as exc:
+        return fail(str(exc))
+    try:
+        warm_up(client)
+        outcome = run_campaign(campaign, out, client, progress=not args.no_progress, stop=lambda: stop["flag"])
+    except CampaignRunError as exc:
+        return fail(str(exc))
+    finally:
+        close(client, owned)
+        signal.signal(signal.SIGINT, previous)
+    total = len(campaign.run_keys())
+    rate = outcome.ran / outcome.elapsed_s if outcome.elapsed_s > 0 else math.nan
+    print(f"campaign '{campaign.name}': {outcome.ran} runs now ({rate:.2f} runs/s on {outcome.workers} workers), "
+          f"{outcome.skipped} already done, {outcome.table.num_rows}/{total} on disk in {out / 'runs.parquet'}")
+    summary = summarize(outcome.table, campaign)
+    summary["timing"] = {"runs_now": outcome.ran, "elapsed_s": round(outcome.elapsed_s, 1),
+                         "runs_per_s": round(rate, 3), "workers": outcome.workers}
+    for c in campaign.controllers:
+        if f"mc_success_{c}" in summary:
+            low, high = summary[f"mc_success_ci95_{c}"]
+            print(f"  {c:4s}: {100 * summary[f'mc_success_{c}']:6.2f} % meet the criteria over "
+                  f"{summary[f'mc_completed_{c}']} runs (Wilson 95 % {100 * low:.2f}-{100 * high:.2f} %)")
+            for r in summary["worst"][c][:3]:
+                print(f"        worst {r['scenario']} #{r['index']}: margin {r['margin']:.3f} {r['failed']}")
+    if not args.no_report and outcome.table.num_rows:
+        from infante_missions.campaign_report import write_report
+
+        print(f"report: {write_report(outcome.table, campaign, out, summary)}")
+    if args.spot_checks and not stop["flag"]:
+        summary["spot_checks"] = _spot_checks(campaign, outcome.table, args.spot_checks, out, args.domain_id)
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
+    if outcome.errors:
+        return fail(f"{len(outcome.errors)} run(s) raised (not stored; a rerun retries them); first: "
+                    f"{outcome.errors[0]}", 1)
+    if stop["flag"]:
+        return fail(f"stopped on request; {outcome.table.num_rows}/{total} runs kept; rerun to continue", 130)
     return 0
 
 
-def _plot(by: dict, path: Path) -> None:
-    import matplotlib
+def _spot_checks(campaign, table, count: int, out: Path, domain_id: int | None) -> list[dict]:
+    from infante_ros.discovery import pick_domain
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    for c, rows in by.items():
-        for ax, key in zip(axes, ("depth_overshoot_pct", "steady_state_error_m", "pitch_max_abs_rad")):
-            values = np.array([r.get(key, np.nan) for r in rows], dtype=float)
-            ax.hist(values[np.isfinite(values)], bins=30, alpha=0.6, label=c)
-            ax.set_xlabel(key)
-    for ax, limit in zip(axes, (5.0, 0.1, 0.35)):
-        ax.axvline(limit, color="k", linestyle="--", linewidth=1)
-        ax.legend()
-    fig.suptitle("Monte Carlo: hydrodynamics +/-20 %, mass and buoyancy +/-2 %, current <= 0.3 m/s, noise")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    rows = {(r["scenario"], r["controller"], r["index"]): r for r in table.to_pylist()}
+    spots = []
+    for scenario in campaign.scenarios:
+        for c in campaign.controllers:
+            for index in range(min(count, campaign.runs)):
+                core = rows.get((scenario.name, c, index))
+                if core is None:
+                    continue
+                domain = domain_id if domain_id is not None else pick_domain()  # each its own free domain
+                ros = spot_check(campaign, scenario.name, c, index, out, domain)
+                entry = {"scenario": scenario.name, "controller": c, "index": index, "domain_id": domain}
+                for metric in campaign.criteria:
+                    entry[f"{metric}_core"], entry[f"{metric}_ros"] = core[metric], ros.get(metric)
+                spots.append(entry)
+                print(f"  spot check {scenario.name}/{c} #{index} through ROS (domain {domain}): "
+                      + ", ".join(f"{m} {entry[f'{m}_ros']:.4g} (core {entry[f'{m}_core']:.4g})"
+                                  for m in campaign.criteria))
+    return spots
 
 
 if __name__ == "__main__":

@@ -23,6 +23,8 @@ PYTHON_KEYS = {
     "cvxpy": "python3-cvxpy-pip", "clarabel": "python3-clarabel-pip", "mcap": "python3-mcap-pip",
     "mcap_ros2": "python3-mcap-ros2-support-pip", "matplotlib": "python3-matplotlib",
     "control": "python3-control-pip", "tqdm": "python3-tqdm",
+    "dask": "python3-dask-pip", "distributed": "python3-distributed-pip", "pyarrow": "python3-pyarrow-pip",
+    "foxglove": "python3-foxglove-sdk-pip",
 }
 ROS_PACKAGES = {"rclpy", "nav_msgs", "std_msgs", "std_srvs", "geometry_msgs", "rosgraph_msgs", "builtin_interfaces",
                 "rcl_interfaces", "ament_index_python", "rosidl_runtime_py", "visualization_msgs", "tf2_msgs"}

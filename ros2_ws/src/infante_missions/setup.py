@@ -13,6 +13,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + PACKAGE + "/config/campaigns", glob("config/campaigns/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

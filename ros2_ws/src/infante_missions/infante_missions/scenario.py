@@ -90,25 +90,34 @@ def load_scenario(name_or_path: str) -> Scenario:
     ScenarioError
         Naming the file, the field and the value (or why the file cannot be read).
     """
+    doc, path = read_named_yaml(name_or_path, _scenario_dir(), "scenario", ScenarioError)
+    return scenario_from_document(doc, str(path))
+
+
+def read_named_yaml(name_or_path: str, directory: Path, kind: str, error: type[ValueError]) -> tuple[Any, Path]:
+    """The parsed YAML of ``directory/<name>.yaml`` or of a file path, and its path.
+
+    Raises ``error`` (one line) naming the file and why it cannot be used: no such name (with
+    the known ones), a directory, unreadable, not YAML.
+    """
     given = Path(name_or_path)
-    known = list_scenarios()
+    known = sorted(p.stem for p in directory.glob("*.yaml"))
     if given.is_dir():
-        raise ScenarioError(f"scenario '{name_or_path}' is a directory; give a scenario name {known} or a YAML file")
+        raise error(f"{kind} '{name_or_path}' is a directory; give a {kind} name {known} or a YAML file")
     if given.is_file():
         path = given
     elif given.suffix or len(given.parts) > 1:
-        raise ScenarioError(f"no scenario file '{name_or_path}'")
+        raise error(f"no {kind} file '{name_or_path}'")
     else:
-        path = _scenario_dir() / f"{name_or_path}.yaml"
+        path = directory / f"{name_or_path}.yaml"
         if not path.is_file():
-            raise ScenarioError(f"no scenario named '{name_or_path}' (known: {known}); or give a YAML file's path")
+            raise error(f"no {kind} named '{name_or_path}' (known: {known}); or give a YAML file's path")
     try:
-        doc = load_yaml(path.read_text(encoding="utf-8"))
+        return load_yaml(path.read_text(encoding="utf-8")), path
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot be read ({exc})") from exc
+        raise error(f"{path}: cannot be read ({exc})") from exc
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from exc
-    return scenario_from_document(doc, str(path))
+        raise error(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from exc
 
 
 def list_scenarios() -> list[str]:
@@ -117,11 +126,17 @@ def list_scenarios() -> list[str]:
 
 
 def _scenario_dir() -> Path:
-    if SCENARIO_DIR.is_dir():
-        return SCENARIO_DIR
+    return config_dir("scenarios")
+
+
+def config_dir(kind: str) -> Path:
+    """``config/<kind>`` of this package: in the source tree, else in the installed share directory."""
+    here = SCENARIO_DIR.parent / kind
+    if here.is_dir():
+        return here
     from ament_index_python.packages import get_package_share_directory
 
-    return Path(get_package_share_directory("infante_missions")) / "config" / "scenarios"
+    return Path(get_package_share_directory("infante_missions")) / "config" / kind
 
 
 def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:

@@ -1,0 +1,402 @@
+"""Monte Carlo campaigns: a YAML file validated into a dataclass, and one dispersed run (pure, no rclpy).
+
+A campaign says which scenarios to fly with which controllers, how to disperse the plant
+and the water, what a run must meet, how many runs and from which master seed::
+
+    name: default
+    description: ...
+    runs: 200                        # per scenario and controller
+    seed: 1                          # master seed
+    scenarios: [mc_depth_step]       # scenario names or YAML paths (see infante_missions.scenario)
+    controllers: [mpc, gs]
+    dispersions:
+      hydrodynamics_rel: 0.2         # every X_/Y_/Z_/K_/M_/N_ coefficient x U[1 - h, 1 + h]
+      mass_rel: 0.02                 # mass and inertias x U[1 - m, 1 + m]
+      buoyancy_rel: 0.02             # buoyancy x U[1 - b, 1 + b]
+      current_max_mps: 0.3           # horizontal current, speed U[0, max], direction U[-pi, pi]
+      current_gm_sigma_mps: 0.0      # Gauss-Markov variation about it (stationary std) ...
+      current_gm_time_constant_s: 60 # ... and its correlation time
+      fin_lag_rel: 0.0               # fin time constant x U[1 - f, 1 + f]
+      speed_rel: 0.0                 # initial and commanded speeds x U[1 - s, 1 + s]
+      noise: {depth_m: 0.02, attitude_rad: 0.001, rate_rad_s: 0.001, velocity_mps: 0.01}
+    criteria:                        # a run passes when each metric is finite and within its bound
+      depth_overshoot_pct: {max: 5.0}
+      steady_state_error_m: {max: 0.1}
+      pitch_max_abs_rad: {max: 0.35}
+
+Reproducible by construction: run ``index``'s random stream is
+``numpy.random.SeedSequence(seed).spawn``'s child ``index`` (``SeedSequence(seed,
+spawn_key=(index,))``), so what a run draws does not depend on which worker runs it, in which
+order, or how many runs the campaign has. The same index draws the same plant for every
+scenario and controller (common random numbers: the controllers are compared on the same
+plants).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from infante_missions.scenario import Scenario, ScenarioError, config_dir, load_scenario, read_named_yaml
+from infante_sim.params import InfanteParameters, load_parameters
+from infante_sim.simulator import CurrentConfig, NoiseConfig
+
+CAMPAIGN_CONTROLLERS = ("mpc", "gs")
+#: The dispersion fields: default, low, high.
+DISPERSION_FIELDS = {
+    "hydrodynamics_rel": (0.2, 0.0, 0.9), "mass_rel": (0.02, 0.0, 0.5), "buoyancy_rel": (0.02, 0.0, 0.5),
+    "current_max_mps": (0.3, 0.0, 2.0), "current_gm_sigma_mps": (0.0, 0.0, 1.0),
+    "current_gm_time_constant_s": (60.0, 0.1, 1e5), "fin_lag_rel": (0.0, 0.0, 0.9), "speed_rel": (0.0, 0.0, 0.5),
+}
+NOISE_FIELDS = {"depth_m": (0.02, 0.0, 10.0), "attitude_rad": (0.001, 0.0, 1.0), "rate_rad_s": (0.001, 0.0, 1.0),
+                "velocity_mps": (0.01, 0.0, 5.0)}
+#: The metrics a criterion may bound, and the columns every result row carries (NaN when a run has none).
+METRICS = ("depth_overshoot_pct", "depth_overshoot_m", "steady_state_error_m", "settling_time_s", "rise_time_s",
+           "depth_error_max_m", "depth_iae_m_s", "pitch_max_abs_rad", "cross_track_rms_m", "cross_track_max_m",
+           "cross_track_rms_steady_m", "cross_track_max_steady_m", "bow_rms_rad", "stern_rms_rad", "rudder_rms_rad",
+           "bow_saturation_time_s", "stern_saturation_time_s", "rudder_saturation_time_s", "max_slack",
+           "fallback_steps")
+HYDRODYNAMIC = tuple(f.name for f in dataclasses.fields(InfanteParameters)
+                     if f.name[:2] in ("X_", "Y_", "Z_", "K_", "M_", "N_"))
+#: The drawn parameters of a run other than the hydrodynamic factors (those are ``f_<coefficient>``).
+DRAWN = ("mass_factor", "buoyancy_factor", "fin_lag_factor", "speed_factor", "current_north_mps",
+         "current_east_mps", "current_speed_mps")
+
+
+class CampaignError(ValueError):
+    """A campaign file that cannot be used; the message names the field and the value."""
+
+
+def _number(where: str, value: Any, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise CampaignError(f"{where} must be a finite number, got {value!r}")
+    if not low <= value <= high:
+        raise CampaignError(f"{where} = {value!r} is outside [{low}, {high}]")
+    return float(value)
+
+
+def _mapping(where: str, raw: Any, allowed: dict) -> dict:
+    raw = {} if raw is None else raw
+    if not isinstance(raw, dict):
+        raise CampaignError(f"{where} must be a mapping, got {raw!r}")
+    unknown = sorted(set(raw) - set(allowed))
+    if unknown:
+        field = where.split(": ")[-1]
+        raise CampaignError(f"{where}: unknown field(s) {[f'{field}.{u}' for u in unknown]} (known: {sorted(allowed)})")
+    return raw
+
+
+@dataclasses.dataclass(frozen=True)
+class Campaign:
+    """A validated campaign (see the module docstring for the file format)."""
+
+    name: str
+    description: str
+    runs: int
+    seed: int
+    scenarios: tuple[Scenario, ...]
+    controllers: tuple[str, ...]
+    dispersions: dict
+    noise: dict
+    criteria: dict  # metric -> {"max": x} and/or {"min": x}
+    origin: str = "<campaign>"
+
+    @property
+    def fingerprint(self) -> str:
+        """A hash of everything that decides a run's result (not ``runs`` nor the description).
+
+        Results on disk carry it: a rerun of the same campaign (even with more runs) continues
+        them; a changed campaign refuses to mix with them.
+        """
+        doc = {"seed": self.seed, "controllers": list(self.controllers), "dispersions": self.dispersions,
+               "noise": self.noise, "criteria": self.criteria,
+               "scenarios": [dataclasses.asdict(s) for s in self.scenarios]}
+        return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+    def run_keys(self) -> list[tuple[str, str, int]]:
+        """Every run of the campaign as (scenario, controller, index), in a fixed order."""
+        return [(s.name, c, i) for s in self.scenarios for c in self.controllers for i in range(self.runs)]
+
+    def scenario(self, name: str) -> Scenario:
+        """The campaign's scenario called ``name``."""
+        return next(s for s in self.scenarios if s.name == name)
+
+
+def load_campaign(name_or_path: str) -> Campaign:
+    """A campaign by name (``config/campaigns/<name>.yaml``) or by path; CampaignError names the field."""
+    doc, path = read_named_yaml(name_or_path, campaign_dir(), "campaign", CampaignError)
+    return campaign_from_document(doc, str(path))
+
+
+def campaign_dir() -> Path:
+    """Where the shipped campaigns are (the source tree, else the installed share directory)."""
+    return config_dir("campaigns")
+
+
+def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
+    """A campaign from a parsed YAML document; raises CampaignError naming the field and the value."""
+    if not isinstance(doc, dict):
+        raise CampaignError(f"{origin}: a campaign must be a mapping, got {type(doc).__name__}")
+    known = {"name", "description", "runs", "seed", "scenarios", "controllers", "dispersions", "criteria"}
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise CampaignError(f"{origin}: unknown field(s) {unknown} (known: {sorted(known)})")
+    name = doc.get("name")
+    if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum() or len(name) > 64:
+        raise CampaignError(f"{origin}: name must be letters, digits, '_' or '-' (at most 64), got {name!r}")
+    runs = doc.get("runs", 200)
+    if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= 10_000_000:
+        raise CampaignError(f"{origin}: runs must be an integer in [1, 10000000], got {runs!r}")
+    seed = doc.get("seed", 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise CampaignError(f"{origin}: seed must be an integer in [0, 2^63), got {seed!r}")
+    names = doc.get("scenarios")
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise CampaignError(f"{origin}: scenarios must be a non-empty list of scenario names or paths, got {names!r}")
+    scenarios = []
+    for i, entry in enumerate(names):
+        path = Path(entry)
+        if not path.is_absolute() and len(path.parts) > 1 and origin != "<campaign>":
+            path = Path(origin).parent / path  # relative to the campaign file
+        try:
+            scenarios.append(load_scenario(str(path) if path.suffix else entry))
+        except ScenarioError as exc:
+            raise CampaignError(f"{origin}: scenarios[{i}]: {exc}") from exc
+    if len({s.name for s in scenarios}) != len(scenarios):
+        raise CampaignError(f"{origin}: scenarios names the same scenario twice: {[s.name for s in scenarios]}")
+    controllers = doc.get("controllers", list(CAMPAIGN_CONTROLLERS))
+    if (not isinstance(controllers, list) or not controllers or len(set(controllers)) != len(controllers)
+            or any(c not in CAMPAIGN_CONTROLLERS for c in controllers)):
+        raise CampaignError(f"{origin}: controllers must be a list of distinct {CAMPAIGN_CONTROLLERS}, "
+                            f"got {controllers!r}")
+    for s in scenarios:
+        missing = [c for c in controllers if c not in s.controllers]
+        if missing:
+            raise CampaignError(f"{origin}: scenario '{s.name}' does not run controller(s) {missing}")
+    raw = _mapping(f"{origin}: dispersions", doc.get("dispersions"), {**DISPERSION_FIELDS, "noise": None})
+    dispersions = {k: _number(f"{origin}: dispersions.{k}", raw.get(k, d), lo, hi)
+                   for k, (d, lo, hi) in DISPERSION_FIELDS.items()}
+    raw_noise = _mapping(f"{origin}: dispersions.noise", raw.get("noise"), NOISE_FIELDS)
+    noise = {k: _number(f"{origin}: dispersions.noise.{k}", raw_noise.get(k, d), lo, hi)
+             for k, (d, lo, hi) in NOISE_FIELDS.items()}
+    raw_criteria = doc.get("criteria")
+    if not isinstance(raw_criteria, dict) or not raw_criteria:
+        raise CampaignError(f"{origin}: criteria must be a non-empty mapping metric -> {{max: x}} or {{min: x}}, "
+                            f"got {raw_criteria!r}")
+    criteria = {}
+    for metric, bound in raw_criteria.items():
+        if metric not in METRICS:
+            raise CampaignError(f"{origin}: criteria.{metric} is not a metric (known: {list(METRICS)})")
+        bound = _mapping(f"{origin}: criteria.{metric}", bound, {"max": None, "min": None})
+        if not bound:
+            raise CampaignError(f"{origin}: criteria.{metric} needs 'max' and/or 'min'")
+        criteria[metric] = {k: _number(f"{origin}: criteria.{metric}.{k}", v, -1e9, 1e9) for k, v in bound.items()}
+    return Campaign(name=name, description=str(doc.get("description", "")), runs=runs, seed=seed,
+                    scenarios=tuple(scenarios), controllers=tuple(controllers), dispersions=dispersions, noise=noise,
+                    criteria=criteria, origin=origin)
+
+
+# ----------------------------------------------------------------------------- one run
+@dataclasses.dataclass(frozen=True)
+class RunDraw:
+    """What run ``index`` draws: coefficient factors, mass/buoyancy/fin-lag/speed factors, current, seed."""
+
+    index: int
+    factors: dict  # hydrodynamic coefficient -> multiplier
+    mass_factor: float
+    buoyancy_factor: float
+    fin_lag_factor: float
+    speed_factor: float
+    current_ned: tuple[float, float, float]  # mean current [m/s], NED
+    noise_seed: int
+
+    def columns(self) -> dict:
+        """The drawn parameters as flat result columns."""
+        out = {f"f_{k}": v for k, v in self.factors.items()}
+        out.update(mass_factor=self.mass_factor, buoyancy_factor=self.buoyancy_factor,
+                   fin_lag_factor=self.fin_lag_factor, speed_factor=self.speed_factor,
+                   current_north_mps=self.current_ned[0], current_east_mps=self.current_ned[1],
+                   current_speed_mps=math.hypot(*self.current_ned[:2]))
+        return out
+
+
+def run_stream(seed: int, index: int) -> np.random.Generator:
+    """Run ``index``'s random generator: child ``index`` of ``SeedSequence(seed)`` (see the module docstring)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
+
+
+def draw_run(campaign: Campaign, index: int) -> RunDraw:
+    """The dispersions of run ``index``; a function of (master seed, index, dispersions) only."""
+    d = campaign.dispersions
+    rng = run_stream(campaign.seed, index)
+    h = d["hydrodynamics_rel"]
+    factors = {name: float(rng.uniform(1 - h, 1 + h)) for name in HYDRODYNAMIC}
+    mass = float(rng.uniform(1 - d["mass_rel"], 1 + d["mass_rel"]))
+    buoyancy = float(rng.uniform(1 - d["buoyancy_rel"], 1 + d["buoyancy_rel"]))
+    speed, heading = float(rng.uniform(0, d["current_max_mps"])), float(rng.uniform(-math.pi, math.pi))
+    fin_lag = float(rng.uniform(1 - d["fin_lag_rel"], 1 + d["fin_lag_rel"]))
+    speed_factor = float(rng.uniform(1 - d["speed_rel"], 1 + d["speed_rel"]))
+    return RunDraw(index, factors, mass, buoyancy, fin_lag, speed_factor,
+                   (speed * math.cos(heading), speed * math.sin(heading), 0.0), int(rng.integers(2**31 - 2)))
+
+
+def perturbed_plant(params: InfanteParameters, draw: RunDraw) -> InfanteParameters:
+    """The plant of one dispersed run (the controllers keep the nominal model)."""
+    changes = {name: getattr(params, name) * f for name, f in draw.factors.items()}
+    changes.update(mass=params.mass * draw.mass_factor, inertia_x=params.inertia_x * draw.mass_factor,
+                   inertia_y=params.inertia_y * draw.mass_factor, inertia_z=params.inertia_z * draw.mass_factor,
+                   buoyancy_ratio=params.buoyancy_ratio * draw.buoyancy_factor / draw.mass_factor,
+                   fin_time_constant=params.fin_time_constant * draw.fin_lag_factor)
+    return params.replace(**changes)
+
+
+def dispersed_scenario(scenario: Scenario, campaign: Campaign, draw: RunDraw) -> Scenario:
+    """The scenario of one run: its speeds scaled, the drawn current and the campaign's noise added."""
+    f = draw.speed_factor
+    guidance = dict(scenario.guidance, speed_mps=scenario.guidance["speed_mps"] * f,
+                    speed_final_mps=scenario.guidance["speed_final_mps"] * f)
+    c = scenario.current
+    current = dict(c, north_mps=c["north_mps"] + draw.current_ned[0], east_mps=c["east_mps"] + draw.current_ned[1],
+                   gm_sigma_mps=max(c["gm_sigma_mps"], campaign.dispersions["current_gm_sigma_mps"]),
+                   gm_time_constant_s=(campaign.dispersions["current_gm_time_constant_s"]
+                                       if campaign.dispersions["current_gm_sigma_mps"] > 0
+                                       else c["gm_time_constant_s"]))
+    noise = {k: max(scenario.noise[k], campaign.noise[k]) for k in scenario.noise}
+    initial = dict(scenario.initial, speed_mps=scenario.initial["speed_mps"] * f)
+    return dataclasses.replace(scenario, guidance=guidance, current=current, noise=noise, initial=initial,
+                               seed=draw.noise_seed)
+
+
+def judge(metrics: dict, criteria: dict) -> list[str]:
+    """The criteria a run fails, as "metric=value > bound" strings (empty: it passes)."""
+    if metrics.get("diverged"):
+        return [f"diverged ({metrics['diverged']})"]
+    failed = []
+    for metric, bound in criteria.items():
+        value = metrics.get(metric, math.nan)
+        value = math.nan if value is None else float(value)
+        if not math.isfinite(value):
+            failed.append(f"{metric}={value}")
+        elif "max" in bound and value > bound["max"]:
+            failed.append(f"{metric}={value:.4g} > {bound['max']:g}")
+        elif "min" in bound and value < bound["min"]:
+            failed.append(f"{metric}={value:.4g} < {bound['min']:g}")
+    return failed
+
+
+def margin(metrics: dict, criteria: dict) -> float:
+    """How close a run came to failing: the largest metric / bound ratio (> 1 fails; inf when diverged)."""
+    if metrics.get("diverged"):
+        return math.inf
+    ratios = []
+    for metric, bound in criteria.items():
+        value = metrics.get(metric, math.nan)
+        value = math.nan if value is None else float(value)
+        if not math.isfinite(value):
+            return math.inf
+        if "max" in bound and bound["max"] > 0:
+            ratios.append(value / bound["max"])
+        if "min" in bound and value > 0:
+            ratios.append(bound["min"] / value)
+    return max(ratios, default=0.0)
+
+
+@functools.lru_cache(maxsize=4)
+def _nominal() -> InfanteParameters:
+    return load_parameters()
+
+
+@functools.lru_cache(maxsize=8)
+def _controller_parts(controller: str, preset: str):
+    """What building an autopilot reads from disk, once per process (the bank, the preset)."""
+    if controller == "mpc":
+        from infante_control.mpc.autopilot import load_preset
+
+        return load_preset(preset)
+    from infante_control.scheduled.bank import load_bank
+
+    return load_bank(params=_nominal())
+
+
+def make_autopilot(controller: str, scenario: Scenario):
+    """The nominal-model autopilot for ``controller`` on ``scenario`` (its initial speed)."""
+    from infante_control.mpc.autopilot import MpcAutopilot
+    from infante_control.scheduled.autopilot import GsAutopilot
+
+    speed = scenario.initial["speed_mps"]
+    if controller == "mpc":
+        return MpcAutopilot(_nominal(), _controller_parts("mpc", scenario.mpc.get("preset", "tuned")), speed)
+    return GsAutopilot(_nominal(), _controller_parts("gs", ""), initial_speed=speed)
+
+
+def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParameters | None = None) -> dict:
+    """One run of ``scenario`` on the pure core (no ROS): the closed-loop result dict (series and metrics).
+
+    Raises SimulationDiverged or ValueError when the plant or the loop gives out.
+    """
+    from infante_control.guidance.core import build_guidance
+    from infante_missions.closed_loop import run
+    from infante_sim.simulator import Simulator
+
+    plant = plant or _nominal()
+    c, n, i = scenario.current, scenario.noise, scenario.initial
+    sim = Simulator(plant, dt=0.01, initial_depth=i["depth_m"], initial_speed=i["speed_mps"],
+                    initial_heading=i["heading_rad"],
+                    current=CurrentConfig((c["north_mps"], c["east_mps"], c["down_mps"]), c["gm_sigma_mps"],
+                                          c["gm_time_constant_s"]),
+                    noise=NoiseConfig(n["depth_m"], n["attitude_rad"], n["rate_rad_s"], n["velocity_mps"]),
+                    seed=scenario.seed)
+    return run(sim, make_autopilot(controller, scenario), build_guidance(scenario.guidance, plant.depth_rating),
+               scenario.duration_s)
+
+
+def run_one(campaign: Campaign, scenario_name: str, controller: str, index: int) -> dict:
+    """One campaign run: a flat result row (parameters, metrics, pass/fail, wall time, worker).
+
+    A pure function of (campaign, scenario, controller, index) but for ``wall_s``, ``worker``
+    and ``finished_unix``.
+    """
+    from infante_sim.simulator import SimulationDiverged
+
+    start = time.perf_counter()
+    draw = draw_run(campaign, index)
+    scenario = dispersed_scenario(campaign.scenario(scenario_name), campaign, draw)
+    try:
+        metrics = dict(run_scenario_core(scenario, controller, perturbed_plant(_nominal(), draw))["metrics"])
+    except (SimulationDiverged, ValueError) as exc:
+        metrics = {"diverged": " ".join(str(exc).split())[:200]}
+    failed = judge(metrics, campaign.criteria)
+    row = {"campaign": campaign.name, "fingerprint": campaign.fingerprint, "scenario": scenario_name,
+           "controller": controller, "index": index, "seed": campaign.seed}
+    row.update(draw.columns())
+    for key in METRICS:
+        value = metrics.get(key)
+        row[key] = float(value) if isinstance(value, (int, float)) and value is not None else math.nan
+    row.update(success=not failed, failed=";".join(failed), diverged=str(metrics.get("diverged", "")),
+               margin=margin(metrics, campaign.criteria), wall_s=time.perf_counter() - start,
+               worker=_worker_name(), finished_unix=time.time())
+    return row
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        import os
+        import socket
+
+        return f"{socket.gethostname()}:{os.getpid()}"
+
+
+#: The columns that depend on where and when a run ran, not on what it computed.
+WHERE_AND_WHEN = ("wall_s", "worker", "finished_unix")
