@@ -94,7 +94,8 @@ def test_bank_is_certified_on_a_fine_grid(params, bank):
         # between the design points the interpolated controller is no worse than the worst point
         worst_point = max(p["gamma_lmi"] for p in loop["points"])
         assert check["worst_gamma"] <= worst_point * 1.005
-        assert worst_point <= {"vertical": 0.19, "heading": 0.31}[name]  # measured 0.1795 / 0.2966
+        # measured 0.1795 / 0.3459 (heading: the integral weight raised from 0.05 to 2 for path following)
+        assert worst_point <= {"vertical": 0.19, "heading": 0.36}[name]
 
 
 def test_bank_for_another_plant_is_refused_naming_both_hashes(params, tmp_path):
@@ -225,7 +226,7 @@ def test_the_autopilot_schedules_on_the_speed_through_the_water(params, bank):
     seen = []
     for loop in (ap.vertical, ap.heading):
         inner = loop.step
-        loop.step = lambda speed, y, e, inner=inner: (seen.append(speed), inner(speed, y, e))[1]
+        loop.step = lambda speed, y, e, *ff, inner=inner: (seen.append(speed), inner(speed, y, e, *ff))[1]
     sp = Guidance(DepthProfile("constant", depth_m=12.0), SpeedProfile(1.2)).update(0.0, 0.0, 0.0)
     expected, filtered = [], None
     for k, (ground, water) in enumerate(((1.5, 1.2), (2.0, 1.7), (0.5, 0.8), (2.6, 2.9))):

@@ -194,7 +194,8 @@ class Series:
     """The stack's signals as arrays; each dict maps a signal name to an array of shape (n,).
 
     ``odometry``: t, x, y, z (NED [m]), phi, theta, psi [rad], u, v, w [m/s], p, q, r [rad/s].
-    ``setpoint``: t, depth_m, pitch_rad, heading_rad, surge_speed_mps, cross_track_error_m, along_track_m.
+    ``setpoint``: t, depth_m, pitch_rad, heading_rad, surge_speed_mps, cross_track_error_m, along_track_m,
+    los_target_north_m, los_target_east_m, path_leg, yaw_rate_ff_rad_s.
     ``command`` / ``actuators``: t, bow, stern, rudder [rad], thrust [N] (commanded / actual).
     ``status``: t, solve_time_us, iterations, max_slack, rejected_inputs, mode (strings).
     """
@@ -219,19 +220,20 @@ def load_series(bag: str | Path) -> Series:
             rows["odometry"].append(_odometry_row(m))
         elif item.msgtype == "infante_msgs/msg/GuidanceSetpoint":
             rows["setpoint"].append((_stamp(m), m.depth_m, m.pitch_rad, m.heading_rad, m.surge_speed_mps,
-                                     m.cross_track_error_m, m.along_track_m))
+                                     m.cross_track_error_m, m.along_track_m, m.los_target_north_m,
+                                     m.los_target_east_m, m.path_leg, m.yaw_rate_ff_rad_s))
         elif item.msgtype == "infante_msgs/msg/ActuatorCommand":
             key = "actuators" if m.source == "sim_actual" else "command"
             rows[key].append((_stamp(m), m.bow_plane_rad, m.stern_plane_rad, m.rudder_rad, m.thrust_n, m.source))
         elif item.msgtype == "infante_msgs/msg/ControllerStatus":
             rows["status"].append((_stamp(m), m.solve_time_us, m.iterations, m.max_slack, m.rejected_inputs,
                                    m.mode))
-        elif item.msgtype == "nav_msgs/msg/Path":
+        elif item.topic == "/infante/path":  # (the MPC's predicted path is a nav_msgs/Path too)
             series.path_xy_ned = np.array([enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z))[:2]
                                            for ps in m.poses])
     names = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
              "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
-                          "along_track_m"),
+                          "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s"),
              "command": ("t", "bow", "stern", "rudder", "thrust", "source"),
              "actuators": ("t", "bow", "stern", "rudder", "thrust", "source"),
              "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "mode")}

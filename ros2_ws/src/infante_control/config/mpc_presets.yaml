@@ -67,5 +67,8 @@ tuned:
     input_rate_weights: [1.0]
     soft_limits: [0.15]
     terminal_cost: true
+    # the terminal target follows the turn (steady turning at the reference's rate), so the
+    # heading does not lag a circle's ramp (0.37 m of cross-track on the 100 m circle without)
+    ramp_target: true
     solver_eps_abs: 1.0e-3
     solver_eps_rel: 1.0e-3

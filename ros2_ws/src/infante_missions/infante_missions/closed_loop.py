@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from infante_control.guidance.core import Guidance
-from infante_missions.metrics import run_metrics
+from infante_missions.metrics import first_lap_length, run_metrics
 from infante_ros.frames import wrap_angle
 from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.simulator import Simulator
@@ -75,7 +75,9 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
             command = autopilot.step(meas, setpoint, ActuatorSample(meas.time, s[12], s[13], s[14], s[15], "sim"))
             sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
             sp_rows.append((meas.time, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
-                            setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m))
+                            setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m,
+                            setpoint.los_target_north_m, setpoint.los_target_east_m, setpoint.path_leg,
+                            setpoint.yaw_rate_ff_rad_s))
             cmd_rows.append((meas.time, command.bow, command.stern, command.rudder, command.thrust))
             status.append((meas.time, command.solve_time_us, command.iterations,
                            command.max_slack if math.isfinite(command.max_slack) else 0.0,
@@ -88,7 +90,7 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
             sim.step()
     cols = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
             "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
-                         "along_track_m"),
+                         "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s"),
             "command": ("t", "bow", "stern", "rudder", "thrust"),
             "actuators": ("t", "bow", "stern", "rudder", "thrust"),
             "status": ("t", "solve_time_us", "iterations", "max_slack", "fallback")}
@@ -98,7 +100,8 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
     path = guidance.path
     out["metrics"] = run_metrics(out["odometry"], out["setpoint"], out["actuators"], out["command"],
                                  sim.params.fin_limit,
-                                 path_length_m=2 * math.pi * path.radius_m if path is not None else None)
+                                 path_length_m=first_lap_length([p[:2] for p in guidance.path_points()])
+                                 if path is not None else None)
     out["metrics"]["max_slack"] = float(np.max(out["status"]["max_slack"])) if status else 0.0
     out["metrics"]["fallback_steps"] = int(np.sum(out["status"]["fallback"])) if status else 0
     return out

@@ -90,7 +90,7 @@ def _worst(values: list[float]) -> float:
 
 
 def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, fin_limit: float,
-                settle_band: float = 0.02, path_length_m: float | None = None) -> dict:
+                settle_band: float = 0.02, path_length_m: float | None = None, leg_settle_s: float = 30.0) -> dict:
     """All metrics of one run, snake case with units in the names.
 
     Parameters
@@ -105,6 +105,9 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
         Length of the path (one lap of a circle) [m]: the cross-track error once the vehicle has
         travelled that far along it (setpoint ``along_track_m``) gives ``cross_track_rms_steady_m``
         and ``cross_track_max_steady_m`` (None, null in JSON, when the run is shorter).
+    leg_settle_s : float
+        On waypoint legs (setpoint ``path_leg``), the time after each leg starts that the leg
+        figures leave out [s] (see :func:`leg_metrics`).
     """
     t, z = odometry["t"], odometry["z"]
     out: dict[str, float | int | list] = {"duration_s": float(t[-1] - t[0]) if len(t) else 0.0}
@@ -129,6 +132,9 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
                 e = setpoint["cross_track_error_m"][steady]
                 out["cross_track_rms_steady_m"] = _rms(e) if len(e) else math.nan
                 out["cross_track_max_steady_m"] = float(np.max(np.abs(e))) if len(e) else math.nan
+            if len(np.unique(setpoint.get("path_leg", []))) > 1:
+                out.update(leg_metrics(setpoint["t"], setpoint["path_leg"], setpoint["cross_track_error_m"],
+                                       leg_settle_s, setpoint.get("yaw_rate_ff_rad_s")))
     if len(t):
         out["pitch_max_abs_rad"] = float(np.max(np.abs(odometry["theta"])))
     # a held rudder (the seed's turning circle): the steady circle's diameter over the second half
@@ -148,6 +154,60 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
         if len(command.get("t", [])):
             out[f"{fin}_command_peak_rad"] = float(np.max(np.abs(command[fin])))
     return out
+
+
+def first_lap_length(points_xy) -> float | None:
+    """A path's first lap or leg [m].
+
+    A closed polyline's (or a helix's first turn's) length, else its first segment's (a waypoint
+    path's first leg).
+
+    >>> first_lap_length([(0, 0), (3, 4), (6, 0)])
+    5.0
+    >>> round(first_lap_length([(1, 0), (0, 1), (-1, 0), (0, -1), (1, 0), (0, 1)]), 3)
+    5.657
+    """
+    p = np.asarray(points_xy, dtype=float)
+    if len(p) < 2:
+        return None
+    steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    scale = max(float(np.max(np.linalg.norm(p - p[0], axis=1))), 1e-9)
+    back = [i for i in range(2, len(p)) if np.linalg.norm(p[i] - p[0]) <= 1e-6 * scale]
+    return float(np.sum(steps[:back[0]])) if back else float(steps[0])
+
+
+def leg_metrics(t: np.ndarray, leg: np.ndarray, cross_track: np.ndarray, settle_s: float = 30.0,
+                yaw_rate_ff: np.ndarray | None = None) -> dict:
+    """Waypoint-leg figures from the setpoint series (time [s], leg index, signed cross-track [m]).
+
+    ``cross_track_max_legs_m`` / ``cross_track_rms_legs_m``: over the straight legs' samples
+    from ``settle_s`` after each starts (a segment is straight where guidance's yaw-rate
+    feed-forward ``yaw_rate_ff`` is zero: not a rounded corner's arc; all of them when not
+    given); ``turn_overshoot_max_m``: the furthest the vehicle went past a new segment's line
+    after a turn (its cross-track beyond zero on the side away from where it joined; either side
+    when it joined on the line); ``legs_flown``.
+
+    >>> m = leg_metrics(np.arange(6.0), np.array([0, 0, 1, 1, 1, 1]), np.array([0, 0, 4.0, 1.0, -0.5, 0.1]), 0.5)
+    >>> m["turn_overshoot_max_m"], m["cross_track_max_legs_m"], m["legs_flown"]
+    (0.5, 1.0, 2)
+    """
+    t, leg, e = (np.asarray(a, dtype=float) for a in (t, leg, cross_track))
+    straight = np.ones(len(t), bool) if yaw_rate_ff is None else np.asarray(yaw_rate_ff, dtype=float) == 0.0
+    settled, overshoots = [], []
+    for k in np.unique(leg):
+        on = leg == k
+        t_leg, e_leg = t[on], e[on]
+        if np.mean(straight[on]) > 0.5:
+            settled.append(e_leg[t_leg >= t_leg[0] + settle_s])
+        if k > leg[0]:
+            if abs(e_leg[0]) < 0.5:
+                overshoots.append(float(np.max(np.abs(e_leg))))
+            else:
+                overshoots.append(max(0.0, float(np.max(-np.sign(e_leg[0]) * e_leg))))
+    steady = np.concatenate(settled) if settled else np.array([])
+    return {"cross_track_max_legs_m": float(np.max(np.abs(steady))) if len(steady) else math.nan,
+            "cross_track_rms_legs_m": _rms(steady), "turn_overshoot_max_m": max(overshoots, default=0.0),
+            "legs_flown": int(len(np.unique(leg)))}
 
 
 def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:

@@ -6,6 +6,7 @@ HTML (figures embedded) and PNG; pure: bags, numpy, matplotlib, no rclpy.
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html
 import json
 import math
@@ -14,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from infante_bag.bag_reader import load_series
-from infante_missions.metrics import run_metrics
+from infante_missions.metrics import first_lap_length, run_metrics
 
 #: The rows of the comparison table: (key, label, format).
 TABLE_ROWS = (
@@ -28,6 +29,9 @@ TABLE_ROWS = (
     ("turning_diameter_m", "turning circle diameter [m]", "{:.1f}"),
     ("cross_track_rms_m", "cross-track RMS [m]", "{:.2f}"),
     ("cross_track_max_m", "cross-track max [m]", "{:.2f}"),
+    ("cross_track_rms_steady_m", "cross-track RMS after the first lap/leg [m]", "{:.3f}"),
+    ("cross_track_max_legs_m", "cross-track max, straight legs after 30 s [m]", "{:.3f}"),
+    ("turn_overshoot_max_m", "overshoot past a new leg after a turn [m]", "{:.2f}"),
     ("bow_rms_rad", "bow plane RMS [rad]", "{:.3f}"),
     ("stern_rms_rad", "stern plane RMS [rad]", "{:.3f}"),
     ("rudder_rms_rad", "rudder RMS [rad]", "{:.3f}"),
@@ -71,15 +75,14 @@ def metrics_json(metrics: dict) -> str:
 def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
     """A bag's metrics (see :func:`infante_missions.metrics.run_metrics`) and its series.
 
-    The path's length (for the steady cross-track figures) is that of the recorded ``/infante/path``.
+    The first lap or leg (for the steady cross-track figures) is that of the recorded ``/infante/path``.
 
     Adds, from the controller status: step-time percentiles [us], steps not in ``tracking``,
     the largest soft-constraint slack and the controller's rejected-input count.
     """
     series = load_series(bag)
     path = series.path_xy_ned
-    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if path is not None and len(path) > 1 \
-        else None
+    length = first_lap_length(path) if path is not None and len(path) > 1 else None
     m = run_metrics(series.odometry, series.setpoint, series.actuators, series.command, fin_limit,
                     path_length_m=length)
     if len(series.status.get("t", [])):
@@ -188,8 +191,13 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     return files
 
 
-def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: float) -> dict:
-    """runs: controller -> {"bag": Path, "real_time_factor": float, ...}. Returns the paths written."""
+def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: float,
+                 compare_guidance_laws: bool = True) -> dict:
+    """runs: controller -> {"bag": Path, "real_time_factor": float, ...}. Returns the paths written.
+
+    On a scenario with a path, ``compare_guidance_laws`` adds the LOS / ILOS / ALOS comparison
+    (:func:`compare_laws`) to the report and to ``guidance_laws.json``.
+    """
     metrics, series = {}, {}
     for name, run in runs.items():
         m, s = bag_metrics(Path(run["bag"]), fin_limit)
@@ -199,6 +207,9 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
         metrics[name], series[name] = m, s
     figures = comparison_figures(series, out_dir / "figures", fin_limit, scenario.name)
     table = format_table(metrics)
+    laws = compare_laws(scenario, list(runs)) if compare_guidance_laws else {}
+    if laws:
+        (out_dir / "guidance_laws.json").write_text(metrics_json(laws) + "\n", encoding="utf-8")
     (out_dir / "metrics.json").write_text(metrics_json(metrics) + "\n",
                                           encoding="utf-8")
     rows = []
@@ -226,6 +237,7 @@ td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}}th{{text-align:l
 {cut_short}
 <h2>Metrics</h2>
 <table><tr><th>metric</th>{''.join(f'<th>{html.escape(n)}</th>' for n in metrics)}</tr>{''.join(rows)}</table>
+{laws_html(laws, scenario)}
 <h2>Figures</h2>{images}
 <h2>Bags</h2><ul>{bags}</ul>
 </body></html>
@@ -233,6 +245,60 @@ td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}}th{{text-align:l
     report = out_dir / "report.html"
     report.write_text(page, encoding="utf-8")
     return {"report": report, "figures": figures, "table": table, "metrics": metrics}
+
+
+#: The figures the law comparison keeps, with their labels.
+LAW_FIGURES = (("cross_track_rms_steady_m", "cross-track RMS after the first lap/leg [m]", "{:.4f}"),
+               ("cross_track_max_steady_m", "cross-track max after the first lap/leg [m]", "{:.4f}"),
+               ("cross_track_max_legs_m", "cross-track max, straight legs after 30 s [m]", "{:.3f}"),
+               ("turn_overshoot_max_m", "overshoot past a new leg after a turn [m]", "{:.2f}"),
+               ("rudder_rms_rad", "rudder RMS [rad]", "{:.3f}"))
+
+
+def compare_laws(scenario, controllers: list[str]) -> dict:
+    """The scenario flown with each guidance law (LOS, ILOS, ALOS) by each controller, on the pure core.
+
+    The same closed loop as the ROS stack's lockstep run, without the middleware (so a few
+    seconds per run); the scenario's own law is the one its bags fly. {} without a path.
+    Returns {controller: {law: {figure: value}}}.
+    """
+    from infante_control.guidance.core import GUIDANCE_LAWS
+    from infante_missions.campaign import run_scenario_core
+    from infante_sim.simulator import SimulationDiverged
+
+    if scenario.guidance.get("path", "none") == "none":
+        return {}
+    out: dict = {}
+    for controller in controllers:
+        if controller not in ("mpc", "gs"):
+            continue
+        for law in GUIDANCE_LAWS:
+            variant = dataclasses.replace(scenario, guidance=dict(scenario.guidance, guidance_law=law))
+            try:
+                m = run_scenario_core(variant, controller)["metrics"]
+            except (SimulationDiverged, ValueError) as exc:
+                m = {"diverged": str(exc)}
+            out.setdefault(controller, {})[law] = {k: m.get(k) for k, _, _ in LAW_FIGURES} | (
+                {"diverged": m["diverged"]} if "diverged" in m else {})
+    return out
+
+
+def laws_html(laws: dict, scenario) -> str:
+    """The comparison of the guidance laws as an HTML section ('' when there is none)."""
+    if not laws:
+        return ""
+    own = scenario.guidance.get("guidance_law", "")
+    head = "".join(f"<th>{html.escape(c)} {html.escape(law)}{' (flown)' if law == own else ''}</th>"
+                   for c, by_law in laws.items() for law in by_law)
+    rows = []
+    for key, label, fmt in LAW_FIGURES:
+        cells = "".join(f"<td>{html.escape(_fmt(v.get(key), fmt))}</td>" for by_law in laws.values()
+                        for v in by_law.values())
+        rows.append(f"<tr><th>{html.escape(label)}</th>{cells}</tr>")
+    return (f"<h2>Guidance laws compared</h2><p>The scenario flown with plain LOS, integral LOS (Lekkas and "
+            f"Fossen 2014) and adaptive LOS (Fossen, Pettersen and Galeazzi 2015), each with the crab "
+            f"compensated, on the pure core (the same loop as the lockstep ROS run, without the middleware). "
+            f"The bags fly '{html.escape(own)}'.</p><table><tr><th>figure</th>{head}</tr>{''.join(rows)}</table>")
 
 
 def _fmt(value, fmt: str) -> str:

@@ -9,4 +9,7 @@ float64 surge_speed_mps           # commanded forward speed through the water, b
 float64 cross_track_error_m       # signed distance to the path, positive = vehicle right of
                                   # the path when facing along it [m]
 float64 along_track_m             # arc length travelled along the path [m]
+float64 los_target_north_m        # the line-of-sight aim point, lookahead ahead of the vehicle's
+float64 los_target_east_m         # projection on the path, NED in odom_ned [m]; NaN without a path
+uint32 path_leg                   # the waypoint leg being flown (from 0; 0 on a circle)
 string depth_profile              # the depth profile in use, e.g. "constant", "pulse", "steps"

@@ -131,7 +131,7 @@ VERTICAL = LoopSpec(name="vertical", plant_states=("w", "q", "z", "theta"), inpu
                                     w_disturbance=0.05, w_noise=(0.02, 0.002, 0.002)))
 HEADING = LoopSpec(name="heading", plant_states=("v", "r", "psi"), inputs=("delta_r",), measured=(2, 1),
                    integrated=(2,), tracked=(2,), disturbed=(1,), uncertain=(0, 1),
-                   weights=Weights(filter_rad_s=2.0, w_int=(0.05,), w_tracked=(1.0,), w_fin=1.0, w_v=0.2,
+                   weights=Weights(filter_rad_s=2.0, w_int=(2.0,), w_tracked=(1.0,), w_fin=1.0, w_v=0.2,
                                    w_disturbance=0.05, w_noise=(0.002, 0.002)))
 
 

@@ -77,6 +77,11 @@ class MpcSettings:
         |y_soft| <= limit, one per row of ``C_soft`` [output units].
     terminal_cost : bool
         Add the LQR cost-to-go of (W_y, W_u) at the end of the horizon.
+    ramp_target : bool
+        Centre the terminal cost and the input target on the steady motion along a ramp
+        reference (``reference_rate``; a turn's heading) instead of a steady state (which a ramp
+        does not have, so the loop lags it). For references that do ramp persistently; a depth
+        profile that levels off is better served by the steady target (its overshoot grows).
     slack_weight, slack_linear_weight : float
         rho (quadratic) and rho_1 (linear, makes the penalty exact) on the slack.
     solver_eps_abs, solver_eps_rel : float
@@ -100,6 +105,7 @@ class MpcSettings:
     input_rate_weights: tuple[float, ...]
     soft_limits: tuple[float, ...]
     terminal_cost: bool = True
+    ramp_target: bool = False
     slack_weight: float = 10.0
     slack_linear_weight: float = 1e3
     process_noise: tuple[float, ...] = ()
@@ -221,8 +227,8 @@ class LinearMpc:
         self._fixed_bounds(model)
         Mq = self._gradient_map(model, weights)
         self._estimator(model)
-        self._fold_estimate_and_target(model, Mq)
         self._re_originated_states(model)
+        self._fold_estimate_and_target(model, Mq)
         self._load_solver(P_values, A_pattern, A_values)
         self._fold_step_matrices()
 
@@ -403,10 +409,20 @@ class LinearMpc:
         self._E_prior = np.eye(n + nd) - self.L @ self.Ca  # est = E_prior x_hat + L y
         T_d = self._target_pinv @ np.vstack([Bdd, np.zeros((ny, nd))])  # [x_s; u_t] = T_d d + T_r r
         T_r = self._target_pinv @ np.vstack([np.zeros((n, ny)), np.eye(ny)])
+        # A ramp reference r + rate t (a turn's heading) has no steady state: with ramp_target the
+        # terminal target is the steady *motion* along it at the horizon's end, the integrator
+        # states growing by ts rate per step, the others constant, so that
+        # (I - A) x_s - B u_s = B_d d - ts S rate and C_y x_s = r + Hp ts rate (S: the output
+        # rates on the integrator states). Without it the terminal cost pulls towards a steady
+        # state that lags the ramp (0.37 m of cross-track on the 100 m circle, plain LOS).
+        ts = self.settings.sample_time_s
+        S = np.zeros((n, ny))
+        S[self._origin_states] = np.linalg.pinv(model.C_y[:, self._origin_states])
+        T_rate = self._target_pinv @ np.vstack([-ts * S, hp * ts * np.eye(ny)]) * float(self.settings.ramp_target)
         Mq_r, Mq_rate = Mq[:, :ny], Mq[:, ny:2 * ny]
         Mq_target, Mq_u = Mq[:, 2 * ny:2 * ny + n + m], Mq[:, 2 * ny + n + m:]
         self._Q_r = Mq_r + Mq_target @ T_r
-        self._Q_rate = Mq_rate
+        self._Q_rate = Mq_rate + Mq_target @ T_rate
         self._Q_est = np.hstack([np.zeros((nz, n)), Mq_target @ T_d])
         self._Q_u = Mq_u
         dyn = np.zeros((n * hp, n + nd))  # dynamics rows' bound: A x0 on the first block, Bd d on all
@@ -535,6 +551,7 @@ class LinearMpc:
         K_est = np.zeros((na, nw))
         K_est[:, sx] = self._E_prior
         K_est[:, sy] = self.L
+        self._K_est = K_est  # the corrected estimate of a step: K_est w (for predicted_outputs)
         origin = np.zeros((na, na))
         origin[self._origin_states, self._origin_states] = 1.0
         K_qp = (np.eye(na) - origin) @ K_est  # the estimate with the integrator states at 0
@@ -568,9 +585,27 @@ class LinearMpc:
         self._limits = list(zip(model.u_min.tolist(), model.u_max.tolist(), model.du_max.tolist()))
 
     # ------------------------------------------------------------------ run time
+    def predicted_outputs(self) -> np.ndarray | None:
+        """The controlled outputs the last solved plan predicts, y_1 .. y_Hp (rows, ``C_y``'s order).
+
+        From that step's corrected estimate [x; d], the plan's inputs (the last held after Hu)
+        and the disturbance estimate, on the prediction model. None before the first solve.
+        Costs Hp small matrix products: call it when a viewer wants it, not every step.
+        """
+        if self.plan is None or getattr(self, "_plan_start", None) is None:
+            return None
+        x = self._K_est @ self._plan_start
+        C = np.hstack([self.model.C_y, np.zeros((self.ny, self.nd))])
+        out = np.empty((self._hp, self.ny))
+        for k in range(self._hp):
+            x = self.Aa @ x + self.Ba @ self.plan[min(k, self._hu - 1)]
+            out[k] = C @ x
+        return out
+
     def reset(self) -> None:
         """Forget the estimate, the last plan and the warm start (the next step starts cold)."""
         self.x_hat = np.zeros(self.n + self.nd)  # a priori estimate of [x; d]
+        self._plan_start = None
         self.initialized = False
         self.u_prev = np.zeros(self.m)
         self.plan: np.ndarray | None = None
@@ -671,6 +706,7 @@ class LinearMpc:
                 status = "solved, but not finite"
         if solved:
             self.plan, self.plan_index = plan.reshape(self._hu, self.m).copy(), 0
+            self._plan_start = w[:-1].copy()  # what the plan was made from (its estimate: K_est w)
             u = self.plan[0]
             slack = max(0.0, float(x[-1]) * self._slack_scale)
             act = int(np.count_nonzero(np.abs(ext.solution.y[self._qp_rows_from:]) > 1e-7))

@@ -1,9 +1,12 @@
-"""The guidance node: circular path (LOS) and depth/speed profiles -> GuidanceSetpoint.
+"""The guidance node: paths and depth/speed profiles -> GuidanceSetpoint.
+
+Paths: LOS on a circle, a helix, waypoint lines, a lawnmower (see infante_control.guidance.core).
 
 Subscribes to odometry; at every multiple of ``period_s`` of sim time it publishes the
-setpoint stamped with that instant (so a controller in lockstep can wait for it), and the
-path (nav_msgs/Path, transient local, in ``odom`` ENU) once at start. Out-of-range
-settings are refused at parameter time, with the value and the bound named.
+setpoint stamped with that instant (so a controller in lockstep can wait for it) and the LOS
+aim point (``/infante/los_target``, a visualization_msgs/Marker sphere in ``odom`` ENU, for viewers),
+and the path (nav_msgs/Path, transient local, in ``odom`` ENU) at start and on a change.
+Out-of-range settings are refused at parameter time, with the value and the bound named.
 """
 
 from __future__ import annotations
@@ -15,14 +18,15 @@ from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from visualization_msgs.msg import Marker
 
 from infante_control.common.sampling import SampleClock
 from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
-from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros
+from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros, target_marker_to_ros
 from infante_ros.frames import WORLD_FRAME
-from infante_ros.parameters import flag, float_list, float_range, text
+from infante_ros.parameters import flag, float_list, float_range, int_range, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import DEPTH_M, HEADING_RAD
 from infante_ros.spin import spin_node
@@ -32,18 +36,34 @@ from infante_ros.stamps import StampGate
 #: period are applied live, through the guidance core's validation (a bad value is refused, naming it).
 DESCRIPTORS = {
     "period_s": float_range("setpoint period [s] (read once)", 0.001, 10.0),
-    "path": text("'circle' (LOS on a circle) or 'none' (hold heading_rad)", read_only=False),
+    "path": text("'circle', 'helix' (the circle, helix_depth_per_lap_m from depth_m to depth_final_m), "
+                 "'waypoints', 'lawnmower' or 'none' (hold heading_rad)", read_only=False),
     "heading_rad": float_range("heading held without a path (compass, NED) [rad]", HEADING_RAD, read_only=False),
     "circle_center_north_m": float_range("circle centre, north [m]", read_only=False),
     "circle_center_east_m": float_range("circle centre, east [m]", read_only=False),
     "circle_radius_m": float_range("circle radius [m]", read_only=False),
     "circle_clockwise": flag("travel clockwise seen from above", read_only=False),
+    "helix_depth_per_lap_m": float_range("helix: depth change per lap [m]", read_only=False),
+    "waypoints": float_list("'waypoints': flat [n0, e0, n1, e1, ...] (NED) [m]", read_only=False),
+    "acceptance_radius_m": float_range("waypoint circle of acceptance (sharp corners) [m]", read_only=False),
+    "fillet_radius_m": float_range("round each corner with an arc of this radius (0: sharp corners) [m]",
+                                   read_only=False),
+    "lawnmower_start_north_m": float_range("lawnmower: first leg's start, north [m]", read_only=False),
+    "lawnmower_start_east_m": float_range("lawnmower: first leg's start, east [m]", read_only=False),
+    "lawnmower_heading_rad": float_range("lawnmower: first leg's course (compass) [rad]", read_only=False),
+    "lawnmower_leg_length_m": float_range("lawnmower: leg length [m]", read_only=False),
+    "lawnmower_spacing_m": float_range("lawnmower: distance between legs [m]", read_only=False),
+    "lawnmower_legs": int_range("lawnmower: number of legs", 1, 1000, read_only=False),
+    "lawnmower_turn_right": flag("lawnmower: each next leg to the right of the one before", read_only=False),
     "lookahead_m": float_range("line-of-sight lookahead distance [m]", read_only=False),
+    "turn_radius_m": float_range("tightest turn asked for: the heading setpoint turns at most U / turn_radius_m, "
+                                 "with that yaw-rate feed-forward (0: unlimited) [m]", read_only=False),
     "guidance_law": text("'los', 'ilos' (integral) or 'alos' (adaptive sideslip, the default); another law "
                          "starts from zero", read_only=False),
     "alos_gain": float_range("ALOS adaptation gain gamma [1/m]", read_only=False),
     "ilos_sigma": float_range("ILOS integral weight sigma [-]", read_only=False),
     "los_max_correction_rad": float_range("bound on the ALOS/ILOS correction [rad]", read_only=False),
+    "los_adapt_band_m": float_range("ALOS/ILOS adapt only within this cross-track error [m]", read_only=False),
     "crab_compensation": flag("steer the course: subtract the measured crab angle atan2(v, u) over ground from the "
                               "heading setpoint", read_only=False),
     "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'", read_only=False),
@@ -62,6 +82,11 @@ DESCRIPTORS = {
 }
 
 
+#: Sim time between two LOS aim points on /infante/los_target [s] (viewers; the setpoint carries it
+#: at every sample).
+TARGET_PERIOD_S = 0.5
+
+
 class GuidanceNode(Node):
     """Publishes the guidance setpoint at every control instant and the path (transient local)."""
 
@@ -76,6 +101,8 @@ class GuidanceNode(Node):
         self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
                                                   qos_from_spec(topics.SETPOINT))
         self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
+        self._next_target_s = 0.0
+        self.pub_target = self.create_publisher(Marker, topics.LOS_TARGET.name, qos_from_spec(topics.LOS_TARGET))
         self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._publish_path(0.0)
@@ -91,18 +118,20 @@ class GuidanceNode(Node):
             core = build_guidance(self._values(changes))
         except (GuidanceConfigError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        core.along_track_m = self.core.along_track_m
+        same_path = core.path == self.core.path
+        if same_path:  # progress along the same path carries over
+            core.along_track_m, core.leg, core._legs_done_m = (self.core.along_track_m, self.core.leg,
+                                                               self.core._legs_done_m)
+            core._last_bearing = self.core._last_bearing
         if core.los.law == self.core.los.law:  # the law's state carries over (a new law starts from 0)
             core.los.crab_rad, core.los.integral_m = self.core.los.crab_rad, self.core.los.integral_m
         self.core = core
+        if not same_path:
+            self._publish_path(self.get_clock().now().nanoseconds * 1e-9)
         return SetParametersResult(successful=True)
 
     def _publish_path(self, t: float) -> None:
-        points: list[tuple[float, float, float]] = []
-        if self.core.path is not None:
-            depth = self.core.depth(t)
-            points = [(north, east, depth) for north, east in self.core.path.points()]
-        self.pub_path.publish(path_to_ros(t, points))
+        self.pub_path.publish(path_to_ros(t, self.core.path_points(t)))
 
     def _on_odometry(self, msg: Odometry) -> None:
         try:
@@ -125,7 +154,13 @@ class GuidanceNode(Node):
         out.yaw_rate_ff_rad_s, out.surge_speed_mps = sp.yaw_rate_ff_rad_s, sp.surge_speed_mps
         out.cross_track_error_m, out.along_track_m = sp.cross_track_error_m, sp.along_track_m
         out.depth_profile = sp.depth_profile
+        out.los_target_north_m, out.los_target_east_m = sp.los_target_north_m, sp.los_target_east_m
+        out.path_leg = sp.path_leg
         self.pub_setpoint.publish(out)
+        if math.isfinite(sp.los_target_north_m) and t >= self._next_target_s - 1e-9:
+            self._next_target_s = t + TARGET_PERIOD_S
+            self.pub_target.publish(target_marker_to_ros(msg.header.stamp, sp.los_target_north_m, sp.los_target_east_m,
+                                                 sp.depth_m))
 
 
 def main(args=None) -> int:

@@ -20,6 +20,7 @@ the bank's range: the fins' authority follows the dynamic pressure, which a curr
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -30,6 +31,7 @@ from infante_control.common.surge import SurgeController
 from infante_control.scheduled.bank import load_bank
 from infante_control.scheduled.velocity_form import VelocityFormLoop
 from infante_ros.samples import ActuatorSample, OdometrySample
+from infante_sim.linearize import horizontal_plane
 from infante_sim.params import InfanteParameters
 
 DEPTH_ERROR_LIMIT_M = 2.0
@@ -45,6 +47,21 @@ MAX_PITCH_REFERENCE_RAD = 0.3
 #: use [s]: the schedule assumes a slowly varying speed, and the profile's rate limit (U times a
 #: constant) would otherwise carry the speed log's noise into the pitch reference and its rate.
 SPEED_FILTER_S = 2.0
+
+
+@functools.lru_cache(maxsize=16)
+def steady_turn_rudder_per_yaw_rate(params: InfanteParameters, speeds: tuple[float, ...]) -> tuple[float, ...]:
+    """The rudder [rad] per yaw rate [rad/s] of a steady turn at each speed [m/s].
+
+    From the linear horizontal model: sway and yaw at equilibrium, ``A [v; r] + B delta = 0``.
+    """
+    out = []
+    for speed in speeds:
+        lm = horizontal_plane(params, speed)
+        A, B = lm.A[:2, :2], lm.B[:2, 0]
+        r_per_delta = float(-np.linalg.solve(A, B)[1])
+        out.append(1.0 / r_per_delta)
+    return tuple(out)
 
 
 class GsAutopilot:
@@ -63,6 +80,10 @@ class GsAutopilot:
         self.vertical = VelocityFormLoop(v["points"], 3, 2, None, sample_time_s, lim, rate,
                                          (DEPTH_ERROR_LIMIT_M, PITCH_ERROR_LIMIT_RAD), n_int=2)
         self.heading = VelocityFormLoop(h["points"], 2, 1, None, sample_time_s, lim, rate, HEADING_ERROR_LIMIT_RAD)
+        speeds = tuple(float(p["speed"]) for p in h["points"])
+        self._turn_speeds = np.array(speeds)
+        self._rudder_per_yaw_rate = np.array(steady_turn_rudder_per_yaw_rate(params, speeds))
+        self.rudder_ff = 0.0
         self.depth_reference = DepthReferenceModel(DepthReferenceSettings(
             max_rate_per_speed=float(np.sin(DIVE_PITCH_RAD)), max_accel_mps2=DIVE_ACCEL_MPS2,
             max_dive_pitch_rad=MAX_PITCH_REFERENCE_RAD, accel_reference_speed_mps=2.0), sample_time_s)
@@ -92,7 +113,13 @@ class GsAutopilot:
         fins, sat_v = self.vertical.step(speed, (e_z, e_theta, meas.q - pitch_rate_command), (e_z, e_theta))
         psi = self.unwrap.update(meas.psi)
         e_psi = psi - self.unwrap.reference(setpoint.heading_rad)
-        rudder, sat_h = self.heading.step(speed, (e_psi, meas.r - setpoint.yaw_rate_ff_rad_s), e_psi)
+        # the steady-turn rudder of the yaw-rate feed-forward, moved at most half the fin rate per
+        # sample: the loop's integrator then holds only what the model misses (a turn's lag gone)
+        target = float(np.interp(speed, self._turn_speeds, self._rudder_per_yaw_rate)) * setpoint.yaw_rate_ff_rad_s
+        step = 0.5 * self.params.fin_rate_limit * self.sample_time_s
+        self.rudder_ff += min(max(target - self.rudder_ff, -step), step)
+        rudder, sat_h = self.heading.step(speed, (e_psi, meas.r - setpoint.yaw_rate_ff_rad_s), e_psi,
+                                          (self.rudder_ff,))
         thrust = self.surge.step(setpoint.surge_speed_mps, meas.scheduling_speed_mps)
         elapsed = (time.perf_counter() - start) * 1e6
         return Command(bow=float(fins[0]), stern=float(fins[1]), rudder=float(rudder[0]), thrust=thrust,

@@ -114,6 +114,7 @@ class VelocityFormLoop:
         if u0 is not None:
             self._x[self.m:2 * self.m] = u0
         self.y_prev: np.ndarray | None = None
+        self.ff_prev: list[float] | None = None
 
     @property
     def u(self) -> np.ndarray:
@@ -125,12 +126,21 @@ class VelocityFormLoop:
         index = int(round((speed - self.grid[0]) / self.grid_step))
         return self._M[min(max(index, 0), len(self._M) - 1)]
 
-    def step(self, speed: float, y: np.ndarray, error) -> tuple[np.ndarray, bool]:
+    def step(self, speed: float, y: np.ndarray, error, feedforward=None) -> tuple[np.ndarray, bool]:
         """The actuator command for this sample; also whether it is saturated.
 
         ``error`` is the integrated error (a float), or one per integrator (a sequence).
+        ``feedforward`` (one per actuator, optional) is added to the command: its change since
+        the last sample shifts the loop's own last output, so the limits, the rate limit and the
+        anti-windup act on the sum, and the integrators need not build it up.
         """
         m, n_meas, n_int, x = self.m, self.n_meas, self.n_int, self._x
+        u_applied = x[m:2 * m].tolist()  # the last command sent: the rate limit is from it
+        if feedforward is not None:
+            ff = [float(v) for v in feedforward]
+            previous = self.ff_prev if self.ff_prev is not None else [0.0] * m
+            x[m:2 * m] += np.array([a - b for a, b in zip(ff, previous)])
+            self.ff_prev = ff
         y = [float(v) for v in y]  # a short list: cheaper than an array for what follows
         ts = self.ts
         x[2 * m:2 * m + n_meas] = 0.0 if self.y_prev is None else [(a - b) / ts for a, b in zip(y, self.y_prev)]
@@ -147,9 +157,8 @@ class VelocityFormLoop:
             x[2 * m + n_meas:] = 0.0
             new = (M @ x).tolist()
         saturated = False
-        u_prev = x[m:2 * m].tolist()
         for i in range(m):
-            u_old = u_prev[i]
+            u_old = u_applied[i]
             eta_i = min(max(new[i], -rate), rate)
             u_i = min(max(new[m + i], -lim, u_old - rate * ts), lim, u_old + rate * ts)
             if u_i != new[m + i]:
