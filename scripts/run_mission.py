@@ -46,11 +46,13 @@ def _progress(total: float, label: str):
 
 
 def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, rtf: float | None,
-                  stop: dict, compression: str = "zstd") -> dict:
+                  stop: dict, compression: str = "zstd", live: dict | None = None) -> dict:
     """Each node its own process (scripts/start_node.py); waits for the simulator to finish."""
     from infante_missions.scenario import stack_parameters
 
     plan = stack_parameters(scenario, controller, str(bag), compression)
+    if live is not None:
+        plan["live"] = dict(live)
     if rtf is not None:
         plan["sim"].update(mode="paced", real_time_factor=rtf)
         if "recorder" in plan:
@@ -58,7 +60,8 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
-    names = {"open_loop": "open_loop", "guidance": "guidance", "mpc": "mpc", "gs": "gs", "recorder": "recorder"}
+    names = {"open_loop": "open_loop", "guidance": "guidance", "mpc": "mpc", "gs": "gs", "recorder": "recorder",
+             "live": "live"}
     procs = {}
     start = time.perf_counter()
 
@@ -70,7 +73,7 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
         return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
     try:
-        for key in ("recorder", "guidance", "open_loop", "mpc", "gs"):
+        for key in ("recorder", "live", "guidance", "open_loop", "mpc", "gs"):
             if key in plan:
                 procs[key] = launch(names[key], plan[key])
         procs["sim"] = launch("sim", plan["sim"])
@@ -146,11 +149,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--executor", choices=["events", "single"], default="events")
     parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
                         help="bag chunk compression (default zstd: about a fifth of the disk)")
+    parser.add_argument("--live", type=int, nargs="?", const=8765, default=None, metavar="PORT",
+                        help="serve the running stack to Foxglove over WebSocket (default port 8765)")
+    parser.add_argument("--live-host", default="127.0.0.1",
+                        help="address the live view listens on (default 127.0.0.1: this machine only)")
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
     args = parser.parse_args(argv)
     configure_ros_environment(args.domain_id)
     if args.rtf is not None and not (0.01 <= args.rtf <= 1000):
         parser.error(f"--rtf must be within [0.01, 1000], got {args.rtf}")
+    if args.live is not None and not 0 <= args.live <= 65535:
+        parser.error(f"--live PORT must be within 0..65535, got {args.live}")
+    live = {"port": args.live, "host": args.live_host} if args.live is not None else None
+    if live is not None:
+        print(f"live view: ws://{args.live_host}:{args.live} (Foxglove: Open connection -> Foxglove WebSocket; "
+              f"layout foxglove/infante.json){'' if args.rtf else '; add --rtf 1 to watch at real time'}",
+              flush=True)
 
     from infante_missions.report import write_report
     from infante_missions.scenario import ScenarioError, check_mpc_preset, list_scenarios, load_scenario
@@ -207,9 +221,9 @@ def main(argv: list[str] | None = None) -> int:
         try:
             if args.processes:
                 runs[controller] = run_processes(scenario, controller, bag, args.domain_id, args.rtf, stop,
-                                                 args.compression)
+                                                 args.compression, live)
             else:
-                runs[controller] = run_in_process_with_bar(scenario, controller, bag, args, stop)
+                runs[controller] = run_in_process_with_bar(scenario, controller, bag, args, stop, live)
         except (RuntimeError, OSError, ValueError) as exc:  # a node died, the disk is full, ...
             print(f"run_mission.py: {scenario.name}/{controller}: {exc}", file=sys.stderr)
             runs[controller] = {"bag": bag, "completed": False, "stop_reason": str(exc).splitlines()[0]}
@@ -241,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: dict) -> dict:
+def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: dict, live: dict | None = None) -> dict:
     from infante_missions.stack import run_in_process
 
     bar, update = _progress(scenario.duration_s, f"{scenario.name}/{controller}")
@@ -249,7 +263,7 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
     try:
         result = run_in_process(scenario, controller, bag, executor=args.executor, domain_id=args.domain_id,
                                 progress=update, should_stop=lambda: stop["flag"], sim_overrides=paced,
-                                compression=args.compression,
+                                compression=args.compression, live=live,
                                 timeout_s=None if args.rtf is None else scenario.duration_s / args.rtf + 120)
     finally:
         bar.close()

@@ -4,9 +4,9 @@
   start_node.py sim --param mode:=paced --param real_time_factor:=1.0
   start_node.py mpc --params-file my_mpc.yaml
   start_node.py recorder --param bag:=out/my_bag
-Nodes: sim, mpc, gs, guidance, recorder, open_loop (fixed command). Every node runs with use_sim_time except the
-simulator, which owns /clock. Discovery is localhost-only unless ROS_AUTOMATIC_DISCOVERY_RANGE
-says otherwise; --domain-id picks a ROS_DOMAIN_ID.
+Nodes: sim, mpc, gs, guidance, recorder, open_loop (fixed command), live (the Foxglove live view).
+Every node runs with use_sim_time except the simulator, which owns /clock. Discovery is
+localhost-only unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise; --domain-id picks a ROS_DOMAIN_ID.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ NODES = {
     "guidance": "infante_control.nodes.guidance_node",
     "recorder": "infante_bag.recorder_node",
     "open_loop": "infante_control.nodes.open_loop_node",
+    "live": "infante_bag.live_view",
 }
 
 

@@ -18,6 +18,7 @@ FLOORS = {
 }
 #: Modules that talk to ROS (rclpy or message types); every other module is pure core.
 ROS_MODULES = ("infante_ros.conversions", "infante_ros.qos", "infante_ros.parameters", "infante_ros.spin",
+               "infante_bag.live_view",
                "infante_ros.discovery", "infante_sim.sim_node", "infante_control.nodes.", "infante_bag.recorder_node",
                "infante_missions.stack")
 ROS_IMPORTS = ("rclpy", "rcl_interfaces", "nav_msgs", "std_msgs", "geometry_msgs", "rosgraph_msgs",

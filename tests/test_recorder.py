@@ -134,8 +134,9 @@ def test_lockstep_bags_are_logged_at_the_header_stamps(ros, tmp_path):
             stamp = item.message.header.stamp
         total += 1
         equal += item.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
-    # 100 Hz sensors, /tf and clock; 10 Hz control and speed log; the path and /tf_static
-    assert total == 5 * 1001 + 4 * 101 + 2 and equal == total
+    # 100 Hz sensors, /tf and clock; 10 Hz control and speed log; the path and /tf_static; the viewers'
+    # LOS target at 2 Hz, MPC prediction at 1 Hz and the vehicle's marker (once in 10 s)
+    assert total == 5 * 1001 + 4 * 101 + 2 + 21 + 11 + 1 and equal == total
     counts = rosbags_counts(tmp_path / "b")
     assert sum(counts.values()) == total
 

@@ -42,10 +42,10 @@ SEPARATOR = "=" * 80
 #: Chunk size [B]: rosbag2's default for MCAP (768 KiB).
 CHUNK_SIZE_BYTES = 768 * 1024
 #: zstd level of the chunks. mcap's Writer (1.6) calls ``zstandard.compress(data)``, zstd's default
-#: level 3, with no option; at 6 this stack's chunks are 12 % smaller (0.091 of the raw size against
-#: 0.103) at 130 MB/s, which keeps a mission under 25 KB/s with /tf recorded. Level 19 would save
-#: another 7 % at 6 MB/s.
-ZSTD_LEVEL = 6
+#: level 3, with no option. Measured on a 120 s circle bag (MPC, with the viewers' topics): level 6
+#: 27.3 KB/s, 12 27.3, 16 26.7, 19 26.3 (3.6 % smaller than 6, at 5.4 MB/s: a mission's 117 KB/s of
+#: raw messages costs the recorder 2 % of a core). 19 keeps a mission under 25 KB/s.
+ZSTD_LEVEL = 19
 
 
 class _LevelledZstd:
@@ -180,16 +180,23 @@ def msg_dependencies(text: str, package: str) -> list[str]:
 
 # ---------------------------------------------------------------------- QoS
 def qos_profile(reliability: str = "reliable", durability: str = "volatile", history: str = "keep_last",
-                depth: int = 10) -> dict:
-    """One offered QoS profile in rosbag2's v9 form (enum names in lower case)."""
-    for name, value, allowed in (("reliability", reliability, ("reliable", "best_effort", "system_default")),
-                                 ("durability", durability, ("volatile", "transient_local", "system_default")),
-                                 ("history", history, ("keep_last", "keep_all", "system_default"))):
+                depth: int = 10, liveliness: str = "automatic", deadline_ns: int = 0, lifespan_ns: int = 0,
+                liveliness_lease_ns: int = 0) -> dict:
+    """One offered QoS profile in rosbag2's v9 form (enum names in lower case; a zero duration: infinite)."""
+    common = ("system_default", "best_available", "unknown")
+    for name, value, allowed in (("reliability", reliability, ("reliable", "best_effort", *common)),
+                                 ("durability", durability, ("volatile", "transient_local", *common)),
+                                 ("history", history, ("keep_last", "keep_all", "system_default", "unknown")),
+                                 ("liveliness", liveliness, ("automatic", "manual_by_topic", *common))):
         if value not in allowed:
             raise BagError(f"QoS {name} must be one of {allowed}, got {value!r}")
+
+    def duration(ns: int) -> dict:
+        return dict(_INFINITE) if ns <= 0 else {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
+
     return {"history": history, "depth": int(depth), "reliability": reliability, "durability": durability,
-            "deadline": dict(_INFINITE), "lifespan": dict(_INFINITE), "liveliness": "automatic",
-            "liveliness_lease_duration": dict(_INFINITE), "avoid_ros_namespace_conventions": False}
+            "deadline": duration(deadline_ns), "lifespan": duration(lifespan_ns), "liveliness": liveliness,
+            "liveliness_lease_duration": duration(liveliness_lease_ns), "avoid_ros_namespace_conventions": False}
 
 
 def _qos_yaml(profiles: list[dict]) -> str:

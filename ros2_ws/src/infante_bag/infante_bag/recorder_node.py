@@ -6,7 +6,9 @@ records any other topic that appears (QoS adapted to its publishers, as rosbag2 
 Messages are taken serialized (``raw=True``) and written as they are: no decode, no copy.
 
 log_time is the receive time on the node's clock (sim time under ``use_sim_time``), as
-rosbag2 records; publish_time is the message's own stamp. SIGINT and SIGTERM finish the
+rosbag2 records; publish_time is the message's own stamp. A topic's channel is written when its
+first message arrives, with the QoS its publishers offer (``get_publishers_info_by_topic``, as
+rosbag2 records them); a topic that never had a message gets the stack's own QoS at close. SIGINT and SIGTERM finish the
 bag; a kill -9 loses at most ``flush_period_s`` of wall time (see ``infante_bag.bag_writer``).
 """
 
@@ -69,6 +71,7 @@ class RecorderNode(Node):
         self.received: dict[str, int] = {}
         self.failure = ""  # why recording stopped (a full disk), empty while it runs
         self._recorded: dict[str, object] = {}
+        self._specs: dict[str, TopicSpec] = {}
         specs = [stack_topics.BY_NAME[t] for t in wanted if t in stack_topics.BY_NAME] if wanted \
             else list(stack_topics.STACK_TOPICS)
         self._others = [t for t in wanted if t not in stack_topics.BY_NAME]
@@ -82,9 +85,8 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {len(self._recorded)} topics to {bag_path}")
 
     def _subscribe(self, spec: TopicSpec) -> None:
-        """Record one topic: its offered QoS into the bag, a subscription as deep as RECORD_DEPTH."""
-        self.writer.add_topic(spec.name, spec.msgtype,
-                              [qos_profile(spec.reliability, spec.durability, "keep_last", spec.depth)])
+        """Record one topic: a subscription as deep as RECORD_DEPTH; its channel comes with its first message."""
+        self._specs[spec.name] = spec
         self.received[spec.name] = 0
         self._recorded[spec.name] = self.create_subscription(
             message_class(spec.msgtype), spec.name, lambda data, topic=spec.name: self._on_message(topic, data),
@@ -110,7 +112,7 @@ class RecorderNode(Node):
             return
         self.received[topic] += 1
         log_time = None
-        entry = self.writer.topics[topic]
+        entry = self.writer.topics.get(topic) or self._add_channel(topic)
         if self.log_time_from_stamp and entry.stamped:
             log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
         try:
@@ -118,6 +120,28 @@ class RecorderNode(Node):
         except (OSError, BagError) as exc:  # a full disk: say it once, stop writing (the run stops on it)
             self.failure = f"{type(exc).__name__}: {exc}"
             self.get_logger().error(f"recording stopped: {self.failure}")
+
+    def offered_qos(self, topic: str) -> list[dict]:
+        """The QoS profiles the topic's publishers offer now, rosbag2's form (the stack's own when none is seen)."""
+        profiles = []
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:  # the context is shutting down (a bag closed at exit): the stack's own QoS
+            infos = []
+        for info in infos:
+            q = info.qos_profile
+            profiles.append(qos_profile(q.reliability.name.lower(), q.durability.name.lower(), q.history.name.lower(),
+                                        q.depth, q.liveliness.name.lower(), q.deadline.nanoseconds,
+                                        q.lifespan.nanoseconds, q.liveliness_lease_duration.nanoseconds))
+        if not profiles:
+            spec = self._specs[topic]
+            profiles = [qos_profile(spec.reliability, spec.durability, "keep_last", spec.depth)]
+        return profiles
+
+    def _add_channel(self, topic: str):
+        spec = self._specs[topic]
+        self.writer.add_topic(topic, spec.msgtype, self.offered_qos(topic))
+        return self.writer.topics[topic]
 
     def _flush(self) -> None:
         if self.failure:
@@ -134,6 +158,14 @@ class RecorderNode(Node):
         After a write failure the bag cannot be finished where it is: raises OSError naming it and
         how to salvage it elsewhere.
         """
+        if not self.failure and not self.writer.closed:
+            for topic in self._specs:  # topics that never had a message are in the bag too, as rosbag2 has them
+                if topic not in self.writer.topics:
+                    try:
+                        self._add_channel(topic)
+                    except (OSError, BagError) as exc:
+                        self.failure = f"{type(exc).__name__}: {exc}"
+                        break
         if self.failure:
             mcap = self.writer.path / self.writer.file_name
             try:

@@ -60,8 +60,12 @@ def _overrides(values: dict) -> list[Parameter]:
 
 
 def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context,
-               sim_overrides: dict | None = None, compression: str = "zstd") -> dict:
-    """The run's nodes, created on ``context`` (not spun); ``sim_overrides`` change simulator parameters."""
+               sim_overrides: dict | None = None, compression: str = "zstd", live: dict | None = None) -> dict:
+    """The run's nodes, created on ``context`` (not spun).
+
+    ``sim_overrides`` change simulator parameters; ``live`` ({"port": int, "host": str}) adds the
+    Foxglove live view.
+    """
     plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None, compression)
     plan["sim"].update(sim_overrides or {})
     if plan["sim"].get("mode") == "paced" and "recorder" in plan:
@@ -87,6 +91,10 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
             from infante_control.nodes.gs_node import GsNode
 
             nodes["controller"] = GsNode(context=context, parameter_overrides=sim_time + _overrides(plan["gs"]))
+    if live is not None:
+        from infante_bag.live_view import LiveViewNode
+
+        nodes["live"] = LiveViewNode(context=context, parameter_overrides=sim_time + _overrides(live))
     nodes["sim"] = SimNode(context=context, parameter_overrides=_overrides(plan["sim"]))
     return nodes
 
@@ -94,10 +102,12 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
 def run_in_process(scenario: Scenario, controller: str, bag: Path | None, executor: str = "events",
                    domain_id: int | None = None, progress: Callable[[float], None] | None = None,
                    should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
-                   sim_overrides: dict | None = None, compression: str = "zstd") -> StackResult:
+                   sim_overrides: dict | None = None, compression: str = "zstd",
+                   live: dict | None = None) -> StackResult:
     """Run one scenario with one controller; returns counts and timing. The bag is always finished.
 
-    ``compression``: the bag's MCAP chunk compression (``zstd``, ``lz4`` or ``none``).
+    ``compression``: the bag's MCAP chunk compression (``zstd``, ``lz4`` or ``none``); ``live``
+    ({"port": int, "host": str}): serve the run to Foxglove over WebSocket while it runs.
     """
     from rclpy.experimental import EventsExecutor
 
@@ -108,7 +118,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
     wall_start = time.perf_counter()
     try:
-        nodes = make_nodes(scenario, controller, bag, context, sim_overrides, compression)
+        nodes = make_nodes(scenario, controller, bag, context, sim_overrides, compression, live)
         for node in nodes.values():
             spinner.add_node(node)
         sim = nodes["sim"]
@@ -152,6 +162,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         recorder = nodes.get("recorder")
         if recorder is not None:
             recorder.close()
+        if "live" in nodes:
+            nodes["live"].close()
         spinner.shutdown()
         for node in nodes.values():
             node.destroy_node()

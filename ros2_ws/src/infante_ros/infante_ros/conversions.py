@@ -10,9 +10,10 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import PoseStamped, TransformStamped, TwistStamped
+from geometry_msgs.msg import Point, PoseStamped, TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_ros.frames import (
@@ -189,6 +190,36 @@ def path_to_ros(time: float, points_ned: list[tuple[float, float, float]]) -> Pa
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = ned_to_enu(point)
         pose.pose.orientation.w = 1.0
         msg.poses.append(pose)
+    return msg
+
+
+def target_marker_to_ros(stamp, north: float, east: float, down: float) -> Marker:
+    """The LOS aim point, NED [m] -> a red 1 m sphere ``visualization_msgs/Marker`` in ``odom`` (ENU)."""
+    msg = Marker()
+    msg.header.stamp = stamp
+    msg.header.frame_id = WORLD_FRAME
+    msg.ns, msg.id, msg.type, msg.action = "los_target", 0, Marker.SPHERE, Marker.ADD
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = ned_to_enu((north, east, down))
+    msg.pose.orientation.w = 1.0
+    msg.scale.x = msg.scale.y = msg.scale.z = 1.0
+    msg.color.r, msg.color.g, msg.color.b, msg.color.a = 0.9, 0.1, 0.1, 1.0
+    return msg
+
+
+def vehicle_marker_to_ros(stamp, triangles_flu: list[tuple[float, float, float]]) -> Marker:
+    """The hull mesh (``base_link`` FLU vertices, three per triangle) [m] -> a TRIANGLE_LIST Marker.
+
+    Locked to ``base_link``: it moves with the vehicle's transform.
+    """
+    msg = Marker()
+    msg.header.stamp = stamp
+    msg.header.frame_id = BODY_FRAME
+    msg.ns, msg.id, msg.type, msg.action = "infante", 0, Marker.TRIANGLE_LIST, Marker.ADD
+    msg.pose.orientation.w = 1.0
+    msg.scale.x = msg.scale.y = msg.scale.z = 1.0
+    msg.color.r, msg.color.g, msg.color.b, msg.color.a = 1.0, 0.78, 0.0, 1.0
+    msg.frame_locked = True
+    msg.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in triangles_flu]
     return msg
 
 

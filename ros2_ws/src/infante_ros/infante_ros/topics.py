@@ -10,6 +10,8 @@ to discovery delays. QoS choices:
 - commands, setpoints, status: reliable, small depth.
 - the path: reliable, transient local, depth 1 (late-joining viewers get it).
 - ``/tf``: reliable, depth 100 (as tf2's broadcaster); ``/tf_static``: transient local, depth 1.
+- viewers' topics: the LOS aim point and the MPC's predicted path, reliable, small depth; the
+  vehicle's marker transient local, depth 1 (a late viewer gets the hull).
 """
 
 from __future__ import annotations
@@ -38,8 +40,12 @@ SETPOINT = TopicSpec("/infante/setpoint", "infante_msgs/msg/GuidanceSetpoint", d
 PATH = TopicSpec("/infante/path", "nav_msgs/msg/Path", durability="transient_local", depth=1)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", durability="transient_local", depth=1)
+LOS_TARGET = TopicSpec("/infante/los_target", "visualization_msgs/msg/Marker", depth=10)
+MPC_PREDICTION = TopicSpec("/infante/mpc_prediction", "nav_msgs/msg/Path", depth=5)
+VEHICLE_MARKER = TopicSpec("/infante/vehicle_marker", "visualization_msgs/msg/Marker", durability="transient_local",
+                           depth=1)
 CONTROLLER_STATUS = TopicSpec("/infante/controller_status", "infante_msgs/msg/ControllerStatus", depth=10)
 
 STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH,
-                CONTROLLER_STATUS, TF, TF_STATIC)
+                CONTROLLER_STATUS, TF, TF_STATIC, LOS_TARGET, MPC_PREDICTION, VEHICLE_MARKER)
 BY_NAME = {spec.name: spec for spec in STACK_TOPICS}

@@ -21,7 +21,9 @@ Topics: publishes ``/clock`` (rosgraph_msgs/Clock, best effort, depth 1),
 the speed log's velocity through the water, at the command period), ``/tf`` (``odom`` ->
 ``base_link`` with every odometry sample), ``/tf_static`` (``base_link`` -> ``base_link_frd``,
 ``odom`` -> ``odom_ned``, transient local), ``/infante/actuator_state`` (actual fin positions
-and thrust);
+and thrust), ``/infante/vehicle_marker`` (the hull with its fins, a visualization_msgs/Marker
+locked to ``base_link``; transient local, at start and every ``VEHICLE_MARKER_PERIOD_S`` of sim
+time, so a viewer that seeks in a bag finds it);
 subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
 """
 
@@ -36,6 +38,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
@@ -49,6 +52,7 @@ from infante_ros.conversions import (
     time_from_ros,
     time_to_ros,
     transform_from_odometry,
+    vehicle_marker_to_ros,
     water_velocity_to_ros,
 )
 from infante_ros.discovery import graph_interference
@@ -62,12 +66,15 @@ from infante_ros.spin import spin_node
 from infante_ros.stamps import MAX_LEAD_S, BurstLog
 from infante_sim.params import load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
+from infante_sim.vehicle_mesh import vehicle_triangles
 
 CLOCK_QOS = qos_from_spec(topics.CLOCK)
 SENSOR_QOS = qos_from_spec(topics.ODOMETRY)
 COMMAND_QOS = qos_from_spec(topics.ACTUATOR_COMMAND)
 
 MAX_BURST = 200
+#: Sim time between two publications of the vehicle's marker [s].
+VEHICLE_MARKER_PERIOD_S = 30.0
 #: Paced mode: how old [s of sim time] a command's stamp may be (a controller answers the odometry
 #: it was given; at a high real-time factor its answer is a few steps late).
 PACED_STAMP_WINDOW_S = 1.0
@@ -144,6 +151,10 @@ class SimNode(Node):
         self.pub_tf = self.create_publisher(TFMessage, topics.TF.name, qos_from_spec(topics.TF))
         self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC.name, qos_from_spec(topics.TF_STATIC))
         self.pub_tf_static.publish(static_transforms(0.0))
+        self.pub_marker = self.create_publisher(Marker, topics.VEHICLE_MARKER.name,
+                                                qos_from_spec(topics.VEHICLE_MARKER))
+        self._hull = vehicle_triangles(self.sim.params)
+        self._next_marker_s = 0.0
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
         self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -181,6 +192,10 @@ class SimNode(Node):
         if self._speed_log_due():
             self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
         self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual")))
+        due = self._next_marker_s - 1e-9
+        if not due - VEHICLE_MARKER_PERIOD_S < meas.time < due:  # due, or time went back (a reset)
+            self.pub_marker.publish(vehicle_marker_to_ros(clock.clock, self._hull))
+            self._next_marker_s = meas.time + VEHICLE_MARKER_PERIOD_S
 
     def _speed_log_due(self) -> bool:
         """Whether the speed log reports now: at the command period (10 Hz by default; 0.1 s without one).

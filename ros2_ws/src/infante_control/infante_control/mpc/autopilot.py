@@ -29,6 +29,7 @@ the QP stiffer.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -179,6 +180,29 @@ class MpcAutopilot:
         self.vertical.set_model(self._vertical_model(snapped))
         self.vertical.u_prev = self.vertical.u_prev + shift
         self.heading.set_model(self._heading_model(snapped))
+
+    def predicted_path(self, meas: OdometrySample) -> list[tuple[float, float, float, float]]:
+        """Where the last plans take the vehicle, from ``meas``'s position.
+
+        (time ahead [s], north [m], east [m], depth [m]) per step of the depth loop's horizon, NED.
+
+        The depth is the depth loop's prediction, the heading the heading loop's (held past its
+        horizon), the track integrated at the measured forward speed. Empty before both loops
+        have solved a plan.
+        """
+        vertical, heading = self.vertical.predicted_outputs(), self.heading.predicted_outputs()
+        if vertical is None or heading is None:
+            return []
+        ts_v, ts_h = self.vertical.settings.sample_time_s, self.heading.settings.sample_time_s
+        times_h = ts_h * np.arange(1, len(heading) + 1)
+        north, east, out = meas.x, meas.y, []
+        for k, y in enumerate(vertical):
+            t = ts_v * (k + 1)
+            psi = float(np.interp(t, times_h, heading[:, 0]))
+            north += meas.u * math.cos(psi) * ts_v
+            east += meas.u * math.sin(psi) * ts_v
+            out.append((t, float(north), float(east), float(y[0])))
+        return out
 
     def step(self, meas: OdometrySample, setpoint, actuators: ActuatorSample | None = None) -> Command:
         """Fin and thrust command for one sample.

@@ -256,6 +256,11 @@ class AutopilotNode(Node):
         if not all(math.isfinite(v) for v in values):
             command = self._safe_command(f"controller produced a non-finite command {values}")
         self._publish(meas.time, command)
+        if command.mode != "safe":
+            self._after_step(meas)
+
+    def _after_step(self, meas: OdometrySample) -> None:
+        """What a controller adds after a step's command is out (the MPC: its predicted path)."""
 
     def _safe_command(self, reason: str) -> Command:
         b, s, r, t = SAFE_COMMAND

@@ -1,19 +1,27 @@
 """The MPC node: :class:`infante_control.mpc.autopilot.MpcAutopilot` behind the shared shell.
 
 Parameters: ``preset`` ('tuned' or 'seed'), ``presets_file`` (YAML; empty = the package's),
-``params_file`` (plant parameters; empty = the package's), ``initial_speed_mps``, plus the
-shell's ``wait_for_setpoint`` and ``odometry_timeout_s``.
+``params_file`` (plant parameters; empty = the package's), ``initial_speed_mps``,
+``prediction_period_s`` (how often the predicted path is published, sim time; 0: never), plus
+the shell's ``wait_for_setpoint`` and ``odometry_timeout_s``.
+
+Publishes, besides the command and the status, ``/infante/mpc_prediction``: where the plans
+take the vehicle over the depth loop's horizon (nav_msgs/Path in ``odom``, ENU), for viewers.
 """
 
 from __future__ import annotations
 
 import sys
 
+from nav_msgs.msg import Path
 from rclpy.node import Node
 
 from infante_control.mpc.autopilot import MpcAutopilot, load_preset
 from infante_control.nodes.autopilot_node import AutopilotNode
+from infante_ros import topics
+from infante_ros.conversions import path_to_ros
 from infante_ros.parameters import float_range, text
+from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import SPEED_MPS
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
@@ -35,6 +43,20 @@ class MpcNode(AutopilotNode):
 
     def __init__(self, **kwargs):
         super().__init__("infante_mpc", make_mpc_autopilot, **kwargs)
+        self.declare_parameter("prediction_period_s", 1.0, float_range(
+            "sim time between predicted paths on /infante/mpc_prediction (0: none) [s]", 0.0, 3600.0))
+        self.prediction_period_s = self.get_parameter("prediction_period_s").value
+        self.pub_prediction = self.create_publisher(Path, topics.MPC_PREDICTION.name,
+                                                    qos_from_spec(topics.MPC_PREDICTION))
+        self._next_prediction_s = 0.0
+
+    def _after_step(self, meas) -> None:
+        if not self.prediction_period_s or meas.time < self._next_prediction_s - 1e-9:
+            return
+        self._next_prediction_s = meas.time + self.prediction_period_s
+        points = [(north, east, depth) for _, north, east, depth in self.autopilot.predicted_path(meas)]
+        if points:
+            self.pub_prediction.publish(path_to_ros(meas.time, points))
 
 
 def main(args=None) -> int:

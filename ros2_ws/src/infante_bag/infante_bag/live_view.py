@@ -1,0 +1,87 @@
+"""The live view node: the running stack served over the Foxglove WebSocket protocol.
+
+It subscribes to the stack's topics (:mod:`infante_ros.topics`) serialized, as the recorder
+does, and logs each message, as it came (CDR), on a channel of Foxglove's own Python SDK
+(``foxglove-sdk``): ``ros2msg`` schemas with the same text as the bags' (rosbag2's
+``get_full_text``), log time the header stamp (sim time), else the receive time. Foxglove
+(``Open connection`` -> ``Foxglove WebSocket`` -> ``ws://127.0.0.1:8765``) then shows the 3-D
+view, the plots and the rest of the layout in ``foxglove/infante.json`` live.
+
+Binds to 127.0.0.1 unless ``host`` says otherwise; ``port`` 0 takes a free port (the node's
+``port`` attribute then says which).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.node import Node
+
+import foxglove
+from infante_bag.bag_writer import MessageDefinitions, stamp_from_cdr, stamp_offset
+from infante_bag.recorder_node import message_class
+from infante_ros import topics as stack_topics
+from infante_ros.parameters import int_range, string_list, text
+from infante_ros.qos import qos_from_spec
+from infante_ros.spin import spin_node
+
+DEFAULT_PORT = 8765
+
+
+class LiveViewNode(Node):
+    """Serves the stack's topics to Foxglove over WebSocket (foxglove-sdk), raw CDR."""
+
+    def __init__(self, **kwargs):
+        super().__init__("infante_live_view", **kwargs)
+        self.declare_parameter("port", DEFAULT_PORT, int_range("WebSocket port (0: a free one)", 0, 65535))
+        self.declare_parameter("host", "127.0.0.1", text("address to listen on (127.0.0.1: this machine only)"))
+        self.declare_parameter("topics", [""], string_list("topics to serve; [''] = every topic of the stack"))
+        wanted = [t for t in self.get_parameter("topics").value if t]
+        unknown = sorted(set(wanted) - set(stack_topics.BY_NAME))
+        if unknown:
+            raise ValueError(f"parameter 'topics': {unknown} are not stack topics "
+                             f"(known: {sorted(stack_topics.BY_NAME)})")
+        specs = [stack_topics.BY_NAME[t] for t in wanted] if wanted else list(stack_topics.STACK_TOPICS)
+        self.context_ = foxglove.Context()
+        host = self.get_parameter("host").value
+        try:
+            self.server = foxglove.start_server(name="infante", host=host, port=self.get_parameter("port").value,
+                                                context=self.context_)
+        except Exception as exc:  # the SDK raises its own error type for a taken port or a bad host
+            raise ValueError(f"live view: cannot listen on {host}:{self.get_parameter('port').value} ({exc})") from None
+        self.port = self.server.port
+        definitions = MessageDefinitions()
+        self.channels: dict[str, tuple[foxglove.Channel, int | None]] = {}
+        for spec in specs:
+            schema_text = definitions.schema(spec.msgtype)
+            channel = foxglove.Channel(spec.name, schema=foxglove.Schema(
+                name=spec.msgtype, encoding="ros2msg", data=schema_text.encode()), message_encoding="cdr",
+                context=self.context_)
+            self.channels[spec.name] = (channel, stamp_offset(spec.msgtype, schema_text))
+            self.create_subscription(message_class(spec.msgtype), spec.name,
+                                     lambda data, topic=spec.name: self._forward(topic, data), qos_from_spec(spec),
+                                     raw=True)
+        self.forwarded = 0
+        self.get_logger().info(f"live view: ws://{host}:{self.port} ({len(self.channels)} topics; in Foxglove: "
+                               "Open connection -> Foxglove WebSocket)")
+
+    def _forward(self, topic: str, data: bytes) -> None:
+        channel, offset = self.channels[topic]
+        stamp = stamp_from_cdr(data, offset) if offset is not None else None
+        channel.log(bytes(data), log_time=stamp if stamp is not None else self.get_clock().now().nanoseconds)
+        self.forwarded += 1
+
+    def close(self) -> None:
+        """Stop serving (idempotent)."""
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+
+
+def main(args=None) -> int:
+    """Serve until Ctrl-C or SIGTERM."""
+    return spin_node(LiveViewNode, args, on_exit=lambda node: node.close())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

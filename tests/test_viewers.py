@@ -1,0 +1,225 @@
+"""What a viewer gets: the vehicle's marker, the LOS aim point and the MPC's predicted path in the bags
+(with Jazzy's type hashes), the QoS the publishers offer, the Foxglove layout, and the live view over
+the Foxglove WebSocket protocol decoded by a plain WebSocket client."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import json
+import struct
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+LAYOUT = REPO / "foxglove" / "infante.json"
+
+
+@pytest.fixture(scope="module")
+def circle_bag(tmp_path_factory):
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+    from infante_ros.discovery import pick_domain
+
+    bag = tmp_path_factory.mktemp("viewers") / "bag"
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=12.0)
+    result = run_in_process(scenario, "mpc", bag, domain_id=pick_domain())
+    assert result.completed
+    return bag
+
+
+def test_the_bag_carries_the_vehicle_the_aim_point_and_the_prediction(circle_bag):
+    from rosbags.typesys import Stores, get_typestore
+
+    from infante_bag.bag_reader import read_messages
+
+    seen: dict[str, list] = {}
+    for item in read_messages(circle_bag):
+        if item.topic in ("/infante/vehicle_marker", "/infante/los_target", "/infante/mpc_prediction",
+                          "/infante/odometry"):
+            seen.setdefault(item.topic, []).append(item.message)
+    hull = seen["/infante/vehicle_marker"][0]
+    assert hull.type == 11 and hull.header.frame_id == "base_link" and hull.frame_locked  # TRIANGLE_LIST
+    assert len(hull.points) % 3 == 0 and len(hull.points) > 300
+    xs = [p.x for p in hull.points]
+    assert max(xs) == pytest.approx(2.0) and min(xs) < -2.4  # bow ahead of the centre of gravity, x forward
+    target = seen["/infante/los_target"][-1]
+    odometry = seen["/infante/odometry"][-1]
+    assert target.header.frame_id == "odom" and target.type == 2  # a sphere in odom (ENU)
+    ahead = ((target.pose.position.x - odometry.pose.pose.position.x) ** 2
+             + (target.pose.position.y - odometry.pose.pose.position.y) ** 2) ** 0.5
+    assert 15.0 < ahead < 25.0  # the lookahead (20 m) ahead of the vehicle
+    prediction = seen["/infante/mpc_prediction"][-1]
+    assert prediction.header.frame_id == "odom" and len(prediction.poses) == 20  # the depth loop's horizon
+    first = prediction.poses[0].pose.position
+    assert abs(first.x - odometry.pose.pose.position.x) < 1.0 and abs(first.y - odometry.pose.pose.position.y) < 1.0
+    assert 9.0 < -first.z < 12.0  # ENU: z up, the vehicle 10 m down
+    metadata = yaml.safe_load((circle_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    hashes = {t["topic_metadata"]["type"]: t["topic_metadata"]["type_description_hash"]
+              for t in metadata["topics_with_message_count"]}
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
+    for msgtype in ("visualization_msgs/msg/Marker", "nav_msgs/msg/Path", "tf2_msgs/msg/TFMessage"):
+        assert hashes[msgtype] == jazzy.hash_rihs01(msgtype), msgtype
+
+
+def test_the_recorded_qos_is_what_the_publishers_offer(ros, tmp_path):
+    """A setpoint publisher offering a 5 s lifespan: the bag says so (not the stack's table); a
+    topic never published is still listed, with the stack's own QoS."""
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile
+
+    from infante_bag.recorder_node import RecorderNode
+    from infante_msgs.msg import GuidanceSetpoint
+
+    recorder = ros.add(RecorderNode(bag=str(tmp_path / "bag"), topics=["/infante/path", "/infante/setpoint"],
+                                    context=ros.context))
+    node = ros.add(rclpy.create_node("foreign_setpoint", context=ros.context))
+    publisher = node.create_publisher(GuidanceSetpoint, "/infante/setpoint",
+                                      QoSProfile(depth=3, lifespan=Duration(seconds=5)))
+    assert ros.spin_until(lambda: publisher.get_subscription_count() > 0, 10)
+    publisher.publish(GuidanceSetpoint())
+    assert ros.spin_until(lambda: recorder.received["/infante/setpoint"] >= 1, 10)
+    recorder.close()
+    metadata = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    offered = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+               for t in metadata["topics_with_message_count"]}
+    setpoint = offered["/infante/setpoint"]
+    # DDS discovery carries reliability, durability, deadline, lifespan and liveliness, not the history
+    # (rosbag2's own bags say history unknown, depth 0 for the same reason)
+    assert len(setpoint) == 1 and setpoint[0]["lifespan"] == {"sec": 5, "nsec": 0}, setpoint
+    assert setpoint[0]["reliability"] == "reliable" and setpoint[0]["history"] == "unknown"
+    assert offered["/infante/path"][0]["durability"] == "transient_local"  # never published: the stack's own
+
+
+# ----------------------------------------------------------------------------- Foxglove
+def test_the_layout_file_is_the_generated_one_and_names_real_fields():
+    """foxglove/infante.json is what scripts/foxglove_layout.py writes, and every plotted path is a field
+    of a stack topic's message."""
+    from infante_bag.bag_writer import MessageDefinitions
+    from infante_ros.topics import BY_NAME
+
+    generated = subprocess.run([sys.executable, str(REPO / "scripts" / "foxglove_layout.py"), "--stdout"],
+                               capture_output=True, text=True, check=True).stdout
+    assert json.loads(generated) == json.loads(LAYOUT.read_text())
+    layout = json.loads(generated)
+    panels = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            if node.get("type") == "panel":
+                panels.append(node)
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(layout["content"])
+    definitions = MessageDefinitions()
+    plotted = [p["value"] for panel in panels for p in panel["config"].get("paths", [])]
+    assert len(plotted) >= 10
+    for path in plotted:
+        topic, _, fields = path.partition(".")
+        assert topic in BY_NAME, path
+        first = fields.split(".")[0]
+        assert f" {first}" in definitions.schema(BY_NAME[topic].msgtype).split("\n================")[0], path
+    three_d = next(panel["config"] for panel in panels if panel["panelType"] == "ThreeDee")
+    for topic in ("/infante/path", "/infante/vehicle_marker", "/infante/los_target", "/infante/mpc_prediction"):
+        assert three_d["topics"][topic]["visible"], topic
+    assert three_d["followTf"] == "base_link"
+
+
+def _ws_client(port: int, topic: str, out: dict) -> None:
+    """Connect with the Foxglove SDK's subprotocol, read the advertisements, subscribe to ``topic``, keep
+    the first binary message data frame."""
+    import websockets
+
+    async def connect():
+        for _ in range(150):  # the server starts with the stack: retry until it listens
+            try:
+                return await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
+                                                open_timeout=20)
+            except OSError:
+                await asyncio.sleep(0.2)
+        raise TimeoutError(f"nothing listens on 127.0.0.1:{port}")
+
+    async def run():
+        async with await connect() as ws:
+            channels = {}
+            while topic not in channels:
+                frame = await asyncio.wait_for(ws.recv(), 20)
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg.get("op") == "advertise":
+                        channels.update({c["topic"]: c for c in msg["channels"]})
+            out["channels"] = channels
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 42,
+                                                                          "channelId": channels[topic]["id"]}]}))
+            while "payload" not in out:
+                frame = await asyncio.wait_for(ws.recv(), 20)
+                if isinstance(frame, bytes) and frame[0] == 0x01:  # message data
+                    out["subscription"], out["log_time"] = struct.unpack_from("<IQ", frame, 1)
+                    out["payload"] = frame[13:]
+
+    try:
+        asyncio.run(run())
+    except Exception as exc:  # reported by the test
+        out["error"] = f"{type(exc).__name__}: {exc}"
+
+
+def test_the_live_view_serves_the_stack_to_a_websocket_client(tmp_path):
+    """run_in_process with a live view on a free port: a client receives the channel advertisements
+    (ros2msg schemas, cdr) and an odometry message that decodes to the vehicle's pose."""
+    import socket
+
+    from mcap.records import Schema
+    from mcap_ros2.decoder import DecoderFactory
+
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+    from infante_ros.discovery import pick_domain
+
+    with socket.socket() as s:  # a free port (the node binds it again right after)
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    got: dict = {}
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=8.0)
+    client = threading.Thread(target=_ws_client, args=(port, "/infante/odometry", got), daemon=True)
+    client.start()
+    result = run_in_process(dataclasses.replace(scenario), "gs", None, domain_id=pick_domain(),
+                            sim_overrides={"mode": "paced", "real_time_factor": 2.0},
+                            live={"port": port, "host": "127.0.0.1"})
+    client.join(30)
+    assert result.completed and "error" not in got, got.get("error")
+    odometry = got["channels"]["/infante/odometry"]
+    assert odometry["encoding"] == "cdr" and odometry["schemaEncoding"] == "ros2msg"
+    assert odometry["schemaName"] == "nav_msgs/msg/Odometry"
+    assert "geometry_msgs/PoseWithCovariance" in odometry["schema"]
+    assert {"/tf", "/infante/vehicle_marker", "/infante/setpoint"} <= set(got["channels"])
+    decode = DecoderFactory().decoder_for("cdr", Schema(id=1, name=odometry["schemaName"], encoding="ros2msg",
+                                                        data=odometry["schema"].encode()))
+    msg = decode(got["payload"])
+    assert got["subscription"] == 42 and msg.header.frame_id == "odom" and msg.child_frame_id == "base_link"
+    assert -11.0 < msg.pose.pose.position.z < -9.0  # 10 m down, ENU
+    assert got["log_time"] == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def test_the_live_view_refuses_a_taken_port_in_one_line(ros):
+    import socket
+
+    from rclpy.parameter import Parameter
+
+    from infante_bag.live_view import LiveViewNode
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        with pytest.raises(ValueError, match=f"cannot listen on 127.0.0.1:{port}"):
+            LiveViewNode(context=ros.context, parameter_overrides=[Parameter("port", value=port)])
