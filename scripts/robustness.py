@@ -128,7 +128,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_report and outcome.table.num_rows:
         from infante_missions.campaign_report import write_report
 
-        print(f"report: {write_report(outcome.table, campaign, out, summary)}")
+        try:
+            print(f"report: {write_report(outcome.table, campaign, out, summary)}")
+        except (OSError, ValueError) as exc:  # the runs are on disk; the report can be redone by a rerun
+            print(f"robustness.py: the report could not be written ({exc}); the runs are in {out / 'runs.parquet'}",
+                  file=sys.stderr)
     if args.spot_checks and not stop["flag"]:
         summary["spot_checks"] = _spot_checks(campaign, outcome.table, args.spot_checks, out, args.domain_id)
     if args.json:

@@ -260,3 +260,14 @@ def test_the_report_names_the_parameter_that_drives_the_failures(embedded_result
     html = write_report(planted, campaign, tmp_path, summarize(planted, campaign)).read_text()
     assert "Wilson 95 %" in html and "mass_factor" in html
     assert (tmp_path / "success.png").stat().st_size > 1000 and (tmp_path / "histograms.png").stat().st_size > 1000
+
+
+def test_the_report_of_a_campaign_where_every_run_passes(embedded_results, tmp_path):
+    """100 % success: the interval's upper end is 1 (rounded below it, the error bar went negative)."""
+    from infante_missions.campaign_report import write_report
+
+    campaign, table, _ = embedded_results
+    rows = [dict(r, index=r["index"] + 6 * k, success=True, failed="") for k in range(34) for r in table.to_pylist()]
+    passed = pa.Table.from_pylist(rows[:400], schema=table.schema)  # 200 per controller
+    html = write_report(passed, campaign, tmp_path, summarize(passed, campaign)).read_text()
+    assert "100.00 %" in html and (tmp_path / "success.png").is_file()

@@ -26,4 +26,5 @@ def wilson_interval(successes: int, runs: int, z: float = 1.959964) -> tuple[flo
     denom = 1.0 + z * z / runs
     centre = (p + z * z / (2 * runs)) / denom
     half = z * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    low, high = max(0.0, centre - half), min(1.0, centre + half)
+    return (0.0 if successes == 0 else low), (1.0 if successes == runs else high)  # exact at the ends
