@@ -6,10 +6,15 @@ to discovery delays. QoS choices:
 
 - ``/clock``: best effort, depth 1, as rclpy's time source subscribes.
 - simulated sensors: reliable (a recorder must lose nothing; a best-effort subscriber
-  still matches), keep last 20 (a lockstep burst is one command period of samples).
+  still matches), keep last 1000. A reliable writer can resend only what its history still
+  holds: at depth 20 that was 0.2 s of sim time, 10-15 ms of wall time in a lockstep run at
+  15-20 x real time, so a recorder process that dropped a packet while it compressed a chunk
+  lost the sample for good (110 odometry messages once, in a process-per-node run on a loaded
+  machine). 1000 holds 10 s of sim time (about 0.7 MB of odometry).
 - commands, setpoints, status: reliable, small depth.
 - the path: reliable, transient local, depth 1 (late-joining viewers get it).
-- ``/tf``: reliable, depth 100 (as tf2's broadcaster); ``/tf_static``: transient local, depth 1.
+- ``/tf``: reliable, depth 1000 (tf2's broadcaster has 100; 1000 for the same reason as the
+  sensors); ``/tf_static``: transient local, depth 1.
 - viewers' topics: the LOS aim point and the MPC's predicted path, reliable, small depth; the
   vehicle's marker transient local, depth 1 (a late viewer gets the hull).
 """
@@ -31,14 +36,14 @@ class TopicSpec:
 
 
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliability="best_effort", depth=1)
-ODOMETRY = TopicSpec("/infante/odometry", "nav_msgs/msg/Odometry", depth=20)
-DEPTH = TopicSpec("/infante/depth", "infante_msgs/msg/DepthStamped", depth=20)
-WATER_VELOCITY = TopicSpec("/infante/water_velocity", "geometry_msgs/msg/TwistStamped", depth=20)
-ACTUATOR_STATE = TopicSpec("/infante/actuator_state", "infante_msgs/msg/ActuatorCommand", depth=20)
+ODOMETRY = TopicSpec("/infante/odometry", "nav_msgs/msg/Odometry", depth=1000)
+DEPTH = TopicSpec("/infante/depth", "infante_msgs/msg/DepthStamped", depth=1000)
+WATER_VELOCITY = TopicSpec("/infante/water_velocity", "geometry_msgs/msg/TwistStamped", depth=1000)
+ACTUATOR_STATE = TopicSpec("/infante/actuator_state", "infante_msgs/msg/ActuatorCommand", depth=1000)
 ACTUATOR_COMMAND = TopicSpec("/infante/actuator_command", "infante_msgs/msg/ActuatorCommand", depth=10)
 SETPOINT = TopicSpec("/infante/setpoint", "infante_msgs/msg/GuidanceSetpoint", depth=10)
 PATH = TopicSpec("/infante/path", "nav_msgs/msg/Path", durability="transient_local", depth=1)
-TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=100)
+TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=1000)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", durability="transient_local", depth=1)
 LOS_TARGET = TopicSpec("/infante/los_target", "visualization_msgs/msg/Marker", depth=10)
 MPC_PREDICTION = TopicSpec("/infante/mpc_prediction", "nav_msgs/msg/Path", depth=5)
