@@ -179,3 +179,22 @@ def test_the_rudder_feed_forward_shortens_the_turns_transient():
     finally:
         campaign.make_autopilot = original
     assert with_ff < 0.95 * without, (with_ff, without)
+
+
+def test_new_parameters_carry_the_progress_along_the_same_path():
+    """A lookahead or law change keeps the leg and the along-track distance; a new path starts over; the
+    adapted state carries over only for the same law."""
+    values = dict(GUIDANCE_DEFAULTS, path="lawnmower", guidance_law="alos")
+    flown = build_guidance(values)
+    for k in range(60):
+        flown.update(0.1 * k, 4.0 * k, 2.0)  # up the first leg, 2 m to its right
+    flown.leg, flown.los.crab_rad = 1, 0.05
+    retuned = build_guidance(dict(values, lookahead_m=30.0))
+    retuned.carry_over(flown)
+    assert (retuned.leg, retuned.along_track_m, retuned.los.crab_rad) == (1, flown.along_track_m, 0.05)
+    other_law = build_guidance(dict(values, guidance_law="ilos"))
+    other_law.carry_over(flown)
+    assert other_law.leg == 1 and other_law.los.crab_rad == 0.0
+    moved = build_guidance(dict(values, lawnmower_spacing_m=120.0))
+    moved.carry_over(flown)
+    assert (moved.leg, moved.along_track_m) == (0, 0.0)

@@ -68,7 +68,7 @@ class LiveViewNode(Node):
     def _forward(self, topic: str, data: bytes) -> None:
         channel, offset = self.channels[topic]
         stamp = stamp_from_cdr(data, offset) if offset is not None else None
-        channel.log(bytes(data), log_time=stamp if stamp is not None else self.get_clock().now().nanoseconds)
+        channel.log(data, log_time=stamp if stamp is not None else self.get_clock().now().nanoseconds)
         self.forwarded += 1
 
     def close(self) -> None:

@@ -198,7 +198,6 @@ def run_campaign(campaign: Campaign, out: Path, client, progress: bool = True, f
         last_flush = time.monotonic()
         bar = tqdm(total=len(todo), disable=not progress, unit="run", smoothing=0.05,
                    desc=f"{campaign.name} ({skipped} already done)" if skipped else campaign.name)
-        done_keys: set = set()
         try:
             for future in as_completed(futures):
                 try:
@@ -208,11 +207,8 @@ def run_campaign(campaign: Campaign, out: Path, client, progress: bool = True, f
                     row = None
                 future.release()
                 bar.update(1)
-                if row is not None:
-                    key = (row["scenario"], row["controller"], row["index"])
-                    if key not in done_keys:
-                        done_keys.add(key)
-                        buffer.append(row)
+                if row is not None:  # one future per run key: a rescheduled task still finishes once
+                    buffer.append(row)
                 if buffer and time.monotonic() - last_flush >= flush_s:
                     part = store.append(buffer)
                     ran += len(buffer)

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from infante_sim.turning import fit_circle
+
 
 def hold(t_query: np.ndarray, t: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Zero-order hold of ``values`` (sampled at ``t``) at ``t_query``; before the first sample, the first value."""
@@ -208,11 +210,3 @@ def leg_metrics(t: np.ndarray, leg: np.ndarray, cross_track: np.ndarray, settle_
     return {"cross_track_max_legs_m": float(np.max(np.abs(steady))) if len(steady) else math.nan,
             "cross_track_rms_legs_m": _rms(steady), "turn_overshoot_max_m": max(overshoots, default=0.0),
             "legs_flown": int(len(np.unique(leg)))}
-
-
-def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """Least-squares circle through points (Kasa fit): (centre x, centre y, radius), in their units."""
-    a = np.c_[2 * x, 2 * y, np.ones(len(x))]
-    b = x**2 + y**2
-    cx, cy, c = np.linalg.lstsq(a, b, rcond=None)[0]
-    return float(cx), float(cy), float(math.sqrt(c + cx**2 + cy**2))

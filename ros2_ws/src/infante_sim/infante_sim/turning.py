@@ -78,13 +78,17 @@ def turning_diameter(params: InfanteParameters, rudder_rad: float = 0.2, speed_m
             xs.append(sim.state[0])
             ys.append(sim.state[1])
     x, y = np.array(xs), np.array(ys)
-    a = np.column_stack([x, y, np.ones_like(x)])
-    b = x * x + y * y
-    (c0, c1, c2), *_ = np.linalg.lstsq(a, b, rcond=None)
-    cx, cy = c0 / 2, c1 / 2
-    radius = math.sqrt(max(c2 + cx * cx + cy * cy, 0.0))
+    cx, cy, radius = fit_circle(x, y)
     residual = float(np.max(np.abs(np.hypot(x - cx, y - cy) - radius)))
     return 2 * radius if residual < 0.05 * radius + 0.5 else math.inf
+
+
+def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares circle through points (Kasa fit): (centre x, centre y, radius), in their units."""
+    a = np.c_[2 * x, 2 * y, np.ones(len(x))]
+    b = x**2 + y**2
+    cx, cy, c = np.linalg.lstsq(a, b, rcond=None)[0]
+    return float(cx), float(cy), float(math.sqrt(max(c + cx**2 + cy**2, 0.0)))
 
 
 @dataclasses.dataclass(frozen=True)

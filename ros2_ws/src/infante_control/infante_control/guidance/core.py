@@ -476,6 +476,18 @@ class Guidance:
         self.leg = 0  # the waypoint leg being flown
         self._legs_done_m = 0.0  # the length of the legs finished [m]
 
+    def carry_over(self, previous: Guidance) -> None:
+        """Continue from ``previous``, the guidance this one replaces (new parameters).
+
+        Its progress along the same path carries over, and its law's adapted state when the law
+        is the same (a new law starts from zero).
+        """
+        if same_geometry(self.path, previous.path):
+            self.along_track_m, self.leg = previous.along_track_m, previous.leg
+            self._legs_done_m, self._last_bearing = previous._legs_done_m, previous._last_bearing
+        if self.los.law == previous.los.law:
+            self.los.crab_rad, self.los.integral_m = previous.los.crab_rad, previous.los.integral_m
+
     def path_points(self, t: float = 0.0, laps: int = 3) -> list[tuple[float, float, float]]:
         """The path as (north, east, depth) points [m, NED] for viewers.
 
@@ -555,6 +567,13 @@ class Guidance:
                         surge_speed_mps=speed, cross_track_error_m=e, along_track_m=self.along_track_m,
                         depth_profile=kind, los_target_north_m=target[0], los_target_east_m=target[1],
                         path_leg=self.leg)
+
+
+def same_geometry(a, b) -> bool:
+    """Whether two paths (or None) are the same line on the water, whatever their lookahead."""
+    if a is None or b is None or type(a) is not type(b):
+        return a is b
+    return dataclasses.replace(a, lookahead_m=1.0) == dataclasses.replace(b, lookahead_m=1.0)
 
 
 def steps_from_flat(values: Sequence[float]) -> tuple[tuple[float, float], ...]:

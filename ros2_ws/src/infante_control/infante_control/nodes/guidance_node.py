@@ -21,7 +21,7 @@ from rclpy.parameter import Parameter
 from visualization_msgs.msg import Marker
 
 from infante_control.common.sampling import SampleClock
-from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance
+from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance, same_geometry
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros, target_marker_to_ros
@@ -118,13 +118,8 @@ class GuidanceNode(Node):
             core = build_guidance(self._values(changes))
         except (GuidanceConfigError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        same_path = core.path == self.core.path
-        if same_path:  # progress along the same path carries over
-            core.along_track_m, core.leg, core._legs_done_m = (self.core.along_track_m, self.core.leg,
-                                                               self.core._legs_done_m)
-            core._last_bearing = self.core._last_bearing
-        if core.los.law == self.core.los.law:  # the law's state carries over (a new law starts from 0)
-            core.los.crab_rad, core.los.integral_m = self.core.los.crab_rad, self.core.los.integral_m
+        same_path = same_geometry(core.path, self.core.path)
+        core.carry_over(self.core)
         self.core = core
         if not same_path:
             self._publish_path(self.get_clock().now().nanoseconds * 1e-9)
