@@ -29,3 +29,43 @@ def safe_child(base: Path, name: str) -> Path:
     if base.resolve() not in path.parents:
         raise ValueError(f"name {name!r} escapes the output directory {base}")
     return path
+
+
+def output_file_problem(value: str | None, flag: str) -> str:
+    """Why ``value`` cannot be written as an output file ("" when it can), checked before any work.
+
+    Refuses an empty name, a directory, a parent that is missing or not a directory, and a
+    parent this user cannot write into; the answer names the flag and the value.
+    """
+    if value is None:
+        return ""
+    if not value.strip():
+        return f"{flag} '': give a file name"
+    path = Path(value)
+    if path.is_dir():
+        return f"{flag} {value}: is a directory; give a file name"
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        return f"{flag} {value}: its directory {parent} does not exist"
+    if not os.access(parent, os.W_OK):
+        return f"{flag} {value}: its directory {parent} is not writable"
+    if path.exists() and not os.access(path, os.W_OK):
+        return f"{flag} {value}: the file exists and is not writable"
+    return ""
+
+
+def output_dir_problem(value: str | None, flag: str) -> str:
+    """Why ``value`` cannot be an output directory ("" when it can): empty, a file, or unwritable."""
+    if value is None:
+        return ""
+    if not value.strip():
+        return f"{flag} '': give a directory"
+    path = Path(value)
+    if path.exists() and not path.is_dir():
+        return f"{flag} {value}: is a file, not a directory"
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        return f"{flag} {value}: {probe} is not a writable directory"
+    return ""

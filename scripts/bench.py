@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment  # noqa: E402
+from _common import configure_ros_environment, output_file_problem  # noqa: E402
 
 
 def bench_model(seconds: float = 2.0) -> dict:
@@ -347,6 +347,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("section", choices=[*SECTIONS, "all"])
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args(argv)
+    problem = output_file_problem(args.json, "--json")
+    if problem:  # before any work, not after it
+        print(f"bench.py: {problem}", file=sys.stderr)
+        return 2
     configure_ros_environment(None)
     results: dict = {}
     for name in SECTIONS if args.section == "all" else [args.section]:

@@ -30,24 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import output_file_problem  # noqa: E402
+
 
 def fail(message: str) -> int:
     print(f"review_design.py: error: {message}", file=sys.stderr)
     return 2
-
-
-def _writable(path: Path) -> str | None:
-    """Why ``path`` cannot be written (None when it can), checked before the review runs."""
-    if path.is_dir():
-        return f"{path} is a directory"
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        return f"the directory of {path} does not exist"
-    import os
-
-    if not os.access(parent, os.W_OK):
-        return f"the directory of {path} is not writable"
-    return None
 
 
 def _figure_png(fig) -> str:
@@ -223,8 +212,8 @@ def main(argv: list[str] | None = None) -> int:
         return fail(f"--grid-step: {args.grid_step} m/s is outside [0.01, 1.5] m/s")
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
     for option, path in (("--json", args.json), ("--html", args.html)):
-        if path is not None and (why := _writable(path)):
-            return fail(f"{option}: {why}")
+        if why := output_file_problem(None if path is None else str(path), option):
+            return fail(why)
 
     from infante_control.design.review import review
     from infante_control.mpc.autopilot import load_preset, preset_names

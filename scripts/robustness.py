@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment  # noqa: E402
+from _common import configure_ros_environment, output_dir_problem, output_file_problem  # noqa: E402
 
 
 def fail(message: str, code: int = 2) -> int:
@@ -64,9 +64,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="write the summary (mc_success_<c>, mc_success_ci95_<c>, mc_runs, ...)")
     parser.add_argument("--no-report", action="store_true", help="skip the HTML report")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--dashboard", action="store_true",
+                        help="serve dask's dashboard on 127.0.0.1 (default: the embedded cluster has no HTTP server)")
     parser.add_argument("--spot-checks", type=int, default=0, help="samples per controller through ROS (default 0)")
     parser.add_argument("--domain-id", type=int, default=None, help="DDS domain of the spot checks (default: free)")
     args = parser.parse_args(argv)
+    problem = output_file_problem(args.json, "--json") or output_dir_problem(args.out, "--out")
+    if problem:  # before any work, not after it
+        return fail(problem)
     if args.workers < 1:
         return fail(f"--workers must be >= 1, got {args.workers}")
     if args.spot_checks < 0:
@@ -100,7 +105,9 @@ def main(argv: list[str] | None = None) -> int:
 
     previous = signal.signal(signal.SIGINT, request_stop)
     try:
-        client, owned = open_client(args.scheduler, args.workers)
+        client, owned = open_client(args.scheduler, args.workers, dashboard=args.dashboard)
+        if args.dashboard and client.dashboard_link:
+            print(f"dask dashboard: {client.dashboard_link}", flush=True)
     except CampaignRunError as exc:
         return fail(str(exc))
     try:

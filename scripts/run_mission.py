@@ -60,9 +60,13 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["INFANTE_DOMAIN_CHECKED"] = env.get("ROS_DOMAIN_ID", "")  # this run probed it: the nodes need not
     names = {"open_loop": "open_loop", "guidance": "guidance", "mpc": "mpc", "gs": "gs", "recorder": "recorder",
              "live": "live"}
     procs = {}
+    logs: dict[str, Path] = {}
+    log_dir = bag.parent / "logs"
+    log_dir.mkdir(exist_ok=True)
     start = time.perf_counter()
 
     def launch(node: str, params: dict) -> subprocess.Popen:
@@ -70,7 +74,10 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
         for key, value in params.items():
             text = str(value).lower() if isinstance(value, bool) else str(value)
             args += ["--param", f"{key}:={text}"]
-        return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        # a file, never an unread pipe: a node that logs 64 KiB into a pipe nobody reads blocks in write()
+        logs[node] = log_dir / f"{controller}_{node}.log"
+        with open(logs[node], "wb") as log:
+            return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
 
     try:
         for key in ("recorder", "live", "guidance", "open_loop", "mpc", "gs"):
@@ -89,7 +96,7 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
             for key, proc in procs.items():
                 if key != "sim" and proc.poll() is not None:
                     raise RuntimeError(f"node '{key}' exited early (code {proc.returncode}): "
-                                       f"{proc.stderr.read()[-2000:]}")
+                                       f"{last_error(logs[names[key]])} (log: {logs[names[key]]})")
         bar.close()
         wall = time.perf_counter() - start
         sim_rc = procs["sim"].wait(timeout=10) if not (stop["flag"] or stop_reason) else None
@@ -102,14 +109,48 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
                 proc.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 proc.kill()
-    if sim_rc not in (0, None):
-        raise RuntimeError(f"the simulator process failed (code {sim_rc}): {procs['sim'].stderr.read()[-2000:]}")
+    if sim_rc == 3:  # the vehicle left its envelope, or the graph showed interference: the run failed
+        stop_reason = last_error(logs["sim"])
+    elif sim_rc not in (0, None):
+        raise RuntimeError(f"the simulator process failed (code {sim_rc}): {last_error(logs['sim'])} "
+                           f"(log: {logs['sim']})")
     if stop["flag"] and not stop_reason:
         stop_reason = "stopped on request"
     if stop_reason:
         print(f"run_mission.py: {scenario.name}/{controller} cut short: {stop_reason}", file=sys.stderr)
-    return {"bag": bag, "real_time_factor": scenario.duration_s / wall if wall > 0 else float("nan"),
-            "wall_time_s": wall, "completed": not stop_reason, "stop_reason": stop_reason}
+    rtf = scenario.duration_s / wall if wall > 0 and not stop_reason else float("nan")  # else: the bag tells
+    return {"bag": bag, "real_time_factor": rtf, "wall_time_s": wall, "sim_time_s": None,
+            "completed": not stop_reason, "stop_reason": stop_reason}
+
+
+def last_error(log: Path) -> str:
+    """The last ERROR line of a node's log (else its last line), without the logger's prefix."""
+    try:
+        text = log.read_text(encoding="utf-8", errors="replace")
+        lines = [line.strip() for line in text.splitlines() if line.strip()]
+    except OSError as exc:
+        return f"(its log {log} cannot be read: {exc})"
+    errors = [line for line in lines if "[ERROR]" in line]
+    line = (errors or lines or ["(no output)"])[-1]
+    return line.split("]: ", 1)[-1] if "]: " in line else line
+
+
+def listen_problem(host: str, port: int) -> str:
+    """Why the live view could not listen on ``host``:``port`` ("" when it can), checked before any work."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except (OSError, UnicodeError) as exc:
+        return f"not an address of this machine ({exc})"
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            return f"cannot listen there ({exc.strerror or exc})"
+    return ""
 
 
 def fail(message: str, code: int = 2) -> int:
@@ -160,7 +201,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--rtf must be within [0.01, 1000], got {args.rtf}")
     if args.live is not None and not 0 <= args.live <= 65535:
         parser.error(f"--live PORT must be within 0..65535, got {args.live}")
+    if not args.out.strip():
+        return fail("--out '': give a directory for the run (default ./out)")
     live = {"port": args.live, "host": args.live_host} if args.live is not None else None
+    if live is not None:
+        problem = listen_problem(args.live_host, args.live)
+        if problem:
+            return fail(f"--live-host {args.live_host!r} --live {args.live}: {problem}")
     if live is not None:
         print(f"live view: ws://{args.live_host}:{args.live} (Foxglove: Open connection -> Foxglove WebSocket; "
               f"layout foxglove/infante.json){'' if args.rtf else '; add --rtf 1 to watch at real time'}",
@@ -198,14 +245,21 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = make_run_dir(Path(args.out), scenario.name)
     except (OSError, ValueError) as exc:
         return fail(f"--out {args.out}: {exc}")
-    if args.domain_id is None:
-        from infante_ros.discovery import pick_domain
+    from infante_ros.discovery import pick_domain, stack_on
 
-        try:
-            args.domain_id = pick_domain()
-        except (RuntimeError, ValueError) as exc:
-            return fail(str(exc))
-        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    chosen = args.domain_id is not None or os.environ.get("ROS_DOMAIN_ID", "").strip() != ""
+    try:
+        args.domain_id = pick_domain()  # ROS_DOMAIN_ID when given (--domain-id sets it), else a free one
+    except (RuntimeError, ValueError) as exc:
+        run_dir.rmdir()
+        return fail(str(exc))
+    os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    if chosen:
+        taken = stack_on(args.domain_id)
+        if taken:  # the other run goes on undisturbed: nothing of this one ever joined its domain
+            run_dir.rmdir()
+            return fail(f"DDS domain {args.domain_id} is taken by another INFANTE run (nodes {taken}); "
+                        "choose another --domain-id, or leave it out for a free one")
     stop = {"flag": False}
 
     def on_signal(signum, frame):

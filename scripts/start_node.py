@@ -7,12 +7,15 @@
 Nodes: sim, mpc, gs, guidance, recorder, open_loop (fixed command), live (the Foxglove live view).
 Every node runs with use_sim_time except the simulator, which owns /clock. Discovery is
 localhost-only unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise; --domain-id picks a ROS_DOMAIN_ID.
+A node whose name already runs on the domain (a second stack) is refused before it joins: the
+run that is there goes on undisturbed.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from pathlib import Path
 
@@ -28,6 +31,9 @@ NODES = {
     "open_loop": "infante_control.nodes.open_loop_node",
     "live": "infante_bag.live_view",
 }
+#: The ROS name each node takes (one of each per stack).
+NODE_NAMES = {"sim": "infante_sim", "mpc": "infante_mpc", "gs": "infante_gs", "guidance": "infante_guidance",
+              "recorder": "infante_recorder", "open_loop": "infante_open_loop", "live": "infante_live_view"}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,6 +54,18 @@ def main(argv: list[str] | None = None) -> int:
         ros_args += ["-p", item]
     if args.params_file:
         ros_args += ["--params-file", args.params_file]
+    domain = os.environ.get("ROS_DOMAIN_ID", "").strip() or "0"
+    if os.environ.get("INFANTE_DOMAIN_CHECKED") != domain:  # run_mission.py probed it for its own nodes
+        from infante_ros.discovery import stack_on
+
+        name = NODE_NAMES[args.node]
+        if not domain.isdigit():
+            print(f"start_node.py: ROS_DOMAIN_ID must be an integer, got {domain!r}", file=sys.stderr)
+            return 2
+        if name in [n.rsplit("/", 1)[-1] for n in stack_on(int(domain), want=name)]:
+            print(f"start_node.py: DDS domain {domain} is taken: a node '{name}' already runs there (another "
+                  "stack); choose another --domain-id", file=sys.stderr)
+            return 2
     module = importlib.import_module(NODES[args.node])
     return int(module.main(args=[sys.argv[0], *ros_args]) or 0)
 

@@ -99,7 +99,13 @@ def test_min_radius_is_above_the_plants_full_rudder_turn():
 def test_node_refuses_bad_parameters_at_construction_and_at_set_time(ros):
     with pytest.raises(GuidanceConfigError, match="circle_radius_m = 5.0"):
         GuidanceNode(context=ros.context, parameter_overrides=[Parameter("circle_radius_m", value=5.0)])
-    node = ros.add(GuidanceNode(context=ros.context))
+    locked = ros.add(GuidanceNode(context=ros.context))  # nothing live by default: a running stack is read-only
+    refused = locked.set_parameters([Parameter("depth_m", value=60.0)])[0]
+    assert not refused.successful and locked.core.depth(0.0) != 60.0
+    with pytest.raises(ValueError, match=r"'live_parameters': \['period_s'\] cannot be live"):
+        GuidanceNode(context=ros.context, parameter_overrides=[Parameter("live_parameters", value="period_s")])
+    node = ros.add(GuidanceNode(context=ros.context, parameter_overrides=[
+        Parameter("live_parameters", value="depth_m")]))
     result = node.set_parameters([Parameter("depth_m", value=-3.0)])[0]
     assert not result.successful and "depth_m = -3.0 m" in result.reason
     assert node.set_parameters([Parameter("depth_m", value=30.0)])[0].successful

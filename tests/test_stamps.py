@@ -85,6 +85,8 @@ def test_one_far_future_odometry_cannot_silence_a_controller(controller):
         driver.tick()
     attack = driver.t
     driver.odom.publish(far_future_odometry())
+    # the node keeps the newest sample only: wait until it has taken this one before the next real one
+    assert driver.ros.spin_until(lambda: node.rejected_inputs >= 1, 30)
     for _ in range(100):
         driver.tick()
     after = driver.commands_after(attack)
@@ -119,6 +121,7 @@ def test_guidance_keeps_publishing_after_a_far_future_odometry(ros):
         driver.tick()
     driver.odom.publish(far_future_odometry())
     attack = driver.t
+    assert driver.ros.spin_until(lambda: guidance.rejected_inputs >= 1, 30)  # taken before the next real one
     for _ in range(50):
         driver.tick()
     assert guidance.rejected_inputs == 1

@@ -197,7 +197,8 @@ class Series:
     ``setpoint``: t, depth_m, pitch_rad, heading_rad, surge_speed_mps, cross_track_error_m, along_track_m,
     los_target_north_m, los_target_east_m, path_leg, yaw_rate_ff_rad_s.
     ``command`` / ``actuators``: t, bow, stern, rudder [rad], thrust [N] (commanded / actual).
-    ``status``: t, solve_time_us, iterations, max_slack, rejected_inputs, mode (strings).
+    ``status``: t, solve_time_us, iterations, max_slack, rejected_inputs, late_steps, input_age_s [s],
+    mode (strings). Bags written before ``late_steps`` and ``input_age_s`` existed read 0 there.
     """
 
     odometry: dict[str, np.ndarray] = field(default_factory=dict)
@@ -227,7 +228,7 @@ def load_series(bag: str | Path) -> Series:
             rows[key].append((_stamp(m), m.bow_plane_rad, m.stern_plane_rad, m.rudder_rad, m.thrust_n, m.source))
         elif item.msgtype == "infante_msgs/msg/ControllerStatus":
             rows["status"].append((_stamp(m), m.solve_time_us, m.iterations, m.max_slack, m.rejected_inputs,
-                                   m.mode))
+                                   getattr(m, "late_steps", 0), getattr(m, "input_age_s", 0.0), m.mode))
         elif item.topic == "/infante/path":  # (the MPC's predicted path is a nav_msgs/Path too)
             series.path_xy_ned = np.array([enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z))[:2]
                                            for ps in m.poses])
@@ -236,7 +237,8 @@ def load_series(bag: str | Path) -> Series:
                           "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s"),
              "command": ("t", "bow", "stern", "rudder", "thrust", "source"),
              "actuators": ("t", "bow", "stern", "rudder", "thrust", "source"),
-             "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "mode")}
+             "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "late_steps",
+                        "input_age_s", "mode")}
     for key, cols in names.items():
         data = rows[key]
         table = {}

@@ -21,7 +21,7 @@ import foxglove
 from infante_bag.bag_writer import MessageDefinitions, stamp_from_cdr, stamp_offset
 from infante_bag.recorder_node import message_class
 from infante_ros import topics as stack_topics
-from infante_ros.parameters import int_range, string_list, text
+from infante_ros.parameters import guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 
@@ -64,6 +64,7 @@ class LiveViewNode(Node):
         self.forwarded = 0
         self.get_logger().info(f"live view: ws://{host}:{self.port} ({len(self.channels)} topics; in Foxglove: "
                                "Open connection -> Foxglove WebSocket)")
+        guard_parameters(self)
 
     def _forward(self, topic: str, data: bytes) -> None:
         channel, offset = self.channels[topic]

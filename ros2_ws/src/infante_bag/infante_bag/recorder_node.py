@@ -10,6 +10,10 @@ rosbag2 records; publish_time is the message's own stamp. A topic's channel is w
 first message arrives, with the QoS its publishers offer (``get_publishers_info_by_topic``, as
 rosbag2 records them); a topic that never had a message gets the stack's own QoS at close. SIGINT and SIGTERM finish the
 bag; a kill -9 loses at most ``flush_period_s`` of wall time (see ``infante_bag.bag_writer``).
+With ``log_time: stamp`` a header stamp outside the run's sim time window (before 0, or more
+than ``STAMP_LEAD_NS`` ahead of the latest sim time seen) is not taken as log time: the message
+is logged at its receive time and counted (``implausible_stamps``), so no one message can
+stretch the bag's duration.
 """
 
 from __future__ import annotations
@@ -24,13 +28,16 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from infante_bag.bag_writer import CHUNK_SIZE_BYTES, BagError, BagWriter, qos_profile, stamp_from_cdr
 from infante_ros import topics as stack_topics
-from infante_ros.parameters import flag, float_range, int_range, string_list, text
+from infante_ros.parameters import flag, float_range, guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
+from infante_ros.stamps import RefusalLog
 from infante_ros.topics import TopicSpec
 
 EXCLUDED = ("/rosout", "/parameter_events")
 RECORD_DEPTH = 2000
+#: How far [ns] a header stamp may lead the latest sim time seen before it is not taken as log time.
+STAMP_LEAD_NS = 10_000_000_000
 
 
 def message_class(msgtype: str):
@@ -65,11 +72,19 @@ class RecorderNode(Node):
             raise ValueError("parameter 'bag' must name the output bag directory, got ''")
         wanted = [t for t in self.get_parameter("topics").value if t]
         self.discover_others = self.get_parameter("discover_others").value
-        self.writer = BagWriter(Path(bag_path), flush_period_s=self.get_parameter("flush_period_s").value,
-                                compression=self.get_parameter("compression").value,
-                                chunk_size=self.get_parameter("chunk_size_bytes").value)
+        try:
+            self.writer = BagWriter(Path(bag_path), flush_period_s=self.get_parameter("flush_period_s").value,
+                                    compression=self.get_parameter("compression").value,
+                                    chunk_size=self.get_parameter("chunk_size_bytes").value)
+        except (BagError, OSError) as exc:  # the bag exists, its parent is a file, a bad compression
+            what = "compression" if "compression" in str(exc) else "bag"
+            value = self.get_parameter(what).value
+            raise ValueError(f"parameter '{what}' = {value!r}: {getattr(exc, 'strerror', None) or exc}") from None
         self.received: dict[str, int] = {}
         self.failure = ""  # why recording stopped (a full disk), empty while it runs
+        self.implausible_stamps: dict[str, int] = {}  # per topic: stamps outside the run's window, logged at receipt
+        self._latest_clock_ns = 0
+        self._refusal_log = RefusalLog(self.get_logger().warning)
         self._recorded: dict[str, object] = {}
         self._specs: dict[str, TopicSpec] = {}
         specs = [stack_topics.BY_NAME[t] for t in wanted if t in stack_topics.BY_NAME] if wanted \
@@ -83,6 +98,7 @@ class RecorderNode(Node):
         # flush less often than flush_period_s of wall time, and a kill would lose more
         self.create_timer(self.writer.flush_period_s, self._flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self._recorded)} topics to {bag_path}")
+        guard_parameters(self)
 
     def _subscribe(self, spec: TopicSpec) -> None:
         """Record one topic: a subscription as deep as RECORD_DEPTH; its channel comes with its first message."""
@@ -115,11 +131,30 @@ class RecorderNode(Node):
         entry = self.writer.topics.get(topic) or self._add_channel(topic)
         if self.log_time_from_stamp and entry.stamped:
             log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
+            log_time = self._plausible_log_time(topic, log_time)
         try:
             self.writer.write(topic, data, self.get_clock().now().nanoseconds if log_time is None else log_time)
         except (OSError, BagError) as exc:  # a full disk: say it once, stop writing (the run stops on it)
             self.failure = f"{type(exc).__name__}: {exc}"
             self.get_logger().error(f"recording stopped: {self.failure}")
+
+    def _plausible_log_time(self, topic: str, stamp_ns: int) -> int | None:
+        """``stamp_ns`` when it lies in the run's sim time window, else None (receive time; counted).
+
+        The window is [0, the latest sim time seen + STAMP_LEAD_NS]: a lockstep burst may deliver a
+        message before its /clock (at most a burst of sim time, 2 s), never 2^31 s ahead, which
+        would stretch the bag's duration to 68 years and make every rate 0 Hz.
+        """
+        now = max(self.get_clock().now().nanoseconds, self._latest_clock_ns)
+        if topic == "/clock" and 0 <= stamp_ns <= now + STAMP_LEAD_NS:
+            self._latest_clock_ns = max(self._latest_clock_ns, stamp_ns)
+        if 0 <= stamp_ns <= now + STAMP_LEAD_NS:
+            return stamp_ns
+        self.implausible_stamps[topic] = self.implausible_stamps.get(topic, 0) + 1
+        self._refusal_log(f"{topic}: header stamp {stamp_ns * 1e-9:.3f} s is outside the run's sim time window "
+                          f"[0, {(now + STAMP_LEAD_NS) * 1e-9:.3f}] s; logged at its receive time "
+                          f"(implausible stamps on {topic}: {self.implausible_stamps[topic]})")
+        return None
 
     def offered_qos(self, topic: str) -> list[dict]:
         """The QoS profiles the topic's publishers offer now, rosbag2's form (the stack's own when none is seen)."""

@@ -1,9 +1,10 @@
 """Running a campaign on ``dask.distributed`` and keeping its results in Parquet (no rclpy).
 
-Engine: by default an embedded ``LocalCluster`` (worker processes on this machine, one thread
-each, bound to 127.0.0.1, no dashboard); with ``scheduler="tcp://HOST:PORT"`` the same
-campaign runs on a cluster started with ``dask scheduler`` and ``dask worker``. Workers run
-the pure core (:func:`infante_missions.campaign.run_one`), never ROS. Each run is one task
+Engine: by default an embedded cluster (worker processes on this machine, one thread
+each, bound to 127.0.0.1, TLS with a throw-away certificate, no HTTP server); with
+``scheduler="tcp://HOST:PORT"`` the same campaign runs on a cluster started with
+``dask scheduler`` and ``dask worker``. Workers run the pure core
+(:func:`infante_missions.campaign.run_one`), never ROS. Each run is one task
 keyed by (campaign fingerprint, scenario, controller, index); when a worker dies the
 scheduler gives its tasks to another worker, and the client keeps the first result of each
 key, so a killed worker loses nothing and duplicates nothing.
@@ -129,14 +130,18 @@ def _quiet_dask() -> None:
         logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
-def open_client(scheduler: str | None, workers: int, timeout_s: float = 30.0):
-    """A ``distributed.Client`` and what to close after it: an external scheduler, or an embedded LocalCluster.
+def open_client(scheduler: str | None, workers: int, timeout_s: float = 30.0, dashboard: bool = False):
+    """A ``distributed.Client`` and what to close after it: an external scheduler, or an embedded cluster.
 
     The embedded cluster's workers are processes of one thread each (the pure core is
-    single-threaded; BLAS threads are pinned to one), listening on 127.0.0.1 only.
+    single-threaded; BLAS threads are pinned to one), listening on 127.0.0.1 only, over TLS with
+    a certificate made for this run, and with no HTTP server unless ``dashboard``
+    (:mod:`infante_missions.private_cluster`): no other process can submit work to them.
     """
     _quiet_dask()
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from infante_missions.private_cluster import private_cluster
 
     if scheduler:
         if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):
@@ -151,9 +156,8 @@ def open_client(scheduler: str | None, workers: int, timeout_s: float = 30.0):
         raise CampaignRunError(f"workers must be >= 1, got {workers}")
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, silence_logs=logging.CRITICAL)
-    return Client(cluster), [cluster]
+    cluster, security = private_cluster(workers, dashboard=dashboard)
+    return Client(cluster, security=security), [cluster]
 
 
 def worker_count(client) -> int:

@@ -39,6 +39,7 @@ TABLE_ROWS = (
     ("stern_saturation_time_s", "stern plane saturated [s]", "{:.1f}"),
     ("solve_time_us_p50", "controller step p50 [us]", "{:.0f}"),
     ("solve_time_us_p99", "controller step p99 [us]", "{:.0f}"),
+    ("late_steps", "controller steps on a stale sample", "{:.0f}"),
     ("real_time_factor", "stack real-time factor", "{:.1f}"),
 )
 
@@ -92,6 +93,8 @@ def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
         m["fallback_steps"] = sum(1 for x in modes if x != "tracking")
         m["max_slack"] = float(np.max(series.status["max_slack"]))
         m["rejected_inputs"] = int(np.max(series.status["rejected_inputs"]))
+        m["late_steps"] = int(np.max(series.status["late_steps"]))
+        m["input_age_s_max"] = float(np.max(series.status["input_age_s"]))
     m["message_counts"] = series.counts
     return m, series
 
@@ -202,6 +205,9 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
     for name, run in runs.items():
         m, s = bag_metrics(Path(run["bag"]), fin_limit)
         m["real_time_factor"] = run.get("real_time_factor", math.nan)
+        if run.get("sim_time_s") is None and run.get("wall_time_s") and len(s.odometry["t"]):
+            # a process-per-node run knows its wall time, not how far the sim got: the bag does
+            m["real_time_factor"] = float(s.odometry["t"][-1]) / float(run["wall_time_s"])
         m["completed"] = bool(run.get("completed", True))
         m["stop_reason"] = str(run.get("stop_reason", ""))
         metrics[name], series[name] = m, s

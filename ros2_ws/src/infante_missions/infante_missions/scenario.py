@@ -10,6 +10,7 @@ it runs and which controllers it suits. Every error names the field and the valu
     initial: {depth_m: 10, speed_mps: 2.0, heading_rad: 0.0}
     current: {north_mps: 0, east_mps: 0, down_mps: 0, gm_sigma_mps: 0, gm_time_constant_s: 60}
     noise: {depth_m: 0, attitude_rad: 0, rate_rad_s: 0, velocity_mps: 0}
+    envelope: {max_pitch_rad: 1.0, above_surface_m: 1.0, silent_s: 3.0}   # where the run has lost the vehicle
     guidance: {...}                 # guidance_node parameters (see guidance_node.PARAMETERS)
     open_loop: {bow_plane_rad: 0, stern_plane_rad: 0, rudder_rad: 0.2, thrust_n: 141.6}
     mpc: {preset: tuned}
@@ -34,6 +35,8 @@ SCENARIO_DIR = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 CONTROLLERS = ("mpc", "gs", "open_loop")
 #: What the ``mpc`` and ``gs`` sections may set.
 MPC_KEYS = ("preset",)
+#: Where a run has lost its vehicle (the simulator's ``envelope_*`` parameters; see infante_sim.envelope).
+ENVELOPE_DEFAULTS = {"max_pitch_rad": 1.0, "above_surface_m": 1.0, "silent_s": 3.0}
 GS_KEYS = ()
 _NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
@@ -79,6 +82,7 @@ class Scenario:
     mpc: dict
     gs: dict
     seed: int
+    envelope: dict = dataclasses.field(default_factory=lambda: dict(ENVELOPE_DEFAULTS))
 
 
 
@@ -144,7 +148,7 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     if not isinstance(doc, dict):
         raise ScenarioError(f"{origin}: a scenario must be a mapping, got {type(doc).__name__}")
     known = {"name", "description", "duration_s", "controllers", "initial", "current", "noise", "guidance",
-             "open_loop", "mpc", "gs", "seed"}
+             "open_loop", "mpc", "gs", "seed", "envelope"}
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ScenarioError(f"{origin}: unknown field(s) {unknown}")
@@ -167,6 +171,9 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     open_loop = _section(doc, "open_loop", {"bow_plane_rad": (0.0, -1.0, 1.0), "stern_plane_rad": (0.0, -1.0, 1.0),
                                             "rudder_rad": (0.0, -1.0, 1.0), "thrust_n": (141.6, -1000.0, 1000.0)},
                          origin)
+    envelope = _section(doc, "envelope", {"max_pitch_rad": (ENVELOPE_DEFAULTS["max_pitch_rad"], 0.1, 1.6),
+                                          "above_surface_m": (ENVELOPE_DEFAULTS["above_surface_m"], 0.0, 100.0),
+                                          "silent_s": (ENVELOPE_DEFAULTS["silent_s"], 0.0, 3600.0)}, origin)
     guidance = doc.get("guidance") or {}
     if not isinstance(guidance, dict):
         raise ScenarioError(f"{origin}: guidance must be a mapping, got {guidance!r}")
@@ -208,7 +215,7 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     return Scenario(name=name, description=str(doc.get("description", "")), duration_s=duration,
                     controllers=tuple(controllers), initial=initial, current=current, noise=noise,
                     guidance={k: values[k] for k in GUIDANCE_DEFAULTS}, open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
-                    seed=seed)
+                    seed=seed, envelope=envelope)
 
 
 def check_mpc_preset(preset: Any, where: str) -> str:
@@ -256,7 +263,10 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
                 "current_down_mps": c["down_mps"], "current_gm_sigma_mps": c["gm_sigma_mps"],
                 "current_gm_time_constant_s": c["gm_time_constant_s"], "noise_depth_std_m": n["depth_m"],
                 "noise_attitude_std_rad": n["attitude_rad"], "noise_rate_std_rad_s": n["rate_rad_s"],
-                "noise_velocity_std_mps": n["velocity_mps"], "seed": scenario.seed},
+                "noise_velocity_std_mps": n["velocity_mps"], "seed": scenario.seed,
+                "envelope_max_pitch_rad": scenario.envelope["max_pitch_rad"],
+                "envelope_above_surface_m": scenario.envelope["above_surface_m"],
+                "envelope_silent_s": scenario.envelope["silent_s"]},
     }
     if controller == "open_loop":
         plan["open_loop"] = {"period_s": period, **scenario.open_loop}

@@ -32,8 +32,10 @@ from infante_sim.sim_node import SimNode
 class StackResult:
     """What one run did: times [s], counts, and whether it ran to the scenario's end.
 
-    ``completed`` is False when the run stopped early; ``stop_reason`` then says why (the wall
-    deadline, a stop request, or a diverged simulation).
+    ``completed`` is False when the run stopped early or lost its vehicle; ``stop_reason`` then
+    says why (the wall deadline, a stop request, a diverged simulation, interference on the
+    graph, the vehicle out of its envelope: ``lost``). ``late_steps`` counts the controller's
+    steps on a measurement older than one control period.
     """
 
     scenario: str
@@ -48,6 +50,8 @@ class StackResult:
     rejected_commands: int
     completed: bool = True
     stop_reason: str = ""
+    lost: str = ""
+    late_steps: int = 0
 
     @property
     def real_time_factor(self) -> float:
@@ -155,8 +159,9 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             steps=sim.sim.steps, diverged=sim.diverged,
             recorded=dict(recorder.received) if recorder is not None else {},
             missed_commands=sim.missed_commands, rejected_commands=sim.sim.rejected_commands,
-            completed=not (stop_reason or sim.diverged or sim.interference),
-            stop_reason=stop_reason or sim.interference or sim.diverged)
+            completed=not (stop_reason or sim.diverged or sim.interference or sim.lost),
+            stop_reason=stop_reason or sim.lost or sim.interference or sim.diverged, lost=sim.lost,
+            late_steps=getattr(nodes.get("controller"), "late_steps", 0))
         return result
     finally:
         recorder = nodes.get("recorder")

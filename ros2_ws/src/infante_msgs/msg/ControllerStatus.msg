@@ -13,3 +13,5 @@ bool stern_saturated
 bool rudder_saturated
 uint32 rejected_inputs            # total input messages rejected since start (non-finite, stale, ...)
 string fault_reason               # empty when healthy; otherwise a human-readable reason
+uint32 late_steps                 # steps that acted on a measurement older than one control period
+float64 input_age_s               # node's clock minus the stamp of the measurement this step acted on [s]

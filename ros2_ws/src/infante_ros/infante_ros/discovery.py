@@ -15,10 +15,11 @@ import time
 DOMAIN_RANGE = range(1, 102)
 
 
-def other_nodes_on(domain_id: int, wait_s: float = 1.0) -> list[str]:
+def other_nodes_on(domain_id: int, wait_s: float = 1.0, stack_only: bool = False, want: str = "") -> list[str]:
     """Names of the ROS nodes seen on ``domain_id`` within ``wait_s`` of wall time [s].
 
-    Returns as soon as one is seen. Discovery is not instantaneous (a second on a loaded
+    Returns as soon as one is seen (with ``stack_only``, one of the INFANTE stack's; with
+    ``want``, the node of that name). Discovery is not instantaneous (a second on a loaded
     machine): an empty answer means nobody answered within ``wait_s``.
     """
     import rclpy
@@ -36,9 +37,9 @@ def other_nodes_on(domain_id: int, wait_s: float = 1.0) -> list[str]:
         deadline = time.monotonic() + wait_s
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-            seen.update(f"{ns.rstrip('/')}/{name}" for name, ns in probe.get_node_names_and_namespaces()
-                        if name != probe.get_name())
-            if seen:
+            pairs = [(name, ns) for name, ns in probe.get_node_names_and_namespaces() if name != probe.get_name()]
+            seen.update(stack_nodes(pairs) if stack_only else (f"{ns.rstrip('/')}/{name}" for name, ns in pairs))
+            if seen and (not want or any(n.rsplit("/", 1)[-1] == want for n in seen)):
                 break
         executor.shutdown()
         probe.destroy_node()
@@ -71,24 +72,46 @@ def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None
                        "set ROS_DOMAIN_ID to choose one")
 
 
-#: The command topic: one publisher (the controller) and nobody else.
-COMMAND_TOPIC = "/infante/actuator_command"
+#: Topics with exactly one publisher in a stack: the controller's command, the guidance's setpoint,
+#: and everything the simulator owns (time, the sensors, the measured fins). A second publisher on
+#: any of them can steer or blind the vehicle.
+SINGLE_PUBLISHER_TOPICS = ("/infante/actuator_command", "/infante/setpoint", "/infante/actuator_state",
+                           "/infante/odometry", "/infante/depth", "/infante/water_velocity", "/clock")
+#: The command topic (kept for callers that name it).
+COMMAND_TOPIC = SINGLE_PUBLISHER_TOPICS[0]
+
+
+def stack_nodes(names_and_namespaces) -> list[str]:
+    """The INFANTE stack's node names among ``(name, namespace)`` pairs (domain probes left out)."""
+    return [f"{ns.rstrip('/')}/{name}" for name, ns in names_and_namespaces
+            if name.startswith("infante_") and not name.startswith("infante_domain_probe")]
 
 
 def graph_interference(node) -> str:
     """Why the run ``node`` belongs to cannot be trusted, from the ROS graph; "" when it can.
 
     Another INFANTE stack on the domain shows as a second node of one of our names (every
-    stack node is named ``infante_*``, once per stack); a foreign controller or a hostile
-    publisher as a second publisher on the command topic. Domain probes are left out.
+    stack node is named ``infante_*``, once per stack); a foreign controller, a hostile
+    publisher or a second simulator as a second publisher on one of
+    :data:`SINGLE_PUBLISHER_TOPICS`, named with its node.
     """
-    seen = [f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
-            if name.startswith("infante_") and not name.startswith("infante_domain_probe")]
+    seen = stack_nodes(node.get_node_names_and_namespaces())
     twice = sorted({n for n in seen if seen.count(n) > 1})
     if twice:
         return f"another INFANTE stack is on this DDS domain (nodes {twice} twice); give each run its own domain"
-    publishers = node.get_publishers_info_by_topic(COMMAND_TOPIC)
-    if len(publishers) > 1:
-        names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
-        return f"{len(publishers)} publishers on {COMMAND_TOPIC} ({names}): a second one overrides the controller"
+    for topic in SINGLE_PUBLISHER_TOPICS:
+        publishers = node.get_publishers_info_by_topic(topic)
+        if len(publishers) > 1:
+            names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
+            return f"{len(publishers)} publishers on {topic} ({names}): it has one in a stack; a second one steers " \
+                   "or blinds the vehicle"
     return ""
+
+
+def stack_on(domain_id: int, wait_s: float = 1.5, want: str = "") -> list[str]:
+    """The INFANTE stack nodes running on ``domain_id`` (seen within ``wait_s`` of wall time) [names].
+
+    What a script asks before it starts a stack on a domain the user chose: a second stack on a
+    taken domain refuses to start, and the first goes on undisturbed.
+    """
+    return other_nodes_on(domain_id, wait_s, stack_only=True, want=want)

@@ -9,7 +9,9 @@ quantities come from :mod:`infante_ros.ranges`.
 
 from __future__ import annotations
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from collections.abc import Iterable
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 
 from infante_ros.ranges import Range
 
@@ -51,3 +53,47 @@ def string_list(description: str, read_only: bool = True) -> ParameterDescriptor
     """A list-of-strings parameter."""
     return ParameterDescriptor(description=description, type=ParameterType.PARAMETER_STRING_ARRAY,
                                read_only=read_only)
+
+
+def guard_parameters(node, live: Iterable[str] = ()) -> None:
+    """Make every parameter of a running ``node`` read-only but those in ``live``.
+
+    Call it at the end of the node's constructor. Declarations still pass (a parameter the
+    node does not have yet); a change of any other parameter, ``use_sim_time`` included (rclpy
+    declares it writable), is refused over the parameter service with the reason, and logged.
+    A change of a live parameter is logged with its old and new value (the node's own callbacks
+    validate it). rclpy does not tell a parameter callback who called the service, so the log
+    cannot name the caller; ``ros2 param set`` and any other node on the domain look alike.
+    rclpy runs the callback registered last first, so the guard refuses before a node's own
+    callback acts on a change.
+    """
+    live = frozenset(live)
+    logger = node.get_logger()
+
+    def guard(changes) -> SetParametersResult:
+        refused = [p.name for p in changes if node.has_parameter(p.name) and p.name not in live]
+        if refused:
+            reason = (f"parameter(s) {refused} of {node.get_name()} are read-only while it runs"
+                      + (f" (live: {sorted(live)})" if live else " (no parameter is live)"))
+            logger.warning(f"refused a parameter change: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        for p in changes:
+            if node.has_parameter(p.name):
+                logger.warning(f"live parameter {p.name}: {node.get_parameter(p.name).value!r} -> {p.value!r} "
+                               "(set over the parameter service)")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(guard)
+
+
+def load_from_parameter(node, name: str, loader):
+    """``loader(path)`` for the file a string parameter names (empty: ``loader(None)``, the package's).
+
+    A file that is missing, a directory or unreadable becomes a ValueError naming the parameter
+    and the value, so the node exits with one line, not a traceback.
+    """
+    path = node.get_parameter(name).value or None
+    try:
+        return loader(path)
+    except OSError as exc:
+        raise ValueError(f"parameter '{name}' = {path!r}: {exc.strerror or exc}") from None

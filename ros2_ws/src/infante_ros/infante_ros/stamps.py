@@ -1,45 +1,99 @@
-"""Stamp hygiene shared by every node (pure, no rclpy): no single message can silence a node.
+"""Stamp hygiene and refusal logging shared by every node (pure, no rclpy): no message can silence a node.
 
 A message stamped ahead of the node's clock by more than :data:`MAX_LEAD_S` is refused and
 counted; it never becomes "the latest", so the good messages after it are taken. Refusals are
-logged once per burst (the first of a run of refusals, then again only after a good message).
+logged through one :class:`TokenBucket` per node: a few at once, then at most one a second
+with the count of those left out, whatever the mix of inputs (alternating two bad inputs
+cannot flood the log, as it could when each input logged "once per burst").
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 
-#: How far [s] of sim time a stamp may lead the node's clock: /clock and the data it stamps are
-#: published together, and a node may process the data before the clock (one lockstep burst, 0.1 s).
-MAX_LEAD_S = 1.0
+#: How far [s] of sim time a stamp may lead the node's clock. /clock and the data it stamps are
+#: published together; a node may process a lockstep burst's data before its clock, one command
+#: period (0.1 s) at most. A setpoint or odometry sample stamped further ahead is not the stack's.
+MAX_LEAD_S = 0.25
 
 
-class BurstLog:
-    """Says when to log a run of refusals: its first one, and again only after a success.
+class TokenBucket:
+    """A rate limit on log lines: ``burst`` at once, then ``rate_per_s`` on average (wall time).
+
+    Parameters
+    ----------
+    rate_per_s : float
+        Lines refilled per second of wall time (> 0).
+    burst : int
+        Lines allowed at once (>= 1).
+    clock : callable
+        Seconds, monotonic (``time.monotonic``; a test passes its own).
 
     Examples
     --------
-    >>> log = BurstLog()
-    >>> [log.refused(), log.refused(), log.accepted(), log.refused()]
-    [True, False, None, True]
+    >>> t = [0.0]
+    >>> bucket = TokenBucket(rate_per_s=1.0, burst=2, clock=lambda: t[0])
+    >>> [bucket.allow() for _ in range(4)]
+    [(True, 0), (True, 0), (False, 0), (False, 0)]
+    >>> t[0] = 1.0
+    >>> bucket.allow()  # one line again, and the two left out are counted
+    (True, 2)
     """
 
-    def __init__(self):
-        self._in_burst = False
+    def __init__(self, rate_per_s: float = 1.0, burst: int = 5, clock: Callable[[], float] = time.monotonic):
+        if not (math.isfinite(rate_per_s) and rate_per_s > 0) or int(burst) < 1:
+            raise ValueError(f"a token bucket needs rate_per_s > 0 and burst >= 1, got {rate_per_s!r}, {burst!r}")
+        self.rate_per_s = float(rate_per_s)
+        self.burst = int(burst)
+        self._clock = clock
+        self._tokens = float(self.burst)
+        self._last = clock()
+        self._suppressed = 0
+        self.suppressed_total = 0
 
-    def refused(self) -> bool:
-        """Note a refusal; True when it opens a burst (log it)."""
-        first, self._in_burst = not self._in_burst, True
-        return first
+    def allow(self) -> tuple[bool, int]:
+        """(whether to log this line, how many lines were left out since the last one logged)."""
+        now = self._clock()
+        self._tokens = min(float(self.burst), self._tokens + (now - self._last) * self.rate_per_s)
+        self._last = now
+        if self._tokens >= 1.0:
+            self._tokens -= 1.0
+            left_out, self._suppressed = self._suppressed, 0
+            return True, left_out
+        self._suppressed += 1
+        self.suppressed_total += 1
+        return False, 0
 
-    def accepted(self) -> None:
-        """Note a success: the next refusal opens a new burst."""
-        self._in_burst = False
+
+class RefusalLog:
+    """A node's one rate-limited channel for refusal warnings (a :class:`TokenBucket` in front of ``warn``).
+
+    Examples
+    --------
+    >>> lines, t = [], [0.0]
+    >>> log = RefusalLog(lines.append, TokenBucket(1.0, 1, clock=lambda: t[0]))
+    >>> log("rejected a"); log("rejected b"); log("rejected a")
+    >>> t[0] = 5.0
+    >>> log("rejected b")
+    >>> lines
+    ['rejected a', 'rejected b (2 more refusals not logged)']
+    """
+
+    def __init__(self, warn: Callable[[str], object], bucket: TokenBucket | None = None):
+        self._warn = warn
+        self.bucket = bucket if bucket is not None else TokenBucket()
+
+    def __call__(self, message: str) -> None:
+        """Log ``message`` if the bucket allows it (then with the count of the lines left out before it)."""
+        allowed, left_out = self.bucket.allow()
+        if allowed:
+            self._warn(message + (f" ({left_out} more refusals not logged)" if left_out else ""))
 
 
 class StampGate:
-    """Judges stamps against the node's clock, counts refusals, and logs them once per burst.
+    """Judges stamps against the node's clock and counts refusals.
 
     Parameters
     ----------
@@ -54,19 +108,18 @@ class StampGate:
     >>> gate = StampGate("odometry")
     >>> gate.refuse(2_000_000.0, now=10.0, warn=warnings.append)
     True
-    >>> gate.refuse(2_000_001.0, now=10.0, warn=warnings.append)  # same burst: counted, logged once
+    >>> gate.refuse(-1.0, now=10.0, warn=warnings.append)  # before the run began
     True
     >>> gate.refuse(10.1, now=10.0, warn=warnings.append), gate.refused
     (False, 2)
-    >>> len(warnings), warnings[0][:56]
-    (1, 'rejected odometry stamped 2000000.000 s is 1999990.000 s')
+    >>> warnings[0][:56], warnings[1]
+    ('rejected odometry stamped 2000000.000 s is 1999990.000 s', 'rejected odometry stamp -1.0 is not a valid sim time')
     """
 
     def __init__(self, what: str, max_lead_s: float = MAX_LEAD_S):
         self.what = what
         self.max_lead_s = max_lead_s
         self.refused = 0
-        self._burst = BurstLog()
 
     def refusal(self, stamp: float, now: float) -> str | None:
         """None for an acceptable stamp [s]; else the reason."""
@@ -78,12 +131,10 @@ class StampGate:
         return None
 
     def refuse(self, stamp: float, now: float, warn: Callable[[str], object]) -> bool:
-        """True for a stamp to refuse: counted, and ``warn`` called with the reason once per burst."""
+        """True for a stamp to refuse: counted, and ``warn`` called with the reason (rate-limit ``warn``)."""
         reason = self.refusal(stamp, now)
         if reason is None:
-            self._burst.accepted()
             return False
         self.refused += 1
-        if self._burst.refused():
-            warn(f"rejected {reason} (logged once per burst)")
+        warn(f"rejected {reason}")
         return True

@@ -24,7 +24,16 @@ the speed log's velocity through the water, at the command period), ``/tf`` (``o
 and thrust), ``/infante/vehicle_marker`` (the hull with its fins, a visualization_msgs/Marker
 locked to ``base_link``; transient local, at start and every ``VEHICLE_MARKER_PERIOD_S`` of sim
 time, so a viewer that seeks in a bag finds it);
-subscribes ``/infante/actuator_command``. Service ``/infante/reset``.
+subscribes ``/infante/actuator_command``. Service ``/infante/reset`` only with ``allow_reset``
+(a reset never moves sim time back: the run goes on from the new state at the same time).
+
+The run's verdict: the vehicle's envelope is checked at every step (above the surface by more
+than ``envelope_above_surface_m``, pitch beyond ``envelope_max_pitch_rad``, deeper than the
+plant's depth rating, no command applied for ``envelope_silent_s`` of sim time); a breach stops
+the simulation (``lost`` names it; exit 3). The graph is checked every ``GRAPH_CHECK_PERIOD_S``
+of wall time: a second publisher on any topic that has one owner (the simulator's own, the
+command, the setpoint) or a second INFANTE stack stops it too (``interference``; exit 3).
+Parameters are read-only while it runs.
 """
 
 from __future__ import annotations
@@ -56,14 +65,15 @@ from infante_ros.conversions import (
     water_velocity_to_ros,
 )
 from infante_ros.discovery import graph_interference
-from infante_ros.parameters import flag, text
+from infante_ros.parameters import flag, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_ros.samples import ActuatorSample
 from infante_ros.spin import spin_node
-from infante_ros.stamps import MAX_LEAD_S, BurstLog
+from infante_ros.stamps import MAX_LEAD_S, RefusalLog
+from infante_sim.envelope import Envelope
 from infante_sim.params import load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 from infante_sim.vehicle_mesh import vehicle_triangles
@@ -78,6 +88,8 @@ VEHICLE_MARKER_PERIOD_S = 30.0
 #: Paced mode: how old [s of sim time] a command's stamp may be (a controller answers the odometry
 #: it was given; at a high real-time factor its answer is a few steps late).
 PACED_STAMP_WINDOW_S = 1.0
+#: Wall time between two looks at the ROS graph for foreign publishers and a second stack [s].
+GRAPH_CHECK_PERIOD_S = 0.25
 TOPIC_ODOMETRY = topics.ODOMETRY.name
 TOPIC_DEPTH = topics.DEPTH.name
 TOPIC_COMMAND = topics.ACTUATOR_COMMAND.name
@@ -118,13 +130,20 @@ class SimNode(Node):
         dp("command_timeout_s", 1.0, _float("sim time without an accepted command before the safe command [s]; "
                                             "0 = hold forever", 0.0, 3600.0))
         dp("params_file", "", text("plant parameter YAML; empty = the package's"))
-        dp("refuse_interference", True, flag("stop when another stack or a second command publisher is on the domain"))
+        dp("refuse_interference", True, flag("stop when another stack or a second publisher of one of the stack's "
+                                             "single-publisher topics is on the domain"))
+        dp("allow_reset", False, flag("offer the /infante/reset service (anyone on the domain can call it)"))
+        dp("envelope_max_pitch_rad", 1.0, _float("the run is lost beyond this pitch magnitude [rad]", 0.1, 1.6))
+        dp("envelope_above_surface_m", 1.0, _float("the run is lost this far above the surface (depth < -this) [m]",
+                                                   0.0, 100.0))
+        dp("envelope_silent_s", 3.0, _float("the run is lost after this much sim time without an applied command "
+                                            "[s]; 0 = never", 0.0, 3600.0))
 
         gp = self.get_parameter
         self.mode = gp("mode").value
         if self.mode not in ("lockstep", "paced"):
             raise ValueError(f"parameter 'mode' must be 'lockstep' or 'paced', got {self.mode!r}")
-        params = load_parameters(gp("params_file").value or None)
+        params = load_from_parameter(self, "params_file", load_parameters)
         self.sim = Simulator(
             params, dt=gp("dt_s").value, substeps=gp("substeps").value,
             initial_speed=gp("initial_speed_mps").value, initial_depth=gp("initial_depth_m").value,
@@ -157,7 +176,11 @@ class SimNode(Node):
         self._next_marker_s = 0.0
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
-        self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
+        if gp("allow_reset").value:
+            self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
+        self.envelope = Envelope(gp("envelope_max_pitch_rad").value, gp("envelope_above_surface_m").value,
+                                 params.depth_rating, gp("envelope_silent_s").value)
+        self.lost = ""  # why the vehicle left its envelope (empty while it is inside)
 
         self.started = False
         self.finished = False
@@ -167,17 +190,18 @@ class SimNode(Node):
         self.missed_commands = 0
         self.applied_commands = 0
         self.dropped_commands = 0  # stamped for another instant (stale, foreign, far future): never applied
-        self._drop_log = BurstLog()
+        self._refusal_log = RefusalLog(self.get_logger().warning)
         self._continue = self.create_timer(1e-4, self._on_continue)
         self._continue.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog)
         self.interference = ""
         if gp("refuse_interference").value:
-            self.create_timer(1.0, self._check_interference)  # wall time (the simulator does not use sim time)
+            self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_interference)  # wall time (no sim time here)
         if self.mode == "paced":
             self.create_timer(self.sim.dt / gp("real_time_factor").value, self._on_paced_timer)
         self.get_logger().info(f"INFANTE simulator ready: mode={self.mode}, dt={self.sim.dt} s, "
                                f"plant hash {self.plant_hash}")
+        guard_parameters(self)
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
@@ -235,6 +259,12 @@ class SimNode(Node):
             self.get_logger().error(str(exc))
             return
         self._publish_state()
+        breach = self.envelope.breach(self.sim.time, self.sim.depth, self.sim.pitch, self.sim.last_command_time)
+        if breach and not self.lost:
+            self.lost = breach
+            self.finished = True
+            self.get_logger().error(f"vehicle lost: {breach}; the run has failed")
+            return
         self._after_publish()
 
     def _advance(self) -> None:
@@ -312,28 +342,25 @@ class SimNode(Node):
         refusal = self._command_refusal(stamp)
         if refusal is not None:
             self.dropped_commands += 1
-            if self._drop_log.refused() and not self.finished:  # after the end, the last answer is expected
-                self.get_logger().warning(f"dropped command from '{msg.source}': {refusal} "
-                                          f"(dropped {self.dropped_commands}; logged once per burst)")
+            if not self.finished:  # after the end, the last answer is expected
+                self._refusal_log(f"dropped command from '{msg.source}': {refusal} "
+                                  f"(dropped {self.dropped_commands})")
             return
-        self._drop_log.accepted()
         check = self.sim.apply_command(command_from_ros(msg).values)
         if not check.accepted:
-            self.get_logger().warning(f"rejected command from '{msg.source}': {check.reason} "
-                                      f"(rejected {self.sim.rejected_commands}; holding the last valid one)",
-                                      throttle_duration_sec=1.0)
+            self._refusal_log(f"rejected command from '{msg.source}': {check.reason} "
+                              f"(rejected {self.sim.rejected_commands}; holding the last valid one)")
             return
         self.applied_commands += 1
         if any(check.saturated):
-            self.get_logger().warning(f"command from '{msg.source}' saturated at the limits {check.saturated}",
-                                      throttle_duration_sec=1.0)
+            self._refusal_log(f"command from '{msg.source}' saturated at the limits {check.saturated}")
         if self.waiting_for is not None and stamp >= self.waiting_for - 1e-6:
             self.waiting_for = None
             self._advance()
 
     def _on_reset(self, request: ResetSimulation.Request, response: ResetSimulation.Response):
         try:
-            self.sim.reset(None, request.surge_speed_mps, request.depth_m, request.heading_rad)
+            self.sim.reset(None, request.surge_speed_mps, request.depth_m, request.heading_rad, keep_time=True)
         except ValueError as exc:
             response.success, response.message = False, str(exc)
             return response
@@ -352,7 +379,7 @@ class SimNode(Node):
 def main(args=None) -> int:
     """Run the simulator until its duration is reached, Ctrl-C or SIGTERM (exit 1 if it diverged)."""
     return spin_node(SimNode, args, until=lambda node: node.finished,
-                     exit_code=lambda node: 1 if node.diverged else 3 if node.interference else 0)
+                     exit_code=lambda node: 1 if node.diverged else 3 if node.interference or node.lost else 0)
 
 
 if __name__ == "__main__":

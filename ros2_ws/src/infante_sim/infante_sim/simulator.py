@@ -154,8 +154,12 @@ class Simulator:
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, initial_state: Sequence[float] | None = None, speed: float = 2.0,
-              depth: float = 0.0, heading: float = 0.0) -> None:
-        """Back to t = 0 (same seeds: a reset run repeats exactly)."""
+              depth: float = 0.0, heading: float = 0.0, keep_time: bool = False) -> None:
+        """A new state, back to t = 0 (same seeds: a reset run repeats exactly).
+
+        With ``keep_time`` the clock goes on from where it is (a running stack's nodes drop
+        any sample older than the last one they took: sim time never goes back under them).
+        """
         if initial_state is None:
             if not (math.isfinite(depth) and 0.0 <= depth <= self.params.depth_rating):
                 raise ValueError(f"initial depth must be within [0, {self.params.depth_rating}] m, got {depth!r}")
@@ -165,14 +169,25 @@ class Simulator:
             if len(state) != 16 or not is_finite_state(state):
                 raise ValueError(f"initial_state must be 16 finite numbers, got {initial_state!r}")
         self.state = state
-        self.time = 0.0
-        self.steps = 0
+        if not keep_time:
+            self.time = 0.0
+            self.steps = 0
         self.command = (state[IX["delta_b"]], state[IX["delta_s"]], state[IX["delta_r"]], state[IX["thrust"]])
-        self.last_command_time = 0.0
+        self.last_command_time = self.time
         self.in_safe_mode = False
         self._rng_current = np.random.default_rng(self.seed)
         self._rng_noise = np.random.default_rng(self.seed + 1)
         self.current_ned = tuple(float(c) for c in self.current_config.mean_ned)
+
+    @property
+    def depth(self) -> float:
+        """True depth of the vehicle's origin, positive down [m]."""
+        return self.state[IX["z"]]
+
+    @property
+    def pitch(self) -> float:
+        """True pitch angle theta [rad] (NED/FRD, nose up positive)."""
+        return self.state[IX["theta"]]
 
     # ------------------------------------------------------------------ inputs
     def apply_command(self, command: Sequence[float]) -> CommandCheck:

@@ -133,6 +133,74 @@ def validate_setpoint(sp, depth_rating_m: float | None = None) -> None:
             raise SetpointError(f"setpoint field '{name}' = {value!r} is outside [{low}, {high}]")
 
 
+def clamp_command(command: Command, params: InfanteParameters) -> Command:
+    """``command`` with every fin within +/- ``fin_limit`` [rad] and the thrust within its range [N].
+
+    The last guard before a command leaves a controller node: whatever a core, a held input or
+    a measured fin made of it, no published command lies beyond what the actuators can do.
+
+    Examples
+    --------
+    >>> from infante_sim.params import load_parameters
+    >>> p = load_parameters()
+    >>> c = clamp_command(Command(-999_999.9, 0.1, 2.0, 1e9), p)
+    >>> (c.bow, c.stern, c.rudder, c.thrust) == (-p.fin_limit, 0.1, p.fin_limit, p.thrust_max)
+    True
+    """
+    lim = params.fin_limit
+
+    def fin(v: float) -> float:
+        return min(max(v, -lim), lim)
+
+    thrust = min(max(command.thrust, params.thrust_min), params.thrust_max)
+    bow, stern, rudder = fin(command.bow), fin(command.stern), fin(command.rudder)
+    if (bow, stern, rudder, thrust) == (command.bow, command.stern, command.rudder, command.thrust):
+        return command
+    return dataclasses.replace(command, bow=bow, stern=stern, rudder=rudder, thrust=thrust)
+
+
+def actuator_implausibility(sample, previous, params: InfanteParameters, tolerance_rad: float = 1e-6,
+                            rate_slack: float = 1.05) -> str:
+    """Why a measured actuator state cannot be the plant's ("" when it can).
+
+    The actuator model saturates every fin at ``fin_limit`` [rad], moves it at most at
+    ``fin_rate_limit`` [rad/s] and keeps the thrust within [``thrust_min``, ``thrust_max``] [N].
+    A deflection beyond the limit, a thrust outside the range, or a fin that moved further since
+    ``previous`` (the last accepted sample, an :class:`~infante_ros.samples.ActuatorSample`) than
+    the rate limit allows over the time between their stamps is not a measurement.
+
+    Examples
+    --------
+    >>> from infante_ros.samples import ActuatorSample
+    >>> from infante_sim.params import load_parameters
+    >>> p = load_parameters()
+    >>> actuator_implausibility(ActuatorSample(1.0, 1e6, 0.0, 0.0, 100.0), None, p)[:36]
+    'bow deflection 1e+06 rad is beyond t'
+    >>> before = ActuatorSample(1.0, 0.0, 0.0, 0.0, 100.0)
+    >>> actuator_implausibility(ActuatorSample(1.01, 0.3, 0.0, 0.0, 100.0), before, p)[:30]
+    'bow moved 0.3 rad in 0.010 s ('
+    >>> actuator_implausibility(ActuatorSample(1.01, 0.001, 0.0, 0.0, 100.0), before, p)
+    ''
+    """
+    lim = params.fin_limit + tolerance_rad
+    fins = (("bow", sample.bow), ("stern", sample.stern), ("rudder", sample.rudder))
+    for name, value in fins:
+        if abs(value) > lim:
+            return f"{name} deflection {value:.6g} rad is beyond the fin limit {params.fin_limit:g} rad"
+    if not params.thrust_min - 1e-6 <= sample.thrust <= params.thrust_max + 1e-6:
+        return (f"thrust {sample.thrust:.6g} N is outside the thruster's range "
+                f"[{params.thrust_min:g}, {params.thrust_max:g}] N")
+    if previous is not None:
+        dt = sample.time - previous.time
+        if dt > 0:
+            reach = params.fin_rate_limit * dt * rate_slack + tolerance_rad
+            for (name, value), before in zip(fins, (previous.bow, previous.stern, previous.rudder)):
+                if abs(value - before) > reach:
+                    return (f"{name} moved {abs(value - before):.3g} rad in {dt:.3f} s (the fin rate limit "
+                            f"{params.fin_rate_limit:g} rad/s allows {reach:.3g} rad)")
+    return ""
+
+
 class HeadingUnwrapper:
     """Keeps a continuous heading so that linear controllers never see a 2 pi jump."""
 

@@ -646,7 +646,9 @@ class LinearMpc:
         if u_applied is not None and self.plan is not None:
             u_applied = np.asarray(u_applied, dtype=float)
             if u_applied.shape == self.u_prev.shape and np.all(np.isfinite(u_applied)):
-                # the prediction assumed u_prev; the plant got u_applied
+                # the prediction assumed u_prev; the plant got u_applied, which no actuator puts
+                # beyond its limits: a measurement outside them is clamped, never planned from
+                u_applied = np.clip(u_applied, self.model.u_min, self.model.u_max)
                 self.x_hat = self.x_hat + self.Ba @ (u_applied - self.u_prev)
                 self.u_prev = u_applied
         result = self._solve_step(y_meas, reference, reference_rate, start)
@@ -669,7 +671,8 @@ class LinearMpc:
         self.cold_starts_failed += 1
         self.u_prev = u_prev
         if self.cold_starts_failed <= COLD_START_STEPS:
-            return dataclasses.replace(retry, u=u_prev.copy(), fallback="reinitialized",
+            held = np.clip(u_prev, self.model.u_min, self.model.u_max)
+            return dataclasses.replace(retry, u=held, fallback="reinitialized",
                                        status=f"{result.status}; cold start {self.cold_starts_failed} of "
                                               f"{COLD_START_STEPS} not solved ({retry.status}), input held")
         return dataclasses.replace(retry, fallback="safe",
@@ -719,19 +722,36 @@ class LinearMpc:
             else:
                 u = self.u_prev
                 fallback = "hold"
-        # hard fin and fin-rate limits once more (the QP meets them to its tolerance only); plain
-        # floats, as m is 1 or 2 and u is finite here (a solved plan is checked above)
-        clamped = [min(max(v, max(lo, p - d)), min(hi, p + d))
-                   for v, p, (lo, hi, d) in zip(u.tolist(), self.u_prev.tolist(), self._limits)]
-        if math.isfinite(sum(clamped)):
-            u = np.array(clamped)
-        else:
-            u, fallback = self.u_prev.copy(), "hold"
+        u = np.array(clamp_input(u.tolist(), self.u_prev.tolist(), self._limits))
+        if not math.isfinite(float(u.sum())):
+            u, fallback = np.array(clamp_input(self.u_prev.tolist(), self.u_prev.tolist(), self._limits)), "hold"
         self.x_hat = self._data_next + self.Ba @ u
         self.u_prev = u
         elapsed = (time.perf_counter() - start) * 1e6
         return MpcResult(u=u, status=status, solved=solved, iterations=info.iter, solve_time_us=elapsed,
                          max_slack=slack, active_constraints=act, fallback=fallback)
+
+
+def clamp_input(u: list[float], u_prev: list[float], limits: list[tuple[float, float, float]]) -> list[float]:
+    """The input within its rate limit from ``u_prev`` and, above all, within its box [lo, hi].
+
+    ``limits`` holds (lo, hi, du) per input. The box wins over the rate limit: an input held
+    from a ``u_prev`` outside the box (which no actuator reaches) comes back inside it, never
+    ``u_prev + du``. Every path of :meth:`LinearMpc.step` (plan, shifted plan, hold) ends here.
+
+    Examples
+    --------
+    >>> clamp_input([0.5], [0.0], [(-0.4, 0.4, 0.1)])
+    [0.1]
+    >>> clamp_input([-1e6], [-1e6], [(-0.4, 0.4, 0.1)])
+    [-0.4]
+    """
+    out = []
+    for v, p, (lo, hi, d) in zip(u, u_prev, limits):
+        if math.isfinite(p):
+            v = min(max(v, p - d), p + d)
+        out.append(min(max(v, lo), hi))
+    return out
 
 
 def _pattern_csc(pattern: list[tuple[int, int]], values: np.ndarray, shape: tuple[int, int]):

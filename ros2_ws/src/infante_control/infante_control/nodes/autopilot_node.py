@@ -9,8 +9,19 @@ scheduling variable of both controllers) from the speed log, the rest from odome
 setpoint stamped with the same instant have arrived, whichever comes last.
 
 Input hygiene: a malformed or non-finite odometry or setpoint is rejected and counted
-(``rejected_inputs`` in the status); an out-of-order or repeated stamp is ignored; the
-last valid setpoint is kept. Odometry loss: a sim-time timer checks that odometry arrived
+(``rejected_inputs`` in the status); an out-of-order or repeated stamp is ignored (counted);
+the last valid setpoint is kept. Measured fins are data, not truth: a deflection beyond the
+fin limit, a thrust outside the thruster's range or a fin that moved faster than its rate
+limit allows since the last accepted sample is refused (counted, logged); while the graph
+shows a second publisher on the actuator-state topic (the simulator is its only one) the
+measured fins are not used at all and the publishers are named. Every command leaves within
+the fin and thrust limits, whatever the core returned. Refusals are logged through one token
+bucket per node.
+
+Fresh data: the sensor subscriptions keep only the newest sample (depth 1): a node that falls
+behind acts on the newest sample, not on a queue of old ones. A step whose measurement is
+older than one control period on the node's clock is late: counted (``late_steps``) and its
+age reported (``input_age_s``) in the status. Odometry loss: a sim-time timer checks that odometry arrived
 within ``odometry_timeout_s``; if not, the node publishes the safe command (thrust off,
 planes nose-up: the same as the simulator's) with mode "safe" and the reason, and resumes
 tracking on the next valid sample. No command with a non-finite value is ever published.
@@ -22,9 +33,17 @@ import math
 
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from infante_control.common.autopilot import Command, MeasurementError, SetpointError, validate_setpoint
+from infante_control.common.autopilot import (
+    Command,
+    MeasurementError,
+    SetpointError,
+    actuator_implausibility,
+    clamp_command,
+    validate_setpoint,
+)
 from infante_control.common.sampling import SampleClock
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
@@ -39,11 +58,11 @@ from infante_ros.conversions import (
     water_velocity_from_ros,
 )
 from infante_ros.frames import BODY_FRAME
-from infante_ros.parameters import flag, float_range
+from infante_ros.parameters import flag, float_range, guard_parameters
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import DEPTH_M, SPEED_MPS
 from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
-from infante_ros.stamps import StampGate
+from infante_ros.stamps import RefusalLog, StampGate
 from infante_sim.simulator import SAFE_COMMAND
 
 #: How far above the surface a depth reading may be (waves, a sensor offset) before it is refused [m].
@@ -55,6 +74,8 @@ DEPTH_AGREEMENT_M = 2.0
 #: How far outside the plant family's speed range a speed-log reading may be before it is refused
 #: [m/s] (the schedule clips to its range; a reading of 40 m/s is a broken sensor, not a speed).
 WATER_SPEED_MARGIN_MPS = 2.0
+#: Wall time between two looks at the graph for a second publisher of the measured fins [s].
+GRAPH_CHECK_PERIOD_S = 0.25
 
 
 class AutopilotNode(Node):
@@ -82,6 +103,10 @@ class AutopilotNode(Node):
         self.pending: OdometrySample | None = None
         self.last_odometry_time: float | None = None
         self.rejected_inputs = 0
+        self.late_steps = 0
+        self.input_age_s = 0.0
+        self.fins_trusted = True  # False while a second publisher is on the actuator-state topic
+        self._refusal_log = RefusalLog(self.get_logger().warning)
         self._heard = {what: -math.inf for what in ("setpoint", "depth", "actuator state", "water velocity")}
         self._gates = {what: StampGate(what) for what in ("odometry", "setpoint", "depth", "actuator state",
                                                                "water velocity")}
@@ -91,28 +116,32 @@ class AutopilotNode(Node):
                                                  qos_from_spec(topics.ACTUATOR_COMMAND))
         self.pub_status = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS.name,
                                                 qos_from_spec(topics.CONTROLLER_STATUS))
-        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
+        # the newest sample only (depth 1): a node that falls behind skips to the present
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,
+                                 qos_from_spec(topics.ODOMETRY, depth=1))
         self.create_subscription(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint,
                                  qos_from_spec(topics.SETPOINT))
-        self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH))
+        self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH, depth=1))
         self.create_subscription(ActuatorCommand, topics.ACTUATOR_STATE.name, self._on_actuators,
-                                 qos_from_spec(topics.ACTUATOR_STATE))
+                                 qos_from_spec(topics.ACTUATOR_STATE, depth=1))
         self.create_subscription(TwistStamped, topics.WATER_VELOCITY.name, self._on_water,
-                                 qos_from_spec(topics.WATER_VELOCITY))
+                                 qos_from_spec(topics.WATER_VELOCITY, depth=1))
         self.create_timer(self.odometry_timeout / 2, self._check_odometry)
+        self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_fin_publishers,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))  # wall time: the graph is not sim time
+        guard_parameters(self)
 
     # ------------------------------------------------------------------ inputs
     def _reject(self, what: str, reason: str) -> None:
         self.rejected_inputs += 1
-        self.get_logger().warning(f"rejected {what}: {reason} (rejected {self.rejected_inputs})",
-                                  throttle_duration_sec=1.0)
+        self._refusal_log(f"rejected {what}: {reason} (rejected {self.rejected_inputs})")
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _stamp_refused(self, what: str, stamp: float) -> bool:
-        """True (counted in rejected_inputs, logged once per burst) for a stamp ahead of this node's clock."""
-        if self._gates[what].refuse(stamp, self._now(), self.get_logger().warning):
+        """True (counted in rejected_inputs, logged, rate-limited) for a stamp ahead of this node's clock."""
+        if self._gates[what].refuse(stamp, self._now(), self._refusal_log):
             self.rejected_inputs += 1
             return True
         return False
@@ -175,8 +204,26 @@ class AutopilotNode(Node):
             return
         if self.actuators is not None and sample.time < self.actuators.time:
             return
+        reason = actuator_implausibility(sample, self.actuators, self.autopilot.params)
+        if reason:
+            self._refuse_content("actuator state", f"{reason} (from '{msg.source}')")
+            return
         self.actuators = sample
         self._try_pending()
+
+    def _check_fin_publishers(self) -> None:
+        """Stop trusting the measured fins while anyone but one publisher writes them (the graph, wall time)."""
+        publishers = self.get_publishers_info_by_topic(topics.ACTUATOR_STATE.name)
+        trusted = len(publishers) <= 1
+        if trusted != self.fins_trusted:
+            names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
+            if trusted:
+                self.get_logger().warning(f"one publisher on {topics.ACTUATOR_STATE.name} again ({names}): "
+                                          "the measured fins are used again")
+            else:
+                self.get_logger().error(f"{len(publishers)} publishers on {topics.ACTUATOR_STATE.name} ({names}): "
+                                        "the measured fins are not trusted; flying on the commanded ones")
+            self.fins_trusted = trusted
 
     def _on_water(self, msg: TwistStamped) -> None:
         sample = water_velocity_from_ros(msg)
@@ -222,7 +269,10 @@ class AutopilotNode(Node):
         if self._stamp_refused("odometry", meas.time):
             return
         if self.last_odometry_time is not None and meas.time <= self.last_odometry_time:
-            return  # repeated or out of order
+            if meas.time < self.last_odometry_time:  # out of order: counted (a sample from ahead hides the rest)
+                self._reject("odometry", f"stamp {meas.time:.3f} s is older than the last one taken "
+                                         f"({self.last_odometry_time:.3f} s)")
+            return
         self.last_odometry_time = meas.time
         if self.safe:
             self.get_logger().info(f"odometry is back at t = {meas.time:.2f} s; resuming")
@@ -245,9 +295,14 @@ class AutopilotNode(Node):
         water = self.water
         if water is not None and abs(water.time - meas.time) < 1.0:
             meas = meas.with_water_speed(water.u)  # the schedule's speed: through the water
+        self.input_age_s = max(0.0, self._now() - meas.time)
+        if self.input_age_s > self.autopilot.sample_time_s + 1e-9:
+            self.late_steps += 1
+            self._refusal_log(f"late: acting at t = {self._now():.3f} s on the sample of t = {meas.time:.3f} s "
+                              f"({self.input_age_s:.3f} s old; late steps {self.late_steps})")
         try:
-            fins = self.actuators if self.actuators is not None and abs(self.actuators.time - meas.time) < 1.0 \
-                else None
+            fins = self.actuators if (self.fins_trusted and self.actuators is not None
+                                      and abs(self.actuators.time - meas.time) < 1.0) else None
             command = self.autopilot.step(meas, self.setpoint, fins)
         except (MeasurementError, SetpointError) as exc:
             self._reject("measurement", str(exc))
@@ -279,6 +334,7 @@ class AutopilotNode(Node):
             self._publish(now, self._safe_command(self.fault))
 
     def _publish(self, t: float, command: Command) -> None:
+        command = clamp_command(command, self.autopilot.params)  # the last guard, whatever the core returned
         lim = getattr(self.autopilot, "params", None)
         fin_limit = lim.fin_limit if lim is not None else 1.0
         source = self.autopilot.name if command.mode != "safe" else "safe"
@@ -299,5 +355,7 @@ class AutopilotNode(Node):
         status.stern_saturated = abs(command.stern) >= 0.99 * fin_limit
         status.rudder_saturated = abs(command.rudder) >= 0.99 * fin_limit
         status.rejected_inputs = self.rejected_inputs
+        status.late_steps = self.late_steps
+        status.input_age_s = float(self.input_age_s)
         status.fault_reason = command.fault_reason
         self.pub_status.publish(status)

@@ -14,7 +14,7 @@ from rclpy.node import Node
 from infante_control.nodes.autopilot_node import AutopilotNode
 from infante_control.scheduled.autopilot import GsAutopilot
 from infante_control.scheduled.bank import load_bank
-from infante_ros.parameters import float_range, text
+from infante_ros.parameters import float_range, load_from_parameter, text
 from infante_ros.ranges import SPEED_MPS
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
@@ -27,8 +27,8 @@ def make_gs_autopilot(node: Node) -> GsAutopilot:
     node.declare_parameter("sample_time_s", 0.1, float_range("control period [s]", 0.01, 1.0))
     node.declare_parameter("initial_speed_mps", 2.0, float_range("initial scheduled speed [m/s]", SPEED_MPS))
     g = node.get_parameter
-    params = load_parameters(g("params_file").value or None)
-    bank = load_bank(g("bank_file").value or None, params=params)
+    params = load_from_parameter(node, "params_file", load_parameters)
+    bank = load_from_parameter(node, "bank_file", lambda path: load_bank(path, params=params))
     return GsAutopilot(params, bank, g("sample_time_s").value, g("initial_speed_mps").value)
 
 

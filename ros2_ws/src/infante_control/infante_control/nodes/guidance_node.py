@@ -7,10 +7,16 @@ setpoint stamped with that instant (so a controller in lockstep can wait for it)
 aim point (``/infante/los_target``, a visualization_msgs/Marker sphere in ``odom`` ENU, for viewers),
 and the path (nav_msgs/Path, transient local, in ``odom`` ENU) at start and on a change.
 Out-of-range settings are refused at parameter time, with the value and the bound named.
+
+Parameters are read-only once the node runs, except those named in ``live_parameters`` (a
+comma-separated list, empty by default): a change of one of those goes through the guidance
+core's validation and is logged with its old and new value; any other change (and any change
+of ``use_sim_time``) is refused and logged. A mission's stack has none live.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 
@@ -26,11 +32,11 @@ from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros, target_marker_to_ros
 from infante_ros.frames import WORLD_FRAME
-from infante_ros.parameters import flag, float_list, float_range, int_range, text
+from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import DEPTH_M, HEADING_RAD
 from infante_ros.spin import spin_node
-from infante_ros.stamps import StampGate
+from infante_ros.stamps import RefusalLog, StampGate
 
 #: Descriptors (unit and meaning) of the guidance parameters; defaults in GUIDANCE_DEFAULTS. All but the
 #: period are applied live, through the guidance core's validation (a bad value is refused, naming it).
@@ -82,6 +88,9 @@ DESCRIPTORS = {
 }
 
 
+#: The parameters the core can take while it runs (``live_parameters`` names which of them may).
+LIVE_CAPABLE = tuple(name for name, d in DESCRIPTORS.items() if not d.read_only)
+
 #: Sim time between two LOS aim points on /infante/los_target [s] (viewers; the setpoint carries it
 #: at every sample).
 TARGET_PERIOD_S = 0.5
@@ -92,19 +101,31 @@ class GuidanceNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__("infante_guidance", **kwargs)
+        self.declare_parameter("live_parameters", "", text(
+            "comma-separated guidance parameters that may change while the node runs (empty: none)"))
+        live = [n.strip() for n in self.get_parameter("live_parameters").value.split(",") if n.strip()]
+        unknown = sorted(set(live) - set(LIVE_CAPABLE))
+        if unknown:
+            raise ValueError(f"parameter 'live_parameters': {unknown} cannot be live; choose among "
+                             f"{sorted(LIVE_CAPABLE)}")
         for name, descriptor in DESCRIPTORS.items():
+            descriptor = copy.copy(descriptor)
+            descriptor.read_only = name not in live
             self.declare_parameter(name, GUIDANCE_DEFAULTS[name], descriptor)
         self.core = build_guidance(self._values())
         self.clock_ = SampleClock(self.get_parameter("period_s").value)
         self.rejected_inputs = 0
         self.stamp_gate = StampGate("odometry")
+        self._refusal_log = RefusalLog(self.get_logger().warning)
         self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
                                                   qos_from_spec(topics.SETPOINT))
         self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
         self._next_target_s = 0.0
         self.pub_target = self.create_publisher(Marker, topics.LOS_TARGET.name, qos_from_spec(topics.LOS_TARGET))
-        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,
+                                 qos_from_spec(topics.ODOMETRY, depth=1))  # the newest sample only
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        guard_parameters(self, live)  # runs first: what is not live never reaches the core
         self._publish_path(0.0)
 
     def _values(self, changes: list[Parameter] | None = None) -> dict:
@@ -133,10 +154,10 @@ class GuidanceNode(Node):
             state = odometry_from_ros(msg)
         except OdometryError as exc:
             self.rejected_inputs += 1
-            self.get_logger().warning(f"rejected odometry: {exc}", throttle_duration_sec=1.0)
+            self._refusal_log(f"rejected odometry: {exc}")
             return
         t = state.time
-        if self.stamp_gate.refuse(t, self.get_clock().now().nanoseconds * 1e-9, self.get_logger().warning):
+        if self.stamp_gate.refuse(t, self.get_clock().now().nanoseconds * 1e-9, self._refusal_log):
             self.rejected_inputs += 1
             return
         if not self.clock_.is_due(t):

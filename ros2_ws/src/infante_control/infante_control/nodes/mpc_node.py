@@ -20,7 +20,7 @@ from infante_control.mpc.autopilot import MpcAutopilot, load_preset
 from infante_control.nodes.autopilot_node import AutopilotNode
 from infante_ros import topics
 from infante_ros.conversions import path_to_ros
-from infante_ros.parameters import float_range, text
+from infante_ros.parameters import float_range, load_from_parameter, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.ranges import SPEED_MPS
 from infante_ros.spin import spin_node
@@ -34,8 +34,9 @@ def make_mpc_autopilot(node: Node) -> MpcAutopilot:
     node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
     node.declare_parameter("initial_speed_mps", 2.0, float_range("speed of the first model [m/s]", SPEED_MPS))
     g = node.get_parameter
-    preset = load_preset(g("preset").value, g("presets_file").value or None)
-    return MpcAutopilot(load_parameters(g("params_file").value or None), preset, g("initial_speed_mps").value)
+    preset = load_from_parameter(node, "presets_file", lambda path: load_preset(g("preset").value, path))
+    params = load_from_parameter(node, "params_file", load_parameters)
+    return MpcAutopilot(params, preset, g("initial_speed_mps").value)
 
 
 class MpcNode(AutopilotNode):

@@ -16,6 +16,7 @@ from infante_msgs.msg import ActuatorCommand
 from infante_ros import topics
 from infante_ros.conversions import command_to_ros, time_from_ros
 from infante_ros.parameters import float_range as _range
+from infante_ros.parameters import guard_parameters
 from infante_ros.qos import qos_from_spec
 from infante_ros.samples import ActuatorSample
 from infante_ros.spin import spin_node
@@ -39,6 +40,7 @@ class OpenLoopNode(Node):
         self.pub = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
                                          qos_from_spec(topics.ACTUATOR_COMMAND))
         self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
+        guard_parameters(self)
 
     def _on_odometry(self, msg: Odometry) -> None:
         t = time_from_ros(msg.header.stamp)
