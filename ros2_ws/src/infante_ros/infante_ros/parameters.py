@@ -60,30 +60,47 @@ def guard_parameters(node, live: Iterable[str] = ()) -> None:
 
     Call it at the end of the node's constructor. Declarations still pass (a parameter the
     node does not have yet); a change of any other parameter, ``use_sim_time`` included (rclpy
-    declares it writable), is refused over the parameter service with the reason, and logged.
-    A change of a live parameter is logged with its old and new value (the node's own callbacks
-    validate it). rclpy does not tell a parameter callback who called the service, so the log
-    cannot name the caller; ``ros2 param set`` and any other node on the domain look alike.
-    rclpy runs the callback registered last first, so the guard refuses before a node's own
-    callback acts on a change.
+    declares it writable), is refused over the parameter service with the reason. Every
+    attempt on a parameter that is not live is logged (rclpy's own read-only refusals too: a
+    pre-set callback sees each request first), and every change of a live one is logged with its
+    old and new value once the node's own callbacks have accepted it. rclpy does not tell a
+    parameter callback who called the service, so the log cannot name the caller; ``ros2 param
+    set`` and any other node on the domain look alike. rclpy runs the callback registered last
+    first, so the guard refuses before a node's own callback acts on a change.
     """
     live = frozenset(live)
     logger = node.get_logger()
+    before: dict[str, object] = {}
+
+    def locked(changes) -> list[str]:
+        return [p.name for p in changes if node.has_parameter(p.name) and p.name not in live]
+
+    def notice(changes):
+        refused = locked(changes)
+        if refused:
+            logger.warning(f"refused a parameter change over the parameter service: {refused} of "
+                           f"{node.get_name()} are read-only while it runs"
+                           + (f" (live: {sorted(live)})" if live else " (no parameter is live)"))
+        before.update({p.name: node.get_parameter(p.name).value for p in changes if node.has_parameter(p.name)})
+        return changes
 
     def guard(changes) -> SetParametersResult:
-        refused = [p.name for p in changes if node.has_parameter(p.name) and p.name not in live]
+        refused = locked(changes)
         if refused:
             reason = (f"parameter(s) {refused} of {node.get_name()} are read-only while it runs"
                       + (f" (live: {sorted(live)})" if live else " (no parameter is live)"))
-            logger.warning(f"refused a parameter change: {reason}")
             return SetParametersResult(successful=False, reason=reason)
-        for p in changes:
-            if node.has_parameter(p.name):
-                logger.warning(f"live parameter {p.name}: {node.get_parameter(p.name).value!r} -> {p.value!r} "
-                               "(set over the parameter service)")
         return SetParametersResult(successful=True)
 
+    def applied(changes) -> None:
+        for p in changes:
+            if p.name in before:
+                logger.warning(f"live parameter {p.name}: {before.pop(p.name)!r} -> {p.value!r} "
+                               "(set over the parameter service)")
+
+    node.add_pre_set_parameters_callback(notice)
     node.add_on_set_parameters_callback(guard)
+    node.add_post_set_parameters_callback(applied)
 
 
 def load_from_parameter(node, name: str, loader):
