@@ -20,6 +20,9 @@ import time
 import warnings
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import output_file_problem  # noqa: E402
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -28,6 +31,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check-step", type=float, default=0.05, help="fine-grid check step [m/s]")
     parser.add_argument("--params", help="plant parameter file (default: the package's)")
     args = parser.parse_args(argv)
+    problem = output_file_problem(args.out, "--out")
+    if problem:  # before the 20 s of design, not after
+        print(f"design_gs.py: {problem}", file=sys.stderr)
+        return 2
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
     from infante_control.design.bank_design import DEFAULT_SPEEDS, design_bank, save_bank
@@ -37,7 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     for s in speeds:
         if not 0.5 <= s <= 3.0:
             parser.error(f"--speeds: {s} m/s is outside the plant family's range [0.5, 3.0] m/s")
-    params = load_parameters(args.params)
+    try:
+        params = load_parameters(args.params)
+    except (OSError, ValueError) as exc:
+        print(f"design_gs.py: --params: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     start = time.perf_counter()
     print(f"designing the gain-scheduled bank at {speeds} m/s for plant hash {params.hash()}")
     bank = design_bank(params, speeds, check_step=args.check_step)

@@ -5,10 +5,15 @@
   foxglove_layout.py --stdout   # print it
 
 The layout: a 3-D view following the vehicle (base_link) in odom, with the path, the hull, the
-line-of-sight aim point and the MPC's predicted path; plots of depth, pitch, heading and the
-fins against their setpoints, the fins' axes set to their deflection limit. It is built with
-``foxglove.layouts`` (the SDK's programmatic layouts), so its format is the one Foxglove reads;
-import it in Foxglove with Layouts -> Import from file. It works on a bag and on the live view.
+line-of-sight aim point and the MPC's predicted path; plots of depth, pitch, heading (measured
+and asked) and cross-track, and the fins against their commands, one unit per plot, the pitch
+and fin axes set to their limits.
+
+It is built with ``foxglove.layouts`` (the SDK's programmatic layouts) and written in the form
+the Foxglove app exports and imports (Layouts -> Import from file): ``configById`` (each panel's
+config under ``<type>!<id>``, its title as ``foxglovePanelTitle``), ``layout`` (a tree of
+``first``/``second``/``direction``/``splitPercentage``), ``globalVariables``, ``userNodes``,
+``playbackConfig`` (:func:`app_layout`). It works on a bag and on the live view.
 """
 
 from __future__ import annotations
@@ -52,9 +57,13 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
         series("/infante/odometry.pose.pose.orientation.@rpy.pitch.@negative", "pitch (NED, nose up +)", "#2ca02c"),
         series("/infante/setpoint.pitch_rad", "setpoint", "#ff7f0e", dashed=True)],
         -pitch_limit_rad, pitch_limit_rad, "rad")
-    heading = plot("heading / cross-track", [
-        series("/infante/setpoint.heading_rad", "heading setpoint (compass)", "#ff7f0e", dashed=True),
-        series("/infante/setpoint.cross_track_error_m", "cross-track [m]", "#d62728")])
+    # compass heading (NED yaw) = pi/2 - the ENU yaw of the odometry's quaternion
+    heading = plot("heading [rad] (compass, NED)", [
+        series("/infante/odometry.pose.pose.orientation.@rpy.yaw.@negative.@add(1.5707963267948966)",
+               "heading (measured)", "#9467bd"),
+        series("/infante/setpoint.heading_rad", "setpoint", "#ff7f0e", dashed=True)], unit="rad")
+    cross_track = plot("cross-track error [m]", [
+        series("/infante/setpoint.cross_track_error_m", "cross-track", "#d62728")], unit="m")
     fins = plot(f"fins [rad] (axis: the deflection limit +/-{fin_limit_rad:.3f} rad)", [
         series("/infante/actuator_state.bow_plane_rad", "bow", "#1f77b4"),
         series("/infante/actuator_state.stern_plane_rad", "stern", "#2ca02c"),
@@ -64,9 +73,46 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
         series("/infante/actuator_command.rudder_rad", "rudder command", "#9467bd", dashed=True)],
         -fin_limit_rad, fin_limit_rad, "rad")
     plots = fl.SplitContainer(direction="column",
-                              items=[fl.SplitItem(content=p) for p in (depth, pitch, heading, fins)])
+                              items=[fl.SplitItem(content=p) for p in (depth, pitch, heading, cross_track, fins)])
     return fl.Layout(content=fl.SplitContainer(direction="row", items=[
         fl.SplitItem(proportion=1.3, content=scene), fl.SplitItem(proportion=1.0, content=plots)]))
+
+
+#: The app's panel type ids for the SDK's panel types.
+APP_PANEL_TYPES = {"ThreeDee": "3D", "Plot": "Plot"}
+
+
+def app_layout(sdk_layout: dict) -> dict:
+    """The SDK's layout document (``Layout.to_json()``, parsed) in the form the Foxglove app imports.
+
+    Panels become ``configById`` entries named ``<app type>!<n>``; an SDK split of N items becomes
+    the app's binary tree, each level giving its first item its share of the proportions.
+    """
+    config_by_id: dict[str, dict] = {}
+
+    def node(content: dict):
+        kind = content["type"]
+        if kind == "panel":
+            panel_type = APP_PANEL_TYPES.get(content["panelType"], content["panelType"])
+            panel_id = f"{panel_type}!infante{len(config_by_id)}"
+            config = dict(content.get("config", {}))
+            if content.get("title"):
+                config["foxglovePanelTitle"] = content["title"]
+            config_by_id[panel_id] = config
+            return panel_id
+        if kind != "split":
+            raise ValueError(f"layout content type {kind!r} has no app form here")
+        items = content["items"]
+        if len(items) == 1:
+            return node(items[0]["content"])
+        shares = [float(item.get("proportion", 1.0)) for item in items]
+        return {"first": node(items[0]["content"]),
+                "second": node({"type": "split", "direction": content["direction"], "items": items[1:]}),
+                "direction": content["direction"], "splitPercentage": round(100.0 * shares[0] / sum(shares), 3)}
+
+    tree = node(sdk_layout["content"])
+    return {"configById": config_by_id, "globalVariables": {}, "userNodes": {}, "playbackConfig": {"speed": 1.0},
+            "layout": tree}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from infante_sim.params import load_parameters
 
-    text = json.dumps(json.loads(build_layout(load_parameters().fin_limit).to_json()), indent=2) + "\n"
+    sdk = json.loads(build_layout(load_parameters().fin_limit).to_json())
+    text = json.dumps(app_layout(sdk), indent=2) + "\n"
     if args.stdout:
         sys.stdout.write(text)
         return 0

@@ -15,8 +15,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import output_file_problem  # noqa: E402
 
 
 def _format_matrix(name: str, m: np.ndarray) -> str:
@@ -36,11 +40,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table", action="store_true", help="linearizations from 1.0 to 2.5 m/s")
     parser.add_argument("--params", metavar="YAML", help="plant parameter file (default: the package's)")
     args = parser.parse_args(argv)
+    problem = output_file_problem(args.json, "--json")
+    if problem:  # before any work
+        print(f"linearize.py: {problem}", file=sys.stderr)
+        return 2
 
     from infante_sim.linearize import vertical_plane
     from infante_sim.params import load_parameters
 
-    params = load_parameters(args.params)
+    try:
+        params = load_parameters(args.params)
+        if not args.table:
+            vertical_plane(params, args.speed)  # a bad speed: the one-line error below, before any output
+    except (ValueError, OSError) as exc:  # ParameterError is a ValueError
+        print(f"linearize.py: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     if args.table:
         print(f"{'u [m/s]':>8}  {'A[0,0]':>8} {'A[0,1]':>8} {'A[1,0]':>8} {'A[1,1]':>8} {'A[1,3]':>8} "
               f"{'B[0,1]':>8} {'B[1,1]':>8}  eigenvalues")

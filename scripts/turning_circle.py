@@ -17,6 +17,9 @@ import math
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import output_file_problem  # noqa: E402
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -25,6 +28,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="write the table as JSON")
     parser.add_argument("--write-munk-params", metavar="FILE", help="write the Munk-rescaled plant's parameters")
     args = parser.parse_args(argv)
+    problem = output_file_problem(args.json, "--json") or output_file_problem(args.write_munk_params,
+                                                                              "--write-munk-params")
+    if problem:  # before any work
+        print(f"turning_circle.py: {problem}", file=sys.stderr)
+        return 2
     from infante_sim.params import load_parameters, write_parameters
     from infante_sim.turning import munk_rescaled, pitch_munk_kg, sensitivity, yaw_munk_kg
 

@@ -59,6 +59,9 @@ def test_the_bag_carries_the_vehicle_the_aim_point_and_the_prediction(circle_bag
     first = prediction.poses[0].pose.position
     assert abs(first.x - odometry.pose.pose.position.x) < 1.0 and abs(first.y - odometry.pose.pose.position.y) < 1.0
     assert 9.0 < -first.z < 12.0  # ENU: z up, the vehicle 10 m down
+    stamps = [p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 for p in prediction.poses]
+    now = prediction.header.stamp.sec + prediction.header.stamp.nanosec * 1e-9
+    assert stamps == pytest.approx([now + 0.1 * (k + 1) for k in range(20)], abs=1e-6)  # along the horizon
     metadata = yaml.safe_load((circle_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     hashes = {t["topic_metadata"]["type"]: t["topic_metadata"]["type_description_hash"]
               for t in metadata["topics_with_message_count"]}
@@ -98,9 +101,11 @@ def test_the_recorded_qos_is_what_the_publishers_offer(ros, tmp_path):
 
 
 # ----------------------------------------------------------------------------- Foxglove
-def test_the_layout_file_is_the_generated_one_and_names_real_fields():
-    """foxglove/infante.json is what scripts/foxglove_layout.py writes, and every plotted path is a field
-    of a stack topic's message."""
+def test_the_layout_file_is_the_generated_one_in_the_apps_form_and_names_real_fields(circle_bag):
+    """foxglove/infante.json is what scripts/foxglove_layout.py writes, in the form the Foxglove app
+    exports and imports (configById + a first/second layout tree); every panel of the tree is
+    configured once; every plotted path is a field of a topic the bag has; one unit per plot."""
+    from infante_bag.bag_reader import summary
     from infante_bag.bag_writer import MessageDefinitions
     from infante_ros.topics import BY_NAME
 
@@ -108,28 +113,38 @@ def test_the_layout_file_is_the_generated_one_and_names_real_fields():
                                capture_output=True, text=True, check=True).stdout
     assert json.loads(generated) == json.loads(LAYOUT.read_text())
     layout = json.loads(generated)
-    panels = []
+    assert set(layout) == {"configById", "layout", "globalVariables", "userNodes", "playbackConfig"}
+    panels = layout["configById"]
+    leaves = []
 
-    def walk(node):
-        if isinstance(node, dict):
-            if node.get("type") == "panel":
-                panels.append(node)
-            for value in node.values():
-                walk(value)
-        elif isinstance(node, list):
-            for value in node:
-                walk(value)
+    def walk(tree):
+        if isinstance(tree, str):
+            leaves.append(tree)
+            return
+        assert set(tree) == {"first", "second", "direction", "splitPercentage"}, tree
+        assert tree["direction"] in ("row", "column") and 0 < tree["splitPercentage"] < 100
+        walk(tree["first"])
+        walk(tree["second"])
 
-    walk(layout["content"])
+    walk(layout["layout"])
+    assert sorted(leaves) == sorted(panels)  # each configured panel is placed once
+    assert {pid.split("!")[0] for pid in panels} == {"3D", "Plot"}
     definitions = MessageDefinitions()
-    plotted = [p["value"] for panel in panels for p in panel["config"].get("paths", [])]
-    assert len(plotted) >= 10
+    in_bag = {t["topic"] for t in summary(circle_bag)["topics"] if t["count"]}
+    plotted = [p["value"] for pid, config in panels.items() for p in config.get("paths", [])]
+    assert len(plotted) >= 11
     for path in plotted:
         topic, _, fields = path.partition(".")
-        assert topic in BY_NAME, path
+        assert topic in BY_NAME and topic in in_bag, path
         first = fields.split(".")[0]
         assert f" {first}" in definitions.schema(BY_NAME[topic].msgtype).split("\n================")[0], path
-    three_d = next(panel["config"] for panel in panels if panel["panelType"] == "ThreeDee")
+    for pid, config in panels.items():
+        if pid.startswith("Plot!"):
+            units = {config.get("yAxisLabel")}
+            assert len(units) == 1 and None not in units, (pid, config.get("foxglovePanelTitle"))
+    heading = next(c for c in panels.values() if c.get("foxglovePanelTitle", "").startswith("heading"))
+    assert any(p["value"].startswith("/infante/odometry.") for p in heading["paths"])  # the measured heading
+    three_d = next(config for pid, config in panels.items() if pid.startswith("3D!"))
     for topic in ("/infante/path", "/infante/vehicle_marker", "/infante/los_target", "/infante/mpc_prediction"):
         assert three_d["topics"][topic]["visible"], topic
     assert three_d["followTf"] == "base_link"

@@ -9,6 +9,13 @@ view, the plots and the rest of the layout in ``foxglove/infante.json`` live.
 
 Binds to 127.0.0.1 unless ``host`` says otherwise; ``port`` 0 takes a free port (the node's
 ``port`` attribute then says which).
+
+Late clients: the node keeps the latest message of every transient-local topic (``/tf_static``,
+the path, the hull) and logs it again when a client subscribes to its channel (the SDK's
+``ServerListener.on_subscribe``), so a viewer that connects after start-up still gets the path,
+the marine frames and the hull. Sim time: the server advertises the ``time`` capability and
+broadcasts each ``/clock`` (at most every ``TIME_PERIOD_NS`` of sim time), so Foxglove's clock
+is the simulator's, not the wall.
 """
 
 from __future__ import annotations
@@ -26,6 +33,18 @@ from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 
 DEFAULT_PORT = 8765
+#: Sim time between two time broadcasts to the clients [ns] (the /clock is 100 Hz).
+TIME_PERIOD_NS = 20_000_000
+
+
+class _Replay(foxglove.ServerListener):
+    """Logs the latched topics' latest message again when a client subscribes to their channel."""
+
+    def __init__(self, node: LiveViewNode):
+        self.node = node
+
+    def on_subscribe(self, client, channel) -> None:  # noqa: ARG002 - the SDK's signature
+        self.node.replay(channel.topic)
 
 
 class LiveViewNode(Node):
@@ -46,10 +65,15 @@ class LiveViewNode(Node):
         host = self.get_parameter("host").value
         try:
             self.server = foxglove.start_server(name="infante", host=host, port=self.get_parameter("port").value,
-                                                context=self.context_)
+                                                context=self.context_, capabilities=[foxglove.Capability.Time],
+                                                server_listener=_Replay(self))
         except Exception as exc:  # the SDK raises its own error type for a taken port or a bad host
             raise ValueError(f"live view: cannot listen on {host}:{self.get_parameter('port').value} ({exc})") from None
         self.port = self.server.port
+        self.latched: dict[str, tuple[bytes, int]] = {}  # transient-local topic -> (latest message, log time)
+        self._latched_topics = {spec.name for spec in specs if spec.durability == "transient_local"}
+        self._last_time_ns = -TIME_PERIOD_NS
+        self.replayed = 0
         definitions = MessageDefinitions()
         self.channels: dict[str, tuple[foxglove.Channel, int | None]] = {}
         for spec in specs:
@@ -69,8 +93,22 @@ class LiveViewNode(Node):
     def _forward(self, topic: str, data: bytes) -> None:
         channel, offset = self.channels[topic]
         stamp = stamp_from_cdr(data, offset) if offset is not None else None
-        channel.log(data, log_time=stamp if stamp is not None else self.get_clock().now().nanoseconds)
+        log_time = stamp if stamp is not None else self.get_clock().now().nanoseconds
+        if topic in self._latched_topics:
+            self.latched[topic] = (bytes(data), log_time)
+        channel.log(data, log_time=log_time)
         self.forwarded += 1
+        if topic == "/clock" and stamp is not None and stamp >= self._last_time_ns + TIME_PERIOD_NS \
+                and self.server is not None:
+            self._last_time_ns = stamp
+            self.server.broadcast_time(stamp)
+
+    def replay(self, topic: str) -> None:
+        """Log ``topic``'s latest message again (a latched topic a client has just subscribed to)."""
+        latest = self.latched.get(topic)
+        if latest is not None:
+            self.channels[topic][0].log(latest[0], log_time=latest[1])
+            self.replayed += 1
 
     def close(self) -> None:
         """Stop serving (idempotent)."""

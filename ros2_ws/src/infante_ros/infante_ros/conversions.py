@@ -179,14 +179,22 @@ def command_from_ros(msg: ActuatorCommand) -> ActuatorSample:
                           msg.thrust_n, msg.source)
 
 
-def path_to_ros(time: float, points_ned: list[tuple[float, float, float]]) -> Path:
-    """A path of NED points [m] -> ``nav_msgs/Path`` in ``odom`` (ENU), identity orientations."""
+def path_to_ros(time: float, points_ned: list[tuple[float, float, float]],
+                point_times: list[float] | None = None) -> Path:
+    """A path of NED points [m] -> ``nav_msgs/Path`` in ``odom`` (ENU), identity orientations.
+
+    ``point_times`` [s of sim time], one per point, stamps each pose with when the vehicle is
+    there (a prediction along its horizon); without them every pose carries ``time``.
+    """
+    if point_times is not None and len(point_times) != len(points_ned):
+        raise ValueError(f"point_times has {len(point_times)} entries for {len(points_ned)} points")
     msg = Path()
     msg.header.stamp = time_to_ros(time)
     msg.header.frame_id = WORLD_FRAME
-    for point in points_ned:
+    for k, point in enumerate(points_ned):
         pose = PoseStamped()
-        pose.header = msg.header
+        pose.header.frame_id = WORLD_FRAME
+        pose.header.stamp = msg.header.stamp if point_times is None else time_to_ros(point_times[k])
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = ned_to_enu(point)
         pose.pose.orientation.w = 1.0
         msg.poses.append(pose)

@@ -106,11 +106,16 @@ def guard_parameters(node, live: Iterable[str] = ()) -> None:
 def load_from_parameter(node, name: str, loader):
     """``loader(path)`` for the file a string parameter names (empty: ``loader(None)``, the package's).
 
-    A file that is missing, a directory or unreadable becomes a ValueError naming the parameter
+    A file that is missing, a directory, unreadable or not YAML becomes a ValueError naming the parameter
     and the value, so the node exits with one line, not a traceback.
     """
+    import yaml
+
     path = node.get_parameter(name).value or None
     try:
         return loader(path)
     except OSError as exc:
         raise ValueError(f"parameter '{name}' = {path!r}: {exc.strerror or exc}") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:  # not YAML (or not text) at all
+        raise ValueError(f"parameter '{name}' = {path!r}: not a readable YAML file ({' '.join(str(exc).split())})"
+                         ) from None

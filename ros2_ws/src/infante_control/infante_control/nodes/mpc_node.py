@@ -55,9 +55,10 @@ class MpcNode(AutopilotNode):
         if not self.prediction_period_s or meas.time < self._next_prediction_s - 1e-9:
             return
         self._next_prediction_s = meas.time + self.prediction_period_s
-        points = [(north, east, depth) for _, north, east, depth in self.autopilot.predicted_path(meas)]
-        if points:
-            self.pub_prediction.publish(path_to_ros(meas.time, points))
+        plan = self.autopilot.predicted_path(meas)
+        if plan:  # each pose stamped with its time along the horizon
+            self.pub_prediction.publish(path_to_ros(meas.time, [(n, e, d) for _, n, e, d in plan],
+                                                    [meas.time + ahead for ahead, _, _, _ in plan]))
 
 
 def main(args=None) -> int:
