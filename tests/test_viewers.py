@@ -225,6 +225,119 @@ def test_the_live_view_serves_the_stack_to_a_websocket_client(tmp_path):
     assert got["log_time"] == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
+def _late_client(port: int, topics: list[str], out: dict, seconds: float) -> None:
+    """Connect (the stack already runs), subscribe to ``topics``, count their messages and the time
+    broadcasts for ``seconds`` of wall time."""
+    import time
+
+    import websockets
+
+    async def run():
+        async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
+                                      open_timeout=20) as ws:
+            channels, ids, counts, times = {}, {}, {}, []
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                try:
+                    frame = await asyncio.wait_for(ws.recv(), max(0.05, end - time.monotonic()))
+                except TimeoutError:
+                    break
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg.get("op") == "serverInfo":
+                        out["capabilities"] = msg.get("capabilities", [])
+                    elif msg.get("op") == "advertise":
+                        channels.update({c["topic"]: c for c in msg["channels"]})
+                        new = [t for t in topics if t in channels and t not in ids.values()]
+                        subs = [{"id": len(ids) + k, "channelId": channels[t]["id"]} for k, t in enumerate(new)]
+                        ids.update({sub["id"]: t for sub, t in zip(subs, new)})
+                        if subs:
+                            await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                elif frame[0] == 0x01:  # message data
+                    topic = ids[struct.unpack_from("<I", frame, 1)[0]]
+                    counts[topic] = counts.get(topic, 0) + 1
+                elif frame[0] == 0x02:  # time
+                    times.append(struct.unpack_from("<Q", frame, 1)[0])
+            out["counts"], out["times"] = counts, times
+
+    try:
+        asyncio.run(run())
+    except Exception as exc:  # reported by the test
+        out["error"] = f"{type(exc).__name__}: {exc}"
+
+
+LATCHED = ["/tf_static", "/infante/path", "/infante/vehicle_marker"]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_late_client_gets_the_latched_topics_and_the_sim_time():
+    """A client that connects 3 s of sim time after start-up still receives /tf_static, the path and
+    the hull (published once, transient local), and the server's time is the sim time."""
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+    from infante_ros.discovery import pick_domain
+
+    port, got, started = _free_port(), {}, threading.Event()
+    client = threading.Thread(target=lambda: (started.wait(60), _late_client(port, LATCHED, got, 3.0)), daemon=True)
+    client.start()
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=12.0)
+    result = run_in_process(scenario, "gs", None, domain_id=pick_domain(),
+                            progress=lambda t: started.set() if t >= 3.0 else None,
+                            sim_overrides={"mode": "paced", "real_time_factor": 2.0},
+                            live={"port": port, "host": "127.0.0.1"})
+    client.join(30)
+    assert result.completed and "error" not in got, got.get("error")
+    assert "time" in got["capabilities"]
+    assert all(got["counts"].get(topic, 0) >= 1 for topic in LATCHED), got["counts"]
+    times = got["times"]
+    assert len(times) >= 10 and times == sorted(times) and 3e9 <= times[0] < times[-1] <= 12.01e9  # sim time [ns]
+
+
+def test_foxglove_npm_client_sees_every_topic():
+    """Foxglove's own npm client (@foxglove/ws-protocol 0.8.0, given the foxglove.sdk.v1 subprotocol),
+    connected after start-up: it is served every stack topic, the latched ones included, and the time."""
+    import shutil
+
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+    from infante_ros.discovery import pick_domain
+    from infante_ros.topics import STACK_TOPICS
+
+    check = REPO / "foxglove" / "client-check"
+    if shutil.which("node") is None or shutil.which("npm") is None:
+        pytest.skip("node and npm are not installed (scripts: foxglove/client-check/check.cjs)")
+    if not (check / "node_modules" / "@foxglove" / "ws-protocol").is_dir():
+        subprocess.run(["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"], cwd=check, check=True,
+                       capture_output=True, timeout=300)
+    port, procs = _free_port(), []
+
+    def start_client(t: float) -> None:
+        if t >= 3.0 and not procs:
+            procs.append(subprocess.Popen(["node", str(check / "check.cjs"), f"ws://127.0.0.1:{port}", "3000"],
+                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=12.0)
+    result = run_in_process(scenario, "mpc", None, domain_id=pick_domain(), progress=start_client,
+                            sim_overrides={"mode": "paced", "real_time_factor": 2.0},
+                            live={"port": port, "host": "127.0.0.1"})
+    out, err = procs[0].communicate(timeout=60)
+    assert result.completed and procs[0].returncode == 0, err
+    seen = json.loads(out.strip().splitlines()[-1])
+    assert seen["subprotocol"] == "foxglove.sdk.v1" and "time" in seen["serverInfo"]["capabilities"]
+    assert set(seen["channels"]) == {spec.name for spec in STACK_TOPICS}
+    assert all(c["encoding"] == "cdr" and c["schemaEncoding"] == "ros2msg" for c in seen["channels"].values())
+    missing = sorted(spec.name for spec in STACK_TOPICS if seen["received"].get(spec.name, 0) == 0)
+    assert not missing, (missing, seen["received"])
+    assert seen["times"] >= 10
+
+
 def test_the_live_view_refuses_a_taken_port_in_one_line(ros):
     import socket
 
