@@ -317,8 +317,7 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
     try:
         result = run_in_process(scenario, controller, bag, executor=args.executor, domain_id=args.domain_id,
                                 progress=update, should_stop=lambda: stop["flag"], sim_overrides=paced,
-                                compression=args.compression, live=live,
-                                timeout_s=None if args.rtf is None else scenario.duration_s / args.rtf + 120)
+                                compression=args.compression, live=live)  # ends with its sim time, or a stall
     finally:
         bar.close()
     if not result.completed:

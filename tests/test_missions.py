@@ -172,6 +172,19 @@ def test_a_run_cut_short_by_its_wall_deadline_says_so(ros, tmp_path):
     assert metrics["gs"]["completed"] is False and "wall deadline" in metrics["gs"]["stop_reason"]
 
 
+def test_a_lockstep_run_has_no_wall_deadline_but_a_stall_stops_it(ros, tmp_path):
+    """The simulator awaits a command for t = 0.05 s that no controller sends (its period is 0.1 s) and
+    holds for an hour: no progress of sim time for 3 s of wall time ends the run as stalled."""
+    import time
+
+    scenario = load_scenario("seed_mpc_pulse")
+    start = time.monotonic()
+    result = run_in_process(scenario, "gs", tmp_path / "b", domain_id=ros.domain_id, stall_s=3.0,
+                            sim_overrides={"command_period_s": 0.05, "lockstep_hold_s": 3600.0})
+    assert not result.completed and result.stop_reason.startswith("stalled: sim time stayed at 0.05 s")
+    assert time.monotonic() - start < 60.0  # the stall, not the 110 s scenario, ended it
+
+
 def test_a_foreign_command_publisher_stops_the_run_naming_it(ros, tmp_path):
     from rclpy.node import Node
 

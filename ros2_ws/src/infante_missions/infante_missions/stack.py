@@ -13,6 +13,7 @@ dispatches from the middleware's events instead of rebuilding a wait set per spi
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -26,6 +27,9 @@ from rclpy.signals import SignalHandlerOptions
 from infante_bag.recorder_node import RecorderNode
 from infante_missions.scenario import Scenario, stack_parameters
 from infante_sim.sim_node import SimNode
+
+#: Wall time without progress of sim time after which a run is stalled and stops [s].
+STALL_S = 30.0
 
 
 @dataclasses.dataclass
@@ -107,11 +111,15 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
                    domain_id: int | None = None, progress: Callable[[float], None] | None = None,
                    should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
                    sim_overrides: dict | None = None, compression: str = "zstd",
-                   live: dict | None = None) -> StackResult:
+                   live: dict | None = None, stall_s: float = STALL_S) -> StackResult:
     """Run one scenario with one controller; returns counts and timing. The bag is always finished.
 
     ``compression``: the bag's MCAP chunk compression (``zstd``, ``lz4`` or ``none``); ``live``
     ({"port": int, "host": str}): serve the run to Foxglove over WebSocket while it runs.
+
+    A run ends when its sim time does, however long that takes on a slow or loaded machine; what
+    stops it early is a stall: no progress of sim time for ``stall_s`` of wall time (the start-up
+    included), said in ``stop_reason``. ``timeout_s`` adds a wall deadline only when given.
     """
     from rclpy.experimental import EventsExecutor
 
@@ -126,16 +134,23 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         for node in nodes.values():
             spinner.add_node(node)
         sim = nodes["sim"]
-        wall_limit = timeout_s or max(120.0, scenario.duration_s)
-        deadline = time.monotonic() + wall_limit
-        while not sim.started and time.monotonic() < deadline:
+        deadline = time.monotonic() + timeout_s if timeout_s else math.inf
+        progress_at, progress_time = time.monotonic(), -1.0
+        while not sim.started and time.monotonic() < min(deadline, progress_at + stall_s):
             spinner.spin_once(timeout_sec=0.05)
         wall_start = time.perf_counter()
         last_report = 0.0
-        stop_reason = ""
-        while not sim.finished:
-            if time.monotonic() >= deadline:
-                stop_reason = (f"wall deadline of {wall_limit:.0f} s reached at sim time {sim.sim.time:.2f} s "
+        stop_reason = "" if sim.started else f"the simulator did not start within {stall_s:g} s of wall time"
+        while not sim.finished and not stop_reason:
+            now = time.monotonic()
+            if sim.sim.time > progress_time:
+                progress_at, progress_time = now, sim.sim.time
+            elif now - progress_at > stall_s:
+                stop_reason = (f"stalled: sim time stayed at {sim.sim.time:.2f} s of {scenario.duration_s:g} s "
+                               f"for {stall_s:g} s of wall time")
+                break
+            if now >= deadline:
+                stop_reason = (f"wall deadline of {timeout_s:.0f} s reached at sim time {sim.sim.time:.2f} s "
                                f"of {scenario.duration_s:g} s")
                 break
             if should_stop is not None and should_stop():
