@@ -289,7 +289,10 @@ def main(argv: list[str] | None = None) -> int:
         print("run_mission.py: nothing was recorded", file=sys.stderr)
         return 130 if stop["flag"] else 3
     try:
-        result = write_report(scenario, runs, run_dir, load_parameters().fin_limit)
+        # an interrupted run's report covers what ran; the law comparison (three whole-scenario runs on
+        # the pure core per controller) is for a finished mission
+        result = write_report(scenario, runs, run_dir, load_parameters().fin_limit,
+                              compare_guidance_laws=not stop["flag"])
     except OSError as exc:
         return fail(f"writing the report in {run_dir}: {exc}")
     print()

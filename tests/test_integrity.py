@@ -167,6 +167,37 @@ def test_sensor_subscriptions_keep_only_the_newest_sample(ros, kind):
         assert depths[topic.name] == 1, topic.name
 
 
+@pytest.mark.parametrize("kind", ["mpc", "gs"])
+def test_a_controller_that_missed_the_instants_sample_still_steps_on_the_next(ros, kind):
+    """Paced, newest sample only: the odometry of t = 0.1 s was overwritten by 0.11 s before it was taken.
+    The guidance stamped its setpoint 0.1 s and the speed log read at 0.1 s: the step for the instant
+    0.1 goes ahead on the 0.11 s sample (it once waited for a setpoint of 0.11 s that never comes)."""
+    from infante_control.nodes.gs_node import GsNode
+    from infante_control.nodes.mpc_node import MpcNode
+    from infante_msgs.msg import DepthStamped
+    from infante_ros.conversions import time_to_ros
+
+    cls = MpcNode if kind == "mpc" else GsNode
+    node = ros.add(cls(context=ros.context, parameter_overrides=[Parameter("wait_for_setpoint", value=True)]))
+    node.pub_command, node.pub_status = Capture(), Capture()
+    node._now = lambda: 10.0
+
+    def sensors(t_odom: float, t_instant: float) -> None:
+        node._on_water(water_velocity_to_ros(WaterVelocitySample(t_instant, 2.0, 0.0, 0.0)))
+        node._on_setpoint(setpoint_msg(t_instant, 10.0, 0.0, 2.0))
+        depth = DepthStamped(depth_m=10.0)
+        depth.header.stamp = time_to_ros(t_odom)
+        node._on_depth(depth)
+        node._on_actuators(_fins(t_odom, 0.0))
+        node._on_odometry(odometry(t_odom, 10.0, 0.0, 2.0, 0.0))
+
+    sensors(0.0, 0.0)
+    sensors(0.11, 0.1)
+    sensors(0.21, 0.2)
+    stamps = [round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, 6) for m in node.pub_command.messages]
+    assert stamps == [0.0, 0.11, 0.21], stamps
+
+
 def test_a_step_on_a_stale_sample_is_counted_and_reported(ros):
     node = _controller(ros, "gs")
     clock = {"lag": 0.0}

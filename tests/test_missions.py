@@ -221,12 +221,12 @@ def test_a_signal_ends_a_mission_cleanly_with_the_report_of_what_ran(tmp_path, s
     proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "circle_depth",
                              "--controller", "both", "--out", str(tmp_path)], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 300
     while time.monotonic() < deadline and not list(tmp_path.glob("*/bag_mpc/*.mcap")):
         time.sleep(0.2)
     time.sleep(3.0)  # a few seconds into the MPC run
     proc.send_signal(getattr(signal, sig))
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=300)  # generous: a loaded machine writes the report slowly
     assert proc.returncode == 130, out + err
     assert "Traceback" not in err and "RCLError" not in err, err
     run_dir = next(tmp_path.glob("circle_depth_*"))

@@ -83,6 +83,9 @@ def test_sigterm_finishes_the_bag(ros, tmp_path):
     proc = _start_recorder(tmp_path / "term", ros.domain_id)
     try:
         seen = _paced_run(ros, 2.0, proc)
+        sim = next(n for n in ros.nodes if isinstance(n, SimNode))
+        sim.finished = True  # no new samples: what is asked is that the bag keeps what was sent
+        ros.spin_until(lambda: False, 3.0)  # a generous drain for a recorder process on a loaded machine
         proc.send_signal(signal.SIGTERM)
         out, _ = proc.communicate(timeout=20)
     finally:

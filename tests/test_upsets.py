@@ -98,8 +98,8 @@ def test_the_mpc_estimator_takes_the_measured_fins_as_the_applied_input():
 
 @pytest.mark.slow  # > 10 s; still part of make test
 def test_mpc_recovers_from_a_foreign_publisher_through_ros(ros, tmp_path):
-    """Paced at 10x: a foreign node commands bow +0.2 rad at 1 kHz (wall) for 0.2 s of wall time
-    (about 2 s of sim time); the MPC node, fed the measured fins, brings depth and pitch back."""
+    """Paced at 10x: a foreign node commands bow +0.2 rad at up to 1 kHz (wall) for 2 s of sim time
+    (however long that takes in wall time); the MPC node, fed the measured fins, brings depth and pitch back."""
     import time
 
     from rclpy.node import Node
@@ -134,8 +134,8 @@ def test_mpc_recovers_from_a_foreign_publisher_through_ros(ros, tmp_path):
     assert ros.spin_until(lambda: sim.started, 30)
     assert ros.spin_until(lambda: sim.sim.time >= 20.0, 60)
     start = sim.sim.time
-    wall_end = time.monotonic() + 0.2
-    while time.monotonic() < wall_end:
+    wall_end = time.monotonic() + 120.0  # generous: the attack lasts 2 s of sim time, however slow the machine
+    while sim.sim.time < start + 2.0 and time.monotonic() < wall_end:
         msg = ActuatorCommand(bow_plane_rad=0.2, stern_plane_rad=0.0, rudder_rad=0.0, thrust_n=150.0, source="foe")
         msg.header.stamp = time_to_ros(sim.sim.time)
         pub.publish(msg)
@@ -147,7 +147,7 @@ def test_mpc_recovers_from_a_foreign_publisher_through_ros(ros, tmp_path):
     o = s.odometry
     foreign = s.command["source"] == "foe"
     assert foreign.sum() > 50  # the upset is in the bag, told apart by its source
-    assert end - start > 0.5
+    assert end - start >= 2.0
     assert np.max(np.abs(o["theta"])) < 0.5
     late = o["t"] > end + 55.0
     assert np.max(np.abs(o["z"][late] - 10.0)) < 0.1 and np.max(np.abs(o["theta"][late])) < 0.02

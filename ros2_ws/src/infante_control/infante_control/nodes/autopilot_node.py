@@ -249,11 +249,15 @@ class AutopilotNode(Node):
         if not self.wait_for_setpoint:
             return True
         heard = self._heard
+        # what is awaited is the control instant the sample belongs to: in lockstep the sample is at
+        # the instant; a node that keeps only the newest sample may take the one just after it (paced),
+        # while the guidance stamps its setpoint, and the speed log its reading, at the instant itself
+        instant = math.floor(t / self.clock_.period + 1e-9) * self.clock_.period - 1e-9
         # the measured fins and the speed log are waited for once they are heard at all (a plant
         # without them is flown on the controller's own commands and on the odometry's speed)
-        optional_ready = all(heard[what] == -math.inf or heard[what] >= t - 1e-9
+        optional_ready = all(heard[what] == -math.inf or heard[what] >= instant
                              for what in ("actuator state", "water velocity"))
-        return heard["setpoint"] >= t - 1e-9 and heard["depth"] >= t - 1e-9 and optional_ready
+        return heard["setpoint"] >= instant and heard["depth"] >= instant and optional_ready
 
     def _try_pending(self) -> None:
         if self.pending is not None and self._ready(self.pending.time):
