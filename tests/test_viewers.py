@@ -314,8 +314,10 @@ def test_foxglove_npm_client_sees_every_topic():
     if shutil.which("node") is None or shutil.which("npm") is None:
         pytest.skip("node and npm are not installed (scripts: foxglove/client-check/check.cjs)")
     if not (check / "node_modules" / "@foxglove" / "ws-protocol").is_dir():
-        subprocess.run(["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"], cwd=check, check=True,
-                       capture_output=True, timeout=300)
+        npm = subprocess.run(["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"], cwd=check,
+                             capture_output=True, text=True, timeout=300)
+        if npm.returncode != 0:  # no registry reachable: say so rather than fail on the network
+            pytest.skip(f"npm ci of foxglove/client-check failed: {npm.stderr.strip().splitlines()[-1:]}")
     port, procs = _free_port(), []
 
     def start_client(t: float) -> None:
