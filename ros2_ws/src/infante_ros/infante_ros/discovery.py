@@ -28,8 +28,9 @@ def other_nodes_on(domain_id: int, wait_s: float = 1.0, stack_only: bool = False
     from rclpy.signals import SignalHandlerOptions
 
     context = Context()
-    # no rclpy signal handlers: a Ctrl-C during the probe stays the caller's (a KeyboardInterrupt, a flag)
-    rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    # no rclpy signal handlers: a Ctrl-C during the probe stays the caller's (a KeyboardInterrupt, a flag);
+    # no arguments: the caller's command line (a node's --param a:=b) is not the probe's
+    rclpy.init(args=[], context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     try:
         probe = rclpy.create_node(f"infante_domain_probe_{os.getpid()}", context=context,
                                   enable_rosout=False, start_parameter_services=False)
