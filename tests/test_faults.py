@@ -251,7 +251,9 @@ def test_killed_controller_process_leads_to_the_safe_command_and_a_readable_bag(
 
     scenario = dataclasses.replace(load_scenario("seed_mpc_pulse"), duration_s=12.0)
     plan = stack_parameters(scenario, "mpc", str(tmp_path / "bag"))
-    plan["sim"].update(command_timeout_s=1.0, lockstep_hold_s=0.05)
+    # the envelope would end this run as lost 3 s after the kill (tested in test_integrity); here the
+    # simulator's own safe command is what is looked at, so the silence bound is off
+    plan["sim"].update(command_timeout_s=1.0, lockstep_hold_s=0.05, envelope_silent_s=0.0)
     sim_time = [Parameter("use_sim_time", value=True)]
     rec = ros.add(RecorderNode(context=ros.context, parameter_overrides=sim_time + [
         Parameter("bag", value=str(tmp_path / "bag"))]))

@@ -65,7 +65,10 @@ def _start_recorder(bag: Path, domain: int) -> subprocess.Popen:
 
 
 def _paced_run(ros, seconds_before: float, proc: subprocess.Popen):
-    """Paced sim (RTF 5) + open loop in this process; returns [(wall, stamp)] of published odometry."""
+    """Paced sim (RTF 5) + open loop in this process; returns [(wall, stamp)] of published odometry.
+
+    The simulator starts once odometry has three subscribers: this listener, the open loop and the
+    recorder process (which looks for a second stack on the domain first, a second or two)."""
     seen = []
     listener = ros.add(Node("stamp_listener", context=ros.context))
     listener.create_subscription(Odometry, TOPIC_ODOMETRY,
@@ -73,7 +76,7 @@ def _paced_run(ros, seconds_before: float, proc: subprocess.Popen):
                                  SENSOR_QOS)
     ros.add(OpenLoopNode(context=ros.context))
     sim = ros.add(SimNode(context=ros.context, parameter_overrides=sim_params(
-        mode="paced", real_time_factor=5.0, duration_s=0.0, wait_for_subscribers=2, start_settle_s=1.0)))
+        mode="paced", real_time_factor=5.0, duration_s=0.0, wait_for_subscribers=3, start_settle_s=1.0)))
     assert ros.spin_until(lambda: sim.started, 30), "recorder process never subscribed"
     ros.spin_until(lambda: False, seconds_before)
     return seen
