@@ -312,6 +312,32 @@ def test_a_second_stack_refuses_to_start_on_a_taken_domain_and_the_first_goes_on
     assert node.returncode == 2 and "is taken" in node.stderr and "Traceback" not in node.stderr
 
 
+def test_an_established_run_outlasts_a_second_stack_that_leaves_and_stops_on_one_that_stays(ros):
+    """The newcomer stops itself within its first 5 s (test_missions); the run that was there ignores a
+    second stack that is gone within 5 s, and stops, naming it, only on one that stays."""
+    from infante_sim.sim_node import STACK_GRACE_S, SimNode
+
+    no_envelope = [Parameter("envelope_silent_s", value=0.0), Parameter("envelope_above_surface_m", value=100.0),
+                   Parameter("envelope_max_pitch_rad", value=1.6), Parameter("initial_depth_m", value=100.0)]
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[Parameter("mode", value="paced")] + no_envelope))
+    assert ros.spin_until(lambda: time.monotonic() - sim._born > STACK_GRACE_S + 0.5, 30) and not sim.interference
+    import rclpy
+    from rclpy.context import Context
+
+    ros.add(Node("infante_guidance", context=ros.context))  # this stack's own guidance
+    other = Context()  # a second stack's process: a DDS participant of its own
+    rclpy.init(args=[], context=other, domain_id=ros.domain_id)
+    passing = Node("infante_guidance", context=other)
+    assert ros.spin_until(lambda: sim._second_stack_since is not None, 30)  # seen twice
+    passing.destroy_node()
+    rclpy.try_shutdown(context=other)  # it leaves (the newcomer refused itself)
+    assert ros.spin_until(lambda: sim._second_stack_since is None, 30)  # gone again
+    assert not sim.interference and not sim.finished
+    ros.add(Node("infante_guidance", context=ros.context))  # a second stack that stays
+    assert ros.spin_until(lambda: bool(sim.interference), 60)
+    assert "another INFANTE stack" in sim.interference and "/infante_guidance" in sim.interference
+
+
 # ------------------------------------------------------------------ bags: no implausible log time
 def test_a_far_future_stamp_is_not_taken_as_log_time(ros, tmp_path):
     from rclpy.serialization import serialize_message

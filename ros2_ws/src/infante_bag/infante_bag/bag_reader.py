@@ -210,12 +210,22 @@ class Series:
     counts: dict[str, int] = field(default_factory=dict)
 
 
+#: The topics :func:`load_series` decodes; every other topic is only counted (from the file's statistics).
+SERIES_TOPICS = ["/infante/odometry", "/infante/setpoint", "/infante/actuator_command", "/infante/actuator_state",
+                 "/infante/controller_status", "/infante/path"]
+
+
 def load_series(bag: str | Path) -> Series:
-    """The stack's topics of a bag as arrays in the core's conventions (NED/FRD, stamps in s)."""
+    """The stack's topics of a bag as arrays in the core's conventions (NED/FRD, stamps in s).
+
+    Only :data:`SERIES_TOPICS` are decoded (the CDR decoder is most of a report's time; /tf, /clock,
+    the depth sensor and the viewers' topics are as many messages again); ``counts`` has every
+    topic, from the file's summary.
+    """
     rows: dict[str, list] = {"odometry": [], "setpoint": [], "command": [], "actuators": [], "status": []}
     series = Series()
-    for item in read_messages(bag):
-        series.counts[item.topic] = series.counts.get(item.topic, 0) + 1
+    series.counts = {t["topic"]: t["count"] for t in summary(bag)["topics"] if t["count"]}
+    for item in read_messages(bag, topics=SERIES_TOPICS):
         m = item.message
         if item.msgtype == "nav_msgs/msg/Odometry":
             rows["odometry"].append(_odometry_row(m))

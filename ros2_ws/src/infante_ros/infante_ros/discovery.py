@@ -84,6 +84,10 @@ SINGLE_PUBLISHER_TOPICS = ("/infante/actuator_command", "/infante/setpoint", "/i
 COMMAND_TOPIC = SINGLE_PUBLISHER_TOPICS[0]
 
 
+#: How :func:`graph_interference`'s reason for a second stack begins.
+SECOND_STACK = "another INFANTE stack is on this DDS domain"
+
+
 def stack_nodes(names_and_namespaces) -> list[str]:
     """The INFANTE stack's node names among ``(name, namespace)`` pairs (domain probes left out)."""
     return [f"{ns.rstrip('/')}/{name}" for name, ns in names_and_namespaces
@@ -101,7 +105,7 @@ def graph_interference(node) -> str:
     seen = stack_nodes(node.get_node_names_and_namespaces())
     twice = sorted({n for n in seen if seen.count(n) > 1})
     if twice:
-        return f"another INFANTE stack is on this DDS domain (nodes {twice} twice); give each run its own domain"
+        return f"{SECOND_STACK} (nodes {twice} twice); give each run its own domain"
     for topic in SINGLE_PUBLISHER_TOPICS:
         publishers = node.get_publishers_info_by_topic(topic)
         if len(publishers) > 1:
@@ -111,10 +115,11 @@ def graph_interference(node) -> str:
     return ""
 
 
-def stack_on(domain_id: int, wait_s: float = 1.5, want: str = "") -> list[str]:
+def stack_on(domain_id: int, wait_s: float = 4.0, want: str = "") -> list[str]:
     """The INFANTE stack nodes running on ``domain_id`` (seen within ``wait_s`` of wall time) [names].
 
     What a script asks before it starts a stack on a domain the user chose: a second stack on a
-    taken domain refuses to start, and the first goes on undisturbed.
+    taken domain refuses to start, and the first goes on undisturbed. ``wait_s`` is long enough for
+    discovery on a loaded machine (a second or more); an empty domain costs all of it.
     """
     return other_nodes_on(domain_id, wait_s, stack_only=True, want=want)

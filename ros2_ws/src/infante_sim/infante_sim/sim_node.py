@@ -64,7 +64,7 @@ from infante_ros.conversions import (
     vehicle_marker_to_ros,
     water_velocity_to_ros,
 )
-from infante_ros.discovery import graph_interference
+from infante_ros.discovery import SECOND_STACK, graph_interference
 from infante_ros.parameters import flag, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
@@ -90,6 +90,9 @@ VEHICLE_MARKER_PERIOD_S = 30.0
 PACED_STAMP_WINDOW_S = 1.0
 #: Wall time between two looks at the ROS graph for foreign publishers and a second stack [s].
 GRAPH_CHECK_PERIOD_S = 0.25
+#: A simulator younger than this [s of wall time] that sees a second stack is the newcomer and stops;
+#: an older one stops only if the second stack is still there this long after it appeared.
+STACK_GRACE_S = 5.0
 TOPIC_ODOMETRY = topics.ODOMETRY.name
 TOPIC_DEPTH = topics.DEPTH.name
 TOPIC_COMMAND = topics.ACTUATOR_COMMAND.name
@@ -195,6 +198,8 @@ class SimNode(Node):
         self._continue.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog)
         self.interference = ""
+        self._born = wall.monotonic()
+        self._second_stack_since: float | None = None
         if gp("refuse_interference").value:
             self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_interference)  # wall time (no sim time here)
         if self.mode == "paced":
@@ -294,10 +299,20 @@ class SimNode(Node):
     def _check_interference(self) -> None:
         if self.interference or self.finished:
             return
-        self.interference = graph_interference(self)
-        if self.interference:
-            self.finished = True
-            self.get_logger().error(f"{self.interference}; the simulation stopped")
+        reason = graph_interference(self)
+        now = wall.monotonic()
+        if reason.startswith(SECOND_STACK) and now - self._born > STACK_GRACE_S:
+            # an established run that sees its names twice: the newcomer refuses itself within its own
+            # first STACK_GRACE_S; only a second stack that stays is a reason to stop this one
+            self._second_stack_since = self._second_stack_since or now
+            if now - self._second_stack_since < STACK_GRACE_S:
+                return
+        elif not reason:
+            self._second_stack_since = None
+            return
+        self.interference = reason
+        self.finished = True
+        self.get_logger().error(f"{self.interference}; the simulation stopped")
 
     def _on_watchdog(self) -> None:
         if not self.started:
