@@ -16,7 +16,11 @@ def domain_id() -> int:
     their nodes, so they share it)."""
     from infante_ros.discovery import pick_domain
 
-    return pick_domain()
+    domain = pick_domain()
+    # this run probed the domain: node processes the tests start need not look for a second stack
+    # there (4 s each); the test of that look removes the variable
+    os.environ["INFANTE_DOMAIN_CHECKED"] = str(domain)
+    return domain
 
 
 class RosHarness:

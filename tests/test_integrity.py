@@ -307,8 +307,11 @@ def test_a_second_stack_refuses_to_start_on_a_taken_domain_and_the_first_goes_on
     assert code == 2
     assert not any((tmp_path / "out").iterdir())  # no half-made run directory
     assert first.context.ok()
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "INFANTE_DOMAIN_CHECKED"}  # the look is what is tested
     node = subprocess.run([sys.executable, str(REPO / "scripts" / "start_node.py"), "sim", "--domain-id",
-                           str(ros.domain_id)], capture_output=True, text=True, timeout=120)
+                           str(ros.domain_id)], capture_output=True, text=True, timeout=120, env=env)
     assert node.returncode == 2 and "is taken" in node.stderr and "Traceback" not in node.stderr
 
 
