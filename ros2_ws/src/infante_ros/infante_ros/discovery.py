@@ -11,6 +11,8 @@ import os
 import random
 import time
 
+from infante_ros import topics
+
 #: Domain ids that work with Fast DDS's default port mapping on one machine (0 is left to users).
 DOMAIN_RANGE = range(1, 102)
 
@@ -78,10 +80,14 @@ def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None
 #: Topics with exactly one publisher in a stack: the controller's command, the guidance's setpoint,
 #: and everything the simulator owns (time, the sensors, the measured fins). A second publisher on
 #: any of them can steer or blind the vehicle.
-SINGLE_PUBLISHER_TOPICS = ("/infante/actuator_command", "/infante/setpoint", "/infante/actuator_state",
-                           "/infante/odometry", "/infante/depth", "/infante/water_velocity", "/clock")
-#: The command topic (kept for callers that name it).
-COMMAND_TOPIC = SINGLE_PUBLISHER_TOPICS[0]
+SINGLE_PUBLISHER_TOPICS = tuple(spec.name for spec in (
+    topics.ACTUATOR_COMMAND, topics.SETPOINT, topics.ACTUATOR_STATE, topics.ODOMETRY, topics.DEPTH,
+    topics.WATER_VELOCITY, topics.CLOCK))
+
+
+def publisher_names(node, topic: str) -> list[str]:
+    """The fully qualified names of the nodes that publish ``topic`` now (from ``node``'s graph), sorted."""
+    return sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in node.get_publishers_info_by_topic(topic))
 
 
 #: How :func:`graph_interference`'s reason for a second stack begins.
@@ -107,10 +113,9 @@ def graph_interference(node) -> str:
     if twice:
         return f"{SECOND_STACK} (nodes {twice} twice); give each run its own domain"
     for topic in SINGLE_PUBLISHER_TOPICS:
-        publishers = node.get_publishers_info_by_topic(topic)
-        if len(publishers) > 1:
-            names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
-            return f"{len(publishers)} publishers on {topic} ({names}): it has one in a stack; a second one steers " \
+        names = publisher_names(node, topic)
+        if len(names) > 1:
+            return f"{len(names)} publishers on {topic} ({names}): it has one in a stack; a second one steers " \
                    "or blinds the vehicle"
     return ""
 

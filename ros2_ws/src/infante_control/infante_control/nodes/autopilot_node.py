@@ -57,6 +57,7 @@ from infante_ros.conversions import (
     time_to_ros,
     water_velocity_from_ros,
 )
+from infante_ros.discovery import publisher_names
 from infante_ros.frames import BODY_FRAME
 from infante_ros.parameters import flag, float_range, guard_parameters
 from infante_ros.qos import qos_from_spec
@@ -213,15 +214,14 @@ class AutopilotNode(Node):
 
     def _check_fin_publishers(self) -> None:
         """Stop trusting the measured fins while anyone but one publisher writes them (the graph, wall time)."""
-        publishers = self.get_publishers_info_by_topic(topics.ACTUATOR_STATE.name)
-        trusted = len(publishers) <= 1
+        names = publisher_names(self, topics.ACTUATOR_STATE.name)
+        trusted = len(names) <= 1
         if trusted != self.fins_trusted:
-            names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
             if trusted:
                 self.get_logger().warning(f"one publisher on {topics.ACTUATOR_STATE.name} again ({names}): "
                                           "the measured fins are used again")
             else:
-                self.get_logger().error(f"{len(publishers)} publishers on {topics.ACTUATOR_STATE.name} ({names}): "
+                self.get_logger().error(f"{len(names)} publishers on {topics.ACTUATOR_STATE.name} ({names}): "
                                         "the measured fins are not trusted; flying on the commanded ones")
             self.fins_trusted = trusted
 
