@@ -195,6 +195,40 @@ def test_model_update_in_place_matches_a_fresh_controller(params):
     assert np.max(np.abs(_dive_sequence(updated, 30) - _dive_sequence(fresh, 30))) < 1e-6
 
 
+def test_the_model_cache_gives_the_controller_it_would_compute(params):
+    """set_model's matrices are shared per (model, settings) across instances: a cached rebuild flies as a computed one.
+
+    A computed controller, then the same model from the cache (a new instance, and an update
+    2.0 -> 1.5 -> 2.0 on another), each flies the linear dive identically; no run state
+    (estimate, plan) passes through the cache.
+    """
+    import infante_control.mpc.linear_mpc as linear_mpc
+
+    preset = load_preset("tuned")
+    ap = MpcAutopilot(params, preset, initial_speed=2.0)
+    model_2, model_15 = ap._vertical_model(2.0), ap._vertical_model(1.5)
+    linear_mpc._MODEL_CACHE.clear()
+    computed = _dive_sequence(LinearMpc(model_2, preset.vertical), 30)
+    assert len(linear_mpc._MODEL_CACHE) == 1
+    flown = LinearMpc(model_2, preset.vertical)
+    _dive_sequence(flown, 10)  # a run state the next instance must not inherit
+    from_cache = _dive_sequence(LinearMpc(model_2, preset.vertical), 30)
+    np.testing.assert_array_equal(from_cache, computed)
+
+    def dive_with_updates(before: int, cached: bool) -> np.ndarray:
+        """``before`` steps, a speed change 2.0 -> 1.5 -> 2.0, 20 steps more; the last ones returned."""
+        mpc = LinearMpc(model_2, preset.vertical)
+        _dive_sequence(mpc, before)
+        for model in (model_15, model_2):
+            if not cached:
+                linear_mpc._MODEL_CACHE.clear()
+            mpc.set_model(model)
+        return _dive_sequence(mpc, 20)
+
+    dive_with_updates(10, cached=True)  # fills the cache from a controller in another state
+    np.testing.assert_array_equal(dive_with_updates(4, cached=True), dive_with_updates(4, cached=False))
+
+
 def test_bad_qp_form_and_tolerance_are_named():
     base = dict(sample_time_s=0.1, prediction_horizon=5, control_horizon=2, output_weights=(1.0,),
                 input_weights=(0.0,), input_rate_weights=(1.0,), soft_limits=(1.0,))

@@ -16,6 +16,7 @@ from infante_control.guidance.core import Guidance
 from infante_missions.metrics import first_lap_length, run_metrics
 from infante_ros.frames import wrap_angle
 from infante_ros.samples import ActuatorSample, OdometrySample
+from infante_sim.compiled_model import plant_kind
 from infante_sim.simulator import Simulator
 
 
@@ -52,17 +53,76 @@ class FinUpset:
 _FIN_INDEX = {"bow": 0, "stern": 1, "rudder": 2}
 
 
-def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset: FinUpset | None = None) -> dict:
-    """Run for ``duration_s`` [s]; returns series dicts and metrics (like a bag would give).
+_COLUMNS = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
+            "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
+                         "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s"),
+            "command": ("t", "bow", "stern", "rudder", "thrust"),
+            "actuators": ("t", "bow", "stern", "rudder", "thrust"),
+            "status": ("t", "solve_time_us", "iterations", "max_slack", "fallback")}
 
-    The autopilot is given the measured fin positions (``actuators``) with every measurement, as
-    the nodes are; ``upset`` overrides one fin for a while (see :class:`FinUpset`).
-    """
+
+def _steps_and_period(sim: Simulator, autopilot, duration_s: float) -> tuple[int, int]:
     ratio = autopilot.sample_time_s / sim.dt
     every = int(round(ratio))
     if every < 1 or abs(ratio - every) > 1e-9:
         raise ValueError(f"autopilot period {autopilot.sample_time_s} s is not a multiple of the step {sim.dt} s")
-    steps = int(round(duration_s / sim.dt))
+    return int(round(duration_s / sim.dt)), every
+
+
+def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset: FinUpset | None = None,
+        reference: bool | None = None) -> dict:
+    """Run for ``duration_s`` [s]; returns series dicts and metrics (like a bag would give).
+
+    The autopilot is given the measured fin positions (``actuators``) with every measurement, as
+    the nodes are; ``upset`` overrides one fin for a while (see :class:`FinUpset`).
+
+    The loop keeps its samples as rows of floats and builds the autopilot's typed sample only
+    at its instants. ``reference=True`` runs the loop as it was written first (typed objects at
+    every simulator step); the default is the reference loop only when ``INFANTE_PLANT=python``
+    selects the reference path. Both give the same series to the last bit (tested).
+    """
+    if reference is None:
+        reference = plant_kind() == "python"
+    if reference:
+        return _run_reference(sim, autopilot, guidance, duration_s, upset)
+    steps, every = _steps_and_period(sim, autopilot, duration_s)
+    odo, sp_rows, cmd_rows, act_rows, status = [], [], [], [], []
+    fin = _FIN_INDEX[upset.fin] if upset is not None else 0
+    for k in range(steps + 1):
+        m = sim.measure_flat()
+        s = sim.state
+        t = m[0]
+        odo.append((t, s[0], s[1], s[2], s[3], s[4], s[5], *m[7:13]))
+        act_rows.append((t, s[12], s[13], s[14], s[15]))
+        if k % every == 0:
+            # what autopilot_measurement gives: the depth sensor's z, the speed log's speed, yaw wrapped
+            meas = OdometrySample(t, m[1], m[2], m[13], m[4], m[5], wrap_angle(m[6]), m[7], m[8], m[9],
+                                  m[10], m[11], m[12], m[14])
+            setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u))  # crab over ground
+            command = autopilot.step(meas, setpoint, ActuatorSample(t, s[12], s[13], s[14], s[15], "sim"))
+            sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
+            sp_rows.append((t, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
+                            setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m,
+                            setpoint.los_target_north_m, setpoint.los_target_east_m, setpoint.path_leg,
+                            setpoint.yaw_rate_ff_rad_s))
+            cmd_rows.append((t, command.bow, command.stern, command.rudder, command.thrust))
+            status.append((t, command.solve_time_us, command.iterations,
+                           command.max_slack if math.isfinite(command.max_slack) else 0.0,
+                           1.0 if command.mode != "tracking" else 0.0))
+        if upset is not None and upset.active(t):
+            foreign = list(sim.command)
+            foreign[fin] = upset.value_rad
+            sim.apply_command(foreign)
+        if k < steps:
+            sim.step()
+    return _series_and_metrics(sim, guidance, {"odometry": odo, "setpoint": sp_rows, "command": cmd_rows,
+                                               "actuators": act_rows, "status": status})
+
+
+def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: float,
+                   upset: FinUpset | None) -> dict:
+    """The loop as first written: a typed measurement per simulator step (the benchmarks' baseline)."""
+    steps, every = _steps_and_period(sim, autopilot, duration_s)
     odo, sp_rows, cmd_rows, act_rows, status = [], [], [], [], []
     for k in range(steps + 1):
         meas = autopilot_measurement(sim)
@@ -88,15 +148,16 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
             sim.apply_command(foreign)  # after it, the foreign command holds until the autopilot's next
         if k < steps:
             sim.step()
-    cols = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
-            "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
-                         "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s"),
-            "command": ("t", "bow", "stern", "rudder", "thrust"),
-            "actuators": ("t", "bow", "stern", "rudder", "thrust"),
-            "status": ("t", "solve_time_us", "iterations", "max_slack", "fallback")}
-    rows = {"odometry": odo, "setpoint": sp_rows, "command": cmd_rows, "actuators": act_rows, "status": status}
-    out = {key: {c: np.array([r[i] for r in rows[key]], dtype=float) for i, c in enumerate(names)}
-           for key, names in cols.items()}
+    return _series_and_metrics(sim, guidance, {"odometry": odo, "setpoint": sp_rows, "command": cmd_rows,
+                                               "actuators": act_rows, "status": status})
+
+
+def _series_and_metrics(sim: Simulator, guidance: Guidance, rows: dict) -> dict:
+    out = {}
+    for key, names in _COLUMNS.items():
+        table = np.array(rows[key], dtype=float).reshape(-1, len(names))
+        out[key] = {c: np.ascontiguousarray(table[:, i]) for i, c in enumerate(names)}
+    status = rows["status"]
     path = guidance.path
     out["metrics"] = run_metrics(out["odometry"], out["setpoint"], out["actuators"], out["command"],
                                  sim.params.fin_limit,

@@ -73,8 +73,12 @@ class InfanteModel:
         self._w_minus_b = p.weight - p.buoyancy
         self._bg_b = p.bg_distance * p.buoyancy
         # The coefficients as one tuple, unpacked into locals per call (attribute lookups on
-        # the frozen dataclass dominated the derivative's cost).
-        self._coefficients = tuple(getattr(p, name) for name in _HOT_COEFFICIENTS)
+        # the frozen dataclass dominated the derivative's cost): the 45 of _HOT_COEFFICIENTS,
+        # 1/(m - X_udot), 1/(I_x - K_pdot), the heave/pitch and sway/yaw inverses (4 each),
+        # W - B and BG B.
+        self.coefficients = (tuple(getattr(p, name) for name in _HOT_COEFFICIENTS)
+                             + (self._inv_surge, self._inv_roll) + self._hp + self._sy
+                             + (self._w_minus_b, self._bg_b))
 
     # ------------------------------------------------------------------ dynamics
     def derivatives(self, x: Sequence[float], command: Sequence[float],
@@ -107,70 +111,7 @@ class InfanteModel:
         >>> round(float(d[0]), 6), bool(max(abs(float(v)) for v in d[2:]) < 1e-6)
         (2.0, True)
         """
-        (m, X_uu, X_wq, X_qq, X_rr, X_vv, X_ww, X_w_ds, X_q_ds, X_dsds, X_dbdb, X_drdr,
-         Y_uv, Y_ur, Y_vv, Y_rr, Y_dr, Z_uw, Z_uq, Z_ww, Z_qq, Z_ds, Z_db, K_p, K_pp,
-         M_uw, M_uq, M_ww, M_qq, M_ds, M_db, N_uv, N_ur, N_vv, N_rr, N_dr, I_x, I_y, I_z,
-         lim, rate, tau, t_min, t_max, tau_t) = self._coefficients
-        _, _, _, phi, theta, psi, u, v, w, pr, q, r, db, ds, dr, thrust = x
-        sphi, cphi = math.sin(phi), math.cos(phi)
-        sth, cth = math.sin(theta), math.cos(theta)
-        spsi, cpsi = math.sin(psi), math.cos(psi)
-        uu = u * u
-        wmb = self._w_minus_b
-        bgb = self._bg_b
-
-        # ---------------- forces and moments on the right-hand side (hydro + restoring + rigid body)
-        fx = (X_uu * u * abs(u) + X_wq * w * q + X_qq * q * q + X_rr * r * r
-              + X_vv * v * v + X_ww * w * w + X_w_ds * u * w * ds + X_q_ds * u * q * ds
-              + uu * (X_dsds * ds * ds + X_dbdb * db * db + X_drdr * dr * dr)
-              + thrust - wmb * sth
-              + m * (v * r - w * q))
-        fy = (Y_uv * u * v + Y_ur * u * r + Y_vv * v * abs(v) + Y_rr * r * abs(r)
-              + Y_dr * uu * dr + wmb * cth * sphi
-              - m * (u * r - w * pr))
-        fz = (Z_uw * u * w + Z_uq * u * q + Z_ww * w * abs(w) + Z_qq * q * abs(q)
-              + uu * (Z_ds * ds + Z_db * db) + wmb * cth * cphi
-              + m * (u * q - v * pr))
-        mk = (K_p * pr + K_pp * pr * abs(pr) - bgb * cth * sphi
-              - (I_z - I_y) * q * r)
-        mm = (M_uw * u * w + M_uq * u * q + M_ww * w * abs(w) + M_qq * q * abs(q)
-              + uu * (M_ds * ds + M_db * db) - bgb * sth
-              - (I_x - I_z) * pr * r)
-        mn = (N_uv * u * v + N_ur * u * r + N_vv * v * abs(v) + N_rr * r * abs(r)
-              + N_dr * uu * dr
-              - (I_y - I_x) * pr * q)
-
-        # ---------------- accelerations (block-diagonal mass matrix)
-        a11, a12, a21, a22 = self._hp
-        b11, b12, b21, b22 = self._sy
-        u_dot = fx * self._inv_surge
-        v_dot = b11 * fy + b12 * mn
-        r_dot = b21 * fy + b22 * mn
-        w_dot = a11 * fz + a12 * mm
-        q_dot = a21 * fz + a22 * mm
-        p_dot = mk * self._inv_roll
-
-        # ---------------- kinematics, eqs. (1)-(3): eta1_dot = J1 nu1 + current, eta2_dot = J2 nu2
-        x_dot = (cpsi * cth * u + (cpsi * sth * sphi - spsi * cphi) * v
-                 + (cpsi * sth * cphi + spsi * sphi) * w + current_ned[0])
-        y_dot = (spsi * cth * u + (spsi * sth * sphi + cpsi * cphi) * v
-                 + (spsi * sth * cphi - cpsi * sphi) * w + current_ned[1])
-        z_dot = -sth * u + cth * sphi * v + cth * cphi * w + current_ned[2]
-        tth = sth / cth
-        phi_dot = pr + (sphi * q + cphi * r) * tth
-        theta_dot = cphi * q - sphi * r
-        psi_dot = (sphi * q + cphi * r) / cth
-
-        # ---------------- actuators: saturated command, first-order lag, rate limit (fins)
-        cb, cs, cr, ct = command
-        db_dot = _clip((_clip(cb, -lim, lim) - db) / tau, -rate, rate)
-        ds_dot = _clip((_clip(cs, -lim, lim) - ds) / tau, -rate, rate)
-        dr_dot = _clip((_clip(cr, -lim, lim) - dr) / tau, -rate, rate)
-        t_dot = (_clip(ct, t_min, t_max) - thrust) / tau_t
-
-        return [x_dot, y_dot, z_dot, phi_dot, theta_dot, psi_dot,
-                u_dot, v_dot, w_dot, p_dot, q_dot, r_dot,
-                db_dot, ds_dot, dr_dot, t_dot]
+        return list(state_rates(x, command, current_ned, self.coefficients))
 
     # ------------------------------------------------------------------ integration
     def step(self, x: Sequence[float], command: Sequence[float], dt: float,
@@ -194,6 +135,77 @@ class InfanteModel:
             state = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                      for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)]
         return state
+
+
+def state_rates(x, command, current_ned, coefficients):
+    """d/dt of the 16 states, eqs. (1)-(15): the model's arithmetic, written once.
+
+    ``coefficients`` is :attr:`InfanteModel.coefficients` (57 numbers, see there). The
+    function uses only what numba compiles (scalars, ``math``, tuple unpacking, ``_clip``):
+    :mod:`infante_sim.compiled_model` compiles this very function, so the Python reference and
+    the compiled plant cannot drift apart. Returns a tuple of 16 floats.
+    """
+    (m, X_uu, X_wq, X_qq, X_rr, X_vv, X_ww, X_w_ds, X_q_ds, X_dsds, X_dbdb, X_drdr,
+     Y_uv, Y_ur, Y_vv, Y_rr, Y_dr, Z_uw, Z_uq, Z_ww, Z_qq, Z_ds, Z_db, K_p, K_pp,
+     M_uw, M_uq, M_ww, M_qq, M_ds, M_db, N_uv, N_ur, N_vv, N_rr, N_dr, I_x, I_y, I_z,
+     lim, rate, tau, t_min, t_max, tau_t, inv_surge, inv_roll, a11, a12, a21, a22, b11, b12, b21, b22,
+     wmb, bgb) = coefficients
+    _, _, _, phi, theta, psi, u, v, w, pr, q, r, db, ds, dr, thrust = x
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
+    uu = u * u
+
+    # ---------------- forces and moments on the right-hand side (hydro + restoring + rigid body)
+    fx = (X_uu * u * abs(u) + X_wq * w * q + X_qq * q * q + X_rr * r * r
+          + X_vv * v * v + X_ww * w * w + X_w_ds * u * w * ds + X_q_ds * u * q * ds
+          + uu * (X_dsds * ds * ds + X_dbdb * db * db + X_drdr * dr * dr)
+          + thrust - wmb * sth
+          + m * (v * r - w * q))
+    fy = (Y_uv * u * v + Y_ur * u * r + Y_vv * v * abs(v) + Y_rr * r * abs(r)
+          + Y_dr * uu * dr + wmb * cth * sphi
+          - m * (u * r - w * pr))
+    fz = (Z_uw * u * w + Z_uq * u * q + Z_ww * w * abs(w) + Z_qq * q * abs(q)
+          + uu * (Z_ds * ds + Z_db * db) + wmb * cth * cphi
+          + m * (u * q - v * pr))
+    mk = (K_p * pr + K_pp * pr * abs(pr) - bgb * cth * sphi
+          - (I_z - I_y) * q * r)
+    mm = (M_uw * u * w + M_uq * u * q + M_ww * w * abs(w) + M_qq * q * abs(q)
+          + uu * (M_ds * ds + M_db * db) - bgb * sth
+          - (I_x - I_z) * pr * r)
+    mn = (N_uv * u * v + N_ur * u * r + N_vv * v * abs(v) + N_rr * r * abs(r)
+          + N_dr * uu * dr
+          - (I_y - I_x) * pr * q)
+
+    # ---------------- accelerations (block-diagonal mass matrix)
+    u_dot = fx * inv_surge
+    v_dot = b11 * fy + b12 * mn
+    r_dot = b21 * fy + b22 * mn
+    w_dot = a11 * fz + a12 * mm
+    q_dot = a21 * fz + a22 * mm
+    p_dot = mk * inv_roll
+
+    # ---------------- kinematics, eqs. (1)-(3): eta1_dot = J1 nu1 + current, eta2_dot = J2 nu2
+    x_dot = (cpsi * cth * u + (cpsi * sth * sphi - spsi * cphi) * v
+             + (cpsi * sth * cphi + spsi * sphi) * w + current_ned[0])
+    y_dot = (spsi * cth * u + (spsi * sth * sphi + cpsi * cphi) * v
+             + (spsi * sth * cphi - cpsi * sphi) * w + current_ned[1])
+    z_dot = -sth * u + cth * sphi * v + cth * cphi * w + current_ned[2]
+    tth = sth / cth
+    phi_dot = pr + (sphi * q + cphi * r) * tth
+    theta_dot = cphi * q - sphi * r
+    psi_dot = (sphi * q + cphi * r) / cth
+
+    # ---------------- actuators: saturated command, first-order lag, rate limit (fins)
+    cb, cs, cr, ct = command
+    db_dot = _clip((_clip(cb, -lim, lim) - db) / tau, -rate, rate)
+    ds_dot = _clip((_clip(cs, -lim, lim) - ds) / tau, -rate, rate)
+    dr_dot = _clip((_clip(cr, -lim, lim) - dr) / tau, -rate, rate)
+    t_dot = (_clip(ct, t_min, t_max) - thrust) / tau_t
+
+    return (x_dot, y_dot, z_dot, phi_dot, theta_dot, psi_dot,
+            u_dot, v_dot, w_dot, p_dot, q_dot, r_dot,
+            db_dot, ds_dot, dr_dot, t_dot)
 
 
 def _inverse2(a: float, b: float, c: float, d: float) -> tuple[float, float, float, float]:

@@ -13,6 +13,7 @@ import numpy as np
 
 from infante_ros.frames import ned_to_body
 from infante_ros.samples import DepthSample, OdometrySample, WaterVelocitySample
+from infante_sim.compiled_model import CompiledInfanteModel, plant_model, rk4_step
 from infante_sim.linearize import trimmed_state
 from infante_sim.model import IX, InfanteModel, is_finite_state
 from infante_sim.params import InfanteParameters
@@ -128,13 +129,17 @@ class Simulator:
     command_timeout : float
         Sim time [s] without a valid command after which :data:`SAFE_COMMAND` is applied
         (0 disables).
+    plant : str, optional
+        ``"compiled"`` (numba, :mod:`infante_sim.compiled_model`) or ``"python"`` (the
+        reference model); default ``$INFANTE_PLANT`` or compiled. Both give the same states
+        to the last bits.
     """
 
     def __init__(self, params: InfanteParameters, dt: float = 0.01, substeps: int = 1,
                  initial_state: Sequence[float] | None = None, initial_speed: float = 2.0,
                  initial_depth: float = 0.0, initial_heading: float = 0.0,
                  current: CurrentConfig | None = None, noise: NoiseConfig | None = None,
-                 seed: int = 0, command_timeout: float = 0.0):
+                 seed: int = 0, command_timeout: float = 0.0, plant: str | None = None):
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be > 0 s, got {dt!r}")
         if int(substeps) < 1:
@@ -142,7 +147,8 @@ class Simulator:
         if not (math.isfinite(command_timeout) and command_timeout >= 0):
             raise ValueError(f"command_timeout must be >= 0 s, got {command_timeout!r}")
         self.params = params
-        self.model = InfanteModel(params)
+        self.model = plant_model(InfanteModel(params), plant)
+        self._compiled = isinstance(self.model, CompiledInfanteModel)
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.current_config = current or CurrentConfig()
@@ -150,6 +156,8 @@ class Simulator:
         self.command_timeout = float(command_timeout)
         self.seed = int(seed)
         self.rejected_commands = 0
+        self._noise_sigmas: np.ndarray | None = None
+        self._noise_on = self.noise.enabled
         self.reset(initial_state, initial_speed, initial_depth, initial_heading)
 
     # ------------------------------------------------------------------ lifecycle
@@ -228,8 +236,15 @@ class Simulator:
                 and self.time - self.last_command_time > self.command_timeout + 1e-9):
             self.in_safe_mode = True
         command = SAFE_COMMAND if self.in_safe_mode else self.command
-        new_state = self.model.step(self.state, command, self.dt, self.current_ned, self.substeps)
-        if not is_finite_state(new_state):
+        if self._compiled:
+            array = rk4_step(np.array(self.state), np.array(command), self.dt, np.array(self.current_ned),
+                             self.substeps, self.model.coefficients)
+            finite = bool(np.isfinite(array).all())
+            new_state = array.tolist()
+        else:
+            new_state = self.model.step(self.state, command, self.dt, self.current_ned, self.substeps)
+            finite = is_finite_state(new_state)
+        if not finite:
             raise SimulationDiverged(
                 f"state became non-finite at t = {self.time + self.dt:.3f} s (command {command}); "
                 "simulation stopped")
@@ -253,26 +268,38 @@ class Simulator:
         """The current expressed in the body frame FRD [m/s] (R^T v_c)."""
         return ned_to_body(self.state[3:6], self.current_ned)
 
-    def measure(self) -> Measurement:
-        """The sensors' view of the current state (noise added when configured)."""
+    def measure_flat(self) -> tuple[float, ...]:
+        """The sensors' view of the current state as 17 floats (noise added when configured).
+
+        ``(t, x, y, z, phi, theta, psi, u, v, w, p, q, r, depth, u_water, v_water, w_water)``:
+        sim time [s]; navigation position NED [m], Euler angles [rad], velocity over ground and
+        angular rate, body FRD [m/s, rad/s]; the depth sensor's depth [m]; the speed log's velocity
+        through the water, body FRD [m/s]. The arrays-only form of :meth:`measure` (the same
+        values and the same random draws), for loops that cannot afford an object per sample.
+        """
         s = self.state
         cb = self.current_body()
-        nu = (s[6] + cb[0], s[7] + cb[1], s[8] + cb[2], s[9], s[10], s[11])
-        pos = (s[0], s[1], s[2])
-        euler = (s[3], s[4], s[5])
-        depth = s[2]
-        water = (s[6], s[7], s[8])
+        values = [s[0], s[1], s[2], s[3], s[4], s[5], s[6] + cb[0], s[7] + cb[1], s[8] + cb[2], s[9], s[10], s[11],
+                  s[2], s[6], s[7], s[8]]
         nz = self.noise
-        if nz.enabled:
+        if self._noise_on:
             g = self._rng_noise.standard_normal(13)
-            pos = tuple(v + nz.position_m * k for v, k in zip(pos, g[0:3]))
-            euler = tuple(v + nz.attitude_rad * k for v, k in zip(euler, g[3:6]))
-            nu = tuple([v + nz.velocity_mps * k for v, k in zip(nu[:3], g[6:9])]
-                       + [v + nz.rate_rad_s * k for v, k in zip(nu[3:], g[9:12])])
-            depth = depth + nz.depth_m * g[12]
+            if self._noise_sigmas is None:
+                self._noise_sigmas = np.array([nz.position_m] * 3 + [nz.attitude_rad] * 3 + [nz.velocity_mps] * 3
+                                              + [nz.rate_rad_s] * 3 + [nz.depth_m] + [nz.velocity_mps] * 3)
             # the speed log's noise: the same as the ground velocity's, and the same draw (the
             # draws per sample stay 13, so seeded runs repeat those of before it existed)
-            water = tuple(v + nz.velocity_mps * k for v, k in zip(water, g[6:9]))
-        return Measurement(nu_water=water, time=self.time, position_ned=pos, euler=euler, nu_ground=nu, depth=depth,
-                           depth_variance=nz.depth_m ** 2,
+            values = (np.array(values) + self._noise_sigmas * g[_NOISE_DRAW_OF_VALUE]).tolist()
+        return (self.time, *values)
+
+    def measure(self) -> Measurement:
+        """The sensors' view of the current state (noise added when configured)."""
+        (t, x, y, z, phi, theta, psi, u, v, w, p, q, r, depth, uw, vw, ww) = self.measure_flat()
+        s = self.state
+        return Measurement(nu_water=(uw, vw, ww), time=t, position_ned=(x, y, z), euler=(phi, theta, psi),
+                           nu_ground=(u, v, w, p, q, r), depth=depth, depth_variance=self.noise.depth_m ** 2,
                            actuators=(s[12], s[13], s[14], s[15]))
+
+
+#: Which of the 13 standard normal draws of a sample perturbs each of measure_flat's 16 values.
+_NOISE_DRAW_OF_VALUE = np.array(list(range(13)) + [6, 7, 8])

@@ -44,6 +44,7 @@ move blocking, soft constraints); Pannocchia & Rawlings, AIChE J. 49(2), 2003 (o
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -57,6 +58,27 @@ import scipy.sparse as sp
 from infante_control.common.lti import zoh_discretize
 
 QP_FORMS = ("condensed", "sparse")
+
+#: What ``set_model`` derives from a (model, settings) pair, shared by every LinearMpc of the
+#: process: a scheduled MPC rebuilds on a speed grid, and the runs of a campaign pass through
+#: the same few grid speeds (a rebuild costs ~20 ms: a Riccati equation, a condensation).
+#: Entries are deep copies; the solver itself is never shared.
+_MODEL_CACHE: dict[bytes, tuple[dict, tuple]] = {}
+_MODEL_CACHE_SIZE = 64
+_SOLVER_ATTRIBUTES = frozenset(("_solver", "_ext", "_solved_value", "_P_csc", "_P_perm", "_A_csc", "_A_perm",
+                                "_qp_patterns", "_w", "_data", "_data_q", "_data_l", "_data_u", "_data_next"))
+#: What a LinearMpc carries from step to step (set by __init__ and reset, not by set_model).
+_RUN_STATE = frozenset(("settings", "x_hat", "_plan_start", "initialized", "u_prev", "plan", "plan_index",
+                        "cold_starts_failed"))
+
+
+def _model_key(model, settings) -> bytes:
+    """A key that changes with any number of the model or any setting."""
+    parts = [repr(settings).encode()]
+    for field in dataclasses.fields(model):
+        value = np.ascontiguousarray(getattr(model, field.name), dtype=float)
+        parts += [field.name.encode(), repr(value.shape).encode(), value.tobytes()]
+    return b"\0".join(parts)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -220,6 +242,14 @@ class LinearMpc:
             When the weights or soft limits do not fit the model, the disturbance model is not
             detectable, or a model update would change the QP's sparsity pattern.
         """
+        key = _model_key(model, self.settings)
+        cached = _MODEL_CACHE.get(key)
+        if cached is not None:
+            attributes, qp = cached
+            self.__dict__.update(copy.deepcopy(attributes))
+            self._install_qp(*qp)
+            self._make_step_buffers()
+            return
         self._discretize(model)
         weights = self._cost_weights(model)
         P_values = self._hessian(weights)
@@ -229,8 +259,13 @@ class LinearMpc:
         self._estimator(model)
         self._re_originated_states(model)
         self._fold_estimate_and_target(model, Mq)
-        self._load_solver(P_values, A_pattern, A_values)
+        qp = self._load_solver(P_values, A_pattern, A_values)
         self._fold_step_matrices()
+        self._make_step_buffers()
+        if len(_MODEL_CACHE) >= _MODEL_CACHE_SIZE:
+            _MODEL_CACHE.pop(next(iter(_MODEL_CACHE)))
+        made = {k: v for k, v in vars(self).items() if k not in _SOLVER_ATTRIBUTES and k not in _RUN_STATE}
+        _MODEL_CACHE[key] = (copy.deepcopy(made), qp)
 
     def _discretize(self, model: PlantModel) -> None:
         """Check the settings against the model, discretize it (ZOH), record the QP's dimensions."""
@@ -444,15 +479,21 @@ class LinearMpc:
                                         and not np.any(model.C_soft[:, i])], dtype=int)
         self._C_y_origin = model.C_y[:, self._origin_states]
 
-    def _load_solver(self, P_values: np.ndarray, A_pattern: list[tuple[int, int]], A_values: np.ndarray) -> None:
-        """Set OSQP up on the first model; write the new values in place on a model update."""
-        s, nz, nx, n_rows = self.settings, self._nz, self._nx, self._n_rows
+    def _load_solver(self, P_values: np.ndarray, A_pattern: list[tuple[int, int]], A_values: np.ndarray) -> tuple:
+        """The QP's matrices (condensed or sparse) handed to OSQP; returns them (patterns and values)."""
+        s, nx = self.settings, self._nx
         if s.qp_form == "condensed":
-            qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values = self._condense(P_values, A_pattern, A_values)
+            qp = self._condense(P_values, A_pattern, A_values)
             self._qp_offset, self._qp_rows_from = 0, 0  # where the inputs start; the first inequality row
         else:
             self._qp_offset, self._qp_rows_from = nx, self._rows_box
-            qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values = self._P_pattern, P_values, A_pattern, A_values
+            qp = (self._P_pattern, P_values, A_pattern, A_values)
+        self._install_qp(*qp)
+        return qp
+
+    def _install_qp(self, qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values) -> None:
+        """Set OSQP up on the first model; write the new values in place on a model update."""
+        s, nz, nx, n_rows = self.settings, self._nz, self._nx, self._n_rows
         nv = nz - nx if s.qp_form == "condensed" else nz  # the QP's variables: [u; eps] or [x; u; eps]
         n_qp_rows = n_rows - (self._rows_box if s.qp_form == "condensed" else 0)
         if self._solver is None:
@@ -575,14 +616,22 @@ class LinearMpc:
         # the constant part is the last column, against a 1 at the end of w
         constant = np.concatenate([q0, l0, u0, np.zeros(na)])
         self._M_step = np.ascontiguousarray(np.column_stack([np.vstack([Mq, M_bounds, M_bounds, M_next]), constant]))
+        self._step_sizes = (nw, nv, nr)
+        model = self.model
+        self._limits = list(zip(model.u_min.tolist(), model.u_max.tolist(), model.du_max.tolist()))
+
+    def _make_step_buffers(self) -> None:
+        """The per-step work vectors: w, and [q; l; u; next] with its four parts as views of one array.
+
+        Made per instance, never cached (a deep copy would cut the views from their array).
+        """
+        nw, nv, nr = self._step_sizes
         self._w = np.zeros(nw + 1)
         self._w[-1] = 1.0
         self._data = np.zeros(self._M_step.shape[0])
         d = self._data
         self._data_q, self._data_l = d[:nv], d[nv:nv + nr]
         self._data_u, self._data_next = d[nv + nr:nv + 2 * nr], d[nv + 2 * nr:]
-        model = self.model
-        self._limits = list(zip(model.u_min.tolist(), model.u_max.tolist(), model.du_max.tolist()))
 
     # ------------------------------------------------------------------ run time
     def predicted_outputs(self) -> np.ndarray | None:
