@@ -9,7 +9,9 @@ One run per controller (each its own bag), in lockstep by default (deterministic
 as the machine allows) or paced at --rtf. All nodes share one process unless --processes,
 which starts each node as its own process talking over DDS on loopback. Everything goes to
 a new directory <out>/<scenario>_<time>/ (nothing is ever overwritten): one bag per
-controller, report.html (figures embedded), figures/*.png and metrics.json. Ctrl-C ends the
+controller, report.html (figures embedded), figures/*.png, metrics.json and timing.json (wall
+times of each stack and of the report). --compare-laws adds the three guidance laws flown on the
+pure core (guidance_laws.json; six whole-scenario runs, about 15 s for circle_depth). Ctrl-C ends the
 run cleanly with the bags finished. Discovery is localhost-only; --domain-id picks the domain.
 """
 
@@ -159,6 +161,18 @@ def fail(message: str, code: int = 2) -> int:
     return code
 
 
+def write_timing(run_dir: Path, runs: dict, report_s: float, runs_and_report_s: float) -> None:
+    """timing.json: wall time [s] of each stack, of the report, and of everything after set-up."""
+    import json
+
+    stacks = {name: round(run.get("stack_wall_s", 0.0), 3) for name, run in runs.items()}
+    total_stacks = sum(stacks.values())
+    figures = {"stack_wall_s": stacks, "report_wall_s": round(report_s, 3),
+               "runs_and_report_wall_s": round(runs_and_report_s, 3),
+               "report_share": round(report_s / total_stacks, 4) if total_stacks > 0 else None}
+    (run_dir / "timing.json").write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+
+
 def make_run_dir(base: Path, scenario_name: str) -> Path:
     """A new directory ``base/<scenario>_<time>`` (suffixed when it exists); never an existing one."""
     if base.exists() and not base.is_dir():
@@ -188,12 +202,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mpc-preset", default=None, help="override the scenario's MPC preset (tuned, seed)")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (0..101)")
     parser.add_argument("--executor", choices=["events", "single"], default="events")
-    parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
-                        help="bag chunk compression (default zstd: about a fifth of the disk)")
+    parser.add_argument("--compression", default="zstd", metavar="{zstd,zstd:LEVEL,lz4,none}",
+                        help="bag chunk compression (default zstd at level 3: about a fifth of the disk; "
+                             "zstd:19 is 9 %% smaller for 70 times the CPU)")
     parser.add_argument("--live", type=int, nargs="?", const=8765, default=None, metavar="PORT",
                         help="serve the running stack to Foxglove over WebSocket (default port 8765)")
     parser.add_argument("--live-host", default="127.0.0.1",
                         help="address the live view listens on (default 127.0.0.1: this machine only)")
+    parser.add_argument("--compare-laws", action="store_true",
+                        help="also fly LOS, ILOS and ALOS on the pure core and compare them (guidance_laws.json)")
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
     args = parser.parse_args(argv)
     configure_ros_environment(args.domain_id)
@@ -203,6 +220,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--live PORT must be within 0..65535, got {args.live}")
     if not args.out.strip():
         return fail("--out '': give a directory for the run (default ./out)")
+    from infante_missions.scenario import compression_problem
+
+    if compression_problem(args.compression):
+        return fail(f"--compression: {compression_problem(args.compression)}")
     live = {"port": args.live, "host": args.live_host} if args.live is not None else None
     if live is not None:
         problem = listen_problem(args.live_host, args.live)
@@ -268,10 +289,12 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     runs: dict[str, dict] = {}
+    started = time.perf_counter()
     for controller in controllers:
         bag = safe_child(run_dir, f"bag_{controller}")
         print(f"running {scenario.name} with {controller}: {scenario.duration_s:g} s of sim time "
               f"(DDS domain {args.domain_id})", flush=True)
+        stack_start = time.perf_counter()
         try:
             if args.processes:
                 runs[controller] = run_processes(scenario, controller, bag, args.domain_id, args.rtf, stop,
@@ -281,6 +304,7 @@ def main(argv: list[str] | None = None) -> int:
         except (RuntimeError, OSError, ValueError) as exc:  # a node died, the disk is full, ...
             print(f"run_mission.py: {scenario.name}/{controller}: {exc}", file=sys.stderr)
             runs[controller] = {"bag": bag, "completed": False, "stop_reason": str(exc).splitlines()[0]}
+        runs[controller]["stack_wall_s"] = time.perf_counter() - stack_start
         if stop["flag"]:
             print("\ninterrupted: bags finished, writing the report of what ran", flush=True)
             break
@@ -288,13 +312,16 @@ def main(argv: list[str] | None = None) -> int:
     if not runs:
         print("run_mission.py: nothing was recorded", file=sys.stderr)
         return 130 if stop["flag"] else 3
+    report_start = time.perf_counter()
     try:
         # an interrupted run's report covers what ran; the law comparison (three whole-scenario runs on
         # the pure core per controller) is for a finished mission
         result = write_report(scenario, runs, run_dir, load_parameters().fin_limit,
-                              compare_guidance_laws=not stop["flag"])
+                              compare_guidance_laws=args.compare_laws and not stop["flag"])
     except OSError as exc:
         return fail(f"writing the report in {run_dir}: {exc}")
+    write_timing(run_dir, runs, report_s=time.perf_counter() - report_start,
+                 runs_and_report_s=time.perf_counter() - started)
     print()
     print(result["table"])
     print()

@@ -190,3 +190,57 @@ def test_stamp_latencies_are_log_time_minus_header_stamp(tmp_path):
     out = subprocess.run([sys.executable, str(script), "info", str(tmp_path / "lag")], capture_output=True, text=True,
                          timeout=60).stdout
     assert "7.0 / 7.0" in out and "(no stamp)" in out
+
+
+def test_bad_zstd_levels_are_named(tmp_path):
+    for level in (0, 23, 3.5, True):
+        with pytest.raises(BagError, match=f"zstd_level.*{level!r}"):
+            BagWriter(tmp_path / f"x{level}", zstd_level=level)
+
+
+def test_the_column_reader_gives_what_the_message_decoder_gives_on_mixed_layouts(tmp_path):
+    """Strings of changing length (frame ids, modes, sources), a foreign command on the fins' topic,
+    a zero quaternion: every series of load_series equals the message-by-message decoder's, bit for bit."""
+    import numpy as np
+
+    from infante_bag.bag_reader import load_series_decoded
+
+    topics = {"/infante/odometry": "nav_msgs/msg/Odometry",
+              "/infante/actuator_state": "infante_msgs/msg/ActuatorCommand",
+              "/infante/actuator_command": "infante_msgs/msg/ActuatorCommand",
+              "/infante/controller_status": "infante_msgs/msg/ControllerStatus",
+              "/infante/setpoint": "infante_msgs/msg/GuidanceSetpoint"}
+    writer = BagWriter(tmp_path / "mixed")
+    for topic, msgtype in topics.items():
+        writer.add_topic(topic, msgtype)
+    modes = ["tracking", "shifted_plan", "safe", ""]
+    for i in range(300):
+        m = sample_messages(i)
+        odo = m["/infante/odometry"]
+        odo.header.frame_id = "odom" if i % 7 else "a_much_longer_frame"
+        if i == 150:
+            odo.pose.pose.orientation.x = odo.pose.pose.orientation.y = 0.0
+            odo.pose.pose.orientation.z = odo.pose.pose.orientation.w = 0.0
+        status = m["/infante/mpc/status"]
+        status.mode = modes[i % 4]
+        status.late_steps = i // 100
+        actual = ActuatorCommand(bow_plane_rad=0.001 * i, stern_plane_rad=-0.01, rudder_rad=0.02 * math.sin(i),
+                                 thrust_n=140.0, source="sim_actual" if i % 50 else "intruder")
+        actual.header.stamp = time_to_ros(i * 0.01)
+        for topic, msg in (("/infante/odometry", odo), ("/infante/actuator_state", actual),
+                           ("/infante/actuator_command", m["/infante/actuator_command"]),
+                           ("/infante/controller_status", status), ("/infante/setpoint", m["/infante/setpoint"])):
+            writer.write(topic, serialize_message(msg), log_time_ns=i * 10_000_000 + (1 if "state" in topic else 0))
+    writer.close()
+    fast, reference = load_series(tmp_path / "mixed"), load_series_decoded(tmp_path / "mixed")
+    for key in ("odometry", "setpoint", "command", "actuators", "status"):
+        a, b = getattr(fast, key), getattr(reference, key)
+        assert list(a) == list(b), key
+        for name in b:
+            if b[name].dtype == object:
+                assert list(a[name]) == list(b[name]), (key, name)
+            else:
+                np.testing.assert_array_equal(a[name], b[name], err_msg=f"{key}.{name}")
+    assert fast.counts == reference.counts
+    assert "intruder" in set(fast.command["source"]) and len(fast.actuators["t"]) == 294
+    assert set(fast.status["mode"]) == set(modes) and np.isnan(fast.odometry["phi"][150])

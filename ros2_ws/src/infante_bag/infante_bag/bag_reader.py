@@ -30,6 +30,9 @@ class BagMessage:
     message: object
 
 
+#: libyaml's safe loader when PyYAML has it (a bag's metadata.yaml took 70 ms through the pure-Python one).
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 #: The 8 bytes an MCAP file starts and ends with.
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -60,7 +63,7 @@ def mcap_path(bag: str | Path, warn=_warn) -> Path:
     meta = bag / "metadata.yaml"
     if meta.is_file():
         try:
-            info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+            info = yaml.load(meta.read_text(encoding="utf-8"), Loader=_YAML_LOADER)["rosbag2_bagfile_information"]
             candidate = bag / info["relative_file_paths"][0]
             if candidate.is_file():
                 return candidate
@@ -218,10 +221,126 @@ SERIES_TOPICS = ["/infante/odometry", "/infante/setpoint", "/infante/actuator_co
 def load_series(bag: str | Path) -> Series:
     """The stack's topics of a bag as arrays in the core's conventions (NED/FRD, stamps in s).
 
-    Only :data:`SERIES_TOPICS` are decoded (the CDR decoder is most of a report's time; /tf, /clock,
-    the depth sensor and the viewers' topics are as many messages again); ``counts`` has every
-    topic, from the file's summary.
+    Only :data:`SERIES_TOPICS` are read, as columns straight from their CDR bytes
+    (:mod:`infante_bag.cdr_columns`: an order of magnitude faster than decoding each message);
+    ``counts`` has every topic, from the file's summary. The values are those the message-by-message
+    decoder gives (:func:`load_series_decoded`, kept as the reference; tested equal).
     """
+    from infante_bag.cdr_columns import CdrLayoutError, read_topic_columns
+
+    path = mcap_path(bag)
+    check_mcap(path)
+    series = Series()
+    series.counts = {t["topic"]: t["count"] for t in summary(bag)["topics"] if t["count"]}
+    wanted = {topic: [f for f, _ in fields] for topic, fields in _COLUMN_FIELDS.items()}
+    try:
+        columns = read_topic_columns(path, wanted)
+    except CdrLayoutError as exc:
+        raise BagReadError(f"'{path}': {exc}") from exc
+    except _mcap_errors() + (_rosbags_error(),) as exc:
+        raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
+                           f"run: inspect_bag.py recover {path}") from exc
+    tables: dict[str, dict] = {key: {} for key in _SERIES_NAMES}
+    for topic, got in columns.items():
+        f = got.fields
+        if topic == "/infante/path" or got.msgtype not in _TYPE_TABLE:
+            continue
+        t = f["header.stamp.sec"] + f["header.stamp.nanosec"] * 1e-9
+        kind = _TYPE_TABLE[got.msgtype]
+        if kind == "odometry":
+            attitude = np.array([_attitude(*q) for q in zip(f["pose.pose.orientation.x"], f["pose.pose.orientation.y"],
+                                                             f["pose.pose.orientation.z"], f["pose.pose.orientation.w"])
+                                 ]).reshape(-1, 3)
+            cols = (t, f["pose.pose.position.y"], f["pose.pose.position.x"], -f["pose.pose.position.z"],
+                    attitude[:, 0], attitude[:, 1], attitude[:, 2],
+                    f["twist.twist.linear.x"], -f["twist.twist.linear.y"], -f["twist.twist.linear.z"],
+                    f["twist.twist.angular.x"], -f["twist.twist.angular.y"], -f["twist.twist.angular.z"])
+            _append(tables["odometry"], "odometry", cols, got.log_time_ns)
+        elif kind == "setpoint":
+            _append(tables["setpoint"], "setpoint", (t, *(f[n] for n in _SETPOINT_FIELDS)), got.log_time_ns)
+        elif kind == "actuator":
+            actual = f["source"] == "sim_actual"
+            cols = (t, f["bow_plane_rad"], f["stern_plane_rad"], f["rudder_rad"], f["thrust_n"], f["source"])
+            for key, rows in (("actuators", actual), ("command", ~actual)):
+                if rows.any():
+                    _append(tables[key], key, tuple(c[rows] for c in cols), got.log_time_ns[rows])
+        elif kind == "status":
+            late = f["late_steps"]
+            age = f["input_age_s"]
+            cols = (t, f["solve_time_us"], f["iterations"], f["max_slack"], f["rejected_inputs"],
+                    np.where(np.isnan(late), 0.0, late), np.where(np.isnan(age), 0.0, age), f["mode"])
+            _append(tables["status"], "status", cols, got.log_time_ns)
+    for key, names in _SERIES_NAMES.items():
+        table = tables[key]
+        if table:  # rows of two topics (the state and a foreign command) in log-time order, as recorded
+            order = np.argsort(table.pop("_log_time_ns"), kind="stable")
+            table = {n: v[order] for n, v in table.items()}
+        setattr(series, key, {n: table.get(n, np.array([], dtype=object if n in ("mode", "source") else float))
+                              for n in names})
+    if "/infante/path" in columns:
+        series.path_xy_ned = _path_xy(bag)
+    return series
+
+
+_SETPOINT_FIELDS = ("depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m", "along_track_m",
+                    "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s")
+_STAMP = [("header.stamp.sec", float), ("header.stamp.nanosec", float)]
+_COLUMN_FIELDS = {
+    "/infante/odometry": _STAMP + [(f"pose.pose.position.{a}", float) for a in "xyz"]
+    + [(f"pose.pose.orientation.{a}", float) for a in "xyzw"] + [(f"twist.twist.linear.{a}", float) for a in "xyz"]
+    + [(f"twist.twist.angular.{a}", float) for a in "xyz"],
+    "/infante/setpoint": _STAMP + [(n, float) for n in _SETPOINT_FIELDS],
+    "/infante/actuator_command": _STAMP + [(n, float) for n in ("bow_plane_rad", "stern_plane_rad", "rudder_rad",
+                                                                 "thrust_n")] + [("source", str)],
+    "/infante/controller_status": _STAMP + [(n, float) for n in ("solve_time_us", "iterations", "max_slack",
+                                                                  "rejected_inputs", "late_steps", "input_age_s")]
+    + [("mode", str)],
+    "/infante/path": _STAMP,
+}
+_COLUMN_FIELDS["/infante/actuator_state"] = _COLUMN_FIELDS["/infante/actuator_command"]
+_TYPE_TABLE = {"nav_msgs/msg/Odometry": "odometry", "infante_msgs/msg/GuidanceSetpoint": "setpoint",
+               "infante_msgs/msg/ActuatorCommand": "actuator", "infante_msgs/msg/ControllerStatus": "status"}
+_SERIES_NAMES = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
+                 "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
+                              "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg",
+                              "yaw_rate_ff_rad_s"),
+                 "command": ("t", "bow", "stern", "rudder", "thrust", "source"),
+                 "actuators": ("t", "bow", "stern", "rudder", "thrust", "source"),
+                 "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "late_steps",
+                            "input_age_s", "mode")}
+
+
+def _append(table: dict, key: str, cols: tuple, log_time_ns: np.ndarray) -> None:
+    for name, values in zip(_SERIES_NAMES[key] + ("_log_time_ns",), cols + (log_time_ns,)):
+        values = np.asarray(values, dtype=object if name in ("mode", "source") else
+                            np.int64 if name == "_log_time_ns" else float)
+        table[name] = np.concatenate([table[name], values]) if name in table else values
+
+
+def _attitude(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    try:
+        return euler_ned_from_enu_quaternion(x, y, z, w)
+    except ValueError:  # a zero or non-finite quaternion: no attitude in this sample
+        return (math.nan, math.nan, math.nan)
+
+
+def _rosbags_error() -> type[BaseException]:
+    from rosbags.rosbag2.storage_mcap import ReaderError
+
+    return ReaderError
+
+
+def _path_xy(bag: str | Path) -> np.ndarray | None:
+    """The last recorded ``/infante/path``'s poses, NED x, y [m] (one message: decoded whole)."""
+    xy = None
+    for item in read_messages(bag, topics=["/infante/path"]):
+        xy = np.array([enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z))[:2]
+                       for ps in item.message.poses])
+    return xy
+
+
+def load_series_decoded(bag: str | Path) -> Series:
+    """:func:`load_series` through mcap_ros2's decoder, message by message (the reference; slow)."""
     rows: dict[str, list] = {"odometry": [], "setpoint": [], "command": [], "actuators": [], "status": []}
     series = Series()
     series.counts = {t["topic"]: t["count"] for t in summary(bag)["topics"] if t["count"]}
@@ -242,13 +361,7 @@ def load_series(bag: str | Path) -> Series:
         elif item.topic == "/infante/path":  # (the MPC's predicted path is a nav_msgs/Path too)
             series.path_xy_ned = np.array([enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z))[:2]
                                            for ps in m.poses])
-    names = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
-             "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
-                          "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s"),
-             "command": ("t", "bow", "stern", "rudder", "thrust", "source"),
-             "actuators": ("t", "bow", "stern", "rudder", "thrust", "source"),
-             "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "late_steps",
-                        "input_age_s", "mode")}
+    names = _SERIES_NAMES
     for key, cols in names.items():
         data = rows[key]
         table = {}

@@ -41,29 +41,43 @@ PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "in
 SEPARATOR = "=" * 80
 #: Chunk size [B]: rosbag2's default for MCAP (768 KiB).
 CHUNK_SIZE_BYTES = 768 * 1024
-#: zstd level of the chunks. mcap's Writer (1.6) calls ``zstandard.compress(data)``, zstd's default
-#: level 3, with no option. Measured on a 120 s circle bag (MPC, with the viewers' topics): level 6
-#: 27.3 KB/s, 12 27.3, 16 26.7, 19 26.3 (3.6 % smaller than 6, at 5.4 MB/s: a mission's 117 KB/s of
-#: raw messages costs the recorder 2 % of a core). 19 keeps a mission under 25 KB/s.
-ZSTD_LEVEL = 19
+#: zstd level of the chunks by default. mcap's Writer (1.6) calls ``zstandard.compress(data)``
+#: with no level option; :class:`_LevelledZstd` gives each BagWriter its own. Measured on the
+#: 600 s demo bag (MPC, every topic, 768 KiB chunks; ``bench.py recorder`` repeats it): level 1
+#: 27.6 KB/s at 0.18 ms of CPU per second of mission, 3 27.1 at 0.28 ms, 6 25.7 at 1.25 ms,
+#: 19 24.7 at 20 ms. Level 3 is the knee: 19 saves 9 % of the disk for 70 times the CPU. A
+#: third of every level's figure is MCAP's message index (16 bytes per message, uncompressed
+#: by the format; Foxglove's indexed reader needs it), so no level reaches much below 24 KB/s.
+ZSTD_LEVEL = 3
+ZSTD_LEVELS = range(1, 23)
 
 
 class _LevelledZstd:
-    """``zstandard`` as ``mcap.writer`` uses it (``compress(data)``), at :data:`ZSTD_LEVEL`."""
+    """``zstandard`` as ``mcap.writer`` uses it (``compress(data)``), at the level of the writer writing."""
 
-    def __init__(self, module, level: int):
+    def __init__(self, module):
         self._module = module
-        self._compressor = module.ZstdCompressor(level=level)
+        self._compressors: dict[int, object] = {}
+        self.level = ZSTD_LEVEL
 
     def compress(self, data: bytes) -> bytes:
-        return self._compressor.compress(data)
+        compressor = self._compressors.get(self.level)
+        if compressor is None:
+            compressor = self._compressors[self.level] = self._module.ZstdCompressor(level=self.level)
+        return compressor.compress(data)
 
     def __getattr__(self, name: str):
         return getattr(self._module, name)
 
 
 if getattr(mcap.writer, "zstandard", None) is not None and not isinstance(mcap.writer.zstandard, _LevelledZstd):
-    mcap.writer.zstandard = _LevelledZstd(mcap.writer.zstandard, ZSTD_LEVEL)
+    mcap.writer.zstandard = _LevelledZstd(mcap.writer.zstandard)
+
+
+def _use_zstd_level(level: int) -> None:
+    """The level for the chunks mcap's writer compresses next (each BagWriter sets its own first)."""
+    if isinstance(getattr(mcap.writer, "zstandard", None), _LevelledZstd):
+        mcap.writer.zstandard.level = level
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
@@ -261,6 +275,8 @@ class BagWriter:
     compression : str
         ``"zstd"`` (the default: a 600 s mission is about a fifth of its uncompressed size),
         ``"lz4"`` or ``"none"`` (rosbag2's own default), per chunk; every MCAP reader decodes them.
+    zstd_level : int
+        1-22 (default :data:`ZSTD_LEVEL`, 3): higher is smaller and slower (see there).
     definitions : MessageDefinitions, optional
     """
 
@@ -268,6 +284,7 @@ class BagWriter:
     flush_period_s: float = 0.5
     chunk_size: int = CHUNK_SIZE_BYTES
     compression: str = "zstd"
+    zstd_level: int = ZSTD_LEVEL
     definitions: MessageDefinitions | None = None
     wall_clock: Callable[[], float] = time.monotonic
     topics: dict[str, _Topic] = field(default_factory=dict)
@@ -278,6 +295,8 @@ class BagWriter:
             raise BagError(f"bag '{self.path}' already exists; a bag is never overwritten")
         if self.compression not in ("none", "zstd", "lz4"):
             raise BagError(f"compression must be 'none', 'zstd' or 'lz4', got {self.compression!r}")
+        if isinstance(self.zstd_level, bool) or self.zstd_level not in ZSTD_LEVELS:
+            raise BagError(f"zstd_level must be an integer within 1..22, got {self.zstd_level!r}")
         self.definitions = self.definitions or MessageDefinitions()
         self.path.mkdir(parents=True)
         self.file_name = f"{self.path.name}_0.mcap"
@@ -330,6 +349,7 @@ class BagWriter:
         if publish_time_ns is None:
             publish_time_ns = stamp_from_cdr(data, entry.stamp_offset) if entry.stamped else None
             publish_time_ns = log_time_ns if publish_time_ns is None or publish_time_ns < 0 else publish_time_ns
+        _use_zstd_level(self.zstd_level)
         self._writer.add_message(entry.channel_id, log_time=log_time_ns, data=bytes(data),
                                  publish_time=int(publish_time_ns), sequence=0)
         entry.count += 1
@@ -342,6 +362,7 @@ class BagWriter:
     def flush(self) -> None:
         """Write the open chunk and flush the file (what a kill would otherwise lose)."""
         if not self.closed:
+            _use_zstd_level(self.zstd_level)
             self._writer.flush()
             self._last_flush = self.wall_clock()
 
@@ -386,6 +407,7 @@ class BagWriter:
         info = self.metadata()
         text = yaml.safe_dump(info, default_flow_style=False, sort_keys=False)
         self._write_metadata_record(info)
+        _use_zstd_level(self.zstd_level)
         self._writer.finish()
         self._stream.close()
         tmp = self.path / "metadata.yaml.tmp"

@@ -26,7 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from infante_bag.bag_writer import CHUNK_SIZE_BYTES, BagError, BagWriter, qos_profile, stamp_from_cdr
+from infante_bag.bag_writer import CHUNK_SIZE_BYTES, ZSTD_LEVEL, BagError, BagWriter, qos_profile, stamp_from_cdr
 from infante_ros import topics as stack_topics
 from infante_ros.parameters import flag, float_range, guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
@@ -58,6 +58,9 @@ class RecorderNode(Node):
         self.declare_parameter("flush_period_s", 0.5, float_range(
             "wall time between flushes to disk [s] (what a kill -9 can lose)", 0.01, 60.0))
         self.declare_parameter("compression", "zstd", text("MCAP chunk compression: 'zstd' (default), 'lz4' or 'none'"))
+        self.declare_parameter("zstd_level", ZSTD_LEVEL, int_range(
+            "zstd level of the chunks: 3 (default) costs 0.3 ms of CPU per second of mission, 19 is 9 % "
+            "smaller for 70 times that", 1, 22))
         self.declare_parameter("log_time", "receive", text(
             "'receive' (sim time of reception, as rosbag2) or 'stamp' (the header stamp: lockstep runs, "
             "where reception is quantized by the executor)"))
@@ -75,6 +78,7 @@ class RecorderNode(Node):
         try:
             self.writer = BagWriter(Path(bag_path), flush_period_s=self.get_parameter("flush_period_s").value,
                                     compression=self.get_parameter("compression").value,
+                                    zstd_level=self.get_parameter("zstd_level").value,
                                     chunk_size=self.get_parameter("chunk_size_bytes").value)
         except (BagError, OSError) as exc:  # the bag exists, its parent is a file, a bad compression
             what = "compression" if "compression" in str(exc) else "bag"

@@ -195,7 +195,7 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
 
 
 def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: float,
-                 compare_guidance_laws: bool = True) -> dict:
+                 compare_guidance_laws: bool = False) -> dict:
     """runs: controller -> {"bag": Path, "real_time_factor": float, ...}. Returns the paths written.
 
     On a scenario with a path, ``compare_guidance_laws`` adds the LOS / ILOS / ALOS comparison

@@ -240,11 +240,22 @@ def controller_period(scenario: Scenario, controller: str) -> float:
 BAG_COMPRESSIONS = ("zstd", "lz4", "none")
 
 
+def compression_problem(compression: str) -> str:
+    """'' for a bag compression the recorder takes (zstd, zstd:LEVEL with LEVEL 1..22, lz4, none), else why not."""
+    kind, colon, level = str(compression).partition(":")
+    if kind in BAG_COMPRESSIONS and not colon:
+        return ""
+    if kind == "zstd" and level.isdigit() and 1 <= int(level) <= 22:
+        return ""
+    return f"compression = {compression!r} is not one of {', '.join(BAG_COMPRESSIONS)} or zstd:LEVEL (LEVEL 1..22)"
+
+
 def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
                      compression: str = "zstd") -> dict[str, dict[str, Any]]:
     """Every node's parameters for one run: {"sim": {...}, "guidance": {...}, controller: {...}, "recorder": {...}}.
 
-    ``compression`` is the bag's MCAP chunk compression (``zstd``, the default, ``lz4`` or ``none``).
+    ``compression`` is the bag's MCAP chunk compression (``zstd``, the default, at level 3;
+    ``zstd:LEVEL`` for another level, 1-22; ``lz4`` or ``none``).
 
     Lockstep: the simulator waits at multiples of the controller's period for the command,
     guidance publishes at the same period, the controller waits for that setpoint.
@@ -277,7 +288,11 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
         else:
             plan["gs"] = {"initial_speed_mps": i["speed_mps"]}
     if bag is not None:
-        if compression not in BAG_COMPRESSIONS:
-            raise ScenarioError(f"compression = {compression!r} is not one of {BAG_COMPRESSIONS}")
-        plan["recorder"] = {"bag": bag, "log_time": "stamp", "compression": compression}  # lockstep: log = stamp
+        problem = compression_problem(compression)
+        if problem:
+            raise ScenarioError(problem)
+        kind, _, level = compression.partition(":")
+        plan["recorder"] = {"bag": bag, "log_time": "stamp", "compression": kind}  # lockstep: log = stamp
+        if level:
+            plan["recorder"]["zstd_level"] = int(level)
     return plan
