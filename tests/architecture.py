@@ -24,7 +24,7 @@ PYTHON_KEYS = {
     "mcap_ros2": "python3-mcap-ros2-support-pip", "matplotlib": "python3-matplotlib",
     "control": "python3-control-pip", "tqdm": "python3-tqdm",
     "dask": "python3-dask-pip", "distributed": "python3-distributed-pip", "pyarrow": "python3-pyarrow-pip",
-    "foxglove": "python3-foxglove-sdk-pip", "numba": "python3-numba",
+    "foxglove": "python3-foxglove-sdk-pip", "numba": "python3-numba", "rosbags": "python3-rosbags-pip",
 }
 ROS_PACKAGES = {"rclpy", "nav_msgs", "std_msgs", "std_srvs", "geometry_msgs", "rosgraph_msgs", "builtin_interfaces",
                 "rcl_interfaces", "ament_index_python", "rosidl_runtime_py", "visualization_msgs", "tf2_msgs"}
