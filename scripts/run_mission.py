@@ -21,7 +21,6 @@ import argparse
 import dataclasses
 import os
 import signal
-import subprocess
 import sys
 import time
 from datetime import datetime
@@ -49,92 +48,16 @@ def _progress(total: float, label: str):
 
 def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, rtf: float | None,
                   stop: dict, compression: str = "zstd", live: dict | None = None) -> dict:
-    """Each node its own process (scripts/start_node.py); waits for the simulator to finish."""
-    from infante_missions.scenario import stack_parameters
+    """Each node its own process (scripts/start_node.py), run by :func:`infante_missions.stack.run_processes`."""
+    from infante_missions.stack import run_processes as run_stack_processes
 
-    plan = stack_parameters(scenario, controller, str(bag), compression)
-    if live is not None:
-        plan["live"] = dict(live)
-    if rtf is not None:
-        plan["sim"].update(mode="paced", real_time_factor=rtf)
-        if "recorder" in plan:
-            plan["recorder"]["log_time"] = "receive"
-    env = dict(os.environ)
-    if domain_id is not None:
-        env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["INFANTE_DOMAIN_CHECKED"] = env.get("ROS_DOMAIN_ID", "")  # this run probed it: the nodes need not
-    names = {"open_loop": "open_loop", "guidance": "guidance", "mpc": "mpc", "gs": "gs", "recorder": "recorder",
-             "live": "live"}
-    procs = {}
-    logs: dict[str, Path] = {}
-    log_dir = bag.parent / "logs"
-    log_dir.mkdir(exist_ok=True)
-    start = time.perf_counter()
-
-    def launch(node: str, params: dict) -> subprocess.Popen:
-        args = [sys.executable, str(REPO / "scripts" / "start_node.py"), node]
-        for key, value in params.items():
-            text = str(value).lower() if isinstance(value, bool) else str(value)
-            args += ["--param", f"{key}:={text}"]
-        # a file, never an unread pipe: a node that logs 64 KiB into a pipe nobody reads blocks in write()
-        logs[node] = log_dir / f"{controller}_{node}.log"
-        with open(logs[node], "wb") as log:
-            return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
-
-    try:
-        for key in ("recorder", "live", "guidance", "open_loop", "mpc", "gs"):
-            if key in plan:
-                procs[key] = launch(names[key], plan[key])
-        procs["sim"] = launch("sim", plan["sim"])
-        bar, update = _progress(scenario.duration_s, f"{scenario.name}/{controller} (processes)")
-        # lockstep runs faster than real time; a paced one takes duration / rtf; both get slack
-        wall_limit = 120.0 + 2.0 * scenario.duration_s / (rtf if rtf is not None else 1.0)
-        stop_reason = ""
-        while procs["sim"].poll() is None and not stop["flag"]:
-            time.sleep(0.2)
-            if time.perf_counter() - start > wall_limit:
-                stop_reason = f"wall deadline of {wall_limit:.0f} s reached before the simulator finished"
-                break
-            for key, proc in procs.items():
-                if key != "sim" and proc.poll() is not None:
-                    raise RuntimeError(f"node '{key}' exited early (code {proc.returncode}): "
-                                       f"{last_error(logs[names[key]])} (log: {logs[names[key]]})")
-        bar.close()
-        wall = time.perf_counter() - start
-        sim_rc = procs["sim"].wait(timeout=10) if not (stop["flag"] or stop_reason) else None
-    finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in procs.values():
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-    if sim_rc == 3:  # the vehicle left its envelope, or the graph showed interference: the run failed
-        stop_reason = last_error(logs["sim"])
-    elif sim_rc not in (0, None):
-        raise RuntimeError(f"the simulator process failed (code {sim_rc}): {last_error(logs['sim'])} "
-                           f"(log: {logs['sim']})")
-    if stop["flag"] and not stop_reason:
-        stop_reason = "stopped on request"
-    if stop_reason:
-        print(f"run_mission.py: {scenario.name}/{controller} cut short: {stop_reason}", file=sys.stderr)
-    rtf = scenario.duration_s / wall if wall > 0 and not stop_reason else float("nan")  # else: the bag tells
-    return {"bag": bag, "real_time_factor": rtf, "wall_time_s": wall, "sim_time_s": None,
-            "completed": not stop_reason, "stop_reason": stop_reason}
-
-
-def last_error(log: Path) -> str:
-    """The last ERROR line of a node's log (else its last line), without the logger's prefix."""
-    try:
-        text = log.read_text(encoding="utf-8", errors="replace")
-        lines = [line.strip() for line in text.splitlines() if line.strip()]
-    except OSError as exc:
-        return f"(its log {log} cannot be read: {exc})"
-    errors = [line for line in lines if "[ERROR]" in line]
-    line = (errors or lines or ["(no output)"])[-1]
-    return line.split("]: ", 1)[-1] if "]: " in line else line
+    result = run_stack_processes(scenario, controller, bag, REPO / "scripts" / "start_node.py", domain_id=domain_id,
+                                 rtf=rtf, should_stop=lambda: stop["flag"], compression=compression, live=live)
+    if not result.completed:
+        print(f"run_mission.py: {scenario.name}/{controller} cut short: {result.stop_reason}", file=sys.stderr)
+    rtf_measured = result.real_time_factor if result.completed else float("nan")  # else: the bag tells
+    return {"bag": bag, "real_time_factor": rtf_measured, "wall_time_s": result.wall_time_s, "sim_time_s": None,
+            "completed": result.completed, "stop_reason": result.stop_reason}
 
 
 def listen_problem(host: str, port: int) -> str:

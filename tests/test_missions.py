@@ -185,6 +185,21 @@ def test_a_lockstep_run_has_no_wall_deadline_but_a_stall_stops_it(ros, tmp_path)
     assert time.monotonic() - start < 60.0  # the stall, not the 110 s scenario, ended it
 
 
+@pytest.mark.slow  # > 10 s; still part of make test
+def test_a_run_of_processes_has_no_wall_deadline_but_a_stall_stops_it(tmp_path, domain_id):
+    """The same held simulator, each node its own process: the bag stops growing, and 5 s of wall time
+    later the run stops as stalled; every process is gone and its log is kept."""
+    from infante_missions.stack import run_processes
+
+    scenario = load_scenario("seed_mpc_pulse")
+    result = run_processes(scenario, "gs", tmp_path / "b", REPO / "scripts" / "start_node.py", domain_id=domain_id,
+                           stall_s=5.0, sim_overrides={"command_period_s": 0.05, "lockstep_hold_s": 3600.0})
+    assert not result.completed and result.stop_reason.startswith("stalled: the bag did not grow for 5 s")
+    assert sorted(p.name for p in (tmp_path / "logs").iterdir()) == [
+        "gs_gs.log", "gs_guidance.log", "gs_recorder.log", "gs_sim.log"]
+    assert (tmp_path / "b" / "metadata.yaml").is_file()  # the recorder finished its bag on SIGINT
+
+
 def test_a_foreign_command_publisher_stops_the_run_naming_it(ros, tmp_path):
     from rclpy.node import Node
 

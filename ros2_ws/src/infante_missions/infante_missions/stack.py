@@ -1,8 +1,11 @@
-"""Run the whole stack for one scenario and one controller in this process (lockstep).
+"""Run the whole stack for one scenario and one controller: in this process, or a process per node.
 
-Builds the nodes (simulator, guidance, controller, recorder) on one context and executor,
-spins until the simulator reaches the scenario's end, and finishes the bag. Used by the
-mission runner, the end-to-end tests and the stack benchmark.
+:func:`run_in_process` builds the nodes (simulator, guidance, controller, recorder) on one
+context and executor, spins until the simulator reaches the scenario's end, and finishes the
+bag. :func:`run_processes` starts each node as its own process and waits for the simulator's.
+Both end when the sim time does, however long that takes; a stall (no progress for
+:data:`STALL_S` of wall time) is what stops them early, and says so. Used by the mission
+runner, the end-to-end tests and the stack benchmark.
 
 Executor: ``EventsExecutor`` by default (rclpy's experimental events-based executor: it
 dispatches from the middleware's events instead of rebuilding a wait set per spin, about
@@ -14,6 +17,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -188,3 +195,107 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         for node in nodes.values():
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def _last_error(log: Path) -> str:
+    """The last ERROR line of a node's log (else its last line), without the logger's prefix."""
+    try:
+        lines = [line.strip() for line in log.read_text(encoding="utf-8", errors="replace").splitlines()
+                 if line.strip()]
+    except OSError as exc:
+        return f"(its log {log} cannot be read: {exc})"
+    errors = [line for line in lines if "[ERROR]" in line]
+    line = (errors or lines or ["(no output)"])[-1]
+    return line.split("]: ", 1)[-1] if "]: " in line else line
+
+
+def _bag_bytes(bag: Path) -> int:
+    try:
+        return sum(f.stat().st_size for f in Path(bag).glob("*.mcap"))
+    except OSError:
+        return 0
+
+
+def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path, domain_id: int | None = None,
+                  rtf: float | None = None, should_stop: Callable[[], bool] | None = None,
+                  compression: str = "zstd", live: dict | None = None, stall_s: float = STALL_S,
+                  sim_overrides: dict | None = None) -> StackResult:
+    """Each node its own process (``launcher``: scripts/start_node.py), DDS between them; waits for the simulator.
+
+    Every node's output goes to ``<bag's directory>/logs/<controller>_<node>.log`` (a file, never an
+    unread pipe: a node that logs 64 KiB into a pipe nobody reads blocks). Progress is the bag
+    growing (the recorder flushes every 0.5 s of wall time while messages flow): no growth for
+    ``stall_s`` of wall time stops the run as stalled. A node that exits early raises RuntimeError
+    naming it and its last error line. Sim time is not known here: ``sim_time_s`` is NaN (the bag has it).
+    """
+    plan = stack_parameters(scenario, controller, str(bag), compression)
+    plan["sim"].update(sim_overrides or {})
+    if live is not None:
+        plan["live"] = dict(live)
+    if rtf is not None:
+        plan["sim"].update(mode="paced", real_time_factor=rtf)
+        if "recorder" in plan:
+            plan["recorder"]["log_time"] = "receive"
+    env = dict(os.environ)
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["INFANTE_DOMAIN_CHECKED"] = env.get("ROS_DOMAIN_ID", "")  # the caller probed it: the nodes need not
+    procs: dict[str, subprocess.Popen] = {}
+    logs: dict[str, Path] = {}
+    log_dir = Path(bag).parent / "logs"
+    log_dir.mkdir(exist_ok=True)
+
+    def launch(node: str, params: dict) -> subprocess.Popen:
+        args = [sys.executable, str(launcher), node]
+        for key, value in params.items():
+            args += ["--param", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+        logs[node] = log_dir / f"{controller}_{node}.log"
+        with open(logs[node], "wb") as log:
+            return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+
+    start = time.perf_counter()
+    stop_reason, sim_rc = "", None
+    try:
+        for key in ("recorder", "live", "guidance", "open_loop", "mpc", "gs"):
+            if key in plan:
+                procs[key] = launch(key, plan[key])
+        procs["sim"] = launch("sim", plan["sim"])
+        grown_at, size = time.monotonic(), -1
+        while procs["sim"].poll() is None:
+            time.sleep(0.2)
+            now = time.monotonic()
+            if should_stop is not None and should_stop():
+                stop_reason = "stopped on request"
+                break
+            current = _bag_bytes(bag)
+            if current != size:
+                grown_at, size = now, current
+            elif now - grown_at > stall_s:
+                stop_reason = f"stalled: the bag did not grow for {stall_s:g} s of wall time"
+                break
+            for key, proc in procs.items():
+                if key != "sim" and proc.poll() is not None:
+                    raise RuntimeError(f"node '{key}' exited early (code {proc.returncode}): "
+                                       f"{_last_error(logs[key])} (log: {logs[key]})")
+        wall = time.perf_counter() - start
+        if not stop_reason:
+            sim_rc = procs["sim"].wait(timeout=10)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    lost = ""
+    if sim_rc == 3:  # the vehicle left its envelope, or the graph showed interference: the run failed
+        lost = stop_reason = _last_error(logs["sim"])
+    elif sim_rc not in (0, None):
+        raise RuntimeError(f"the simulator process failed (code {sim_rc}): {_last_error(logs['sim'])} "
+                           f"(log: {logs['sim']})")
+    return StackResult(scenario=scenario.name, controller=controller, bag=bag,
+                       sim_time_s=scenario.duration_s if not stop_reason else math.nan, wall_time_s=wall,
+                       steps=0, diverged="", recorded={}, missed_commands=0, rejected_commands=0,
+                       completed=not stop_reason, stop_reason=stop_reason, lost=lost)
