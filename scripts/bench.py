@@ -1,21 +1,35 @@
 #!/usr/bin/env python3
 """Benchmarks of the INFANTE stack. Figures are printed; --json FILE writes them too.
 
-  bench.py model   model_steps_per_s (pure core RK4 steps at 0.01 s), sim_node_rtf (simulator
-                   node in lockstep against a fixed-command controller, one process)
+  bench.py model   model_steps_per_s (compiled plant, RK4 steps at 0.01 s as the simulator calls it),
+                   model_steps_per_s_python (the Python reference), model_speedup_vs_python (same run),
+                   model_compile_s (first call in a fresh process with an empty numba cache: the
+                   compilation), model_cache_load_s (first call with the cache: what every later
+                   process, a campaign worker, pays), sim_node_rtf (simulator node in lockstep
+                   against a fixed-command controller, one process)
   bench.py mpc     mpc_step_us_p50/p99 (tuned autopilot step: both MPC loops, update + solve, over the
                    seed's pulse case on the nonlinear plant), mpc_baseline_ratio (the same vertical QP
                    through cvxpy, per step, over our vertical step; same run), and the sparse QP
                    form's step time for comparison
   bench.py gs      gs_step_us_p50/p99 (scheduled autopilot step), gs_design_s (whole bank design)
   bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 600 s, lockstep, recorder on, one
-                   process, EventsExecutor), stack_peak_rss_mb, stack_dropped_messages, and the
+                   process, EventsExecutor), stack_ceiling_rtf (scripts/bench_ceiling.py: the same
+                   exchange with no work), stack_efficiency (the MPC stack's RTF / the ceiling's; _gs
+                   too), recorder_cpu_ms_per_mission_s (the recorder's callbacks' CPU per second of
+                   mission), stack_peak_rss_mb, stack_dropped_messages, and the
                    SingleThreadedExecutor's RTF for comparison
+  bench.py recorder  recorder_kb_per_s_zstd<L> and recorder_compress_ms_per_mission_s_zstd<L> for
+                   levels 1, 3, 6 and 19 (a 120 s circle_depth bag rewritten at each level)
+  bench.py demo    demo_wall_s (make demo's command, timed from outside), demo_stacks_wall_s,
+                   demo_report_share (report / stacks, from the run's timing.json),
+                   demo_wall_over_stacks
   bench.py campaign  campaign_runs_per_s_1/_2 (the default Monte Carlo campaign, 200 runs, on an
                    embedded dask cluster of 1 and of 2 workers, warmed up), campaign_speedup_2_over_1,
                    campaign_overhead_ms_per_run (elapsed x workers minus the runs' own time, per run),
                    campaign_noop_task_ms (round trip of an empty task), campaign_10000_runs_h (10 000
-                   runs at the 2-worker rate, extrapolated)
+                   runs at the 2-worker rate, extrapolated), campaign_runs_per_s_2_reference (the same
+                   200 runs with INFANTE_PLANT=python: the Python plant and the first closed loop),
+                   campaign_speedup_vs_reference
   bench.py all     every section
 
 Absolute times drift on a shared machine; compare ratios taken in one run.
@@ -34,21 +48,70 @@ from _common import configure_ros_environment, output_file_problem  # noqa: E402
 
 
 def bench_model(seconds: float = 2.0) -> dict:
+    import numpy as np
+
+    from infante_sim.compiled_model import CompiledInfanteModel, rk4_step
     from infante_sim.linearize import trimmed_state
     from infante_sim.model import InfanteModel
     from infante_sim.params import load_parameters
 
-    model = InfanteModel(load_parameters())
-    x = trimmed_state(model.params, 2.0, depth=20.0)
+    reference = InfanteModel(load_parameters())
+    compiled = CompiledInfanteModel(reference)
+    x0 = trimmed_state(reference.params, 2.0, depth=20.0)
     command = [0.05, -0.05, 0.1, 150.0]
-    steps = 0
-    start = time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    current = [0.0, 0.0, 0.0]
+
+    def python_steps(x):
         for _ in range(1000):
-            x = model.step(x, command, 0.01)
-        steps += 1000
-    rate = steps / (time.perf_counter() - start)
-    return {"model_steps_per_s": round(rate, 1), "model_rtf_at_10ms": round(rate * 0.01, 1)}
+            x = reference.step(x, command, 0.01)
+        return x
+
+    def compiled_steps(x):  # as Simulator.step calls it: the state a list, the held command and current arrays
+        c, held, water = compiled.coefficients, np.array(command), np.array(current)
+        for _ in range(1000):
+            x = rk4_step(np.array(x), held, 0.01, water, 1, c).tolist()
+        return x
+
+    rates = {}
+    for name, steps_of in (("python", python_steps), ("compiled", compiled_steps)):
+        x, steps, start = list(x0), 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            x = steps_of(x)
+            steps += 1000
+        rates[name] = steps / (time.perf_counter() - start)
+    return {"model_steps_per_s": round(rates["compiled"], 1), "model_steps_per_s_python": round(rates["python"], 1),
+            "model_speedup_vs_python": round(rates["compiled"] / rates["python"], 1),
+            "model_rtf_at_10ms": round(rates["compiled"] * 0.01, 1), **_model_first_call()}
+
+
+def _model_first_call() -> dict:
+    """The compiled plant's first call in a fresh process: with an empty numba cache, then with the cache."""
+    import os
+    import subprocess
+    import tempfile
+
+    code = "from infante_sim.compiled_model import compile_seconds; print(compile_seconds())"
+    out = {}
+    with tempfile.TemporaryDirectory() as empty:
+        for key, extra in (("model_compile_s", {"NUMBA_CACHE_DIR": empty}), ("model_cache_load_s", {})):
+            env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | extra
+            done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+            if done.returncode != 0:
+                raise RuntimeError(done.stderr[-2000:])
+            out[key] = round(float(done.stdout.split()[-1]), 3)
+    return out
+
+
+_DOMAIN: list[int] = []
+
+
+def _domain() -> int:
+    """A DDS domain no other run is on (picked once per bench run)."""
+    if not _DOMAIN:
+        from infante_ros.discovery import pick_domain
+
+        _DOMAIN.append(pick_domain())
+    return _DOMAIN[0]
 
 
 def bench_sim_node(sim_seconds: float = 60.0, executor_name: str = "single") -> dict:
@@ -62,7 +125,7 @@ def bench_sim_node(sim_seconds: float = 60.0, executor_name: str = "single") -> 
     from infante_sim.sim_node import SimNode
 
     context = Context()
-    rclpy.init(context=context, domain_id=77)
+    rclpy.init(context=context, domain_id=_domain())
     executor = (EventsExecutor if executor_name == "events" else SingleThreadedExecutor)(context=context)
     ctrl = OpenLoopNode(context=context)
     sim = SimNode(context=context, parameter_overrides=[
@@ -256,49 +319,147 @@ def bench_gs() -> dict:
             "gs_design_s": round(design_s, 2)}
 
 
-def _stack_one(controller: str, executor: str, duration: float) -> dict:
+def _stack_one(controller: str, executor: str, duration: float, domain_id: int) -> dict:
     """One stack run in this process (called in a child process by bench_stack)."""
     import dataclasses
     import resource
     import tempfile
 
+    from infante_bag.recorder_node import RecorderNode
     from infante_missions.scenario import load_scenario
     from infante_missions.stack import run_in_process
 
+    cpu = [0.0]
+
+    def timed(method):
+        def wrapper(*args, **kwargs):
+            start = time.thread_time()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                cpu[0] += time.thread_time() - start
+        return wrapper
+
+    RecorderNode._on_message = timed(RecorderNode._on_message)
+    RecorderNode._flush = timed(RecorderNode._flush)
+    RecorderNode.close = timed(RecorderNode.close)
     scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=duration)
     with tempfile.TemporaryDirectory() as tmp:
-        r = run_in_process(scenario, controller, Path(tmp) / "bag", executor=executor)
+        r = run_in_process(scenario, controller, Path(tmp) / "bag", executor=executor, domain_id=domain_id)
     published = {"/infante/odometry": r.steps + 1, "/infante/depth": r.steps + 1, "/clock": r.steps + 1,
                  "/infante/actuator_state": r.steps + 1}
     dropped = sum(max(0, n - r.recorded.get(topic, 0)) for topic, n in published.items())
     return {"rtf": r.real_time_factor, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "dropped": dropped, "missed_commands": r.missed_commands}
+            "dropped": dropped, "missed_commands": r.missed_commands,
+            "recorder_cpu_ms_per_mission_s": 1000 * cpu[0] / duration}
+
+
+def _ceiling_one(duration: float, domain_id: int) -> dict:
+    from bench_ceiling import ceiling
+
+    return ceiling(duration, domain_id)
+
+
+def _child(call: str) -> dict:
+    """``call`` (an expression on this module) in a fresh process; its dict result."""
+    import subprocess
+
+    code = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench; "
+            f"print(json.dumps(bench.{call}))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800)
+    if done.returncode != 0:
+        raise RuntimeError(done.stderr[-3000:])
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def bench_stack() -> dict:
-    import subprocess
-
-    def child(controller: str, executor: str, duration: float) -> dict:
-        code = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench; "
-                f"print(json.dumps(bench._stack_one({controller!r}, {executor!r}, {duration})))")
-        env = dict(__import__("os").environ, ROS_DOMAIN_ID="88")
-        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=1800)
-        if done.returncode != 0:
-            raise RuntimeError(done.stderr[-3000:])
-        return json.loads(done.stdout.strip().splitlines()[-1])
-
-    mpc = child("mpc", "events", 600.0)
-    gs = child("gs", "events", 600.0)
-    single = child("mpc", "single", 120.0)
+    domain = _domain()
+    mpc = _child(f"_stack_one('mpc', 'events', 600.0, {domain})")
+    gs = _child(f"_stack_one('gs', 'events', 600.0, {domain})")
+    ceiling = _child(f"_ceiling_one(600.0, {domain})")
+    single = _child(f"_stack_one('mpc', 'single', 120.0, {domain})")
     return {"stack_rtf_mpc": round(mpc["rtf"], 1), "stack_rtf_gs": round(gs["rtf"], 1),
+            "stack_ceiling_rtf": round(ceiling["rtf"], 1),
+            "stack_efficiency": round(mpc["rtf"] / ceiling["rtf"], 3),
+            "stack_efficiency_gs": round(gs["rtf"] / ceiling["rtf"], 3),
+            "recorder_cpu_ms_per_mission_s": round(mpc["recorder_cpu_ms_per_mission_s"], 2),
             "stack_peak_rss_mb": round(max(mpc["peak_rss_mb"], gs["peak_rss_mb"]), 1),
             "stack_dropped_messages": mpc["dropped"] + gs["dropped"],
             "stack_missed_commands": mpc["missed_commands"] + gs["missed_commands"],
             "stack_rtf_mpc_single_threaded_executor": round(single["rtf"], 1)}
 
 
+def _recorded_bag(duration: float, domain_id: int, out: str) -> dict:
+    import dataclasses
+
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=duration)
+    run_in_process(scenario, "mpc", Path(out), domain_id=domain_id)
+    return {"bag": out}
+
+
+def bench_recorder(duration: float = 120.0) -> dict:
+    """The zstd level's price: a stack's bag rewritten at levels 1, 3, 6, 19 (size, compression CPU)."""
+    import tempfile
+
+    import mcap.writer
+
+    from infante_bag.bag_writer import recover
+
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        source = Path(tmp) / "source"
+        _child(f"_recorded_bag({duration}, {_domain()}, {str(source)!r})")
+        mcap_file = next(source.glob("*.mcap"))
+        levelled = mcap.writer.zstandard
+        for level in (1, 3, 6, 19):
+            cpu = [0.0]
+            inner = levelled.compress
+
+            def timed(data, inner=inner, cpu=cpu):
+                start = time.process_time()
+                try:
+                    return inner(data)
+                finally:
+                    cpu[0] += time.process_time() - start
+
+            levelled.compress = timed
+            target = Path(tmp) / f"level{level}"
+            try:
+                recover(mcap_file, target, zstd_level=level)
+            finally:
+                del levelled.compress
+            size = sum(f.stat().st_size for f in target.glob("*.mcap"))
+            out[f"recorder_kb_per_s_zstd{level}"] = round(size / duration / 1000, 2)
+            out[f"recorder_compress_ms_per_mission_s_zstd{level}"] = round(1000 * cpu[0] / duration, 3)
+    return out
+
+
+def bench_demo() -> dict:
+    """make demo's command, timed from outside, and its own timing.json."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        done = subprocess.run([sys.executable, str(Path(__file__).parent / "run_mission.py"), "--scenario",
+                               "circle_depth", "--controller", "both", "--out", tmp], capture_output=True, text=True,
+                              timeout=3600)
+        wall = time.perf_counter() - start
+        if done.returncode != 0:
+            raise RuntimeError(f"the demo exited {done.returncode}: {done.stderr[-2000:]}")
+        timing = json.loads(next(Path(tmp).glob("*/timing.json")).read_text(encoding="utf-8"))
+    stacks = sum(timing["stack_wall_s"].values())
+    return {"demo_wall_s": round(wall, 1), "demo_stacks_wall_s": round(stacks, 1),
+            "demo_report_wall_s": timing["report_wall_s"], "demo_report_share": timing["report_share"],
+            "demo_wall_over_stacks": round(wall / stacks, 3)}
+
+
 def bench_campaign(runs: int = 200) -> dict:
     import dataclasses
+    import os
     import tempfile
 
     from infante_missions.campaign import load_campaign
@@ -307,8 +468,22 @@ def bench_campaign(runs: int = 200) -> dict:
     campaign = load_campaign("default")
     campaign = dataclasses.replace(campaign, runs=runs // len(campaign.controllers))
     out: dict = {"campaign_runs": len(campaign.run_keys())}
-    for workers in (1, 2):
-        client, owned = open_client(None, workers)
+    for workers, plant in ((1, "compiled"), (2, "compiled"), (2, "python")):
+        before = os.environ.get("INFANTE_PLANT")
+        os.environ["INFANTE_PLANT"] = plant  # the workers are started now and inherit it
+        try:
+            client, owned = open_client(None, workers)
+        finally:
+            os.environ.pop("INFANTE_PLANT") if before is None else os.environ.__setitem__("INFANTE_PLANT", before)
+        if plant == "python":
+            try:
+                warm_up(client)
+                with tempfile.TemporaryDirectory() as tmp:
+                    outcome = run_campaign(campaign, Path(tmp), client, progress=False)
+            finally:
+                close(client, owned)
+            out["campaign_runs_per_s_2_reference"] = round(outcome.ran / outcome.elapsed_s, 3)
+            continue
         try:
             warm_up(client)
             with tempfile.TemporaryDirectory() as tmp:
@@ -325,7 +500,9 @@ def bench_campaign(runs: int = 200) -> dict:
         out[f"campaign_overhead_ms_per_run_{workers}"] = round(
             1000 * (outcome.elapsed_s * workers - busy) / outcome.ran, 1)
     out["campaign_speedup_2_over_1"] = round(out["campaign_runs_per_s_2"] / out["campaign_runs_per_s_1"], 3)
-    out["campaign_10000_runs_h"] = round(10000 / out["campaign_runs_per_s_2"] / 3600, 2)
+    out["campaign_10000_runs_h"] = round(10000 / out["campaign_runs_per_s_2"] / 3600, 3)
+    out["campaign_speedup_vs_reference"] = round(out["campaign_runs_per_s_2"] / out["campaign_runs_per_s_2_reference"],
+                                                 2)
     return out
 
 
@@ -338,7 +515,9 @@ SECTIONS = {
     "mpc": bench_mpc,
     "gs": bench_gs,
     "stack": bench_stack,
+    "recorder": bench_recorder,
     "campaign": bench_campaign,
+    "demo": bench_demo,
 }
 
 

@@ -356,10 +356,13 @@ def test_a_far_future_stamp_is_not_taken_as_log_time(ros, tmp_path):
         msg = odometry(0.0, 10.0, 0.0, 2.0, 0.0)
         msg.header.stamp = time_to_ros(t)
         rec._on_message(topics.ODOMETRY.name, serialize_message(msg))
+    from tf2_msgs.msg import TFMessage
+
+    rec._on_message(topics.TF.name, serialize_message(TFMessage()))  # no transform, no stamp: receive time
     rec.close()
     assert rec.implausible_stamps == {topics.ODOMETRY.name: 1}
     with AnyReader([tmp_path / "bag"]) as reader:
-        assert reader.message_count == 4 and reader.duration < 10 * 10**9
+        assert reader.message_count == 5 and reader.duration < 10 * 10**9
 
 
 # ------------------------------------------------------------------ scripts: checked before the work

@@ -424,7 +424,8 @@ class BagWriter:
 
 
 # ---------------------------------------------------------------------- recovery
-def recover(mcap_file: Path, out_bag: Path, definitions: MessageDefinitions | None = None) -> dict:
+def recover(mcap_file: Path, out_bag: Path, definitions: MessageDefinitions | None = None,
+            zstd_level: int = ZSTD_LEVEL) -> dict:
     """Salvage every complete record of an unfinished (or damaged) MCAP file into a new bag.
 
     Reads records in file order up to the first damaged one (a killed writer leaves a file
@@ -452,7 +453,7 @@ def recover(mcap_file: Path, out_bag: Path, definitions: MessageDefinitions | No
         except Exception as exc:  # a truncated file ends in a partial record
             error = f"{type(exc).__name__}: {exc}"
     definitions = definitions or MessageDefinitions()
-    writer = BagWriter(Path(out_bag), definitions=definitions, flush_period_s=1e9)
+    writer = BagWriter(Path(out_bag), definitions=definitions, flush_period_s=1e9, zstd_level=zstd_level)
     counts: dict[str, int] = {}
     try:
         for channel in channels.values():

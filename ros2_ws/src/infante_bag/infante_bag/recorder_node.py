@@ -135,9 +135,13 @@ class RecorderNode(Node):
         entry = self.writer.topics.get(topic) or self._add_channel(topic)
         if self.log_time_from_stamp and entry.stamped:
             log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
-            log_time = self._plausible_log_time(topic, log_time)
+            if log_time is not None:  # (None: an empty /tf, a truncated message: logged at its receive time)
+                log_time = self._plausible_log_time(topic, log_time)
         try:
-            self.writer.write(topic, data, self.get_clock().now().nanoseconds if log_time is None else log_time)
+            if log_time is None:
+                self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+            else:  # the stamp is the publish time too: the writer need not read it again
+                self.writer.write(topic, data, log_time, log_time)
         except (OSError, BagError) as exc:  # a full disk: say it once, stop writing (the run stops on it)
             self.failure = f"{type(exc).__name__}: {exc}"
             self.get_logger().error(f"recording stopped: {self.failure}")
@@ -149,6 +153,10 @@ class RecorderNode(Node):
         message before its /clock (at most a burst of sim time, 2 s), never 2^31 s ahead, which
         would stretch the bag's duration to 68 years and make every rate 0 Hz.
         """
+        if 0 <= stamp_ns <= self._latest_clock_ns + STAMP_LEAD_NS:  # the common case, without reading the clock
+            if topic == "/clock" and stamp_ns > self._latest_clock_ns:
+                self._latest_clock_ns = stamp_ns
+            return stamp_ns
         now = max(self.get_clock().now().nanoseconds, self._latest_clock_ns)
         if topic == "/clock" and 0 <= stamp_ns <= now + STAMP_LEAD_NS:
             self._latest_clock_ns = max(self._latest_clock_ns, stamp_ns)

@@ -50,10 +50,19 @@ def time_from_ros(stamp: TimeMsg) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def odometry_to_ros(sample: OdometrySample) -> Odometry:
-    """A NED/FRD navigation sample -> ``nav_msgs/Odometry`` (ENU/FLU, ``odom`` -> ``base_link``)."""
-    msg = Odometry()
-    msg.header.stamp = time_to_ros(sample.time)
+def _stamp_into(stamp: TimeMsg, seconds: float) -> None:
+    total = round(seconds * 1e9)
+    stamp.sec, stamp.nanosec = total // 1_000_000_000, total % 1_000_000_000
+
+
+def odometry_to_ros(sample: OdometrySample, out: Odometry | None = None) -> Odometry:
+    """A NED/FRD navigation sample -> ``nav_msgs/Odometry`` (ENU/FLU, ``odom`` -> ``base_link``).
+
+    ``out``: a message to fill in place (a publisher at 100 Hz reuses one: building a message
+    costs more than filling one); every field this function sets is set again.
+    """
+    msg = out if out is not None else Odometry()
+    _stamp_into(msg.header.stamp, sample.time)
     msg.header.frame_id = WORLD_FRAME
     msg.child_frame_id = BODY_FRAME
     pos = msg.pose.pose.position
@@ -105,10 +114,10 @@ def odometry_from_ros(msg: Odometry) -> OdometrySample:
     return OdometrySample(time_from_ros(msg.header.stamp), x, y, z, phi, theta, psi, u, v, w, pr, q, r)
 
 
-def depth_to_ros(sample: DepthSample) -> DepthStamped:
-    """A depth reading -> ``infante_msgs/DepthStamped`` (frame ``base_link``)."""
-    msg = DepthStamped()
-    msg.header.stamp = time_to_ros(sample.time)
+def depth_to_ros(sample: DepthSample, out: DepthStamped | None = None) -> DepthStamped:
+    """A depth reading -> ``infante_msgs/DepthStamped`` (frame ``base_link``); ``out``: filled in place."""
+    msg = out if out is not None else DepthStamped()
+    _stamp_into(msg.header.stamp, sample.time)
     msg.header.frame_id = BODY_FRAME
     msg.depth_m = float(sample.depth_m)
     msg.variance_m2 = float(sample.variance_m2)
@@ -120,15 +129,22 @@ def depth_from_ros(msg: DepthStamped) -> DepthSample:
     return DepthSample(time_from_ros(msg.header.stamp), msg.depth_m, msg.variance_m2)
 
 
-def transform_from_odometry(msg: Odometry) -> TFMessage:
-    """``/tf``: the odometry's pose as the transform ``odom`` -> ``base_link`` (ENU/FLU), same stamp."""
-    tf = TransformStamped()
-    tf.header = msg.header
+def transform_from_odometry(msg: Odometry, out: TFMessage | None = None) -> TFMessage:
+    """``/tf``: the odometry's pose as the transform ``odom`` -> ``base_link`` (ENU/FLU), same stamp.
+
+    ``out``: a one-transform message (one this function made) to fill in place.
+    """
+    if out is None:
+        out = TFMessage(transforms=[TransformStamped()])
+    tf = out.transforms[0]
+    tf.header.stamp.sec, tf.header.stamp.nanosec = msg.header.stamp.sec, msg.header.stamp.nanosec
+    tf.header.frame_id = msg.header.frame_id
     tf.child_frame_id = msg.child_frame_id
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = p.x, p.y, p.z
-    tf.transform.rotation = q
-    return TFMessage(transforms=[tf])
+    r = tf.transform.rotation
+    r.x, r.y, r.z, r.w = q.x, q.y, q.z, q.w
+    return out
 
 
 def static_transforms(time: float) -> TFMessage:
@@ -162,10 +178,10 @@ def water_velocity_from_ros(msg: TwistStamped) -> WaterVelocitySample:
     return WaterVelocitySample(time_from_ros(msg.header.stamp), u, v, w)
 
 
-def command_to_ros(sample: ActuatorSample) -> ActuatorCommand:
-    """Fin deflections and thrust -> ``infante_msgs/ActuatorCommand`` (frame ``base_link``)."""
-    msg = ActuatorCommand()
-    msg.header.stamp = time_to_ros(sample.time)
+def command_to_ros(sample: ActuatorSample, out: ActuatorCommand | None = None) -> ActuatorCommand:
+    """Fin deflections and thrust -> ``infante_msgs/ActuatorCommand`` (``base_link``); ``out``: filled in place."""
+    msg = out if out is not None else ActuatorCommand()
+    _stamp_into(msg.header.stamp, sample.time)
     msg.header.frame_id = BODY_FRAME
     msg.bow_plane_rad, msg.stern_plane_rad, msg.rudder_rad, msg.thrust_n = (
         float(sample.bow), float(sample.stern), float(sample.rudder), float(sample.thrust))

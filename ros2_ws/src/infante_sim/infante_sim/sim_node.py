@@ -178,6 +178,8 @@ class SimNode(Node):
         self._hull = vehicle_triangles(self.sim.params)
         self._next_marker_s = 0.0
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
+        self._messages = {"clock": Clock(), "odometry": Odometry(), "tf": transform_from_odometry(Odometry()),
+                          "depth": DepthStamped(), "actuators": ActuatorCommand()}
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -211,16 +213,18 @@ class SimNode(Node):
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
         meas = self.sim.measure()
-        clock = Clock()
+        out = self._messages  # filled in place each step (rclpy serializes in publish(): nothing keeps them)
+        clock = out["clock"]
         clock.clock = time_to_ros(meas.time)
         self.pub_clock.publish(clock)
-        odometry = odometry_to_ros(meas.odometry())
+        odometry = odometry_to_ros(meas.odometry(), out["odometry"])
         self.pub_odom.publish(odometry)
-        self.pub_tf.publish(transform_from_odometry(odometry))
-        self.pub_depth.publish(depth_to_ros(meas.depth_sample()))
+        self.pub_tf.publish(transform_from_odometry(odometry, out["tf"]))
+        self.pub_depth.publish(depth_to_ros(meas.depth_sample(), out["depth"]))
         if self._speed_log_due():
             self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
-        self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual")))
+        self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual"),
+                                                  out["actuators"]))
         due = self._next_marker_s - 1e-9
         if not due - VEHICLE_MARKER_PERIOD_S < meas.time < due:  # due, or time went back (a reset)
             self.pub_marker.publish(vehicle_marker_to_ros(clock.clock, self._hull))

@@ -149,6 +149,8 @@ class Simulator:
         self.params = params
         self.model = plant_model(InfanteModel(params), plant)
         self._compiled = isinstance(self.model, CompiledInfanteModel)
+        self._arrays_of: list = [None, None]  # the command and current tuples that _arrays hold
+        self._arrays: list = [None, None]
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.current_config = current or CurrentConfig()
@@ -237,7 +239,12 @@ class Simulator:
             self.in_safe_mode = True
         command = SAFE_COMMAND if self.in_safe_mode else self.command
         if self._compiled:
-            array = rk4_step(np.array(self.state), np.array(command), self.dt, np.array(self.current_ned),
+            # the command and the current as arrays, made again only when they change (both are tuples)
+            if command is not self._arrays_of[0]:
+                self._arrays_of[0], self._arrays[0] = command, np.array(command, dtype=float)
+            if self.current_ned is not self._arrays_of[1]:
+                self._arrays_of[1], self._arrays[1] = self.current_ned, np.array(self.current_ned, dtype=float)
+            array = rk4_step(np.array(self.state), self._arrays[0], self.dt, self._arrays[1],
                              self.substeps, self.model.coefficients)
             finite = bool(np.isfinite(array).all())
             new_state = array.tolist()

@@ -1,0 +1,188 @@
+"""The rclpy ceiling of the stack's lockstep exchange: the same topics, QoS, message sizes and rates, no work.
+
+A minimal simulator, guidance, controller and recorder on one context and one executor, as
+:func:`infante_missions.stack.run_in_process` runs the real ones: per 0.01 s step the simulator
+publishes /clock, odometry, /tf, depth and the measured fins (pre-built messages, only the
+stamps change), every 0.1 s the speed log; the guidance answers each 0.1 s odometry with a
+setpoint, the controller answers the odometry and the setpoint of the instant with a command
+and a status, and the simulator steps the next 0.1 s when the command arrives. The recorder
+takes every topic serialized (as the real one) and only counts. What the real stack does beyond
+this (the model, the control laws, the conversions, the MCAP writing) is its work:
+``stack_efficiency`` = stack RTF / this RTF (``bench.py stack``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import rclpy
+from geometry_msgs.msg import TransformStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
+
+from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
+from infante_ros import topics
+from infante_ros.qos import qos_from_spec
+
+STEP_S = 0.01
+STEPS_PER_COMMAND = 10
+
+
+def _stamp(msg, t: float) -> None:
+    sec = int(t)
+    msg.sec, msg.nanosec = sec, int(round((t - sec) * 1e9))
+
+
+class _Sim(Node):
+    def __init__(self, context: Context, duration_s: float):
+        super().__init__("ceiling_sim", context=context)
+        self.steps_total = int(round(duration_s / STEP_S))
+        self.step = 0
+        self.finished = False
+        pub = self.create_publisher
+        self.pubs = {spec.name: pub(cls, spec.name, qos_from_spec(spec)) for spec, cls in (
+            (topics.CLOCK, Clock), (topics.ODOMETRY, Odometry), (topics.TF, TFMessage), (topics.DEPTH, DepthStamped),
+            (topics.ACTUATOR_STATE, ActuatorCommand), (topics.WATER_VELOCITY, TwistStamped))}
+        self.clock = Clock()
+        self.odom = Odometry()
+        self.odom.header.frame_id, self.odom.child_frame_id = "odom", "base_link"
+        self.odom.pose.covariance = [0.01] * 36
+        self.odom.twist.covariance = [0.01] * 36
+        transform = TransformStamped()
+        transform.header.frame_id, transform.child_frame_id = "odom", "base_link"
+        self.tf = TFMessage(transforms=[transform])
+        self.depth = DepthStamped()
+        self.actual = ActuatorCommand(source="sim_actual")
+        self.water = TwistStamped()
+        self.water.header.frame_id = "base_link"
+        self.create_subscription(ActuatorCommand, topics.ACTUATOR_COMMAND.name, self._on_command,
+                                 qos_from_spec(topics.ACTUATOR_COMMAND))
+
+    def publish_step(self) -> None:
+        t = self.step * STEP_S
+        for stamp in (self.clock.clock, self.odom.header.stamp, self.tf.transforms[0].header.stamp,
+                      self.depth.header.stamp, self.actual.header.stamp):
+            _stamp(stamp, t)
+        p = self.pubs
+        p[topics.CLOCK.name].publish(self.clock)
+        p[topics.ODOMETRY.name].publish(self.odom)
+        p[topics.TF.name].publish(self.tf)
+        p[topics.DEPTH.name].publish(self.depth)
+        if self.step % STEPS_PER_COMMAND == 0:
+            _stamp(self.water.header.stamp, t)
+            p[topics.WATER_VELOCITY.name].publish(self.water)
+        p[topics.ACTUATOR_STATE.name].publish(self.actual)
+
+    def _on_command(self, msg: ActuatorCommand) -> None:
+        if self.finished:
+            return
+        for _ in range(STEPS_PER_COMMAND):
+            self.step += 1
+            self.publish_step()
+            if self.step >= self.steps_total:
+                self.finished = True
+                return
+
+
+class _Guidance(Node):
+    def __init__(self, context: Context):
+        super().__init__("ceiling_guidance", context=context)
+        self.pub = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name, qos_from_spec(topics.SETPOINT))
+        self.setpoint = GuidanceSetpoint()
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY, 1))
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        stamp = msg.header.stamp
+        if (stamp.sec * 1_000_000_000 + stamp.nanosec) % 100_000_000 == 0:
+            self.setpoint.header.stamp = stamp
+            self.pub.publish(self.setpoint)
+
+
+class _Controller(Node):
+    def __init__(self, context: Context):
+        super().__init__("ceiling_controller", context=context)
+        self.pub_command = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
+                                                 qos_from_spec(topics.ACTUATOR_COMMAND))
+        self.pub_status = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS.name,
+                                                qos_from_spec(topics.CONTROLLER_STATUS))
+        self.command = ActuatorCommand(source="mpc")
+        self.status = ControllerStatus(controller="mpc", mode="tracking", solver_status="solved")
+        self.odometry_ns = -1
+        self.setpoint_ns = -2
+        self.answered_ns = -1
+        for spec, cls, callback in ((topics.ODOMETRY, Odometry, self._on_odometry),
+                                    (topics.SETPOINT, GuidanceSetpoint, self._on_setpoint),
+                                    (topics.DEPTH, DepthStamped, None), (topics.ACTUATOR_STATE, ActuatorCommand, None),
+                                    (topics.WATER_VELOCITY, TwistStamped, None)):
+            self.create_subscription(cls, spec.name, callback or (lambda _msg: None), qos_from_spec(spec, 1))
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        self.odometry_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._answer()
+
+    def _on_setpoint(self, msg: GuidanceSetpoint) -> None:
+        self.setpoint_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._answer()
+
+    def _answer(self) -> None:
+        if self.setpoint_ns == self.odometry_ns and self.setpoint_ns != self.answered_ns:
+            self.answered_ns = self.setpoint_ns
+            stamp = divmod(self.setpoint_ns, 1_000_000_000)
+            self.command.header.stamp.sec, self.command.header.stamp.nanosec = stamp
+            self.status.header.stamp.sec, self.status.header.stamp.nanosec = stamp
+            self.pub_command.publish(self.command)
+            self.pub_status.publish(self.status)
+
+
+class _Recorder(Node):
+    def __init__(self, context: Context):
+        super().__init__("ceiling_recorder", context=context)
+        self.received = 0
+        classes = {"rosgraph_msgs/msg/Clock": Clock, "nav_msgs/msg/Odometry": Odometry,
+                   "tf2_msgs/msg/TFMessage": TFMessage, "infante_msgs/msg/DepthStamped": DepthStamped,
+                   "infante_msgs/msg/ActuatorCommand": ActuatorCommand, "geometry_msgs/msg/TwistStamped": TwistStamped,
+                   "infante_msgs/msg/GuidanceSetpoint": GuidanceSetpoint,
+                   "infante_msgs/msg/ControllerStatus": ControllerStatus}
+        for spec in (topics.CLOCK, topics.ODOMETRY, topics.TF, topics.DEPTH, topics.ACTUATOR_STATE,
+                     topics.WATER_VELOCITY, topics.SETPOINT, topics.ACTUATOR_COMMAND, topics.CONTROLLER_STATUS):
+            self.create_subscription(classes[spec.msgtype], spec.name, self._on_message, qos_from_spec(spec), raw=True)
+
+    def _on_message(self, data: bytes) -> None:
+        self.received += 1
+
+
+def ceiling(duration_s: float, domain_id: int) -> dict:
+    """Sim seconds per wall second of the ping-pong over ``duration_s`` of sim time (EventsExecutor)."""
+    from rclpy.experimental import EventsExecutor
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = EventsExecutor(context=context)
+    nodes = [_Recorder(context), _Guidance(context), _Controller(context)]
+    sim = _Sim(context, duration_s)
+    nodes.append(sim)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        settle = time.monotonic() + 10.0
+        while sim.pubs[topics.ODOMETRY.name].get_subscription_count() < 3 and time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.05)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:  # discovery of every pair, as the real simulator's start settle
+            executor.spin_once(timeout_sec=0.05)
+        start = time.perf_counter()
+        sim.publish_step()
+        while not sim.finished:
+            executor.spin_once(timeout_sec=1.0)
+            if time.perf_counter() - start > 600:
+                raise RuntimeError(f"the ceiling ping-pong stalled at step {sim.step}")
+        wall = time.perf_counter() - start
+        return {"rtf": duration_s / wall, "received": nodes[0].received}
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
