@@ -7,7 +7,8 @@
   inspect_bag.py export BAG --csv DIR      one CSV per signal group (odometry, setpoint, command, actuators, status)
   inspect_bag.py recover FILE|BAG [--out BAG]  salvage an unfinished .mcap into a new sibling bag (never
                                            into the input, never over anything; exit 1 if nothing is salvaged)
-  inspect_bag.py diff BAG_A BAG_B          per topic: counts, payloads identical? (exit 0 identical, 1 not)
+  inspect_bag.py diff BAG_A BAG_B          per topic: counts, payloads identical? (exit 0 identical, 1 not);
+                                           where they differ, each field's largest |A - B|
 
 A damaged, unfinished, empty or missing input is one line on stderr and exit status 2 (an empty
 bag: 1), never a traceback; an unreadable metadata.yaml is a warning and the .mcap is read.
@@ -156,6 +157,8 @@ def cmd_diff(args) -> int:
         if r.ignored_fields:
             verdict += f" (wall-clock fields left out: {', '.join(r.ignored_fields)})"
         print(f"{r.topic:34s} {r.msgtype:38s} {r.count_a:8d} {r.count_b:8d}  {verdict}")
+        for name, size in list(r.largest_differences.items())[:8]:
+            print(f"{'':34s}   {name}: max |A - B| = {size:.3g}")
     same = all(r.identical for r in rows)
     print("the bags are identical" if same else "the bags differ")
     return 0 if same else 1

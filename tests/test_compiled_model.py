@@ -130,3 +130,33 @@ def test_the_lean_loop_flies_the_reference_loop_to_the_last_bit(monkeypatch, con
             assert lean["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-9, nan_ok=True), key
         else:
             assert lean["metrics"][key] == value, key
+
+
+def test_advance_is_step_then_measure_n_times_and_diverges_at_the_same_step():
+    def make():
+        sim = Simulator(PARAMS, dt=0.01, initial_depth=12.0, current=CurrentConfig((0.2, -0.1, 0.01), 0.05, 20.0),
+                        noise=NoiseConfig(0.02, 0.001, 0.001, 0.01, 0.5), seed=3)
+        sim.apply_command((0.2, -0.1, 0.3, 300.0))
+        return sim
+
+    by_steps, at_once = make(), make()
+    rows = []
+    for _ in range(37):
+        by_steps.step()
+        rows.append((by_steps.state, by_steps.measure_flat()))
+    states, readings = at_once.advance(37)
+    np.testing.assert_array_equal(states, np.array([r[0] for r in rows]))
+    np.testing.assert_array_equal(readings, np.array([r[1] for r in rows]))
+    assert at_once.state == by_steps.state and at_once.current_ned == by_steps.current_ned
+    assert at_once.time == by_steps.time and at_once.measure_flat() == by_steps.measure_flat()
+
+    from infante_sim.simulator import SimulationDiverged
+
+    for sim in (by_steps, at_once):
+        sim.state[6] = 1e300  # the next steps overflow
+    with pytest.raises(SimulationDiverged) as stepping:
+        for _ in range(10):
+            by_steps.step()
+    with pytest.raises(SimulationDiverged) as advancing:
+        at_once.advance(10)
+    assert str(advancing.value) == str(stepping.value) and at_once.time == by_steps.time

@@ -34,6 +34,10 @@ class TopicDiff:
         Index (in log-time order) of the first differing message, or None.
     ignored_fields : tuple of str
         The wall-clock fields left out for this type.
+    largest_differences : dict
+        Where the payloads differ (same type, same count): each numeric field that differs and
+        the largest |A - B| over the messages, in the field's unit, largest first ({} otherwise;
+        fixed-size arrays such as covariances are compared whole, not field by field).
     """
 
     topic: str
@@ -43,6 +47,7 @@ class TopicDiff:
     identical: bool
     first_difference: int | None
     ignored_fields: tuple[str, ...]
+    largest_differences: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 class BagDiffError(ValueError):
@@ -123,5 +128,36 @@ def diff_bags(bag_a: str | Path, bag_b: str | Path) -> list[TopicDiff]:
                     break
             if first is None and len(a) != len(b):
                 first = min(len(a), len(b))
-        out.append(TopicDiff(topic, msgtype, len(a), len(b), first is None, first, ignored))
+        sizes = {}
+        if first is not None and len(a) == len(b) and a and types_a.get(topic) == types_b.get(topic):
+            sizes = field_differences(msgtype, schemas.get(msgtype, b""), a, b, ignored)
+        out.append(TopicDiff(topic, msgtype, len(a), len(b), first is None, first, ignored, sizes))
     return out
+
+
+def field_differences(msgtype: str, schema_text: bytes, a: list[bytes], b: list[bytes],
+                      ignored: tuple[str, ...] = ()) -> dict[str, float]:
+    """The largest |A - B| of each numeric field that differs between two equally long payload lists."""
+    import numpy as np
+
+    from infante_bag.cdr_columns import CdrLayoutError, columns_of, message_layout, parse_definitions
+
+    try:
+        defs = parse_definitions(msgtype, schema_text.decode("utf-8", "replace"))
+        leaves = message_layout(a[0], msgtype, defs).leaves
+    except CdrLayoutError:
+        return {}
+    names = [n for n, leaf in leaves.items() if leaf[0] != "string" and len(leaf) == 2 and n not in ignored]
+    if not names:
+        return {}
+    col_a, _ = columns_of(a, msgtype, defs, names)
+    col_b, _ = columns_of(b, msgtype, defs, names)
+    sizes = {}
+    for name in names:
+        x, y = col_a[name].astype(float), col_b[name].astype(float)
+        both_nan = np.isnan(x) & np.isnan(y)
+        delta = np.where(both_nan, 0.0, np.abs(x - y))
+        largest = float(np.nanmax(np.where(np.isnan(delta), np.inf, delta))) if len(delta) else 0.0
+        if largest > 0:
+            sizes[name] = largest
+    return dict(sorted(sizes.items(), key=lambda item: -item[1]))

@@ -76,47 +76,54 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
     The autopilot is given the measured fin positions (``actuators``) with every measurement, as
     the nodes are; ``upset`` overrides one fin for a while (see :class:`FinUpset`).
 
-    The loop keeps its samples as rows of floats and builds the autopilot's typed sample only
-    at its instants. ``reference=True`` runs the loop as it was written first (typed objects at
-    every simulator step); the default is the reference loop only when ``INFANTE_PLANT=python``
-    selects the reference path. Both give the same series to the last bit (tested).
+    The loop advances the simulator from one autopilot instant to the next in one compiled call
+    (:meth:`Simulator.advance`: the steps and their readings as arrays) and builds the
+    autopilot's typed sample only at its instants. ``reference=True`` runs the loop as it was
+    written first (typed objects at every simulator step), as does an ``upset`` (it acts at every
+    step); the default is the reference loop only when ``INFANTE_PLANT=python`` selects the
+    reference path. Both give the same series to the last bit (tested).
     """
     if reference is None:
         reference = plant_kind() == "python"
     if reference:
         return _run_reference(sim, autopilot, guidance, duration_s, upset)
     steps, every = _steps_and_period(sim, autopilot, duration_s)
-    odo, sp_rows, cmd_rows, act_rows, status = [], [], [], [], []
-    fin = _FIN_INDEX[upset.fin] if upset is not None else 0
-    for k in range(steps + 1):
-        m = sim.measure_flat()
-        s = sim.state
+    if upset is not None:  # the foreign command acts at every simulator step: the step-by-step loop
+        return _run_reference(sim, autopilot, guidance, duration_s, upset)
+    sp_rows, cmd_rows, status = [], [], []
+    s = sim.state
+    m = sim.measure_flat()
+    odo = [np.array([[m[0], s[0], s[1], s[2], s[3], s[4], s[5], *m[7:13]]])]
+    act = [np.array([[m[0], s[12], s[13], s[14], s[15]]])]
+    k = 0
+    while True:
+        # the instant k: what autopilot_measurement gives (the depth sensor's z, the speed log's speed, yaw wrapped)
         t = m[0]
-        odo.append((t, s[0], s[1], s[2], s[3], s[4], s[5], *m[7:13]))
-        act_rows.append((t, s[12], s[13], s[14], s[15]))
-        if k % every == 0:
-            # what autopilot_measurement gives: the depth sensor's z, the speed log's speed, yaw wrapped
-            meas = OdometrySample(t, m[1], m[2], m[13], m[4], m[5], wrap_angle(m[6]), m[7], m[8], m[9],
-                                  m[10], m[11], m[12], m[14])
-            setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u))  # crab over ground
-            command = autopilot.step(meas, setpoint, ActuatorSample(t, s[12], s[13], s[14], s[15], "sim"))
-            sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
-            sp_rows.append((t, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
-                            setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m,
-                            setpoint.los_target_north_m, setpoint.los_target_east_m, setpoint.path_leg,
-                            setpoint.yaw_rate_ff_rad_s))
-            cmd_rows.append((t, command.bow, command.stern, command.rudder, command.thrust))
-            status.append((t, command.solve_time_us, command.iterations,
-                           command.max_slack if math.isfinite(command.max_slack) else 0.0,
-                           1.0 if command.mode != "tracking" else 0.0))
-        if upset is not None and upset.active(t):
-            foreign = list(sim.command)
-            foreign[fin] = upset.value_rad
-            sim.apply_command(foreign)
-        if k < steps:
-            sim.step()
-    return _series_and_metrics(sim, guidance, {"odometry": odo, "setpoint": sp_rows, "command": cmd_rows,
-                                               "actuators": act_rows, "status": status})
+        meas = OdometrySample(t, m[1], m[2], m[13], m[4], m[5], wrap_angle(m[6]), m[7], m[8], m[9],
+                              m[10], m[11], m[12], m[14])
+        setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u))  # crab over ground
+        command = autopilot.step(meas, setpoint, ActuatorSample(t, s[12], s[13], s[14], s[15], "sim"))
+        sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
+        sp_rows.append((t, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
+                        setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m,
+                        setpoint.los_target_north_m, setpoint.los_target_east_m, setpoint.path_leg,
+                        setpoint.yaw_rate_ff_rad_s))
+        cmd_rows.append((t, command.bow, command.stern, command.rudder, command.thrust))
+        status.append((t, command.solve_time_us, command.iterations,
+                       command.max_slack if math.isfinite(command.max_slack) else 0.0,
+                       1.0 if command.mode != "tracking" else 0.0))
+        n = min(every, steps - k)
+        if n <= 0:
+            break
+        states, readings = sim.advance(n)  # the steps to the next instant, each with its reading
+        odo.append(np.column_stack([readings[:, 0], states[:, :6], readings[:, 7:13]]))
+        act.append(np.column_stack([readings[:, 0], states[:, 12:16]]))
+        k += n
+        if n < every:  # the run ends between two instants
+            break
+        s, m = sim.state, tuple(readings[-1].tolist())
+    return _series_and_metrics(sim, guidance, {"odometry": np.vstack(odo), "setpoint": sp_rows, "command": cmd_rows,
+                                               "actuators": np.vstack(act), "status": status})
 
 
 def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: float,

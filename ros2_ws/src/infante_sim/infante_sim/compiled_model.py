@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+import infante_ros.frames as frames
 import infante_sim.model as model_module
 from infante_sim.model import InfanteModel
 
@@ -91,6 +92,56 @@ def derivatives(x, command, current, c):
     return out
 
 
+_ned_to_body = njit(cache=True, nogil=True)(frames.ned_to_body)  # the frames module's own function, compiled
+
+#: Which of the 13 standard normal draws of a sample perturbs each of a measurement's 16 values
+#: (position 3, attitude 3, velocity over ground 3, rate 3, depth 1, velocity through water 3:
+#: the speed log shares the ground velocity's draws).
+NOISE_DRAW_OF_VALUE = np.array(list(range(13)) + [6, 7, 8])
+
+
+@njit(cache=True, nogil=True)
+def advance_measured(x, command, dt, substeps, c, current, current_mean, gm_a, gm_b, kicks, sigmas, draws,
+                     draw_of_value):
+    """``len(kicks)`` steps, each followed by the sensors' reading (Simulator.step, then measure_flat).
+
+    The same order of operations as those two, step by step.
+    ``kicks`` (n, 3): the Gauss-Markov current's draws (``gm_b = 0``: a constant current);
+    ``draws`` (n, 13): the sensors' draws (``sigmas`` all 0: no noise). Returns (the states
+    (n, 16), the readings without time (n, 16), the currents (n, 3), the steps taken): fewer
+    than n when a state became non-finite (the next step's index; nothing after it is valid).
+    """
+    n = kicks.shape[0]
+    states = np.empty((n, 16))
+    readings = np.empty((n, 16))
+    currents = np.empty((n, 3))
+    state = x.copy()
+    cur = current.copy()
+    gm_on = gm_b != 0.0
+    for i in range(n):
+        new = rk4_step(state, command, dt, cur, substeps, c)
+        for j in range(16):
+            if not np.isfinite(new[j]):
+                return states, readings, currents, i
+        state = new
+        if gm_on:
+            for j in range(3):
+                cur[j] = current_mean[j] + gm_a * (cur[j] - current_mean[j]) + gm_b * kicks[i, j]
+        cb = _ned_to_body((state[3], state[4], state[5]), (cur[0], cur[1], cur[2]))
+        r = readings[i]
+        for j in range(6):
+            r[j] = state[j]
+        r[6], r[7], r[8] = state[6] + cb[0], state[7] + cb[1], state[8] + cb[2]
+        r[9], r[10], r[11] = state[9], state[10], state[11]
+        r[12], r[13], r[14], r[15] = state[2], state[6], state[7], state[8]
+        for j in range(16):
+            if sigmas[j] != 0.0:
+                r[j] = r[j] + sigmas[j] * draws[i, draw_of_value[j]]
+        states[i] = state
+        currents[i] = cur
+    return states, readings, currents, n
+
+
 _COMPILE_SECONDS: list[float] = []
 
 
@@ -102,6 +153,8 @@ def compile_seconds() -> float:
         z[6] = 1.0
         rk4_step(z, np.zeros(4), 0.01, np.zeros(3), 1, np.ones(N_COEFFICIENTS))
         derivatives(z, np.zeros(4), np.zeros(3), np.ones(N_COEFFICIENTS))
+        advance_measured(z, np.zeros(4), 0.01, 1, np.ones(N_COEFFICIENTS), np.zeros(3), np.zeros(3), 0.0, 0.0,
+                         np.zeros((1, 3)), np.zeros(16), np.zeros((1, 13)), NOISE_DRAW_OF_VALUE)
         _COMPILE_SECONDS.append(time.perf_counter() - start)
     return _COMPILE_SECONDS[0]
 

@@ -13,7 +13,13 @@ import numpy as np
 
 from infante_ros.frames import ned_to_body
 from infante_ros.samples import DepthSample, OdometrySample, WaterVelocitySample
-from infante_sim.compiled_model import CompiledInfanteModel, plant_model, rk4_step
+from infante_sim.compiled_model import (
+    NOISE_DRAW_OF_VALUE,
+    CompiledInfanteModel,
+    advance_measured,
+    plant_model,
+    rk4_step,
+)
 from infante_sim.linearize import trimmed_state
 from infante_sim.model import IX, InfanteModel, is_finite_state
 from infante_sim.params import InfanteParameters
@@ -288,16 +294,65 @@ class Simulator:
         cb = self.current_body()
         values = [s[0], s[1], s[2], s[3], s[4], s[5], s[6] + cb[0], s[7] + cb[1], s[8] + cb[2], s[9], s[10], s[11],
                   s[2], s[6], s[7], s[8]]
-        nz = self.noise
         if self._noise_on:
             g = self._rng_noise.standard_normal(13)
-            if self._noise_sigmas is None:
-                self._noise_sigmas = np.array([nz.position_m] * 3 + [nz.attitude_rad] * 3 + [nz.velocity_mps] * 3
-                                              + [nz.rate_rad_s] * 3 + [nz.depth_m] + [nz.velocity_mps] * 3)
             # the speed log's noise: the same as the ground velocity's, and the same draw (the
             # draws per sample stay 13, so seeded runs repeat those of before it existed)
-            values = (np.array(values) + self._noise_sigmas * g[_NOISE_DRAW_OF_VALUE]).tolist()
+            values = (np.array(values) + self._sigmas() * g[NOISE_DRAW_OF_VALUE]).tolist()
         return (self.time, *values)
+
+    def _sigmas(self) -> np.ndarray:
+        """The noise's standard deviation of each of measure_flat's 16 values (after the time)."""
+        if self._noise_sigmas is None:
+            nz = self.noise
+            self._noise_sigmas = np.array([nz.position_m] * 3 + [nz.attitude_rad] * 3 + [nz.velocity_mps] * 3
+                                          + [nz.rate_rad_s] * 3 + [nz.depth_m] + [nz.velocity_mps] * 3)
+        return self._noise_sigmas
+
+    def advance(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` steps, each followed by a reading, in one compiled call.
+
+        The same as ``n`` times :meth:`step` then :meth:`measure_flat`: the same numbers and the
+        same random draws.
+        Returns (the true states (n, 16), the readings (n, 17) as measure_flat gives them, time
+        first). Falls back to the step-by-step loop for the Python plant or a command timeout
+        (its safe mode may switch within the steps). Raises SimulationDiverged as :meth:`step`.
+        """
+        if not self._compiled or self.command_timeout > 0 or self.in_safe_mode:
+            states, readings = [], []
+            for _ in range(n):
+                self.step()
+                states.append(self.state)
+                readings.append(self.measure_flat())
+            return np.array(states, dtype=float).reshape(n, 16), np.array(readings, dtype=float).reshape(n, 17)
+        cfg = self.current_config
+        if cfg.gm_sigma > 0:
+            a = math.exp(-self.dt / cfg.gm_time_constant)
+            b = cfg.gm_sigma * math.sqrt(1.0 - a * a)
+            kicks = self._rng_current.standard_normal((n, 3))
+        else:
+            a, b, kicks = 0.0, 0.0, np.zeros((n, 3))
+        if self._noise_on:
+            sigmas, draws = self._sigmas(), self._rng_noise.standard_normal((n, 13))
+        else:
+            sigmas, draws = np.zeros(16), np.zeros((n, 13))
+        command = self.command
+        states, readings, currents, taken = advance_measured(
+            np.array(self.state), np.array(command, dtype=float), self.dt, self.substeps, self.model.coefficients,
+            np.array(self.current_ned, dtype=float), np.array(cfg.mean_ned, dtype=float), a, b, kicks, sigmas, draws,
+            NOISE_DRAW_OF_VALUE)
+        if taken:
+            self.state = states[taken - 1].tolist()
+            self.current_ned = tuple(currents[taken - 1].tolist())
+        first = self.steps
+        self.steps += taken
+        self.time = self.steps * self.dt
+        if taken < n:
+            raise SimulationDiverged(
+                f"state became non-finite at t = {self.time + self.dt:.3f} s (command {command}); "
+                "simulation stopped")
+        times = np.array([(first + i + 1) * self.dt for i in range(n)])
+        return states, np.column_stack([times, readings])
 
     def measure(self) -> Measurement:
         """The sensors' view of the current state (noise added when configured)."""
@@ -307,6 +362,3 @@ class Simulator:
                            nu_ground=(u, v, w, p, q, r), depth=depth, depth_variance=self.noise.depth_m ** 2,
                            actuators=(s[12], s[13], s[14], s[15]))
 
-
-#: Which of the 13 standard normal draws of a sample perturbs each of measure_flat's 16 values.
-_NOISE_DRAW_OF_VALUE = np.array(list(range(13)) + [6, 7, 8])

@@ -262,6 +262,6 @@ class MpcAutopilot:
             solver_status=rv.status if rv.status != "solved" or rh.status == "solved" else f"heading:{rh.status}",
             solve_time_us=rv.solve_time_us + rh.solve_time_us, iterations=rv.iterations + rh.iterations,
             scheduled_speed=self.scheduled_speed, active_constraints=rv.active_constraints + rh.active_constraints,
-            max_slack=float(np.nanmax([rv.max_slack, rh.max_slack, 0.0])),
+            max_slack=max(float(v) for v in (rv.max_slack, rh.max_slack, 0.0) if not math.isnan(v)),
             fault_reason=f"QP not solved ({rv.status}/{rh.status}); applied the {fallback.replace('_', ' ')}"
             if fallback else "")

@@ -44,7 +44,6 @@ move blocking, soft constraints); Pannocchia & Rawlings, AIChE J. 49(2), 2003 (o
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 import time
@@ -62,7 +61,8 @@ QP_FORMS = ("condensed", "sparse")
 #: What ``set_model`` derives from a (model, settings) pair, shared by every LinearMpc of the
 #: process: a scheduled MPC rebuilds on a speed grid, and the runs of a campaign pass through
 #: the same few grid speeds (a rebuild costs ~20 ms: a Riccati equation, a condensation).
-#: Entries are deep copies; the solver itself is never shared.
+#: The arrays are shared by the instances, read-only (a write to one raises); the solver, the
+#: per-step buffers and the run state (estimate, plan) are never shared.
 _MODEL_CACHE: dict[bytes, tuple[dict, tuple]] = {}
 _MODEL_CACHE_SIZE = 64
 _SOLVER_ATTRIBUTES = frozenset(("_solver", "_ext", "_solved_value", "_P_csc", "_P_perm", "_A_csc", "_A_perm",
@@ -246,7 +246,7 @@ class LinearMpc:
         cached = _MODEL_CACHE.get(key)
         if cached is not None:
             attributes, qp = cached
-            self.__dict__.update(copy.deepcopy(attributes))
+            self.__dict__.update(attributes)  # shared, read-only
             self._install_qp(*qp)
             self._make_step_buffers()
             return
@@ -265,7 +265,10 @@ class LinearMpc:
         if len(_MODEL_CACHE) >= _MODEL_CACHE_SIZE:
             _MODEL_CACHE.pop(next(iter(_MODEL_CACHE)))
         made = {k: v for k, v in vars(self).items() if k not in _SOLVER_ATTRIBUTES and k not in _RUN_STATE}
-        _MODEL_CACHE[key] = (copy.deepcopy(made), qp)
+        for value in made.values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False  # shared by every instance from now on: a write would be a bug
+        _MODEL_CACHE[key] = (made, qp)
 
     def _discretize(self, model: PlantModel) -> None:
         """Check the settings against the model, discretize it (ZOH), record the QP's dimensions."""
@@ -502,8 +505,8 @@ class LinearMpc:
             self._qp_patterns = (qp_P_pattern, qp_A_pattern)
             self._solver = osqp.OSQP()
             infinity = self._solver.constant("OSQP_INFTY")
-            np.clip(self._l0, -infinity, infinity, out=self._l0)
-            np.clip(self._u0, -infinity, infinity, out=self._u0)
+            self._l0 = np.clip(self._l0, -infinity, infinity)
+            self._u0 = np.clip(self._u0, -infinity, infinity)
             rows_qp = slice(n_rows - n_qp_rows, n_rows)
             self._solver.setup(P=self._P_csc, q=np.zeros(nv), A=self._A_csc, l=self._l0[rows_qp].copy(),
                                u=self._u0[rows_qp].copy(), verbose=False, warm_starting=True, polishing=False,
@@ -521,8 +524,8 @@ class LinearMpc:
             self._P_csc.data[:] = qp_P_values[self._P_perm]
             self._solver.update(Px=self._P_csc.data, Ax=self._A_csc.data)
             infinity = self._solver.constant("OSQP_INFTY")
-            np.clip(self._l0, -infinity, infinity, out=self._l0)
-            np.clip(self._u0, -infinity, infinity, out=self._u0)
+            self._l0 = np.clip(self._l0, -infinity, infinity)
+            self._u0 = np.clip(self._u0, -infinity, infinity)
 
     def _condense(self, P_values, A_pattern, A_values):
         """Eliminate the predicted states with the dynamics rows: z = T v + G b, v = [u; eps].
