@@ -63,13 +63,15 @@ def test_diff_tells_identical_runs_from_different_ones(bag, ros, tmp_path):
     assert done.returncode == 1 and "the bags differ" in done.stdout
     differing = [line.split()[0] for line in done.stdout.splitlines() if "differ from" in line]
     assert "/infante/actuator_command" in differing
-    # each difference named with its size: the fins of two controllers differ by more than 1e-4 rad somewhere
+    # each difference named with its size: the two controllers' rudders differ by more than 1e-4 rad
     from infante_bag.bag_diff import diff_bags
 
     sizes = {r.topic: r.largest_differences for r in diff_bags(bag, tmp_path / "other")}
-    assert sizes["/infante/actuator_command"]["bow_plane_rad"] > 1e-4
+    assert sizes["/infante/actuator_command"]["rudder_rad"] > 1e-4
     assert "header.stamp.sec" not in sizes["/infante/actuator_command"]  # the same instants
-    assert "bow_plane_rad: max |A - B|" in done.stdout
+    assert list(sizes["/infante/actuator_command"].values()) == sorted(sizes["/infante/actuator_command"].values(),
+                                                                      reverse=True)
+    assert "rudder_rad: max |A - B|" in done.stdout
     broken = tmp_path / "broken.mcap"
     broken.write_bytes((bag / "run_0.mcap").read_bytes()[:5000])
     done = subprocess.run([sys.executable, SCRIPT, "diff", bag, broken], capture_output=True, text=True, timeout=120)

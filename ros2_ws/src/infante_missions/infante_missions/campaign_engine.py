@@ -123,8 +123,10 @@ class CampaignOutcome:
 def _quiet_dask() -> None:
     import dask
 
+    # the worker's statistical profiler (it samples every thread's stack every 10 ms, for the
+    # dashboard) cost a campaign run 10-30 % of its time: off; the dashboard, when asked for, lacks it
     dask.config.set({"distributed.worker.daemon": False, "distributed.admin.tick.limit": "10s",
-                     "distributed.scheduler.allowed-failures": 3})
+                     "distributed.scheduler.allowed-failures": 3, "distributed.worker.profile.enabled": False})
     for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny",
                  "distributed.core", "distributed.comm", "tornado"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
