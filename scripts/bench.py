@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Benchmarks of the INFANTE stack. Figures are printed; --json FILE writes them too.
 
-  bench.py model   model_steps_per_s (compiled plant, RK4 steps at 0.01 s as the simulator calls it),
-                   model_steps_per_s_python (the Python reference), model_speedup_vs_python (same run),
+  bench.py model   model_steps_per_s (the compiled RK4 step at 0.01 s, arrays in and out),
+                   model_steps_per_s_python (the Python reference, lists), model_speedup_vs_python (same
+                   run), and _in_simulator: the compiled step as Simulator.step calls it (the state a list,
+                   converted each step),
                    model_compile_s (first call in a fresh process with an empty numba cache: the
                    compilation), model_cache_load_s (first call with the cache: what every later
                    process, a campaign worker, pays), sim_node_rtf (simulator node in lockstep
@@ -72,15 +74,23 @@ def bench_model(seconds: float = 2.0) -> dict:
             x = rk4_step(np.array(x), held, 0.01, water, 1, c).tolist()
         return x
 
+    def kernel_steps(x):  # the compiled step alone: the state an array in and out
+        c, held, water, state = compiled.coefficients, np.array(command), np.array(current), np.array(x)
+        for _ in range(1000):
+            state = rk4_step(state, held, 0.01, water, 1, c)
+        return state.tolist()
+
     rates = {}
-    for name, steps_of in (("python", python_steps), ("compiled", compiled_steps)):
+    for name, steps_of in (("python", python_steps), ("compiled", compiled_steps), ("kernel", kernel_steps)):
         x, steps, start = list(x0), 0, time.perf_counter()
         while time.perf_counter() - start < seconds:
             x = steps_of(x)
             steps += 1000
         rates[name] = steps / (time.perf_counter() - start)
-    return {"model_steps_per_s": round(rates["compiled"], 1), "model_steps_per_s_python": round(rates["python"], 1),
-            "model_speedup_vs_python": round(rates["compiled"] / rates["python"], 1),
+    return {"model_steps_per_s": round(rates["kernel"], 1), "model_steps_per_s_python": round(rates["python"], 1),
+            "model_speedup_vs_python": round(rates["kernel"] / rates["python"], 1),
+            "model_steps_per_s_in_simulator": round(rates["compiled"], 1),
+            "model_speedup_vs_python_in_simulator": round(rates["compiled"] / rates["python"], 1),
             "model_rtf_at_10ms": round(rates["compiled"] * 0.01, 1), **_model_first_call()}
 
 
@@ -308,7 +318,7 @@ def bench_gs() -> dict:
     loop_times = []
     for k in range(5000):
         start = time.perf_counter()
-        loop.step(2.0 + 0.001 * (k % 7), y + 0.001 * (k % 5), 0.1)
+        loop.step(2.0 + 0.001 * (k % 7), y + 0.001 * (k % 5), (0.1,) * loop.n_int)
         loop_times.append((time.perf_counter() - start) * 1e6)
     start = time.perf_counter()
     design_bank(params, log=lambda *_: None)

@@ -228,6 +228,14 @@ def test_the_model_cache_gives_the_controller_it_would_compute(params):
     dive_with_updates(10, cached=True)  # fills the cache from a controller in another state
     np.testing.assert_array_equal(dive_with_updates(4, cached=True), dive_with_updates(4, cached=False))
 
+    # nothing but the model's matrices travels: not another instance's own attributes (a wrapper)
+    wrapped = LinearMpc(model_2, preset.vertical)
+    wrapped.step = lambda *a, **k: None
+    wrapped.set_model(ap._vertical_model(1.75))  # computed on the wrapped instance, cached
+    clean = LinearMpc(model_2, preset.vertical)
+    clean.set_model(ap._vertical_model(1.75))  # from the cache
+    assert "step" not in vars(clean) and clean.step(np.zeros(3), np.zeros(3)).u.shape == (2,)
+
 
 def test_bad_qp_form_and_tolerance_are_named():
     base = dict(sample_time_s=0.1, prediction_horizon=5, control_horizon=2, output_weights=(1.0,),

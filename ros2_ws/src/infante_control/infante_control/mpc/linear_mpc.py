@@ -67,6 +67,8 @@ _MODEL_CACHE: dict[bytes, tuple[dict, tuple]] = {}
 _MODEL_CACHE_SIZE = 64
 _SOLVER_ATTRIBUTES = frozenset(("_solver", "_ext", "_solved_value", "_P_csc", "_P_perm", "_A_csc", "_A_perm",
                                 "_qp_patterns", "_w", "_data", "_data_q", "_data_l", "_data_u", "_data_next"))
+#: The attributes set_model sets (learnt from the first instance built; see set_model).
+_MODEL_NAMES: set[str] = set()
 #: What a LinearMpc carries from step to step (set by __init__ and reset, not by set_model).
 _RUN_STATE = frozenset(("settings", "x_hat", "_plan_start", "initialized", "u_prev", "plan", "plan_index",
                         "cold_starts_failed"))
@@ -250,6 +252,7 @@ class LinearMpc:
             self._install_qp(*qp)
             self._make_step_buffers()
             return
+        fresh, before = not hasattr(self, "_nz"), set(vars(self))  # fresh: the first model of this instance
         self._discretize(model)
         weights = self._cost_weights(model)
         P_values = self._hessian(weights)
@@ -264,7 +267,10 @@ class LinearMpc:
         self._make_step_buffers()
         if len(_MODEL_CACHE) >= _MODEL_CACHE_SIZE:
             _MODEL_CACHE.pop(next(iter(_MODEL_CACHE)))
-        made = {k: v for k, v in vars(self).items() if k not in _SOLVER_ATTRIBUTES and k not in _RUN_STATE}
+        if fresh and not _MODEL_NAMES:  # what set_model sets: learnt once, from an instance that had nothing yet
+            _MODEL_NAMES.update(set(vars(self)) - before - _SOLVER_ATTRIBUTES - _RUN_STATE)
+        # only those: an attribute someone else put on this instance (a test's wrapper) is not the model's
+        made = {k: v for k, v in vars(self).items() if k in _MODEL_NAMES}
         for value in made.values():
             if isinstance(value, np.ndarray):
                 value.flags.writeable = False  # shared by every instance from now on: a write would be a bug
