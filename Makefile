@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 ENV := source scripts/env.sh &&
 
-.PHONY: setup test demo lint bench clean check-fresh
+.PHONY: setup test demo lint bench mutants clean check-fresh
 
 setup:
 	bash scripts/setup.sh
@@ -18,6 +18,10 @@ lint: setup
 
 bench: setup
 	$(ENV) python scripts/bench.py all
+
+# The mutation run (scripts/mutants.py): one pytest run per named mutant; not part of make test.
+mutants: setup
+	$(ENV) python scripts/mutants.py
 
 # The README's set-up proved on bare Debian roots (debootstrap; downloads a few hundred MB; root).
 check-fresh:

@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""The mutation run: named mutants of physics, control and input handling, each against its tests.
+
+  mutants.py            every mutant; a table; exit 0 when every one is killed, 1 otherwise
+  mutants.py --list     the mutants, without running them
+  mutants.py NAME ...   only those (a prefix of a name is enough)
+
+Each mutant is one exact text replacement in one source file. It is applied to a temporary copy
+of the workspace's Python packages, which goes first on PYTHONPATH for a pytest run of the tests
+that should catch it (the working tree is never written); a mutant is killed when that run fails.
+A replacement whose text is not found exactly once is reported as stale (the code moved on: update
+the mutant). `make mutants` runs it; it is not part of `make test` (one pytest run per mutant).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+SRC = REPO / "ros2_ws" / "src"
+PACKAGES = ("infante_ros", "infante_sim", "infante_control", "infante_bag", "infante_missions")
+
+
+@dataclasses.dataclass(frozen=True)
+class Mutant:
+    """One bug a user could ship: ``old`` replaced by ``new`` in ``path`` (under ros2_ws/src), caught by ``tests``."""
+
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+
+
+MUTANTS = (
+    Mutant("kinematics: sign of cos(phi) r tan(theta) in phi_dot", "infante_sim/infante_sim/model.py",
+           "phi_dot = pr + (sphi * q + cphi * r) * tth", "phi_dot = pr + (sphi * q - cphi * r) * tth",
+           ("tests/test_kinematics.py",)),
+    Mutant("kinematics: sign of the w term of x_dot", "infante_sim/infante_sim/model.py",
+           "+ (cpsi * sth * cphi + spsi * sphi) * w + current_ned[0])",
+           "- (cpsi * sth * cphi + spsi * sphi) * w + current_ned[0])", ("tests/test_kinematics.py",)),
+    Mutant("kinematics: the current left out of z_dot", "infante_sim/infante_sim/model.py",
+           "z_dot = -sth * u + cth * sphi * v + cth * cphi * w + current_ned[2]",
+           "z_dot = -sth * u + cth * sphi * v + cth * cphi * w", ("tests/test_kinematics.py",)),
+    Mutant("plant: its own bow-plane clip x1.5", "infante_sim/infante_sim/model.py",
+           "db_dot = _clip((_clip(cb, -lim, lim) - db) / tau, -rate, rate)",
+           "db_dot = _clip((_clip(cb, -1.5 * lim, 1.5 * lim) - db) / tau, -rate, rate)", ("tests/test_limits.py",)),
+    Mutant("plant: its own thrust limit gone", "infante_sim/infante_sim/model.py",
+           "t_dot = (_clip(ct, t_min, t_max) - thrust) / tau_t", "t_dot = (ct - thrust) / tau_t",
+           ("tests/test_limits.py",)),
+    Mutant("GS: the autopilot's own fin limit x1.5", "infante_control/infante_control/scheduled/autopilot.py",
+           "lim, rate = params.fin_limit, params.fin_rate_limit",
+           "lim, rate = 1.5 * params.fin_limit, params.fin_rate_limit", ("tests/test_limits.py",)),
+    Mutant("MPC: the fin-rate limit x2", "infante_control/infante_control/mpc/autopilot.py",
+           "du = self.params.fin_rate_limit * self.preset.vertical.sample_time_s",
+           "du = 2.0 * self.params.fin_rate_limit * self.preset.vertical.sample_time_s", ("tests/test_limits.py",)),
+    Mutant("stamps: a negative stamp accepted", "infante_ros/infante_ros/stamps.py",
+           "if not math.isfinite(stamp) or stamp < 0.0:", "if not math.isfinite(stamp):",
+           ("tests/test_stamps.py", "tests/test_doctests.py")),
+    Mutant("compiled plant: RK4's weights", "infante_sim/infante_sim/compiled_model.py",
+           "state[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])",
+           "state[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k2[i] + k4[i])", ("tests/test_compiled_model.py",)),
+    Mutant("lean loop: the autopilot given the navigation depth, not the depth sensor's",
+           "infante_missions/infante_missions/closed_loop.py",
+           "meas = OdometrySample(t, m[1], m[2], m[13], m[4]", "meas = OdometrySample(t, m[1], m[2], m[3], m[4]",
+           ("tests/test_compiled_model.py",)),
+    Mutant("lean loop: the Gauss-Markov current without its pull to the mean",
+           "infante_sim/infante_sim/compiled_model.py",
+           "cur[j] = current_mean[j] + gm_a * (cur[j] - current_mean[j]) + gm_b * kicks[i, j]",
+           "cur[j] = gm_a * cur[j] + gm_b * kicks[i, j]", ("tests/test_compiled_model.py",)),
+    Mutant("MPC model cache: step buffers not rebuilt on a cache hit",
+           "infante_control/infante_control/mpc/linear_mpc.py",
+           "            self._install_qp(*qp)\n            self._make_step_buffers()\n            return",
+           "            self._install_qp(*qp)\n            return", ("tests/test_mpc.py",)),
+    Mutant("MPC: the box no longer wins over the rate limit", "infante_control/infante_control/mpc/linear_mpc.py",
+           "        out.append(min(max(v, lo), hi))", "        out.append(v)",
+           ("tests/test_integrity.py", "tests/test_mpc.py")),
+    Mutant("bags: CDR alignment ignored by the column reader", "infante_bag/infante_bag/cdr_columns.py",
+           "    return pos + (-rel) % a", "    return pos", ("tests/test_bags.py",)),
+    Mutant("bags: a string's length not pinned in a layout", "infante_bag/infante_bag/cdr_columns.py",
+           "        layout.checks.append((pos, length))\n", "", ("tests/test_bags.py",)),
+    Mutant("recorder: an empty /tf taken for a stamped message", "infante_bag/infante_bag/recorder_node.py",
+           "            if log_time is not None:  # (None: an empty /tf", "            if True:  # (None: an empty /tf",
+           ("tests/test_integrity.py",)),
+)
+
+
+def _pythonpath(root: Path) -> str:
+    paths = [str(root / package) for package in PACKAGES]
+    return os.pathsep.join(paths + [os.environ.get("PYTHONPATH", "")])
+
+
+def run_mutant(mutant: Mutant, work: Path) -> tuple[str, float]:
+    """'killed', 'SURVIVED' or 'stale' (the text to replace is not there exactly once), and the seconds taken."""
+    start = time.perf_counter()
+    source = (SRC / mutant.path).read_text(encoding="utf-8")
+    if source.count(mutant.old) != 1:
+        return "stale", 0.0
+    root = work / "src"
+    if root.exists():
+        shutil.rmtree(root)
+    for package in PACKAGES:
+        shutil.copytree(SRC / package / package, root / package / package,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    (root / mutant.path.split("/", 1)[0] / mutant.path.split("/", 1)[1]).write_text(
+        source.replace(mutant.old, mutant.new), encoding="utf-8")
+    env = dict(os.environ, PYTHONPATH=_pythonpath(root), NUMBA_CACHE_DIR=str(work / "numba"))
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *mutant.tests],
+                          cwd=REPO, env=env, capture_output=True, text=True)
+    return ("killed" if done.returncode != 0 else "SURVIVED"), time.perf_counter() - start
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("names", nargs="*", help="run only the mutants whose names start with these")
+    parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    args = parser.parse_args(argv)
+    chosen = [m for m in MUTANTS if not args.names or any(m.name.startswith(n) for n in args.names)]
+    if not chosen:
+        print(f"mutants.py: no mutant is named {' or '.join(map(repr, args.names))} (see --list)", file=sys.stderr)
+        return 2
+    if args.list:
+        for m in chosen:
+            print(f"{m.name}  [{m.path}; {', '.join(m.tests)}]")
+        return 0
+    results = []
+    with tempfile.TemporaryDirectory(prefix="infante-mutants-") as tmp:
+        for m in chosen:
+            verdict, seconds = run_mutant(m, Path(tmp))
+            results.append((m, verdict, seconds))
+            print(f"{verdict:9s} {seconds:6.1f} s  {m.name}", flush=True)
+    killed = sum(1 for _, v, _ in results if v == "killed")
+    print(f"\n{killed} of {len(results)} mutants killed"
+          + "".join(f"\n  {v}: {m.name}" for m, v, _ in results if v != "killed"))
+    return 0 if killed == len(results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

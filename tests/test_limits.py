@@ -1,0 +1,73 @@
+"""Each limit holds where it is written, with nothing downstream to hide it.
+
+The plant saturates and rate-limits its own fins (not only ``Simulator.apply_command``); each
+controller keeps its own output within the fin limit and the MPC within the fin rate, checked
+on the controller's output alone (no plant after it to clip). Each test first shows that the
+demand drives the output to the limit, so a limit set wrong (a factor, a sign) fails it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
+from infante_control.mpc.autopilot import MpcAutopilot, load_preset
+from infante_control.scheduled.autopilot import GsAutopilot
+from infante_ros.samples import OdometrySample
+from infante_sim.linearize import trimmed_state
+from infante_sim.model import IX, InfanteModel
+from infante_sim.params import load_parameters
+
+P = load_parameters()
+LIM, RATE = P.fin_limit, P.fin_rate_limit
+
+
+@pytest.mark.parametrize("fin", ["delta_b", "delta_s", "delta_r"])
+def test_the_plant_saturates_and_rate_limits_its_own_fins(fin):
+    """A fin 0.01 rad inside its limit, commanded far beyond it: it moves toward the limit, not the command."""
+    model = InfanteModel(P)
+    state = trimmed_state(P, 2.0, depth=20.0)
+    state[IX[fin]] = LIM - 0.01
+    i = IX[fin] - IX["delta_b"]
+    command = [state[IX["delta_b"]], state[IX["delta_s"]], state[IX["delta_r"]], state[IX["thrust"]]]
+    command[i] = 10.0 * LIM  # beyond the limit: the model itself clips it
+    rate = model.derivatives(state, command)[IX[fin]]
+    assert rate == pytest.approx(0.01 / P.fin_time_constant, rel=1e-12)  # towards the limit, lagged
+    state[IX[fin]] = -LIM
+    assert model.derivatives(state, command)[IX[fin]] == pytest.approx(RATE, rel=1e-12)  # far: rate-limited
+
+
+def test_the_plant_saturates_its_own_thrust():
+    model = InfanteModel(P)
+    state = trimmed_state(P, 2.0, depth=20.0)
+    command = [state[12], state[13], state[14], 10.0 * P.thrust_max]
+    expected = (P.thrust_max - state[15]) / P.thrust_time_constant
+    assert model.derivatives(state, command)[15] == pytest.approx(expected, rel=1e-12)
+
+
+def _dive_demand(autopilot, steps: int = 200):
+    """The autopilot's commands for an 8 m dive from a vehicle that does not move (no plant)."""
+    guidance = Guidance(DepthProfile("pulse", depth_m=10.0, amplitude_m=8.0, start_s=0.0, period_s=1e4),
+                        SpeedProfile(2.0), None, 0.0)
+    out = []
+    for k in range(steps):
+        t = 0.1 * k
+        meas = OdometrySample(t, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0)
+        command = autopilot.step(meas, guidance.update(t, 0.0, 0.0, 0.0))
+        out.append((command.bow, command.stern, command.rudder))
+    return np.array(out)
+
+
+def test_the_gain_scheduled_autopilot_keeps_its_own_fins_within_the_limit():
+    fins = _dive_demand(GsAutopilot(P))
+    assert np.max(np.abs(fins[:, :2])) == pytest.approx(LIM, abs=1e-9)  # the demand reaches the limit
+    assert np.max(np.abs(fins)) <= LIM + 1e-12
+
+
+def test_the_mpc_keeps_its_own_fins_within_the_limit_and_the_rate():
+    fins = _dive_demand(MpcAutopilot(P, load_preset("tuned")))
+    moves = np.abs(np.diff(fins, axis=0))
+    assert np.max(moves[:, :2]) == pytest.approx(RATE * 0.1, rel=1e-3)  # it moves as fast as it may
+    assert np.max(moves) <= RATE * 0.1 * (1 + 1e-6)
+    assert np.max(np.abs(fins)) <= LIM + 1e-12
