@@ -71,3 +71,31 @@ def test_the_mpc_keeps_its_own_fins_within_the_limit_and_the_rate():
     assert np.max(moves[:, :2]) == pytest.approx(RATE * 0.1, rel=1e-3)  # it moves as fast as it may
     assert np.max(moves) <= RATE * 0.1 * (1 + 1e-6)
     assert np.max(np.abs(fins)) <= LIM + 1e-12
+
+
+def test_once_a_fin_saturates_the_gain_scheduled_integrators_stop():
+    """A 3 m depth error held for 30 s: the bow plane reaches its stop; from then on the integrators
+    do not push on, so the stern plane, which has room, does not wind towards its own stop."""
+    loop = GsAutopilot(P).vertical
+    outputs = []
+    for _ in range(300):
+        u, _saturated = loop.step(2.0, np.array([3.0, 0.0, 0.0]), (3.0, 0.0))
+        outputs.append(np.array(u, dtype=float))
+    outputs = np.array(outputs)
+    at_stop = np.flatnonzero(np.abs(outputs[:, 0]) >= LIM - 0.005)  # (it stops just inside the limit)
+    assert len(at_stop) and at_stop[0] < 150  # the bow plane is driven onto its stop
+    stern_after = outputs[at_stop[0]:, 1]
+    assert np.ptp(stern_after) < 0.01  # the stern does not wind on (0.07 rad in 200 steps without anti-windup)
+    assert np.max(np.abs(stern_after)) < LIM - 0.1  # it keeps its room (0.31 rad; 0.38 without)
+
+
+def test_the_surge_integrator_does_not_wind_up_while_the_thrust_is_saturated():
+    """Full thrust for 60 s (the speed held 1 m/s below the command), then the vehicle 0.2 m/s fast:
+    the thrust comes off its limit at once, not after the integral of a minute unwinds."""
+    from infante_control.common.surge import SurgeController
+
+    surge = SurgeController(P.X_uu, P.thrust_min, P.thrust_max, 0.1)
+    for _ in range(600):
+        thrust = surge.step(2.5, 1.5)
+    assert thrust == P.thrust_max
+    assert surge.step(2.5, 2.7) < P.thrust_max  # without the anti-windup: 600 N for 25 s more
