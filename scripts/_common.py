@@ -6,6 +6,8 @@ import os
 import re
 from pathlib import Path
 
+from infante_ros.errors import InputError
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -24,10 +26,10 @@ _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
 def safe_child(base: Path, name: str) -> Path:
     """``base / name`` for a plain name only: no separators, no '..', nothing outside ``base``."""
     if not _SAFE_NAME.match(name) or ".." in name:
-        raise ValueError(f"name {name!r} is not a plain file name (letters, digits, '_', '-', '.')")
+        raise InputError(f"name {name!r} is not a plain file name (letters, digits, '_', '-', '.')")
     path = (base / name).resolve()
     if base.resolve() not in path.parents:
-        raise ValueError(f"name {name!r} escapes the output directory {base}")
+        raise InputError(f"name {name!r} escapes the output directory {base}")
     return path
 
 

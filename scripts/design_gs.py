@@ -23,6 +23,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_file_problem  # noqa: E402
 
+from infante_ros.errors import InfanteError  # noqa: E402
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -46,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--speeds: {s} m/s is outside the plant family's range [0.5, 3.0] m/s")
     try:
         params = load_parameters(args.params)
-    except (OSError, ValueError) as exc:
+    except (OSError, InfanteError) as exc:
         print(f"design_gs.py: --params: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     start = time.perf_counter()

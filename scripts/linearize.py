@@ -22,6 +22,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_file_problem  # noqa: E402
 
+from infante_ros.errors import InfanteError  # noqa: E402
+
 
 def _format_matrix(name: str, m: np.ndarray) -> str:
     rows = ["[" + ", ".join(f"{v:9.4f}" for v in row) + "]" for row in m]
@@ -52,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         params = load_parameters(args.params)
         if not args.table:
             vertical_plane(params, args.speed)  # a bad speed: the one-line error below, before any output
-    except (ValueError, OSError) as exc:  # ParameterError is a ValueError
+    except (InfanteError, OSError) as exc:  # a bad parameter file or speed (a bug keeps its traceback)
         print(f"linearize.py: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     if args.table:

@@ -29,6 +29,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import REPO, configure_ros_environment, safe_child  # noqa: E402
 
+from infante_ros.errors import InfanteError  # noqa: E402
+
 
 def _progress(total: float, label: str):
     from tqdm import tqdm
@@ -224,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
                                                  args.compression, live)
             else:
                 runs[controller] = run_in_process_with_bar(scenario, controller, bag, args, stop, live)
-        except (RuntimeError, OSError, ValueError) as exc:  # a node died, the disk is full, ...
+        except (RuntimeError, OSError, InfanteError) as exc:  # a node died, the disk is full, a bad input ...
             print(f"run_mission.py: {scenario.name}/{controller}: {exc}", file=sys.stderr)
             runs[controller] = {"bag": bag, "completed": False, "stop_reason": str(exc).splitlines()[0]}
         runs[controller]["stack_wall_s"] = time.perf_counter() - stack_start

@@ -20,6 +20,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_file_problem  # noqa: E402
 
+from infante_ros.errors import InfanteError  # noqa: E402
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -38,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         params = load_parameters(args.params)
-    except (OSError, ValueError) as exc:
+    except (OSError, InfanteError) as exc:
         print(f"turning_circle.py: --params: {exc}", file=sys.stderr)
         return 2
     if not 0.01 <= abs(args.rudder) <= params.fin_limit:

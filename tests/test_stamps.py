@@ -204,9 +204,19 @@ def test_the_controllers_schedule_on_the_speed_log_and_refuse_a_broken_one(contr
     for _ in range(600):
         driver.tick(water_speed=1.5)
     assert driver.status and driver.status[-1].scheduled_speed_mps == pytest.approx(1.5, abs=0.05)
-    rejected = driver.status[-1].rejected_inputs
-    for _ in range(50):
+    rejected = node.rejected_inputs
+    for k in range(50):  # each broken reading taken before the next is sent: none overwritten unread (depth 1)
         driver.tick(water_speed=40.0)
-    assert driver.status[-1].rejected_inputs >= rejected + 40
+        assert driver.ros.spin_until(lambda k=k: node.rejected_inputs >= rejected + k + 1, 30.0)
+    assert node.rejected_inputs == rejected + 50  # every one refused, nothing else
+    def reported() -> bool:
+        return bool(driver.status) and driver.status[-1].rejected_inputs >= rejected + 50
+
+    for _ in range(100):  # the next control instant's status says so
+        if reported():
+            break
+        driver.tick(water_speed=40.0)
+        driver.ros.spin_until(reported, 1.0)
+    assert reported()
     assert driver.status[-1].scheduled_speed_mps == pytest.approx(1.5, abs=0.05)
     assert driver.status[-1].mode == "tracking"

@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from infante_bag.bag_reader import mcap_path
+from infante_ros.errors import InfanteError
 
 #: Message type -> fields holding wall-clock time, which no two runs share.
 WALL_CLOCK_FIELDS: dict[str, tuple[str, ...]] = {"infante_msgs/msg/ControllerStatus": ("solve_time_us",)}
@@ -50,7 +51,7 @@ class TopicDiff:
     largest_differences: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
-class BagDiffError(ValueError):
+class BagDiffError(InfanteError, ValueError):
     """A bag that cannot be compared (missing, not MCAP, unfinished); the message names it."""
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from infante_ros.errors import InfanteError
 from infante_ros.frames import enu_to_ned, euler_ned_from_enu_quaternion, flu_to_frd
 
 
@@ -37,7 +38,7 @@ _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
-class BagReadError(ValueError):
+class BagReadError(InfanteError, ValueError):
     """A bag that cannot be read as asked; the message says what is wrong and what to do."""
 
 

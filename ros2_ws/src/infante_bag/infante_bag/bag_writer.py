@@ -35,6 +35,8 @@ import mcap.writer
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from infante_ros.errors import InfanteError
+
 LIBRARY = "infante_bag 0.1 (mcap python)"
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
               "uint32", "int64", "uint64", "string", "wstring"}
@@ -81,7 +83,7 @@ def _use_zstd_level(level: int) -> None:
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
-class BagError(RuntimeError):
+class BagError(InfanteError, RuntimeError):
     """A bag cannot be written or read as asked; the message says which and why."""
 
 

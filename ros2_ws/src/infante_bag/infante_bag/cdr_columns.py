@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from infante_ros.errors import InfanteError
+
 #: Primitive ros2msg types: (struct format character, size in bytes).
 PRIMITIVES = {"bool": ("?", 1), "byte": ("B", 1), "char": ("B", 1), "int8": ("b", 1), "uint8": ("B", 1),
               "int16": ("h", 2), "uint16": ("H", 2), "int32": ("i", 4), "uint32": ("I", 4),
@@ -33,7 +35,7 @@ _NUMPY = {"?": "?", "B": "u1", "b": "i1", "h": "i2", "H": "u2", "i": "i4", "I": 
           "f": "f4", "d": "f8"}
 
 
-class CdrLayoutError(ValueError):
+class CdrLayoutError(InfanteError, ValueError):
     """A message definition or a message's bytes that this reader cannot follow; says which."""
 
 

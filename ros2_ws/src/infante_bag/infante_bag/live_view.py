@@ -28,6 +28,7 @@ import foxglove
 from infante_bag.bag_writer import MessageDefinitions, stamp_from_cdr, stamp_offset
 from infante_bag.recorder_node import message_class
 from infante_ros import topics as stack_topics
+from infante_ros.errors import InputError
 from infante_ros.parameters import guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
@@ -58,7 +59,7 @@ class LiveViewNode(Node):
         wanted = [t for t in self.get_parameter("topics").value if t]
         unknown = sorted(set(wanted) - set(stack_topics.BY_NAME))
         if unknown:
-            raise ValueError(f"parameter 'topics': {unknown} are not stack topics "
+            raise InputError(f"parameter 'topics': {unknown} are not stack topics "
                              f"(known: {sorted(stack_topics.BY_NAME)})")
         specs = [stack_topics.BY_NAME[t] for t in wanted] if wanted else list(stack_topics.STACK_TOPICS)
         self.context_ = foxglove.Context()
@@ -68,7 +69,7 @@ class LiveViewNode(Node):
                                                 context=self.context_, capabilities=[foxglove.Capability.Time],
                                                 server_listener=_Replay(self))
         except Exception as exc:  # the SDK raises its own error type for a taken port or a bad host
-            raise ValueError(f"live view: cannot listen on {host}:{self.get_parameter('port').value} ({exc})") from None
+            raise InputError(f"live view: cannot listen on {host}:{self.get_parameter('port').value} ({exc})") from None
         self.port = self.server.port
         self.latched: dict[str, tuple[bytes, int]] = {}  # transient-local topic -> (latest message, log time)
         self._latched_topics = {spec.name for spec in specs if spec.durability == "transient_local"}

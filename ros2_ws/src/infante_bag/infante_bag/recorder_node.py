@@ -28,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from infante_bag.bag_writer import CHUNK_SIZE_BYTES, ZSTD_LEVEL, BagError, BagWriter, qos_profile, stamp_from_cdr
 from infante_ros import topics as stack_topics
+from infante_ros.errors import InputError
 from infante_ros.parameters import flag, float_range, guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
@@ -68,11 +69,11 @@ class RecorderNode(Node):
             "bytes after which a chunk is written regardless of the flush timer [B]", 4096, 1 << 30))
         self.log_time_from_stamp = {"receive": False, "stamp": True}.get(self.get_parameter("log_time").value)
         if self.log_time_from_stamp is None:
-            raise ValueError(f"parameter 'log_time' must be 'receive' or 'stamp', got "
+            raise InputError(f"parameter 'log_time' must be 'receive' or 'stamp', got "
                              f"{self.get_parameter('log_time').value!r}")
         bag_path = self.get_parameter("bag").value
         if not bag_path:
-            raise ValueError("parameter 'bag' must name the output bag directory, got ''")
+            raise InputError("parameter 'bag' must name the output bag directory, got ''")
         wanted = [t for t in self.get_parameter("topics").value if t]
         self.discover_others = self.get_parameter("discover_others").value
         try:
@@ -83,7 +84,7 @@ class RecorderNode(Node):
         except (BagError, OSError) as exc:  # the bag exists, its parent is a file, a bad compression
             what = "compression" if "compression" in str(exc) else "bag"
             value = self.get_parameter(what).value
-            raise ValueError(f"parameter '{what}' = {value!r}: {getattr(exc, 'strerror', None) or exc}") from None
+            raise InputError(f"parameter '{what}' = {value!r}: {getattr(exc, 'strerror', None) or exc}") from None
         self.received: dict[str, int] = {}
         self.failure = ""  # why recording stopped (a full disk), empty while it runs
         self.implausible_stamps: dict[str, int] = {}  # per topic: stamps outside the run's window, logged at receipt

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from infante_missions.scenario import Scenario, ScenarioError, config_dir, load_scenario, read_named_yaml
+from infante_ros.errors import InfanteError
 from infante_sim.params import InfanteParameters, load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig
 
@@ -71,7 +72,7 @@ DRAWN = ("mass_factor", "buoyancy_factor", "fin_lag_factor", "speed_factor", "cu
          "current_east_mps", "current_speed_mps")
 
 
-class CampaignError(ValueError):
+class CampaignError(InfanteError, ValueError):
     """A campaign file that cannot be used; the message names the field and the value."""
 
 

@@ -32,6 +32,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from infante_missions.campaign import DRAWN, HYDRODYNAMIC, METRICS, Campaign, run_one
+from infante_ros.errors import InfanteError
 
 RESULTS_DIR = "runs.parquet"
 KEY = ("scenario", "controller", "index")
@@ -39,7 +40,7 @@ _STRINGS = ("campaign", "fingerprint", "scenario", "controller", "failed", "dive
 _INTS = ("index", "seed")
 
 
-class CampaignRunError(RuntimeError):
+class CampaignRunError(InfanteError, RuntimeError):
     """A campaign that cannot run or continue; the message says why in one line."""
 
 

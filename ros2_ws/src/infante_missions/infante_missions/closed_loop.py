@@ -14,6 +14,7 @@ import numpy as np
 
 from infante_control.guidance.core import Guidance
 from infante_missions.metrics import first_lap_length, run_metrics
+from infante_ros.errors import InputError
 from infante_ros.frames import wrap_angle
 from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.compiled_model import plant_kind
@@ -65,7 +66,7 @@ def _steps_and_period(sim: Simulator, autopilot, duration_s: float) -> tuple[int
     ratio = autopilot.sample_time_s / sim.dt
     every = int(round(ratio))
     if every < 1 or abs(ratio - every) > 1e-9:
-        raise ValueError(f"autopilot period {autopilot.sample_time_s} s is not a multiple of the step {sim.dt} s")
+        raise InputError(f"autopilot period {autopilot.sample_time_s} s is not a multiple of the step {sim.dt} s")
     return int(round(duration_s / sim.dt)), every
 
 

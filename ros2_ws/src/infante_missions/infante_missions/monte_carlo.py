@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+from infante_ros.errors import InputError
+
 
 def wilson_interval(successes: int, runs: int, z: float = 1.959964) -> tuple[float, float]:
     """Wilson score interval of a success fraction (95 % by default); well behaved at 0 and 100 %.
@@ -21,7 +23,7 @@ def wilson_interval(successes: int, runs: int, z: float = 1.959964) -> tuple[flo
     [0.8981, 0.9653]
     """
     if runs < 1 or not 0 <= successes <= runs:
-        raise ValueError(f"need 0 <= successes <= runs and runs >= 1, got {successes} of {runs}")
+        raise InputError(f"need 0 <= successes <= runs and runs >= 1, got {successes} of {runs}")
     p = successes / runs
     denom = 1.0 + z * z / runs
     centre = (p + z * z / (2 * runs)) / denom

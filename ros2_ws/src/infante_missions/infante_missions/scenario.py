@@ -27,6 +27,7 @@ from typing import Any
 
 import yaml
 
+from infante_ros.errors import InfanteError
 from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_sim.params import load_parameters
 from infante_sim.yaml_io import load_yaml
@@ -41,7 +42,7 @@ GS_KEYS = ()
 _NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InfanteError, ValueError):
     """A scenario file that cannot be used; the message names the field and the value."""
 
 

@@ -16,6 +16,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
+from infante_ros.errors import InfanteError, InputError
 from infante_ros.frames import (
     BODY_FRAME,
     BODY_FRD_FRAME,
@@ -35,7 +36,7 @@ from infante_ros.frames import (
 from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
 
 
-class OdometryError(ValueError):
+class OdometryError(InfanteError, ValueError):
     """An odometry message that cannot be used; the message names the field."""
 
 
@@ -203,7 +204,7 @@ def path_to_ros(time: float, points_ned: list[tuple[float, float, float]],
     there (a prediction along its horizon); without them every pose carries ``time``.
     """
     if point_times is not None and len(point_times) != len(points_ned):
-        raise ValueError(f"point_times has {len(point_times)} entries for {len(points_ned)} points")
+        raise InputError(f"point_times has {len(point_times)} entries for {len(points_ned)} points")
     msg = Path()
     msg.header.stamp = time_to_ros(time)
     msg.header.frame_id = WORLD_FRAME

@@ -12,6 +12,7 @@ import random
 import time
 
 from infante_ros import topics
+from infante_ros.errors import InputError
 
 #: Domain ids that work with Fast DDS's default port mapping on one machine (0 is left to users).
 DOMAIN_RANGE = range(1, 102)
@@ -66,7 +67,7 @@ def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None
     given = os.environ.get("ROS_DOMAIN_ID", "").strip()
     if given:
         if not given.isdigit() or not 0 <= int(given) <= 232:
-            raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {given!r}")
+            raise InputError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {given!r}")
         return int(given)
     rng = random.Random(seed if seed is not None else os.getpid() ^ time.time_ns())
     candidates = rng.sample(list(DOMAIN_RANGE), min(attempts, len(DOMAIN_RANGE)))

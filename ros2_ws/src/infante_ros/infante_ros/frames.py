@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from infante_ros.errors import InputError
+
 #: ROS world frame (REP 105, ENU) of odometry, paths and setpoints.
 WORLD_FRAME = "odom"
 #: ROS body frame (REP 103, FLU) of the vehicle.
@@ -103,7 +105,7 @@ def euler_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float
     """
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     if not math.isfinite(norm) or norm < 1e-9:
-        raise ValueError(f"orientation quaternion must be finite and non-zero, got {(x, y, z, w)}")
+        raise InputError(f"orientation quaternion must be finite and non-zero, got {(x, y, z, w)}")
     x, y, z, w = x / norm, y / norm, z / norm, w / norm
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))

@@ -13,6 +13,7 @@ from collections.abc import Iterable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 
+from infante_ros.errors import InputError
 from infante_ros.ranges import Range
 
 
@@ -115,7 +116,7 @@ def load_from_parameter(node, name: str, loader):
     try:
         return loader(path)
     except OSError as exc:
-        raise ValueError(f"parameter '{name}' = {path!r}: {exc.strerror or exc}") from None
+        raise InputError(f"parameter '{name}' = {path!r}: {exc.strerror or exc}") from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:  # not YAML (or not text) at all
-        raise ValueError(f"parameter '{name}' = {path!r}: not a readable YAML file ({' '.join(str(exc).split())})"
+        raise InputError(f"parameter '{name}' = {path!r}: not a readable YAML file ({' '.join(str(exc).split())})"
                          ) from None

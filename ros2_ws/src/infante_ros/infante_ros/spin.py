@@ -9,13 +9,16 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from infante_ros.errors import InfanteError, InputError
+
 try:  # rclpy's C extension error (a bad --params-file, a context already shut down)
     from rclpy._rclpy_pybind11 import RCLError
 except ImportError:  # pragma: no cover - other rclpy layouts
     RCLError = RuntimeError
 
-#: Errors that building a node raises for bad input a user gave (a parameter, a file, a bag path).
-BAD_INPUT = (ValueError, ParameterException, OSError)
+#: Errors that building a node raises for bad input a user gave (a parameter, a file, a bag path):
+#: the project's own (InfanteError), rclpy's parameter errors, and the OS's (a path). Anything else is a bug.
+BAD_INPUT = (InfanteError, ParameterException, OSError)
 
 
 def check_overrides(node) -> None:
@@ -32,7 +35,7 @@ def check_overrides(node) -> None:
     known = set(node._parameters)
     unknown = sorted(given - known)
     if unknown:
-        raise ValueError(f"node {node.get_name()}: unknown parameter(s) {unknown}; known: {sorted(known)}")
+        raise InputError(f"node {node.get_name()}: unknown parameter(s) {unknown}; known: {sorted(known)}")
 
 
 def _one_line(exc: BaseException) -> str:

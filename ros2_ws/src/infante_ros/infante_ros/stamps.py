@@ -13,6 +13,8 @@ import math
 import time
 from collections.abc import Callable
 
+from infante_ros.errors import InputError
+
 #: How far [s] of sim time a stamp may lead the node's clock. /clock and the data it stamps are
 #: published together; a node may process a lockstep burst's data before its clock, one command
 #: period (0.1 s) at most. A setpoint or odometry sample stamped further ahead is not the stack's.
@@ -44,7 +46,7 @@ class TokenBucket:
 
     def __init__(self, rate_per_s: float = 1.0, burst: int = 5, clock: Callable[[], float] = time.monotonic):
         if not (math.isfinite(rate_per_s) and rate_per_s > 0) or int(burst) < 1:
-            raise ValueError(f"a token bucket needs rate_per_s > 0 and burst >= 1, got {rate_per_s!r}, {burst!r}")
+            raise InputError(f"a token bucket needs rate_per_s > 0 and burst >= 1, got {rate_per_s!r}, {burst!r}")
         self.rate_per_s = float(rate_per_s)
         self.burst = int(burst)
         self._clock = clock

@@ -30,6 +30,7 @@ from numba.extending import register_jitable
 
 import infante_ros.frames as frames
 import infante_sim.model as model_module
+from infante_ros.errors import InputError
 from infante_sim.model import InfanteModel
 
 PLANT_KINDS = ("compiled", "python")
@@ -43,7 +44,7 @@ def plant_kind(requested: str | None = None) -> str:
     """
     kind = requested if requested is not None else os.environ.get("INFANTE_PLANT", "compiled")
     if kind not in PLANT_KINDS:
-        raise ValueError(f"plant must be one of {', '.join(PLANT_KINDS)}, got {kind!r} (INFANTE_PLANT)")
+        raise InputError(f"plant must be one of {', '.join(PLANT_KINDS)}, got {kind!r} (INFANTE_PLANT)")
     return kind
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from infante_ros.errors import InputError
+
 
 @dataclasses.dataclass(frozen=True)
 class Envelope:
@@ -52,7 +54,7 @@ class Envelope:
         for name, ok in checks:
             value = getattr(self, name)
             if not (math.isfinite(value) and ok):
-                raise ValueError(f"envelope '{name}' is out of range: {value!r}")
+                raise InputError(f"envelope '{name}' is out of range: {value!r}")
 
     def breach(self, time: float, depth: float, pitch: float, last_command_time: float) -> str:
         """Why the vehicle is out of its envelope at ``time`` [s] ("" while it is inside).

@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 from scipy.optimize import least_squares
 
+from infante_ros.errors import InputError
 from infante_sim.model import IX, N_STATES, STATE_NAMES, InfanteModel
 from infante_sim.params import InfanteParameters
 
@@ -83,7 +84,7 @@ def trim(params: InfanteParameters, speed: float) -> TrimPoint:
     within the fin limits exists (e.g. a very heavy vehicle at low speed).
     """
     if not np.isfinite(speed) or speed <= 0.0:
-        raise ValueError(f"trim speed must be a finite number > 0 m/s, got {speed!r}")
+        raise InputError(f"trim speed must be a finite number > 0 m/s, got {speed!r}")
     model = InfanteModel(params)
 
     def build(z: np.ndarray) -> tuple[list[float], list[float]]:
@@ -106,10 +107,10 @@ def trim(params: InfanteParameters, speed: float) -> TrimPoint:
     drag = -params.X_uu * speed * abs(speed)
     sol = least_squares(residual, x0=[0.0, 0.0, 0.0, drag], xtol=1e-14, ftol=1e-14, gtol=1e-14)
     if not sol.success or np.max(np.abs(sol.fun)) > 1e-8:
-        raise ValueError(f"no trim found at speed {speed} m/s (residual {np.max(np.abs(sol.fun)):.3g})")
+        raise InputError(f"no trim found at speed {speed} m/s (residual {np.max(np.abs(sol.fun)):.3g})")
     state, command = build(sol.x)
     if abs(command[1]) > params.fin_limit:
-        raise ValueError(f"trim at speed {speed} m/s needs stern plane {command[1]:.3f} rad, "
+        raise InputError(f"trim at speed {speed} m/s needs stern plane {command[1]:.3f} rad, "
                          f"beyond the fin limit {params.fin_limit} rad")
     return TrimPoint(speed=float(speed), state=np.array(state), command=np.array(command))
 

@@ -16,6 +16,8 @@ from typing import Any
 
 import yaml
 
+from infante_ros.errors import InfanteError
+
 DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent.parent / "config" / "infante_params.yaml"
 SOURCES = ("seed_table2", "seed_AB", "axisymmetry", "assumption")
 
@@ -32,7 +34,7 @@ def _find_default_file() -> Path:
         raise FileNotFoundError(f"cannot find infante_params.yaml ({exc})") from exc
 
 
-class ParameterError(ValueError):
+class ParameterError(InfanteError, ValueError):
     """A parameter set is malformed; the message names the field and the value."""
 
 

@@ -65,6 +65,7 @@ from infante_ros.conversions import (
     water_velocity_to_ros,
 )
 from infante_ros.discovery import SECOND_STACK, graph_interference
+from infante_ros.errors import InputError
 from infante_ros.parameters import flag, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
@@ -145,7 +146,7 @@ class SimNode(Node):
         gp = self.get_parameter
         self.mode = gp("mode").value
         if self.mode not in ("lockstep", "paced"):
-            raise ValueError(f"parameter 'mode' must be 'lockstep' or 'paced', got {self.mode!r}")
+            raise InputError(f"parameter 'mode' must be 'lockstep' or 'paced', got {self.mode!r}")
         params = load_from_parameter(self, "params_file", load_parameters)
         self.sim = Simulator(
             params, dt=gp("dt_s").value, substeps=gp("substeps").value,

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from infante_ros.errors import InputError
 from infante_ros.frames import ned_to_body
 from infante_ros.samples import DepthSample, OdometrySample, WaterVelocitySample
 from infante_sim.compiled_model import (
@@ -48,11 +49,11 @@ class CurrentConfig:
 
     def __post_init__(self) -> None:
         if len(self.mean_ned) != 3 or not all(math.isfinite(c) for c in self.mean_ned):
-            raise ValueError(f"current mean_ned must be 3 finite numbers [m/s], got {self.mean_ned!r}")
+            raise InputError(f"current mean_ned must be 3 finite numbers [m/s], got {self.mean_ned!r}")
         if not (math.isfinite(self.gm_sigma) and self.gm_sigma >= 0):
-            raise ValueError(f"current gm_sigma must be >= 0 m/s, got {self.gm_sigma!r}")
+            raise InputError(f"current gm_sigma must be >= 0 m/s, got {self.gm_sigma!r}")
         if not (math.isfinite(self.gm_time_constant) and self.gm_time_constant > 0):
-            raise ValueError(f"current gm_time_constant must be > 0 s, got {self.gm_time_constant!r}")
+            raise InputError(f"current gm_time_constant must be > 0 s, got {self.gm_time_constant!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,7 +70,7 @@ class NoiseConfig:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"noise '{field.name}' must be a standard deviation >= 0, got {value!r}")
+                raise InputError(f"noise '{field.name}' must be a standard deviation >= 0, got {value!r}")
 
     @property
     def enabled(self) -> bool:
@@ -147,11 +148,11 @@ class Simulator:
                  current: CurrentConfig | None = None, noise: NoiseConfig | None = None,
                  seed: int = 0, command_timeout: float = 0.0, plant: str | None = None):
         if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be > 0 s, got {dt!r}")
+            raise InputError(f"dt must be > 0 s, got {dt!r}")
         if int(substeps) < 1:
-            raise ValueError(f"substeps must be >= 1, got {substeps!r}")
+            raise InputError(f"substeps must be >= 1, got {substeps!r}")
         if not (math.isfinite(command_timeout) and command_timeout >= 0):
-            raise ValueError(f"command_timeout must be >= 0 s, got {command_timeout!r}")
+            raise InputError(f"command_timeout must be >= 0 s, got {command_timeout!r}")
         self.params = params
         self.model = plant_model(InfanteModel(params), plant)
         self._compiled = isinstance(self.model, CompiledInfanteModel)
@@ -178,12 +179,12 @@ class Simulator:
         """
         if initial_state is None:
             if not (math.isfinite(depth) and 0.0 <= depth <= self.params.depth_rating):
-                raise ValueError(f"initial depth must be within [0, {self.params.depth_rating}] m, got {depth!r}")
+                raise InputError(f"initial depth must be within [0, {self.params.depth_rating}] m, got {depth!r}")
             state = trimmed_state(self.params, speed, depth, heading)
         else:
             state = [float(v) for v in initial_state]
             if len(state) != 16 or not is_finite_state(state):
-                raise ValueError(f"initial_state must be 16 finite numbers, got {initial_state!r}")
+                raise InputError(f"initial_state must be 16 finite numbers, got {initial_state!r}")
         self.state = state
         if not keep_time:
             self.time = 0.0

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from infante_ros.errors import InfanteError
 from infante_ros.frames import wrap_angle
 from infante_ros.ranges import DEPTH_M, SPEED_MPS
 from infante_ros.samples import ODOMETRY_FIELDS, OdometrySample
@@ -50,11 +51,11 @@ PLAUSIBLE = {"x": 1e7, "y": 1e7, "z": DEPTH_M.high, "phi": 4.0, "theta": 4.0, "p
 _PLAUSIBLE_ITEMS = tuple((name, PLAUSIBLE[name]) for name in ODOMETRY_FIELDS)
 
 
-class MeasurementError(ValueError):
+class MeasurementError(InfanteError, ValueError):
     """A measurement that an autopilot refuses; the message names the field and the value."""
 
 
-class SetpointError(ValueError):
+class SetpointError(InfanteError, ValueError):
     """A setpoint that an autopilot refuses; the message names the field and the value."""
 
 

@@ -22,6 +22,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from infante_ros.errors import InputError
+
 
 @dataclasses.dataclass(frozen=True)
 class DepthReferenceSettings:
@@ -53,12 +55,12 @@ class DepthReferenceSettings:
         for name in ("max_rate_per_speed", "max_accel_mps2", "min_speed_mps"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+                raise InputError(f"{name} must be a finite number > 0, got {v!r}")
         if not (math.isfinite(self.accel_reference_speed_mps) and self.accel_reference_speed_mps >= 0):
-            raise ValueError(f"accel_reference_speed_mps must be a finite number >= 0, "
+            raise InputError(f"accel_reference_speed_mps must be a finite number >= 0, "
                              f"got {self.accel_reference_speed_mps!r}")
         if not (math.isfinite(self.max_dive_pitch_rad) and 0 <= self.max_dive_pitch_rad < math.pi / 2):
-            raise ValueError(f"max_dive_pitch_rad must be in [0, pi/2) rad, got {self.max_dive_pitch_rad!r}")
+            raise InputError(f"max_dive_pitch_rad must be in [0, pi/2) rad, got {self.max_dive_pitch_rad!r}")
 
 
 class DepthReferenceModel:
@@ -73,7 +75,7 @@ class DepthReferenceModel:
 
     def __init__(self, settings: DepthReferenceSettings, sample_time_s: float):
         if not (math.isfinite(sample_time_s) and sample_time_s > 0):
-            raise ValueError(f"sample_time_s must be > 0 s, got {sample_time_s!r}")
+            raise InputError(f"sample_time_s must be > 0 s, got {sample_time_s!r}")
         self.settings = settings
         self.sample_time_s = sample_time_s
         self.depth_m: float | None = None

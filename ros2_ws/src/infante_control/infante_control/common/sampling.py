@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from infante_ros.errors import InputError
+
 
 class SampleClock:
     """Decides which measurement times are control instants.
@@ -21,7 +23,7 @@ class SampleClock:
 
     def __init__(self, period: float):
         if not (math.isfinite(period) and period > 0):
-            raise ValueError(f"control period must be > 0 s, got {period!r}")
+            raise InputError(f"control period must be > 0 s, got {period!r}")
         self.period = float(period)
         self.next_instant = 0.0
         self.last_time: float | None = None

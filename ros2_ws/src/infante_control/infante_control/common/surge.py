@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+from infante_ros.errors import InputError
+
 
 class SurgeController:
     """Parameters: X_uu [kg/m] (drag, negative), thrust limits [N], Kp [N s/m], Ki [N/m], Ts [s]."""
@@ -15,7 +17,7 @@ class SurgeController:
     def __init__(self, X_uu: float, thrust_min: float, thrust_max: float, sample_time_s: float,
                  kp: float = 1500.0, ki: float = 300.0):
         if not (math.isfinite(sample_time_s) and sample_time_s > 0):
-            raise ValueError(f"sample_time_s must be > 0, got {sample_time_s!r}")
+            raise InputError(f"sample_time_s must be > 0, got {sample_time_s!r}")
         self.X_uu, self.t_min, self.t_max = X_uu, thrust_min, thrust_max
         self.ts, self.kp, self.ki = sample_time_s, kp, ki
         self.integral = 0.0

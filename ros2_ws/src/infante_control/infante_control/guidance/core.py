@@ -41,6 +41,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 
+from infante_ros.errors import InfanteError
 from infante_ros.frames import wrap_angle
 from infante_ros.ranges import COMMANDED_SPEED_MPS
 from infante_sim.params import load_parameters
@@ -58,7 +59,7 @@ PATHS = ("none", "circle", "helix", "waypoints", "lawnmower")
 MAX_CRAB_RAD = 0.5
 
 
-class GuidanceConfigError(ValueError):
+class GuidanceConfigError(InfanteError, ValueError):
     """A guidance setting out of range; the message names the setting, its value and the bound."""
 
 

@@ -45,6 +45,7 @@ from infante_control.common.autopilot import (
 from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
 from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
+from infante_ros.errors import InputError
 from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.params import InfanteParameters
 from infante_sim.simulator import SAFE_COMMAND
@@ -74,7 +75,7 @@ def _presets_document(path: str | Path | None) -> dict:
     path = Path(path) if path else _presets_file()
     document = load_yaml(path.read_text(encoding="utf-8"))
     if not isinstance(document, dict):
-        raise ValueError(f"{path}: expected a mapping of preset names, got {type(document).__name__}")
+        raise InputError(f"{path}: expected a mapping of preset names, got {type(document).__name__}")
     return document
 
 
@@ -82,7 +83,7 @@ def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPrese
     """A preset from ``config/mpc_presets.yaml``; raises ValueError naming a bad field."""
     document = _presets_document(path)
     if not isinstance(name, str) or name not in document:
-        raise ValueError(f"MPC preset must be one of {sorted(document)}, got {name!r}")
+        raise InputError(f"MPC preset must be one of {sorted(document)}, got {name!r}")
     entry = document[name]
     vertical = _settings(MpcSettings, entry.get("vertical") or {}, f"MPC preset '{name}'.vertical")
     heading = _settings(MpcSettings, entry.get("heading") or {}, f"MPC preset '{name}'.heading")
@@ -95,16 +96,16 @@ def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPrese
 def _settings(cls, raw, where: str):
     """``cls(**raw)`` from a YAML mapping (lists become tuples of floats); errors name ``where``."""
     if not isinstance(raw, dict):
-        raise ValueError(f"{where} must be a mapping, got {raw!r}")
+        raise InputError(f"{where} must be a mapping, got {raw!r}")
     unknown = sorted(set(raw) - {f.name for f in dataclasses.fields(cls)})
     if unknown:
-        raise ValueError(f"{where}: unknown field(s) {unknown}")
+        raise InputError(f"{where}: unknown field(s) {unknown}")
     values = {key: tuple(float(v) for v in value) if isinstance(value, list) else value
               for key, value in raw.items()}
     try:
         return cls(**values)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {exc}") from exc
+        raise InputError(f"{where}: {exc}") from exc
 
 
 def _presets_file() -> Path:
@@ -139,7 +140,7 @@ class MpcAutopilot:
         self.family = PlantFamily(params)
         self.sample_time_s = preset.vertical.sample_time_s
         if abs(preset.heading.sample_time_s - self.sample_time_s) > 1e-12:
-            raise ValueError("vertical and heading MPC must share one sample time")
+            raise InputError("vertical and heading MPC must share one sample time")
         self.scheduled_speed = self.family.snap(initial_speed)
         self.vertical = LinearMpc(self._vertical_model(self.scheduled_speed), preset.vertical)
         self.heading = LinearMpc(self._heading_model(self.scheduled_speed), preset.heading)

@@ -55,6 +55,7 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from infante_control.common.lti import zoh_discretize
+from infante_ros.errors import InputError
 
 QP_FORMS = ("condensed", "sparse")
 
@@ -142,23 +143,23 @@ class MpcSettings:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sample_time_s) and self.sample_time_s > 0):
-            raise ValueError(f"sample_time_s must be > 0 s, got {self.sample_time_s!r}")
+            raise InputError(f"sample_time_s must be > 0 s, got {self.sample_time_s!r}")
         if not 1 <= self.control_horizon <= self.prediction_horizon:
-            raise ValueError(f"need 1 <= control_horizon ({self.control_horizon}) <= prediction_horizon "
+            raise InputError(f"need 1 <= control_horizon ({self.control_horizon}) <= prediction_horizon "
                              f"({self.prediction_horizon})")
         for name in ("output_weights", "input_weights", "input_rate_weights", "soft_limits", "process_noise",
                      "measurement_noise"):
             for i, v in enumerate(getattr(self, name)):
                 if not (math.isfinite(v) and v >= 0):
-                    raise ValueError(f"{name}[{i}] must be a finite number >= 0, got {v!r}")
+                    raise InputError(f"{name}[{i}] must be a finite number >= 0, got {v!r}")
         if self.qp_form not in QP_FORMS:
-            raise ValueError(f"qp_form must be one of {QP_FORMS}, got {self.qp_form!r}")
+            raise InputError(f"qp_form must be one of {QP_FORMS}, got {self.qp_form!r}")
         if self.slack_scale is not None and not (math.isfinite(self.slack_scale) and self.slack_scale > 0):
-            raise ValueError(f"slack_scale must be a finite number > 0, got {self.slack_scale!r}")
+            raise InputError(f"slack_scale must be a finite number > 0, got {self.slack_scale!r}")
         for name in ("solver_eps_abs", "solver_eps_rel"):
             v = getattr(self, name)
             if not (math.isfinite(v) and 0 < v < 1):
-                raise ValueError(f"{name} must be in (0, 1), got {v!r}")
+                raise InputError(f"{name} must be in (0, 1), got {v!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -180,6 +181,48 @@ class PlantModel:
     u_min: np.ndarray
     u_max: np.ndarray
     du_max: np.ndarray
+
+    def __post_init__(self) -> None:
+        """Every matrix 2-D and finite, the shapes consistent, the bounds ordered (InputError names the field).
+
+        Examples
+        --------
+        >>> PlantModel(A=np.eye(2), B=np.ones((2, 1)), B_d=np.ones((2, 1)), C_meas=np.eye(3), C_y=np.eye(2),
+        ...            C_soft=np.eye(2), u_min=[-1.0], u_max=[1.0], du_max=[0.1])
+        Traceback (most recent call last):
+        ...
+        infante_ros.errors.InputError: PlantModel.C_meas has shape (3, 3); it must have 2 columns (A is 2 x 2)
+        """
+        for name in ("A", "B", "B_d", "C_meas", "C_y", "C_soft"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.ndim != 2:
+                raise InputError(f"PlantModel.{name} must be a matrix, got shape {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise InputError(f"PlantModel.{name} has non-finite entries")
+            object.__setattr__(self, name, value)
+        n = self.A.shape[0]
+        if self.A.shape != (n, n):
+            raise InputError(f"PlantModel.A has shape {self.A.shape}; it must be square")
+        for name in ("B", "B_d"):
+            if getattr(self, name).shape[0] != n:
+                raise InputError(f"PlantModel.{name} has shape {getattr(self, name).shape}; it must have {n} rows "
+                                 f"(A is {n} x {n})")
+        for name in ("C_meas", "C_y", "C_soft"):
+            if getattr(self, name).shape[1] != n:
+                raise InputError(f"PlantModel.{name} has shape {getattr(self, name).shape}; it must have {n} columns "
+                                 f"(A is {n} x {n})")
+        m = self.B.shape[1]
+        for name in ("u_min", "u_max", "du_max"):
+            value = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if value.shape != (m,):
+                raise InputError(f"PlantModel.{name} has {value.size} entries; B has {m} inputs")
+            if np.any(np.isnan(value)):
+                raise InputError(f"PlantModel.{name} has NaN entries: {value.tolist()}")
+            object.__setattr__(self, name, value)
+        if np.any(self.u_min > self.u_max):
+            raise InputError(f"PlantModel.u_min {self.u_min.tolist()} exceeds u_max {self.u_max.tolist()}")
+        if np.any(self.du_max <= 0):
+            raise InputError(f"PlantModel.du_max must be > 0 per input, got {self.du_max.tolist()}")
 
 
 @dataclasses.dataclass
@@ -283,9 +326,9 @@ class LinearMpc:
         nd = model.B_d.shape[1]
         ny, ns, p = model.C_y.shape[0], model.C_soft.shape[0], model.C_meas.shape[0]
         if len(s.output_weights) != ny or len(s.input_weights) != m or len(s.input_rate_weights) != m:
-            raise ValueError(f"weights do not fit the model: {ny} outputs, {m} inputs")
+            raise InputError(f"weights do not fit the model: {ny} outputs, {m} inputs")
         if len(s.soft_limits) != ns:
-            raise ValueError(f"soft_limits has {len(s.soft_limits)} entries, the model {ns} soft outputs")
+            raise InputError(f"soft_limits has {len(s.soft_limits)} entries, the model {ns} soft outputs")
         ts, hp, hu = s.sample_time_s, s.prediction_horizon, s.control_horizon
         Ad, Bboth = zoh_discretize(model.A, np.hstack([model.B, model.B_d]), ts)
         Bd, Bdd = Bboth[:, :m], Bboth[:, m:]
@@ -436,7 +479,7 @@ class LinearMpc:
         Rn = np.diag(s.measurement_noise) if s.measurement_noise else np.diag([1e-4] * p)
         obs = np.vstack([np.hstack([np.eye(n) - Ad, -Bdd]), np.hstack([model.C_meas, np.zeros((p, nd))])])
         if np.linalg.matrix_rank(obs) < n + nd:
-            raise ValueError("the disturbance model is not detectable from the measured outputs")
+            raise InputError("the disturbance model is not detectable from the measured outputs")
         Pk = scipy.linalg.solve_discrete_are(Aa.T, Ca.T, Qn, Rn)
         self.L = Pk @ Ca.T @ np.linalg.inv(Ca @ Pk @ Ca.T + Rn)
         self.Aa, self.Ba, self.Ca = Aa, np.vstack([Bd, np.zeros((nd, m))]), Ca
@@ -525,7 +568,7 @@ class LinearMpc:
             self._solved_value = osqp.SolverStatus.OSQP_SOLVED
         else:
             if (qp_P_pattern, qp_A_pattern) != self._qp_patterns:
-                raise ValueError("model update changed the QP's sparsity pattern (dimensions differ)")
+                raise InputError("model update changed the QP's sparsity pattern (dimensions differ)")
             self._A_csc.data[:] = qp_A_values[self._A_perm]
             self._P_csc.data[:] = qp_P_values[self._P_perm]
             self._solver.update(Px=self._P_csc.data, Ax=self._A_csc.data)

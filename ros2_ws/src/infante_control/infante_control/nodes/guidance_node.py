@@ -31,6 +31,7 @@ from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros, target_marker_to_ros
+from infante_ros.errors import InputError
 from infante_ros.frames import WORLD_FRAME
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.qos import qos_from_spec
@@ -106,7 +107,7 @@ class GuidanceNode(Node):
         live = [n.strip() for n in self.get_parameter("live_parameters").value.split(",") if n.strip()]
         unknown = sorted(set(live) - set(LIVE_CAPABLE))
         if unknown:
-            raise ValueError(f"parameter 'live_parameters': {unknown} cannot be live; choose among "
+            raise InputError(f"parameter 'live_parameters': {unknown} cannot be live; choose among "
                              f"{sorted(LIVE_CAPABLE)}")
         for name, descriptor in DESCRIPTORS.items():
             descriptor = copy.copy(descriptor)

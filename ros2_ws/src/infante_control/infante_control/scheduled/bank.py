@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from infante_ros.errors import InfanteError
 from infante_sim.params import InfanteParameters
 
 #: The bank document's format; a bank of another format is refused.
@@ -69,7 +70,7 @@ def bank_hash(bank: dict) -> str:
     return hashlib.sha256(json.dumps(core, sort_keys=True).encode()).hexdigest()[:16]
 
 
-class BankError(ValueError):
+class BankError(InfanteError, ValueError):
     """A controller bank that cannot be used; the message says why (and names both hashes)."""
 
 

@@ -32,6 +32,7 @@ import numpy as np
 
 from infante_control.common.lti import zoh_discretize
 from infante_control.scheduled.bank import interpolate_gain
+from infante_ros.errors import InputError
 
 
 def split_gain(K: np.ndarray, n_meas: int, m: int, n_int: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -90,7 +91,7 @@ class VelocityFormLoop:
         self.points, self.n_meas, self.m, self.n_int = points, n_meas, m, n_int
         limits = [error_limit] * n_int if np.isscalar(error_limit) else list(error_limit)
         if len(limits) != n_int:
-            raise ValueError(f"error_limit needs {n_int} entries, got {error_limit!r}")
+            raise InputError(f"error_limit needs {n_int} entries, got {error_limit!r}")
         self.error_limits = [float(v) for v in limits]
         self.ts, self.wf = sample_time_s, filter_rad_s
         self.u_limit, self.rate_limit, self.error_limit = u_limit, rate_limit, error_limit
