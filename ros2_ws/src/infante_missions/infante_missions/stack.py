@@ -226,7 +226,8 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
     unread pipe: a node that logs 64 KiB into a pipe nobody reads blocks). Progress is the bag
     growing (the recorder flushes every 0.5 s of wall time while messages flow): no growth for
     ``stall_s`` of wall time stops the run as stalled. A node that exits early raises RuntimeError
-    naming it and its last error line. Sim time is not known here: ``sim_time_s`` is NaN (the bag has it).
+    naming it and its last error line. Sim time is not watched here: ``sim_time_s`` is the scenario's duration
+    for a run that completed, NaN for one cut short (the bag has how far it got).
     """
     plan = stack_parameters(scenario, controller, str(bag), compression)
     plan["sim"].update(sim_overrides or {})
