@@ -102,7 +102,7 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
         t = m[0]
         meas = OdometrySample(t, m[1], m[2], m[13], m[4], m[5], wrap_angle(m[6]), m[7], m[8], m[9],
                               m[10], m[11], m[12], m[14])
-        setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u))  # crab over ground
+        setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)  # crab over ground
         command = autopilot.step(meas, setpoint, ActuatorSample(t, s[12], s[13], s[14], s[15], "sim"))
         sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
         sp_rows.append((t, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
@@ -139,7 +139,8 @@ def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
                     meas.p, meas.q, meas.r))
         act_rows.append((meas.time, s[12], s[13], s[14], s[15]))
         if k % every == 0:
-            setpoint = guidance.update(meas.time, meas.x, meas.y, math.atan2(meas.v, meas.u))  # crab over ground
+            # the crab over ground, and the forward speed it is read at
+            setpoint = guidance.update(meas.time, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)
             command = autopilot.step(meas, setpoint, ActuatorSample(meas.time, s[12], s[13], s[14], s[15], "sim"))
             sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
             sp_rows.append((meas.time, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,

@@ -4,7 +4,14 @@ Depth is positive down [m]; times [s]; fins [rad]. A *step* is every instant whe
 commanded depth changes by more than ``min_step_m``; each step is judged on its own segment
 (up to the next step or the end), and the run reports the worst step:
 
-- overshoot [%]: largest excursion past the new setpoint, in the step's direction, over |step|;
+- overshoot [%]: largest excursion past the new setpoint, in the step's direction, over |step|,
+  anywhere in the segment: a current that pushes the vehicle past the setpoint a minute after
+  the step counts as overshoot too;
+- first-peak overshoot [%]: the same over the first overshoot lobe only (from the step until the
+  depth, having passed the setpoint, comes back to it; the whole segment if it never does): the
+  step response's own overshoot, what a wander later in the segment does not change;
+- wander [m]: the largest |error| after the depth first comes within the settling band: what the
+  disturbances (a current, noise) do to a settled vehicle, not the step response;
 - rise time [s]: from 10% to 90% of the step;
 - settling time [s]: from the step until the error stays within ``band`` (2%) of |step|;
   NaN if it never settles within the segment;
@@ -40,6 +47,8 @@ class StepMetrics:
     rise_time_s: float
     settling_time_s: float
     steady_state_error_m: float
+    first_peak_overshoot_pct: float = math.nan
+    wander_m: float = math.nan
 
 
 def step_metrics(t: np.ndarray, depth: np.ndarray, t_ref: np.ndarray, depth_ref: np.ndarray, band: float = 0.02,
@@ -63,7 +72,17 @@ def step_metrics(t: np.ndarray, depth: np.ndarray, t_ref: np.ndarray, depth_ref:
         step = after - before
         direction = math.copysign(1.0, step)
         progress = (seg_y - before) / step
-        overshoot = max(0.0, float(np.max((seg_y - after) * direction))) / abs(step) * 100.0
+        past = (seg_y - after) * direction  # > 0: beyond the new setpoint
+        overshoot = max(0.0, float(np.max(past))) / abs(step) * 100.0
+        crossed = np.nonzero(past > 0)[0]
+        if len(crossed):
+            back = np.nonzero(past[crossed[0]:] <= 0)[0]
+            lobe = past[crossed[0]:crossed[0] + back[0]] if len(back) else past[crossed[0]:]
+            first_peak = float(np.max(lobe)) / abs(step) * 100.0
+        else:
+            first_peak = 0.0
+        inside_band = np.nonzero(np.abs(seg_y - after) <= band * abs(step))[0]
+        wander = float(np.max(np.abs(seg_y[inside_band[0]:] - after))) if len(inside_band) else math.nan
         above10 = np.nonzero(progress >= 0.1)[0]
         above90 = np.nonzero(progress >= 0.9)[0]
         rise = float(seg_t[above90[0]] - seg_t[above10[0]]) if len(above10) and len(above90) else math.nan
@@ -76,7 +95,8 @@ def step_metrics(t: np.ndarray, depth: np.ndarray, t_ref: np.ndarray, depth_ref:
             settle = float(seg_t[outside[-1] + 1])
         window = seg_t >= seg_t[-1] - steady_window_s
         sse = float(np.mean(np.abs(seg_y[window] - after)))
-        results.append(StepMetrics(float(t[start]), float(before), float(after), overshoot, rise, settle, sse))
+        results.append(StepMetrics(float(t[start]), float(before), float(after), overshoot, rise, settle, sse,
+                                   first_peak, wander))
     return results
 
 
@@ -122,6 +142,8 @@ def run_metrics(odometry: dict, setpoint: dict, actuators: dict, command: dict, 
         out["depth_steps"] = len(steps)
         out["depth_overshoot_pct"] = max((s.overshoot_pct for s in steps), default=0.0)
         out["depth_overshoot_m"] = max((s.overshoot_pct / 100 * abs(s.to_m - s.from_m) for s in steps), default=0.0)
+        out["depth_overshoot_first_peak_pct"] = max((s.first_peak_overshoot_pct for s in steps), default=0.0)
+        out["depth_wander_m"] = _worst([s.wander_m for s in steps]) if steps else 0.0
         out["rise_time_s"] = _worst([s.rise_time_s for s in steps])
         out["settling_time_s"] = _worst([s.settling_time_s for s in steps])
         out["steady_state_error_m"] = max((s.steady_state_error_m for s in steps),

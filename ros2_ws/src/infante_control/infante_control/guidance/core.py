@@ -57,6 +57,65 @@ PATHS = ("none", "circle", "helix", "waypoints", "lawnmower")
 #: Largest measured crab angle (heading to course) guidance compensates [rad]: beyond it the
 #: reading is not a crab (the vehicle is barely moving or sliding sideways).
 MAX_CRAB_RAD = 0.5
+#: Below this forward speed over ground [m/s] atan2(v, u) is no crab angle: the filter holds.
+MIN_CRAB_SPEED_MPS = 0.5
+#: Largest rate of the filtered crab angle [rad/s] (a current turning with the vehicle on a 30 m
+#: circle at 2.5 m/s changes the crab at most about 0.08 rad/s times the crab).
+MAX_CRAB_RATE_RAD_S = 0.05
+
+
+class CrabFilter:
+    """The crab angle that guidance compensates: a tracking filter on the measured atan2(v, u).
+
+    The raw crab carries the sway velocity's noise divided by the speed (0.01 m/s at 2 m/s is
+    0.005 rad at every sample): fed straight into the heading setpoint, the heading loop flies
+    it, and the gain-scheduled loop's derivative action turns it into rudder noise (0.08 m of
+    cross-track RMS on the 100 m circle with the campaigns' noise; 0.575 m over the ``wide``
+    campaign). The filter is the second-order tracker (level c and rate c')
+
+        c' = c_rate + 2 w (z - c),   c_rate' = w^2 (z - c)
+
+    of bandwidth w [rad/s], whose transfer function (2 w s + w^2) / (s + w)^2 is 1 at DC with
+    zero steady error to a ramp: a crab that changes at a constant rate (a current as the
+    vehicle turns) is followed without the lag a first-order low-pass would leave (tau times
+    the rate); a sinusoidal crab of frequency W is followed to (W / w)^2. The noise's variance
+    is cut by about 5 w Ts / 4 (Ts the guidance period). The state is bounded
+    (``MAX_CRAB_RAD``, ``MAX_CRAB_RATE_RAD_S``), a reading that is not finite or is taken below
+    ``MIN_CRAB_SPEED_MPS`` leaves it where it is, and ``bandwidth_rad_s`` = 0 passes the
+    bounded reading through unfiltered (the law as it was).
+    """
+
+    def __init__(self, bandwidth_rad_s: float = 0.2):
+        _check("crab_filter_bandwidth_rad_s", bandwidth_rad_s, 0.0, 10.0, "rad/s")
+        self.bandwidth_rad_s = float(bandwidth_rad_s)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the state: the next reading starts the filter."""
+        self.crab_rad: float | None = None
+        self.rate_rad_s = 0.0
+
+    def update(self, crab_rad: float, forward_speed_mps: float, dt_s: float) -> float | None:
+        """The filtered crab [rad] after the reading ``crab_rad`` [rad] taken at ``forward_speed_mps`` [m/s].
+
+        ``dt_s`` [s] is the time since the last reading. None until a usable reading has come.
+        """
+        usable = math.isfinite(crab_rad) and math.isfinite(forward_speed_mps) and forward_speed_mps >= \
+            MIN_CRAB_SPEED_MPS
+        if not usable:
+            return self.crab_rad
+        z = min(max(crab_rad, -MAX_CRAB_RAD), MAX_CRAB_RAD)
+        if self.crab_rad is None or self.bandwidth_rad_s == 0.0:
+            self.crab_rad = z
+            return z
+        w, dt = self.bandwidth_rad_s, min(max(dt_s, 0.0), 1.0)
+        k = min(w * dt, 0.5)  # the Euler step stays stable and damped for w dt <= 0.5
+        error = z - self.crab_rad
+        crab = self.crab_rad + self.rate_rad_s * dt + 2.0 * k * error
+        rate = self.rate_rad_s + k * k / dt * error if dt > 0 else self.rate_rad_s
+        self.crab_rad = min(max(crab, -MAX_CRAB_RAD), MAX_CRAB_RAD)
+        self.rate_rad_s = min(max(rate, -MAX_CRAB_RATE_RAD_S), MAX_CRAB_RATE_RAD_S)
+        return self.crab_rad
 
 
 class GuidanceConfigError(InfanteError, ValueError):
@@ -443,6 +502,8 @@ class Guidance:
         The path-following law; default ALOS with the path's lookahead.
     compensate_crab : bool
         Turn the law's course into a heading with the measured crab angle (see :meth:`update`).
+    crab_filter : CrabFilter, optional
+        How the measured crab is filtered before it is compensated (default bandwidth 0.2 rad/s).
     helix_depth_per_lap_m : float
         On a circle, a helix: the depth goes from the profile's ``depth_m`` towards its
         ``final_m`` by this much per lap of arc length [m] (0: the depth profile in time).
@@ -455,7 +516,8 @@ class Guidance:
 
     def __init__(self, depth: DepthProfile, speed: SpeedProfile, path: CirclePath | WaypointPath | None = None,
                  heading_rad: float = 0.0, los: LineOfSight | None = None, compensate_crab: bool = True,
-                 helix_depth_per_lap_m: float = 0.0, turn_radius_m: float = 0.0):
+                 helix_depth_per_lap_m: float = 0.0, turn_radius_m: float = 0.0,
+                 crab_filter: CrabFilter | None = None):
         _check("heading_rad", heading_rad, -2 * math.pi, 2 * math.pi, "rad")
         self.depth = depth
         self.speed = speed
@@ -463,6 +525,7 @@ class Guidance:
         self.heading = wrap_angle(heading_rad)
         self.los = los if los is not None else LineOfSight("alos", path.lookahead_m if path else 20.0)
         self.compensate_crab = bool(compensate_crab)
+        self.crab_filter = crab_filter if crab_filter is not None else CrabFilter()
         _check("helix_depth_per_lap_m", helix_depth_per_lap_m, 0.0, 1e3, "m")
         if helix_depth_per_lap_m and not isinstance(path, CirclePath):
             raise GuidanceConfigError("helix_depth_per_lap_m needs a circle (path 'helix')")
@@ -488,6 +551,9 @@ class Guidance:
             self._legs_done_m, self._last_bearing = previous._legs_done_m, previous._last_bearing
         if self.los.law == previous.los.law:
             self.los.crab_rad, self.los.integral_m = previous.los.crab_rad, previous.los.integral_m
+        if self.crab_filter.bandwidth_rad_s == previous.crab_filter.bandwidth_rad_s:
+            self.crab_filter.crab_rad = previous.crab_filter.crab_rad
+            self.crab_filter.rate_rad_s = previous.crab_filter.rate_rad_s
 
     def path_points(self, t: float = 0.0, laps: int = 3) -> list[tuple[float, float, float]]:
         """The path as (north, east, depth) points [m, NED] for viewers.
@@ -517,17 +583,24 @@ class Guidance:
         laps = abs(self.along_track_m) / (2 * math.pi * self.path.radius_m)
         return start + math.copysign(min(laps * self.helix_depth_per_lap_m, abs(end - start)), end - start)
 
-    def update(self, t: float, north: float, east: float, crab_rad: float | None = None) -> Setpoint:
+    def update(self, t: float, north: float, east: float, crab_rad: float | None = None,
+               forward_speed_mps: float | None = None) -> Setpoint:
         """Setpoint at time ``t`` [s] for a vehicle at (north, east) [m].
 
         ``crab_rad`` is the measured angle from heading to course over ground, atan2(v, u) of the
-        body-frame ground velocity [rad]. Given, the law's course is turned into a heading with
-        it (sideslip and current compensated by measurement; ALOS then adapts only to what
-        remains, such as the heading loop's lag); None steers the heading directly.
+        body-frame ground velocity [rad], and ``forward_speed_mps`` its u [m/s] (None: taken as
+        the commanded speed). Given, the law's course is turned into a heading with the crab
+        filtered by :attr:`crab_filter` (sideslip and current compensated by measurement; ALOS
+        then adapts only to what remains, such as the heading loop's lag); None steers the
+        heading directly.
         """
         speed = self.speed(t)
         dt = 0.0 if self._last_time is None else min(max(t - self._last_time, 0.0), 1.0)
         self._last_time = t
+        crab = None
+        if self.compensate_crab and crab_rad is not None:
+            crab = self.crab_filter.update(float(crab_rad), speed if forward_speed_mps is None
+                                           else float(forward_speed_mps), dt)
         depth, kind = self.depth(t), self.depth.kind
         target = (math.nan, math.nan)
         if self.path is None:
@@ -553,8 +626,8 @@ class Guidance:
                 if self.helix_depth_per_lap_m:
                     depth, kind = self.helix_depth(), "helix"
             heading = self.los.heading(chi_p, e, speed, dt)
-            if self.compensate_crab and crab_rad is not None and math.isfinite(crab_rad):
-                heading = wrap_angle(heading - min(max(crab_rad, -MAX_CRAB_RAD), MAX_CRAB_RAD))
+            if crab is not None:
+                heading = wrap_angle(heading - crab)
             lookahead = self.los.lookahead_m
             target = (foot[0] + lookahead * math.cos(chi_p), foot[1] + lookahead * math.sin(chi_p))
             if self.turn_radius_m and self._last_heading is not None and dt > 0:
@@ -617,6 +690,7 @@ GUIDANCE_DEFAULTS = {
     "los_max_correction_rad": 0.3,
     "los_adapt_band_m": 5.0,
     "crab_compensation": True,
+    "crab_filter_bandwidth_rad_s": 0.2,
     "depth_profile": "constant",
     "depth_m": 10.0,
     "depth_final_m": 10.0,
@@ -672,4 +746,5 @@ def build_guidance(values: dict, vehicle_rating_m: float = VEHICLE_DEPTH_RATING_
     los = LineOfSight(values["guidance_law"], values["lookahead_m"], values["alos_gain"], values["ilos_sigma"],
                       values["los_max_correction_rad"], values["los_adapt_band_m"])
     return Guidance(depth, speed, path, values["heading_rad"], los, values["crab_compensation"],
-                    values["helix_depth_per_lap_m"] if values["path"] == "helix" else 0.0, values["turn_radius_m"])
+                    values["helix_depth_per_lap_m"] if values["path"] == "helix" else 0.0, values["turn_radius_m"],
+                    CrabFilter(values["crab_filter_bandwidth_rad_s"]))

@@ -73,6 +73,8 @@ DESCRIPTORS = {
     "los_adapt_band_m": float_range("ALOS/ILOS adapt only within this cross-track error [m]", read_only=False),
     "crab_compensation": flag("steer the course: subtract the measured crab angle atan2(v, u) over ground from the "
                               "heading setpoint", read_only=False),
+    "crab_filter_bandwidth_rad_s": float_range("bandwidth of the tracking filter on the measured crab angle "
+                                               "(0: unfiltered) [rad/s]", read_only=False),
     "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'", read_only=False),
     "depth_m": float_range("base depth, positive down [m]", read_only=False),
     "depth_final_m": float_range("final depth of 'step' and 'ramp' [m]", read_only=False),
@@ -163,7 +165,7 @@ class GuidanceNode(Node):
             return
         if not self.clock_.is_due(t):
             return
-        sp = self.core.update(t, state.x, state.y, math.atan2(state.v, state.u))  # crab over ground
+        sp = self.core.update(t, state.x, state.y, math.atan2(state.v, state.u), state.u)  # crab over ground
         out = GuidanceSetpoint()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = WORLD_FRAME  # the frame its path and odometry are in
