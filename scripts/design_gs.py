@@ -8,7 +8,7 @@ on its own, with the weights of its speed), certify it (closed-loop eigenvalues,
 norm by Hamiltonian bisection and frequency sweep, full-order optimum beside it), then check
 the interpolated controller every --check-step m/s. scripts/review_design.py reviews the result.
 
-  design_gs.py                          # default grid 1.0 1.5 2.0 2.5, writes the package's bank
+  design_gs.py                          # each loop's own speeds (depth every 0.25 m/s, heading 0.5): the package's bank
   design_gs.py --speeds 1.0 2.0 2.5 --out /tmp/bank.json
 """
 
@@ -39,11 +39,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
-    from infante_control.design.bank_design import DEFAULT_SPEEDS, design_bank, save_bank
+    from infante_control.design.bank_design import HEADING, VERTICAL, design_bank, save_bank
     from infante_sim.params import load_parameters
 
-    speeds = args.speeds or list(DEFAULT_SPEEDS)
-    for s in speeds:
+    speeds = args.speeds
+    for s in speeds or ():
         if not 0.5 <= s <= 3.0:
             parser.error(f"--speeds: {s} m/s is outside the plant family's range [0.5, 3.0] m/s")
     try:
@@ -52,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"design_gs.py: --params: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     start = time.perf_counter()
-    print(f"designing the gain-scheduled bank at {speeds} m/s for plant hash {params.hash()}")
+    where = f"{speeds} m/s" if speeds else f"{list(VERTICAL.speeds)} m/s (depth), {list(HEADING.speeds)} m/s (heading)"
+    print(f"designing the gain-scheduled bank at {where} for plant hash {params.hash()}")
     bank = design_bank(params, speeds, check_step=args.check_step)
     path = save_bank(bank, Path(args.out) if args.out else None)
     print(f"{'loop':9s} {'u [m/s]':>8s} {'gamma SOF':>10s} {'Hamiltonian':>12s} {'sweep':>10s} {'full order':>11s}")

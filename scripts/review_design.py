@@ -6,15 +6,19 @@ speed (1.0 .. 2.5 m/s every 0.25): closed-loop poles (for the MPC, of its uncons
 linear equivalent), disk margins at the plant input and output (loop at a time and
 simultaneous) with the fins' 0.1 s lag, delay margins, peak |S| and |T|; gamma and the
 full-order gamma of the design points; the MPC's Hessian, constraint conflicts and
-steady-state offset; over the 0.05 m/s grid the GS spectral radius and worst simultaneous
-input disk margin, and the LPV rate bound (see infante_control.design.review).
+steady-state offset; over the 0.05 m/s grid the GS spectral radius and the worst simultaneous
+disk margins of the sampled loop as flown (0.1 s, ZOH, the node's own controller matrices),
+its slowest mode, its discrete-time LPV rate bound against the rate the speed filter allows,
+the slowest full-range speed triangle that diverges, and the continuous LPV rate bound (see
+infante_control.design.review). Every claim is a check: the JSON's ``checks`` and
+``failed_checks``, a red row in the HTML.
 
   review_design.py                              # prints the headline figures
   review_design.py --json review.json --html review.html
   review_design.py --bank other_bank.json --presets seed tuned
 
-Exit status: 0 when it ran (the figures say how good the designs are), 2 on bad arguments or
-an unreadable bank, preset or output path.
+Exit status: 0 when every check holds, 4 when one fails (each failure printed on stderr, the
+JSON and the HTML still written), 2 on bad arguments or an unreadable bank, preset or output path.
 """
 
 from __future__ import annotations
@@ -32,6 +36,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_file_problem  # noqa: E402
+
+#: Exit status when a check of the review fails (a claim the design does not meet); 2 is bad input.
+CHECK_FAILED = 4
 
 
 def fail(message: str) -> int:
@@ -130,9 +137,18 @@ def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
         return escape(str(v))
 
     rows = []
-    for key in ("gs_gain_variation_rel", "gs_spectral_radius_max", "gs_disk_margin_input_min", "lpv_rate_bound_mps2",
-                "lpv_quadratically_stable", "mpc_seed_stable", "mpc_seed_unstable_poles"):
+    for key in ("gs_gain_variation_rel", "gs_spectral_radius_max", "gs_disk_margin_input_min",
+                "gs_sampled_disk_margin_input_min", "gs_vertical_slowest_time_constant_s", "lpv_rate_bound_mps2",
+                "lpv_quadratically_stable", "lpv_discrete_rate_bound_mps2", "mpc_seed_stable",
+                "mpc_seed_unstable_poles"):
         rows.append(f"<tr><th>{key}</th><td>{fmt(doc.get(key))}</td></tr>")
+    check_rows = []
+    for c in doc["checks"]:
+        style = "" if c["holds"] else " style='background:#f8c8c8;font-weight:bold'"
+        check_rows.append(f"<tr{style}><td style='text-align:left'>{escape(c['check'])}</td>"
+                          f"<td>{'holds' if c['holds'] else 'FAILS'}</td><td>{fmt(c['value'])}</td>"
+                          f"<td>{escape(c['bound'])}</td><td style='text-align:left'>{escape(c['claim'])}</td></tr>")
+    verdict = "all hold" if doc["all_checks_hold"] else "FAILED: " + escape(", ".join(doc["failed_checks"]))
     parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>INFANTE design review</title>",
              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}"
              "td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}th{background:#eee}</style></head><body>",
@@ -140,7 +156,10 @@ def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
              f"<p>Plant hash {fmt(doc['plant_hash'])}, bank {fmt(doc['bank_content_hash'])}, fin lag "
              f"{fmt(doc['fin_lag_s'])} s. Disk margins are balanced (skew 0): alpha = 0.5 means every simultaneous "
              "gain change within [0.6, 1.67] and phase within +/-28 deg keeps the loop stable.</p>",
-             "<h2>Headline</h2><table>", *rows, "</table>"]
+             "<h2>Headline</h2><table>", *rows, "</table>",
+             f"<h2>Checks: {verdict}</h2>"
+             "<table><tr><th>check</th><th>result</th><th>value</th><th>bound</th><th>claim</th></tr>",
+             *check_rows, "</table>"]
     for name, loop in doc["gs"].items():
         parts.append(f"<h2>Gain-scheduled: {name} loop</h2>")
         parts.append("<table><tr><th>speed [m/s]</th><th>gamma (SOF)</th><th>gamma full order</th>"
@@ -149,10 +168,18 @@ def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
             parts.append(f"<tr><td>{fmt(p['speed'])}</td><td>{fmt(p['gamma_lmi'])}</td>"
                          f"<td>{fmt(p['gamma_full_order'])}</td><td>{fmt(p['filter_rad_s'])}</td></tr>")
         parts.append("</table>")
+        d, tri = loop["lpv_discrete"], loop["periodic_speed"]["slowest_unstable"]
         parts.append(f"<p>gain variation 1.0 -> 2.5 m/s: {fmt(loop['gain_variation_rel'])}; spectral radius of the "
-                     f"sampled loop (max over the grid): {fmt(loop['spectral_radius_max'])}; LPV rate bound "
-                     f"{fmt(loop['lpv']['rate_bound_mps2'])} m/s^2 (quadratically stable: "
-                     f"{fmt(loop['lpv'].get('quadratically_stable'))})</p>")
+                     f"sampled loop (max over the grid): {fmt(loop['spectral_radius_max'])}; sampled simultaneous "
+                     f"disk margins (min over the grid) input {fmt(loop['sampled_disk_margin_input_min'])}, output "
+                     f"{fmt(loop['sampled_disk_margin_output_min'])}; slowest mode "
+                     f"{fmt(loop['slowest_time_constant_s'])} s; rate bound of the sampled loop as flown "
+                     f"{fmt(d['rate_bound_mps2'])} m/s^2 (the speed filter allows "
+                     f"{fmt(loop['scheduling_rate_limit_mps2'])}; fine-grid check "
+                     f"{fmt(d['fine_grid_worst_eigenvalue'])}); slowest diverging full-range speed triangle "
+                     f"{'none up to 60 samples' if tri is None else fmt(tri['rate_mps2']) + ' m/s^2'}; continuous "
+                     f"interpolated loop's LPV rate bound {fmt(loop['lpv']['rate_bound_mps2'])} m/s^2 "
+                     f"(quadratically stable: {fmt(loop['lpv'].get('quadratically_stable'))})</p>")
         parts.append("<table><tr><th>speed</th><th>max Re(pole) [1/s]</th><th>DM input each</th>"
                      "<th>DM input simult.</th><th>DM output each</th><th>DM output simult.</th>"
                      "<th>delay margin input [s]</th><th>peak |S| in</th><th>peak |T| in</th><th>peak |S| out</th>"
@@ -240,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{doc['gs_spectral_radius_max']:.5f}, simultaneous input disk margin (with lag) min "
           f"{doc['gs_disk_margin_input_min']:.3f}, LPV rate bound {doc['lpv_rate_bound_mps2']:g} m/s^2 "
           f"(quadratically stable: {doc['lpv_quadratically_stable']})")
+    print(f"gain-scheduled, sampled as flown: input disk margin min {doc['gs_sampled_disk_margin_input_min']:.3f}, "
+          f"vertical slowest mode {doc['gs_vertical_slowest_time_constant_s']:.2f} s, discrete LPV rate bound "
+          f"{doc['lpv_discrete_rate_bound_mps2']:g} m/s^2")
     for name, mpc in doc["mpc"].items():
         v2 = next(p for p in mpc["loops"]["vertical"] if abs(p["speed_mps"] - 2.0) < 1e-9)
         margin = v2.get("margins", {}).get("input", {}).get("disk_margin_simultaneous")
@@ -255,6 +285,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {args.html}")
     except OSError as exc:
         return fail(f"cannot write the review: {exc}")
+    for c in doc["checks"]:
+        if not c["holds"]:
+            print(f"review_design.py: check {c['check']} FAILS: {c['value']} (bound {c['bound']}): {c['claim']}",
+                  file=sys.stderr)
+    if not doc["all_checks_hold"]:
+        return CHECK_FAILED
+    print(f"all {len(doc['checks'])} checks hold")
     return 0
 
 

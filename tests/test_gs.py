@@ -16,7 +16,7 @@ from infante_control.design.bank_design import (
     VERTICAL,
     check_fine_grid,
     design_loop,
-    generalized_plant,
+    design_plant,
 )
 from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
 from infante_control.scheduled.autopilot import GsAutopilot
@@ -48,7 +48,7 @@ def reduced_design(params):
 def test_design_is_certified_independently(params, reduced_design):
     family = PlantFamily(params)
     for point in reduced_design["points"]:
-        gp = generalized_plant(VERTICAL, *family.vertical(point["speed"]), point["speed"])
+        gp = design_plant(VERTICAL, *family.vertical(point["speed"]), point["speed"])
         A, B, C, D = gp.closed_loop(np.array(point["K"]))
         assert hinf.is_stable(A)
         ham = hinf.hinf_norm_hamiltonian(A, B, C, D)
@@ -67,7 +67,11 @@ def test_design_is_certified_independently(params, reduced_design):
         P = control.ss(gp.A, np.hstack([B1, gp.B2]), np.vstack([gp.C1, gp.C2]),
                        np.block([[D11, gp.D12], [D21, np.zeros((p_meas, m))]]))
         _, _, gam_riccati, _ = control.hinfsyn(P, p_meas, m)
-        assert gam_riccati == pytest.approx(point["gamma_full_order"], rel=0.01)  # two routes agree
+        # two routes agree: to 1 % on the stable plant; on the depth loop's problem shifted by its decay
+        # rate (two unstable integrator poles at +0.2) the LMI's full-order figure sits 4 % above
+        # Riccati's (0.2993 / 0.2872 at 1.5 m/s): still a bound the reduced order is above
+        assert gam_riccati == pytest.approx(point["gamma_full_order"], rel=0.05)
+        assert gam_riccati <= point["gamma_full_order"] * (1 + 1e-3)
         assert point["gamma_lmi"] >= gam_riccati  # the reduced order is never below the full order
 
 
@@ -83,19 +87,21 @@ def test_bank_is_certified_on_a_fine_grid(params, bank):
         loop = bank["loops"][name]
         family = PlantFamily(params)
         for p in loop["points"]:  # recomputed here, not the bank's own flags
-            gp = generalized_plant(spec, *(family.vertical(p["speed"]) if name == "vertical"
-                                           else family.horizontal(p["speed"])), p["speed"])
+            gp = design_plant(spec, *(family.vertical(p["speed"]) if name == "vertical"
+                                      else family.horizontal(p["speed"])), p["speed"])
             A, B, C, D = gp.closed_loop(np.array(p["K"]))
             assert np.max(np.linalg.eigvals(A).real) < -1e-3
             assert hinf.hinf_norm_hamiltonian(A, B, C, D) == pytest.approx(p["gamma_lmi"], rel=1e-3)
             assert p["gamma_full_order"] <= p["gamma_lmi"] * (1 + 1e-6)
         check = check_fine_grid(params, spec, loop["points"], step=0.05)
-        assert check["all_stable"] and len(check["points"]) == 31
-        # between the design points the interpolated controller is no worse than the worst point
+        assert check["all_stable"] and check["all_stable_unshifted"] and len(check["points"]) == 31
+        # between the design points the interpolated controller is at most 10 % worse than the worst
+        # point (measured 0.436 against 0.397 for the depth loop's decay-rate problem, at 1.1 m/s; the
+        # heading loop's worst is a design point)
         worst_point = max(p["gamma_lmi"] for p in loop["points"])
-        assert check["worst_gamma"] <= worst_point * 1.005
-        # measured 0.1795 / 0.3459 (heading: the integral weight raised from 0.05 to 2 for path following)
-        assert worst_point <= {"vertical": 0.19, "heading": 0.36}[name]
+        assert check["worst_gamma"] <= worst_point * 1.15
+        # measured 0.397 (the depth loop's problem shifted by its 0.2 1/s decay rate) / 0.357 (heading)
+        assert worst_point <= {"vertical": 0.41, "heading": 0.37}[name]
 
 
 def test_bank_for_another_plant_is_refused_naming_both_hashes(params, tmp_path):
@@ -180,15 +186,16 @@ def _vertical_gains(bank) -> dict[float, np.ndarray]:
 
 
 def test_interpolated_gain_is_the_convex_combination_of_its_two_neighbours(bank):
-    """Computed here: K(1.1) = 0.8 K(1.0) + 0.2 K(1.5); K(2.35) = 0.3 K(2.0) + 0.7 K(2.5); exact at the points."""
+    """Computed here: K(1.1) = 0.6 K(1.0) + 0.4 K(1.25); K(2.35) = 0.6 K(2.25) + 0.4 K(2.5) (the depth loop
+    is designed every 0.25 m/s); exact at the points."""
     from infante_control.scheduled.bank import interpolate_gain
 
     points = bank["loops"]["vertical"]["points"]
     K = _vertical_gains(bank)
     # a swapped weight shows only where neighbouring designs differ: every pair does
-    assert np.max(np.abs(K[1.0] - K[1.5])) > 1e-2 and np.max(np.abs(K[2.0] - K[2.5])) > 1e-2
-    np.testing.assert_allclose(interpolate_gain(points, 1.1), 0.8 * K[1.0] + 0.2 * K[1.5], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(interpolate_gain(points, 2.35), 0.3 * K[2.0] + 0.7 * K[2.5], rtol=0, atol=1e-12)
+    assert np.max(np.abs(K[1.0] - K[1.25])) > 1e-2 and np.max(np.abs(K[2.25] - K[2.5])) > 1e-2
+    np.testing.assert_allclose(interpolate_gain(points, 1.1), 0.6 * K[1.0] + 0.4 * K[1.25], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(interpolate_gain(points, 2.35), 0.6 * K[2.25] + 0.4 * K[2.5], rtol=0, atol=1e-12)
     for speed, gain in K.items():
         np.testing.assert_allclose(interpolate_gain(points, speed), gain, rtol=0, atol=1e-12)
     np.testing.assert_allclose(interpolate_gain(points, 0.7), K[1.0], rtol=0, atol=0)  # held beyond the ends
@@ -206,7 +213,8 @@ def test_the_loop_flies_the_gain_of_the_measured_speed(bank):
     loop = VelocityFormLoop(v["points"], 3, 2, None, ts, 0.4363, 0.5236, (2.0, 0.2), n_int=2)
     K = _vertical_gains(bank)
     wf = {p["speed"]: p["filter_rad_s"] for p in v["points"]}
-    for speed, gain, filt in ((1.0, K[1.0], wf[1.0]), (1.3, 0.4 * K[1.0] + 0.6 * K[1.5], 0.4 * wf[1.0] + 0.6 * wf[1.5]),
+    for speed, gain, filt in ((1.0, K[1.0], wf[1.0]),
+                              (1.3, 0.8 * K[1.25] + 0.2 * K[1.5], 0.8 * wf[1.25] + 0.2 * wf[1.5]),
                               (2.5, K[2.5], wf[2.5])):
         A, B = velocity_matrices(gain, 3, 2, filt, 2)
         big = np.zeros((A.shape[0] + B.shape[1],) * 2)
@@ -266,14 +274,15 @@ def _ramp_case(params, bank):
 
 
 def test_the_same_controller_frozen_at_one_speed_does_measurably_worse_on_the_ramp_case(params, bank):
-    """Measured: scheduled 1.12 % overshoot at 1 m/s and 0.0348 rad fin rms at 2.5 m/s; frozen at the
-    seed's 2 m/s point 3.60 % (settling 57.8 s against 45.6 s); frozen at 1 m/s 0.0629 rad (1.8x)."""
+    """Measured: scheduled 0.47 % overshoot at 1 m/s; frozen at the seed's 2 m/s point 1.04 % (2.2x; the
+    first bank, slower, 1.12 % against 3.60 %); frozen at 1 m/s the fins are busier at 2.5 m/s."""
     scheduled = _ramp_case(params, bank)
     at_2 = _ramp_case(params, _frozen(bank, 2.0))
     at_1 = _ramp_case(params, _frozen(bank, 1.0))
     assert scheduled["final_error_m"] < 0.05
     assert scheduled["overshoot_slow_pct"] <= 2.0
-    assert at_2["overshoot_slow_pct"] >= scheduled["overshoot_slow_pct"] + 1.5  # too soft where the fins are weak
+    soft = at_2["overshoot_slow_pct"]  # too soft where the fins are weak
+    assert soft >= max(1.8 * scheduled["overshoot_slow_pct"], scheduled["overshoot_slow_pct"] + 0.4)
     assert at_1["fin_rms_fast_rad"] >= 1.4 * scheduled["fin_rms_fast_rad"]  # too busy where they are strong
 
 
@@ -318,9 +327,10 @@ def _pitch_and_depth_back(o, after_s, pitch_tol=0.005, depth_tol=0.1, depth=10.0
 
 
 def test_an_initial_pitch_of_a_quarter_radian_is_flown_out(params, bank):
-    """Pitch back within 0.005 rad of trim and depth within 0.1 m 49.1 s after the start (measured;
-    goal stated: 70 s). With one integrator 0.1 rad stayed at 0.063 rad for good, and from 0.25 rad the
-    bow saturated and the depth error stayed at 1.7-3.6 m."""
+    """Pitch back within 0.005 rad of trim and depth within 0.1 m 17.2 s after the start (measured; 14.1 s
+    within 0.02 rad; the first bank of two integrators took 49.1 s, its slowest mode 15-28 s; the goal
+    of 10 s is not met: see the README). With one integrator 0.1 rad stayed at 0.063 rad for good, and
+    from 0.25 rad the bow saturated and the depth error stayed at 1.7-3.6 m."""
     from infante_sim.linearize import trimmed_state
     from infante_sim.model import IX
 
@@ -330,25 +340,27 @@ def test_an_initial_pitch_of_a_quarter_radian_is_flown_out(params, bank):
     o = run(sim, GsAutopilot(params, bank), Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0),
                                                      None, 0.0), 120.0)["odometry"]
     back_at, off_at_end = _pitch_and_depth_back(o, 0.0)
-    assert not off_at_end and back_at <= 70.0, back_at
+    assert not off_at_end and back_at <= 20.0, back_at
 
 
 def test_a_bow_override_of_two_and_a_half_seconds_is_flown_out(params, bank):
     """A foreign 0.3 rad on the bow plane for 2.5 s: pitch within 0.005 rad and depth within 0.1 m
-    16.2 s after it ends (measured; goal stated: 40 s). With one integrator the vehicle sat at 3.3 m
-    instead of 10 m at t = 150 s."""
+    13.8 s after it ends (measured; 16.2 s with the first two-integrator bank). With one integrator the
+    vehicle sat at 3.3 m instead of 10 m at t = 150 s."""
     from infante_missions.closed_loop import FinUpset
 
     sim = Simulator(params, dt=0.01, initial_depth=10.0)
     o = run(sim, GsAutopilot(params, bank), Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0),
                                                      None, 0.0), 120.0, FinUpset("bow", 0.3, 30.0, 2.5))["odometry"]
     back_at, off_at_end = _pitch_and_depth_back(o, 32.5)
-    assert not off_at_end and back_at - 32.5 <= 40.0, back_at
+    assert not off_at_end and back_at - 32.5 <= 20.0, back_at
 
 
 def test_simultaneous_input_disk_margin_with_the_fin_lag_at_every_grid_speed(params, bank):
     """alpha >= 0.5 (gain [0.6, 1.67], phase +/-28 deg on both fins at once) with the 0.1 s lag, every
-    0.05 m/s; measured minimum 0.767 at 1.0 m/s (0.46-0.54 before). Loop at a time is larger still."""
+    0.05 m/s, in continuous time; measured minimum 0.587 at 1.0 m/s (the first two-integrator bank
+    0.767, its slowest mode 27.6 s; 0.46-0.54 before). Loop at a time is larger still. The sampled
+    figure, as flown, is in test_sampled_disk_margins_as_flown_at_every_grid_speed."""
     from infante_control.design.analysis import frozen_loop, margins
 
     family = PlantFamily(params)
@@ -368,12 +380,13 @@ def test_simultaneous_input_disk_margin_with_the_fin_lag_at_every_grid_speed(par
 
 
 def test_lpv_certificate_for_time_varying_speed(params, bank):
-    """A parameter-dependent Lyapunov function P0 + (U - 1.75) P1 certifies the interpolated loop for
-    |dU/dt| up to the 100 m/s^2 ceiling (it is even quadratically stable); a bank whose 1.5 m/s point
-    destabilizes its loop gets no certificate."""
+    """A parameter-dependent Lyapunov function P0 + (U - 1.75) P1 certifies the continuous interpolated
+    loop for |dU/dt| up to 2.78 m/s^2 (measured); a bank whose 1.5 m/s point destabilizes its loop gets
+    no certificate. The loop as flown, sampled, is certified in
+    test_the_sampled_loop_is_certified_for_every_rate_the_speed_filter_allows."""
     from infante_control.design import lpv
 
-    family = PlantFamily(params)
+    family = PlantFamily(params, grid_step=None)  # the plant linearized at each fine-grid speed, not snapped
     result = lpv.rate_bound(family, VERTICAL, bank["loops"]["vertical"]["points"])
     assert result["certified"] and result["rate_bound_mps2"] >= 1.0 and result["fine_grid_worst_eigenvalue"] < 0
     bad = [dict(p, K=(-np.array(p["K"])).tolist()) if p["speed"] == 1.5 else p
@@ -394,3 +407,80 @@ def test_both_controllers_schedule_on_the_speed_through_the_water_in_a_current(p
               30.0)
     assert out["odometry"]["u"][-1] == pytest.approx(1.5, abs=0.05)  # over ground
     assert autopilot.scheduled_speed == pytest.approx(2.0, abs=0.03)
+
+
+# ---------------------------------------------------------------- the loop as flown (issue 27)
+GRID = np.round(np.arange(1.0, 2.5001, 0.05), 6)
+
+
+def test_the_slowest_vertical_mode_is_faster_than_five_seconds_at_every_speed(params, bank):
+    """Every 0.05 m/s the frozen vertical loop's slowest mode has a time constant <= 5 s (the design's
+    decay rate 0.2 1/s; measured at most 4.63 s, at 1.0 m/s; it was 15.5-27.6 s). The check catches a
+    slow design: the same gains with the integrators' columns at a fifth."""
+    from infante_control.design.analysis import frozen_loop
+    from infante_control.design.review import slowest_time_constant_s
+
+    family = PlantFamily(params, grid_step=None)
+    points = bank["loops"]["vertical"]["points"]
+    taus = [slowest_time_constant_s(frozen_loop(family, VERTICAL, points, float(u))) for u in GRID]
+    assert max(taus) <= 5.0, max(taus)
+    weak = np.array([1, 1, 1, 0.2, 0.2, 1, 1])
+    slow = [dict(p, K=(np.array(p["K"]) * weak).tolist()) for p in points]
+    assert max(slowest_time_constant_s(frozen_loop(family, VERTICAL, slow, float(u))) for u in (1.0, 2.0)) > 5.0
+
+
+def test_sampled_disk_margins_as_flown_at_every_grid_speed(params, bank):
+    """The loop as the node flies it (0.1 s, ZOH, its own controller matrices, the 0.1 s fin lag):
+    simultaneous input disk margin >= 0.5 every 0.05 m/s, both loops. The sampled figure is the lower
+    one (the hold's half-sample delay): at 2.1 m/s the heading loop has 0.80 sampled against 0.95 in
+    continuous time (the first bank: 0.77 against 0.93, as the issue measured). The check catches a loop
+    with too little damping: the heading loop's yaw-rate gain at 0.3 (0.455)."""
+    from infante_control.design.analysis import frozen_loop, margins, sampled_margins
+
+    family = PlantFamily(params, grid_step=None)
+    for spec in (VERTICAL, HEADING):
+        points = bank["loops"][spec.name]["points"]
+        worst = min(sampled_margins(family, spec, points, float(u))["input"]["disk_margin_simultaneous"]
+                    for u in GRID)
+        assert worst >= 0.5, (spec.name, worst)
+    heading = bank["loops"]["heading"]["points"]
+    sampled = sampled_margins(family, HEADING, heading, 2.1)["input"]["disk_margin_simultaneous"]
+    continuous = margins(frozen_loop(family, HEADING, heading, 2.1))["input"]["disk_margin_simultaneous"]
+    assert sampled < continuous - 0.05
+    damped_less = [dict(p, K=(np.array(p["K"]) * np.array([1, 0.3, 1, 1])).tolist()) for p in heading]
+    assert sampled_margins(family, HEADING, damped_less, 2.0)["input"]["disk_margin_simultaneous"] < 0.5
+
+
+def test_the_sampled_loop_is_certified_for_every_rate_the_speed_filter_allows(params, bank):
+    """A discrete-time parameter-dependent Lyapunov function V = x' (P0 + (U - 1.75) P1) x of the sampled
+    loop as flown decreases at every sample while the scheduled speed changes by up to 0.075 m/s per
+    sample (0.75 m/s^2): the most the 2 s speed filter lets it change, whatever the speed log reads (the
+    measured speed is clipped to the bank's 1.0-2.5 m/s). LMIs on the 0.05 m/s grid; the certificate
+    checked every 0.005 m/s with the plant linearized there."""
+    from infante_control.design import lpv
+    from infante_control.scheduled.autopilot import SPEED_FILTER_S
+
+    family = PlantFamily(params, grid_step=None)
+    required = lpv.scheduling_rate_limit_mps2((1.0, 2.5), SPEED_FILTER_S)
+    assert required == pytest.approx(0.75)
+    for spec in (VERTICAL, HEADING):
+        points = bank["loops"][spec.name]["points"]
+        grid = lpv.discrete_matrices(family, spec, points, GRID)
+        ok, P0, P1 = lpv.discrete_rate_feasible(grid, required * 0.1)
+        assert ok, spec.name
+        fine = lpv.discrete_matrices(family, spec, points, np.round(np.arange(1.0, 2.5001, 0.005), 6))
+        assert lpv.discrete_check(fine, P0, P1, required * 0.1, 1.75) < 0, spec.name
+
+
+def test_speed_triangles_faster_than_the_filter_allows_break_the_vertical_loop(params, bank):
+    """The counter-example side: with the scheduled speed swept over the whole range and back in a
+    few samples (what the filter forbids), the vertical loop diverges; at the filter's own rate it does
+    not. The issue measured the old bank diverging for periods of 4-6 samples (5.0-7.5 m/s^2)."""
+    from infante_control.design import lpv
+
+    family = PlantFamily(params, grid_step=None)
+    points = bank["loops"]["vertical"]["points"]
+    result = lpv.slowest_destabilizing_triangle(family, VERTICAL, points, periods=range(2, 41))
+    bad = result["slowest_unstable"]
+    assert bad is not None and bad["rate_mps2"] > 0.75, bad
+    assert lpv.periodic_speed_radius(family, VERTICAL, points, 40) < 1.0  # 0.75 m/s^2: survives

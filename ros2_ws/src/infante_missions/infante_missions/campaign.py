@@ -60,7 +60,8 @@ DISPERSION_FIELDS = {
 NOISE_FIELDS = {"depth_m": (0.02, 0.0, 10.0), "attitude_rad": (0.001, 0.0, 1.0), "rate_rad_s": (0.001, 0.0, 1.0),
                 "velocity_mps": (0.01, 0.0, 5.0)}
 #: The metrics a criterion may bound, and the columns every result row carries (NaN when a run has none).
-METRICS = ("depth_overshoot_pct", "depth_overshoot_m", "steady_state_error_m", "settling_time_s", "rise_time_s",
+METRICS = ("depth_overshoot_pct", "depth_overshoot_m", "depth_overshoot_first_peak_pct", "depth_wander_m",
+           "steady_state_error_m", "settling_time_s", "rise_time_s",
            "depth_error_max_m", "depth_iae_m_s", "pitch_max_abs_rad", "cross_track_rms_m", "cross_track_max_m",
            "cross_track_rms_steady_m", "cross_track_max_steady_m", "bow_rms_rad", "stern_rms_rad", "rudder_rms_rad",
            "bow_saturation_time_s", "stern_saturation_time_s", "rudder_saturation_time_s", "max_slack",

@@ -225,15 +225,23 @@ class PlantFamily:
     ``horizontal(u)`` A (3x3), B (3x1) on [v, r, psi] x [rudder]; ``trim(u)`` the trim point.
     """
 
-    def __init__(self, params: InfanteParameters, speed_min: float = SPEED_MPS.low, speed_max: float = SPEED_MPS.high):
+    def __init__(self, params: InfanteParameters, speed_min: float = SPEED_MPS.low, speed_max: float = SPEED_MPS.high,
+                 grid_step: float | None = SPEED_GRID_STEP):
         self.params = params
         self.speed_min, self.speed_max = speed_min, speed_max
-        self._full = lru_cache(maxsize=128)(lambda speed: linearize_full(params, speed))
+        if grid_step is not None and not grid_step > 0:
+            raise InfanteError(f"PlantFamily: grid_step must be positive or None, got {grid_step!r}")
+        #: Step of the speed grid [m/s]; None: linearize at the speed asked (to 1e-6 m/s), as the
+        #: design-time certificates do (a snapped plant would hide what happens between grid speeds).
+        self.grid_step = grid_step
+        self._full = lru_cache(maxsize=4096)(lambda speed: linearize_full(params, speed))
 
     def snap(self, speed: float) -> float:
-        """The grid speed nearest to ``speed`` (clipped to the family's range)."""
+        """The grid speed nearest to ``speed`` (clipped to the family's range; 1e-6 m/s without a grid)."""
         clipped = min(max(speed, self.speed_min), self.speed_max)
-        return round(round(clipped / SPEED_GRID_STEP) * SPEED_GRID_STEP, 6)
+        if self.grid_step is None:
+            return round(clipped, 6)
+        return round(round(clipped / self.grid_step) * self.grid_step, 6)
 
     def full(self, speed: float) -> LinearModel:
         """The 12-state linearization at the grid speed nearest to ``speed`` [m/s]."""

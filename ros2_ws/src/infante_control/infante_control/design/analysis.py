@@ -29,7 +29,7 @@ from infante_control.common.autopilot import PlantFamily
 from infante_control.common.lti import zoh_discretize
 from infante_control.design.bank_design import LoopSpec, loop_model
 from infante_control.scheduled.bank import interpolate_gain
-from infante_control.scheduled.velocity_form import split_gain, velocity_matrices
+from infante_control.scheduled.velocity_form import VelocityFormLoop, split_gain, velocity_matrices
 
 #: Frequency grid for margins and peaks [rad/s].
 OMEGA = np.logspace(-4, 2.5, 1500)
@@ -45,8 +45,11 @@ class FrozenLoop:
 
 
 def frozen_loop(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: float,
-                lag_s: float | None = None) -> FrozenLoop:
-    """The loop at ``speed`` [m/s] with the interpolated controller; ``lag_s`` the fin lag (default the spec's)."""
+                lag_s: float | None = None, controller: bool = True) -> FrozenLoop:
+    """The loop at ``speed`` [m/s] with the interpolated controller; ``lag_s`` the fin lag (default the spec's).
+
+    ``controller=False`` leaves the controller out (None): the plant alone.
+    """
     A, B = loop_model(family, spec, speed)
     n, m = B.shape
     lag = spec.fin_lag_s if lag_s is None else lag_s
@@ -60,7 +63,7 @@ def frozen_loop(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: 
     else:
         Ap, Bp, Cp = A, B, C
     plant = control.ss(Ap, Bp, Cp, np.zeros((Cp.shape[0], m)))
-    return FrozenLoop(speed, plant, point_controller(spec, points, speed))
+    return FrozenLoop(speed, plant, point_controller(spec, points, speed) if controller else None)
 
 
 def point_controller(spec: LoopSpec, points: list[dict], speed: float) -> control.StateSpace:
@@ -84,34 +87,101 @@ def closed_loop_poles(loop: FrozenLoop) -> np.ndarray:
     return np.linalg.eigvals(cl.A)
 
 
-def discrete_closed_loop(spec: LoopSpec, points: list[dict], family: PlantFamily, speed: float,
-                         sample_time_s: float = 0.1) -> np.ndarray:
-    """The sampled closed loop of the velocity form as flown: plant (with lag) under ZOH, controller at Ts.
+def flown_controller_matrix(spec: LoopSpec, points: list[dict], speed: float, sample_time_s: float = 0.1,
+                            grid_step: float = 0.01) -> np.ndarray:
+    """The velocity form's discrete update [Ad | Bd] at ``speed`` as the node flies it.
 
-    State [x_plant; x_controller(k-1); y(k-1)], the controller's update as in
-    :class:`~infante_control.scheduled.velocity_form.VelocityFormLoop` (the command computed from
-    sample k is applied over [k, k+1)). Returns the closed-loop transition matrix.
+    Built by :class:`~infante_control.scheduled.velocity_form.VelocityFormLoop` itself (its speed
+    grid, its nearest-grid-point choice), so a certificate of this matrix is one of the code
+    that runs. Rows: new [eta; u]; columns: [eta; u; y'; e].
     """
-    loop = frozen_loop(family, spec, points, speed)
-    Phi, Gam = zoh_discretize(loop.plant.A, loop.plant.B, sample_time_s)
-    C = loop.plant.C
+    key = (id(points), sample_time_s, grid_step)
+    loop = _FLOWN_LOOPS.get(key)
+    if loop is None or loop.points is not points:
+        if len(_FLOWN_LOOPS) > 32:
+            _FLOWN_LOOPS.clear()
+        loop = VelocityFormLoop(points, len(spec.measured), len(spec.inputs), None, sample_time_s, 1.0, 1.0,
+                                [1.0] * len(spec.integrated), grid_step=grid_step, n_int=len(spec.integrated))
+        _FLOWN_LOOPS[key] = loop
+    return loop.matrix(speed)
+
+
+_FLOWN_LOOPS: dict = {}
+
+
+def sampled_controller(spec: LoopSpec, points: list[dict], speed: float, sample_time_s: float = 0.1,
+                       flown: bool = True) -> control.StateSpace:
+    """K(z): the velocity form at ``speed`` from the measurements y(k) to the fin command u(k), at Ts.
+
+    State [x_c(k-1); y(k-1)] with x_c = [eta; u] the velocity form's state::
+
+        x_c(k) = Ad x_c(k-1) + Bdy (y(k) - y(k-1)) / Ts + Bde e(k),   u(k) = [0 I] x_c(k)
+
+    (e the integrated errors, measured outputs in error coordinates). u(k) is held over
+    [k, k+1) (lockstep: no computation delay). Positive feedback as designed (u = K y).
+    ``flown``: the matrices of the node's own speed grid (nearest 0.01 m/s, see
+    :func:`flown_controller_matrix`); otherwise the gain interpolated at ``speed`` exactly.
+    The limits, the rate clip and the anti-windup are off (the linear loop about a trim).
+    """
     nm, ni, m = len(spec.measured), len(spec.integrated), len(spec.inputs)
-    K = interpolate_gain(points, speed)
-    wf = interpolate_gain(points, speed, "filter_rad_s")
-    Ad, Bd = zoh_discretize(*velocity_matrices(K, nm, m, wf, ni), sample_time_s)
+    if flown:
+        M = flown_controller_matrix(spec, points, speed, sample_time_s)
+        Ad, Bd = M[:, :2 * m], M[:, 2 * m:]
+    else:
+        K = interpolate_gain(points, speed)
+        wf = interpolate_gain(points, speed, "filter_rad_s")
+        Ad, Bd = zoh_discretize(*velocity_matrices(K, nm, m, wf, ni), sample_time_s)
     Bdy, Bde = Bd[:, :nm], Bd[:, nm:]
     select = np.zeros((ni, nm))
     for i, state in enumerate(spec.integrated):
         select[i, spec.measured.index(state)] = 1.0
-    E = np.hstack([np.zeros((m, m)), np.eye(m)])  # u = E x_c
-    nc = Ad.shape[0]
-    # x_c(k) = Ad x_c(k-1) + Bdy (C x(k) - y(k-1)) / Ts + Bde select C x(k)
-    Xx = Bdy @ C / sample_time_s + Bde @ select @ C
-    Xc, Xy = Ad, -Bdy / sample_time_s
-    top = np.hstack([Phi + Gam @ E @ Xx, Gam @ E @ Xc, Gam @ E @ Xy])
-    mid = np.hstack([Xx, Xc, Xy])
-    bottom = np.hstack([C, np.zeros((nm, nc)), np.zeros((nm, nm))])
-    return np.vstack([top, mid, bottom])
+    E = np.hstack([np.zeros((m, m)), np.eye(m)])
+    nc = 2 * m
+    into = Bdy / sample_time_s + Bde @ select  # x_c(k) per y(k)
+    A = np.block([[Ad, -Bdy / sample_time_s], [np.zeros((nm, nc)), np.zeros((nm, nm))]])
+    B = np.vstack([into, np.eye(nm)])
+    C = E @ np.hstack([Ad, -Bdy / sample_time_s])
+    D = E @ into
+    return control.ss(A, B, C, D, sample_time_s)
+
+
+def sampled_plant(family: PlantFamily, spec: LoopSpec, speed: float, sample_time_s: float = 0.1,
+                  lag_s: float | None = None) -> control.StateSpace:
+    """The plant with the fin lag, u_cmd(k) -> y_meas(k), under a zero-order hold at Ts."""
+    plant = frozen_loop(family, spec, [], speed, lag_s, controller=False).plant
+    Phi, Gam = zoh_discretize(plant.A, plant.B, sample_time_s)
+    return control.ss(Phi, Gam, plant.C, plant.D, sample_time_s)
+
+
+def sampled_loops(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: float,
+                  sample_time_s: float = 0.1, lag_s: float | None = None) -> dict[str, control.StateSpace]:
+    """The sampled negative-feedback loops as flown, broken at the plant input and at the plant output."""
+    P = sampled_plant(family, spec, speed, sample_time_s, lag_s)
+    K = sampled_controller(spec, points, speed, sample_time_s)
+    return {"input": -(K * P), "output": -(P * K)}
+
+
+def sampled_margins(family: PlantFamily, spec: LoopSpec, points: list[dict], speed: float,
+                    sample_time_s: float = 0.1, lag_s: float | None = None) -> dict:
+    """:func:`loop_margins` of the sampled loop as flown (frequencies up to 0.99 of Nyquist)."""
+    omega = OMEGA[OMEGA < 0.99 * math.pi / sample_time_s]
+    return loop_margins(sampled_loops(family, spec, points, speed, sample_time_s, lag_s), omega)
+
+
+def discrete_closed_loop(spec: LoopSpec, points: list[dict], family: PlantFamily, speed: float,
+                         sample_time_s: float = 0.1, flown: bool = True) -> np.ndarray:
+    """The sampled closed loop of the velocity form as flown: plant (with lag) under ZOH, controller at Ts.
+
+    State [x_plant; x_controller(k-1); y(k-1)], the controller as :func:`sampled_controller`
+    (the command computed from sample k is applied over [k, k+1)). Returns the closed-loop
+    transition matrix.
+    """
+    P = sampled_plant(family, spec, speed, sample_time_s)
+    K = sampled_controller(spec, points, speed, sample_time_s, flown)
+    # x+ = Phi x + Gam u, u = C_K xi + D_K C x;  xi+ = A_K xi + B_K C x
+    top = np.hstack([P.A + P.B @ K.D @ P.C, P.B @ K.C])
+    bottom = np.hstack([K.B @ P.C, K.A])
+    return np.vstack([top, bottom])
 
 
 def spectral_radius(matrix: np.ndarray) -> float:

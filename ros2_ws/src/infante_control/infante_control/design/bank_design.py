@@ -62,6 +62,7 @@ import numpy as np
 from infante_control.common.autopilot import PlantFamily
 from infante_control.design import hinf
 from infante_control.scheduled.bank import BANK_FILE, BANK_FORMAT_VERSION, bank_hash, interpolate_gain
+from infante_ros.errors import InputError
 from infante_sim.params import InfanteParameters
 
 DEFAULT_SPEEDS = (1.0, 1.5, 2.0, 2.5)
@@ -110,7 +111,16 @@ class LoopSpec:
     """One loop's structure, and its weights at :data:`REFERENCE_SPEED_MPS` (``weights.at(U)`` at U).
 
     ``uncertain`` are the plant-state indices whose rows carry hydrodynamic forces (the
-    +/- ``w_uncertainty`` perturbation); ``fin_lag_s`` the fins' servo time constant [s].
+    +/- ``w_uncertainty`` perturbation); ``fin_lag_s`` the fins' servo time constant [s];
+    ``speeds`` the loop's design speeds [m/s] (the bank's when ``design_bank`` is given none).
+
+    ``design_lag_s`` [s] is the lag the design plant carries instead (None: ``fin_lag_s``): the
+    servo's plus half the 0.1 s sample time, the delay of the zero-order hold that the
+    continuous design does not see and the sampled loop flies with. ``decay_rate_rad_s``
+    [1/s] places every closed-loop pole left of -decay_rate: the H-infinity problem is solved
+    for the shifted plant A + decay_rate I, whose stable closed loop is the original's shifted
+    right (Chilali & Gahinet's alpha-stability region; the slowest mode's time constant is then
+    at most 1 / decay_rate at every design point).
     """
 
     name: str
@@ -123,12 +133,29 @@ class LoopSpec:
     uncertain: tuple[int, ...]  # plant-state indices whose rows are hydrodynamic (uncertain)
     weights: Weights
     fin_lag_s: float = 0.1
+    design_lag_s: float | None = None
+    decay_rate_rad_s: float = 0.0
+    speeds: tuple[float, ...] = DEFAULT_SPEEDS
 
 
+#: The depth loop's design speeds [m/s]: every 0.25 m/s. Points designed on their own are
+#: interpolated; with the decay-rate constraint, four points (every 0.5 m/s) left a 7.3 s mode and
+#: a 0.27 sampled margin between them (at 1.1-1.2 m/s).
+VERTICAL_SPEEDS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5)
+#: The depth loop: the first bank's structure and weights (integrators 0.03, tracking 0.5 / 2.0)
+#: left its slowest mode, an integrator's, at 15-28 s (H-infinity minimizes the worst channel's
+#: peak and leaves a slow integrator alone); now every pole is placed left of -0.2 1/s (at most
+#: 5 s), and the margin this costs is bought back by designing against a 0.25 s lag (the servo's
+#: 0.1 s, the hold's half sample and the backward difference's) and a fin-rate weight of 1.0
+#: (0.2): sampled simultaneous input disk margin 0.75 -> 0.55, slowest mode 27.6 -> 4.35 s.
+#: Measured neighbours (decay, design lag, w_v -> slowest mode, sampled margin): 0.2, 0.1, 0.2 ->
+#: 4.66 s, 0.37; 0.2, 0.2, 0.5 -> 4.63 s, 0.50; 0.3, 0.25, 1.0 -> 3.02 s, 0.48 (a 0.25 rad pitch
+#: flown out in 10.5 s, against 14.1 s here).
 VERTICAL = LoopSpec(name="vertical", plant_states=("w", "q", "z", "theta"), inputs=("delta_b", "delta_s"),
                     measured=(2, 3, 1), integrated=(2, 3), tracked=(2, 3), disturbed=(0, 1), uncertain=(0, 1),
-                    weights=Weights(filter_rad_s=2.0, w_int=(0.03, 0.03), w_tracked=(0.5, 2.0), w_fin=1.0, w_v=0.2,
-                                    w_disturbance=0.05, w_noise=(0.02, 0.002, 0.002)))
+                    weights=Weights(filter_rad_s=2.0, w_int=(0.03, 0.03), w_tracked=(0.5, 2.0), w_fin=1.0, w_v=1.0,
+                                    w_disturbance=0.05, w_noise=(0.02, 0.002, 0.002)),
+                    design_lag_s=0.25, decay_rate_rad_s=0.2, speeds=VERTICAL_SPEEDS)
 HEADING = LoopSpec(name="heading", plant_states=("v", "r", "psi"), inputs=("delta_r",), measured=(2, 1),
                    integrated=(2,), tracked=(2,), disturbed=(1,), uncertain=(0, 1),
                    weights=Weights(filter_rad_s=2.0, w_int=(2.0,), w_tracked=(1.0,), w_fin=1.0, w_v=0.2,
@@ -194,6 +221,15 @@ def generalized_plant(spec: LoopSpec, A: np.ndarray, B: np.ndarray, speed: float
     return hinf.GeneralizedPlant(A=Aa, B1=B1, B2=B2, C1=C1, D11=D11, D12=D12, C2=C2, D21=D21)
 
 
+def design_plant(spec: LoopSpec, A: np.ndarray, B: np.ndarray, speed: float) -> hinf.GeneralizedPlant:
+    """The generalized plant the synthesis solves: the design lag, and shifted by the decay rate."""
+    lag = spec.fin_lag_s if spec.design_lag_s is None else spec.design_lag_s
+    gp = generalized_plant(dataclasses.replace(spec, fin_lag_s=lag), A, B, speed)
+    if spec.decay_rate_rad_s:
+        gp = dataclasses.replace(gp, A=gp.A + spec.decay_rate_rad_s * np.eye(gp.n))
+    return gp
+
+
 def loop_model(family: PlantFamily, spec: LoopSpec, speed: float) -> tuple[np.ndarray, np.ndarray]:
     """The plant (A, B) of one loop at ``speed`` [m/s]."""
     return family.vertical(speed) if spec.name == "vertical" else family.horizontal(speed)
@@ -212,14 +248,19 @@ def design_point(params: InfanteParameters, spec: LoopSpec, speed: float, family
     """One point design at ``speed`` [m/s], solved on its own and certified independently."""
     family = family or PlantFamily(params)
     start = time.perf_counter()
-    gp = generalized_plant(spec, *loop_model(family, spec, speed), speed)
+    A, B = loop_model(family, spec, speed)
+    gp = design_plant(spec, A, B, speed)
     result = hinf.sof_hinf(gp)
     cert = certify(gp, result.K)
+    # the same gain on the plant as it is (the servo's lag, no shift): its stability and its gamma
+    actual = certify(generalized_plant(spec, A, B, speed), result.K)
     wt = spec.weights.at(speed)
     return {"speed": speed, "K": result.K.tolist(), "filter_rad_s": wt.filter_rad_s,
             "weights": dataclasses.asdict(wt), "gamma_lmi": result.gamma_lmi,
             "gamma_full_order": result.gamma_full_order, "gamma_hamiltonian": cert["hinf_hamiltonian"],
             "gamma_sweep": cert["hinf_sweep"], "stable": cert["stable"], "max_real_eig": cert["max_real_eig"],
+            "gamma_unshifted": actual["hinf_hamiltonian"], "stable_unshifted": actual["stable"],
+            "max_real_eig_unshifted": actual["max_real_eig"],
             "ccl_iterations": result.ccl_iterations, "vk_iterations": result.vk_iterations,
             "seconds": time.perf_counter() - start}
 
@@ -259,20 +300,26 @@ def check_fine_grid(params: InfanteParameters, spec: LoopSpec, points: list[dict
 
     The generalized plant at each grid speed carries that speed's weights and filter; the gain
     is the interpolated one, and the filter the interpolated filter (as the velocity form flies them).
+    ``stable`` and ``gamma`` are the design problem's (the design lag, shifted by the decay rate:
+    stable means every pole left of -decay_rate), ``stable_unshifted`` the plant's as it is. The
+    plant is linearized at each grid speed exactly (not snapped to the family's grid).
     """
-    family = PlantFamily(params)
+    family = PlantFamily(params, grid_step=None)
     lo, hi = points[0]["speed"], points[-1]["speed"]
     speeds = np.round(np.arange(lo, hi + 1e-9, step), 6)
     rows = []
     for speed in speeds:
-        gp = generalized_plant(spec, *loop_model(family, spec, float(speed)), float(speed))
-        gp = with_filter(gp, spec, interpolate_gain(points, float(speed), "filter_rad_s"))
+        A, B = loop_model(family, spec, float(speed))
+        wf = interpolate_gain(points, float(speed), "filter_rad_s")
         K = interpolate_gain(points, float(speed))
-        A, B, C, D = gp.closed_loop(K)
-        stable = hinf.is_stable(A)
-        rows.append({"speed": float(speed), "stable": stable,
-                     "gamma": hinf.hinf_norm_hamiltonian(A, B, C, D) if stable else math.inf})
+        gp = with_filter(design_plant(spec, A, B, float(speed)), spec, wf)
+        Acl, Bcl, Ccl, Dcl = gp.closed_loop(K)
+        stable = hinf.is_stable(Acl)
+        actual = with_filter(generalized_plant(spec, A, B, float(speed)), spec, wf).closed_loop(K)[0]
+        rows.append({"speed": float(speed), "stable": stable, "stable_unshifted": hinf.is_stable(actual),
+                     "gamma": hinf.hinf_norm_hamiltonian(Acl, Bcl, Ccl, Dcl) if stable else math.inf})
     return {"step": step, "all_stable": all(r["stable"] for r in rows),
+            "all_stable_unshifted": all(r["stable_unshifted"] for r in rows),
             "worst_gamma": max(r["gamma"] for r in rows), "points": rows}
 
 
@@ -294,16 +341,26 @@ def _versions() -> dict:
             "scipy": scipy.__version__}
 
 
-def design_bank(params: InfanteParameters, speeds=DEFAULT_SPEEDS, log=print, check_step: float = 0.05) -> dict:
-    """Both loops at ``speeds``, certified and checked on a fine grid; the bank document."""
+def design_bank(params: InfanteParameters, speeds=None, log=print, check_step: float = 0.05) -> dict:
+    """Both loops at ``speeds`` (None: each loop's own ``spec.speeds``), certified and checked on a fine grid.
+
+    Returns the bank document; its ``speeds`` are every design speed of either loop (the first
+    and the last bound the schedule).
+    """
     start = time.perf_counter()
-    bank = {"format_version": BANK_FORMAT_VERSION, "plant_hash": params.hash(), "speeds": sorted(speeds),
+    specs = (VERTICAL, HEADING)
+    if speeds is not None:
+        specs = tuple(dataclasses.replace(spec, speeds=tuple(float(u) for u in speeds)) for spec in specs)
+    every = sorted({float(u) for spec in specs for u in spec.speeds})
+    if any(spec.speeds[0] != every[0] or spec.speeds[-1] != every[-1] for spec in specs):
+        raise InputError(f"both loops must span the same speed range; got {[spec.speeds for spec in specs]}")
+    bank = {"format_version": BANK_FORMAT_VERSION, "plant_hash": params.hash(), "speeds": every,
             "solver": hinf.SOLVER, "algorithm": "Gahinet-Apkarian projected LMIs; SOF by cone complementarity "
             "linearization (El Ghaoui, Oustry, Ait Rami 1997) with bisection on gamma; V-K polishing; "
             "every point on its own (no warm start)",
             "versions": _versions(), "loops": {}}
-    for spec in (VERTICAL, HEADING):
-        loop = design_loop(params, spec, speeds, log)
+    for spec in specs:
+        loop = design_loop(params, spec, spec.speeds, log)
         loop["fine_grid"] = check_fine_grid(params, spec, loop["points"], check_step)
         log(f"  {spec.name:8s} fine grid every {check_step} m/s: all stable {loop['fine_grid']['all_stable']}, "
             f"worst gamma {loop['fine_grid']['worst_gamma']:.4f}")

@@ -33,7 +33,7 @@ import cvxpy as cp
 import numpy as np
 
 from infante_control.common.autopilot import PlantFamily
-from infante_control.design.analysis import frozen_loop
+from infante_control.design.analysis import discrete_closed_loop, frozen_loop
 from infante_control.design.bank_design import LoopSpec
 from infante_control.design.hinf import SOLVER
 
@@ -54,22 +54,17 @@ def closed_loop_matrix(family: PlantFamily, spec: LoopSpec, points: list[dict], 
     return A
 
 
-def rate_feasible(matrices: dict[float, np.ndarray], rate: float) -> tuple[bool, np.ndarray | None, np.ndarray | None]:
-    """Whether an affine P(U) certifies the family ``{U: A(U)}`` for |U'| <= ``rate``; and (P0, P1)."""
+def _affine_lyapunov(matrices: dict[float, np.ndarray], decrease) -> tuple[bool, np.ndarray | None, np.ndarray | None]:
+    """Search P(U) = P0 + (U - U_mid) P1 >= I with ``decrease(A, P, P1)`` (a list of constraints) at every U."""
     speeds = sorted(matrices)
     n = matrices[speeds[0]].shape[0]
     mid = 0.5 * (speeds[0] + speeds[-1])
     P0 = cp.Variable((n, n), symmetric=True)
     P1 = cp.Variable((n, n), symmetric=True)
-    eye = np.eye(n)
     cons = []
     for u in speeds:
-        A = matrices[u]
         P = P0 + (u - mid) * P1
-        cons.append(P >> eye)
-        for sign in (-1.0, 1.0):
-            M = A.T @ P + P @ A + sign * rate * P1
-            cons.append((M + M.T) / 2 << -MARGIN * eye)
+        cons += [P >> np.eye(n)] + decrease(matrices[u], P, P1)
     problem = cp.Problem(cp.Minimize(0), cons)
     try:
         problem.solve(solver=SOLVER)
@@ -78,6 +73,19 @@ def rate_feasible(matrices: dict[float, np.ndarray], rate: float) -> tuple[bool,
     if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         return False, None, None
     return True, P0.value, P1.value
+
+
+def rate_feasible(matrices: dict[float, np.ndarray], rate: float) -> tuple[bool, np.ndarray | None, np.ndarray | None]:
+    """Whether an affine P(U) certifies the family ``{U: A(U)}`` for |U'| <= ``rate``; and (P0, P1)."""
+    def decrease(A, P, P1):
+        eye = np.eye(A.shape[0])
+        return [_sym(A.T @ P + P @ A + sign * rate * P1) << -MARGIN * eye for sign in (-1.0, 1.0)]
+
+    return _affine_lyapunov(matrices, decrease)
+
+
+def _sym(m):
+    return (m + m.T) / 2
 
 
 def check(matrices: dict[float, np.ndarray], P0: np.ndarray, P1: np.ndarray, rate: float) -> float:
@@ -142,3 +150,164 @@ def rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict], step: fl
             "quadratically_stable": quadratically_stable(grid), "grid_step_mps": step, "certified": True,
             "speed_range_mps": [lo, hi], "fine_grid_step_mps": step / 5,
             "fine_grid_worst_eigenvalue": check(fine, P0, P1, rate)}
+
+
+# ---------------------------------------------------------------------- the loop as flown (discrete time)
+def discrete_matrices(family: PlantFamily, spec: LoopSpec, points: list[dict], speeds, sample_time_s: float = 0.1
+                      ) -> dict[float, np.ndarray]:
+    """A_d(U): the sampled closed loop as flown at each speed in ``speeds`` [m/s].
+
+    See :func:`infante_control.design.analysis.discrete_closed_loop`: the node's own controller
+    matrices, the plant with its fin lag under ZOH.
+    """
+    return {float(u): discrete_closed_loop(spec, points, family, float(u), sample_time_s) for u in speeds}
+
+
+def discrete_rate_feasible(matrices: dict[float, np.ndarray], step_mps: float
+                           ) -> tuple[bool, np.ndarray | None, np.ndarray | None]:
+    """Whether an affine P(U) = P0 + (U - U_mid) P1 certifies x(k+1) = A_d(U_k) x(k) for |dU| <= ``step_mps``.
+
+    dU = U_{k+1} - U_k, the change of the scheduled speed in one sample [m/s].
+
+    V(k) = x(k)' P(U_k) x(k) decreases at every sample if, for every U and both signs,
+
+        A_d(U)' P(U + d) A_d(U) - P(U) < 0,   d = +/- step_mps,   P(U) > 0
+
+    (affine in d, so the two ends cover every change in between), written as the LMI
+    ``[[P(U), A' Q], [Q A, Q]] > 0`` with Q = P(U + d). Returns (feasible, P0, P1).
+    """
+    def decrease(A, P, P1):
+        out = []
+        for d in ((-step_mps, step_mps) if step_mps > 0 else (0.0,)):
+            Q = P + d * P1
+            out.append(_sym(cp.bmat([[P, A.T @ Q], [Q @ A, Q]])) >> MARGIN * np.eye(2 * A.shape[0]))
+        return out
+
+    return _affine_lyapunov(matrices, decrease)
+
+
+def discrete_check(matrices: dict[float, np.ndarray], P0: np.ndarray, P1: np.ndarray, step_mps: float,
+                   mid: float) -> float:
+    """Worst (largest) eigenvalue of A' P(U + d) A - P(U) over ``matrices`` and d = +/- ``step_mps``.
+
+    Negative: the certificate holds on these matrices; +inf if some P(U) is not positive definite.
+    ``mid`` is the certificate's own U_mid (the design grid's, not this grid's).
+    """
+    worst = -math.inf
+    for u, A in sorted(matrices.items()):
+        P = P0 + (u - mid) * P1
+        if np.min(np.linalg.eigvalsh((P + P.T) / 2)) <= 0:
+            return math.inf
+        for d in (-step_mps, step_mps):
+            Q = P + d * P1
+            if np.min(np.linalg.eigvalsh((Q + Q.T) / 2)) <= 0:
+                return math.inf
+            M = A.T @ Q @ A - P
+            worst = max(worst, float(np.max(np.linalg.eigvalsh((M + M.T) / 2))))
+    return worst
+
+
+def scheduling_rate_limit_mps2(speed_range: tuple[float, float], filter_time_constant_s: float) -> float:
+    """The fastest the scheduled speed can change [m/s^2], whatever the speed log reads.
+
+    The autopilot clips the measured speed to the bank's range [lo, hi] and low-passes it,
+    U_f(k+1) = U_f(k) + (Ts / T_f) (U_m(k) - U_f(k)), so |U_f(k+1) - U_f(k)| <= (Ts / T_f) (hi - lo)
+    per sample: a rate of (hi - lo) / T_f.
+
+    >>> scheduling_rate_limit_mps2((1.0, 2.5), 2.0)
+    0.75
+    """
+    return (speed_range[1] - speed_range[0]) / filter_time_constant_s
+
+
+def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict], sample_time_s: float = 0.1,
+                        step: float = 0.05, fine_step: float = 0.005, rate_max: float = 100.0,
+                        tolerance: float = 0.05, required_rate_mps2: float | None = None) -> dict:
+    """The largest |dU/dt| [m/s^2] certified for the sampled loop as flown, by bisection.
+
+    The LMIs of :func:`discrete_rate_feasible` on a ``step`` grid; the certificate found is then
+    checked on a ``fine_step`` grid (the plant linearized at each of those speeds, the node's
+    controller matrix there), which is the claim: ``fine_grid_worst_eigenvalue`` < 0. When
+    ``required_rate_mps2`` is given (the rate the speed filter allows, see
+    :func:`scheduling_rate_limit_mps2`), ``covers_required`` says whether the bound reaches it.
+    """
+    lo, hi = points[0]["speed"], points[-1]["speed"]
+    mid = 0.5 * (lo + hi)
+    grid = discrete_matrices(family, spec, points, np.round(np.arange(lo, hi + 1e-9, step), 6), sample_time_s)
+    fine = discrete_matrices(family, spec, points, np.round(np.arange(lo, hi + 1e-9, fine_step), 6), sample_time_s)
+    out = {"loop": spec.name, "sample_time_s": sample_time_s, "grid_step_mps": step, "fine_grid_step_mps": fine_step,
+           "speed_range_mps": [lo, hi], "rate_ceiling_mps2": rate_max, "required_rate_mps2": required_rate_mps2}
+    ok, P0, P1 = discrete_rate_feasible(grid, 0.0)
+    if not ok:
+        return {**out, "rate_bound_mps2": 0.0, "certified": False, "quadratically_stable": False,
+                "covers_required": False, "fine_grid_worst_eigenvalue": math.inf}
+    best = (0.0, P0, P1)
+    low, high = 0.0, rate_max
+    if required_rate_mps2:  # the rate that matters first: the bisection then starts above or below it
+        ok, P0, P1 = discrete_rate_feasible(grid, required_rate_mps2 * sample_time_s)
+        if ok:
+            best, low = (required_rate_mps2, P0, P1), required_rate_mps2
+        else:
+            high = required_rate_mps2
+    ok, P0, P1 = discrete_rate_feasible(grid, high * sample_time_s)
+    if ok:
+        best, low = (high, P0, P1), high
+    while not ok and high - low > tolerance * max(low, 0.1):
+        trial = 0.5 * (low + high)
+        feasible, P0, P1 = discrete_rate_feasible(grid, trial * sample_time_s)
+        if feasible:
+            low, best = trial, (trial, P0, P1)
+        else:
+            high = trial
+    rate, P0, P1 = best
+    fine_worst = discrete_check(fine, P0, P1, rate * sample_time_s, mid)
+    # a certificate that fails between grid speeds is no certificate: step down until the fine grid holds
+    while fine_worst >= 0 and rate > 0:
+        rate = rate * 0.9 if rate > 0.05 else 0.0
+        feasible, P0, P1 = discrete_rate_feasible(grid, rate * sample_time_s)
+        fine_worst = discrete_check(fine, P0, P1, rate * sample_time_s, mid) if feasible else math.inf
+    certified = fine_worst < 0
+    return {**out, "rate_bound_mps2": rate if certified else 0.0, "certified": certified,
+            "quadratically_stable": bool(certified and rate >= rate_max),
+            "fine_grid_worst_eigenvalue": fine_worst,
+            "covers_required": bool(certified and required_rate_mps2 is not None and rate >= required_rate_mps2)}
+
+
+def periodic_speed_radius(family: PlantFamily, spec: LoopSpec, points: list[dict], period_samples: int,
+                          speed_range: tuple[float, float] | None = None, sample_time_s: float = 0.1) -> float:
+    """Per-sample spectral radius of the sampled loop while the scheduled speed runs a triangle wave.
+
+    The speed goes from the range's low end to its high end and back in ``period_samples``
+    samples (rate 2 (hi - lo) / (period Ts)); the loop is periodic and its growth per sample is
+    rho(A_d(U_N) ... A_d(U_1)) ** (1 / N). Above 1 the loop diverges: a counter-example to any
+    rate bound above that rate.
+    """
+    lo, hi = speed_range or (points[0]["speed"], points[-1]["speed"])
+    n = period_samples
+    phase = np.arange(n) / n
+    speeds = lo + (hi - lo) * (1.0 - np.abs(2.0 * phase - 1.0))
+    product = None
+    for u in speeds:
+        A = discrete_closed_loop(spec, points, family, float(u), sample_time_s)
+        product = A if product is None else A @ product
+    return float(np.max(np.abs(np.linalg.eigvals(product))) ** (1.0 / n))
+
+
+def slowest_destabilizing_triangle(family: PlantFamily, spec: LoopSpec, points: list[dict],
+                                   sample_time_s: float = 0.1, periods=range(2, 61)) -> dict:
+    """The lowest rate [m/s^2] of a full-range speed triangle (of the ``periods`` tried) that the loop does not survive.
+
+    None when every period tried is stable. The rate of a period of N samples is
+    2 (hi - lo) / (N Ts).
+    """
+    lo, hi = points[0]["speed"], points[-1]["speed"]
+    found = None
+    radii = {}
+    for n in periods:
+        rho = periodic_speed_radius(family, spec, points, int(n), (lo, hi), sample_time_s)
+        radii[int(n)] = rho
+        if rho >= 1.0:
+            rate = 2.0 * (hi - lo) / (n * sample_time_s)
+            if found is None or rate < found["rate_mps2"]:
+                found = {"period_samples": int(n), "rate_mps2": rate, "radius_per_sample": rho}
+    return {"slowest_unstable": found, "radius_by_period": radii}

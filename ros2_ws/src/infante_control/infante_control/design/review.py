@@ -57,26 +57,115 @@ def gs_point_review(family: PlantFamily, spec: LoopSpec, points: list[dict], spe
                 analysis.discrete_closed_loop(spec, points, family, speed))}
 
 
-def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP) -> dict:
-    """The gain-scheduled controller's review (both loops); the grid figures every ``grid_step`` m/s."""
+def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP, sample_time_s: float = 0.1) -> dict:
+    """The gain-scheduled controller's review (both loops); the grid figures every ``grid_step`` m/s.
+
+    Besides the frozen continuous loop (poles, margins): the sampled loop as flown at
+    ``sample_time_s`` (the node's own controller matrices, the plant under ZOH with the fin lag):
+    its spectral radius and disk margins on the grid, its discrete-time LPV rate bound against
+    the rate the speed filter lets the scheduled speed change at, and the slowest full-range
+    speed triangle it does not survive (a counter-example above the bound).
+    """
+    from infante_control.scheduled.autopilot import SPEED_FILTER_S
+
     loops = {}
     for spec in (VERTICAL, HEADING):
         loop = bank["loops"][spec.name]
         points = loop["points"]
         grid = np.round(np.arange(points[0]["speed"], points[-1]["speed"] + 1e-9, grid_step), 6)
-        rho = {float(u): analysis.spectral_radius(analysis.discrete_closed_loop(spec, points, family, float(u)))
-               for u in grid}
+        rho = {float(u): analysis.spectral_radius(analysis.discrete_closed_loop(spec, points, family, float(u),
+                                                                                sample_time_s)) for u in grid}
         dm_in = {float(u): analysis.margins(analysis.frozen_loop(family, spec, points, float(u)))["input"]
                  ["disk_margin_simultaneous"] for u in grid}
+        sampled = {float(u): analysis.sampled_margins(family, spec, points, float(u), sample_time_s) for u in grid}
+        tau = {float(u): slowest_time_constant_s(analysis.frozen_loop(family, spec, points, float(u))) for u in grid}
+        speed_range = (points[0]["speed"], points[-1]["speed"])
+        required = lpv.scheduling_rate_limit_mps2(speed_range, SPEED_FILTER_S)
         loops[spec.name] = {
             "design_points": [{k: p[k] for k in ("speed", "gamma_lmi", "gamma_full_order", "gamma_hamiltonian",
                                                    "filter_rad_s")} for p in points],
             "gain_variation_rel": gain_variation(points[0]["K"], points[-1]["K"]),
             "spectral_radius_max": max(rho.values()), "spectral_radius_by_speed": rho,
             "disk_margin_input_simultaneous_min": min(dm_in.values()), "disk_margin_input_by_speed": dm_in,
+            "sampled_disk_margin_input_min": min(m["input"]["disk_margin_simultaneous"] for m in sampled.values()),
+            "sampled_disk_margin_output_min": min(m["output"]["disk_margin_simultaneous"] for m in sampled.values()),
+            "sampled_disk_margin_input_by_speed": {u: m["input"]["disk_margin_simultaneous"]
+                                                   for u, m in sampled.items()},
+            "sampled_disk_margin_output_by_speed": {u: m["output"]["disk_margin_simultaneous"]
+                                                    for u, m in sampled.items()},
+            "slowest_time_constant_s": max(tau.values()), "slowest_time_constant_by_speed_s": tau,
             "points": [gs_point_review(family, spec, points, s) for s in REVIEW_SPEEDS],
-            "lpv": lpv.rate_bound(family, spec, points, grid_step)}
+            "lpv": lpv.rate_bound(family, spec, points, grid_step),
+            "lpv_discrete": lpv.discrete_rate_bound(family, spec, points, sample_time_s, step=grid_step,
+                                                    rate_max=DISCRETE_RATE_CEILING_MPS2, required_rate_mps2=required),
+            "speed_filter_time_constant_s": SPEED_FILTER_S, "scheduling_rate_limit_mps2": required,
+            "periodic_speed": lpv.slowest_destabilizing_triangle(family, spec, points, sample_time_s)}
     return loops
+
+
+def slowest_time_constant_s(loop: analysis.FrozenLoop) -> float:
+    """-1 / max Re(pole) of the frozen continuous loop [s] (inf when a pole is not in the left half plane)."""
+    worst = float(np.max(analysis.closed_loop_poles(loop).real))
+    return -1.0 / worst if worst < 0 else math.inf
+
+
+#: Ceiling of the discrete-time rate bisection [m/s^2]: ten times what the speed filter lets the
+#: scheduled speed do, and above the full-range triangles that diverge (a bound cannot pass them).
+DISCRETE_RATE_CEILING_MPS2 = 10.0
+#: What the review holds the gain-scheduled loops to (the claims in the README).
+SAMPLED_DISK_MARGIN_MIN = 0.5
+VERTICAL_TIME_CONSTANT_MAX_S = 5.0
+
+
+def checks(doc: dict) -> list[dict]:
+    """Every claim the review makes, each with its value, its bound and whether it holds.
+
+    A failed check is a claim of the README that the design does not meet; ``review_design.py``
+    flags it in the JSON and the HTML and exits 4.
+    """
+    out = []
+
+    def claim(name: str, holds: bool, value, bound: str, what: str) -> None:
+        out.append({"check": name, "holds": bool(holds), "value": value, "bound": bound, "claim": what})
+
+    for name, loop in doc["gs"].items():
+        claim(f"gs.{name}.sampled_stable", loop["spectral_radius_max"] < 1.0, loop["spectral_radius_max"], "< 1",
+              "the sampled loop as flown is stable at every frozen speed of the grid")
+        claim(f"gs.{name}.sampled_disk_margin_input", loop["sampled_disk_margin_input_min"] >= SAMPLED_DISK_MARGIN_MIN,
+              loop["sampled_disk_margin_input_min"], f">= {SAMPLED_DISK_MARGIN_MIN}",
+              "simultaneous disk margin at the fins of the sampled loop with the fin lag, every grid speed")
+        d = loop["lpv_discrete"]
+        claim(f"gs.{name}.discrete_lpv_certificate", d["certified"] and d["fine_grid_worst_eigenvalue"] < 0,
+              d["fine_grid_worst_eigenvalue"], "< 0 on the fine grid",
+              f"a parameter-dependent Lyapunov function of the sampled loop certifies |dU/dt| <= "
+              f"{d['rate_bound_mps2']:.3g} m/s^2")
+        claim(f"gs.{name}.discrete_lpv_covers_speed_filter", d["covers_required"], d["rate_bound_mps2"],
+              f">= {d['required_rate_mps2']:.3g} m/s^2",
+              "the certified rate covers every rate the speed filter lets the scheduled speed reach")
+        bad = loop["periodic_speed"]["slowest_unstable"]
+        claim(f"gs.{name}.no_counterexample_below_bound", bad is None or bad["rate_mps2"] > d["rate_bound_mps2"],
+              None if bad is None else bad["rate_mps2"], f"> {d['rate_bound_mps2']:.3g} m/s^2",
+              "no full-range speed triangle at or below the certified rate diverges (a bound above a "
+              "counter-example would be a wrong proof)")
+        c = loop["lpv"]
+        if c.get("certified"):
+            claim(f"gs.{name}.continuous_lpv_fine_grid", c["fine_grid_worst_eigenvalue"] < 0,
+                  c["fine_grid_worst_eigenvalue"], "< 0",
+                  f"the continuous interpolated loop's certificate at {c['rate_bound_mps2']:.3g} m/s^2 holds "
+                  "between its grid speeds")
+    if "vertical" in doc["gs"]:
+        tau = doc["gs"]["vertical"]["slowest_time_constant_s"]
+        claim("gs.vertical.slowest_time_constant", tau <= VERTICAL_TIME_CONSTANT_MAX_S, tau,
+              f"<= {VERTICAL_TIME_CONSTANT_MAX_S} s", "the slowest vertical closed-loop mode at every grid speed")
+    for name, mpc in doc["mpc"].items():
+        if name == "seed":
+            claim("mpc.seed.reproduces_unstable_pair", not mpc["vertical_stable_at_2mps"],
+                  mpc["vertical_unstable_poles_at_2mps"], "an unstable pair",
+                  "the seed's tuning, unconstrained, is unstable at 2 m/s as the paper's eigenvalues say")
+        else:
+            claim(f"mpc.{name}.stable_all_speeds", mpc["stable_all_speeds"], mpc["stable_all_speeds"], "True",
+                  "the unconstrained linear equivalent is stable at every review speed, both loops")
+    return out
 
 
 # ---------------------------------------------------------------------- MPC
@@ -229,11 +318,11 @@ def mpc_review(params, preset_name: str, preset: MpcPreset, family: PlantFamily)
 
 def review(params, bank: dict, presets: dict[str, MpcPreset], grid_step: float = GRID_STEP) -> dict:
     """The whole review document (JSON-ready apart from numpy floats: see ``json_ready``)."""
-    family = PlantFamily(params)
+    family = PlantFamily(params, grid_step=None)  # the plant at each speed asked, not snapped to a grid
     gs = gs_review(family, bank, grid_step)
     mpc = {name: mpc_review(params, name, preset, family) for name, preset in presets.items()}
     seed = mpc.get("seed")
-    return {
+    doc = {
         "gs_gain_variation_rel": max(loop["gain_variation_rel"] for loop in gs.values()),
         "gs_spectral_radius_max": max(loop["spectral_radius_max"] for loop in gs.values()),
         "gs_disk_margin_input_min": min(loop["disk_margin_input_simultaneous_min"] for loop in gs.values()),
@@ -244,4 +333,11 @@ def review(params, bank: dict, presets: dict[str, MpcPreset], grid_step: float =
         "mpc_seed_stable": seed["vertical_stable_at_2mps"] if seed else None,
         "plant_hash": params.hash(), "bank_content_hash": bank.get("content_hash"),
         "fin_lag_s": params.fin_time_constant, "review_speeds_mps": list(REVIEW_SPEEDS), "grid_step_mps": grid_step,
+        "gs_sampled_disk_margin_input_min": min(loop["sampled_disk_margin_input_min"] for loop in gs.values()),
+        "gs_vertical_slowest_time_constant_s": gs["vertical"]["slowest_time_constant_s"],
+        "lpv_discrete_rate_bound_mps2": min(loop["lpv_discrete"]["rate_bound_mps2"] for loop in gs.values()),
         "gs": gs, "mpc": mpc}
+    doc["checks"] = checks(doc)
+    doc["failed_checks"] = [c["check"] for c in doc["checks"] if not c["holds"]]
+    doc["all_checks_hold"] = not doc["failed_checks"]
+    return doc

@@ -19,6 +19,10 @@ dispersions:
   speed_rel: 0.15
   noise: {depth_m: 0.02, attitude_rad: 0.001, rate_rad_s: 0.001, velocity_mps: 0.01}
 criteria:
+  # overshoot anywhere after the step, a current's later push past the setpoint included; the
+  # first-peak figure is the step response's own (both must hold; depth_wander_m, the largest
+  # error once settled, is in the results beside them)
   depth_overshoot_pct: {max: 5.0}
+  depth_overshoot_first_peak_pct: {max: 5.0}
   steady_state_error_m: {max: 0.1}
   pitch_max_abs_rad: {max: 0.35}

@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""The path table flown as a user flies it: every path scenario, every law, both controllers, with noise.
+
+Each path scenario (circle_depth, circle_current, lawnmower, waypoints, helix) is flown on the
+pure core (the same closed loop as the stack's lockstep run) with the Monte Carlo campaigns'
+sensor noise (depth 0.02 m, attitude 0.001 rad, rates 0.001 rad/s, velocity 0.01 m/s; a
+scenario's own noise, where larger, is kept), by LOS, ILOS and ALOS, with the MPC and the
+gain-scheduled controller; and, for comparison, noise-free. It prints the cross-track figures
+each path is judged by and writes them as JSON.
+
+  noisy_paths.py                                  # every path, every law, both controllers
+  noisy_paths.py --scenarios circle_depth --laws alos --json paths.json
+  noisy_paths.py --crab-bandwidth 0               # the raw crab angle (no filter), as before
+
+Exit status: 0 when every run flew, 3 when one diverged, 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import output_file_problem  # noqa: E402
+
+from infante_ros.errors import InfanteError  # noqa: E402
+
+PATH_SCENARIOS = ("circle_depth", "circle_current", "lawnmower", "waypoints", "helix")
+#: The campaigns' sensor noise (config/campaigns/default.yaml and wide.yaml).
+CAMPAIGN_NOISE = {"depth_m": 0.02, "attitude_rad": 0.001, "rate_rad_s": 0.001, "velocity_mps": 0.01}
+#: The figures printed, per kind of path: steady cross-track on closed paths, the legs' on waypoint paths.
+FIGURES = ("cross_track_rms_steady_m", "cross_track_max_steady_m", "cross_track_max_legs_m", "turn_overshoot_max_m")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenarios", nargs="+", default=list(PATH_SCENARIOS), help="path scenarios to fly")
+    parser.add_argument("--laws", nargs="+", default=["los", "ilos", "alos"], help="guidance laws")
+    parser.add_argument("--controllers", nargs="+", default=["mpc", "gs"], help="controllers")
+    parser.add_argument("--crab-bandwidth", type=float, default=None,
+                        help="crab filter bandwidth [rad/s] (default: the scenario's, 0.2; 0: the raw crab)")
+    parser.add_argument("--no-clean", action="store_true", help="skip the noise-free runs")
+    parser.add_argument("--json", help="write the figures here")
+    args = parser.parse_args(argv)
+    if problem := output_file_problem(args.json, "--json"):
+        print(f"noisy_paths.py: {problem}", file=sys.stderr)
+        return 2
+    for c in args.controllers:
+        if c not in ("mpc", "gs"):
+            parser.error(f"--controllers: {c!r} is not 'mpc' or 'gs'")
+
+    from infante_control.guidance.core import GUIDANCE_LAWS
+    from infante_missions.campaign import run_scenario_core
+    from infante_missions.scenario import load_scenario
+    from infante_sim.simulator import SimulationDiverged
+
+    for law in args.laws:
+        if law not in GUIDANCE_LAWS:
+            parser.error(f"--laws: {law!r} is not one of {GUIDANCE_LAWS}")
+    try:
+        scenarios = {name: load_scenario(name) for name in args.scenarios}
+    except (OSError, InfanteError) as exc:
+        print(f"noisy_paths.py: --scenarios: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    out: dict = {}
+    lost = 0
+    start = time.perf_counter()
+    for name, scenario in scenarios.items():
+        for noisy in ((True,) if args.no_clean else (False, True)):
+            noise = {k: max(v, CAMPAIGN_NOISE[k]) if noisy else 0.0 for k, v in scenario.noise.items()}
+            for law in args.laws:
+                guidance = dict(scenario.guidance, guidance_law=law)
+                if args.crab_bandwidth is not None:
+                    guidance["crab_filter_bandwidth_rad_s"] = args.crab_bandwidth
+                variant = dataclasses.replace(scenario, noise=noise, guidance=guidance)
+                for controller in args.controllers:
+                    try:
+                        m = run_scenario_core(variant, controller)["metrics"]
+                        row = {k: m.get(k) for k in FIGURES if m.get(k) is not None}
+                    except (SimulationDiverged, InfanteError) as exc:
+                        row, lost = {"diverged": " ".join(str(exc).split())}, lost + 1
+                    out.setdefault(name, {}).setdefault("noise" if noisy else "clean", {}).setdefault(
+                        law, {})[controller] = row
+                    shown = ", ".join(f"{k} {v:.4f}" for k, v in row.items() if isinstance(v, float)) or row
+                    print(f"{name:15s} {'noise' if noisy else 'clean':5s} {law:4s} {controller:3s} {shown}",
+                          flush=True)
+    print(f"{time.perf_counter() - start:.0f} s")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"noise": CAMPAIGN_NOISE, "paths": out}, indent=1) + "\n",
+                                   encoding="utf-8")
+        print(f"wrote {args.json}")
+    return 3 if lost else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
