@@ -125,6 +125,31 @@ def figures(params, bank, presets: dict) -> list[tuple[str, str]]:
     return out
 
 
+def checks_rows(doc: dict, fmt=str) -> list[str]:
+    """The HTML rows of the review's checks; a failing one is red and says FAILS."""
+    from html import escape
+
+    rows = []
+    for c in doc["checks"]:
+        style = "" if c["holds"] else " style='background:#f8c8c8;font-weight:bold'"
+        rows.append(f"<tr{style}><td style='text-align:left'>{escape(c['check'])}</td>"
+                    f"<td>{'holds' if c['holds'] else 'FAILS'}</td><td>{fmt(c['value'])}</td>"
+                    f"<td>{escape(c['bound'])}</td><td style='text-align:left'>{escape(c['claim'])}</td></tr>")
+    return rows
+
+
+def verdict(doc: dict) -> int:
+    """Print each failed check on stderr; the exit status: 0 when every check holds, CHECK_FAILED otherwise."""
+    for c in doc["checks"]:
+        if not c["holds"]:
+            print(f"review_design.py: check {c['check']} FAILS: {c['value']} (bound {c['bound']}): {c['claim']}",
+                  file=sys.stderr)
+    if not doc["all_checks_hold"]:
+        return CHECK_FAILED
+    print(f"all {len(doc['checks'])} checks hold")
+    return 0
+
+
 def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
     """The HTML review: headline table, per-speed tables for each controller, the figures."""
     from html import escape
@@ -142,12 +167,7 @@ def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
                 "lpv_quadratically_stable", "lpv_discrete_rate_bound_mps2", "mpc_seed_stable",
                 "mpc_seed_unstable_poles"):
         rows.append(f"<tr><th>{key}</th><td>{fmt(doc.get(key))}</td></tr>")
-    check_rows = []
-    for c in doc["checks"]:
-        style = "" if c["holds"] else " style='background:#f8c8c8;font-weight:bold'"
-        check_rows.append(f"<tr{style}><td style='text-align:left'>{escape(c['check'])}</td>"
-                          f"<td>{'holds' if c['holds'] else 'FAILS'}</td><td>{fmt(c['value'])}</td>"
-                          f"<td>{escape(c['bound'])}</td><td style='text-align:left'>{escape(c['claim'])}</td></tr>")
+    check_rows = checks_rows(doc, fmt)
     verdict = "all hold" if doc["all_checks_hold"] else "FAILED: " + escape(", ".join(doc["failed_checks"]))
     parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>INFANTE design review</title>",
              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}"
@@ -285,14 +305,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {args.html}")
     except OSError as exc:
         return fail(f"cannot write the review: {exc}")
-    for c in doc["checks"]:
-        if not c["holds"]:
-            print(f"review_design.py: check {c['check']} FAILS: {c['value']} (bound {c['bound']}): {c['claim']}",
-                  file=sys.stderr)
-    if not doc["all_checks_hold"]:
-        return CHECK_FAILED
-    print(f"all {len(doc['checks'])} checks hold")
-    return 0
+    return verdict(doc)
 
 
 if __name__ == "__main__":

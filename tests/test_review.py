@@ -86,3 +86,43 @@ def test_review_script_bad_arguments_are_one_line_errors(args, needle):
     assert proc.returncode == 2
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_check_that_fails_is_flagged_in_the_html_and_on_stderr_and_exits_4(capsys):
+    """The review's verdict is its checks: one that fails (here the depth loop's slowest mode, 27.6 s as
+    the first two-integrator bank had it) is in ``failed_checks``, a red FAILS row in the HTML, printed
+    on stderr, and the exit status is 4; the same document with the mode at 4.35 s passes every check."""
+    import importlib.util
+
+    from infante_control.design.review import checks
+
+    spec = importlib.util.spec_from_file_location("review_design", REPO / "scripts" / "review_design.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+
+    def document(tau_s: float) -> dict:
+        loop = {"spectral_radius_max": 0.99, "sampled_disk_margin_input_min": 0.7, "slowest_time_constant_s": tau_s,
+                "lpv": {"certified": False, "rate_bound_mps2": 0.0},
+                "lpv_discrete": {"certified": True, "fine_grid_worst_eigenvalue": -0.1, "rate_bound_mps2": 1.0,
+                                 "required_rate_mps2": 0.75, "covers_required": True},
+                "periodic_speed": {"slowest_unstable": {"rate_mps2": 15.0}}}
+        doc = {"gs": {"vertical": loop}, "mpc": {"tuned": {"stable_all_speeds": True}}}
+        doc["checks"] = checks(doc)
+        doc["failed_checks"] = [c["check"] for c in doc["checks"] if not c["holds"]]
+        doc["all_checks_hold"] = not doc["failed_checks"]
+        return doc
+
+    slow = document(27.6)
+    assert slow["failed_checks"] == ["gs.vertical.slowest_time_constant"]
+    assert script.verdict(slow) == 4
+    assert "check gs.vertical.slowest_time_constant FAILS: 27.6" in capsys.readouterr().err
+    rows = script.checks_rows(slow)
+    failing = [r for r in rows if "slowest_time_constant" in r][0]
+    assert "FAILS" in failing and "#f8c8c8" in failing
+    assert all("holds" in r for r in rows if r is not failing)
+    fast = document(4.35)
+    assert fast["all_checks_hold"] and script.verdict(fast) == 0
+    # a counter-example at or below the certified rate would make the bound a wrong proof
+    wrong = document(4.35)
+    wrong["gs"]["vertical"]["periodic_speed"]["slowest_unstable"] = {"rate_mps2": 0.9}
+    assert "gs.vertical.no_counterexample_below_bound" in [c["check"] for c in checks(wrong) if not c["holds"]]
