@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -69,3 +71,42 @@ def test_a_node_that_cannot_be_built_from_bad_input_says_one_line_and_a_bug_keep
 
         with pytest.raises(type(bug)):
             spin_node(broken)
+
+
+@pytest.mark.parametrize("change, needle", [
+    ({"sample_time_s": 0.0}, "sample_time_s"),
+    ({"u_limit": float("nan")}, "u_limit"),
+    ({"rate_limit": -1.0}, "rate_limit"),
+    ({"error_limit": (2.0, 0.0)}, "error_limit[1]"),
+    ({"points": []}, "points is empty"),
+    ({"points": "reversed"}, "strictly increasing"),
+    ({"points": "wrong shape"}, "2x7 matrix"),
+])
+def test_a_velocity_form_loop_refuses_what_would_fly_wrongly(change, needle):
+    """Limits, sample time, the design points' order and each gain's shape are checked when the loop is built,
+    each error naming the argument (a wrong K was a numpy broadcast error at the first step)."""
+    from infante_control.scheduled.bank import load_bank
+    from infante_control.scheduled.velocity_form import VelocityFormLoop
+    from infante_ros.errors import InputError
+
+    points = load_bank()["loops"]["vertical"]["points"]
+    args = {"points": points, "n_meas": 3, "m": 2, "filter_rad_s": None, "sample_time_s": 0.1, "u_limit": 0.4363,
+            "rate_limit": 0.5236, "error_limit": (2.0, 0.2), "n_int": 2}
+    if change.get("points") == "reversed":
+        change = {"points": points[::-1]}
+    elif change.get("points") == "wrong shape":
+        change = {"points": [dict(p, K=np.array(p["K"])[:, :6].tolist()) for p in points]}
+    args.update(change)
+    with pytest.raises(InputError, match=re.escape(needle)):
+        VelocityFormLoop(**args)
+
+
+@pytest.mark.parametrize("kwargs, needle", [({"thrust_min": 100.0, "thrust_max": 50.0}, "thrust_min"),
+                                            ({"kp": -1.0}, "kp and ki"), ({"X_uu": float("inf")}, "X_uu")])
+def test_the_surge_loop_refuses_impossible_limits_and_gains(kwargs, needle):
+    from infante_control.common.surge import SurgeController
+    from infante_ros.errors import InputError
+
+    args = {"X_uu": -50.0, "thrust_min": -100.0, "thrust_max": 500.0, "sample_time_s": 0.1} | kwargs
+    with pytest.raises(InputError, match=needle):
+        SurgeController(**args)

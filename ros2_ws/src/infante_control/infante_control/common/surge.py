@@ -18,6 +18,15 @@ class SurgeController:
                  kp: float = 1500.0, ki: float = 300.0):
         if not (math.isfinite(sample_time_s) and sample_time_s > 0):
             raise InputError(f"sample_time_s must be > 0, got {sample_time_s!r}")
+        for name, value in (("X_uu", X_uu), ("thrust_min", thrust_min), ("thrust_max", thrust_max), ("kp", kp),
+                            ("ki", ki)):
+            if not math.isfinite(value):
+                raise InputError(f"SurgeController: {name} must be finite, got {value!r}")
+        if not thrust_min < thrust_max:
+            raise InputError(f"SurgeController: thrust_min ({thrust_min!r} N) must be below thrust_max "
+                             f"({thrust_max!r} N)")
+        if kp < 0 or ki < 0:
+            raise InputError(f"SurgeController: kp and ki must be >= 0, got kp={kp!r}, ki={ki!r}")
         self.X_uu, self.t_min, self.t_max = X_uu, thrust_min, thrust_max
         self.ts, self.kp, self.ki = sample_time_s, kp, ki
         self.integral = 0.0

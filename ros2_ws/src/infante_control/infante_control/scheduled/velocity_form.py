@@ -65,6 +65,30 @@ def original_matrices(K: np.ndarray, n_meas: int, m: int, wf: float, n_int: int 
     return A, B, C
 
 
+def _check_loop_arguments(points, n_meas, m, n_int, sample_time_s, u_limit, rate_limit, error_limits, grid_step):
+    """Refuse what would fly wrongly, naming the argument, the value and what was expected."""
+    def positive(name, value):
+        if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+            raise InputError(f"VelocityFormLoop: {name} must be a finite number > 0, got {value!r}")
+
+    for name, value in (("sample_time_s", sample_time_s), ("u_limit", u_limit), ("rate_limit", rate_limit),
+                        ("grid_step", grid_step)):
+        positive(name, value)
+    for i, value in enumerate(error_limits):
+        positive(f"error_limit[{i}]", value)
+    if not points:
+        raise InputError("VelocityFormLoop: points is empty (no design point to schedule)")
+    speeds = [p.get("speed") for p in points]
+    if any(not isinstance(v, (int, float)) or not np.isfinite(v) for v in speeds) or speeds != sorted(set(speeds)):
+        raise InputError(f"VelocityFormLoop: the points' speeds must be finite and strictly increasing, got {speeds}")
+    shape = (m, n_meas + n_int + m)
+    for p in points:
+        K = np.asarray(p.get("K"), dtype=float)
+        if K.shape != shape or not np.all(np.isfinite(K)):
+            raise InputError(f"VelocityFormLoop: K at {p['speed']} m/s must be a finite {shape[0]}x{shape[1]} matrix "
+                             f"([K_y, K_i, K_f]), got shape {K.shape}")
+
+
 class VelocityFormLoop:
     """One scheduled loop (vertical or heading) in velocity form.
 
@@ -92,6 +116,7 @@ class VelocityFormLoop:
         limits = [error_limit] * n_int if np.isscalar(error_limit) else list(error_limit)
         if len(limits) != n_int:
             raise InputError(f"error_limit needs {n_int} entries, got {error_limit!r}")
+        _check_loop_arguments(points, n_meas, m, n_int, sample_time_s, u_limit, rate_limit, limits, grid_step)
         self.error_limits = [float(v) for v in limits]
         self.ts, self.wf = sample_time_s, filter_rad_s
         self.u_limit, self.rate_limit, self.error_limit = u_limit, rate_limit, error_limit
