@@ -253,7 +253,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bank", type=Path, help="controller bank (default: the package's)")
     parser.add_argument("--presets", nargs="+", help="MPC presets to review (default: all)")
     parser.add_argument("--grid-step", type=float, default=0.05,
-                        help="speed grid of the spectral radius, disk margin and LPV figures [m/s] (default 0.05)")
+                        help="speed grid of the spectral radius and disk margin figures [m/s] (default 0.05; the "
+                             "LPV certificates are always solved every 0.05 m/s)")
+    parser.add_argument("--quick", action="store_true",
+                        help="seek the LPV certificates at the rate the speed filter allows only, not the largest "
+                             "rate (about a fifth of the time)")
     args = parser.parse_args(argv)
     if not 0.01 <= args.grid_step <= 1.5:
         return fail(f"--grid-step: {args.grid_step} m/s is outside [0.01, 1.5] m/s")
@@ -281,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
         except (ValueError, KeyError) as exc:
             return fail(f"--presets: {name!r}: {exc} (known: {', '.join(preset_names())})")
     start = time.perf_counter()
-    doc = json_ready(review(params, bank, presets, args.grid_step))
+    doc = json_ready(review(params, bank, presets, args.grid_step, quick=args.quick))
     doc["review_seconds"] = time.perf_counter() - start
     print(f"gain-scheduled: gain variation 1.0 -> 2.5 m/s {doc['gs_gain_variation_rel']:.3f}, spectral radius max "
           f"{doc['gs_spectral_radius_max']:.5f}, simultaneous input disk margin (with lag) min "

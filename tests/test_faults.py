@@ -297,8 +297,9 @@ def _far_outside_run(pitch_reference: float):
     sim = Simulator(PARAMS, dt=0.01, initial_state=state)
 
     class WithPitch(Guidance):
-        def update(self, t, north, east, crab_rad=None):
-            return dataclasses.replace(super().update(t, north, east, crab_rad), pitch_rad=pitch_reference)
+        def update(self, t, north, east, crab_rad=None, forward_speed_mps=None):
+            return dataclasses.replace(super().update(t, north, east, crab_rad, forward_speed_mps),
+                                       pitch_rad=pitch_reference)
 
     autopilot = MpcAutopilot(PARAMS, load_preset("tuned"))
     # 30 m up: the depth profile (0.45 m/s) lands at about 72 s

@@ -74,19 +74,22 @@ def test_the_mpc_keeps_its_own_fins_within_the_limit_and_the_rate():
 
 
 def test_once_a_fin_saturates_the_gain_scheduled_integrators_stop():
-    """A 3 m depth error held for 30 s: the bow plane reaches its stop; from then on the integrators
-    do not push on, so the stern plane, which has room, does not wind towards its own stop."""
+    """A 3 m depth error and 0.1 rad of pitch error held for 30 s: the bow plane reaches its stop; from
+    then on the integrators do not push on, so the stern plane, which has room, does not wind towards
+    its own stop (measured with this bank: the stern moves 0.021 rad and stays at most 0.032 rad; without
+    the anti-windup it moves 0.40 rad, onto its stop). With the decay-rate bank a depth error alone no
+    longer drives the bow onto its stop (0.33 rad at most)."""
     loop = GsAutopilot(P).vertical
     outputs = []
     for _ in range(300):
-        u, _saturated = loop.step(2.0, np.array([3.0, 0.0, 0.0]), (3.0, 0.0))
+        u, _saturated = loop.step(2.0, np.array([3.0, 0.1, 0.0]), (3.0, 0.1))
         outputs.append(np.array(u, dtype=float))
     outputs = np.array(outputs)
     at_stop = np.flatnonzero(np.abs(outputs[:, 0]) >= LIM - 0.005)  # (it stops just inside the limit)
     assert len(at_stop) and at_stop[0] < 150  # the bow plane is driven onto its stop
     stern_after = outputs[at_stop[0]:, 1]
-    assert np.ptp(stern_after) < 0.01  # the stern does not wind on (0.07 rad in 200 steps without anti-windup)
-    assert np.max(np.abs(stern_after)) < LIM - 0.1  # it keeps its room (0.31 rad; 0.38 without)
+    assert np.ptp(stern_after) < 0.05  # the stern does not wind on (0.40 rad without the anti-windup)
+    assert np.max(np.abs(stern_after)) < LIM - 0.1  # it keeps its room (0.032 rad; 0.436, its stop, without)
 
 
 def test_the_surge_integrator_does_not_wind_up_while_the_thrust_is_saturated():

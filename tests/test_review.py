@@ -62,10 +62,12 @@ def test_the_linear_law_is_the_qp_solution_when_nothing_is_active():
 def test_review_script_writes_the_json_and_html_with_the_headline_keys(tmp_path):
     out_json, out_html = tmp_path / "review.json", tmp_path / "review.html"
     proc = subprocess.run([sys.executable, str(REPO / "scripts" / "review_design.py"), "--json", str(out_json),
-                           "--html", str(out_html), "--grid-step", "0.25"], capture_output=True, text=True,
-                          timeout=600)
+                           "--html", str(out_html), "--grid-step", "0.25", "--quick"], capture_output=True,
+                          text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(out_json.read_text())
+    assert doc["all_checks_hold"] and not doc["failed_checks"] and len(doc["checks"]) == 15
+    assert "all 15 checks hold" in proc.stdout
     for key in ("gs_gain_variation_rel", "gs_spectral_radius_max", "gs_disk_margin_input_min", "lpv_rate_bound_mps2",
                 "mpc_seed_unconstrained_poles", "mpc_seed_stable"):
         assert key in doc, key

@@ -249,9 +249,11 @@ def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict],
             best, low = (required_rate_mps2, P0, P1), required_rate_mps2
         else:
             high = required_rate_mps2
-    ok, P0, P1 = discrete_rate_feasible(grid, high * sample_time_s)
-    if ok:
-        best, low = (high, P0, P1), high
+    ok = low >= high  # the required rate was the ceiling and it holds: nothing above it is asked
+    if not ok:
+        ok, P0, P1 = discrete_rate_feasible(grid, high * sample_time_s)
+        if ok:
+            best, low = (high, P0, P1), high
     while not ok and high - low > tolerance * max(low, 0.1):
         trial = 0.5 * (low + high)
         feasible, P0, P1 = discrete_rate_feasible(grid, trial * sample_time_s)

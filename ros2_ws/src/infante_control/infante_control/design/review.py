@@ -57,7 +57,8 @@ def gs_point_review(family: PlantFamily, spec: LoopSpec, points: list[dict], spe
                 analysis.discrete_closed_loop(spec, points, family, speed))}
 
 
-def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP, sample_time_s: float = 0.1) -> dict:
+def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP, sample_time_s: float = 0.1,
+              quick: bool = False) -> dict:
     """The gain-scheduled controller's review (both loops); the grid figures every ``grid_step`` m/s.
 
     Besides the frozen continuous loop (poles, margins): the sampled loop as flown at
@@ -65,6 +66,12 @@ def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP, sam
     its spectral radius and disk margins on the grid, its discrete-time LPV rate bound against
     the rate the speed filter lets the scheduled speed change at, and the slowest full-range
     speed triangle it does not survive (a counter-example above the bound).
+
+    The LPV certificates are always solved on the 0.05 m/s grid (``GRID_STEP``) and checked on a
+    finer one, whatever ``grid_step`` the figures use (a coarser LMI grid gives a certificate
+    that fails between its points, which the check would rightly flag). ``quick``: the
+    certificates are sought at the rate the speed filter allows only, not bisected for the
+    largest (what the claim needs, in a fifth of the time).
     """
     from infante_control.scheduled.autopilot import SPEED_FILTER_S
 
@@ -95,9 +102,11 @@ def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP, sam
                                                     for u, m in sampled.items()},
             "slowest_time_constant_s": max(tau.values()), "slowest_time_constant_by_speed_s": tau,
             "points": [gs_point_review(family, spec, points, s) for s in REVIEW_SPEEDS],
-            "lpv": lpv.rate_bound(family, spec, points, grid_step),
-            "lpv_discrete": lpv.discrete_rate_bound(family, spec, points, sample_time_s, step=grid_step,
-                                                    rate_max=DISCRETE_RATE_CEILING_MPS2, required_rate_mps2=required),
+            "lpv": lpv.rate_bound(family, spec, points, GRID_STEP, **({"rate_max": required} if quick else {})),
+            "lpv_discrete": lpv.discrete_rate_bound(family, spec, points, sample_time_s, step=GRID_STEP,
+                                                    rate_max=required if quick else DISCRETE_RATE_CEILING_MPS2,
+                                                    required_rate_mps2=required),
+            "lpv_quick": quick,
             "speed_filter_time_constant_s": SPEED_FILTER_S, "scheduling_rate_limit_mps2": required,
             "periodic_speed": lpv.slowest_destabilizing_triangle(family, spec, points, sample_time_s)}
     return loops
@@ -316,10 +325,11 @@ def mpc_review(params, preset_name: str, preset: MpcPreset, family: PlantFamily)
             "vertical_stable_at_2mps": at_2["stable"]}
 
 
-def review(params, bank: dict, presets: dict[str, MpcPreset], grid_step: float = GRID_STEP) -> dict:
+def review(params, bank: dict, presets: dict[str, MpcPreset], grid_step: float = GRID_STEP,
+           quick: bool = False) -> dict:
     """The whole review document (JSON-ready apart from numpy floats: see ``json_ready``)."""
     family = PlantFamily(params, grid_step=None)  # the plant at each speed asked, not snapped to a grid
-    gs = gs_review(family, bank, grid_step)
+    gs = gs_review(family, bank, grid_step, quick=quick)
     mpc = {name: mpc_review(params, name, preset, family) for name, preset in presets.items()}
     seed = mpc.get("seed")
     doc = {
