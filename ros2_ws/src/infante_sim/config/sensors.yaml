@@ -1,0 +1,37 @@
+# INFANTE's navigation sensors: datasheet-class figures. SI units; every entry value, unit, source.
+#   datasheet_class : the order of magnitude of that grade of sensor (shared/notes/navigation.md);
+#                     not one product's datasheet: replace with your unit's figures
+#   assumption      : chosen here, see the comment
+# Frames: the IMU and the DVL are taken at the centre of gravity, aligned with the body frame (FRD);
+# a mounting offset is for the node's /tf_static, not modelled here.
+schema_version: 1
+sensors:
+  imu:
+    rate_hz:                     {value: 100.0,  unit: Hz,          source: assumption}
+    gyro_noise_density:          {value: 8.7e-5, unit: rad/s/sqrt(Hz), source: datasheet_class}  # ARW 0.3 deg/sqrt(h): tactical MEMS
+    gyro_bias_random_walk:       {value: 2.0e-6, unit: rad/s/sqrt(s),  source: datasheet_class}  # bias wanders ~1.5 deg/h in an hour
+    gyro_bias_initial:           {value: 4.8e-6, unit: rad/s,       source: datasheet_class}  # 1 deg/h turn-on bias (1 sigma)
+    accel_noise_density:         {value: 6.0e-4, unit: m/s^2/sqrt(Hz), source: datasheet_class}  # VRW 0.036 m/s/sqrt(h)
+    accel_bias_random_walk:      {value: 3.0e-5, unit: m/s^2/sqrt(s),  source: datasheet_class}
+    accel_bias_initial:          {value: 5.0e-3, unit: m/s^2,       source: datasheet_class}  # 0.5 mg
+  ahrs:
+    roll_pitch_noise:            {value: 1.7e-3, unit: rad,         source: datasheet_class}  # 0.1 deg
+    heading_noise:               {value: 3.5e-3, unit: rad,         source: datasheet_class}  # 0.2 deg
+    heading_bias:                {value: 8.7e-3, unit: rad,         source: datasheet_class}  # 0.5 deg (1 sigma, drawn per run)
+  dvl:
+    rate_hz:                     {value: 5.0,    unit: Hz,          source: assumption}
+    scale_noise:                 {value: 3.0e-3, unit: "-",         source: datasheet_class}  # 0.3 % of speed
+    offset_noise:                {value: 2.0e-3, unit: m/s,         source: datasheet_class}  # +/- 2 mm/s
+    bottom_lock_range:           {value: 90.0,   unit: m,           source: datasheet_class}  # a 600 kHz unit's altitude limit
+  pressure:
+    rate_hz:                     {value: 10.0,   unit: Hz,          source: assumption}
+    full_scale:                  {value: 7.0e+6, unit: Pa,          source: assumption}       # 700 m of water, above the 500 m rating
+    accuracy_of_full_scale:      {value: 1.0e-4, unit: "-",         source: datasheet_class}  # 0.01 % FS: 700 Pa, 7 cm of water
+    water_density:               {value: 1025.0, unit: kg/m^3,      source: assumption}       # sea water
+    atmosphere:                  {value: 101325.0, unit: Pa,        source: assumption}       # standard atmosphere
+  gnss:
+    rate_hz:                     {value: 1.0,    unit: Hz,          source: assumption}
+    horizontal_noise:            {value: 2.5,    unit: m,           source: datasheet_class}  # standalone GNSS (1 sigma per axis)
+    antenna_depth_max:           {value: 0.3,    unit: m,           source: assumption}       # above it the antenna is out of the water
+    datum_latitude:              {value: 38.7,   unit: deg,         source: assumption}       # off Lisbon (IST, where INFANTE sailed)
+    datum_longitude:             {value: -9.4,   unit: deg,         source: assumption}

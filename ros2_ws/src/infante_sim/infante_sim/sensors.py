@@ -1,0 +1,305 @@
+"""Navigation sensor models of INFANTE: IMU with an AHRS, DVL, pressure, GNSS (pure numpy, no rclpy).
+
+Each model takes the true quantities it senses (from the simulator's state) and returns what
+the sensor reports, with the noise, biases and failures of its grade; parameters, units and
+provenance are in ``config/sensors.yaml``. Every model draws from its own seeded generator,
+so a run is reproducible sensor by sensor.
+
+Frames and units: body frame FRD at the centre of gravity (the sensors are taken there,
+aligned with it), world NED, depth positive down; rates [rad/s], specific force [m/s^2],
+velocities [m/s], pressure [Pa], latitude and longitude [deg].
+
+Noise conventions (IEEE Std 952 / 1293 style, as datasheets quote them):
+
+* white noise of density N [unit/sqrt(Hz)] sampled at interval dt has standard deviation
+  N / sqrt(dt) per sample;
+* a bias random walk of K [unit/sqrt(s)] adds a N(0, K^2 dt) step each sample, so its variance
+  grows as K^2 t; the turn-on bias is drawn once per run (N(0, b0^2) per axis).
+
+The accelerometer measures specific force, f = a - g in the body frame: level and at rest it
+reads (0, 0, -g) in FRD (the reaction that holds it up).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from infante_ros.errors import InfanteError
+
+DEFAULT_SENSORS_FILE = Path(__file__).resolve().parent.parent / "config" / "sensors.yaml"
+#: Mean Earth radius for the flat-Earth conversion of NED offsets to latitude and longitude [m].
+EARTH_RADIUS_M = 6_371_000.0
+
+
+class SensorConfigError(InfanteError, ValueError):
+    """A sensor parameter missing, unknown or out of range; the message names it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ImuParameters:
+    """Gyro and accelerometer noise densities, bias random walks and turn-on biases (units in sensors.yaml)."""
+
+    rate_hz: float
+    gyro_noise_density: float
+    gyro_bias_random_walk: float
+    gyro_bias_initial: float
+    accel_noise_density: float
+    accel_bias_random_walk: float
+    accel_bias_initial: float
+
+
+@dataclasses.dataclass(frozen=True)
+class AhrsParameters:
+    """The attitude solution's roll/pitch and heading noise and its heading bias [rad]."""
+
+    roll_pitch_noise: float
+    heading_noise: float
+    heading_bias: float
+
+
+@dataclasses.dataclass(frozen=True)
+class DvlParameters:
+    """Rate [Hz], noise as a fraction of speed and an offset [m/s], bottom-lock altitude [m]."""
+
+    rate_hz: float
+    scale_noise: float
+    offset_noise: float
+    bottom_lock_range: float
+
+
+@dataclasses.dataclass(frozen=True)
+class PressureParameters:
+    """Rate [Hz], full scale [Pa] and accuracy as a fraction of it, water density [kg/m^3], atmosphere [Pa]."""
+
+    rate_hz: float
+    full_scale: float
+    accuracy_of_full_scale: float
+    water_density: float
+    atmosphere: float
+
+    @property
+    def noise_pa(self) -> float:
+        """Standard deviation of one reading [Pa]."""
+        return self.full_scale * self.accuracy_of_full_scale
+
+
+@dataclasses.dataclass(frozen=True)
+class GnssParameters:
+    """Rate [Hz], horizontal noise [m], deepest antenna depth with a fix [m], datum [deg]."""
+
+    rate_hz: float
+    horizontal_noise: float
+    antenna_depth_max: float
+    datum_latitude: float
+    datum_longitude: float
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorParameters:
+    """Every sensor's parameters (see ``config/sensors.yaml`` for units and provenance)."""
+
+    imu: ImuParameters
+    ahrs: AhrsParameters
+    dvl: DvlParameters
+    pressure: PressureParameters
+    gnss: GnssParameters
+
+
+_SECTIONS = {"imu": ImuParameters, "ahrs": AhrsParameters, "dvl": DvlParameters, "pressure": PressureParameters,
+             "gnss": GnssParameters}
+#: Entries that may be negative (the GNSS datum); every other one must be >= 0, and rates > 0.
+_SIGNED = {"datum_latitude", "datum_longitude"}
+
+
+def load_sensor_parameters(path: str | Path | None = None) -> SensorParameters:
+    """Load and validate a sensor file; raises SensorConfigError naming the entry."""
+    path = Path(path) if path is not None else DEFAULT_SENSORS_FILE
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise SensorConfigError(f"sensor file {path} cannot be read: {' '.join(str(exc).split())}") from exc
+    return sensor_parameters_from_document(document, str(path))
+
+
+def sensor_parameters_from_document(document: Any, origin: str = "<document>") -> SensorParameters:
+    """Sensor parameters from a parsed YAML document; raises SensorConfigError naming the entry."""
+    if not isinstance(document, dict) or not isinstance(document.get("sensors"), dict):
+        raise SensorConfigError(f"{origin}: needs a 'sensors' mapping")
+    sensors = document["sensors"]
+    unknown = sorted(set(sensors) - set(_SECTIONS))
+    if unknown:
+        raise SensorConfigError(f"{origin}: unknown sensor section(s) {unknown} (known: {sorted(_SECTIONS)})")
+    built = {}
+    for section, cls in _SECTIONS.items():
+        entries = sensors.get(section)
+        if not isinstance(entries, dict):
+            raise SensorConfigError(f"{origin}: sensors.{section} is missing or not a mapping")
+        names = [f.name for f in dataclasses.fields(cls)]
+        extra = sorted(set(entries) - set(names))
+        if extra:
+            raise SensorConfigError(f"{origin}: sensors.{section}: unknown entr(ies) {extra} (known: {names})")
+        values = {}
+        for name in names:
+            where = f"{origin}: sensors.{section}.{name}"
+            entry = entries.get(name)
+            if not isinstance(entry, dict) or not {"value", "unit", "source"} <= set(entry):
+                raise SensorConfigError(f"{where} needs value, unit and source, got {entry!r}")
+            value = entry["value"]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise SensorConfigError(f"{where} = {value!r} is not a finite number")
+            if name not in _SIGNED and value < 0 or name == "rate_hz" and value <= 0:
+                raise SensorConfigError(f"{where} = {value!r} {entry['unit']} must be "
+                                        f"{'> 0' if name == 'rate_hz' else '>= 0'}")
+            values[name] = float(value)
+        built[section] = cls(**values)
+    return SensorParameters(**built)
+
+
+@dataclasses.dataclass(frozen=True)
+class ImuReading:
+    """Angular rate [rad/s] and specific force [m/s^2] (body FRD), and the AHRS's Euler angles [rad]."""
+
+    angular_rate: np.ndarray
+    specific_force: np.ndarray
+    euler: np.ndarray
+
+
+def specific_force(acceleration_body: np.ndarray, roll: float, pitch: float, gravity: float = 9.81) -> np.ndarray:
+    """F = a - g in the body frame FRD [m/s^2]; ``acceleration_body`` the kinematic acceleration a.
+
+    >>> specific_force(np.zeros(3), 0.0, 0.0).tolist()
+    [0.0, 0.0, -9.81]
+    """
+    g_body = gravity * np.array([-math.sin(pitch), math.cos(pitch) * math.sin(roll),
+                                 math.cos(pitch) * math.cos(roll)])
+    return np.asarray(acceleration_body, dtype=float) - g_body
+
+
+class ImuModel:
+    """A strapdown IMU (gyros and accelerometers) with an AHRS attitude solution."""
+
+    def __init__(self, imu: ImuParameters, ahrs: AhrsParameters, seed: int = 0):
+        self.p, self.ahrs = imu, ahrs
+        self.rng = np.random.default_rng(seed)
+        self.gyro_bias = self.rng.normal(0.0, imu.gyro_bias_initial, 3)
+        self.accel_bias = self.rng.normal(0.0, imu.accel_bias_initial, 3)
+        self.heading_bias = float(self.rng.normal(0.0, ahrs.heading_bias))
+        self.dt = 1.0 / imu.rate_hz
+
+    def step_gyro_bias(self, amount_rad_s: np.ndarray) -> None:
+        """Add a step to the gyro biases [rad/s] (a fault: the bias jumps, as after a shock)."""
+        self.gyro_bias = self.gyro_bias + np.asarray(amount_rad_s, dtype=float)
+
+    def measure(self, angular_rate: np.ndarray, acceleration_body: np.ndarray, euler: np.ndarray,
+                gravity: float = 9.81) -> ImuReading:
+        """One reading from the true body rates [rad/s], acceleration [m/s^2] and Euler angles [rad].
+
+        The biases walk by one sample interval (1 / rate_hz) first.
+        """
+        p, dt, rng = self.p, self.dt, self.rng
+        self.gyro_bias = self.gyro_bias + rng.normal(0.0, p.gyro_bias_random_walk * math.sqrt(dt), 3)
+        self.accel_bias = self.accel_bias + rng.normal(0.0, p.accel_bias_random_walk * math.sqrt(dt), 3)
+        rate = np.asarray(angular_rate, dtype=float) + self.gyro_bias + rng.normal(
+            0.0, p.gyro_noise_density / math.sqrt(dt), 3)
+        roll, pitch, yaw = (float(v) for v in euler)
+        force = specific_force(acceleration_body, roll, pitch, gravity) + self.accel_bias + rng.normal(
+            0.0, p.accel_noise_density / math.sqrt(dt), 3)
+        a = self.ahrs
+        attitude = np.array([roll + rng.normal(0.0, a.roll_pitch_noise), pitch + rng.normal(0.0, a.roll_pitch_noise),
+                             math.remainder(yaw + self.heading_bias + rng.normal(0.0, a.heading_noise), 2 * math.pi)])
+        return ImuReading(rate, force, attitude)
+
+
+class DvlModel:
+    """Bottom-track velocity in the body frame; no reading above its range or in a dropout."""
+
+    def __init__(self, params: DvlParameters, seed: int = 0, dropouts: tuple[tuple[float, float], ...] = ()):
+        self.p = params
+        self.rng = np.random.default_rng(seed)
+        self.dropouts = tuple((float(a), float(b)) for a, b in dropouts)
+        for a, b in self.dropouts:
+            if not (math.isfinite(a) and math.isfinite(b) and a < b):
+                raise SensorConfigError(f"DVL dropout ({a}, {b}) s must be a finite start before its end")
+
+    def has_lock(self, t: float, altitude_m: float) -> bool:
+        """Bottom lock at time ``t`` [s] at ``altitude_m`` above the bottom [m]."""
+        in_dropout = any(a <= t < b for a, b in self.dropouts)
+        return (not in_dropout) and math.isfinite(altitude_m) and 0.0 < altitude_m <= self.p.bottom_lock_range
+
+    def sigma(self, velocity_body: np.ndarray) -> float:
+        """Standard deviation of each axis of a reading [m/s]: scale times speed, and the offset."""
+        speed = float(np.linalg.norm(velocity_body))
+        return math.hypot(self.p.scale_noise * speed, self.p.offset_noise)
+
+    def measure(self, t: float, velocity_body: np.ndarray, altitude_m: float) -> np.ndarray | None:
+        """The velocity over the bottom [m/s] (body FRD), or None without bottom lock."""
+        if not self.has_lock(t, altitude_m):
+            return None
+        v = np.asarray(velocity_body, dtype=float)
+        return v + self.rng.normal(0.0, self.sigma(v), 3)
+
+
+class PressureModel:
+    """Absolute pressure [Pa] at the vehicle's depth; optional bursts of outliers (a fault)."""
+
+    def __init__(self, params: PressureParameters, seed: int = 0, gravity: float = 9.81,
+                 outliers: tuple[tuple[float, int, float], ...] = ()):
+        self.p, self.gravity = params, gravity
+        self.rng = np.random.default_rng(seed)
+        self.outliers = []  # [start time [s], readings left, offset [m]]
+        for start, count, offset in outliers:
+            if not (math.isfinite(start) and int(count) == count and count > 0 and math.isfinite(offset)):
+                raise SensorConfigError(f"pressure outlier burst ({start}, {count}, {offset}) needs a finite start, "
+                                        "a positive whole count and a finite offset")
+            self.outliers.append([float(start), int(count), float(offset)])
+
+    def pressure_at(self, depth_m: float) -> float:
+        """The true pressure at ``depth_m`` [Pa]: p_atm + rho g z."""
+        return self.p.atmosphere + self.p.water_density * self.gravity * depth_m
+
+    def depth_from(self, pressure_pa: float) -> float:
+        """The depth [m] a pressure reading means (the inverse of :meth:`pressure_at`)."""
+        return (pressure_pa - self.p.atmosphere) / (self.p.water_density * self.gravity)
+
+    def measure(self, t: float, depth_m: float) -> float:
+        """One reading [Pa] at time ``t`` [s]; an active outlier burst adds its offset for its count."""
+        offset = 0.0
+        for burst in self.outliers:
+            if t >= burst[0] and burst[1] > 0:
+                offset, burst[1] = burst[2], burst[1] - 1
+                break
+        return self.pressure_at(depth_m + offset) + float(self.rng.normal(0.0, self.p.noise_pa))
+
+
+class GnssModel:
+    """A position fix at the surface only (the antenna out of the water), as latitude and longitude."""
+
+    def __init__(self, params: GnssParameters, seed: int = 0):
+        self.p = params
+        self.rng = np.random.default_rng(seed)
+
+    def to_geodetic(self, north_m: float, east_m: float) -> tuple[float, float]:
+        """Latitude and longitude [deg] of a NED offset from the datum (flat Earth, fine over kilometres)."""
+        lat0 = math.radians(self.p.datum_latitude)
+        return (self.p.datum_latitude + math.degrees(north_m / EARTH_RADIUS_M),
+                self.p.datum_longitude + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(lat0))))
+
+    def to_ned(self, latitude_deg: float, longitude_deg: float) -> tuple[float, float]:
+        """The NED offset [m] of a latitude and longitude from the datum (the inverse of :meth:`to_geodetic`)."""
+        lat0 = math.radians(self.p.datum_latitude)
+        return (math.radians(latitude_deg - self.p.datum_latitude) * EARTH_RADIUS_M,
+                math.radians(longitude_deg - self.p.datum_longitude) * EARTH_RADIUS_M * math.cos(lat0))
+
+    def measure(self, north_m: float, east_m: float, depth_m: float) -> tuple[float, float] | None:
+        """(latitude, longitude) [deg] with the fix's noise, or None when the antenna is under water."""
+        if not (math.isfinite(depth_m) and depth_m <= self.p.antenna_depth_max):
+            return None
+        sigma = self.p.horizontal_noise
+        return self.to_geodetic(north_m + float(self.rng.normal(0.0, sigma)),
+                                east_m + float(self.rng.normal(0.0, sigma)))
