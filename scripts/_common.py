@@ -6,7 +6,7 @@ import os
 import re
 from pathlib import Path
 
-from infante_ros.errors import InputError
+from infante_core.errors import InputError
 
 REPO = Path(__file__).resolve().parent.parent
 

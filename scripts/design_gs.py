@@ -22,8 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_file_problem  # noqa: E402
-
-from infante_ros.errors import InfanteError  # noqa: E402
+from infante_core.errors import InfanteError  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,8 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_file_problem  # noqa: E402
-
-from infante_ros.errors import InfanteError  # noqa: E402
+from infante_core.errors import InfanteError  # noqa: E402
 
 
 def _format_matrix(name: str, m: np.ndarray) -> str:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 SRC = REPO / "ros2_ws" / "src"
-PACKAGES = ("infante_ros", "infante_sim", "infante_control", "infante_bag", "infante_missions")
+PACKAGES = ("infante_core", "infante_ros", "infante_sim", "infante_control", "infante_bag", "infante_missions")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,7 +78,7 @@ MUTANTS = (
            "Mq[iu(0):iu(0) + m, 2 * ny + n + m:] = -2.0 * w.Sdu",
            "Mq[iu(0):iu(0) + m, 2 * ny + n + m:] = 0.0 * w.Sdu",
            ("tests/test_mpc_cost.py",)),
-    Mutant("stamps: a negative stamp accepted", "infante_ros/infante_ros/stamps.py",
+    Mutant("stamps: a negative stamp accepted", "infante_core/infante_core/stamps.py",
            "if not math.isfinite(stamp) or stamp < 0.0:", "if not math.isfinite(stamp):",
            ("tests/test_stamps.py", "tests/test_doctests.py")),
     Mutant("compiled plant: RK4's weights", "infante_sim/infante_sim/compiled_model.py",

@@ -26,8 +26,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_file_problem  # noqa: E402
-
-from infante_ros.errors import InfanteError  # noqa: E402
+from infante_core.errors import InfanteError  # noqa: E402
 
 PATH_SCENARIOS = ("circle_depth", "circle_current", "lawnmower", "waypoints", "helix")
 #: The campaigns' sensor noise (config/campaigns/default.yaml and wide.yaml).

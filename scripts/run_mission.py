@@ -28,8 +28,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import REPO, configure_ros_environment, safe_child  # noqa: E402
-
-from infante_ros.errors import InfanteError  # noqa: E402
+from infante_core.errors import InfanteError  # noqa: E402
 
 
 def _progress(total: float, label: str):

@@ -10,11 +10,13 @@ import pytest
 
 #: The floors, bottom up: each package may import only from the ones listed for it.
 FLOORS = {
-    "infante_ros": {"infante_msgs"},
-    "infante_sim": {"infante_msgs", "infante_ros"},
-    "infante_control": {"infante_msgs", "infante_ros", "infante_sim"},
-    "infante_bag": {"infante_msgs", "infante_ros"},
-    "infante_missions": {"infante_msgs", "infante_ros", "infante_sim", "infante_control", "infante_bag"},
+    "infante_core": set(),
+    "infante_ros": {"infante_core", "infante_msgs"},
+    "infante_sim": {"infante_core", "infante_msgs", "infante_ros"},
+    "infante_control": {"infante_core", "infante_msgs", "infante_ros", "infante_sim"},
+    "infante_bag": {"infante_core", "infante_msgs", "infante_ros"},
+    "infante_missions": {"infante_core", "infante_msgs", "infante_ros", "infante_sim", "infante_control",
+                         "infante_bag"},
 }
 #: Modules that talk to ROS (rclpy or message types); every other module is pure core.
 ROS_MODULES = ("infante_ros.conversions", "infante_ros.qos", "infante_ros.parameters", "infante_ros.spin",
@@ -82,4 +84,35 @@ def test_the_node_processes_never_load_the_design_toolchain():
         "p = load_parameters(); GsAutopilot(p); MpcAutopilot(p, load_preset('tuned'))\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('cvxpy', 'clarabel')))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_the_pure_cores_run_without_ros():
+    """With rclpy, infante_ros and every message package made unimportable, the simulator, the sensors, both
+    autopilots, guidance and the pure-core closed loop import and fly 20 s: they need only infante_core."""
+    blocked = ("rclpy", "infante_ros", "infante_msgs") + ROS_IMPORTS
+    code = (
+        "import sys, importlib.abc\n"
+        f"BLOCKED = {blocked!r}\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in BLOCKED:\n"
+        "            raise ImportError(f'{name} is blocked: the pure core must not need it')\n"
+        "        return None\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from infante_sim.simulator import Simulator\n"
+        "import infante_sim.sensors\n"
+        "from infante_sim.params import load_parameters\n"
+        "from infante_control.scheduled.autopilot import GsAutopilot\n"
+        "from infante_control.mpc.autopilot import MpcAutopilot, load_preset\n"
+        "from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile\n"
+        "from infante_missions.closed_loop import run\n"
+        "p = load_parameters()\n"
+        "for ap in (GsAutopilot(p), MpcAutopilot(p, load_preset('tuned'))):\n"
+        "    g = Guidance(DepthProfile('step', depth_m=10.0, final_m=12.0, start_s=1.0), SpeedProfile(2.0))\n"
+        "    out = run(Simulator(p, dt=0.01, initial_depth=10.0), ap, g, 20.0)\n"
+        "    assert out['metrics']['duration_s'] > 19.0\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & set(BLOCKED)))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "[]", out.stdout

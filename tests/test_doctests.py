@@ -8,7 +8,7 @@ import importlib
 import pytest
 
 #: Modules whose docstrings carry Examples; each must have at least one and pass all.
-MODULES = ("infante_ros.frames", "infante_ros.samples", "infante_ros.ranges", "infante_ros.stamps",
+MODULES = ("infante_core.frames", "infante_core.samples", "infante_core.ranges", "infante_core.stamps",
            "infante_sim.model", "infante_sim.linearize", "infante_sim.yaml_io", "infante_control.common.lti",
            "infante_control.common.autopilot", "infante_control.common.sampling", "infante_control.scheduled.bank",
            "infante_missions.report", "infante_missions.monte_carlo", "infante_control.design.bank_design",

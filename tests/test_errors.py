@@ -6,6 +6,7 @@ import re
 
 import numpy as np
 import pytest
+from infante_core.errors import InfanteError, InputError
 
 from infante_bag.bag_diff import BagDiffError
 from infante_bag.bag_reader import BagReadError
@@ -19,7 +20,6 @@ from infante_missions.campaign import CampaignError
 from infante_missions.campaign_engine import CampaignRunError
 from infante_missions.scenario import ScenarioError
 from infante_ros.conversions import OdometryError
-from infante_ros.errors import InfanteError, InputError
 from infante_sim.params import ParameterError
 
 
@@ -85,9 +85,10 @@ def test_a_node_that_cannot_be_built_from_bad_input_says_one_line_and_a_bug_keep
 def test_a_velocity_form_loop_refuses_what_would_fly_wrongly(change, needle):
     """Limits, sample time, the design points' order and each gain's shape are checked when the loop is built,
     each error naming the argument (a wrong K was a numpy broadcast error at the first step)."""
+    from infante_core.errors import InputError
+
     from infante_control.scheduled.bank import load_bank
     from infante_control.scheduled.velocity_form import VelocityFormLoop
-    from infante_ros.errors import InputError
 
     points = load_bank()["loops"]["vertical"]["points"]
     args = {"points": points, "n_meas": 3, "m": 2, "filter_rad_s": None, "sample_time_s": 0.1, "u_limit": 0.4363,
@@ -104,8 +105,9 @@ def test_a_velocity_form_loop_refuses_what_would_fly_wrongly(change, needle):
 @pytest.mark.parametrize("kwargs, needle", [({"thrust_min": 100.0, "thrust_max": 50.0}, "thrust_min"),
                                             ({"kp": -1.0}, "kp and ki"), ({"X_uu": float("inf")}, "X_uu")])
 def test_the_surge_loop_refuses_impossible_limits_and_gains(kwargs, needle):
+    from infante_core.errors import InputError
+
     from infante_control.common.surge import SurgeController
-    from infante_ros.errors import InputError
 
     args = {"X_uu": -50.0, "thrust_min": -100.0, "thrust_max": 500.0, "sample_time_s": 0.1} | kwargs
     with pytest.raises(InputError, match=needle):

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from infante_core.frames import euler_ned_to_enu, quaternion_from_euler
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -21,7 +22,6 @@ from rosgraph_msgs.msg import Clock
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped, GuidanceSetpoint
 from infante_ros.conversions import time_to_ros
-from infante_ros.frames import euler_ned_to_enu, quaternion_from_euler
 from infante_sim.params import load_parameters
 from infante_sim.simulator import SAFE_COMMAND
 

@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from infante_ros.conversions import OdometryError, odometry_from_ros, odometry_to_ros
-from infante_ros.frames import (
+from infante_core.frames import (
     enu_to_ned,
     euler_enu_to_ned,
     euler_from_quaternion,
@@ -20,6 +18,8 @@ from infante_ros.frames import (
     ned_to_enu,
     quaternion_from_euler,
 )
+
+from infante_ros.conversions import OdometryError, odometry_from_ros, odometry_to_ros
 from infante_sim.simulator import Measurement
 
 angles = st.floats(-math.pi + 1e-3, math.pi - 1e-3)
@@ -93,8 +93,9 @@ def test_non_finite_odometry_is_refused_naming_the_field():
 
 def test_water_velocity_round_trip_and_frames():
     """The speed log's FRD velocity goes out FLU in base_link (REP 103) and comes back exactly."""
+    from infante_core.samples import WaterVelocitySample
+
     from infante_ros.conversions import water_velocity_from_ros, water_velocity_to_ros
-    from infante_ros.samples import WaterVelocitySample
 
     sample = WaterVelocitySample(12.34, 1.9, 0.1, -0.05)
     msg = water_velocity_to_ros(sample)

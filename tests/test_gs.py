@@ -227,8 +227,9 @@ def test_the_loop_flies_the_gain_of_the_measured_speed(bank):
 def test_the_autopilot_schedules_on_the_speed_through_the_water(params, bank):
     """Every step hands both loops the speed log's speed (not the ground speed), clipped to the bank's
     range and low-passed (SPEED_FILTER_S): computed here step by step."""
+    from infante_core.samples import OdometrySample
+
     from infante_control.scheduled.autopilot import SPEED_FILTER_S
-    from infante_ros.samples import OdometrySample
 
     ap = GsAutopilot(params, bank)
     seen = []

@@ -114,13 +114,14 @@ def test_node_refuses_bad_parameters_at_construction_and_at_set_time(ros):
 
 def test_setpoint_and_path_are_in_the_odometry_frame(ros):
     """One world frame for everything the stack publishes about the world: odom (REP 105)."""
-    from infante_ros.frames import WORLD_FRAME
+    from infante_core.frames import WORLD_FRAME
 
     node = ros.add(GuidanceNode(context=ros.context))
     captured = []
     node.pub_setpoint = type("Capture", (), {"publish": lambda self, m: captured.append(m)})()
+    from infante_core.samples import OdometrySample
+
     from infante_ros.conversions import odometry_to_ros
-    from infante_ros.samples import OdometrySample
 
     node._on_odometry(odometry_to_ros(OdometrySample(0.0, 0, 0, 10.0, 0, 0, 0, 2.0, 0, 0, 0, 0, 0)))
     assert WORLD_FRAME == "odom" and [m.header.frame_id for m in captured] == ["odom"]

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from infante_core.samples import ActuatorSample, WaterVelocitySample
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from test_faults import Capture, assert_commands_safe, odometry, setpoint_msg
@@ -25,7 +26,6 @@ from infante_msgs.msg import ActuatorCommand
 from infante_ros import topics
 from infante_ros.conversions import command_to_ros, water_velocity_to_ros
 from infante_ros.qos import qos_from_spec
-from infante_ros.samples import ActuatorSample, WaterVelocitySample
 from infante_sim.params import load_parameters
 
 REPO = Path(__file__).resolve().parent.parent

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from infante_core.samples import OdometrySample
 
 from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
 from infante_control.mpc.autopilot import MpcAutopilot, load_preset
 from infante_control.scheduled.autopilot import GsAutopilot
-from infante_ros.samples import OdometrySample
 from infante_sim.linearize import trimmed_state
 from infante_sim.model import IX, InfanteModel
 from infante_sim.params import load_parameters

@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from infante_core.frames import wrap_angle
 from scipy.integrate import solve_ivp
 
 from infante_missions.metrics import fit_circle
-from infante_ros.frames import wrap_angle
 from infante_sim.linearize import horizontal_plane, trim, trimmed_state, vertical_plane
 from infante_sim.model import IX, InfanteModel
 from infante_sim.params import ParameterError, load_parameters, parameters_from_document, provenance

@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
+from infante_core.samples import OdometrySample
 
 from infante_control.common.autopilot import MeasurementError
 from infante_control.guidance.core import DepthProfile, Guidance, SpeedProfile
 from infante_control.mpc.autopilot import MpcAutopilot, load_preset
 from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
 from infante_missions.closed_loop import run
-from infante_ros.samples import OdometrySample
 from infante_sim.params import load_parameters
 from infante_sim.simulator import CurrentConfig, Simulator
 

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
+from infante_core.ranges import DEPTH_M, SPEED_MPS
 from rclpy.parameter import Parameter
-
-from infante_ros.ranges import DEPTH_M, SPEED_MPS
 
 
 def _nodes(ros, tmp_path):

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 
+from infante_core.samples import ActuatorSample
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_ros.conversions import command_to_ros, odometry_from_ros, time_from_ros
-from infante_ros.samples import ActuatorSample
 from infante_sim.sim_node import COMMAND_QOS, SENSOR_QOS, TOPIC_COMMAND, TOPIC_DEPTH, TOPIC_ODOMETRY, SimNode
 
 

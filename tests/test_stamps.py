@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 from geometry_msgs.msg import TwistStamped
+from infante_core.samples import WaterVelocitySample
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -14,7 +15,6 @@ from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, Gu
 from infante_ros import topics
 from infante_ros.conversions import time_from_ros, time_to_ros, water_velocity_to_ros
 from infante_ros.qos import qos_from_spec
-from infante_ros.samples import WaterVelocitySample
 
 FAR_FUTURE_S = 2_000_000.0
 

@@ -6,6 +6,7 @@
   <description>rosbag2-compatible MCAP recording (pure writer core), the recorder node, and bag recovery.</description>
   <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>infante_core</exec_depend>
   <exec_depend>infante_ros</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>

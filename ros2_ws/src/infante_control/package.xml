@@ -6,6 +6,7 @@
   <description>INFANTE AUV controllers (MPC, gain-scheduled H-infinity) and guidance: pure cores and thin nodes.</description>
   <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>infante_core</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>infante_msgs</exec_depend>

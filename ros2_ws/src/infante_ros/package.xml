@@ -3,9 +3,10 @@
 <package format="3">
   <name>infante_ros</name>
   <version>0.1.0</version>
-  <description>Shared ROS helpers of the INFANTE stack: frames (the one place), typed samples, topics, QoS, message conversions, parameter descriptors, the spin loop.</description>
+  <description>Shared ROS helpers of the INFANTE stack: topics, QoS, message conversions, parameter descriptors, discovery, the spin loop (the ROS-free types are in infante_core).</description>
   <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>infante_core</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>infante_msgs</exec_depend>

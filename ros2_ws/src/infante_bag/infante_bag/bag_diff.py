@@ -12,8 +12,9 @@ import dataclasses
 from collections.abc import Iterator
 from pathlib import Path
 
+from infante_core.errors import InfanteError
+
 from infante_bag.bag_reader import mcap_path
-from infante_ros.errors import InfanteError
 
 #: Message type -> fields holding wall-clock time, which no two runs share.
 WALL_CLOCK_FIELDS: dict[str, tuple[str, ...]] = {"infante_msgs/msg/ControllerStatus": ("solve_time_us",)}

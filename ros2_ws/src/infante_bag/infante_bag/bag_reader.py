@@ -15,9 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-from infante_ros.errors import InfanteError
-from infante_ros.frames import enu_to_ned, euler_ned_from_enu_quaternion, flu_to_frd
+from infante_core.errors import InfanteError
+from infante_core.frames import enu_to_ned, euler_ned_from_enu_quaternion, flu_to_frd
 
 
 @dataclass(frozen=True)

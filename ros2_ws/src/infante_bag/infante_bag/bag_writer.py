@@ -33,9 +33,8 @@ from pathlib import Path
 
 import mcap.writer
 import yaml
+from infante_core.errors import InfanteError
 from mcap.writer import CompressionType, Writer
-
-from infante_ros.errors import InfanteError
 
 LIBRARY = "infante_bag 0.1 (mcap python)"
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",

@@ -24,8 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from infante_ros.errors import InfanteError
+from infante_core.errors import InfanteError
 
 #: Primitive ros2msg types: (struct format character, size in bytes).
 PRIMITIVES = {"bool": ("?", 1), "byte": ("B", 1), "char": ("B", 1), "int8": ("b", 1), "uint8": ("B", 1),

@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import sys
 
+from infante_core.errors import InputError
 from rclpy.node import Node
 
 import foxglove
 from infante_bag.bag_writer import MessageDefinitions, stamp_from_cdr, stamp_offset
 from infante_bag.recorder_node import message_class
 from infante_ros import topics as stack_topics
-from infante_ros.errors import InputError
 from infante_ros.parameters import guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node

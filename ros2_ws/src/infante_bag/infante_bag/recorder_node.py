@@ -22,17 +22,17 @@ import importlib
 import sys
 from pathlib import Path
 
+from infante_core.errors import InputError
+from infante_core.stamps import RefusalLog
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from infante_bag.bag_writer import CHUNK_SIZE_BYTES, ZSTD_LEVEL, BagError, BagWriter, qos_profile, stamp_from_cdr
 from infante_ros import topics as stack_topics
-from infante_ros.errors import InputError
 from infante_ros.parameters import flag, float_range, guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
-from infante_ros.stamps import RefusalLog
 from infante_ros.topics import TopicSpec
 
 EXCLUDED = ("/rosout", "/parameter_events")

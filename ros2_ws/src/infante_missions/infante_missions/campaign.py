@@ -44,9 +44,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from infante_core.errors import InfanteError
 
 from infante_missions.scenario import Scenario, ScenarioError, config_dir, load_scenario, read_named_yaml
-from infante_ros.errors import InfanteError
 from infante_sim.params import InfanteParameters, load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig
 

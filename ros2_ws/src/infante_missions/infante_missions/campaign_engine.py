@@ -30,9 +30,9 @@ from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+from infante_core.errors import InfanteError
 
 from infante_missions.campaign import DRAWN, HYDRODYNAMIC, METRICS, Campaign, run_one
-from infante_ros.errors import InfanteError
 
 RESULTS_DIR = "runs.parquet"
 KEY = ("scenario", "controller", "index")

@@ -11,12 +11,12 @@ import dataclasses
 import math
 
 import numpy as np
+from infante_core.errors import InputError
+from infante_core.frames import wrap_angle
+from infante_core.samples import ActuatorSample, OdometrySample
 
 from infante_control.guidance.core import Guidance
 from infante_missions.metrics import first_lap_length, run_metrics
-from infante_ros.errors import InputError
-from infante_ros.frames import wrap_angle
-from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.compiled_model import plant_kind
 from infante_sim.simulator import Simulator
 

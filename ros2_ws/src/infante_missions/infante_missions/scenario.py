@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from infante_core.errors import InfanteError
+from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 
-from infante_ros.errors import InfanteError
-from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_sim.params import load_parameters
 from infante_sim.yaml_io import load_yaml
 

@@ -2,7 +2,7 @@
 
 Frames: the core is NED/FRD; ``nav_msgs/Odometry`` is REP 103/105: the pose of ``base_link``
 (FLU) in ``odom`` (ENU), twist in ``base_link``. Every frame operation is in
-:mod:`infante_ros.frames`; this module only moves fields.
+:mod:`infante_core.frames`; this module only moves fields.
 """
 
 from __future__ import annotations
@@ -11,13 +11,8 @@ import math
 
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped, TwistStamped
-from nav_msgs.msg import Odometry, Path
-from tf2_msgs.msg import TFMessage
-from visualization_msgs.msg import Marker
-
-from infante_msgs.msg import ActuatorCommand, DepthStamped
-from infante_ros.errors import InfanteError, InputError
-from infante_ros.frames import (
+from infante_core.errors import InfanteError, InputError
+from infante_core.frames import (
     BODY_FRAME,
     BODY_FRD_FRAME,
     ENU_TO_NED_QUATERNION,
@@ -33,7 +28,12 @@ from infante_ros.frames import (
     ned_to_enu,
     quaternion_from_euler,
 )
-from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
+from infante_core.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
+from nav_msgs.msg import Odometry, Path
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker
+
+from infante_msgs.msg import ActuatorCommand, DepthStamped
 
 
 class OdometryError(InfanteError, ValueError):

@@ -11,8 +11,9 @@ import os
 import random
 import time
 
+from infante_core.errors import InputError
+
 from infante_ros import topics
-from infante_ros.errors import InputError
 
 #: Domain ids that work with Fast DDS's default port mapping on one machine (0 is left to users).
 DOMAIN_RANGE = range(1, 102)

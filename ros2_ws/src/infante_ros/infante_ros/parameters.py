@@ -4,22 +4,21 @@ rclpy rejects a value of the wrong type or outside a declared range at set time.
 descriptor is ``read_only`` unless the node applies changes live (the guidance node does,
 through its core's own validation, as ros-controls' ``PidROS`` does): a parameter that is read
 once must not let ``ros2 param set`` report a success that changes nothing. Bounds of physical
-quantities come from :mod:`infante_ros.ranges`.
+quantities come from :mod:`infante_core.ranges`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
+from infante_core.errors import InputError
+from infante_core.ranges import Range
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
-
-from infante_ros.errors import InputError
-from infante_ros.ranges import Range
 
 
 def float_range(description: str, low: float | Range | None = None, high: float | None = None,
                 read_only: bool = True) -> ParameterDescriptor:
-    """A double parameter; ``low`` may be a :class:`~infante_ros.ranges.Range` (then no ``high``)."""
+    """A double parameter; ``low`` may be a :class:`~infante_core.ranges.Range` (then no ``high``)."""
     if isinstance(low, Range):
         low, high = low
     d = ParameterDescriptor(description=description, type=ParameterType.PARAMETER_DOUBLE, read_only=read_only)

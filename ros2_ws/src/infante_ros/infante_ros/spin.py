@@ -6,10 +6,9 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from infante_core.errors import InfanteError, InputError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-from infante_ros.errors import InfanteError, InputError
 
 try:  # rclpy's C extension error (a bad --params-file, a context already shut down)
     from rclpy._rclpy_pybind11 import RCLError

@@ -24,13 +24,13 @@ import os
 import time
 from collections.abc import Sequence
 
+import infante_core.frames as frames
 import numpy as np
+from infante_core.errors import InputError
 from numba import njit
 from numba.extending import register_jitable
 
-import infante_ros.frames as frames
 import infante_sim.model as model_module
-from infante_ros.errors import InputError
 from infante_sim.model import InfanteModel
 
 PLANT_KINDS = ("compiled", "python")

@@ -12,9 +12,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from infante_core.errors import InputError
 from scipy.optimize import least_squares
 
-from infante_ros.errors import InputError
 from infante_sim.model import IX, N_STATES, STATE_NAMES, InfanteModel
 from infante_sim.params import InfanteParameters
 

@@ -15,8 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
-from infante_ros.errors import InfanteError
+from infante_core.errors import InfanteError
 
 DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent.parent / "config" / "infante_params.yaml"
 SOURCES = ("seed_table2", "seed_AB", "axisymmetry", "assumption")

@@ -29,8 +29,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-
-from infante_ros.errors import InfanteError
+from infante_core.errors import InfanteError
 
 DEFAULT_SENSORS_FILE = Path(__file__).resolve().parent.parent / "config" / "sensors.yaml"
 #: Mean Earth radius for the flat-Earth conversion of NED offsets to latitude and longitude [m].

@@ -43,6 +43,10 @@ import sys
 import time as wall
 
 from geometry_msgs.msg import TwistStamped
+from infante_core.errors import InputError
+from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
+from infante_core.samples import ActuatorSample
+from infante_core.stamps import MAX_LEAD_S, RefusalLog
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -65,15 +69,11 @@ from infante_ros.conversions import (
     water_velocity_to_ros,
 )
 from infante_ros.discovery import SECOND_STACK, graph_interference
-from infante_ros.errors import InputError
 from infante_ros.parameters import flag, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
 from infante_ros.qos import qos_from_spec
-from infante_ros.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
-from infante_ros.samples import ActuatorSample
 from infante_ros.spin import spin_node
-from infante_ros.stamps import MAX_LEAD_S, RefusalLog
 from infante_sim.envelope import Envelope
 from infante_sim.params import load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator

@@ -10,10 +10,10 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from infante_core.errors import InputError
+from infante_core.frames import ned_to_body
+from infante_core.samples import DepthSample, OdometrySample, WaterVelocitySample
 
-from infante_ros.errors import InputError
-from infante_ros.frames import ned_to_body
-from infante_ros.samples import DepthSample, OdometrySample, WaterVelocitySample
 from infante_sim.compiled_model import (
     NOISE_DRAW_OF_VALUE,
     CompiledInfanteModel,

@@ -1,6 +1,6 @@
 """What every autopilot shares: measurements, setpoints, outputs, and the plant family (no rclpy).
 
-An autopilot maps a measurement (an :class:`infante_ros.samples.OdometrySample`, NED/FRD) and a
+An autopilot maps a measurement (an :class:`infante_core.samples.OdometrySample`, NED/FRD) and a
 setpoint (depth, pitch, heading, yaw-rate feed-forward, speed) to fin and thrust commands.
 Validation raises typed errors (:class:`MeasurementError`, :class:`SetpointError`), which the
 node catches and counts; any other exception is a bug and is not disguised as bad input.
@@ -13,11 +13,11 @@ import math
 from functools import lru_cache
 
 import numpy as np
+from infante_core.errors import InfanteError
+from infante_core.frames import wrap_angle
+from infante_core.ranges import DEPTH_M, SPEED_MPS
+from infante_core.samples import ODOMETRY_FIELDS, OdometrySample
 
-from infante_ros.errors import InfanteError
-from infante_ros.frames import wrap_angle
-from infante_ros.ranges import DEPTH_M, SPEED_MPS
-from infante_ros.samples import ODOMETRY_FIELDS, OdometrySample
 from infante_sim.linearize import IX, LinearModel, linearize_full
 from infante_sim.params import InfanteParameters
 
@@ -167,12 +167,12 @@ def actuator_implausibility(sample, previous, params: InfanteParameters, toleran
     The actuator model saturates every fin at ``fin_limit`` [rad], moves it at most at
     ``fin_rate_limit`` [rad/s] and keeps the thrust within [``thrust_min``, ``thrust_max``] [N].
     A deflection beyond the limit, a thrust outside the range, or a fin that moved further since
-    ``previous`` (the last accepted sample, an :class:`~infante_ros.samples.ActuatorSample`) than
+    ``previous`` (the last accepted sample, an :class:`~infante_core.samples.ActuatorSample`) than
     the rate limit allows over the time between their stamps is not a measurement.
 
     Examples
     --------
-    >>> from infante_ros.samples import ActuatorSample
+    >>> from infante_core.samples import ActuatorSample
     >>> from infante_sim.params import load_parameters
     >>> p = load_parameters()
     >>> actuator_implausibility(ActuatorSample(1.0, 1e6, 0.0, 0.0, 100.0), None, p)[:36]

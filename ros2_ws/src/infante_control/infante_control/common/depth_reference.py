@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from infante_ros.errors import InputError
+from infante_core.errors import InputError
 
 
 @dataclasses.dataclass(frozen=True)

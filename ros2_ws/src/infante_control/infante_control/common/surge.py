@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from infante_ros.errors import InputError
+from infante_core.errors import InputError
 
 
 class SurgeController:

@@ -58,11 +58,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from infante_core.errors import InputError
 
 from infante_control.common.autopilot import PlantFamily
 from infante_control.design import hinf
 from infante_control.scheduled.bank import BANK_FILE, BANK_FORMAT_VERSION, bank_hash, interpolate_gain
-from infante_ros.errors import InputError
 from infante_sim.params import InfanteParameters
 
 DEFAULT_SPEEDS = (1.0, 1.5, 2.0, 2.5)

@@ -41,9 +41,10 @@ import dataclasses
 import math
 from collections.abc import Sequence
 
-from infante_ros.errors import InfanteError
-from infante_ros.frames import wrap_angle
-from infante_ros.ranges import COMMANDED_SPEED_MPS
+from infante_core.errors import InfanteError
+from infante_core.frames import wrap_angle
+from infante_core.ranges import COMMANDED_SPEED_MPS
+
 from infante_sim.params import load_parameters
 
 #: Smallest circle radius accepted [m]. The plant's steady turn at full rudder (0.436 rad)

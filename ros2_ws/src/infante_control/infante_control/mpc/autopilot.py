@@ -10,7 +10,7 @@ a disturbance in heave and pitch acceleration estimated for offset-free tracking
 Heading loop: states [v, r, psi], input delta_r, measured [psi, r], controlled [psi, r]
 with references [psi_ref, yaw-rate feed-forward], soft bound on r, yaw-acceleration
 disturbance. The scheduled speed is the forward speed through the water (the speed log's; see
-:attr:`~infante_ros.samples.OdometrySample.scheduling_speed_mps`) snapped to a 0.05 m/s grid;
+:attr:`~infante_core.samples.OdometrySample.scheduling_speed_mps`) snapped to a 0.05 m/s grid;
 the models are re-linearized from the plant family when it moves to another grid point.
 
 Depth reference (preset ``reference``, the ``tuned`` one has it, ``seed`` does not): the depth
@@ -33,6 +33,8 @@ import math
 from pathlib import Path
 
 import numpy as np
+from infante_core.errors import InputError
+from infante_core.samples import ActuatorSample, OdometrySample
 
 from infante_control.common.autopilot import (
     SPEED_GRID_STEP,
@@ -45,8 +47,6 @@ from infante_control.common.autopilot import (
 from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
 from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
-from infante_ros.errors import InputError
-from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.params import InfanteParameters
 from infante_sim.simulator import SAFE_COMMAND
 from infante_sim.yaml_io import load_yaml

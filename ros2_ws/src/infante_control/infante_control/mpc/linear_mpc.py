@@ -53,9 +53,9 @@ import numpy as np
 import osqp
 import scipy.linalg
 import scipy.sparse as sp
+from infante_core.errors import InputError
 
 from infante_control.common.lti import zoh_discretize
-from infante_ros.errors import InputError
 
 QP_FORMS = ("condensed", "sparse")
 
@@ -191,7 +191,7 @@ class PlantModel:
         ...            C_soft=np.eye(2), u_min=[-1.0], u_max=[1.0], du_max=[0.1])
         Traceback (most recent call last):
         ...
-        infante_ros.errors.InputError: PlantModel.C_meas has shape (3, 3); it must have 2 columns (A is 2 x 2)
+        infante_core.errors.InputError: PlantModel.C_meas has shape (3, 3); it must have 2 columns (A is 2 x 2)
         """
         for name in ("A", "B", "B_d", "C_meas", "C_y", "C_soft"):
             value = np.asarray(getattr(self, name), dtype=float)

@@ -32,6 +32,10 @@ from __future__ import annotations
 import math
 
 from geometry_msgs.msg import TwistStamped
+from infante_core.frames import BODY_FRAME
+from infante_core.ranges import DEPTH_M, SPEED_MPS
+from infante_core.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
+from infante_core.stamps import RefusalLog, StampGate
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -58,12 +62,8 @@ from infante_ros.conversions import (
     water_velocity_from_ros,
 )
 from infante_ros.discovery import publisher_names
-from infante_ros.frames import BODY_FRAME
 from infante_ros.parameters import flag, float_range, guard_parameters
 from infante_ros.qos import qos_from_spec
-from infante_ros.ranges import DEPTH_M, SPEED_MPS
-from infante_ros.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
-from infante_ros.stamps import RefusalLog, StampGate
 from infante_sim.simulator import SAFE_COMMAND
 
 #: How far above the surface a depth reading may be (waves, a sensor offset) before it is refused [m].

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import sys
 
+from infante_core.ranges import SPEED_MPS
 from rclpy.node import Node
 
 from infante_control.nodes.autopilot_node import AutopilotNode
 from infante_control.scheduled.autopilot import GsAutopilot
 from infante_control.scheduled.bank import load_bank
 from infante_ros.parameters import float_range, load_from_parameter, text
-from infante_ros.ranges import SPEED_MPS
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
 

@@ -20,6 +20,10 @@ import copy
 import math
 import sys
 
+from infante_core.errors import InputError
+from infante_core.frames import WORLD_FRAME
+from infante_core.ranges import DEPTH_M, HEADING_RAD
+from infante_core.stamps import RefusalLog, StampGate
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -31,13 +35,9 @@ from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros, target_marker_to_ros
-from infante_ros.errors import InputError
-from infante_ros.frames import WORLD_FRAME
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.qos import qos_from_spec
-from infante_ros.ranges import DEPTH_M, HEADING_RAD
 from infante_ros.spin import spin_node
-from infante_ros.stamps import RefusalLog, StampGate
 
 #: Descriptors (unit and meaning) of the guidance parameters; defaults in GUIDANCE_DEFAULTS. All but the
 #: period are applied live, through the guidance core's validation (a bad value is refused, naming it).

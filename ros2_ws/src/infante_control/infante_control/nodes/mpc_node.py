@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 
+from infante_core.ranges import SPEED_MPS
 from nav_msgs.msg import Path
 from rclpy.node import Node
 
@@ -22,7 +23,6 @@ from infante_ros import topics
 from infante_ros.conversions import path_to_ros
 from infante_ros.parameters import float_range, load_from_parameter, text
 from infante_ros.qos import qos_from_spec
-from infante_ros.ranges import SPEED_MPS
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 
+from infante_core.samples import ActuatorSample
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
@@ -18,7 +19,6 @@ from infante_ros.conversions import command_to_ros, time_from_ros
 from infante_ros.parameters import float_range as _range
 from infante_ros.parameters import guard_parameters
 from infante_ros.qos import qos_from_spec
-from infante_ros.samples import ActuatorSample
 from infante_ros.spin import spin_node
 
 

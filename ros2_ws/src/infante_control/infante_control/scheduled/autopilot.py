@@ -24,13 +24,13 @@ import functools
 import time
 
 import numpy as np
+from infante_core.samples import ActuatorSample, OdometrySample
 
 from infante_control.common.autopilot import Command, HeadingUnwrapper, validate_measurement, validate_setpoint
 from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
 from infante_control.scheduled.bank import load_bank
 from infante_control.scheduled.velocity_form import VelocityFormLoop
-from infante_ros.samples import ActuatorSample, OdometrySample
 from infante_sim.linearize import horizontal_plane
 from infante_sim.params import InfanteParameters
 

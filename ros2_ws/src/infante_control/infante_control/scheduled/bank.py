@@ -12,8 +12,8 @@ import json
 from pathlib import Path
 
 import numpy as np
+from infante_core.errors import InfanteError
 
-from infante_ros.errors import InfanteError
 from infante_sim.params import InfanteParameters
 
 #: The bank document's format; a bank of another format is refused.

@@ -29,10 +29,10 @@ large manoeuvres such as the seed's 200 m dive).
 from __future__ import annotations
 
 import numpy as np
+from infante_core.errors import InputError
 
 from infante_control.common.lti import zoh_discretize
 from infante_control.scheduled.bank import interpolate_gain
-from infante_ros.errors import InputError
 
 
 def split_gain(K: np.ndarray, n_meas: int, m: int, n_int: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ import math
 import time
 from collections.abc import Callable
 
-from infante_ros.errors import InputError
+from infante_core.errors import InputError
 
 #: How far [s] of sim time a stamp may lead the node's clock. /clock and the data it stamps are
 #: published together; a node may process a lockstep burst's data before its clock, one command

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from infante_ros.errors import InputError
+from infante_core.errors import InputError
 
 #: ROS world frame (REP 105, ENU) of odometry, paths and setpoints.
 WORLD_FRAME = "odom"
