@@ -24,15 +24,27 @@ def test_a_domain_with_another_node_on_it_is_passed_over(ros, monkeypatch):
 
     ros.add(Node("someone_else", context=ros.context))
     busy = ros.domain_id
-    free = next(d for d in discovery.DOMAIN_RANGE if d != busy and not discovery.other_nodes_on(d))
+    every = list(discovery.DOMAIN_RANGE)
     ros.spin_until(lambda: False, 0.2)
     assert any("/someone_else" in discovery.other_nodes_on(busy, wait_s=1.5) for _ in range(3))
     monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
-    monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy, free])
-    # whichever order the candidates come in (discovery on a loaded machine can take seconds)
-    orders = {seed: random.Random(seed).sample([busy, free], 2)[0] for seed in range(6)}
-    for seed in {orders[s]: s for s in orders}.values():
-        assert discovery.pick_domain(wait_s=3.0, seed=seed) == free
+    # whichever order the candidates come in (discovery on a loaded machine can take seconds); another
+    # run on this machine may take the free domain meanwhile: then the probe is right to refuse it, and
+    # the test takes another free one
+    for _attempt in range(3):
+        free = next(d for d in every if d != busy and not discovery.other_nodes_on(d))
+        monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy, free])
+        orders = {seed: random.Random(seed).sample([busy, free], 2)[0] for seed in range(6)}
+        try:
+            picked = [discovery.pick_domain(wait_s=3.0, seed=seed) for seed in {orders[s]: s for s in orders}.values()]
+        except RuntimeError:
+            if discovery.other_nodes_on(free):
+                continue  # someone else came onto it
+            raise
+        assert picked and all(d == free for d in picked), picked
+        break
+    else:
+        pytest.fail("every free domain tried was taken by another run meanwhile")
     monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy])
     with pytest.raises(RuntimeError, match="no free DDS domain"):
         discovery.pick_domain(wait_s=3.0)
