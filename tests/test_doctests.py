@@ -12,7 +12,8 @@ MODULES = ("infante_core.frames", "infante_core.samples", "infante_core.ranges",
            "infante_sim.model", "infante_sim.linearize", "infante_sim.yaml_io", "infante_control.common.lti",
            "infante_control.common.autopilot", "infante_control.common.sampling", "infante_control.scheduled.bank",
            "infante_missions.report", "infante_missions.monte_carlo", "infante_control.design.bank_design",
-           "infante_bag.bag_writer")
+           "infante_bag.bag_writer", "infante_control.guidance.paths", "infante_sim.sensors",
+           "infante_control.design.lpv", "infante_missions.metrics")
 
 
 @pytest.mark.parametrize("name", MODULES)
