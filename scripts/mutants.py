@@ -9,7 +9,9 @@ Each mutant is one exact text replacement in one source file. It is applied to a
 of the workspace's Python packages, which goes first on PYTHONPATH for a pytest run of the tests
 that should catch it (the working tree is never written); a mutant is killed when that run fails.
 A replacement whose text is not found exactly once is reported as stale (the code moved on: update
-the mutant). `make mutants` runs it; it is not part of `make test` (one pytest run per mutant).
+the mutant). First, the chosen mutants' tests run once on the unmutated copy: if they fail there (a
+test that reads a file the copy lacks), every mutant would look killed, and the run stops.
+`make mutants` runs it; it is not part of `make test` (one pytest run per mutant).
 """
 
 from __future__ import annotations
@@ -137,6 +139,14 @@ def _pythonpath(root: Path) -> str:
     return os.pathsep.join(paths + [os.environ.get("PYTHONPATH", "")])
 
 
+def baseline_passes(mutants, work: Path) -> tuple[bool, str]:
+    """Whether every listed test passes on the unmutated temporary copy (else a kill would mean nothing)."""
+    noop = Mutant("baseline", mutants[0].path, mutants[0].old, mutants[0].old,
+                  tuple(dict.fromkeys(t for m in mutants for t in m.tests)))
+    verdict, seconds = run_mutant(noop, work)
+    return verdict == "SURVIVED", f"{seconds:.1f} s"
+
+
 def run_mutant(mutant: Mutant, work: Path) -> tuple[str, float]:
     """'killed', 'SURVIVED' or 'stale' (the text to replace is not there exactly once), and the seconds taken."""
     start = time.perf_counter()
@@ -172,6 +182,12 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     results = []
     with tempfile.TemporaryDirectory(prefix="infante-mutants-") as tmp:
+        ok, took = baseline_passes(chosen, Path(tmp))
+        if not ok:  # e.g. a test that reads a file the copy lacks: every mutant would look killed
+            print(f"mutants.py: the tests fail on the unmutated copy ({took}): no kill would mean anything",
+                  file=sys.stderr)
+            return 1
+        print(f"baseline   {took:>8s}  the tests pass on the unmutated copy", flush=True)
         for m in chosen:
             verdict, seconds = run_mutant(m, Path(tmp))
             results.append((m, verdict, seconds))

@@ -11,12 +11,12 @@ import pytest
 import yaml
 
 from infante_sim.sensors import (
-    DEFAULT_SENSORS_FILE,
     DvlModel,
     GnssModel,
     ImuModel,
     PressureModel,
     SensorConfigError,
+    default_sensors_file,
     load_sensor_parameters,
     sensor_parameters_from_document,
     specific_force,
@@ -26,7 +26,7 @@ S = load_sensor_parameters()
 
 
 def test_every_entry_has_a_value_a_unit_and_a_source():
-    doc = yaml.safe_load(DEFAULT_SENSORS_FILE.read_text(encoding="utf-8"))
+    doc = yaml.safe_load(default_sensors_file().read_text(encoding="utf-8"))
     for section, entries in doc["sensors"].items():
         for name, entry in entries.items():
             assert {"value", "unit", "source"} <= set(entry), (section, name)
@@ -39,7 +39,7 @@ def test_every_entry_has_a_value_a_unit_and_a_source():
     ("pressure", "water_density", float("nan"), "sensors.pressure.water_density = nan is not a finite number"),
 ])
 def test_a_bad_entry_is_named_with_its_value(section, name, value, needle):
-    doc = yaml.safe_load(DEFAULT_SENSORS_FILE.read_text(encoding="utf-8"))
+    doc = yaml.safe_load(default_sensors_file().read_text(encoding="utf-8"))
     bad = copy.deepcopy(doc)
     bad["sensors"][section][name]["value"] = value
     with pytest.raises(SensorConfigError, match=needle.replace(".", r"\.")):

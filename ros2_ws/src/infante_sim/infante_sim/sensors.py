@@ -116,9 +116,21 @@ _SECTIONS = {"imu": ImuParameters, "ahrs": AhrsParameters, "dvl": DvlParameters,
 _SIGNED = {"datum_latitude", "datum_longitude"}
 
 
+def default_sensors_file() -> Path:
+    """The sensor file: beside the source tree, else in the installed share directory."""
+    if DEFAULT_SENSORS_FILE.is_file():
+        return DEFAULT_SENSORS_FILE
+    try:  # installed without the source tree (a non-symlink colcon install, a copy of the package)
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory("infante_sim")) / "config" / "sensors.yaml"
+    except Exception as exc:  # pragma: no cover - only without the source tree
+        raise SensorConfigError(f"cannot find sensors.yaml ({exc})") from exc
+
+
 def load_sensor_parameters(path: str | Path | None = None) -> SensorParameters:
     """Load and validate a sensor file; raises SensorConfigError naming the entry."""
-    path = Path(path) if path is not None else DEFAULT_SENSORS_FILE
+    path = Path(path) if path is not None else default_sensors_file()
     try:
         document = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
