@@ -21,16 +21,22 @@ DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent.parent / "config" / "infan
 SOURCES = ("seed_table2", "seed_AB", "axisymmetry", "assumption")
 
 
-def _find_default_file() -> Path:
-    """The parameter file: beside the source tree, else in the installed share directory."""
-    if DEFAULT_PARAMS_FILE.is_file():
-        return DEFAULT_PARAMS_FILE
-    try:  # installed without the source tree (e.g. a non-symlink colcon install)
+def config_file(name: str) -> Path:
+    """One of the package's config files: beside the source tree, else in the installed share directory."""
+    beside = DEFAULT_PARAMS_FILE.parent / name
+    if beside.is_file():
+        return beside
+    try:  # installed without the source tree (a non-symlink colcon install, a copy of the package)
         from ament_index_python.packages import get_package_share_directory
 
-        return Path(get_package_share_directory("infante_sim")) / "config" / "infante_params.yaml"
+        return Path(get_package_share_directory("infante_sim")) / "config" / name
     except Exception as exc:  # pragma: no cover - only without the source tree
-        raise FileNotFoundError(f"cannot find infante_params.yaml ({exc})") from exc
+        raise FileNotFoundError(f"cannot find {name} ({exc})") from exc
+
+
+def _find_default_file() -> Path:
+    """The parameter file (see :func:`config_file`)."""
+    return config_file(DEFAULT_PARAMS_FILE.name)
 
 
 class ParameterError(InfanteError, ValueError):

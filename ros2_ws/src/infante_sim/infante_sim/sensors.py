@@ -31,6 +31,8 @@ import numpy as np
 import yaml
 from infante_core.errors import InfanteError
 
+from infante_sim.params import config_file
+
 DEFAULT_SENSORS_FILE = Path(__file__).resolve().parent.parent / "config" / "sensors.yaml"
 #: Mean Earth radius for the flat-Earth conversion of NED offsets to latitude and longitude [m].
 EARTH_RADIUS_M = 6_371_000.0
@@ -118,14 +120,10 @@ _SIGNED = {"datum_latitude", "datum_longitude"}
 
 def default_sensors_file() -> Path:
     """The sensor file: beside the source tree, else in the installed share directory."""
-    if DEFAULT_SENSORS_FILE.is_file():
-        return DEFAULT_SENSORS_FILE
-    try:  # installed without the source tree (a non-symlink colcon install, a copy of the package)
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory("infante_sim")) / "config" / "sensors.yaml"
-    except Exception as exc:  # pragma: no cover - only without the source tree
-        raise SensorConfigError(f"cannot find sensors.yaml ({exc})") from exc
+    try:
+        return config_file(DEFAULT_SENSORS_FILE.name)
+    except FileNotFoundError as exc:  # pragma: no cover - only without the source tree
+        raise SensorConfigError(str(exc)) from exc
 
 
 def load_sensor_parameters(path: str | Path | None = None) -> SensorParameters:

@@ -196,14 +196,13 @@ def discrete_check(matrices: dict[float, np.ndarray], P0: np.ndarray, P1: np.nda
     worst = -math.inf
     for u, A in sorted(matrices.items()):
         P = P0 + (u - mid) * P1
-        if np.min(np.linalg.eigvalsh((P + P.T) / 2)) <= 0:
+        if np.min(np.linalg.eigvalsh(_sym(P))) <= 0:
             return math.inf
         for d in (-step_mps, step_mps):
             Q = P + d * P1
-            if np.min(np.linalg.eigvalsh((Q + Q.T) / 2)) <= 0:
+            if np.min(np.linalg.eigvalsh(_sym(Q))) <= 0:
                 return math.inf
-            M = A.T @ Q @ A - P
-            worst = max(worst, float(np.max(np.linalg.eigvalsh((M + M.T) / 2))))
+            worst = max(worst, float(np.max(np.linalg.eigvalsh(_sym(A.T @ Q @ A - P)))))
     return worst
 
 
@@ -239,7 +238,7 @@ def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict],
            "speed_range_mps": [lo, hi], "rate_ceiling_mps2": rate_max, "required_rate_mps2": required_rate_mps2}
     ok, P0, P1 = discrete_rate_feasible(grid, 0.0)
     if not ok:
-        return {**out, "rate_bound_mps2": 0.0, "certified": False, "quadratically_stable": False,
+        return {**out, "rate_bound_mps2": 0.0, "certified": False, "ceiling_certified": False,
                 "covers_required": False, "fine_grid_worst_eigenvalue": math.inf}
     best = (0.0, P0, P1)
     low, high = 0.0, rate_max
@@ -270,7 +269,7 @@ def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict],
         fine_worst = discrete_check(fine, P0, P1, rate * sample_time_s, mid) if feasible else math.inf
     certified = fine_worst < 0
     return {**out, "rate_bound_mps2": rate if certified else 0.0, "certified": certified,
-            "quadratically_stable": bool(certified and rate >= rate_max),
+            "ceiling_certified": bool(certified and rate >= rate_max),  # the bisection's ceiling held
             "fine_grid_worst_eigenvalue": fine_worst,
             "covers_required": bool(certified and required_rate_mps2 is not None and rate >= required_rate_mps2)}
 

@@ -82,10 +82,10 @@ def gs_review(family: PlantFamily, bank: dict, grid_step: float = GRID_STEP, sam
         grid = np.round(np.arange(points[0]["speed"], points[-1]["speed"] + 1e-9, grid_step), 6)
         rho = {float(u): analysis.spectral_radius(analysis.discrete_closed_loop(spec, points, family, float(u),
                                                                                 sample_time_s)) for u in grid}
-        dm_in = {float(u): analysis.margins(analysis.frozen_loop(family, spec, points, float(u)))["input"]
-                 ["disk_margin_simultaneous"] for u in grid}
+        frozen = {float(u): analysis.frozen_loop(family, spec, points, float(u)) for u in grid}
+        dm_in = {u: analysis.margins(f)["input"]["disk_margin_simultaneous"] for u, f in frozen.items()}
         sampled = {float(u): analysis.sampled_margins(family, spec, points, float(u), sample_time_s) for u in grid}
-        tau = {float(u): slowest_time_constant_s(analysis.frozen_loop(family, spec, points, float(u))) for u in grid}
+        tau = {u: slowest_time_constant_s(f) for u, f in frozen.items()}
         speed_range = (points[0]["speed"], points[-1]["speed"])
         required = lpv.scheduling_rate_limit_mps2(speed_range, SPEED_FILTER_S)
         loops[spec.name] = {
