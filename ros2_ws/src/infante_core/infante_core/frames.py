@@ -148,3 +148,28 @@ def euler_ned_from_enu_quaternion(x: float, y: float, z: float, w: float) -> tup
     [0.0, 0.1, 0.5]
     """
     return euler_enu_to_ned(*euler_from_quaternion(x, y, z, w))
+
+
+#: Mean Earth radius for the flat-Earth conversion between NED offsets and latitude/longitude [m].
+EARTH_RADIUS_M = 6_371_000.0
+
+
+def geodetic_from_ned(north_m: float, east_m: float, datum_latitude_deg: float,
+                      datum_longitude_deg: float) -> tuple[float, float]:
+    """Latitude and longitude [deg] of a NED offset [m] from a datum (flat Earth: fine over kilometres).
+
+    >>> lat, lon = geodetic_from_ned(1000.0, 0.0, 38.7, -9.4)
+    >>> round((lat - 38.7) * 111195.0, 1), lon
+    (1000.0, -9.4)
+    """
+    lat0 = math.radians(datum_latitude_deg)
+    return (datum_latitude_deg + math.degrees(north_m / EARTH_RADIUS_M),
+            datum_longitude_deg + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(lat0))))
+
+
+def ned_from_geodetic(latitude_deg: float, longitude_deg: float, datum_latitude_deg: float,
+                      datum_longitude_deg: float) -> tuple[float, float]:
+    """The NED offset [m] (north, east) of a latitude and longitude [deg] from a datum: the inverse of the above."""
+    lat0 = math.radians(datum_latitude_deg)
+    return (math.radians(latitude_deg - datum_latitude_deg) * EARTH_RADIUS_M,
+            math.radians(longitude_deg - datum_longitude_deg) * EARTH_RADIUS_M * math.cos(lat0))

@@ -357,7 +357,26 @@ def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParamet
                     noise=NoiseConfig(n["depth_m"], n["attitude_rad"], n["rate_rad_s"], n["velocity_mps"]),
                     seed=scenario.seed)
     return run(sim, make_autopilot(controller, scenario), build_guidance(scenario.guidance, plant.depth_rating),
-               scenario.duration_s)
+               scenario.duration_s, navigation=navigation_setup(scenario))
+
+
+def navigation_setup(scenario: Scenario, sensors=None):
+    """What :func:`infante_missions.closed_loop.run` needs to fly ``scenario`` on the estimate (None on truth).
+
+    ``sensors`` the vehicle's sensor parameters (a campaign's dispersed ones; the file's by default);
+    the filter stays tuned to the file's, as a real filter is to its datasheet.
+    """
+    if scenario.navigation != "estimated":
+        return None
+    from infante_missions.closed_loop import NavigationSetup
+    from infante_sim.sensors import SensorFaults
+
+    s = scenario.sensors
+    faults = SensorFaults(tuple(tuple(d) for d in s["dvl_dropouts"]),
+                          tuple((a, int(n), off) for a, n, off in s["pressure_outliers"]),
+                          tuple(tuple(g) for g in s["gyro_bias_steps"]))
+    return NavigationSetup(sensors=sensors, faults=faults, water_depth_m=s["water_depth_m"], seed=scenario.seed,
+                           initial_position_sigma_m=s["initial_position_sigma_m"])
 
 
 def run_one(campaign: Campaign, scenario_name: str, controller: str, index: int) -> dict:

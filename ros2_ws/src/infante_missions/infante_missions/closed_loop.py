@@ -14,10 +14,14 @@ import numpy as np
 from infante_core.errors import InputError
 from infante_core.frames import wrap_angle
 from infante_core.samples import ActuatorSample, OdometrySample
+from infante_nav.consistency import navigation_metrics
+from infante_nav.ekf import FilterNoise
+from infante_nav.navigator import Navigator
 
 from infante_control.guidance.core import Guidance
 from infante_missions.metrics import first_lap_length, run_metrics
 from infante_sim.compiled_model import plant_kind
+from infante_sim.sensors import SensorFaults, SensorParameters, SensorSuite, load_sensor_parameters
 from infante_sim.simulator import Simulator
 
 
@@ -62,6 +66,20 @@ _COLUMNS = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w
             "status": ("t", "solve_time_us", "iterations", "max_slack", "fallback")}
 
 
+def _command_and_record(sim: Simulator, autopilot, meas: OdometrySample, setpoint, t: float, s, sp_rows: list,
+                        cmd_rows: list, status: list) -> None:
+    """One autopilot instant: its command to the simulator, and the setpoint, command and status recorded."""
+    command = autopilot.step(meas, setpoint, ActuatorSample(t, s[12], s[13], s[14], s[15], "sim"))
+    sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
+    sp_rows.append((t, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad, setpoint.surge_speed_mps,
+                    setpoint.cross_track_error_m, setpoint.along_track_m, setpoint.los_target_north_m,
+                    setpoint.los_target_east_m, setpoint.path_leg, setpoint.yaw_rate_ff_rad_s))
+    cmd_rows.append((t, command.bow, command.stern, command.rudder, command.thrust))
+    status.append((t, command.solve_time_us, command.iterations,
+                   command.max_slack if math.isfinite(command.max_slack) else 0.0,
+                   1.0 if command.mode != "tracking" else 0.0))
+
+
 def _steps_and_period(sim: Simulator, autopilot, duration_s: float) -> tuple[int, int]:
     ratio = autopilot.sample_time_s / sim.dt
     every = int(round(ratio))
@@ -70,8 +88,37 @@ def _steps_and_period(sim: Simulator, autopilot, duration_s: float) -> tuple[int
     return int(round(duration_s / sim.dt)), every
 
 
+@dataclasses.dataclass(frozen=True)
+class NavigationSetup:
+    """Flying on the estimate: the sensors (what they are, their faults, the sea floor) and the filter's start.
+
+    ``sensors`` the vehicle's sensors (None: ``config/sensors.yaml``); ``filter_sensors`` the
+    figures the filter is tuned to (None: the same, as when the datasheet is right);
+    ``water_depth_m`` the sea floor's depth [m] (the DVL's altitude); ``seed`` the sensors' and
+    the initial error's; ``initial_position_sigma_m`` the start's uncertainty per axis [m], from
+    which the filter's initial error is drawn.
+    """
+
+    sensors: SensorParameters | None = None
+    filter_sensors: SensorParameters | None = None
+    faults: SensorFaults = SensorFaults()
+    water_depth_m: float = 100.0
+    seed: int = 0
+    initial_position_sigma_m: float = 1.0
+    initial_velocity_sigma_mps: float = 0.05
+    gates: dict | None = None  # sensor -> infante_nav.ekf.GateSettings (the filter's defaults otherwise)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.initial_position_sigma_m) and self.initial_position_sigma_m > 0):
+            raise InputError("navigation initial_position_sigma_m must be > 0 m, "
+                             f"got {self.initial_position_sigma_m!r}")
+        if not (math.isfinite(self.initial_velocity_sigma_mps) and self.initial_velocity_sigma_mps > 0):
+            raise InputError("navigation initial_velocity_sigma_mps must be > 0 m/s, "
+                             f"got {self.initial_velocity_sigma_mps!r}")
+
+
 def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset: FinUpset | None = None,
-        reference: bool | None = None) -> dict:
+        reference: bool | None = None, navigation: NavigationSetup | None = None) -> dict:
     """Run for ``duration_s`` [s]; returns series dicts and metrics (like a bag would give).
 
     The autopilot is given the measured fin positions (``actuators``) with every measurement, as
@@ -84,6 +131,8 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
     step); the default is the reference loop only when ``INFANTE_PLANT=python`` selects the
     reference path. Both give the same series to the last bit (tested).
     """
+    if navigation is not None:
+        return _run_estimated(sim, autopilot, guidance, duration_s, navigation)
     if reference is None:
         reference = plant_kind() == "python"
     if reference:
@@ -103,16 +152,7 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
         meas = OdometrySample(t, m[1], m[2], m[13], m[4], m[5], wrap_angle(m[6]), m[7], m[8], m[9],
                               m[10], m[11], m[12], m[14])
         setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)  # crab over ground
-        command = autopilot.step(meas, setpoint, ActuatorSample(t, s[12], s[13], s[14], s[15], "sim"))
-        sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
-        sp_rows.append((t, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
-                        setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m,
-                        setpoint.los_target_north_m, setpoint.los_target_east_m, setpoint.path_leg,
-                        setpoint.yaw_rate_ff_rad_s))
-        cmd_rows.append((t, command.bow, command.stern, command.rudder, command.thrust))
-        status.append((t, command.solve_time_us, command.iterations,
-                       command.max_slack if math.isfinite(command.max_slack) else 0.0,
-                       1.0 if command.mode != "tracking" else 0.0))
+        _command_and_record(sim, autopilot, meas, setpoint, t, s, sp_rows, cmd_rows, status)
         n = min(every, steps - k)
         if n <= 0:
             break
@@ -141,16 +181,7 @@ def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
         if k % every == 0:
             # the crab over ground, and the forward speed it is read at
             setpoint = guidance.update(meas.time, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)
-            command = autopilot.step(meas, setpoint, ActuatorSample(meas.time, s[12], s[13], s[14], s[15], "sim"))
-            sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
-            sp_rows.append((meas.time, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad,
-                            setpoint.surge_speed_mps, setpoint.cross_track_error_m, setpoint.along_track_m,
-                            setpoint.los_target_north_m, setpoint.los_target_east_m, setpoint.path_leg,
-                            setpoint.yaw_rate_ff_rad_s))
-            cmd_rows.append((meas.time, command.bow, command.stern, command.rudder, command.thrust))
-            status.append((meas.time, command.solve_time_us, command.iterations,
-                           command.max_slack if math.isfinite(command.max_slack) else 0.0,
-                           1.0 if command.mode != "tracking" else 0.0))
+            _command_and_record(sim, autopilot, meas, setpoint, meas.time, s, sp_rows, cmd_rows, status)
         if upset is not None and upset.active(meas.time):
             foreign = list(sim.command)
             foreign[_FIN_INDEX[upset.fin]] = upset.value_rad
@@ -161,14 +192,102 @@ def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
                                                "actuators": act_rows, "status": status})
 
 
-def _series_and_metrics(sim: Simulator, guidance: Guidance, rows: dict) -> dict:
+_ESTIMATE_COLUMNS = ("t", "x", "y", "z", "psi", "u", "v", "w", "sigma_x", "sigma_y", "sigma_z", "sigma_psi", "nees",
+                     "gyro_bias_z", "ahrs_heading_bias", "true_x", "true_y", "true_z", "true_psi",
+                     "true_gyro_bias_z", "gnss_fixes_fused")
+
+
+def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, nav: NavigationSetup) -> dict:
+    """The loop flown on the estimate.
+
+    The sensors are sampled at every simulator step and the filter fed; the autopilot and the
+    guidance are given the estimate (and the speed log's water speed, as before).
+    """
+    steps, every = _steps_and_period(sim, autopilot, duration_s)
+    sensors = nav.sensors or load_sensor_parameters()
+    suite = SensorSuite(sensors, sim.dt, nav.seed, nav.faults, nav.water_depth_m, sim.params.gravity)
+    s = sim.state
+    rng = np.random.default_rng(nav.seed + 100)
+    cb = sim.current_body()
+    first = suite.sample(0, sim.time, s, cb)
+    start_error = rng.normal(0.0, nav.initial_position_sigma_m, 3)
+    v0 = first.dvl if first.dvl is not None else (np.array(s[6:9]) + cb
+                                                  + rng.normal(0.0, nav.initial_velocity_sigma_mps, 3))
+    navigator = Navigator(FilterNoise.from_sensor_parameters(nav.filter_sensors or sensors),
+                          (sensors.gnss.datum_latitude, sensors.gnss.datum_longitude), np.array(s[0:3]) + start_error,
+                          v0, float(first.imu.euler[2]), sim.time, nav.initial_position_sigma_m,
+                          nav.initial_velocity_sigma_mps, nav.gates)
+    navigator.feed(first)
+    odo, est, sp_rows, cmd_rows, act_rows, status, true_cross = [], [], [], [], [], [], []
+    for k in range(steps + 1):
+        s = sim.state
+        if k > 0:
+            navigator.feed(suite.sample(k, sim.time, s, sim.current_body()))
+        m = sim.measure_flat()
+        t = m[0]
+        cb = sim.current_body()
+        truth = (s[0], s[1], s[2], s[6] + cb[0], s[7] + cb[1], s[8] + cb[2], wrap_angle(s[5]))
+        odo.append((t, s[0], s[1], s[2], s[3], s[4], s[5], truth[3], truth[4], truth[5], s[9], s[10], s[11]))
+        act_rows.append((t, s[12], s[13], s[14], s[15]))
+        if k % every == 0:  # the estimate against the truth at the autopilot's instants
+            f = navigator.filter
+            sig = f.sigmas
+            est.append((t, f.x[0], f.x[1], f.x[2], f.x[6], f.x[3], f.x[4], f.x[5], sig[0], sig[1], sig[2], sig[6],
+                        f.nees(np.array(truth)), f.x[10], f.x[11], s[0], s[1], s[2], wrap_angle(s[5]),
+                        suite.imu.gyro_bias[2], f.counts["gnss"].fused))
+            meas = navigator.odometry(water_speed_mps=m[14])
+            setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)
+            true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, s[0], s[1]))
+            _command_and_record(sim, autopilot, meas, setpoint, t, s, sp_rows, cmd_rows, status)
+        if k < steps:
+            sim.step()
+    rows = {"odometry": odo, "setpoint": sp_rows, "command": cmd_rows, "actuators": act_rows, "status": status}
+    out = _series_and_metrics(sim, guidance, rows, true_cross_track_m=np.array(true_cross, dtype=float))
+    table = np.array(est, dtype=float)
+    out["estimate"] = {c: np.ascontiguousarray(table[:, i]) for i, c in enumerate(_ESTIMATE_COLUMNS)}
+    e = out["estimate"]
+    nav_metrics = navigation_metrics({"x": e["true_x"], "y": e["true_y"], "z": e["true_z"], "psi": e["true_psi"]}, e)
+    for sensor, counts in navigator.filter.counts.items():
+        nav_metrics[f"{sensor}_fused"] = counts.fused
+        nav_metrics[f"{sensor}_rejected"] = counts.rejected
+        nav_metrics[f"{sensor}_reacquired"] = counts.reacquired
+    nav_metrics["readings_refused"] = int(sum(navigator.refused.values()))
+    out["navigation"] = nav_metrics
+    return out
+
+
+def true_cross_track(path, leg: float, north: float, east: float) -> float:
+    """The signed cross-track error [m] of the true position (north, east) against ``path``'s segment ``leg``.
+
+    What the guidance computes from its navigation, computed from the truth instead: on the estimate
+    the two differ by the navigation's error. NaN without a path.
+    """
+    if path is None:
+        return math.nan
+    if hasattr(path, "leg_geometry"):
+        return path.leg_geometry(int(leg), north, east)[1]
+    return path.geometry(north, east)[1]
+
+
+def _series_and_metrics(sim: Simulator, guidance: Guidance, rows: dict,
+                        true_cross_track_m: np.ndarray | None = None) -> dict:
+    """The series as arrays and the run's metrics.
+
+    With ``true_cross_track_m`` (a run flown on the estimate) the path metrics are the true
+    cross-track's; the guidance's own is kept as ``setpoint['cross_track_error_m']`` and the true
+    one added as ``setpoint['true_cross_track_m']``.
+    """
     out = {}
     for key, names in _COLUMNS.items():
         table = np.array(rows[key], dtype=float).reshape(-1, len(names))
         out[key] = {c: np.ascontiguousarray(table[:, i]) for i, c in enumerate(names)}
     status = rows["status"]
     path = guidance.path
-    out["metrics"] = run_metrics(out["odometry"], out["setpoint"], out["actuators"], out["command"],
+    judged = out["setpoint"]
+    if true_cross_track_m is not None:
+        out["setpoint"]["true_cross_track_m"] = true_cross_track_m
+        judged = dict(out["setpoint"], cross_track_error_m=true_cross_track_m)
+    out["metrics"] = run_metrics(out["odometry"], judged, out["actuators"], out["command"],
                                  sim.params.fin_limit,
                                  path_length_m=first_lap_length([p[:2] for p in guidance.path_points()])
                                  if path is not None else None)

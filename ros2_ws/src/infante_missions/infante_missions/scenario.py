@@ -15,6 +15,13 @@ it runs and which controllers it suits. Every error names the field and the valu
     open_loop: {bow_plane_rad: 0, stern_plane_rad: 0, rudder_rad: 0.2, thrust_n: 141.6}
     mpc: {preset: tuned}
     seed: 0
+    navigation: truth               # truth | estimated: what the controllers fly on (infante_nav's EKF)
+    sensors:                        # with navigation: estimated (all optional)
+      water_depth_m: 100            # the sea floor (the DVL's altitude; bottom lock within its range)
+      initial_position_sigma_m: 1.0 # how well the start is known, per axis
+      dvl_dropouts: [[200, 260]]    # (start, end) [s] without bottom lock
+      pressure_outliers: [[300, 10, 5.0]]   # (start [s], readings, offset [m])
+      gyro_bias_steps: [[150, 0, 0, 1.0e-4]]  # (time [s], x, y, z [rad/s])
 """
 
 from __future__ import annotations
@@ -39,6 +46,10 @@ MPC_KEYS = ("preset",)
 #: Where a run has lost its vehicle (the simulator's ``envelope_*`` parameters; see infante_sim.envelope).
 ENVELOPE_DEFAULTS = {"max_pitch_rad": 1.0, "above_surface_m": 1.0, "silent_s": 3.0}
 GS_KEYS = ()
+NAVIGATION_SOURCES = ("truth", "estimated")
+#: The ``sensors`` section's defaults (see the module docstring).
+SENSOR_DEFAULTS = {"water_depth_m": 100.0, "initial_position_sigma_m": 1.0, "dvl_dropouts": [],
+                   "pressure_outliers": [], "gyro_bias_steps": []}
 _NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
@@ -84,6 +95,8 @@ class Scenario:
     gs: dict
     seed: int
     envelope: dict = dataclasses.field(default_factory=lambda: dict(ENVELOPE_DEFAULTS))
+    navigation: str = "truth"
+    sensors: dict = dataclasses.field(default_factory=lambda: dict(SENSOR_DEFAULTS))
 
 
 
@@ -149,7 +162,7 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     if not isinstance(doc, dict):
         raise ScenarioError(f"{origin}: a scenario must be a mapping, got {type(doc).__name__}")
     known = {"name", "description", "duration_s", "controllers", "initial", "current", "noise", "guidance",
-             "open_loop", "mpc", "gs", "seed", "envelope"}
+             "open_loop", "mpc", "gs", "seed", "envelope", "navigation", "sensors"}
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ScenarioError(f"{origin}: unknown field(s) {unknown}")
@@ -213,10 +226,54 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     seed = doc.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
         raise ScenarioError(f"{origin}: seed must be an integer in [0, 2^31), got {seed!r}")
+    navigation = doc.get("navigation", "truth")
+    if navigation not in NAVIGATION_SOURCES:
+        raise ScenarioError(f"{origin}: navigation must be one of {NAVIGATION_SOURCES}, got {navigation!r}")
+    sensors = _sensors_section(doc.get("sensors"), duration, origin)
     return Scenario(name=name, description=str(doc.get("description", "")), duration_s=duration,
                     controllers=tuple(controllers), initial=initial, current=current, noise=noise,
                     guidance={k: values[k] for k in GUIDANCE_DEFAULTS}, open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
-                    seed=seed, envelope=envelope)
+                    seed=seed, envelope=envelope, navigation=navigation, sensors=sensors)
+
+
+def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:
+    """The ``sensors`` section validated: numbers in range, fault lists of the right shape."""
+    raw = {} if raw is None else raw
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{origin}: sensors must be a mapping, got {raw!r}")
+    unknown = sorted(set(raw) - set(SENSOR_DEFAULTS))
+    if unknown:
+        raise ScenarioError(f"{origin}: unknown field(s) {[f'sensors.{u}' for u in unknown]} "
+                            f"(known: {[f'sensors.{k}' for k in SENSOR_DEFAULTS]})")
+    out = dict(SENSOR_DEFAULTS)
+    out["water_depth_m"] = _number(f"{origin}: sensors.water_depth_m", raw.get("water_depth_m", 100.0), 1.0, 12000.0)
+    out["initial_position_sigma_m"] = _number(f"{origin}: sensors.initial_position_sigma_m",
+                                              raw.get("initial_position_sigma_m", 1.0), 0.01, 1000.0)
+    shapes = {"dvl_dropouts": ("(start, end) [s]", 2), "pressure_outliers": ("(start [s], readings, offset [m])", 3),
+              "gyro_bias_steps": ("(time [s], x, y, z [rad/s])", 4)}
+    for key, (what, size) in shapes.items():
+        items = raw.get(key, [])
+        where = f"{origin}: sensors.{key}"
+        if not isinstance(items, list):
+            raise ScenarioError(f"{where} must be a list of {what}, got {items!r}")
+        rows = []
+        for item in items:
+            numbers = isinstance(item, list) and all(
+                not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) for v in item)
+            if not numbers or len(item) != size:
+                raise ScenarioError(f"{where}: each entry must be {size} finite numbers {what}, got {item!r}")
+            rows.append([float(v) for v in item])
+        for row in rows:
+            if not 0.0 <= row[0] <= duration_s:
+                raise ScenarioError(f"{where}: start {row[0]} s is outside the run [0, {duration_s}] s")
+            if key == "dvl_dropouts" and not row[1] > row[0]:
+                raise ScenarioError(f"{where}: dropout {row} must end after it starts")
+            if key == "pressure_outliers" and not (row[1] == int(row[1]) and 1 <= row[1] <= 10000):
+                raise ScenarioError(f"{where}: readings {row[1]} must be a whole number in [1, 10000]")
+            if key == "gyro_bias_steps" and max(abs(v) for v in row[1:]) > 0.1:
+                raise ScenarioError(f"{where}: step {row[1:]} rad/s is beyond 0.1 rad/s (a broken gyro, not a bias)")
+        out[key] = rows
+    return out
 
 
 def check_mpc_preset(preset: Any, where: str) -> str:

@@ -2,22 +2,25 @@
 #   datasheet_class : the order of magnitude of that grade of sensor (shared/notes/navigation.md);
 #                     not one product's datasheet: replace with your unit's figures
 #   assumption      : chosen here, see the comment
+# Grade: a FOG inertial navigation unit with its gyrocompass heading (iXblue Octans / PHINS class:
+# heading 0.1 deg secant latitude, roll and pitch 0.01 deg), the grade a DVL-aided INS needs to be
+# quoted at 0.1-1 % of distance travelled; a MEMS AHRS (0.5-2 deg of heading) drifts 1-3 %.
 # Frames: the IMU and the DVL are taken at the centre of gravity, aligned with the body frame (FRD);
 # a mounting offset is for the node's /tf_static, not modelled here.
 schema_version: 1
 sensors:
   imu:
     rate_hz:                     {value: 100.0,  unit: Hz,          source: assumption}
-    gyro_noise_density:          {value: 8.7e-5, unit: rad/s/sqrt(Hz), source: datasheet_class}  # ARW 0.3 deg/sqrt(h): tactical MEMS
-    gyro_bias_random_walk:       {value: 2.0e-6, unit: rad/s/sqrt(s),  source: datasheet_class}  # bias wanders ~1.5 deg/h in an hour
-    gyro_bias_initial:           {value: 4.8e-6, unit: rad/s,       source: datasheet_class}  # 1 deg/h turn-on bias (1 sigma)
+    gyro_noise_density:          {value: 2.9e-6, unit: rad/s/sqrt(Hz), source: datasheet_class}  # ARW 0.01 deg/sqrt(h): tactical FOG
+    gyro_bias_random_walk:       {value: 5.0e-9, unit: rad/s/sqrt(s),  source: datasheet_class}  # FOG: the bias wanders ~0.06 deg/h in an hour
+    gyro_bias_initial:           {value: 2.4e-7, unit: rad/s,       source: datasheet_class}  # 0.05 deg/h turn-on bias (1 sigma)
     accel_noise_density:         {value: 6.0e-4, unit: m/s^2/sqrt(Hz), source: datasheet_class}  # VRW 0.036 m/s/sqrt(h)
     accel_bias_random_walk:      {value: 3.0e-5, unit: m/s^2/sqrt(s),  source: datasheet_class}
     accel_bias_initial:          {value: 5.0e-3, unit: m/s^2,       source: datasheet_class}  # 0.5 mg
   ahrs:
-    roll_pitch_noise:            {value: 1.7e-3, unit: rad,         source: datasheet_class}  # 0.1 deg
-    heading_noise:               {value: 3.5e-3, unit: rad,         source: datasheet_class}  # 0.2 deg
-    heading_bias:                {value: 8.7e-3, unit: rad,         source: datasheet_class}  # 0.5 deg (1 sigma, drawn per run)
+    roll_pitch_noise:            {value: 1.7e-4, unit: rad,         source: datasheet_class}  # 0.01 deg
+    heading_noise:               {value: 8.7e-4, unit: rad,         source: datasheet_class}  # 0.05 deg per reading
+    heading_bias:                {value: 2.2e-3, unit: rad,         source: datasheet_class}  # 0.1 deg sec(38.7 deg) = 0.128 deg (1 sigma, drawn per run)
   dvl:
     rate_hz:                     {value: 5.0,    unit: Hz,          source: assumption}
     scale_noise:                 {value: 3.0e-3, unit: "-",         source: datasheet_class}  # 0.3 % of speed

@@ -30,12 +30,11 @@ from typing import Any
 import numpy as np
 import yaml
 from infante_core.errors import InfanteError
+from infante_core.frames import geodetic_from_ned, ned_from_geodetic
 
 from infante_sim.params import config_file
 
 DEFAULT_SENSORS_FILE = Path(__file__).resolve().parent.parent / "config" / "sensors.yaml"
-#: Mean Earth radius for the flat-Earth conversion of NED offsets to latitude and longitude [m].
-EARTH_RADIUS_M = 6_371_000.0
 
 
 class SensorConfigError(InfanteError, ValueError):
@@ -295,15 +294,11 @@ class GnssModel:
 
     def to_geodetic(self, north_m: float, east_m: float) -> tuple[float, float]:
         """Latitude and longitude [deg] of a NED offset from the datum (flat Earth, fine over kilometres)."""
-        lat0 = math.radians(self.p.datum_latitude)
-        return (self.p.datum_latitude + math.degrees(north_m / EARTH_RADIUS_M),
-                self.p.datum_longitude + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(lat0))))
+        return geodetic_from_ned(north_m, east_m, self.p.datum_latitude, self.p.datum_longitude)
 
     def to_ned(self, latitude_deg: float, longitude_deg: float) -> tuple[float, float]:
         """The NED offset [m] of a latitude and longitude from the datum (the inverse of :meth:`to_geodetic`)."""
-        lat0 = math.radians(self.p.datum_latitude)
-        return (math.radians(latitude_deg - self.p.datum_latitude) * EARTH_RADIUS_M,
-                math.radians(longitude_deg - self.p.datum_longitude) * EARTH_RADIUS_M * math.cos(lat0))
+        return ned_from_geodetic(latitude_deg, longitude_deg, self.p.datum_latitude, self.p.datum_longitude)
 
     def measure(self, north_m: float, east_m: float, depth_m: float) -> tuple[float, float] | None:
         """(latitude, longitude) [deg] with the fix's noise, or None when the antenna is under water."""
@@ -312,3 +307,103 @@ class GnssModel:
         sigma = self.p.horizontal_noise
         return self.to_geodetic(north_m + float(self.rng.normal(0.0, sigma)),
                                 east_m + float(self.rng.normal(0.0, sigma)))
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorFaults:
+    """Faults a scenario injects, sim time [s].
+
+    ``dvl_dropouts``: (start, end) intervals without bottom lock; ``pressure_outliers``: (start,
+    count, offset [m]) bursts; ``gyro_bias_steps``: (time, x, y, z [rad/s]) jumps of the gyro biases.
+    """
+
+    dvl_dropouts: tuple[tuple[float, float], ...] = ()
+    pressure_outliers: tuple[tuple[float, int, float], ...] = ()
+    gyro_bias_steps: tuple[tuple[float, float, float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        for step in self.gyro_bias_steps:
+            if len(step) != 4 or not all(math.isfinite(float(v)) for v in step):
+                raise SensorConfigError(f"gyro bias step {step!r} must be (time [s], x, y, z [rad/s]), all finite")
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorReadings:
+    """What the sensors report at one instant ``time`` [s]; None for a sensor that has no reading then.
+
+    ``dvl`` body velocity over the bottom [m/s]; ``pressure_pa`` [Pa]; ``gnss`` (latitude, longitude) [deg].
+    """
+
+    time: float
+    imu: ImuReading
+    dvl: np.ndarray | None = None
+    pressure_pa: float | None = None
+    gnss: tuple[float, float] | None = None
+
+
+def _period_steps(rate_hz: float, dt: float, name: str) -> int:
+    ratio = 1.0 / (rate_hz * dt)
+    steps = int(round(ratio))
+    if steps < 1 or abs(ratio - steps) > 1e-6:
+        raise SensorConfigError(f"sensors.{name}.rate_hz = {rate_hz} Hz is not the step's rate {1.0 / dt} Hz "
+                                "divided by a whole number")
+    return steps
+
+
+class SensorSuite:
+    """Every navigation sensor of the vehicle, sampled from the simulator's true state at their rates.
+
+    ``seed`` seeds each sensor's own generator (seed, seed + 1, ...); ``water_depth_m`` sets the
+    DVL's altitude (water depth minus vehicle depth; infinite: no bottom in range). The IMU
+    samples at every step of ``dt`` [s] (its rate must be the step's); the others at their rates,
+    a whole number of steps apart.
+    """
+
+    def __init__(self, params: SensorParameters, dt: float, seed: int = 0, faults: SensorFaults | None = None,
+                 water_depth_m: float = 100.0, gravity: float = 9.81):
+        if not (math.isfinite(water_depth_m) or water_depth_m == math.inf) or water_depth_m <= 0:
+            raise SensorConfigError(f"water_depth_m must be > 0 m, got {water_depth_m!r}")
+        self.params, self.dt, self.gravity = params, float(dt), gravity
+        self.faults = faults or SensorFaults()
+        self.water_depth_m = float(water_depth_m)
+        if _period_steps(params.imu.rate_hz, dt, "imu") != 1:
+            raise SensorConfigError(f"sensors.imu.rate_hz = {params.imu.rate_hz} Hz must be the step's rate "
+                                    f"{1.0 / dt} Hz")
+        self.every = {"dvl": _period_steps(params.dvl.rate_hz, dt, "dvl"),
+                      "pressure": _period_steps(params.pressure.rate_hz, dt, "pressure"),
+                      "gnss": _period_steps(params.gnss.rate_hz, dt, "gnss")}
+        self.imu = ImuModel(params.imu, params.ahrs, seed)
+        self.dvl = DvlModel(params.dvl, seed + 1, self.faults.dvl_dropouts)
+        self.pressure = PressureModel(params.pressure, seed + 2, gravity, self.faults.pressure_outliers)
+        self.gnss = GnssModel(params.gnss, seed + 3)
+        self._steps_to_apply = sorted(self.faults.gyro_bias_steps)
+        self._previous_water_velocity: np.ndarray | None = None
+
+    def sample(self, step_index: int, time_s: float, state, current_body) -> SensorReadings:
+        """The readings after simulator step ``step_index`` (0 at the start), at ``time_s`` [s].
+
+        ``state`` the simulator's 16 states (water-relative body velocity in 6:9), ``current_body``
+        the current in the body frame [m/s]. The IMU's acceleration is the velocity's change over
+        the last step (what a delta-velocity IMU integrates) plus omega x v.
+        """
+        s = np.asarray(state, dtype=float)
+        euler, v_water, rates = s[3:6], s[6:9], s[9:12]
+        while self._steps_to_apply and self._steps_to_apply[0][0] <= time_s:
+            _, bx, by, bz = self._steps_to_apply.pop(0)
+            self.imu.step_gyro_bias(np.array([bx, by, bz]))
+        previous = self._previous_water_velocity if self._previous_water_velocity is not None else v_water
+        self._previous_water_velocity = v_water.copy()
+        r = rates
+        acceleration = (v_water - previous) / self.dt + np.array(
+            [r[1] * v_water[2] - r[2] * v_water[1], r[2] * v_water[0] - r[0] * v_water[2],
+             r[0] * v_water[1] - r[1] * v_water[0]])  # + omega x v
+        imu = self.imu.measure(rates, acceleration, euler, self.gravity)
+        v_ground = v_water + np.asarray(current_body, dtype=float)
+        dvl = pressure = gnss = None
+        if step_index % self.every["dvl"] == 0:
+            dvl = self.dvl.measure(time_s, v_ground, self.water_depth_m - float(s[2]))
+        if step_index % self.every["pressure"] == 0:
+            pressure = self.pressure.measure(time_s, float(s[2]))
+        if step_index % self.every["gnss"] == 0:
+            gnss = self.gnss.measure(float(s[0]), float(s[1]), float(s[2]))
+        return SensorReadings(time_s, imu, dvl, pressure, gnss)

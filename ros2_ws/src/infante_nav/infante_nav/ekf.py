@@ -1,0 +1,363 @@
+"""INFANTE's navigation filter: an extended Kalman filter on IMU, DVL, pressure, AHRS and GNSS (numpy, no rclpy).
+
+State (12), NED world, FRD body, at the centre of gravity:
+
+====  =========================================  ======
+ i    quantity                                    unit
+====  =========================================  ======
+0-2   position N, E, D (D = depth)                m
+3-5   velocity over ground u, v, w (body FRD)     m/s
+6     heading psi (ZYX yaw)                       rad
+7-9   accelerometer biases (body)                 m/s^2
+10    z-gyro bias                                 rad/s
+11    the AHRS heading's bias                     rad
+====  =========================================  ======
+
+The IMU drives the prediction (a strapdown mechanisation in the body frame):
+
+    p_dot   = R(phi, theta, psi) v
+    v_dot   = (f - b_a) + g_b(phi, theta) - omega x v,   omega = omega_m - (0, 0, b_gz)
+    psi_dot = (q sin(phi) + r cos(phi)) / cos(theta)
+
+with the specific force f and the rates omega_m measured, and roll and pitch taken from the AHRS
+(at 0.01 deg they are not worth states of their own: their noise enters the process noise). The
+measurements correct it:
+
+* DVL bottom track: v (3), noise sigma = hypot(scale * |v|, offset) per axis;
+* pressure: D = (p - p_atm) / (rho g), noise sigma_p / (rho g);
+* AHRS heading: psi + b_h, the bias a random constant drawn per unit (observable only with GNSS);
+* GNSS at the surface: N, E.
+
+Each measurement passes a Mahalanobis gate first (robot_localization's rule: rejected when
+innovation' S^-1 innovation >= threshold^2, the threshold in standard deviations); a sensor whose
+readings are all rejected for ``reacquire_after`` in a row is taken again with its states'
+covariance widened to its innovation (the filter, not the sensor, was wrong: a long dropout
+or a fix after a long dead reckoning).
+
+Anchored on robot_localization's EKF (its per-sensor fusion and rejection thresholds) and on
+Fossen (2021, ch. 14, aided inertial navigation); robot_localization itself is not on PyPI.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from infante_core.errors import InputError
+from infante_core.frames import wrap_angle
+
+N_STATES = 12
+#: The filter's own floor on the z-gyro bias's random walk [rad/s/sqrt(s)]: a FOG's datasheet walk
+#: (5e-9) would make a bias jump (a shock) unlearnable, the heading drift away from the AHRS's and
+#: the gate reject the AHRS. With 1e-6 the filter learns a jump in tens of seconds and the extra
+#: heading uncertainty it costs is held down by the AHRS heading. A tuning choice, stated as one.
+GYRO_BIAS_WALK_FLOOR = 1.0e-6
+_EYE3 = np.eye(3)
+_EYE = np.eye(N_STATES)
+POS, VEL, PSI, BA, BGZ, BH = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, 11
+#: The states that the truth can be compared with (the NEES's): position, velocity, heading.
+NAV_STATES = (0, 1, 2, 3, 4, 5, 6)
+STATE_NAMES = ("north_m", "east_m", "depth_m", "u_mps", "v_mps", "w_mps", "heading_rad",
+               "accel_bias_x", "accel_bias_y", "accel_bias_z", "gyro_bias_z", "ahrs_heading_bias")
+
+
+@dataclasses.dataclass(frozen=True)
+class FilterNoise:
+    """The sensor figures the filter is tuned to (normally the datasheet's: sensors.yaml).
+
+    Densities per sqrt(Hz), random walks per sqrt(s); standard deviations of one reading.
+    """
+
+    imu_rate_hz: float
+    gyro_noise_density: float            # rad/s/sqrt(Hz)
+    gyro_bias_random_walk: float         # rad/s/sqrt(s)
+    gyro_bias_initial: float             # rad/s
+    accel_noise_density: float           # m/s^2/sqrt(Hz)
+    accel_bias_random_walk: float        # m/s^2/sqrt(s)
+    accel_bias_initial: float            # m/s^2
+    roll_pitch_noise: float              # rad
+    heading_noise: float                 # rad
+    heading_bias: float                  # rad
+    dvl_scale_noise: float               # -
+    dvl_offset_noise: float              # m/s
+    pressure_noise_pa: float             # Pa
+    water_density: float                 # kg/m^3
+    atmosphere_pa: float                 # Pa
+    gnss_horizontal_noise: float         # m
+    gravity: float = 9.81                # m/s^2
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise InputError(f"filter noise '{field.name}' must be a finite number >= 0, got {value!r}")
+        for name in ("imu_rate_hz", "water_density", "gravity", "pressure_noise_pa", "heading_noise",
+                     "gnss_horizontal_noise"):
+            if getattr(self, name) <= 0:
+                raise InputError(f"filter noise '{name}' must be > 0, got {getattr(self, name)!r}")
+
+    @classmethod
+    def from_sensor_parameters(cls, s) -> FilterNoise:
+        """From :class:`infante_sim.sensors.SensorParameters` (what the datasheet says)."""
+        return cls(s.imu.rate_hz, s.imu.gyro_noise_density, s.imu.gyro_bias_random_walk, s.imu.gyro_bias_initial,
+                   s.imu.accel_noise_density, s.imu.accel_bias_random_walk, s.imu.accel_bias_initial,
+                   s.ahrs.roll_pitch_noise, s.ahrs.heading_noise, s.ahrs.heading_bias, s.dvl.scale_noise,
+                   s.dvl.offset_noise, s.pressure.noise_pa, s.pressure.water_density, s.pressure.atmosphere,
+                   s.gnss.horizontal_noise)
+
+
+@dataclasses.dataclass(frozen=True)
+class GateSettings:
+    """One sensor's Mahalanobis gate: ``threshold`` [standard deviations], ``reacquire_after`` [readings]."""
+
+    threshold: float
+    reacquire_after: int
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.threshold) and self.threshold > 0):
+            raise InputError(f"gate threshold must be > 0 standard deviations, got {self.threshold!r}")
+        if isinstance(self.reacquire_after, bool) or int(self.reacquire_after) != self.reacquire_after \
+                or self.reacquire_after < 1:
+            raise InputError(f"gate reacquire_after must be a whole number >= 1, got {self.reacquire_after!r}")
+
+
+#: Defaults: 5 sigma for every sensor (robot_localization leaves its thresholds to the user);
+#: the pressure sensor is taken again after 5 s of rejections, the DVL after 5 s, the AHRS
+#: after 1 s, GNSS after 5 fixes.
+DEFAULT_GATES = {"dvl": GateSettings(5.0, 25), "pressure": GateSettings(5.0, 50), "heading": GateSettings(5.0, 100),
+                 "gnss": GateSettings(5.0, 5)}
+
+
+@dataclasses.dataclass(frozen=True)
+class GateCounts:
+    """What one sensor's gate did: readings fused, rejected, and re-acquisitions."""
+
+    fused: int = 0
+    rejected: int = 0
+    reacquired: int = 0
+
+
+def rotation_ned_from_body(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R (3x3): body FRD -> NED for ZYX Euler angles [rad]."""
+    cf, sf, ct, st, cp, sp = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), \
+        math.sin(psi)
+    return np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+                     [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+                     [-st, ct * sf, ct * cf]])
+
+
+def cross(a, b) -> np.ndarray:
+    """A x b for 3-vectors (numpy's cross costs 20 us a call: its axis handling)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def gravity_in_body(phi: float, theta: float, g: float) -> np.ndarray:
+    """Gravity (0, 0, g) NED expressed in the body frame FRD [m/s^2]."""
+    return g * np.array([-math.sin(theta), math.cos(theta) * math.sin(phi), math.cos(theta) * math.cos(phi)])
+
+
+class NavigationFilter:
+    """The EKF. Feed it :meth:`predict` with every IMU reading and the corrections as they come.
+
+    Parameters
+    ----------
+    noise : FilterNoise
+    initial_position_ned : 3 floats [m]; ``initial_position_sigma_m`` its standard deviation per axis
+    initial_velocity_body : 3 floats [m/s]; ``initial_velocity_sigma_mps`` likewise
+    initial_heading_rad : the first AHRS heading [rad] (its bias and noise set its variance)
+    time_s : the filter's time at start [s]
+    gates : sensor name -> GateSettings (``dvl``, ``pressure``, ``heading``, ``gnss``)
+    """
+
+    def __init__(self, noise: FilterNoise, initial_position_ned, initial_velocity_body, initial_heading_rad: float,
+                 time_s: float = 0.0, initial_position_sigma_m: float = 1.0, initial_velocity_sigma_mps: float = 0.1,
+                 gates: dict[str, GateSettings] | None = None):
+        p0 = np.asarray(initial_position_ned, dtype=float).reshape(-1)
+        v0 = np.asarray(initial_velocity_body, dtype=float).reshape(-1)
+        if p0.shape != (3,) or not np.isfinite(p0).all():
+            raise InputError(f"initial_position_ned must be 3 finite numbers [m], got {initial_position_ned!r}")
+        if v0.shape != (3,) or not np.isfinite(v0).all():
+            raise InputError(f"initial_velocity_body must be 3 finite numbers [m/s], got {initial_velocity_body!r}")
+        for name, value in (("initial_heading_rad", initial_heading_rad), ("time_s", time_s)):
+            if not math.isfinite(value):
+                raise InputError(f"{name} must be finite, got {value!r}")
+        for name, value in (("initial_position_sigma_m", initial_position_sigma_m),
+                            ("initial_velocity_sigma_mps", initial_velocity_sigma_mps)):
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be > 0, got {value!r}")
+        self.noise = noise
+        self.gates = {**DEFAULT_GATES, **(gates or {})}
+        unknown = sorted(set(self.gates) - set(DEFAULT_GATES))
+        if unknown:
+            raise InputError(f"unknown gate(s) {unknown} (known: {sorted(DEFAULT_GATES)})")
+        self.x = np.zeros(N_STATES)
+        self.x[POS], self.x[VEL], self.x[PSI] = p0, v0, wrap_angle(initial_heading_rad)
+        n = noise
+        variances = np.zeros(N_STATES)
+        variances[POS] = initial_position_sigma_m ** 2
+        variances[VEL] = initial_velocity_sigma_mps ** 2
+        variances[PSI] = n.heading_bias ** 2 + n.heading_noise ** 2
+        variances[BA] = max(n.accel_bias_initial, 1e-6) ** 2
+        variances[BGZ] = max(n.gyro_bias_initial, 1e-9) ** 2
+        variances[BH] = max(n.heading_bias, 1e-6) ** 2
+        self.P = np.diag(variances)
+        # the first heading is the AHRS's: its error is the bias plus the noise, the bias state's is -bias
+        self.P[PSI, BH] = self.P[BH, PSI] = -n.heading_bias ** 2
+        self.time = float(time_s)
+        self.euler = (0.0, 0.0, float(self.x[PSI]))  # roll and pitch: the last AHRS's
+        self.rate_body = np.zeros(3)  # the last bias-corrected angular rate [rad/s]
+        self.counts = {name: GateCounts() for name in self.gates}
+        self._rejected_in_a_row = {name: 0 for name in self.gates}
+        self.last_nis: dict[str, float] = {}
+
+    # ------------------------------------------------------------------ prediction
+    def predict(self, time_s: float, angular_rate, specific_force, roll_rad: float, pitch_rad: float) -> None:
+        """Propagate to ``time_s`` [s] with one IMU reading (rates [rad/s], specific force [m/s^2], body FRD).
+
+        The reading is held over the interval since the last call (the IMU's delta form);
+        roll and pitch [rad] are the AHRS's at that instant.
+        """
+        dt = time_s - self.time
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise InputError(f"IMU time {time_s!r} s is before the filter's {self.time} s")
+        omega_m = np.asarray(angular_rate, dtype=float)
+        force = np.asarray(specific_force, dtype=float)
+        phi, theta = float(roll_rad), float(pitch_rad)
+        if omega_m.shape != (3,) or force.shape != (3,) or not (np.isfinite(omega_m).all() and np.isfinite(force).all()
+                                                                 and math.isfinite(phi) and math.isfinite(theta)):
+            raise InputError("IMU reading must be finite 3-vectors and finite roll and pitch")
+        if abs(theta) > 1.4:
+            raise InputError(f"AHRS pitch {theta!r} rad is beyond the filter's +/-1.4 rad (Euler singularity)")
+        self.euler = (phi, theta, float(self.x[PSI]))
+        if dt == 0.0:
+            return
+        x, n = self.x, self.noise
+        v, psi = x[VEL].copy(), float(x[PSI])
+        omega = omega_m - np.array([0.0, 0.0, x[BGZ]])
+        self.rate_body = omega
+        R = rotation_ned_from_body(phi, theta, psi)
+        cf, sf, ct = math.cos(phi), math.sin(phi), math.cos(theta)
+        accel = force - x[BA] + gravity_in_body(phi, theta, n.gravity) - cross(omega, v)
+        psi_dot = (omega[1] * sf + omega[2] * cf) / ct
+        # Jacobian F of the continuous model at the current estimate
+        F = np.zeros((N_STATES, N_STATES))
+        F[POS, VEL] = R
+        dR = np.array([[-R[1, 0], -R[1, 1], -R[1, 2]], [R[0, 0], R[0, 1], R[0, 2]], [0.0, 0.0, 0.0]])
+        F[POS, PSI] = dR @ v
+        wx, wy, wz = omega
+        F[VEL, VEL] = -np.array([[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]])
+        F[VEL, BA] = -_EYE3
+        F[VEL, BGZ] = np.array([-v[1], v[0], 0.0])
+        F[PSI, BGZ] = -cf / ct
+        # propagate: the state by Euler (the IMU's 100 Hz makes the second-order terms negligible), P by I + F dt
+        x[POS] = x[POS] + R @ v * dt
+        x[VEL] = v + accel * dt
+        x[PSI] = wrap_angle(psi + psi_dot * dt)
+        Phi = _EYE + F * dt
+        self.P = Phi @ self.P @ Phi.T + self._process_noise(R, v, dt)
+        self.P = 0.5 * (self.P + self.P.T)
+        self.time = float(time_s)
+        self.euler = (phi, theta, float(x[PSI]))
+
+    def _process_noise(self, R: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+        """Q over ``dt``: IMU white noise and bias walks; the AHRS's roll and pitch noise as it enters."""
+        n = self.noise
+        Q = np.zeros((N_STATES, N_STATES))
+        # roll/pitch white noise tilts gravity (g sigma) and the velocity's rotation (|v| sigma); per reading,
+        # so its density is sigma^2 / rate
+        tilt_density2 = (n.gravity * n.roll_pitch_noise) ** 2 / n.imu_rate_hz
+        Q[VEL, VEL] = np.eye(3) * (n.accel_noise_density ** 2 + tilt_density2) * dt
+        speed2 = float(v @ v)
+        Q[POS, POS] = np.eye(3) * (speed2 * n.roll_pitch_noise ** 2 / n.imu_rate_hz + 1e-8) * dt
+        Q[PSI, PSI] = (n.gyro_noise_density ** 2 + 1e-12) * dt
+        Q[BA, BA] = np.eye(3) * (n.accel_bias_random_walk ** 2 + 1e-14) * dt
+        Q[BGZ, BGZ] = max(n.gyro_bias_random_walk, GYRO_BIAS_WALK_FLOOR) ** 2 * dt
+        return Q
+
+    # ------------------------------------------------------------------ corrections
+    def _update(self, sensor: str, innovation: np.ndarray, H: np.ndarray, R: np.ndarray) -> bool:
+        """One gated correction; True when fused (possibly after a re-acquisition)."""
+        S = H @ self.P @ H.T + R
+        try:
+            S_inv = np.linalg.inv(S)
+        except np.linalg.LinAlgError:  # pragma: no cover - S is a covariance plus a positive R
+            return False
+        nis = float(innovation @ S_inv @ innovation)
+        self.last_nis[sensor] = nis
+        gate = self.gates[sensor]
+        counts = self.counts[sensor]
+        if nis >= gate.threshold ** 2:
+            self._rejected_in_a_row[sensor] += 1
+            if self._rejected_in_a_row[sensor] <= gate.reacquire_after:
+                self.counts[sensor] = dataclasses.replace(counts, rejected=counts.rejected + 1)
+                return False
+            # re-acquisition: widen the measured states' covariance to the innovation, then fuse
+            for row, value in zip(H, innovation):
+                states = np.nonzero(row)[0]
+                self.P[states, states] += value ** 2
+            S = H @ self.P @ H.T + R
+            S_inv = np.linalg.inv(S)
+            counts = dataclasses.replace(counts, reacquired=counts.reacquired + 1)
+        self._rejected_in_a_row[sensor] = 0
+        K = self.P @ H.T @ S_inv
+        self.x = self.x + K @ innovation
+        self.x[PSI] = wrap_angle(self.x[PSI])
+        IKH = _EYE - K @ H
+        self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive
+        self.counts[sensor] = dataclasses.replace(counts, fused=counts.fused + 1)
+        return True
+
+    def correct_dvl(self, velocity_body) -> bool:
+        """A DVL bottom-track velocity [m/s] (body FRD); True when fused."""
+        z = np.asarray(velocity_body, dtype=float).reshape(-1)
+        if z.shape != (3,) or not np.isfinite(z).all():
+            raise InputError(f"DVL velocity must be 3 finite numbers [m/s], got {velocity_body!r}")
+        n = self.noise
+        sigma = math.hypot(n.dvl_scale_noise * float(np.linalg.norm(z)), n.dvl_offset_noise)
+        H = np.zeros((3, N_STATES))
+        H[:, VEL] = np.eye(3)
+        return self._update("dvl", z - self.x[VEL], H, np.eye(3) * max(sigma, 1e-4) ** 2)
+
+    def correct_pressure(self, pressure_pa: float) -> bool:
+        """An absolute pressure [Pa]; its depth (p - p_atm) / (rho g) corrects D. True when fused."""
+        if not math.isfinite(pressure_pa):
+            raise InputError(f"pressure must be finite [Pa], got {pressure_pa!r}")
+        n = self.noise
+        rho_g = n.water_density * n.gravity
+        depth = (pressure_pa - n.atmosphere_pa) / rho_g
+        H = np.zeros((1, N_STATES))
+        H[0, 2] = 1.0
+        variance = (n.pressure_noise_pa / rho_g) ** 2
+        return self._update("pressure", np.array([depth - self.x[2]]), H, np.array([[variance]]))
+
+    def correct_heading(self, heading_rad: float) -> bool:
+        """The AHRS heading [rad] (its own bias included). True when fused."""
+        if not math.isfinite(heading_rad):
+            raise InputError(f"AHRS heading must be finite [rad], got {heading_rad!r}")
+        H = np.zeros((1, N_STATES))
+        H[0, PSI] = H[0, BH] = 1.0
+        innovation = wrap_angle(heading_rad - self.x[PSI] - self.x[BH])
+        return self._update("heading", np.array([innovation]), H, np.array([[self.noise.heading_noise ** 2]]))
+
+    def correct_gnss(self, north_m: float, east_m: float, sigma_m: float | None = None) -> bool:
+        """A GNSS fix as a NED offset from the datum [m] (sigma per axis; the datasheet's by default)."""
+        sigma = self.noise.gnss_horizontal_noise if sigma_m is None else float(sigma_m)
+        if not (math.isfinite(north_m) and math.isfinite(east_m) and math.isfinite(sigma) and sigma > 0):
+            raise InputError(f"GNSS fix must be finite with a sigma > 0, got ({north_m!r}, {east_m!r}, {sigma!r})")
+        H = np.zeros((2, N_STATES))
+        H[0, 0] = H[1, 1] = 1.0
+        return self._update("gnss", np.array([north_m, east_m]) - self.x[0:2], H, np.eye(2) * sigma ** 2)
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def sigmas(self) -> np.ndarray:
+        """The standard deviation of every state (12)."""
+        return np.sqrt(np.clip(np.diag(self.P), 0.0, None))
+
+    def nees(self, truth_nav: np.ndarray) -> float:
+        """E' P^-1 e over the navigation states (position, velocity, heading: 7), ``truth_nav`` in that order."""
+        idx = list(NAV_STATES)
+        e = self.x[idx] - np.asarray(truth_nav, dtype=float)
+        e[6] = wrap_angle(e[6])
+        return float(e @ np.linalg.solve(self.P[np.ix_(idx, idx)], e))

@@ -1,0 +1,127 @@
+"""The navigation filter fed sensor by sensor, and its estimate as the controllers take it (no rclpy).
+
+:class:`Navigator` wraps :class:`~infante_nav.ekf.NavigationFilter`: it converts each sensor's
+reading to what the filter corrects (a GNSS fix to a NED offset from the datum, a pressure in
+Pa as it is), refuses a reading it cannot take (non-finite, older than the filter's time)
+with a counted reason instead of an exception, and gives the estimate as an
+:class:`~infante_core.samples.OdometrySample`, the type the autopilots read.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+from infante_core.errors import InputError
+from infante_core.frames import ned_from_geodetic
+from infante_core.samples import OdometrySample
+
+from infante_nav.ekf import PSI, FilterNoise, GateSettings, NavigationFilter
+
+
+class Navigator:
+    """The estimator as a node or a closed loop drives it.
+
+    ``datum`` (latitude, longitude) [deg] of the NED origin, for GNSS fixes.
+    """
+
+    def __init__(self, noise: FilterNoise, datum: tuple[float, float], initial_position_ned, initial_velocity_body,
+                 initial_heading_rad: float, time_s: float = 0.0, initial_position_sigma_m: float = 1.0,
+                 initial_velocity_sigma_mps: float = 0.1, gates: dict[str, GateSettings] | None = None):
+        lat, lon = (float(v) for v in datum)
+        if not (math.isfinite(lat) and -90.0 < lat < 90.0 and math.isfinite(lon)):
+            raise InputError(f"GNSS datum must be a finite latitude in (-90, 90) deg and longitude, got {datum!r}")
+        self.datum = (lat, lon)
+        self.filter = NavigationFilter(noise, initial_position_ned, initial_velocity_body, initial_heading_rad,
+                                       time_s, initial_position_sigma_m, initial_velocity_sigma_mps, gates)
+        self.refused: collections.Counter[str] = collections.Counter()
+        self.last_refusal = ""
+
+    def _refuse(self, sensor: str, reason: str) -> bool:
+        self.refused[sensor] += 1
+        self.last_refusal = f"{sensor}: {reason}"
+        return False
+
+    # ------------------------------------------------------------------ inputs, one per sensor
+    def imu(self, time_s: float, angular_rate, specific_force, euler) -> bool:
+        """An IMU reading with its AHRS attitude (roll, pitch, heading [rad]): predict, then fuse the heading."""
+        if not math.isfinite(time_s) or time_s < self.filter.time:
+            return self._refuse("imu", f"stamp {time_s!r} s is before the filter's {self.filter.time} s")
+        roll, pitch, heading = (float(v) for v in euler)
+        try:
+            self.filter.predict(time_s, angular_rate, specific_force, roll, pitch)
+        except InputError as exc:
+            return self._refuse("imu", str(exc))
+        if math.isfinite(heading):
+            self.filter.correct_heading(heading)
+        else:
+            self._refuse("heading", f"heading {heading!r} is not finite")
+        return True
+
+    def dvl(self, time_s: float, velocity_body) -> bool:
+        """A DVL bottom-track velocity [m/s] (body FRD); True when fused."""
+        return self._correct("dvl", time_s, self.filter.correct_dvl, velocity_body)
+
+    def pressure(self, time_s: float, pressure_pa: float) -> bool:
+        """An absolute pressure [Pa]; True when fused."""
+        if not (math.isfinite(pressure_pa) and 0.0 < pressure_pa < 1.0e8):
+            return self._refuse("pressure", f"pressure {pressure_pa!r} Pa is outside (0, 1e8)")
+        return self._correct("pressure", time_s, self.filter.correct_pressure, pressure_pa)
+
+    def gnss(self, time_s: float, latitude_deg: float, longitude_deg: float, sigma_m: float | None = None) -> bool:
+        """A GNSS fix (latitude, longitude [deg]); True when fused."""
+        if not (math.isfinite(latitude_deg) and math.isfinite(longitude_deg) and abs(latitude_deg) <= 90.0):
+            return self._refuse("gnss", f"fix ({latitude_deg!r}, {longitude_deg!r}) deg is not a position")
+        north, east = ned_from_geodetic(latitude_deg, longitude_deg, *self.datum)
+        return self._correct("gnss", time_s, lambda ne: self.filter.correct_gnss(ne[0], ne[1], sigma_m), (north, east))
+
+    def _correct(self, sensor: str, time_s: float, correct, value) -> bool:
+        # a reading is fused at the filter's time: it must be of that instant (one IMU interval late at most)
+        late = self.filter.time - time_s
+        if not math.isfinite(time_s) or late > 1.0 / self.filter.noise.imu_rate_hz + 1e-9 or late < -1e-9:
+            return self._refuse(sensor, f"stamp {time_s!r} s is not the filter's instant {self.filter.time} s")
+        try:
+            return correct(value)
+        except InputError as exc:
+            return self._refuse(sensor, str(exc))
+
+    def feed(self, readings) -> None:
+        """All of one instant's readings (an :class:`infante_sim.sensors.SensorReadings`), IMU first."""
+        t = readings.time
+        self.imu(t, readings.imu.angular_rate, readings.imu.specific_force, readings.imu.euler)
+        if readings.dvl is not None:
+            self.dvl(t, readings.dvl)
+        if readings.pressure_pa is not None:
+            self.pressure(t, readings.pressure_pa)
+        if readings.gnss is not None:
+            self.gnss(t, *readings.gnss)
+
+    # ------------------------------------------------------------------ output
+    def odometry(self, water_speed_mps: float | None = None) -> OdometrySample:
+        """The estimate as the autopilots read it (NED/FRD; rates the bias-corrected gyro's)."""
+        f = self.filter
+        x = f.x
+        p, q, r = (float(v) for v in f.rate_body)
+        return OdometrySample(f.time, float(x[0]), float(x[1]), float(x[2]), f.euler[0], f.euler[1], float(x[PSI]),
+                              float(x[3]), float(x[4]), float(x[5]), p, q, r, water_speed_mps)
+
+    def pose_twist_covariance(self) -> tuple[np.ndarray, np.ndarray]:
+        """The 6x6 pose (N, E, D, roll, pitch, heading) and twist (u, v, w, p, q, r) covariances, NED/FRD.
+
+        Roll and pitch, and the rates, are not states: their variances are the AHRS's and the
+        gyro's figures (the filter takes them as measured).
+        """
+        f, n = self.filter, self.filter.noise
+        pose = np.zeros((6, 6))
+        idx = [0, 1, 2]
+        pose[np.ix_(idx, idx)] = f.P[np.ix_(idx, idx)]
+        pose[0:3, 5] = pose[5, 0:3] = f.P[0:3, PSI]
+        pose[3, 3] = pose[4, 4] = n.roll_pitch_noise ** 2
+        pose[5, 5] = f.P[PSI, PSI]
+        twist = np.zeros((6, 6))
+        twist[0:3, 0:3] = f.P[3:6, 3:6]
+        rate_var = n.gyro_noise_density ** 2 * n.imu_rate_hz
+        twist[3, 3] = twist[4, 4] = twist[5, 5] = rate_var
+        twist[5, 5] += f.P[10, 10]
+        return pose, twist

@@ -1,0 +1,15 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>infante_nav</name>
+  <version>0.1.0</version>
+  <description>INFANTE's navigation: an EKF on IMU, DVL, pressure, AHRS and GNSS (pure numpy core) and its node.</description>
+  <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>infante_core</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
