@@ -31,10 +31,12 @@ NODES = {
     "recorder": "infante_bag.recorder_node",
     "open_loop": "infante_control.nodes.open_loop_node",
     "live": "infante_bag.live_view",
+    "nav": "infante_nav.nav_node",
 }
 #: The ROS name each node takes (one of each per stack).
 NODE_NAMES = {"sim": "infante_sim", "mpc": "infante_mpc", "gs": "infante_gs", "guidance": "infante_guidance",
-              "recorder": "infante_recorder", "open_loop": "infante_open_loop", "live": "infante_live_view"}
+              "recorder": "infante_recorder", "open_loop": "infante_open_loop", "live": "infante_live_view",
+              "nav": "infante_nav"}
 
 
 def main(argv: list[str] | None = None) -> int:

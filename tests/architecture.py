@@ -27,7 +27,8 @@ PYTHON_KEYS = {
     "foxglove": "python3-foxglove-sdk-pip", "numba": "python3-numba", "rosbags": "python3-rosbags-pip",
 }
 ROS_PACKAGES = {"rclpy", "nav_msgs", "std_msgs", "std_srvs", "geometry_msgs", "rosgraph_msgs", "builtin_interfaces",
-                "rcl_interfaces", "ament_index_python", "rosidl_runtime_py", "visualization_msgs", "tf2_msgs"}
+                "rcl_interfaces", "ament_index_python", "rosidl_runtime_py", "visualization_msgs", "tf2_msgs",
+                "sensor_msgs"}
 
 
 def python_packages() -> dict[str, Path]:

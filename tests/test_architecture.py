@@ -15,7 +15,7 @@ FLOORS = {
     "infante_sim": {"infante_core", "infante_msgs", "infante_ros"},
     "infante_control": {"infante_core", "infante_msgs", "infante_ros", "infante_sim"},
     "infante_bag": {"infante_core", "infante_msgs", "infante_ros"},
-    "infante_nav": {"infante_core", "infante_msgs", "infante_ros"},
+    "infante_nav": {"infante_core", "infante_msgs", "infante_ros", "infante_sim"},
     "infante_missions": {"infante_core", "infante_msgs", "infante_ros", "infante_sim", "infante_control",
                          "infante_bag", "infante_nav"},
 }
@@ -25,7 +25,7 @@ ROS_MODULES = ("infante_ros.conversions", "infante_ros.qos", "infante_ros.parame
                "infante_ros.discovery", "infante_sim.sim_node", "infante_control.nodes.", "infante_bag.recorder_node",
                "infante_missions.stack", "infante_nav.nav_node")
 ROS_IMPORTS = ("rclpy", "rcl_interfaces", "nav_msgs", "std_msgs", "geometry_msgs", "rosgraph_msgs",
-               "builtin_interfaces", "infante_msgs", "std_srvs", "visualization_msgs", "tf2_msgs")
+               "builtin_interfaces", "infante_msgs", "std_srvs", "visualization_msgs", "tf2_msgs", "sensor_msgs")
 DESIGN_TOOLS = ("cvxpy", "clarabel", "control", "slycot")
 
 

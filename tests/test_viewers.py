@@ -308,7 +308,7 @@ def test_foxglove_npm_client_sees_every_topic():
     from infante_missions.scenario import load_scenario
     from infante_missions.stack import run_in_process
     from infante_ros.discovery import pick_domain
-    from infante_ros.topics import STACK_TOPICS
+    from infante_ros.topics import NAVIGATION_TOPICS, STACK_TOPICS
 
     check = REPO / "foxglove" / "client-check"
     if shutil.which("node") is None or shutil.which("npm") is None:
@@ -336,7 +336,7 @@ def test_foxglove_npm_client_sees_every_topic():
     assert set(seen["channels"]) == {spec.name for spec in STACK_TOPICS}
     assert all(c["encoding"] == "cdr" and c["schemaEncoding"] == "ros2msg" for c in seen["channels"].values())
     missing = sorted(spec.name for spec in STACK_TOPICS if seen["received"].get(spec.name, 0) == 0)
-    assert not missing, (missing, seen["received"])
+    assert missing == sorted(NAVIGATION_TOPICS), (missing, seen["received"])  # a run on the truth has no sensors
     assert seen["times"] >= 10
 
 

@@ -7,8 +7,16 @@
   <maintainer email="infante-dev@example.com">INFANTE stack developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>infante_core</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>infante_msgs</exec_depend>
+  <exec_depend>infante_ros</exec_depend>
+  <exec_depend>infante_sim</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>

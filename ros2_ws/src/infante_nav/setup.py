@@ -20,4 +20,5 @@ setup(
     maintainer_email="infante-dev@example.com",
     description="INFANTE's navigation: an EKF on IMU, DVL, pressure, AHRS and GNSS (pure core) and its node.",
     license="Apache-2.0",
+    entry_points={"console_scripts": ["nav_node = infante_nav.nav_node:main"]},
 )

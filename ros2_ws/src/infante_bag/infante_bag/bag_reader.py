@@ -202,6 +202,10 @@ class Series:
     ``command`` / ``actuators``: t, bow, stern, rudder [rad], thrust [N] (commanded / actual).
     ``status``: t, solve_time_us, iterations, max_slack, rejected_inputs, late_steps, input_age_s [s],
     mode (strings). Bags written before ``late_steps`` and ``input_age_s`` existed read 0 there.
+    ``ground_truth``: a run flown on the estimate (``/infante/ground_truth/odometry``), the columns of
+    ``odometry``; there ``odometry`` is the estimate and ``estimate_covariance`` its covariances, NED/FRD:
+    ``t``, ``pose`` (n, 4, 4) over north, east, down, heading [m, rad] and ``twist`` (n, 3, 3) over u, v, w
+    (nav_msgs/Odometry carries no cross terms between the two).
     """
 
     odometry: dict[str, np.ndarray] = field(default_factory=dict)
@@ -209,13 +213,21 @@ class Series:
     command: dict[str, np.ndarray] = field(default_factory=dict)
     actuators: dict[str, np.ndarray] = field(default_factory=dict)
     status: dict[str, np.ndarray] = field(default_factory=dict)
+    ground_truth: dict[str, np.ndarray] = field(default_factory=dict)
+    estimate_covariance: dict[str, np.ndarray] = field(default_factory=dict)
     path_xy_ned: np.ndarray | None = None
     counts: dict[str, int] = field(default_factory=dict)
 
 
 #: The topics :func:`load_series` decodes; every other topic is only counted (from the file's statistics).
 SERIES_TOPICS = ["/infante/odometry", "/infante/setpoint", "/infante/actuator_command", "/infante/actuator_state",
-                 "/infante/controller_status", "/infante/path"]
+                 "/infante/controller_status", "/infante/path", "/infante/ground_truth/odometry"]
+GROUND_TRUTH_TOPIC = "/infante/ground_truth/odometry"
+#: The pose covariance's rows/columns (ENU: x, y, z, rotation about z) and the twist's (linear x, y, z) read.
+_POSE_INDEX, _TWIST_INDEX = (0, 1, 2, 5), (0, 1, 2)
+#: ENU/FLU -> NED/FRD on those: north = y, east = x, down = -z, heading = pi/2 - yaw; u = x, v = -y, w = -z.
+_POSE_TO_NED = np.array([[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, -1, 0], [0, 0, 0, -1]], dtype=float)
+_TWIST_TO_FRD = np.diag([1.0, -1.0, -1.0])
 
 
 def load_series(bag: str | Path) -> Series:
@@ -240,14 +252,16 @@ def load_series(bag: str | Path) -> Series:
     except _mcap_errors() + (_rosbags_error(),) as exc:
         raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
                            f"run: inspect_bag.py recover {path}") from exc
-    tables: dict[str, dict] = {key: {} for key in _SERIES_NAMES}
+    tables: dict[str, dict] = {key: {} for key in (*_SERIES_NAMES, "ground_truth")}
     for topic, got in columns.items():
         f = got.fields
         if topic == "/infante/path" or got.msgtype not in _TYPE_TABLE:
             continue
         t = f["header.stamp.sec"] + f["header.stamp.nanosec"] * 1e-9
-        kind = _TYPE_TABLE[got.msgtype]
-        if kind == "odometry":
+        kind = "ground_truth" if topic == GROUND_TRUTH_TOPIC else _TYPE_TABLE[got.msgtype]
+        if kind == "odometry" and np.nan_to_num(f.get("pose.covariance.35", np.zeros(1))).any():
+            series.estimate_covariance = _covariances(t, f)
+        if kind in ("odometry", "ground_truth"):
             attitude = np.array([_attitude(*q) for q in zip(f["pose.pose.orientation.x"], f["pose.pose.orientation.y"],
                                                              f["pose.pose.orientation.z"], f["pose.pose.orientation.w"])
                                  ]).reshape(-1, 3)
@@ -255,7 +269,7 @@ def load_series(bag: str | Path) -> Series:
                     attitude[:, 0], attitude[:, 1], attitude[:, 2],
                     f["twist.twist.linear.x"], -f["twist.twist.linear.y"], -f["twist.twist.linear.z"],
                     f["twist.twist.angular.x"], -f["twist.twist.angular.y"], -f["twist.twist.angular.z"])
-            _append(tables["odometry"], "odometry", cols, got.log_time_ns)
+            _append(tables[kind], "odometry", cols, got.log_time_ns)
         elif kind == "setpoint":
             _append(tables["setpoint"], "setpoint", (t, *(f[n] for n in _SETPOINT_FIELDS)), got.log_time_ns)
         elif kind == "actuator":
@@ -270,8 +284,10 @@ def load_series(bag: str | Path) -> Series:
             cols = (t, f["solve_time_us"], f["iterations"], f["max_slack"], f["rejected_inputs"],
                     np.where(np.isnan(late), 0.0, late), np.where(np.isnan(age), 0.0, age), f["mode"])
             _append(tables["status"], "status", cols, got.log_time_ns)
-    for key, names in _SERIES_NAMES.items():
+    for key, names in (*_SERIES_NAMES.items(), ("ground_truth", _SERIES_NAMES["odometry"])):
         table = tables[key]
+        if key == "ground_truth" and not table:
+            continue
         if table:  # rows of two topics (the state and a foreign command) in log-time order, as recorded
             order = np.argsort(table.pop("_log_time_ns"), kind="stable")
             table = {n: v[order] for n, v in table.items()}
@@ -297,9 +313,22 @@ _COLUMN_FIELDS = {
     + [("mode", str)],
     "/infante/path": _STAMP,
 }
+_COLUMN_FIELDS[GROUND_TRUTH_TOPIC] = list(_COLUMN_FIELDS["/infante/odometry"])
+_COLUMN_FIELDS["/infante/odometry"] += ([(f"pose.covariance.{6 * i + j}", float) for i in _POSE_INDEX
+                                         for j in _POSE_INDEX]
+                                        + [(f"twist.covariance.{6 * i + j}", float) for i in _TWIST_INDEX
+                                           for j in _TWIST_INDEX])
 _COLUMN_FIELDS["/infante/actuator_state"] = _COLUMN_FIELDS["/infante/actuator_command"]
 _TYPE_TABLE = {"nav_msgs/msg/Odometry": "odometry", "infante_msgs/msg/GuidanceSetpoint": "setpoint",
                "infante_msgs/msg/ActuatorCommand": "actuator", "infante_msgs/msg/ControllerStatus": "status"}
+def _covariances(t: np.ndarray, f: dict) -> dict[str, np.ndarray]:
+    """The estimate's pose (N, E, D, heading) and twist (u, v, w) covariances, NED/FRD, from the ENU columns."""
+    pose = np.stack([np.stack([f[f"pose.covariance.{6 * i + j}"] for j in _POSE_INDEX], -1) for i in _POSE_INDEX], -2)
+    twist = np.stack([np.stack([f[f"twist.covariance.{6 * i + j}"] for j in _TWIST_INDEX], -1)
+                      for i in _TWIST_INDEX], -2)
+    return {"t": t, "pose": _POSE_TO_NED @ pose @ _POSE_TO_NED.T, "twist": _TWIST_TO_FRD @ twist @ _TWIST_TO_FRD.T}
+
+
 _SERIES_NAMES = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
                  "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
                               "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg",

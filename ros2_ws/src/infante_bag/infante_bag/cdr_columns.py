@@ -30,6 +30,7 @@ from infante_core.errors import InfanteError
 PRIMITIVES = {"bool": ("?", 1), "byte": ("B", 1), "char": ("B", 1), "int8": ("b", 1), "uint8": ("B", 1),
               "int16": ("h", 2), "uint16": ("H", 2), "int32": ("i", 4), "uint32": ("I", 4),
               "int64": ("q", 8), "uint64": ("Q", 8), "float32": ("f", 4), "float64": ("d", 8)}
+PRIMITIVES_BY_FORMAT = {fmt: size for fmt, size in PRIMITIVES.values()}
 _NUMPY = {"?": "?", "B": "u1", "b": "i1", "h": "i2", "H": "u2", "i": "i4", "I": "u4", "q": "i8", "Q": "u8",
           "f": "f4", "d": "f8"}
 
@@ -218,11 +219,22 @@ def _column(rows: np.ndarray, leaf: tuple, endian: str) -> np.ndarray:
     return np.ascontiguousarray(rows[:, offset:offset + size]).view(dtype).ravel()
 
 
+def _array_element(layout: Layout, name: str) -> tuple | None:
+    """The leaf of element K of a fixed primitive array asked for as ``name.K`` (None if there is none)."""
+    base, _, index = name.rpartition(".")
+    leaf = layout.leaves.get(base)
+    if not index.isdigit() or leaf is None or leaf[0] == "string" or len(leaf) != 3 or int(index) >= leaf[2]:
+        return None
+    fmt, offset, _count = leaf
+    return fmt, offset + int(index) * PRIMITIVES_BY_FORMAT[fmt]
+
+
 def columns_of(raws: list[bytes], msgtype: str, defs: dict, wanted: list[str]) -> tuple[dict[str, np.ndarray], int]:
     """The ``wanted`` leaf fields of CDR messages ``raws`` (dotted names), in their order; and the layouts found.
 
     A field a message does not have (a sequence shorter than the index asked for) reads NaN, or
-    "" for a string.
+    "" for a string. An element of a fixed array of primitives is asked for as ``name.K``
+    (``pose.covariance.7``).
     """
     n = len(raws)
     lengths = np.fromiter(map(len, raws), dtype=np.int64, count=n)
@@ -239,7 +251,7 @@ def columns_of(raws: list[bytes], msgtype: str, defs: dict, wanted: list[str]) -
                 field_bytes = np.ascontiguousarray(rows[:, offset:offset + 4])
                 match &= field_bytes.view("<u4" if offset == 0 else layout.endian + "u4").ravel() == value
             for name in wanted:
-                leaf = layout.leaves.get(name)
+                leaf = layout.leaves.get(name) or _array_element(layout, name)
                 if name not in out:
                     is_string = leaf is not None and leaf[0] == "string"
                     out[name] = np.full(n, "" if is_string else np.nan, dtype=object if is_string else float)

@@ -210,7 +210,7 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
     rng = np.random.default_rng(nav.seed + 100)
     cb = sim.current_body()
     first = suite.sample(0, sim.time, s, cb)
-    start_error = rng.normal(0.0, nav.initial_position_sigma_m, 3)
+    start_error = rng.normal(0.0, nav.initial_position_sigma_m, 3)  # = scenario.initial_position_error's draw
     v0 = first.dvl if first.dvl is not None else (np.array(s[6:9]) + cb
                                                   + rng.normal(0.0, nav.initial_velocity_sigma_mps, 3))
     navigator = Navigator(FilterNoise.from_sensor_parameters(nav.filter_sensors or sensors),

@@ -41,6 +41,14 @@ TABLE_ROWS = (
     ("solve_time_us_p99", "controller step p99 [us]", "{:.0f}"),
     ("late_steps", "controller steps on a stale sample", "{:.0f}"),
     ("real_time_factor", "stack real-time factor", "{:.1f}"),
+    ("drift_final_pct", "navigation: drift at the end [% of distance]", "{:.3f}"),
+    ("drift_max_pct", "navigation: largest drift [% of distance]", "{:.3f}"),
+    ("horizontal_error_max_m", "navigation: largest horizontal error [m]", "{:.2f}"),
+    ("depth_error_rms_m", "navigation: depth error RMS [m]", "{:.4f}"),
+    ("heading_error_rms_deg", "navigation: heading error RMS [deg]", "{:.3f}"),
+    ("nees_in_band_fraction", "navigation: NEES inside its 95 % band", "{:.3f}"),
+    ("outside_3sigma_fraction", "navigation: samples outside 3 sigma", "{:.4f}"),
+    ("horizontal_error_after_fix_m", "navigation: error 5 s after the first GNSS fix [m]", "{:.2f}"),
 )
 
 
@@ -73,19 +81,30 @@ def metrics_json(metrics: dict) -> str:
     return json.dumps(json_ready(metrics), indent=2, allow_nan=False)
 
 
-def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
+def bag_metrics(bag: Path, fin_limit: float, path=None) -> tuple[dict, object]:
     """A bag's metrics (see :func:`infante_missions.metrics.run_metrics`) and its series.
 
     The first lap or leg (for the steady cross-track figures) is that of the recorded ``/infante/path``.
+
+    A run flown on the estimate (the bag has the ground truth): the vehicle's metrics are the
+    truth's, the cross-track the true one (against ``path``, the scenario's path object, exactly;
+    without it the distance to the recorded ``/infante/path`` polyline, whose arcs are chords
+    every 5 deg: a few cm), and the navigation's figures are added
+    (:func:`infante_nav.consistency.navigation_metrics`, the NEES from the messages' covariances).
 
     Adds, from the controller status: step-time percentiles [us], steps not in ``tracking``,
     the largest soft-constraint slack and the controller's rejected-input count.
     """
     series = load_series(bag)
-    path = series.path_xy_ned
-    length = first_lap_length(path) if path is not None and len(path) > 1 else None
-    m = run_metrics(series.odometry, series.setpoint, series.actuators, series.command, fin_limit,
-                    path_length_m=length)
+    points = series.path_xy_ned
+    length = first_lap_length(points) if points is not None and len(points) > 1 else None
+    vehicle, setpoint, navigation = series.odometry, series.setpoint, {}
+    if len(series.ground_truth.get("t", [])):
+        vehicle = series.ground_truth
+        setpoint = dict(setpoint, cross_track_error_m=_true_cross_track(series, path))
+        navigation = bag_navigation_metrics(series)
+    m = run_metrics(vehicle, setpoint, series.actuators, series.command, fin_limit, path_length_m=length)
+    m.update(navigation)
     if len(series.status.get("t", [])):
         m["solve_time_us_p50"] = float(np.percentile(series.status["solve_time_us"], 50))
         m["solve_time_us_p99"] = float(np.percentile(series.status["solve_time_us"], 99))
@@ -97,6 +116,54 @@ def bag_metrics(bag: Path, fin_limit: float) -> tuple[dict, object]:
         m["input_age_s_max"] = float(np.max(series.status["input_age_s"]))
     m["message_counts"] = series.counts
     return m, series
+
+
+def _true_cross_track(series, path) -> np.ndarray:
+    """The true position's cross-track error at the setpoint instants (see :func:`bag_metrics`)."""
+    from infante_missions.closed_loop import true_cross_track
+
+    sp, truth = series.setpoint, series.ground_truth
+    north = np.interp(sp["t"], truth["t"], truth["x"])
+    east = np.interp(sp["t"], truth["t"], truth["y"])
+    if path is not None:
+        return np.array([true_cross_track(path, leg, n, e) for leg, n, e in zip(sp["path_leg"], north, east)])
+    points = series.path_xy_ned
+    if points is None or len(points) < 2:
+        return np.full(len(north), np.nan)
+    a, b = np.asarray(points[:-1])[:, :2], np.asarray(points[1:])[:, :2]
+    ab = b - a
+    p = np.column_stack([north, east])[:, None, :]
+    s = np.clip(np.einsum("nki,ki->nk", p - a, ab) / np.maximum(np.einsum("ki,ki->k", ab, ab), 1e-12), 0.0, 1.0)
+    return np.min(np.linalg.norm(p - (a + s[..., None] * ab), axis=2), axis=1)
+
+
+def bag_navigation_metrics(series, every_s: float = 0.1) -> dict:
+    """The navigation figures of a bag flown on the estimate, every ``every_s`` of sim time.
+
+    The NEES takes the covariance nav_msgs/Odometry carries: the pose's (position, heading) and
+    the twist's (velocity) blocks, without the cross terms between them (a message has none).
+    """
+    from infante_nav.consistency import navigation_metrics
+
+    est, truth, cov = series.odometry, series.ground_truth, series.estimate_covariance
+    if not len(cov.get("t", [])):
+        return {}
+    grid = np.arange(max(est["t"][0], truth["t"][0]), min(est["t"][-1], truth["t"][-1]) + 1e-9, every_s)
+    ie = np.clip(np.searchsorted(est["t"], grid - 1e-6), 0, len(est["t"]) - 1)
+    it = np.clip(np.searchsorted(truth["t"], grid - 1e-6), 0, len(truth["t"]) - 1)
+    ic = np.clip(np.searchsorted(cov["t"], grid - 1e-6), 0, len(cov["t"]) - 1)
+    error = np.column_stack([est[k][ie] - truth[k][it] for k in ("x", "y", "z", "u", "v", "w", "psi")])
+    error[:, 6] = np.angle(np.exp(1j * error[:, 6]))
+    P = np.zeros((len(grid), 7, 7))
+    pose, twist = cov["pose"][ic], cov["twist"][ic]
+    order = [0, 1, 2, 6]  # the pose block's N, E, D, heading in the 7-state order
+    P[:, np.ix_(order, order)[0], np.ix_(order, order)[1]] = pose
+    P[:, 3:6, 3:6] = twist
+    nees = np.einsum("ni,ni->n", error, np.linalg.solve(P, error[..., None])[..., 0])
+    estimate = {"t": grid, "x": est["x"][ie], "y": est["y"][ie], "z": est["z"][ie], "psi": est["psi"][ie],
+                "nees": nees, "sigma_x": np.sqrt(pose[:, 0, 0]), "sigma_y": np.sqrt(pose[:, 1, 1])}
+    return navigation_metrics({"x": truth["x"][it], "y": truth["y"][it], "z": truth["z"][it],
+                               "psi": truth["psi"][it]}, estimate)
 
 
 def format_table(metrics: dict[str, dict]) -> str:
@@ -118,7 +185,8 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
                        prefix: str = "compare_") -> list[Path]:
     """Depth/pitch/speed, fins against their limits, and the XY track of one or more runs (PNG).
 
-    With a single run, its commanded fins and speed setpoint are drawn as well.
+    With a single run, its commanded fins and speed setpoint are drawn as well. A run flown on the
+    estimate is drawn as it truly went (its ground truth), with a figure of the estimate's error.
     """
     import matplotlib
 
@@ -133,9 +201,9 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
         axes[0].step(first.setpoint["t"], first.setpoint["depth_m"], where="post", color="k", linestyle="--",
                      label="setpoint")
     for name, s in series.items():
-        axes[0].plot(s.odometry["t"], s.odometry["z"], label=name)
-        axes[1].plot(s.odometry["t"], s.odometry["theta"], label=name)
-        axes[2].plot(s.odometry["t"], s.odometry["u"], label=name)
+        axes[0].plot(_vehicle(s)["t"], _vehicle(s)["z"], label=name)
+        axes[1].plot(_vehicle(s)["t"], _vehicle(s)["theta"], label=name)
+        axes[2].plot(_vehicle(s)["t"], _vehicle(s)["u"], label=name)
     single = len(series) == 1
     if single and len(first.setpoint["t"]):
         axes[2].step(first.setpoint["t"], first.setpoint["surge_speed_mps"], where="post", color="k",
@@ -177,7 +245,7 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
 
     fig, ax = plt.subplots(figsize=(7, 7))
     for name, s in series.items():
-        ax.plot(s.odometry["y"], s.odometry["x"], label=name)
+        ax.plot(_vehicle(s)["y"], _vehicle(s)["x"], label=name)
     path = next((s.path_xy_ned for s in series.values() if s.path_xy_ned is not None and len(s.path_xy_ned)), None)
     if path is not None:
         ax.plot(path[:, 1], path[:, 0], color="k", linestyle="--", label="path")
@@ -186,12 +254,52 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(loc="best")
+    for name, s in series.items():
+        if len(s.ground_truth.get("t", [])):
+            ax.plot(s.odometry["y"], s.odometry["x"], linestyle=":", label=f"{name} (estimate)")
     ax.set_title(f"{title}: XY track")
     fig.tight_layout()
     files.append(out_dir / f"{prefix}track.png")
     fig.savefig(files[-1], dpi=90)
     plt.close(fig)
+    if any(len(s.ground_truth.get("t", [])) for s in series.values()):
+        files.append(_navigation_figure(series, out_dir / f"{prefix}navigation.png", title))
     return files
+
+
+def _vehicle(s):
+    """What the vehicle did: the ground truth of a run flown on the estimate, else its odometry."""
+    return s.ground_truth if len(s.ground_truth.get("t", [])) else s.odometry
+
+
+def _navigation_figure(series: dict, file: Path, title: str) -> Path:
+    """The estimate against the truth: horizontal error with its 3 sigma, depth and heading errors."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for name, s in series.items():
+        truth, est, cov = s.ground_truth, s.odometry, s.estimate_covariance
+        if not len(truth.get("t", [])):
+            continue
+        t = est["t"]
+        north, east = (np.interp(t, truth["t"], truth[k]) for k in ("x", "y"))
+        axes[0].plot(t, np.hypot(est["x"] - north, est["y"] - east), label=f"{name}: |error|")
+        if len(cov.get("t", [])):
+            sigma = np.sqrt(cov["pose"][:, 0, 0] + cov["pose"][:, 1, 1])
+            axes[0].plot(cov["t"], 3.0 * sigma, linestyle="--", label=f"{name}: 3 sigma")
+        axes[1].plot(t, est["z"] - np.interp(t, truth["t"], truth["z"]), label=name)
+        heading = np.angle(np.exp(1j * (est["psi"] - np.interp(t, truth["t"], np.unwrap(truth["psi"])))))
+        axes[2].plot(t, np.degrees(heading), label=name)
+    for ax, label in zip(axes, ("horizontal error [m]", "depth error [m]", "heading error [deg]")):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{title}: navigation estimate against the truth")
+    fig.tight_layout()
+    fig.savefig(file, dpi=90)
+    plt.close(fig)
+    return file
 
 
 def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: float,
@@ -202,8 +310,13 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
     (:func:`compare_laws`) to the report and to ``guidance_laws.json``.
     """
     metrics, series = {}, {}
+    path = None
+    if getattr(scenario, "navigation", "truth") == "estimated":
+        from infante_control.guidance.core import build_guidance
+
+        path = build_guidance(scenario.guidance).path
     for name, run in runs.items():
-        m, s = bag_metrics(Path(run["bag"]), fin_limit)
+        m, s = bag_metrics(Path(run["bag"]), fin_limit, path)
         m["real_time_factor"] = run.get("real_time_factor", math.nan)
         if run.get("sim_time_s") is None and run.get("wall_time_s") and len(s.odometry["t"]):
             # a process-per-node run knows its wall time, not how far the sim got: the bag does

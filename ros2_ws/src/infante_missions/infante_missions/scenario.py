@@ -276,6 +276,16 @@ def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:
     return out
 
 
+def initial_position_error(seed: int, sigma_m: float):
+    """The navigation filter's error at the start [m] (N, E, D), drawn from its stated sigma.
+
+    The same draw on the pure core and in the ROS stack, so that both start from the same estimate.
+    """
+    import numpy as np
+
+    return np.random.default_rng(seed + 100).normal(0.0, sigma_m, 3)
+
+
 def check_mpc_preset(preset: Any, where: str) -> str:
     """The preset's name when the MPC presets file has it; else ScenarioError naming the known ones."""
     from infante_control.mpc.autopilot import preset_names
@@ -337,6 +347,18 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
                 "envelope_above_surface_m": scenario.envelope["above_surface_m"],
                 "envelope_silent_s": scenario.envelope["silent_s"]},
     }
+    if scenario.navigation == "estimated":
+        nav = scenario.sensors
+        flat = {key: [float(v) for row in nav[key] for v in row] or [0.0]
+                for key in ("dvl_dropouts", "pressure_outliers", "gyro_bias_steps")}
+        # the sim then publishes the sensors, the truth and no odometry: it waits for the IMU's readers too
+        plan["sim"].update(navigation="estimated", sensor_seed=scenario.seed, water_depth_m=nav["water_depth_m"],
+                           wait_for_sensor_subscribers=1 + (bag is not None), **flat)
+        error = initial_position_error(scenario.seed, nav["initial_position_sigma_m"])
+        plan["nav"] = {"initial_north_m": float(error[0]), "initial_east_m": float(error[1]),
+                       "initial_depth_m": i["depth_m"] + float(error[2]),
+                       "initial_position_sigma_m": nav["initial_position_sigma_m"],
+                       "initial_speed_mps": i["speed_mps"]}
     if controller == "open_loop":
         plan["open_loop"] = {"period_s": period, **scenario.open_loop}
     else:

@@ -110,6 +110,10 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
         from infante_bag.live_view import LiveViewNode
 
         nodes["live"] = LiveViewNode(context=context, parameter_overrides=sim_time + _overrides(live))
+    if "nav" in plan:
+        from infante_nav.nav_node import NavNode
+
+        nodes["nav"] = NavNode(context=context, parameter_overrides=sim_time + _overrides(plan["nav"]))
     nodes["sim"] = SimNode(context=context, parameter_overrides=_overrides(plan["sim"]))
     return nodes
 
@@ -257,7 +261,7 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
     start = time.perf_counter()
     stop_reason, sim_rc = "", None
     try:
-        for key in ("recorder", "live", "guidance", "open_loop", "mpc", "gs"):
+        for key in ("recorder", "live", "nav", "guidance", "open_loop", "mpc", "gs"):
             if key in plan:
                 procs[key] = launch(key, plan[key])
         procs["sim"] = launch("sim", plan["sim"])

@@ -19,6 +19,12 @@ from infante_core.samples import OdometrySample
 
 from infante_nav.ekf import PSI, FilterNoise, GateSettings, NavigationFilter
 
+#: Largest step between two IMU readings the filter predicts over [s]: a stamp further ahead is refused
+#: (one far-future stamp would otherwise move the filter there and every true reading after it would be
+#: "old"); after REACQUIRE_IMU_AFTER such readings in a row the IMU's time is taken as it is (a real gap).
+MAX_IMU_GAP_S = 1.0
+REACQUIRE_IMU_AFTER = 50
+
 
 class Navigator:
     """The estimator as a node or a closed loop drives it.
@@ -37,6 +43,7 @@ class Navigator:
                                        time_s, initial_position_sigma_m, initial_velocity_sigma_mps, gates)
         self.refused: collections.Counter[str] = collections.Counter()
         self.last_refusal = ""
+        self._imu_jumps_in_a_row = 0
 
     def _refuse(self, sensor: str, reason: str) -> bool:
         self.refused[sensor] += 1
@@ -48,6 +55,12 @@ class Navigator:
         """An IMU reading with its AHRS attitude (roll, pitch, heading [rad]): predict, then fuse the heading."""
         if not math.isfinite(time_s) or time_s < self.filter.time:
             return self._refuse("imu", f"stamp {time_s!r} s is before the filter's {self.filter.time} s")
+        if time_s - self.filter.time > MAX_IMU_GAP_S:
+            self._imu_jumps_in_a_row += 1
+            if self._imu_jumps_in_a_row < REACQUIRE_IMU_AFTER:
+                return self._refuse("imu", f"stamp {time_s:.3f} s is {time_s - self.filter.time:.3f} s ahead of the "
+                                           f"filter's {self.filter.time:.3f} s (at most {MAX_IMU_GAP_S:g} s)")
+        self._imu_jumps_in_a_row = 0
         roll, pitch, heading = (float(v) for v in euler)
         try:
             self.filter.predict(time_s, angular_rate, specific_force, roll, pitch)

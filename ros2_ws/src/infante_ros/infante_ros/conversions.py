@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import Point, PoseStamped, TransformStamped, TwistStamped
+from geometry_msgs.msg import Point, PoseStamped, TransformStamped, TwistStamped, TwistWithCovarianceStamped
 from infante_core.errors import InfanteError, InputError
 from infante_core.frames import (
     BODY_FRAME,
@@ -30,6 +30,7 @@ from infante_core.frames import (
 )
 from infante_core.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
 from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import FluidPressure, Imu, NavSatFix, NavSatStatus
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker
 
@@ -251,3 +252,151 @@ def vehicle_marker_to_ros(stamp, triangles_flu: list[tuple[float, float, float]]
 def path_from_ros(msg: Path) -> list[tuple[float, float, float]]:
     """``nav_msgs/Path`` (ENU) -> its points in NED [m]."""
     return [enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z)) for ps in msg.poses]
+
+
+# ---------------------------------------------------------------- navigation sensors (issue 25)
+#: NED/FRD -> ENU/FLU as matrices acting on covariances: position NED -> ENU swaps north and east
+#: and flips down; Euler (roll, pitch, yaw) NED -> ENU flips pitch and yaw (yaw_enu = pi/2 - psi);
+#: a body vector FRD -> FLU flips y and z.
+_POSITION_NED_TO_ENU = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))
+_FLIP_YZ = ((1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -1.0))
+
+
+def _transform_covariance(cov, blocks) -> list[float]:
+    """T C T' for a 6x6 covariance (nested lists or an array), T block-diagonal of two 3x3 ``blocks``.
+
+    Returned row-major: the 36 floats of a ROS covariance field.
+    """
+    T = [[0.0] * 6 for _ in range(6)]
+    for b, block in enumerate(blocks):
+        for i in range(3):
+            for j in range(3):
+                T[3 * b + i][3 * b + j] = block[i][j]
+    C = [[float(cov[i][j]) for j in range(6)] for i in range(6)]
+    TC = [[sum(T[i][k] * C[k][j] for k in range(6)) for j in range(6)] for i in range(6)]
+    return [sum(TC[i][k] * T[j][k] for k in range(6)) for i in range(6) for j in range(6)]
+
+
+def pose_covariance_ned_to_enu(cov) -> list[float]:
+    """A 6x6 pose covariance (N, E, D, roll, pitch, yaw NED) -> ROS's 36 (x, y, z ENU, rotations about x, y, z)."""
+    return _transform_covariance(cov, (_POSITION_NED_TO_ENU, _FLIP_YZ))
+
+
+def twist_covariance_frd_to_flu(cov) -> list[float]:
+    """A 6x6 body twist covariance (u, v, w, p, q, r FRD) -> ROS's 36 (FLU)."""
+    return _transform_covariance(cov, (_FLIP_YZ, _FLIP_YZ))
+
+
+def estimate_to_ros(sample: OdometrySample, pose_cov_ned, twist_cov_frd, out: Odometry | None = None) -> Odometry:
+    """The estimator's navigation solution -> ``nav_msgs/Odometry`` with its covariances (ENU/FLU)."""
+    msg = odometry_to_ros(sample, out)
+    msg.pose.covariance = pose_covariance_ned_to_enu(pose_cov_ned)
+    msg.twist.covariance = twist_covariance_frd_to_flu(twist_cov_frd)
+    return msg
+
+
+def _diagonal9(variances) -> list[float]:
+    a, b, c = (float(v) for v in variances)
+    return [a, 0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, c]
+
+
+def imu_to_ros(time: float, rate_frd, force_frd, euler_ned, rate_variance: float, force_variance: float,
+               attitude_variances, out: Imu | None = None) -> Imu:
+    """An IMU reading with its AHRS attitude -> ``sensor_msgs/Imu`` (frame ``base_link``, FLU; orientation ENU).
+
+    ``attitude_variances``: (roll, pitch, heading) [rad^2] in NED Euler terms (the same numbers in ENU).
+    """
+    msg = out if out is not None else Imu()
+    _stamp_into(msg.header.stamp, time)
+    msg.header.frame_id = BODY_FRAME
+    o = msg.orientation
+    o.x, o.y, o.z, o.w = quaternion_from_euler(*euler_ned_to_enu(*(float(v) for v in euler_ned)))
+    msg.orientation_covariance = _diagonal9(attitude_variances)
+    av = msg.angular_velocity
+    av.x, av.y, av.z = frd_to_flu(tuple(float(v) for v in rate_frd))
+    msg.angular_velocity_covariance = _diagonal9((rate_variance,) * 3)
+    la = msg.linear_acceleration
+    la.x, la.y, la.z = frd_to_flu(tuple(float(v) for v in force_frd))
+    msg.linear_acceleration_covariance = _diagonal9((force_variance,) * 3)
+    return msg
+
+
+def imu_from_ros(msg: Imu) -> tuple[float, tuple, tuple, tuple]:
+    """``sensor_msgs/Imu`` -> (time [s], rate FRD [rad/s], specific force FRD [m/s^2], Euler NED [rad]).
+
+    Not validated here (the estimator refuses non-finite values with a counted reason); a zero
+    quaternion gives NaN angles.
+    """
+    o, av, la = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    try:
+        euler = euler_enu_to_ned(*euler_from_quaternion(o.x, o.y, o.z, o.w))
+    except ValueError:
+        euler = (math.nan, math.nan, math.nan)
+    return (time_from_ros(msg.header.stamp), flu_to_frd((av.x, av.y, av.z)), flu_to_frd((la.x, la.y, la.z)), euler)
+
+
+def dvl_to_ros(time: float, velocity_frd, variance: float) -> TwistWithCovarianceStamped:
+    """A DVL bottom-track velocity (FRD) -> ``geometry_msgs/TwistWithCovarianceStamped`` (FLU, ``base_link``).
+
+    The angular part is unmeasured: its variances are -1 (REP 145's "not measured"), as a DVL driver sets them.
+    """
+    msg = TwistWithCovarianceStamped()
+    msg.header.stamp = time_to_ros(time)
+    msg.header.frame_id = BODY_FRAME
+    lin = msg.twist.twist.linear
+    lin.x, lin.y, lin.z = frd_to_flu(tuple(float(v) for v in velocity_frd))
+    cov = [0.0] * 36
+    for i in range(3):
+        cov[7 * i] = float(variance)
+        cov[7 * (i + 3)] = -1.0
+    msg.twist.covariance = cov
+    return msg
+
+
+def dvl_from_ros(msg: TwistWithCovarianceStamped) -> tuple[float, tuple]:
+    """``TwistWithCovarianceStamped`` (FLU) -> (time [s], velocity FRD [m/s])."""
+    lin = msg.twist.twist.linear
+    return time_from_ros(msg.header.stamp), flu_to_frd((lin.x, lin.y, lin.z))
+
+
+def pressure_to_ros(time: float, pressure_pa: float, variance_pa2: float) -> FluidPressure:
+    """An absolute pressure -> ``sensor_msgs/FluidPressure`` [Pa] (frame ``base_link``)."""
+    msg = FluidPressure()
+    msg.header.stamp = time_to_ros(time)
+    msg.header.frame_id = BODY_FRAME
+    msg.fluid_pressure = float(pressure_pa)
+    msg.variance = float(variance_pa2)
+    return msg
+
+
+def pressure_from_ros(msg: FluidPressure) -> tuple[float, float]:
+    """``sensor_msgs/FluidPressure`` -> (time [s], pressure [Pa])."""
+    return time_from_ros(msg.header.stamp), float(msg.fluid_pressure)
+
+
+def gnss_to_ros(time: float, latitude_deg: float, longitude_deg: float, sigma_m: float) -> NavSatFix:
+    """A GNSS fix -> ``sensor_msgs/NavSatFix`` (a GPS fix, its ENU covariance diagonal known; no altitude)."""
+    msg = NavSatFix()
+    msg.header.stamp = time_to_ros(time)
+    msg.header.frame_id = BODY_FRAME
+    msg.status.status = NavSatStatus.STATUS_FIX
+    msg.status.service = NavSatStatus.SERVICE_GPS
+    msg.latitude, msg.longitude, msg.altitude = float(latitude_deg), float(longitude_deg), math.nan
+    msg.position_covariance = _diagonal9((sigma_m ** 2, sigma_m ** 2, 1.0e6))
+    msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
+    return msg
+
+
+def gnss_from_ros(msg: NavSatFix) -> tuple[float, float, float, float | None]:
+    """``sensor_msgs/NavSatFix`` -> (time [s], latitude, longitude [deg], sigma [m] or None).
+
+    A fix whose status says "no fix" gives NaN coordinates (the estimator refuses them, counted).
+    """
+    t = time_from_ros(msg.header.stamp)
+    if msg.status.status < NavSatStatus.STATUS_FIX:
+        return t, math.nan, math.nan, None
+    sigma = None
+    if msg.position_covariance_type != NavSatFix.COVARIANCE_TYPE_UNKNOWN:
+        var = max(float(msg.position_covariance[0]), float(msg.position_covariance[4]))
+        sigma = math.sqrt(var) if math.isfinite(var) and var > 0 else None
+    return t, float(msg.latitude), float(msg.longitude), sigma

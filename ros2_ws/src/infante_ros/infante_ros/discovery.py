@@ -84,7 +84,7 @@ def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None
 #: any of them can steer or blind the vehicle.
 SINGLE_PUBLISHER_TOPICS = tuple(spec.name for spec in (
     topics.ACTUATOR_COMMAND, topics.SETPOINT, topics.ACTUATOR_STATE, topics.ODOMETRY, topics.DEPTH,
-    topics.WATER_VELOCITY, topics.CLOCK))
+    topics.WATER_VELOCITY, topics.CLOCK, topics.IMU, topics.DVL, topics.PRESSURE, topics.GNSS, topics.GROUND_TRUTH))
 
 
 def publisher_names(node, topic: str) -> list[str]:

@@ -49,8 +49,17 @@ LOS_TARGET = TopicSpec("/infante/los_target", "visualization_msgs/msg/Marker", d
 MPC_PREDICTION = TopicSpec("/infante/mpc_prediction", "nav_msgs/msg/Path", depth=5)
 VEHICLE_MARKER = TopicSpec("/infante/vehicle_marker", "visualization_msgs/msg/Marker", durability="transient_local",
                            depth=1)
+# navigation (issue 25): the simulator's sensors and the truth with the estimator's output on ODOMETRY / DEPTH / TF
+IMU = TopicSpec("/infante/imu", "sensor_msgs/msg/Imu", depth=1000)
+DVL = TopicSpec("/infante/dvl", "geometry_msgs/msg/TwistWithCovarianceStamped", depth=1000)
+PRESSURE = TopicSpec("/infante/pressure", "sensor_msgs/msg/FluidPressure", depth=1000)
+GNSS = TopicSpec("/infante/gnss", "sensor_msgs/msg/NavSatFix", depth=1000)
+GROUND_TRUTH = TopicSpec("/infante/ground_truth/odometry", "nav_msgs/msg/Odometry", depth=1000)
 CONTROLLER_STATUS = TopicSpec("/infante/controller_status", "infante_msgs/msg/ControllerStatus", depth=10)
 
 STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH,
-                CONTROLLER_STATUS, TF, TF_STATIC, LOS_TARGET, MPC_PREDICTION, VEHICLE_MARKER)
+                CONTROLLER_STATUS, TF, TF_STATIC, LOS_TARGET, MPC_PREDICTION, VEHICLE_MARKER, IMU, DVL, PRESSURE, GNSS,
+                GROUND_TRUTH)
 BY_NAME = {spec.name: spec for spec in STACK_TOPICS}
+#: The topics only a run flown on the estimate has (the simulator publishes them with navigation:=estimated).
+NAVIGATION_TOPICS = tuple(spec.name for spec in (IMU, DVL, PRESSURE, GNSS, GROUND_TRUTH))

@@ -34,6 +34,16 @@ the simulation (``lost`` names it; exit 3). The graph is checked every ``GRAPH_C
 of wall time: a second publisher on any topic that has one owner (the simulator's own, the
 command, the setpoint) or a second INFANTE stack stops it too (``interference``; exit 3).
 Parameters are read-only while it runs.
+
+Navigation (``navigation:=estimated``): the node samples the vehicle's sensors
+(:class:`infante_sim.sensors.SensorSuite`, ``config/sensors.yaml`` or ``sensors_file``) at every
+step and publishes them instead of the navigation solution: ``/infante/imu``
+(sensor_msgs/Imu, 100 Hz, with the AHRS attitude), ``/infante/dvl``
+(geometry_msgs/TwistWithCovarianceStamped, bottom track, while in lock), ``/infante/pressure``
+(sensor_msgs/FluidPressure [Pa]), ``/infante/gnss`` (sensor_msgs/NavSatFix, at the surface
+only), and the truth on ``/infante/ground_truth/odometry`` (never on /tf). The estimator
+(infante_nav's node) then owns ``/infante/odometry``, ``/infante/depth`` and ``odom -> base_link``.
+At each instant the aiding sensors are published before the IMU, whose reading closes it.
 """
 
 from __future__ import annotations
@@ -42,14 +52,15 @@ import math
 import sys
 import time as wall
 
-from geometry_msgs.msg import TwistStamped
+from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
 from infante_core.errors import InputError
 from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
-from infante_core.samples import ActuatorSample
+from infante_core.samples import ActuatorSample, OdometrySample
 from infante_core.stamps import MAX_LEAD_S, RefusalLog
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, Imu, NavSatFix
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker
 
@@ -60,7 +71,11 @@ from infante_ros.conversions import (
     command_from_ros,
     command_to_ros,
     depth_to_ros,
+    dvl_to_ros,
+    gnss_to_ros,
+    imu_to_ros,
     odometry_to_ros,
+    pressure_to_ros,
     static_transforms,
     time_from_ros,
     time_to_ros,
@@ -69,13 +84,14 @@ from infante_ros.conversions import (
     water_velocity_to_ros,
 )
 from infante_ros.discovery import SECOND_STACK, graph_interference
-from infante_ros.parameters import flag, guard_parameters, load_from_parameter, text
+from infante_ros.parameters import flag, float_list, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 from infante_sim.envelope import Envelope
 from infante_sim.params import load_parameters
+from infante_sim.sensors import SensorFaults, SensorSuite, load_sensor_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
 from infante_sim.vehicle_mesh import vehicle_triangles
 
@@ -116,6 +132,7 @@ class SimNode(Node):
                                           "with the held one [s]", 0.01, 3600.0))
         dp("duration_s", 0.0, _float("stop advancing at this sim time [s]; 0 = run forever", 0.0, 1e7))
         dp("wait_for_subscribers", 0, _int("do not start until odometry has this many subscribers", 0, 100))
+        dp("wait_for_sensor_subscribers", 0, _int("navigation estimated: and the IMU this many", 0, 100))
         dp("start_settle_s", 0.3, _float("wall time to let discovery settle once the subscribers are there [s]; "
                                          "a sample sent before a reader has matched the writer is lost", 0.0, 60.0))
         dp("initial_depth_m", 0.0, _float("initial depth, positive down [m] (within the depth rating)", DEPTH_M))
@@ -140,6 +157,16 @@ class SimNode(Node):
         dp("envelope_max_pitch_rad", 1.0, _float("the run is lost beyond this pitch magnitude [rad]", 0.1, 1.6))
         dp("envelope_above_surface_m", 1.0, _float("the run is lost this far above the surface (depth < -this) [m]",
                                                    0.0, 100.0))
+        dp("navigation", "truth", text("'truth' (publish the navigation solution) or 'estimated' (publish the "
+                                       "sensors and the ground truth; an estimator owns the odometry)"))
+        dp("sensors_file", "", text("sensor parameter YAML (navigation estimated); empty = the package's"))
+        dp("sensor_seed", 0, _int("random seed of the navigation sensors", 0, 2**31 - 1))
+        dp("water_depth_m", 100.0, _float("the sea floor's depth (the DVL's altitude) [m]", 1.0, 12000.0))
+        dp("dvl_dropouts", [0.0], float_list("flat [start, end, ...] [s] of DVL dropouts; [0.0] = none"))
+        dp("pressure_outliers", [0.0], float_list("flat [start, readings, offset_m, ...] pressure outlier "
+                                                  "bursts; [0.0] = none"))
+        dp("gyro_bias_steps", [0.0], float_list("flat [time, x, y, z, ...] [s, rad/s] gyro bias jumps; "
+                                                "[0.0] = none"))
         dp("envelope_silent_s", 3.0, _float("the run is lost after this much sim time without an applied command "
                                             "[s]; 0 = never", 0.0, 3600.0))
 
@@ -164,12 +191,24 @@ class SimNode(Node):
         self.hold = gp("lockstep_hold_s").value
         self.duration = gp("duration_s").value
         self.wait_for_subscribers = gp("wait_for_subscribers").value
+        self.wait_for_sensor_subscribers = gp("wait_for_sensor_subscribers").value
         self.start_settle = gp("start_settle_s").value
         self._ready_since: float | None = None
 
+        self.navigation = gp("navigation").value
+        if self.navigation not in ("truth", "estimated"):
+            raise InputError(f"parameter 'navigation' must be 'truth' or 'estimated', got {self.navigation!r}")
+        self.sensors = self._sensor_suite() if self.navigation == "estimated" else None
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-        self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOMETRY, SENSOR_QOS)
-        self.pub_depth = self.create_publisher(DepthStamped, TOPIC_DEPTH, SENSOR_QOS)
+        if self.sensors is None:
+            self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOMETRY, SENSOR_QOS)
+            self.pub_depth = self.create_publisher(DepthStamped, TOPIC_DEPTH, SENSOR_QOS)
+        else:  # the estimator publishes those: the simulator gives the truth and the sensors
+            self.pub_odom = self.create_publisher(Odometry, topics.GROUND_TRUTH.name, SENSOR_QOS)
+            self.pub_imu = self.create_publisher(Imu, topics.IMU.name, SENSOR_QOS)
+            self.pub_dvl = self.create_publisher(TwistWithCovarianceStamped, topics.DVL.name, SENSOR_QOS)
+            self.pub_pressure = self.create_publisher(FluidPressure, topics.PRESSURE.name, SENSOR_QOS)
+            self.pub_gnss = self.create_publisher(NavSatFix, topics.GNSS.name, SENSOR_QOS)
         self.pub_water = self.create_publisher(TwistStamped, topics.WATER_VELOCITY.name, SENSOR_QOS)
         self.pub_tf = self.create_publisher(TFMessage, topics.TF.name, qos_from_spec(topics.TF))
         self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC.name, qos_from_spec(topics.TF_STATIC))
@@ -180,7 +219,7 @@ class SimNode(Node):
         self._next_marker_s = 0.0
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
         self._messages = {"clock": Clock(), "odometry": Odometry(), "tf": transform_from_odometry(Odometry()),
-                          "depth": DepthStamped(), "actuators": ActuatorCommand()}
+                          "depth": DepthStamped(), "actuators": ActuatorCommand(), "imu": Imu()}
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -211,6 +250,43 @@ class SimNode(Node):
                                f"plant hash {self.plant_hash}")
         guard_parameters(self)
 
+    def _sensor_suite(self) -> SensorSuite:
+        """The navigation sensors from the parameters (their file, seed, sea floor and faults)."""
+        gp = self.get_parameter
+
+        def rows(name: str, size: int) -> tuple:
+            flat = [float(v) for v in gp(name).value]
+            if flat == [0.0]:
+                return ()
+            if len(flat) % size or not all(math.isfinite(v) for v in flat):
+                raise InputError(f"parameter '{name}' must be finite numbers in groups of {size}, got {flat!r}")
+            return tuple(tuple(flat[i:i + size]) for i in range(0, len(flat), size))
+
+        pressure = tuple((a, int(n), off) for a, n, off in rows("pressure_outliers", 3))
+        faults = SensorFaults(rows("dvl_dropouts", 2), pressure, rows("gyro_bias_steps", 4))
+        params = load_from_parameter(self, "sensors_file", load_sensor_parameters)
+        self.sensor_params = params
+        return SensorSuite(params, self.sim.dt, gp("sensor_seed").value, faults, gp("water_depth_m").value,
+                           self.sim.params.gravity)
+
+    def _publish_sensors(self) -> None:
+        """The sensors' readings of this step: the aiding ones first, the IMU (which closes the instant) last."""
+        sim, p = self.sim, self.sensor_params
+        readings = self.sensors.sample(sim.steps, sim.time, sim.state, sim.current_body())
+        t = readings.time
+        if readings.dvl is not None:
+            self.pub_dvl.publish(dvl_to_ros(t, readings.dvl, self.sensors.dvl.sigma(readings.dvl) ** 2))
+        if readings.pressure_pa is not None:
+            self.pub_pressure.publish(pressure_to_ros(t, readings.pressure_pa, p.pressure.noise_pa ** 2))
+        if readings.gnss is not None:
+            self.pub_gnss.publish(gnss_to_ros(t, *readings.gnss, p.gnss.horizontal_noise))
+        imu = readings.imu
+        rate = p.imu.rate_hz
+        self.pub_imu.publish(imu_to_ros(t, imu.angular_rate, imu.specific_force, imu.euler,
+                                        p.imu.gyro_noise_density ** 2 * rate, p.imu.accel_noise_density ** 2 * rate,
+                                        (p.ahrs.roll_pitch_noise ** 2, p.ahrs.roll_pitch_noise ** 2,
+                                         p.ahrs.heading_noise ** 2 + p.ahrs.heading_bias ** 2), self._messages["imu"]))
+
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
         meas = self.sim.measure()
@@ -218,18 +294,30 @@ class SimNode(Node):
         clock = out["clock"]
         clock.clock = time_to_ros(meas.time)
         self.pub_clock.publish(clock)
-        odometry = odometry_to_ros(meas.odometry(), out["odometry"])
-        self.pub_odom.publish(odometry)
-        self.pub_tf.publish(transform_from_odometry(odometry, out["tf"]))
-        self.pub_depth.publish(depth_to_ros(meas.depth_sample(), out["depth"]))
+        if self.sensors is None:
+            odometry = odometry_to_ros(meas.odometry(), out["odometry"])
+            self.pub_odom.publish(odometry)
+            self.pub_tf.publish(transform_from_odometry(odometry, out["tf"]))
+            self.pub_depth.publish(depth_to_ros(meas.depth_sample(), out["depth"]))
+        else:
+            self.pub_odom.publish(odometry_to_ros(self._truth(meas.time), out["odometry"]))
         if self._speed_log_due():
             self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
         self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual"),
                                                   out["actuators"]))
+        if self.sensors is not None:
+            self._publish_sensors()
         due = self._next_marker_s - 1e-9
         if not due - VEHICLE_MARKER_PERIOD_S < meas.time < due:  # due, or time went back (a reset)
             self.pub_marker.publish(vehicle_marker_to_ros(clock.clock, self._hull))
             self._next_marker_s = meas.time + VEHICLE_MARKER_PERIOD_S
+
+    def _truth(self, t: float) -> OdometrySample:
+        """The true state as a navigation sample (velocity over ground: through the water plus the current)."""
+        s = self.sim.state
+        cb = self.sim.current_body()
+        return OdometrySample(t, s[0], s[1], s[2], s[3], s[4], s[5], s[6] + cb[0], s[7] + cb[1], s[8] + cb[2],
+                              s[9], s[10], s[11])
 
     def _speed_log_due(self) -> bool:
         """Whether the speed log reports now: at the command period (10 Hz by default; 0.1 s without one).
@@ -319,9 +407,16 @@ class SimNode(Node):
         self.finished = True
         self.get_logger().error(f"{self.interference}; the simulation stopped")
 
+    def _subscribers_there(self) -> bool:
+        """Whether the run's readers are there: odometry's (the graph's count when an estimator publishes it)."""
+        if self.sensors is None:
+            return self.pub_odom.get_subscription_count() >= self.wait_for_subscribers
+        return (self.count_subscribers(TOPIC_ODOMETRY) >= self.wait_for_subscribers
+                and self.pub_imu.get_subscription_count() >= self.wait_for_sensor_subscribers)
+
     def _on_watchdog(self) -> None:
         if not self.started:
-            if self.pub_odom.get_subscription_count() < self.wait_for_subscribers:
+            if not self._subscribers_there():
                 self._ready_since = None
             elif self._ready_since is None:
                 self._ready_since = wall.monotonic()

@@ -1,0 +1,213 @@
+"""The INFANTE navigation node: the EKF (:mod:`infante_nav.ekf`) between the sensors and the controllers.
+
+Subscribes ``/infante/imu`` (sensor_msgs/Imu with the AHRS attitude), ``/infante/dvl``
+(geometry_msgs/TwistWithCovarianceStamped, bottom track), ``/infante/pressure``
+(sensor_msgs/FluidPressure [Pa]) and ``/infante/gnss`` (sensor_msgs/NavSatFix). Publishes the
+estimate on ``/infante/odometry`` (nav_msgs/Odometry, ENU/FLU, with the filter's covariances),
+its depth on ``/infante/depth`` (with its variance) and ``odom -> base_link`` on ``/tf``
+(REP 105: the estimator owns it), one of each per IMU reading.
+
+Each IMU reading closes an instant: the filter predicts to its stamp, fuses the AHRS heading and
+the aiding readings of that instant (a DVL, pressure or GNSS reading that came before its IMU
+reading waits for it), then publishes. Input hygiene, as in the other nodes: a reading with a
+stamp that is not a sim time, far ahead of the clock or older than the filter's instant, with a
+frame_id other than ``base_link``, or with a non-finite value is refused, counted and logged
+(one token bucket); none of them raises. The filter's own Mahalanobis gates reject the outliers
+(counted per sensor). The filter starts at the first IMU reading, from the parameters' position
+(known to ``initial_position_sigma_m``), the first DVL velocity if one came (else the
+parameters' speed) and the AHRS heading. Parameters are read-only while it runs.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from geometry_msgs.msg import TwistWithCovarianceStamped
+from infante_core.frames import BODY_FRAME
+from infante_core.samples import DepthSample
+from infante_core.stamps import RefusalLog, StampGate
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import FluidPressure, Imu, NavSatFix
+from tf2_msgs.msg import TFMessage
+
+from infante_msgs.msg import DepthStamped
+from infante_nav.ekf import FilterNoise, GateSettings
+from infante_nav.navigator import Navigator
+from infante_ros import topics
+from infante_ros.conversions import (
+    depth_to_ros,
+    dvl_from_ros,
+    estimate_to_ros,
+    gnss_from_ros,
+    imu_from_ros,
+    pressure_from_ros,
+    transform_from_odometry,
+)
+from infante_ros.parameters import float_range, guard_parameters, int_range, load_from_parameter, text
+from infante_ros.qos import qos_from_spec
+from infante_ros.spin import spin_node
+from infante_sim.sensors import load_sensor_parameters
+
+#: Aiding readings held for the IMU reading of their instant, at most (beyond: refused, counted).
+MAX_PENDING = 200
+SENSORS = ("dvl", "pressure", "gnss")
+
+
+class NavNode(Node):
+    """Thin ROS shell of :class:`infante_nav.navigator.Navigator`."""
+
+    def __init__(self, **kwargs):
+        super().__init__("infante_nav", **kwargs)
+        dp = self.declare_parameter
+        dp("sensors_file", "", text("the sensor figures the filter is tuned to (YAML); empty = infante_sim's"))
+        dp("initial_north_m", 0.0, float_range("the start's position, north [m]", -1e6, 1e6))
+        dp("initial_east_m", 0.0, float_range("the start's position, east [m]", -1e6, 1e6))
+        dp("initial_depth_m", 0.0, float_range("the start's depth [m]", -10.0, 12000.0))
+        dp("initial_position_sigma_m", 1.0, float_range("how well the start is known, per axis [m]", 0.01, 1000.0))
+        dp("initial_speed_mps", 2.0, float_range("forward speed to start from without a DVL reading [m/s]",
+                                                 -5.0, 5.0))
+        for sensor, (threshold, reacquire) in {"dvl": (5.0, 25), "pressure": (5.0, 50), "heading": (5.0, 100),
+                                               "gnss": (5.0, 5)}.items():
+            dp(f"{sensor}_rejection_threshold", threshold, float_range(
+                f"{sensor}: Mahalanobis gate [standard deviations] (robot_localization's *_rejection_threshold)",
+                0.1, 1e9))
+            dp(f"{sensor}_reacquire_after", reacquire, int_range(
+                f"{sensor}: readings rejected in a row before the filter takes the sensor again", 1, 1_000_000))
+        gp = self.get_parameter
+        sensors = load_from_parameter(self, "sensors_file", load_sensor_parameters)
+        self.noise = FilterNoise.from_sensor_parameters(sensors)
+        self.datum = (sensors.gnss.datum_latitude, sensors.gnss.datum_longitude)
+        self.gates = {s: GateSettings(gp(f"{s}_rejection_threshold").value, gp(f"{s}_reacquire_after").value)
+                      for s in ("dvl", "pressure", "heading", "gnss")}
+        self.start = (gp("initial_north_m").value, gp("initial_east_m").value, gp("initial_depth_m").value)
+        self.start_sigma = gp("initial_position_sigma_m").value
+        self.start_speed = gp("initial_speed_mps").value
+        self.navigator: Navigator | None = None
+        self.pending: list[tuple[float, str, tuple]] = []
+        self.last_dvl: tuple | None = None
+        self.published = 0
+        self.refused = 0
+        self._gates = {what: StampGate(what) for what in ("imu", *SENSORS)}
+        self._refusal_log = RefusalLog(self.get_logger().warning)
+        self._messages = {"odometry": Odometry(), "tf": transform_from_odometry(Odometry()), "depth": DepthStamped()}
+
+        qos = qos_from_spec(topics.IMU)  # reliable, deep: the filter needs every reading
+        self.create_subscription(Imu, topics.IMU.name, self._on_imu, qos)
+        self.create_subscription(TwistWithCovarianceStamped, topics.DVL.name, self._on_dvl, qos_from_spec(topics.DVL))
+        self.create_subscription(FluidPressure, topics.PRESSURE.name, self._on_pressure, qos_from_spec(topics.PRESSURE))
+        self.create_subscription(NavSatFix, topics.GNSS.name, self._on_gnss, qos_from_spec(topics.GNSS))
+        self.pub_odom = self.create_publisher(Odometry, topics.ODOMETRY.name, qos_from_spec(topics.ODOMETRY))
+        self.pub_depth = self.create_publisher(DepthStamped, topics.DEPTH.name, qos_from_spec(topics.DEPTH))
+        self.pub_tf = self.create_publisher(TFMessage, topics.TF.name, qos_from_spec(topics.TF))
+        self.get_logger().info("INFANTE navigation ready: EKF on IMU, DVL, pressure, AHRS heading and GNSS")
+        guard_parameters(self)
+
+    # ------------------------------------------------------------------ input hygiene
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _refuse(self, what: str, reason: str) -> None:
+        self.refused += 1
+        self._refusal_log(f"refused {what}: {reason} (refused {self.refused})")
+
+    def _admissible(self, what: str, stamp: float, frame_id: str) -> bool:
+        """The stamp is a sim time not far ahead of the clock, and the frame is one the filter knows."""
+        if self._gates[what].refuse(stamp, self._now(), lambda reason: self._refuse(what, reason)):
+            return False
+        if frame_id != BODY_FRAME:
+            self._refuse(what, f"frame_id {frame_id!r} is not '{BODY_FRAME}' (the filter knows no other mounting)")
+            return False
+        return True
+
+    # ------------------------------------------------------------------ inputs
+    def _on_imu(self, msg: Imu) -> None:
+        t, rate, force, euler = imu_from_ros(msg)
+        if not self._admissible("imu", t, msg.header.frame_id):
+            return
+        if self.navigator is None:
+            if not all(math.isfinite(v) for v in (*rate, *force, *euler)):
+                self._refuse("imu", f"a field is not finite at stamp {t!r}: the filter cannot start on it")
+                return
+            velocity = self.last_dvl if self.last_dvl is not None else (self.start_speed, 0.0, 0.0)
+            self.navigator = Navigator(self.noise, self.datum, self.start, velocity, euler[2], t, self.start_sigma,
+                                       gates=self.gates)
+        nav = self.navigator
+        refused_before = sum(nav.refused.values())
+        if not nav.imu(t, rate, force, euler):
+            self._refuse("imu", nav.last_refusal)
+            return
+        if sum(nav.refused.values()) > refused_before:  # the heading was not finite: the rest was taken
+            self._refuse("imu", nav.last_refusal)
+        due = [p for p in self.pending if p[0] <= nav.filter.time + 1e-9]
+        self.pending = [p for p in self.pending if p[0] > nav.filter.time + 1e-9]
+        for stamp, sensor, values in due:
+            self._fuse(sensor, stamp, values)
+        self._publish()
+
+    def _aiding(self, sensor: str, stamp: float, frame_id: str, values: tuple) -> None:
+        if not self._admissible(sensor, stamp, frame_id):
+            return
+        if sensor == "dvl" and self.navigator is None:
+            self.last_dvl = values
+        if self.navigator is not None and stamp <= self.navigator.filter.time + 1e-9:
+            self._fuse(sensor, stamp, values)
+        elif len(self.pending) < MAX_PENDING:
+            self.pending.append((stamp, sensor, values))  # its instant's IMU reading has not come yet
+        else:
+            self._refuse(sensor, f"{MAX_PENDING} readings already wait for an IMU reading (stamp {stamp:.3f} s)")
+
+    def _fuse(self, sensor: str, stamp: float, values: tuple) -> None:
+        nav = self.navigator
+        refused_before = nav.refused[sensor]
+        if sensor == "dvl":
+            nav.dvl(stamp, values)
+        elif sensor == "pressure":
+            nav.pressure(stamp, values[0])
+        else:
+            nav.gnss(stamp, *values)
+        if nav.refused[sensor] > refused_before:
+            self._refuse(sensor, nav.last_refusal)
+
+    def _on_dvl(self, msg: TwistWithCovarianceStamped) -> None:
+        t, velocity = dvl_from_ros(msg)
+        self._aiding("dvl", t, msg.header.frame_id, tuple(velocity))
+
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        t, pressure = pressure_from_ros(msg)
+        self._aiding("pressure", t, msg.header.frame_id, (pressure,))
+
+    def _on_gnss(self, msg: NavSatFix) -> None:
+        t, lat, lon, sigma = gnss_from_ros(msg)
+        self._aiding("gnss", t, msg.header.frame_id, (lat, lon, sigma))
+
+    # ------------------------------------------------------------------ output
+    def _publish(self) -> None:
+        nav = self.navigator
+        pose_cov, twist_cov = nav.pose_twist_covariance()
+        sample = nav.odometry()
+        odometry = estimate_to_ros(sample, pose_cov, twist_cov, self._messages["odometry"])
+        self.pub_odom.publish(odometry)
+        self.pub_tf.publish(transform_from_odometry(odometry, self._messages["tf"]))
+        self.pub_depth.publish(depth_to_ros(DepthSample(sample.time, sample.z, float(nav.filter.P[2, 2])),
+                                            self._messages["depth"]))
+        self.published += 1
+
+    def counts(self) -> dict:
+        """Fused, rejected (gated) and re-acquired readings per sensor; refused inputs."""
+        out = {"refused": self.refused, "published": self.published}
+        if self.navigator is not None:
+            for sensor, c in self.navigator.filter.counts.items():
+                out.update({f"{sensor}_fused": c.fused, f"{sensor}_rejected": c.rejected,
+                            f"{sensor}_reacquired": c.reacquired})
+        return out
+
+
+def main(args=None) -> int:
+    """Run the navigation node until Ctrl-C or SIGTERM."""
+    return spin_node(NavNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
