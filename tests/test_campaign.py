@@ -271,3 +271,48 @@ def test_the_report_of_a_campaign_where_every_run_passes(embedded_results, tmp_p
     passed = pa.Table.from_pylist(rows[:400], schema=table.schema)  # 200 per controller
     html = write_report(passed, campaign, tmp_path, summarize(passed, campaign)).read_text()
     assert "100.00 %" in html and (tmp_path / "success.png").is_file()
+
+
+# ---------------------------------------------------------------- navigation in the campaigns (issue 25)
+def _nav_campaign(sensors: dict | None) -> object:
+    doc = {"name": "nav", "runs": 2, "seed": 3, "scenarios": ["nav_pressure_outliers"], "controllers": ["gs"],
+           "dispersions": {"sensors": sensors} if sensors is not None else {},
+           "criteria": {"depth_error_rms_m": {"max": 0.05}, "heading_error_rms_deg": {"max": 0.5}}}
+    return campaign_from_document(doc)
+
+
+def test_sensor_dispersions_are_drawn_last_and_leave_the_other_draws_as_they_were():
+    plain, dispersed = _nav_campaign(None), _nav_campaign({"dvl.scale_noise": 0.5, "ahrs.heading_bias": 0.3})
+    for index in range(3):
+        a, b = draw_run(plain, index), draw_run(dispersed, index)
+        assert (a.factors, a.current_ned, a.noise_seed) == (b.factors, b.current_ned, b.noise_seed)
+        assert a.sensor_factors == {} and set(b.sensor_factors) == {"dvl.scale_noise", "ahrs.heading_bias"}
+        assert 0.5 <= b.sensor_factors["dvl.scale_noise"] <= 1.5 and 0.7 <= b.sensor_factors["ahrs.heading_bias"] <= 1.3
+    assert "sensors" not in plain.dispersions  # the fingerprint of a campaign without them is what it was
+
+
+def test_a_run_of_a_navigation_campaign_flies_dispersed_sensors_and_reports_the_navigation():
+    from infante_missions.campaign import dispersed_sensors
+    from infante_sim.sensors import load_sensor_parameters
+
+    campaign = _nav_campaign({"dvl.scale_noise": 0.5})
+    draw = draw_run(campaign, 0)
+    sensors = dispersed_sensors(draw)
+    nominal = load_sensor_parameters()
+    assert sensors.dvl.scale_noise == pytest.approx(nominal.dvl.scale_noise * draw.sensor_factors["dvl.scale_noise"])
+    assert sensors.dvl.offset_noise == nominal.dvl.offset_noise
+    row = run_one(campaign, "nav_pressure_outliers", "gs", 0)
+    assert row["success"], row["failed"]
+    assert 0.0 < row["depth_error_rms_m"] < 0.05 and 0.0 < row["heading_error_rms_deg"] < 0.5
+    assert 0.8 <= row["nees_in_band_fraction"] <= 1.0
+
+
+@pytest.mark.parametrize("sensors, needle", [
+    ({"dvl.colour": 0.1}, "dispersions.sensors.dvl.colour is not a sensor figure"),
+    ({"imu.rate_hz": 0.1}, "dispersions.sensors.imu.rate_hz is not a sensor figure"),
+    ({"dvl.scale_noise": 1.5}, "dispersions.sensors.dvl.scale_noise = 1.5 is outside [0.0, 0.9]"),
+])
+def test_a_bad_sensor_dispersion_is_named(sensors, needle):
+    with pytest.raises(CampaignError) as caught:
+        _nav_campaign(sensors)
+    assert needle in str(caught.value)

@@ -19,6 +19,7 @@ and the water, what a run must meet, how many runs and from which master seed::
       fin_lag_rel: 0.0               # fin time constant x U[1 - f, 1 + f]
       speed_rel: 0.0                 # initial and commanded speeds x U[1 - s, 1 + s]
       noise: {depth_m: 0.02, attitude_rad: 0.001, rate_rad_s: 0.001, velocity_mps: 0.01}
+      sensors: {dvl.scale_noise: 0.5, ahrs.heading_bias: 0.5}  # a sensor figure x U[1 - s, 1 + s]
     criteria:                        # a run passes when each metric is finite and within its bound
       depth_overshoot_pct: {max: 5.0}
       steady_state_error_m: {max: 0.1}
@@ -29,7 +30,12 @@ Reproducible by construction: run ``index``'s random stream is
 spawn_key=(index,))``), so what a run draws does not depend on which worker runs it, in which
 order, or how many runs the campaign has. The same index draws the same plant for every
 scenario and controller (common random numbers: the controllers are compared on the same
-plants).
+plants). The sensor dispersions (``dispersions.sensors``: ``section.entry`` of sensors.yaml ->
+relative spread) change the vehicle's sensors only: the navigation filter stays tuned to the
+file's figures, as a real one is to its datasheet. They are drawn after everything else, so a
+campaign without them draws what it drew before they existed. Their factors are not result
+columns (the schema is fixed); they are a function of (seed, index), as every draw is
+(:func:`draw_run`).
 """
 
 from __future__ import annotations
@@ -65,7 +71,8 @@ METRICS = ("depth_overshoot_pct", "depth_overshoot_m", "depth_overshoot_first_pe
            "depth_error_max_m", "depth_iae_m_s", "pitch_max_abs_rad", "cross_track_rms_m", "cross_track_max_m",
            "cross_track_rms_steady_m", "cross_track_max_steady_m", "bow_rms_rad", "stern_rms_rad", "rudder_rms_rad",
            "bow_saturation_time_s", "stern_saturation_time_s", "rudder_saturation_time_s", "max_slack",
-           "fallback_steps")
+           "fallback_steps", "drift_final_pct", "drift_max_pct", "horizontal_error_max_m", "depth_error_rms_m",
+           "heading_error_rms_deg", "nees_in_band_fraction", "outside_3sigma_fraction")
 HYDRODYNAMIC = tuple(f.name for f in dataclasses.fields(InfanteParameters)
                      if f.name[:2] in ("X_", "Y_", "Z_", "K_", "M_", "N_"))
 #: The drawn parameters of a run other than the hydrodynamic factors (those are ``f_<coefficient>``).
@@ -183,12 +190,16 @@ def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
         missing = [c for c in controllers if c not in s.controllers]
         if missing:
             raise CampaignError(f"{origin}: scenario '{s.name}' does not run controller(s) {missing}")
-    raw = _mapping(f"{origin}: dispersions", doc.get("dispersions"), {**DISPERSION_FIELDS, "noise": None})
+    raw = _mapping(f"{origin}: dispersions", doc.get("dispersions"),
+                   {**DISPERSION_FIELDS, "noise": None, "sensors": None})
     dispersions = {k: _number(f"{origin}: dispersions.{k}", raw.get(k, d), lo, hi)
                    for k, (d, lo, hi) in DISPERSION_FIELDS.items()}
     raw_noise = _mapping(f"{origin}: dispersions.noise", raw.get("noise"), NOISE_FIELDS)
     noise = {k: _number(f"{origin}: dispersions.noise.{k}", raw_noise.get(k, d), lo, hi)
              for k, (d, lo, hi) in NOISE_FIELDS.items()}
+    sensors = _sensor_dispersions(f"{origin}: dispersions.sensors", raw.get("sensors"))
+    if sensors:  # absent otherwise: a campaign without them keeps the fingerprint it had before they existed
+        dispersions["sensors"] = sensors
     raw_criteria = doc.get("criteria")
     if not isinstance(raw_criteria, dict) or not raw_criteria:
         raise CampaignError(f"{origin}: criteria must be a non-empty mapping metric -> {{max: x}} or {{min: x}}, "
@@ -206,6 +217,39 @@ def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
                     criteria=criteria, origin=origin)
 
 
+def _sensor_dispersions(where: str, raw: Any) -> dict[str, float]:
+    """``section.entry`` -> relative spread in [0, 0.9], each a figure of sensors.yaml."""
+    from infante_sim.sensors import load_sensor_parameters
+
+    raw = {} if raw is None else raw
+    if not isinstance(raw, dict):
+        raise CampaignError(f"{where} must be a mapping 'section.entry' -> spread, got {raw!r}")
+    nominal = load_sensor_parameters()
+    known = sorted(f"{section.name}.{entry.name}" for section in dataclasses.fields(nominal)
+                   for entry in dataclasses.fields(getattr(nominal, section.name))
+                   if entry.name not in ("rate_hz", "datum_latitude", "datum_longitude"))
+    out = {}
+    for key in sorted(raw):
+        if key not in known:
+            raise CampaignError(f"{where}.{key} is not a sensor figure that can be dispersed (known: {known})")
+        out[key] = _number(f"{where}.{key}", raw[key], 0.0, 0.9)
+    return out
+
+
+def dispersed_sensors(draw: RunDraw):
+    """The vehicle's sensor parameters of one run: the file's figures x the drawn factors (None: none drawn)."""
+    if not draw.sensor_factors:
+        return None
+    from infante_sim.sensors import load_sensor_parameters
+
+    params = load_sensor_parameters()
+    sections: dict[str, dict] = {}
+    for key, factor in draw.sensor_factors.items():
+        section, entry = key.split(".")
+        sections.setdefault(section, {})[entry] = getattr(getattr(params, section), entry) * factor
+    return dataclasses.replace(params, **{s: dataclasses.replace(getattr(params, s), **e) for s, e in sections.items()})
+
+
 # ----------------------------------------------------------------------------- one run
 @dataclasses.dataclass(frozen=True)
 class RunDraw:
@@ -219,6 +263,7 @@ class RunDraw:
     speed_factor: float
     current_ned: tuple[float, float, float]  # mean current [m/s], NED
     noise_seed: int
+    sensor_factors: dict = dataclasses.field(default_factory=dict)  # "section.entry" -> multiplier
 
     def columns(self) -> dict:
         """The drawn parameters as flat result columns."""
@@ -227,6 +272,7 @@ class RunDraw:
                    fin_lag_factor=self.fin_lag_factor, speed_factor=self.speed_factor,
                    current_north_mps=self.current_ned[0], current_east_mps=self.current_ned[1],
                    current_speed_mps=math.hypot(*self.current_ned[:2]))
+        out.update({f"s_{k}": v for k, v in self.sensor_factors.items()})
         return out
 
 
@@ -246,8 +292,11 @@ def draw_run(campaign: Campaign, index: int) -> RunDraw:
     speed, heading = float(rng.uniform(0, d["current_max_mps"])), float(rng.uniform(-math.pi, math.pi))
     fin_lag = float(rng.uniform(1 - d["fin_lag_rel"], 1 + d["fin_lag_rel"]))
     speed_factor = float(rng.uniform(1 - d["speed_rel"], 1 + d["speed_rel"]))
+    noise_seed = int(rng.integers(2**31 - 2))
+    # drawn last: a campaign without sensor dispersions draws what it drew before they existed
+    sensors = {key: float(rng.uniform(1 - s, 1 + s)) for key, s in d.get("sensors", {}).items()}
     return RunDraw(index, factors, mass, buoyancy, fin_lag, speed_factor,
-                   (speed * math.cos(heading), speed * math.sin(heading), 0.0), int(rng.integers(2**31 - 2)))
+                   (speed * math.cos(heading), speed * math.sin(heading), 0.0), noise_seed, sensors)
 
 
 def perturbed_plant(params: InfanteParameters, draw: RunDraw) -> InfanteParameters:
@@ -339,8 +388,11 @@ def make_autopilot(controller: str, scenario: Scenario):
     return GsAutopilot(_nominal(), _controller_parts("gs", ""), initial_speed=speed)
 
 
-def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParameters | None = None) -> dict:
+def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParameters | None = None,
+                      sensors=None) -> dict:
     """One run of ``scenario`` on the pure core (no ROS): the closed-loop result dict (series and metrics).
+
+    ``sensors``: the vehicle's sensor parameters when the scenario flies on the estimate (the file's by default).
 
     Raises SimulationDiverged or ValueError when the plant or the loop gives out.
     """
@@ -357,7 +409,7 @@ def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParamet
                     noise=NoiseConfig(n["depth_m"], n["attitude_rad"], n["rate_rad_s"], n["velocity_mps"]),
                     seed=scenario.seed)
     return run(sim, make_autopilot(controller, scenario), build_guidance(scenario.guidance, plant.depth_rating),
-               scenario.duration_s, navigation=navigation_setup(scenario))
+               scenario.duration_s, navigation=navigation_setup(scenario, sensors))
 
 
 def navigation_setup(scenario: Scenario, sensors=None):
@@ -391,7 +443,8 @@ def run_one(campaign: Campaign, scenario_name: str, controller: str, index: int)
     draw = draw_run(campaign, index)
     scenario = dispersed_scenario(campaign.scenario(scenario_name), campaign, draw)
     try:
-        metrics = dict(run_scenario_core(scenario, controller, perturbed_plant(_nominal(), draw))["metrics"])
+        out = run_scenario_core(scenario, controller, perturbed_plant(_nominal(), draw), dispersed_sensors(draw))
+        metrics = dict(out["metrics"], **out.get("navigation", {}))
     except (SimulationDiverged, ValueError) as exc:
         metrics = {"diverged": " ".join(str(exc).split())[:200]}
     failed = judge(metrics, campaign.criteria)
