@@ -6,7 +6,8 @@
 
 The layout: a 3-D view following the vehicle (base_link) in odom, with the path, the hull, the
 line-of-sight aim point and the MPC's predicted path; plots of depth, pitch, heading (measured
-and asked) and cross-track, and the fins against their commands, one unit per plot, the pitch
+and asked) and cross-track, the fins against their commands and, on a run flown on the estimate,
+the estimate beside the truth (/infante/ground_truth/odometry), one unit per plot, the pitch
 and fin axes set to their limits.
 
 It is built with ``foxglove.layouts`` (the SDK's programmatic layouts) and written in the form
@@ -46,12 +47,16 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
             "/infante/path": fl.BaseRendererPosesTopicSettings(visible=True, type="line", line_width=0.3),
             "/infante/vehicle_marker": fl.BaseRendererRosMarkerTopicSettings(visible=True),
             "/infante/los_target": fl.BaseRendererRosMarkerTopicSettings(visible=True),
+            # on the estimate, the truth as an arrow beside the estimated pose (base_link follows the estimate)
+            "/infante/ground_truth/odometry": fl.BaseRendererPosesTopicSettings(visible=True, type="arrow"),
             "/infante/mpc_prediction": fl.BaseRendererPosesTopicSettings(visible=True, type="line", line_width=0.2,
                                                                         gradient=("#00d1ffff", "#ff00ffff")),
         }))
     # odometry is ENU/FLU: depth is -z, NED pitch is minus the FLU pitch, compass heading is pi/2 - yaw
     depth = plot("depth [m] (down)", [
         series("/infante/depth.depth_m", "depth", "#1f77b4"),
+        series("/infante/ground_truth/odometry.pose.pose.position.z.@negative", "depth (truth, on the estimate)",
+               "#17becf", dashed=True),
         series("/infante/setpoint.depth_m", "setpoint", "#ff7f0e", dashed=True)], unit="m")
     pitch = plot(f"pitch [rad] (axis: +/-{pitch_limit_rad} rad, the campaigns' bound)", [
         series("/infante/odometry.pose.pose.orientation.@rpy.pitch.@negative", "pitch (NED, nose up +)", "#2ca02c"),
@@ -61,7 +66,16 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
     heading = plot("heading [rad] (compass, NED)", [
         series("/infante/odometry.pose.pose.orientation.@rpy.yaw.@negative.@add(1.5707963267948966)",
                "heading (measured)", "#9467bd"),
+        series("/infante/ground_truth/odometry.pose.pose.orientation.@rpy.yaw.@negative.@add(1.5707963267948966)",
+               "heading (truth, on the estimate)", "#17becf", dashed=True),
         series("/infante/setpoint.heading_rad", "setpoint", "#ff7f0e", dashed=True)], unit="rad")
+    # a run flown on the estimate: the estimate (/infante/odometry) and the truth side by side, ENU x = east
+    navigation = plot("navigation: east and north, estimate and truth [m]", [
+        series("/infante/odometry.pose.pose.position.x", "east (estimate)", "#1f77b4"),
+        series("/infante/ground_truth/odometry.pose.pose.position.x", "east (truth)", "#1f77b4", dashed=True),
+        series("/infante/odometry.pose.pose.position.y", "north (estimate)", "#2ca02c"),
+        series("/infante/ground_truth/odometry.pose.pose.position.y", "north (truth)", "#2ca02c", dashed=True)],
+        unit="m")
     cross_track = plot("cross-track error [m]", [
         series("/infante/setpoint.cross_track_error_m", "cross-track", "#d62728")], unit="m")
     fins = plot(f"fins [rad] (axis: the deflection limit +/-{fin_limit_rad:.3f} rad)", [
@@ -73,7 +87,8 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
         series("/infante/actuator_command.rudder_rad", "rudder command", "#9467bd", dashed=True)],
         -fin_limit_rad, fin_limit_rad, "rad")
     plots = fl.SplitContainer(direction="column",
-                              items=[fl.SplitItem(content=p) for p in (depth, pitch, heading, cross_track, fins)])
+                              items=[fl.SplitItem(content=p) for p in (depth, pitch, heading, cross_track, fins,
+                                                                       navigation)])
     return fl.Layout(content=fl.SplitContainer(direction="row", items=[
         fl.SplitItem(proportion=1.3, content=scene), fl.SplitItem(proportion=1.0, content=plots)]))
 

@@ -107,7 +107,7 @@ def test_the_layout_file_is_the_generated_one_in_the_apps_form_and_names_real_fi
     configured once; every plotted path is a field of a topic the bag has; one unit per plot."""
     from infante_bag.bag_reader import summary
     from infante_bag.bag_writer import MessageDefinitions
-    from infante_ros.topics import BY_NAME
+    from infante_ros.topics import BY_NAME, NAVIGATION_TOPICS
 
     generated = subprocess.run([sys.executable, str(REPO / "scripts" / "foxglove_layout.py"), "--stdout"],
                                capture_output=True, text=True, check=True).stdout
@@ -135,7 +135,8 @@ def test_the_layout_file_is_the_generated_one_in_the_apps_form_and_names_real_fi
     assert len(plotted) >= 11
     for path in plotted:
         topic, _, fields = path.partition(".")
-        assert topic in BY_NAME and topic in in_bag, path
+        # the circle's bag flies on the truth: the estimate's own topics are in a navigation bag only
+        assert topic in BY_NAME and (topic in in_bag or topic in NAVIGATION_TOPICS), path
         first = fields.split(".")[0]
         assert f" {first}" in definitions.schema(BY_NAME[topic].msgtype).split("\n================")[0], path
     for pid, config in panels.items():
