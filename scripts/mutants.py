@@ -28,7 +28,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 SRC = REPO / "ros2_ws" / "src"
-PACKAGES = ("infante_core", "infante_ros", "infante_sim", "infante_control", "infante_bag", "infante_missions")
+PACKAGES = ("infante_core", "infante_ros", "infante_sim", "infante_control", "infante_bag", "infante_nav",
+            "infante_missions")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +132,25 @@ MUTANTS = (
            ("tests/test_sensors.py",)),
     Mutant("sensors: a pressure outlier burst that never ends", "infante_sim/infante_sim/sensors.py",
            "offset, burst[1] = burst[2], burst[1] - 1", "offset = burst[2]", ("tests/test_sensors.py",)),
+    Mutant("navigation: gravity's sign in the velocity's prediction", "infante_nav/infante_nav/ekf.py",
+           "accel = force - x[BA] + gravity_in_body(", "accel = force - x[BA] - gravity_in_body(",
+           ("tests/test_navigation.py",)),
+    Mutant("navigation: the heading's coupling into the position left out of F",
+           "infante_nav/infante_nav/ekf.py", "F[POS, PSI] = dR @ v", "F[POS, PSI] = 0.0 * (dR @ v)",
+           ("tests/test_navigation.py",)),
+    Mutant("navigation: the AHRS heading measured without its bias state", "infante_nav/infante_nav/ekf.py",
+           "H[0, PSI] = H[0, BH] = 1.0", "H[0, PSI] = 1.0", ("tests/test_navigation.py",)),
+    Mutant("navigation: the Mahalanobis gate never rejects", "infante_nav/infante_nav/ekf.py",
+           "if nis >= gate.threshold ** 2:", "if nis >= gate.threshold ** 2 * 1e12:", ("tests/test_navigation.py",)),
+    Mutant("navigation: a far-future IMU stamp taken", "infante_nav/infante_nav/navigator.py",
+           "if time_s - self.filter.time > MAX_IMU_GAP_S:", "if time_s - self.filter.time > 1e12:",
+           ("tests/test_nav_stack.py::test_a_hostile_reading_is_one_counted_refusal_and_the_estimate_stays_finite",
+            "tests/test_navigation.py::test_a_bad_reading_is_refused_counted_and_leaves_the_estimate_finite")),
+    Mutant("navigation: the run judged on the cross-track the guidance saw, not the true one",
+           "infante_missions/infante_missions/closed_loop.py",
+           "true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, s[0], s[1]))",
+           "true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, meas.x, meas.y))",
+           ("tests/test_navigation.py",)),
 )
 
 

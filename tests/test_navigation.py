@@ -81,6 +81,7 @@ def test_the_true_cross_track_on_the_estimate_is_the_truth_fed_one_plus_the_navi
     truth_lines = _line_samples(truth_fed, "lawnmower")
     truth_rms = math.sqrt(np.mean(truth_fed["setpoint"]["cross_track_error_m"][truth_lines] ** 2))
     assert true_rms <= 2.0 * truth_rms + nav_error_rms
+    assert true_rms >= 0.5 * nav_error_rms > 0.1  # it flew on the estimate: the truth is off by the navigation
     # and the metrics judge the true one, not the one the guidance saw
     assert estimated["metrics"]["cross_track_rms_m"] == pytest.approx(math.sqrt(np.mean(sp["true_cross_track_m"] ** 2)))
 

@@ -1,6 +1,6 @@
 name: nav_circle_depth
 description: >
-  The mission flown on the navigation estimate (IMU + AHRS, DVL over a 100 m floor, pressure; the
+  The mission flown on the navigation estimate (IMU + AHRS, DVL over an 80 m floor, pressure; the
   start known to 1 m): follow a 100 m radius circle clockwise (centre 100 m east of the start,
   line-of-sight guidance with 20 m lookahead) at 2 m/s while the depth steps
   10 -> 20 m (t = 60 s), 20 -> 15 m (t = 300 s) and 15 -> 25 m (t = 450 s).
@@ -19,4 +19,4 @@ guidance:
   depth_steps: [60.0, 20.0, 300.0, 15.0, 450.0, 25.0]
   speed_mps: 2.0
 navigation: estimated
-sensors: {water_depth_m: 100.0, initial_position_sigma_m: 1.0}
+sensors: {water_depth_m: 80.0, initial_position_sigma_m: 1.0}
