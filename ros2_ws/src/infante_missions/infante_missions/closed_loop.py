@@ -213,8 +213,11 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
     start_error = rng.normal(0.0, nav.initial_position_sigma_m, 3)  # = scenario.initial_position_error's draw
     v0 = first.dvl if first.dvl is not None else (np.array(s[6:9]) + cb
                                                   + rng.normal(0.0, nav.initial_velocity_sigma_mps, 3))
-    navigator = Navigator(FilterNoise.from_sensor_parameters(nav.filter_sensors or sensors),
-                          (sensors.gnss.datum_latitude, sensors.gnss.datum_longitude), np.array(s[0:3]) + start_error,
+    noise = FilterNoise.from_sensor_parameters(nav.filter_sensors or sensors)
+    start = np.array(s[0:3]) + start_error
+    if first.pressure_pa is not None:  # the depth from the first pressure reading, as the node starts
+        start[2] = noise.depth_from_pressure(first.pressure_pa)
+    navigator = Navigator(noise, (sensors.gnss.datum_latitude, sensors.gnss.datum_longitude), start,
                           v0, float(first.imu.euler[2]), sim.time, nav.initial_position_sigma_m,
                           nav.initial_velocity_sigma_mps, nav.gates)
     navigator.feed(first)

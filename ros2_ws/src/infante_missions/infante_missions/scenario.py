@@ -356,7 +356,9 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
                            wait_for_sensor_subscribers=1 + (bag is not None), **flat)
         error = initial_position_error(scenario.seed, nav["initial_position_sigma_m"])
         plan["nav"] = {"initial_north_m": float(error[0]), "initial_east_m": float(error[1]),
-                       "initial_depth_m": i["depth_m"] + float(error[2]),
+                       # the launch depth as the pressure sensor gives it (the filter also starts from a
+                       # pressure reading that reaches it before the first IMU reading)
+                       "initial_depth_m": i["depth_m"],
                        "initial_position_sigma_m": nav["initial_position_sigma_m"],
                        "initial_speed_mps": i["speed_mps"]}
     if controller == "open_loop":

@@ -97,6 +97,10 @@ class FilterNoise:
             if getattr(self, name) <= 0:
                 raise InputError(f"filter noise '{name}' must be > 0, got {getattr(self, name)!r}")
 
+    def depth_from_pressure(self, pressure_pa: float) -> float:
+        """The depth [m] an absolute pressure [Pa] means: (p - p_atm) / (rho g)."""
+        return (pressure_pa - self.atmosphere_pa) / (self.water_density * self.gravity)
+
     @classmethod
     def from_sensor_parameters(cls, s) -> FilterNoise:
         """From :class:`infante_sim.sensors.SensorParameters` (what the datasheet says)."""
@@ -325,7 +329,7 @@ class NavigationFilter:
             raise InputError(f"pressure must be finite [Pa], got {pressure_pa!r}")
         n = self.noise
         rho_g = n.water_density * n.gravity
-        depth = (pressure_pa - n.atmosphere_pa) / rho_g
+        depth = n.depth_from_pressure(pressure_pa)
         H = np.zeros((1, N_STATES))
         H[0, 2] = 1.0
         variance = (n.pressure_noise_pa / rho_g) ** 2

@@ -14,8 +14,9 @@ stamp that is not a sim time, far ahead of the clock or older than the filter's 
 frame_id other than ``base_link``, or with a non-finite value is refused, counted and logged
 (one token bucket); none of them raises. The filter's own Mahalanobis gates reject the outliers
 (counted per sensor). The filter starts at the first IMU reading, from the parameters' position
-(known to ``initial_position_sigma_m``), the first DVL velocity if one came (else the
-parameters' speed) and the AHRS heading. Parameters are read-only while it runs.
+(known to ``initial_position_sigma_m``; the depth from a pressure reading if one came
+first), the first DVL velocity if one came (else the parameters' speed) and the AHRS heading.
+Parameters are read-only while it runs.
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ class NavNode(Node):
         self.navigator: Navigator | None = None
         self.pending: list[tuple[float, str, tuple]] = []
         self.last_dvl: tuple | None = None
+        self.last_pressure: float | None = None
         self.published = 0
         self.refused = 0
         self._gates = {what: StampGate(what) for what in ("imu", *SENSORS)}
@@ -131,7 +133,10 @@ class NavNode(Node):
                 self._refuse("imu", f"a field is not finite at stamp {t!r}: the filter cannot start on it")
                 return
             velocity = self.last_dvl if self.last_dvl is not None else (self.start_speed, 0.0, 0.0)
-            self.navigator = Navigator(self.noise, self.datum, self.start, velocity, euler[2], t, self.start_sigma,
+            start = list(self.start)
+            if self.last_pressure is not None:  # the depth from a pressure reading, when one came first
+                start[2] = self.noise.depth_from_pressure(self.last_pressure)
+            self.navigator = Navigator(self.noise, self.datum, start, velocity, euler[2], t, self.start_sigma,
                                        gates=self.gates)
         nav = self.navigator
         refused_before = sum(nav.refused.values())
@@ -151,6 +156,8 @@ class NavNode(Node):
             return
         if sensor == "dvl" and self.navigator is None:
             self.last_dvl = values
+        if sensor == "pressure" and self.navigator is None and 0.0 < values[0] < 1.0e8:
+            self.last_pressure = values[0]
         if self.navigator is not None and stamp <= self.navigator.filter.time + 1e-9:
             self._fuse(sensor, stamp, values)
         elif len(self.pending) < MAX_PENDING:
