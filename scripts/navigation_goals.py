@@ -60,6 +60,8 @@ def one(job: tuple[str, str, int]) -> dict:
     if "navigation" in out:
         row.update(out["navigation"])
         est = out["estimate"]
+        if name == "nav_lawnmower":
+            row["nees_series"] = est["nees"].tolist()
         if name == "nav_dvl_dropout":
             import numpy as np
 
@@ -101,6 +103,19 @@ def main(argv: list[str] | None = None) -> int:
     # one run's NEES carries its run-constant draws (the start's error, the AHRS heading bias): a 2.9 sigma
     # start keeps a whole run above the band; the band is a statement about the samples of many runs
     pooled_nees = sum(r["nees_in_band_fraction"] for r in lawn) / len(lawn)  # equal sample counts per run
+    # Bar-Shalom's test over the Monte Carlo runs: at each instant the NEES averaged over N runs, times N, is
+    # chi-square with 7 N degrees of freedom when the filter is consistent (its run-constant draws included)
+    from scipy.stats import chi2
+
+    band_rows = []
+    for controller in ("mpc", "gs"):
+        series = [r.pop("nees_series") for r in lawn if r["controller"] == controller]
+        n = len(series)
+        length = min(len(s) for s in series)
+        average = [sum(s[k] for s in series) / n for k in range(length)]
+        low, high = chi2.ppf(0.025, 7 * n) / n, chi2.ppf(0.975, 7 * n) / n
+        band_rows.append((controller, n, sum(low <= a <= high for a in average) / length, low, high))
+    average_nees = min(f for _, _, f, _, _ in band_rows)
     cross_ok = all(r["true_cross_track_lines_rms_m"] <= 2 * truth[r["controller"]]
                    + r["navigation_cross_error_lines_rms_m"] for r in lawn)
     goals = [
@@ -114,6 +129,9 @@ def main(argv: list[str] | None = None) -> int:
         (f"NEES inside its 95 % band, all runs' samples pooled (worst run {worst('nees_in_band_fraction', min):.3f}; "
          f"mean NEES {sum(r['nees_mean'] for r in lawn) / len(lawn):.2f}, 7 if consistent)", pooled_nees, ">= 0.90",
          pooled_nees >= 0.9),
+        (f"NEES averaged over the {band_rows[0][1]} runs inside its 95 % band [{band_rows[0][3]:.2f}, "
+         f"{band_rows[0][4]:.2f}] (Bar-Shalom), share of instants, worse controller", average_nees,
+         "(reported)", True),
         ("true cross-track on the legs [m], worst (truth-fed: "
          f"mpc {truth['mpc']:.4f}, gs {truth['gs']:.4f})", worst("true_cross_track_lines_rms_m"),
          "<= 2 x truth-fed + navigation error", cross_ok),
