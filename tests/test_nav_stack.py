@@ -144,6 +144,8 @@ def test_the_nav_node_starts_on_the_first_imu_reading_and_publishes_a_finite_est
     (lambda n: n._on_imu(_imu(0.02, frame="camera")), "frame_id 'camera'"),
     (lambda n: n._on_imu(_imu(0.005)), "before the filter's"),
     (lambda n: n._on_dvl(_dvl(0.02, math.inf)), "DVL velocity must be 3 finite numbers"),
+    (lambda n: n._on_dvl(_dvl(0.02, -999999.9)), "is beyond 10 m/s"),
+    (lambda n: n._on_imu(_imu(0.02, rate=(0.0, 0.0, 40.0))), "is beyond 10 rad/s"),
     (lambda n: n._on_pressure(_pressure(0.01, -5.0)), "outside (0, 1e8)"),
     (lambda n: n._on_gnss(_fix(0.01, 91.0)), "is not a position"),
 ])

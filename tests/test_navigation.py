@@ -190,6 +190,9 @@ def _navigator():
     (lambda n: n.imu(-5.0, [0, 0, 0], [0, 0, -9.81], [0, 0, 0]), "imu"),
     (lambda n: n.imu(0.01, [0, 0, 0], [0, 0, -9.81], [0, 1.5, 0]), "imu"),
     (lambda n: n.dvl(0.0, [math.inf, 0, 0]), "dvl"),
+    (lambda n: n.dvl(0.0, [999999.9, 0, 0]), "dvl"),  # finite but impossible
+    (lambda n: n.imu(0.01, [0, 0, 50.0], [0, 0, -9.81], [0, 0, 0]), "imu"),
+    (lambda n: n.imu(0.01, [0, 0, 0], [0, 0, -999.0], [0, 0, 0]), "imu"),
     (lambda n: n.dvl(1e9, [2, 0, 0]), "dvl"),
     (lambda n: n.pressure(0.0, -3.0), "pressure"),
     (lambda n: n.pressure(0.0, math.nan), "pressure"),

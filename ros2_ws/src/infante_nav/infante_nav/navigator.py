@@ -24,6 +24,11 @@ from infante_nav.ekf import PSI, FilterNoise, GateSettings, NavigationFilter
 #: "old"); after REACQUIRE_IMU_AFTER such readings in a row the IMU's time is taken as it is (a real gap).
 MAX_IMU_GAP_S = 1.0
 REACQUIRE_IMU_AFTER = 50
+#: What a reading may be and still be physically possible for INFANTE: a finite value beyond these is a
+#: broken sensor or a forged message, refused before the filter sees it (the gates judge the rest).
+MAX_RATE_RAD_S = 10.0          # a 4.5 m hull does not turn at 570 deg/s
+MAX_SPECIFIC_FORCE_M_S2 = 100.0  # 10 g
+MAX_DVL_SPEED_MPS = 10.0       # twice the plant family's top speed, and more
 
 
 class Navigator:
@@ -62,6 +67,12 @@ class Navigator:
                                            f"filter's {self.filter.time:.3f} s (at most {MAX_IMU_GAP_S:g} s)")
         self._imu_jumps_in_a_row = 0
         roll, pitch, heading = (float(v) for v in euler)
+        rate, force = np.asarray(angular_rate, dtype=float), np.asarray(specific_force, dtype=float)
+        if rate.shape == (3,) and np.isfinite(rate).all() and np.max(np.abs(rate)) > MAX_RATE_RAD_S:
+            return self._refuse("imu", f"angular rate {rate.tolist()} rad/s is beyond {MAX_RATE_RAD_S:g} rad/s")
+        if force.shape == (3,) and np.isfinite(force).all() and np.linalg.norm(force) > MAX_SPECIFIC_FORCE_M_S2:
+            return self._refuse("imu", f"specific force {force.tolist()} m/s^2 is beyond "
+                                       f"{MAX_SPECIFIC_FORCE_M_S2:g} m/s^2")
         try:
             self.filter.predict(time_s, angular_rate, specific_force, roll, pitch)
         except InputError as exc:
@@ -74,6 +85,9 @@ class Navigator:
 
     def dvl(self, time_s: float, velocity_body) -> bool:
         """A DVL bottom-track velocity [m/s] (body FRD); True when fused."""
+        v = np.asarray(velocity_body, dtype=float)
+        if v.shape == (3,) and np.isfinite(v).all() and np.linalg.norm(v) > MAX_DVL_SPEED_MPS:
+            return self._refuse("dvl", f"velocity {v.tolist()} m/s is beyond {MAX_DVL_SPEED_MPS:g} m/s")
         return self._correct("dvl", time_s, self.filter.correct_dvl, velocity_body)
 
     def pressure(self, time_s: float, pressure_pa: float) -> bool:
