@@ -2,13 +2,17 @@
 SHELL := /bin/bash
 ENV := source scripts/env.sh &&
 
-.PHONY: setup test demo lint bench mutants clean check-fresh
+.PHONY: setup test test-fast demo lint bench mutants clean check-fresh
 
 setup:
 	bash scripts/setup.sh
 
 test: setup
 	$(ENV) python -m pytest tests -q -p no:cacheprovider $(PYTEST_ARGS)
+
+# The edit loop's tier: no test marked slow nor measured over 5 s (tests/durations.json; scripts/test_durations.py).
+test-fast: setup
+	$(ENV) python -m pytest tests -q -p no:cacheprovider --fast $(PYTEST_ARGS)
 
 demo: setup
 	$(ENV) python scripts/run_mission.py --scenario circle_depth --controller both --out out/demo

@@ -69,3 +69,36 @@ def ros(domain_id):
         yield harness
     finally:
         harness.close()
+
+
+# ---------------------------------------------------------------- the fast tier (make test-fast)
+#: Each test's measured wall time [s] (setup + call + teardown) on a fresh clone, written by
+#: scripts/test_durations.py from a ``make test PYTEST_ARGS=--durations=0`` log.
+DURATIONS_FILE = os.path.join(os.path.dirname(__file__), "durations.json")
+#: The fast tier leaves out every test that took longer than this [s] when it was measured.
+FAST_TIER_LIMIT_S = 5.0
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fast", action="store_true",
+                     help=f"the edit loop's tier: leave out the tests marked slow and every test measured over "
+                          f"{FAST_TIER_LIMIT_S:g} s (tests/durations.json); a test not measured yet runs")
+
+
+def pytest_collection_modifyitems(config, items):
+    if not config.getoption("--fast"):
+        return
+    import json
+
+    try:
+        with open(DURATIONS_FILE, encoding="utf-8") as f:
+            seconds = json.load(f)["seconds"]
+    except (OSError, ValueError, KeyError):
+        seconds = {}
+    keep, drop = [], []
+    for item in items:
+        slow = item.get_closest_marker("slow") is not None or seconds.get(item.nodeid, 0.0) > FAST_TIER_LIMIT_S
+        (drop if slow else keep).append(item)
+    if drop:
+        config.hook.pytest_deselected(items=drop)
+        items[:] = keep
