@@ -53,14 +53,16 @@ def test_the_ros_run_gives_the_pure_cores_navigation(ros, tmp_path_factory):
     from infante_missions.report import bag_metrics
 
     _, bag = _nav_bag(ros, tmp_path_factory)
-    core = run_scenario_core(load_scenario("nav_pressure_outliers"), "mpc")["navigation"]
+    core_run = run_scenario_core(load_scenario("nav_pressure_outliers"), "mpc")
+    core = core_run["navigation"]
     from infante_control.guidance.core import build_guidance
 
     ros_metrics, _ = bag_metrics(bag, 0.4363, build_guidance(load_scenario("nav_pressure_outliers").guidance).path)
     for key in ("depth_error_rms_m", "heading_error_rms_deg", "horizontal_error_final_m", "drift_final_pct"):
         assert ros_metrics[key] == pytest.approx(core[key], rel=0.1, abs=1e-3), key
     assert ros_metrics["nees_in_band_fraction"] >= 0.85
-    assert ros_metrics["cross_track_rms_m"] > ros_metrics.get("cross_track_rms_seen_m", 0.0)
+    # the bag's true cross-track (its truth against the scenario's path) is the core's
+    assert ros_metrics["cross_track_rms_m"] == pytest.approx(core_run["metrics"]["cross_track_rms_m"], rel=0.1)
 
 
 def test_rosbags_decodes_every_navigation_message(ros, tmp_path_factory):

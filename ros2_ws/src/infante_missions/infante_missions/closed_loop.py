@@ -20,6 +20,7 @@ from infante_nav.navigator import Navigator
 
 from infante_control.guidance.core import Guidance
 from infante_missions.metrics import first_lap_length, run_metrics
+from infante_missions.scenario import initial_position_error
 from infante_sim.compiled_model import plant_kind
 from infante_sim.sensors import SensorFaults, SensorParameters, SensorSuite, load_sensor_parameters
 from infante_sim.simulator import Simulator
@@ -207,12 +208,11 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
     sensors = nav.sensors or load_sensor_parameters()
     suite = SensorSuite(sensors, sim.dt, nav.seed, nav.faults, nav.water_depth_m, sim.params.gravity)
     s = sim.state
-    rng = np.random.default_rng(nav.seed + 100)
     cb = sim.current_body()
     first = suite.sample(0, sim.time, s, cb)
-    start_error = rng.normal(0.0, nav.initial_position_sigma_m, 3)  # = scenario.initial_position_error's draw
-    v0 = first.dvl if first.dvl is not None else (np.array(s[6:9]) + cb
-                                                  + rng.normal(0.0, nav.initial_velocity_sigma_mps, 3))
+    start_error = initial_position_error(nav.seed, nav.initial_position_sigma_m)  # the ROS stack's draw too
+    v0 = first.dvl if first.dvl is not None else (np.array(s[6:9]) + cb + np.random.default_rng(nav.seed + 101)
+                                                  .normal(0.0, nav.initial_velocity_sigma_mps, 3))
     noise = FilterNoise.from_sensor_parameters(nav.filter_sensors or sensors)
     start = np.array(s[0:3]) + start_error
     if first.pressure_pa is not None:  # the depth from the first pressure reading, as the node starts

@@ -37,6 +37,7 @@ from infante_core.errors import InfanteError
 from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 
 from infante_sim.params import load_parameters
+from infante_sim.sensors import MAX_GYRO_BIAS_STEP_RAD_S
 from infante_sim.yaml_io import load_yaml
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "config" / "scenarios"
@@ -270,8 +271,9 @@ def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:
                 raise ScenarioError(f"{where}: dropout {row} must end after it starts")
             if key == "pressure_outliers" and not (row[1] == int(row[1]) and 1 <= row[1] <= 10000):
                 raise ScenarioError(f"{where}: readings {row[1]} must be a whole number in [1, 10000]")
-            if key == "gyro_bias_steps" and max(abs(v) for v in row[1:]) > 0.1:
-                raise ScenarioError(f"{where}: step {row[1:]} rad/s is beyond 0.1 rad/s (a broken gyro, not a bias)")
+            if key == "gyro_bias_steps" and max(abs(v) for v in row[1:]) > MAX_GYRO_BIAS_STEP_RAD_S:
+                raise ScenarioError(f"{where}: step {row[1:]} rad/s is beyond {MAX_GYRO_BIAS_STEP_RAD_S:g} rad/s "
+                                    "(a broken gyro, not a bias)")
         out[key] = rows
     return out
 

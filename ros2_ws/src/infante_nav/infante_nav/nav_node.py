@@ -137,14 +137,10 @@ class NavNode(Node):
             if self.last_pressure is not None:  # the depth from a pressure reading, when one came first
                 start[2] = self.noise.depth_from_pressure(self.last_pressure)
             self.navigator = Navigator(self.noise, self.datum, start, velocity, euler[2], t, self.start_sigma,
-                                       gates=self.gates)
+                                       gates=self.gates, on_refusal=self._refuse)
         nav = self.navigator
-        refused_before = sum(nav.refused.values())
-        if not nav.imu(t, rate, force, euler):
-            self._refuse("imu", nav.last_refusal)
+        if not nav.imu(t, rate, force, euler):  # refused (the navigator has told _refuse why)
             return
-        if sum(nav.refused.values()) > refused_before:  # the heading was not finite: the rest was taken
-            self._refuse("imu", nav.last_refusal)
         due = [p for p in self.pending if p[0] <= nav.filter.time + 1e-9]
         self.pending = [p for p in self.pending if p[0] > nav.filter.time + 1e-9]
         for stamp, sensor, values in due:
@@ -166,16 +162,13 @@ class NavNode(Node):
             self._refuse(sensor, f"{MAX_PENDING} readings already wait for an IMU reading (stamp {stamp:.3f} s)")
 
     def _fuse(self, sensor: str, stamp: float, values: tuple) -> None:
-        nav = self.navigator
-        refused_before = nav.refused[sensor]
+        nav = self.navigator  # a refusal reaches _refuse through the navigator's on_refusal
         if sensor == "dvl":
             nav.dvl(stamp, values)
         elif sensor == "pressure":
             nav.pressure(stamp, values[0])
         else:
             nav.gnss(stamp, *values)
-        if nav.refused[sensor] > refused_before:
-            self._refuse(sensor, nav.last_refusal)
 
     def _on_dvl(self, msg: TwistWithCovarianceStamped) -> None:
         t, velocity = dvl_from_ros(msg)

@@ -34,12 +34,14 @@ MAX_DVL_SPEED_MPS = 10.0       # twice the plant family's top speed, and more
 class Navigator:
     """The estimator as a node or a closed loop drives it.
 
-    ``datum`` (latitude, longitude) [deg] of the NED origin, for GNSS fixes.
+    ``datum`` (latitude, longitude) [deg] of the NED origin, for GNSS fixes; ``on_refusal(sensor,
+    reason)``, when given, is told of every refused reading (a node logs it).
     """
 
     def __init__(self, noise: FilterNoise, datum: tuple[float, float], initial_position_ned, initial_velocity_body,
                  initial_heading_rad: float, time_s: float = 0.0, initial_position_sigma_m: float = 1.0,
-                 initial_velocity_sigma_mps: float = 0.1, gates: dict[str, GateSettings] | None = None):
+                 initial_velocity_sigma_mps: float = 0.1, gates: dict[str, GateSettings] | None = None,
+                 on_refusal=None):
         lat, lon = (float(v) for v in datum)
         if not (math.isfinite(lat) and -90.0 < lat < 90.0 and math.isfinite(lon)):
             raise InputError(f"GNSS datum must be a finite latitude in (-90, 90) deg and longitude, got {datum!r}")
@@ -49,10 +51,13 @@ class Navigator:
         self.refused: collections.Counter[str] = collections.Counter()
         self.last_refusal = ""
         self._imu_jumps_in_a_row = 0
+        self._on_refusal = on_refusal
 
     def _refuse(self, sensor: str, reason: str) -> bool:
         self.refused[sensor] += 1
         self.last_refusal = f"{sensor}: {reason}"
+        if self._on_refusal is not None:
+            self._on_refusal(sensor, reason)
         return False
 
     # ------------------------------------------------------------------ inputs, one per sensor

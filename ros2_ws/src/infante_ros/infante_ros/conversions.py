@@ -255,36 +255,31 @@ def path_from_ros(msg: Path) -> list[tuple[float, float, float]]:
 
 
 # ---------------------------------------------------------------- navigation sensors (issue 25)
-#: NED/FRD -> ENU/FLU as matrices acting on covariances: position NED -> ENU swaps north and east
-#: and flips down; Euler (roll, pitch, yaw) NED -> ENU flips pitch and yaw (yaw_enu = pi/2 - psi);
-#: a body vector FRD -> FLU flips y and z.
-_POSITION_NED_TO_ENU = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))
-_FLIP_YZ = ((1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -1.0))
+#: NED/FRD -> ENU/FLU on a 6x6 covariance is a signed permutation T (T C T'): output axis i is
+#: sign[i] x input axis source[i]. Pose: position NED -> ENU swaps north and east and flips down;
+#: Euler (roll, pitch, yaw) NED -> ENU flips pitch and yaw (yaw_enu = pi/2 - psi). Twist: a body
+#: vector FRD -> FLU flips y and z, linear and angular alike.
+_POSE_AXES = ((1, 0, 2, 3, 4, 5), (1.0, 1.0, -1.0, 1.0, -1.0, -1.0))
+_TWIST_AXES = ((0, 1, 2, 3, 4, 5), (1.0, -1.0, -1.0, 1.0, -1.0, -1.0))
 
 
-def _transform_covariance(cov, blocks) -> list[float]:
-    """T C T' for a 6x6 covariance (nested lists or an array), T block-diagonal of two 3x3 ``blocks``.
+def _transform_covariance(cov, axes) -> list[float]:
+    """T C T' for a 6x6 covariance (nested lists or an array) and a signed permutation T, row-major.
 
-    Returned row-major: the 36 floats of a ROS covariance field.
+    36 products, no matrix product: this runs with every estimate the navigation node publishes.
     """
-    T = [[0.0] * 6 for _ in range(6)]
-    for b, block in enumerate(blocks):
-        for i in range(3):
-            for j in range(3):
-                T[3 * b + i][3 * b + j] = block[i][j]
-    C = [[float(cov[i][j]) for j in range(6)] for i in range(6)]
-    TC = [[sum(T[i][k] * C[k][j] for k in range(6)) for j in range(6)] for i in range(6)]
-    return [sum(TC[i][k] * T[j][k] for k in range(6)) for i in range(6) for j in range(6)]
+    source, sign = axes
+    return [sign[i] * sign[j] * float(cov[source[i]][source[j]]) for i in range(6) for j in range(6)]
 
 
 def pose_covariance_ned_to_enu(cov) -> list[float]:
     """A 6x6 pose covariance (N, E, D, roll, pitch, yaw NED) -> ROS's 36 (x, y, z ENU, rotations about x, y, z)."""
-    return _transform_covariance(cov, (_POSITION_NED_TO_ENU, _FLIP_YZ))
+    return _transform_covariance(cov, _POSE_AXES)
 
 
 def twist_covariance_frd_to_flu(cov) -> list[float]:
     """A 6x6 body twist covariance (u, v, w, p, q, r FRD) -> ROS's 36 (FLU)."""
-    return _transform_covariance(cov, (_FLIP_YZ, _FLIP_YZ))
+    return _transform_covariance(cov, _TWIST_AXES)
 
 
 def estimate_to_ros(sample: OdometrySample, pose_cov_ned, twist_cov_frd, out: Odometry | None = None) -> Odometry:

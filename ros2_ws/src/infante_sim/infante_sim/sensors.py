@@ -309,6 +309,10 @@ class GnssModel:
                                 east_m + float(self.rng.normal(0.0, sigma)))
 
 
+#: The largest gyro bias jump a fault may inject [rad/s] (beyond it the gyro is broken, not biased).
+MAX_GYRO_BIAS_STEP_RAD_S = 0.1
+
+
 @dataclasses.dataclass(frozen=True)
 class SensorFaults:
     """Faults a scenario injects, sim time [s].
@@ -322,9 +326,13 @@ class SensorFaults:
     gyro_bias_steps: tuple[tuple[float, float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
+        # the one check of the faults, whoever gives them (a scenario, the node's parameters)
         for step in self.gyro_bias_steps:
             if len(step) != 4 or not all(math.isfinite(float(v)) for v in step):
                 raise SensorConfigError(f"gyro bias step {step!r} must be (time [s], x, y, z [rad/s]), all finite")
+            if max(abs(float(v)) for v in step[1:]) > MAX_GYRO_BIAS_STEP_RAD_S:
+                raise SensorConfigError(f"gyro bias step {list(step[1:])} rad/s is beyond "
+                                        f"{MAX_GYRO_BIAS_STEP_RAD_S:g} rad/s (a broken gyro, not a bias)")
 
 
 @dataclasses.dataclass(frozen=True)
