@@ -8,11 +8,11 @@ setup:
 	bash scripts/setup.sh
 
 test: setup
-	$(ENV) python -m pytest tests -q -p no:cacheprovider $(PYTEST_ARGS)
+	$(ENV) python -m pytest tests -q -p no:cacheprovider -n 2 --dist loadfile $(PYTEST_ARGS)
 
 # The edit loop's tier: no test marked slow nor measured over 5 s (tests/durations.json; scripts/test_durations.py).
 test-fast: setup
-	$(ENV) python -m pytest tests -q -p no:cacheprovider --fast $(PYTEST_ARGS)
+	$(ENV) python -m pytest tests -q -p no:cacheprovider -n 2 --dist loadfile --fast $(PYTEST_ARGS)
 
 demo: setup
 	$(ENV) python scripts/run_mission.py --scenario circle_depth --controller both --out out/demo

@@ -22,7 +22,7 @@ PYTHON_KEYS = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "osqp": "python3-osqp-pip",
     "cvxpy": "python3-cvxpy-pip", "clarabel": "python3-clarabel-pip", "mcap": "python3-mcap-pip",
     "mcap_ros2": "python3-mcap-ros2-support-pip", "matplotlib": "python3-matplotlib",
-    "control": "python3-control-pip", "tqdm": "python3-tqdm",
+    "control": "python3-control-pip", "slycot": "python3-slycot-pip", "tqdm": "python3-tqdm",
     "dask": "python3-dask-pip", "distributed": "python3-distributed-pip", "pyarrow": "python3-pyarrow-pip",
     "foxglove": "python3-foxglove-sdk-pip", "numba": "python3-numba", "rosbags": "python3-rosbags-pip",
 }

@@ -36,7 +36,10 @@ def test_a_domain_with_another_node_on_it_is_passed_over(ros, monkeypatch):
         monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy, free])
         orders = {seed: random.Random(seed).sample([busy, free], 2)[0] for seed in range(6)}
         try:
-            picked = [discovery.pick_domain(wait_s=3.0, seed=seed) for seed in {orders[s]: s for s in orders}.values()]
+            picked = []
+            for seed in {orders[s]: s for s in orders}.values():
+                picked.append(discovery.pick_domain(wait_s=3.0, seed=seed))
+                discovery.release_domain(picked[-1])  # the next pick may take it again
         except RuntimeError:
             if discovery.other_nodes_on(free):
                 continue  # someone else came onto it
@@ -48,3 +51,36 @@ def test_a_domain_with_another_node_on_it_is_passed_over(ros, monkeypatch):
     monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy])
     with pytest.raises(RuntimeError, match="no free DDS domain"):
         discovery.pick_domain(wait_s=3.0)
+
+
+def test_a_domain_another_run_has_claimed_is_passed_over_before_any_node_is_up(monkeypatch, tmp_path):
+    """Two runs probing at the same moment see nobody on a domain: the lock file settles it. A process
+    that holds domain A's lock (and has no node on it) makes pick_domain take B; the lock goes with the
+    process (killed, it leaves nothing to clean up)."""
+    import subprocess
+    import sys
+
+    monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
+    monkeypatch.setattr(discovery, "LOCK_DIR", str(tmp_path))
+    a, b = 7, 8
+    holder = subprocess.Popen([sys.executable, "-c", "import sys\nfrom infante_ros import discovery\n"
+                               f"discovery.LOCK_DIR = {str(tmp_path)!r}\nassert discovery.claim_domain({a})\n"
+                               "print('held', flush=True)\nsys.stdin.read()"],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        assert not discovery.claim_domain(a)
+        monkeypatch.setattr(discovery, "DOMAIN_RANGE", [a, b])
+        monkeypatch.setattr(discovery, "other_nodes_on", lambda *args, **kwargs: [])  # nobody is up anywhere
+        for seed in range(6):  # whichever domain the candidates start with
+            assert discovery.pick_domain(seed=seed) == b
+            assert not discovery.claim_domain(b)  # this process holds it now, a second claim is refused too
+            discovery.release_domain(b)
+        monkeypatch.setattr(discovery, "DOMAIN_RANGE", [a])
+        with pytest.raises(RuntimeError, match="no free DDS domain"):
+            discovery.pick_domain()
+    finally:
+        holder.kill()
+        holder.wait()
+    assert discovery.claim_domain(a)  # the holder is gone: so is its lock
+    discovery.release_domain(a)

@@ -380,6 +380,44 @@ def test_simultaneous_input_disk_margin_with_the_fin_lag_at_every_grid_speed(par
     assert np.max(closed_loop_poles(loop).real) > 0 or margins(loop)["input"]["disk_margin_simultaneous"] < 0.5
 
 
+def test_the_simultaneous_disk_margin_is_python_controls_figure_in_fewer_slicot_calls(params, bank):
+    """analysis.simultaneous_disk_margin visits the frequencies in decreasing singular value and stops when
+    none left can raise mu; the figure is python-control's disk_margins (AB13MD at all 1500 frequencies) to
+    1e-10, on the continuous and the sampled loops of both channels, and on random 3x3 sensitivities."""
+    import control
+
+    from infante_control.design import analysis
+
+    family = PlantFamily(params, grid_step=None)
+    vertical, heading = bank["loops"]["vertical"]["points"], bank["loops"]["heading"]["points"]
+    for L in (analysis._loops(analysis.frozen_loop(family, VERTICAL, vertical, 1.0))["output"],
+              analysis.sampled_loops(family, VERTICAL, vertical, 1.0)["input"],
+              analysis.sampled_loops(family, HEADING, heading, 2.1)["output"]):
+        omega = analysis.OMEGA if L.dt == 0 else analysis.OMEGA[analysis.OMEGA < math.pi / L.dt]
+        _, S, _ = analysis._sensitivities(L, omega)
+        expected = control.disk_margins(L, omega, skew=0.0)[0]
+        assert analysis.simultaneous_disk_margin(S) == pytest.approx(expected, rel=1e-10)
+    # the search stops only when no frequency left can raise mu: 200 random 3x3 matrices scaled so that
+    # every one has the same balanced bound (1), so any early stop misses the largest mu
+    import slycot
+
+    rng = np.random.default_rng(3)
+    M = rng.normal(size=(200, 3, 3)) + 1j * rng.normal(size=(200, 3, 3))
+    M /= analysis._balanced_norm(M)[:, None, None]
+    mu = max(slycot.ab13md(m, np.ones(3, dtype=int), np.full(3, 2, dtype=int))[0] for m in M)
+    assert analysis.simultaneous_disk_margin(M + 0.5 * np.eye(3)) == pytest.approx(1.0 / mu, rel=1e-10)
+    # and the balanced bound is what makes it cheap: 14 AB13MD calls of 1500 on the vertical output loop
+    calls = []
+    counted = lambda *args: calls.append(1) or ab13md(*args)  # noqa: E731
+    ab13md, slycot.ab13md = slycot.ab13md, counted
+    try:
+        loop = analysis._loops(analysis.frozen_loop(family, VERTICAL, vertical, 1.0))
+        analysis.simultaneous_disk_margin(analysis._sensitivities(loop["output"], analysis.OMEGA)[1])
+    finally:
+        slycot.ab13md = ab13md
+    assert 0 < len(calls) <= 30, len(calls)
+
+
 def test_lpv_certificate_for_time_varying_speed(params, bank):
     """A parameter-dependent Lyapunov function P0 + (U - 1.75) P1 certifies the continuous interpolated
     loop for |dU/dt| up to 2.78 m/s^2 (measured); a bank whose 1.5 m/s point destabilizes its loop gets
@@ -388,7 +426,8 @@ def test_lpv_certificate_for_time_varying_speed(params, bank):
     from infante_control.design import lpv
 
     family = PlantFamily(params, grid_step=None)  # the plant linearized at each fine-grid speed, not snapped
-    result = lpv.rate_bound(family, VERTICAL, bank["loops"]["vertical"]["points"])
+    # a ceiling of 4 m/s^2 and a 10 % bisection: the claim is >= 1 m/s^2 (the full bisection: review_design.py)
+    result = lpv.rate_bound(family, VERTICAL, bank["loops"]["vertical"]["points"], rate_max=4.0, tolerance=0.1)
     assert result["certified"] and result["rate_bound_mps2"] >= 1.0 and result["fine_grid_worst_eigenvalue"] < 0
     bad = [dict(p, K=(-np.array(p["K"])).tolist()) if p["speed"] == 1.5 else p
            for p in bank["loops"]["vertical"]["points"]]

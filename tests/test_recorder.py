@@ -88,15 +88,16 @@ def test_sigterm_finishes_the_bag(ros, tmp_path):
         seen = _paced_run(ros, 2.0, proc)
         sim = next(n for n in ros.nodes if isinstance(n, SimNode))
         sim.finished = True  # no new samples: what is asked is that the bag keeps what was sent
-        ros.spin_until(lambda: False, 3.0)  # a generous drain for a recorder process on a loaded machine
+        # at once, with no time for the recorder to catch up: it takes what DDS has delivered before it
+        # finishes (spin_node's drain), so a recorder behind on a loaded machine loses nothing
         proc.send_signal(signal.SIGTERM)
-        out, _ = proc.communicate(timeout=20)
+        out, _ = proc.communicate(timeout=30)
     finally:
         proc.kill()
     assert "bag finished" in out, out
     assert (tmp_path / "term" / "metadata.yaml").is_file()
     counts = rosbags_counts(tmp_path / "term")
-    assert counts["/infante/odometry"] >= len(seen) - 20
+    assert counts["/infante/odometry"] >= len(seen)  # every sample this process's listener saw, and more
 
 
 def test_kill_minus_9_then_recover_keeps_all_but_the_last_second(ros, tmp_path):
@@ -209,3 +210,30 @@ def test_the_bags_carry_the_transform_tree_with_jazzys_type_hash(ros, tmp_path):
     assert len(static) == 1
     assert sorted((t.header.frame_id, t.child_frame_id) for t in static[0].transforms) == [
         ("base_link", "base_link_frd"), ("odom", "odom_ned")]
+
+
+def test_a_signal_right_after_a_burst_loses_none_of_it(ros, tmp_path):
+    """1500 odometry messages published as fast as this process can, then SIGTERM at once: the recorder
+    process takes every message DDS has delivered before it finishes the bag (spin_node's drain). With
+    rclpy's own signal handling the context is shut down at the signal and what the executor had not yet
+    taken is lost (a lagging recorder's last messages, as the process-per-node missions lost 41)."""
+    from infante_ros import topics
+    from infante_ros.qos import qos_from_spec
+
+    proc = _start_recorder(tmp_path / "burst", ros.domain_id)
+    try:
+        node = ros.add(Node("burst_publisher", context=ros.context))
+        pub = node.create_publisher(Odometry, topics.ODOMETRY.name, qos_from_spec(topics.ODOMETRY, depth=2000))
+        assert ros.spin_until(lambda: pub.get_subscription_count() >= 1, 60), "the recorder never subscribed"
+        ros.spin_until(lambda: False, 1.0)  # its other subscriptions match too
+        for i in range(1500):
+            msg = Odometry()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = i // 100, (i % 100) * 10_000_000
+            msg.header.frame_id, msg.child_frame_id = "odom", "base_link"
+            pub.publish(msg)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert "bag finished" in out, out
+    assert rosbags_counts(tmp_path / "burst")["/infante/odometry"] == 1500

@@ -8,8 +8,10 @@ Messages are taken serialized (``raw=True``) and written as they are: no decode,
 log_time is the receive time on the node's clock (sim time under ``use_sim_time``), as
 rosbag2 records; publish_time is the message's own stamp. A topic's channel is written when its
 first message arrives, with the QoS its publishers offer (``get_publishers_info_by_topic``, as
-rosbag2 records them); a topic that never had a message gets the stack's own QoS at close. SIGINT and SIGTERM finish the
-bag; a kill -9 loses at most ``flush_period_s`` of wall time (see ``infante_bag.bag_writer``).
+rosbag2 records them); a topic that never had a message gets the stack's own QoS at close.
+SIGINT and SIGTERM finish the bag once the messages already delivered are taken
+(``spin_node(drain=...)``: until none has come for 0.5 s); a kill -9 loses at most
+``flush_period_s`` of wall time (see ``infante_bag.bag_writer``).
 With ``log_time: stamp`` a header stamp outside the run's sim time window (before 0, or more
 than ``STAMP_LEAD_NS`` ahead of the latest sim time seen) is not taken as log time: the message
 is logged at its receive time and counted (``implausible_stamps``), so no one message can
@@ -231,7 +233,7 @@ def _finish(node: RecorderNode) -> None:
 
 def main(args=None) -> int:
     """Run the recorder until Ctrl-C or SIGTERM; the bag is finished either way."""
-    return spin_node(RecorderNode, args, on_exit=_finish)
+    return spin_node(RecorderNode, args, on_exit=_finish, drain=lambda node: sum(node.received.values()))
 
 
 if __name__ == "__main__":

@@ -2,13 +2,18 @@
 
 Two stacks on one domain corrupt each other's runs (each hears the other's commands). A run
 therefore takes ``ROS_DOMAIN_ID`` when the user sets it, and otherwise probes candidate domains
-(localhost discovery) and takes the first on which no other ROS node is seen.
+(localhost discovery) and takes the first on which no other ROS node is seen. A domain taken so
+is also claimed with an advisory lock file for as long as the process lives: two runs that
+probe at the same moment (two pytest-xdist workers, two users' missions), before either has
+a node up, still take different domains.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import random
+import tempfile
 import time
 
 from infante_core.errors import InputError
@@ -17,6 +22,41 @@ from infante_ros import topics
 
 #: Domain ids that work with Fast DDS's default port mapping on one machine (0 is left to users).
 DOMAIN_RANGE = range(1, 102)
+
+
+#: Where a run claims its domain: ``infante-dds-domain-<id>.lock``, flock'ed while the process lives.
+LOCK_DIR = tempfile.gettempdir()
+#: The lock files this process holds (domain id -> open file descriptor; closed when the process ends).
+_CLAIMED: dict[int, int] = {}
+
+
+def claim_domain(domain_id: int) -> bool:
+    """Take ``domain_id``'s lock file for the life of this process; False when another run holds it.
+
+    An advisory lock (flock): it is released by the kernel when the process ends, however it
+    ends, so a killed run leaves nothing to clean up. The descriptor is not inherited by child
+    processes (they run on the domain their parent gives them in ``ROS_DOMAIN_ID``). A second
+    claim of the same domain in one process is refused too (each lock is its own open file).
+    """
+    path = os.path.join(LOCK_DIR, f"infante-dds-domain-{domain_id}.lock")
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:  # another user's lock file that this one may not open: that domain is theirs
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return False
+    _CLAIMED[domain_id] = fd
+    return True
+
+
+def release_domain(domain_id: int) -> None:
+    """Give back a domain this process claimed (nothing if it holds none)."""
+    fd = _CLAIMED.pop(domain_id, None)
+    if fd is not None:
+        os.close(fd)
 
 
 def other_nodes_on(domain_id: int, wait_s: float = 1.0, stack_only: bool = False, want: str = "") -> list[str]:
@@ -58,6 +98,9 @@ def other_nodes_on(domain_id: int, wait_s: float = 1.0, stack_only: bool = False
 def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None) -> int:
     """``ROS_DOMAIN_ID`` if set, else a random domain of :data:`DOMAIN_RANGE` where no other node is seen.
 
+    The domain picked is claimed (:func:`claim_domain`) before it is probed: one that another run
+    holds is passed over without a probe.
+
     Raises
     ------
     RuntimeError
@@ -73,8 +116,11 @@ def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None
     rng = random.Random(seed if seed is not None else os.getpid() ^ time.time_ns())
     candidates = rng.sample(list(DOMAIN_RANGE), min(attempts, len(DOMAIN_RANGE)))
     for domain_id in candidates:
+        if not claim_domain(domain_id):
+            continue
         if not other_nodes_on(domain_id, wait_s):
             return domain_id
+        release_domain(domain_id)  # somebody else's nodes are there: not ours to hold
     raise RuntimeError(f"no free DDS domain among {sorted(candidates)}: other ROS nodes were seen on each; "
                        "set ROS_DOMAIN_ID to choose one")
 

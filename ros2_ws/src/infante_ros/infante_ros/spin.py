@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import signal
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
 from infante_core.errors import InfanteError, InputError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 try:  # rclpy's C extension error (a bad --params-file, a context already shut down)
     from rclpy._rclpy_pybind11 import RCLError
@@ -18,6 +21,11 @@ except ImportError:  # pragma: no cover - other rclpy layouts
 #: Errors that building a node raises for bad input a user gave (a parameter, a file, a bag path):
 #: the project's own (InfanteError), rclpy's parameter errors, and the OS's (a path). Anything else is a bug.
 BAD_INPUT = (InfanteError, ParameterException, OSError)
+
+#: A draining node (``spin_node(drain=...)``) stops taking messages once none has come for this long [s] ...
+DRAIN_QUIET_S = 0.5
+#: ... or once it has drained for this long [s], whichever comes first (a second Ctrl-C stops it at once).
+DRAIN_MAX_S = 10.0
 
 
 def check_overrides(node) -> None:
@@ -51,21 +59,35 @@ def _quietly(action: Callable[[], object]) -> None:
 
 def spin_node(factory: Callable[[], object], args=None, until: Callable[[object], bool] | None = None,
               on_exit: Callable[[object], None] | None = None,
-              exit_code: Callable[[object], int] | None = None) -> int:
+              exit_code: Callable[[object], int] | None = None,
+              drain: Callable[[object], int] | None = None) -> int:
     """Create the node, spin it until Ctrl-C / SIGTERM (or ``until(node)``), always shut down.
 
     ``on_exit(node)`` runs before the node is destroyed (a recorder finishes its bag there).
+    ``drain(node)``, a count of what the node has taken (a recorder's messages): with it, Ctrl-C and
+    SIGTERM do not shut the context down at once (rclpy's own handlers would, and the messages that
+    DDS has delivered but the executor has not yet handed over would be lost). The node then keeps
+    spinning until the count has not moved for :data:`DRAIN_QUIET_S` (at most :data:`DRAIN_MAX_S`; a
+    second signal ends it at once), and only then ``on_exit`` runs. This is what keeps the last
+    messages of a run whose recorder lags behind a fast simulator on a loaded machine.
     Bad input while *building* the node (a bad parameter, bank, scenario or file, a bag path that
     exists, a ``--params-file`` that rclpy cannot read) is printed as one line and gives exit 2.
     A Ctrl-C that lands while the executor takes a message or the context is shutting down ends
     the node like any other Ctrl-C (exit 0), without a traceback. Once the node runs, anything
     else that escapes a callback while the context is still up is a bug and keeps its traceback.
     """
+    signals: list[int] = []
     try:
-        rclpy.init(args=args)
+        if drain is None:
+            rclpy.init(args=args)
+        else:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except (RCLError, RuntimeError, ValueError) as exc:  # e.g. a --params-file that is missing or not YAML
         print(f"cannot start the node: {_one_line(exc)}", file=sys.stderr)
         return 2
+    if drain is not None:
+        for number in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(number, lambda signum, _frame: signals.append(signum))
     executor = SingleThreadedExecutor()
     node = None
     try:
@@ -76,11 +98,13 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
             print(_one_line(exc), file=sys.stderr)
             return 2
         executor.add_node(node)
-        if until is None:
+        if until is None and drain is None:
             executor.spin()
         else:
-            while rclpy.ok() and not until(node):
+            while rclpy.ok() and not signals and not (until is not None and until(node)):
                 executor.spin_once(timeout_sec=0.1)
+            if drain is not None and signals and rclpy.ok():
+                _drain(executor, node, drain, signals)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (RCLError, RuntimeError):
@@ -94,3 +118,17 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
             _quietly(node.destroy_node)
         _quietly(rclpy.try_shutdown)
     return exit_code(node) if exit_code is not None and node is not None else 0
+
+
+def _drain(executor, node, count: Callable[[object], int], signals: list[int]) -> None:
+    """Spin until ``count(node)`` stands still for DRAIN_QUIET_S (DRAIN_MAX_S at most, or a second signal)."""
+    start = quiet_since = time.monotonic()
+    last = count(node)
+    while len(signals) < 2 and rclpy.ok():
+        now = time.monotonic()
+        if now - quiet_since >= DRAIN_QUIET_S or now - start >= DRAIN_MAX_S:
+            return
+        executor.spin_once(timeout_sec=0.05)
+        current = count(node)
+        if current != last:
+            last, quiet_since = current, time.monotonic()

@@ -220,7 +220,7 @@ def loop_margins(loops: dict[str, control.StateSpace], omega: np.ndarray) -> dic
         k = L.ninputs
         _, S, T = _sensitivities(L, omega)
         alpha_each = [float(1.0 / np.max(np.abs(S[:, i, i] - 0.5))) for i in range(k)]
-        alpha_all = alpha_each[0] if k == 1 else float(control.disk_margins(L, omega, skew=0.0)[0])
+        alpha_all = alpha_each[0] if k == 1 else simultaneous_disk_margin(S)
         delays = [delay_margin(1.0 / S[:, i, i] - 1.0, omega) for i in range(k)]
         out[where] = {"disk_margin_loop_at_a_time": alpha_each, "disk_margin_simultaneous": alpha_all,
                       "disk_gain_margin_db": float(20 * math.log10((1 + alpha_all / 2) / max(1 - alpha_all / 2, 1e-12)))
@@ -229,6 +229,48 @@ def loop_margins(loops: dict[str, control.StateSpace], omega: np.ndarray) -> dic
                       "delay_margin_s": delays, "peak_S": float(np.max(np.linalg.norm(S, 2, axis=(1, 2)))),
                       "peak_T": float(np.max(np.linalg.norm(T, 2, axis=(1, 2))))}
     return out
+
+
+def _balanced_norm(M: np.ndarray, sweeps: int = 4) -> np.ndarray:
+    """sigma_max(D M D^-1) at each frequency of ``M`` (omega, k, k), D diagonal from Osborne's balancing.
+
+    Any positive diagonal D gives an upper bound of mu with scalar complex blocks; Osborne's D (each
+    row's off-diagonal norm equal to its column's) is close to the optimal one, at no SLICOT call.
+    """
+    k = M.shape[1]
+    d = np.ones(M.shape[:2])
+    mag = np.abs(M)
+    for _ in range(sweeps):
+        for i in range(k):
+            scaled = mag * d[:, :, None] / d[:, None, :]
+            row = np.sqrt(np.sum(scaled[:, i, :] ** 2, axis=1) - scaled[:, i, i] ** 2)
+            col = np.sqrt(np.sum(scaled[:, :, i] ** 2, axis=1) - scaled[:, i, i] ** 2)
+            ok = (row > 0) & (col > 0)
+            d[ok, i] *= np.sqrt(col[ok] / row[ok])
+    return np.linalg.norm(M * d[:, :, None] / d[:, None, :], 2, axis=(1, 2))
+
+
+def simultaneous_disk_margin(S: np.ndarray) -> float:
+    """Balanced (skew 0) simultaneous disk margin 1 / max_w mu(S(jw) - I/2) of sensitivities ``S`` (omega, k, k).
+
+    The figure of python-control's ``disk_margins(L, omega, skew=0)`` (SLICOT AB13MD's upper bound of
+    mu with k scalar complex blocks at each frequency), computed with fewer AB13MD calls: mu is never
+    above the largest singular value (the scaling D = I), so the frequencies are visited in decreasing
+    singular value and the search stops when no frequency left can raise the largest mu found. Over
+    the 1500-frequency grid that is a few tens of calls instead of 1500 (0.6 ms each).
+    """
+    from slycot import ab13md
+
+    k = S.shape[1]
+    M = S - 0.5 * np.eye(k)[None]
+    sigma = np.minimum(np.linalg.norm(M, 2, axis=(1, 2)), _balanced_norm(M))
+    blocks, kinds = np.ones(k, dtype=int), np.full(k, 2, dtype=int)  # k scalar complex blocks
+    worst_mu = 0.0
+    for i in np.argsort(-sigma):
+        if sigma[i] * (1.0 + 1e-9) <= worst_mu:
+            break
+        worst_mu = max(worst_mu, float(ab13md(np.ascontiguousarray(M[i]), blocks, kinds)[0]))
+    return 1.0 / worst_mu if worst_mu > 0.0 else math.inf
 
 
 def margins(loop: FrozenLoop, omega: np.ndarray = OMEGA) -> dict:

@@ -130,14 +130,15 @@ def rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict], step: fl
             for u in np.round(np.arange(lo, hi + 1e-9, step), 6)}
     fine = {float(u): closed_loop_matrix(family, spec, points, float(u))
             for u in np.round(np.arange(lo, hi + 1e-9, step / 5), 6)}
-    ok, P0, P1 = rate_feasible(grid, 0.0)
-    if not ok:
-        return {"loop": spec.name, "rate_bound_mps2": 0.0, "grid_step_mps": step, "certified": False}
-    best = (0.0, P0, P1)
     low, high = 0.0, rate_max
     ok, P0, P1 = rate_feasible(grid, high)
-    if ok:
+    if ok:  # the ceiling holds (and so does every rate below it, 0 included: the mean of +/- the ceiling)
         best, low = (high, P0, P1), high
+    else:
+        frozen, P0, P1 = rate_feasible(grid, 0.0)
+        if not frozen:
+            return {"loop": spec.name, "rate_bound_mps2": 0.0, "grid_step_mps": step, "certified": False}
+        best = (0.0, P0, P1)
     while high - low > tolerance * max(low, 0.1) and not ok:
         mid = 0.5 * (low + high)
         feasible, P0, P1 = rate_feasible(grid, mid)
@@ -236,11 +237,7 @@ def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict],
     fine = discrete_matrices(family, spec, points, np.round(np.arange(lo, hi + 1e-9, fine_step), 6), sample_time_s)
     out = {"loop": spec.name, "sample_time_s": sample_time_s, "grid_step_mps": step, "fine_grid_step_mps": fine_step,
            "speed_range_mps": [lo, hi], "rate_ceiling_mps2": rate_max, "required_rate_mps2": required_rate_mps2}
-    ok, P0, P1 = discrete_rate_feasible(grid, 0.0)
-    if not ok:
-        return {**out, "rate_bound_mps2": 0.0, "certified": False, "ceiling_certified": False,
-                "covers_required": False, "fine_grid_worst_eigenvalue": math.inf}
-    best = (0.0, P0, P1)
+    best = None
     low, high = 0.0, rate_max
     if required_rate_mps2:  # the rate that matters first: the bisection then starts above or below it
         ok, P0, P1 = discrete_rate_feasible(grid, required_rate_mps2 * sample_time_s)
@@ -248,6 +245,13 @@ def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict],
             best, low = (required_rate_mps2, P0, P1), required_rate_mps2
         else:
             high = required_rate_mps2
+    if best is None:  # no rate certified yet: is there a frozen-speed certificate at all?
+        # (a certificate at a rate r > 0 is one at 0 too: the decrease at dU = 0 is the mean of those at +/- r)
+        ok, P0, P1 = discrete_rate_feasible(grid, 0.0)
+        if not ok:
+            return {**out, "rate_bound_mps2": 0.0, "certified": False, "ceiling_certified": False,
+                    "covers_required": False, "fine_grid_worst_eigenvalue": math.inf}
+        best = (0.0, P0, P1)
     ok = low >= high  # the required rate was the ceiling and it holds: nothing above it is asked
     if not ok:
         ok, P0, P1 = discrete_rate_feasible(grid, high * sample_time_s)
