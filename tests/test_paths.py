@@ -9,7 +9,6 @@ import math
 import pytest
 
 from infante_control.guidance.core import (
-    GUIDANCE_DEFAULTS,
     CirclePath,
     DepthProfile,
     Guidance,
@@ -18,8 +17,13 @@ from infante_control.guidance.core import (
     SpeedProfile,
     WaypointPath,
     build_guidance,
+    guidance_defaults,
     lawnmower_waypoints,
 )
+from infante_sim.params import load_parameters
+
+VEHICLE_RATING_M = load_parameters().depth_rating
+GUIDANCE_DEFAULTS = guidance_defaults(VEHICLE_RATING_M)
 
 
 def test_cross_track_is_positive_right_of_the_leg():
@@ -77,7 +81,7 @@ def test_rounded_corners_are_arcs_tangent_to_both_legs():
 ])
 def test_bad_path_settings_are_refused_naming_the_value(change, text):
     with pytest.raises(GuidanceConfigError, match=text):
-        build_guidance(dict(GUIDANCE_DEFAULTS) | change)
+        build_guidance(dict(GUIDANCE_DEFAULTS) | change, VEHICLE_RATING_M)
 
 
 def test_the_helix_descends_its_depth_per_lap_and_stops_at_the_final_depth():
@@ -198,3 +202,50 @@ def test_new_parameters_carry_the_progress_along_the_same_path():
     moved = build_guidance(dict(values, lawnmower_spacing_m=120.0))
     moved.carry_over(flown)
     assert (moved.leg, moved.along_track_m) == (0, 0.0)
+
+
+def test_guidance_settings_are_typed_and_checked_at_construction():
+    """GuidanceSettings: a float takes an int but never a bool, an int no float, the lists become tuples of
+    floats; an unknown setting and a missing depth rating are named; the settings are frozen."""
+    from infante_control.guidance.settings import FIELDS, GuidanceSettings
+
+    s = GuidanceSettings(depth_rating_m=300, lookahead_m=25, waypoints=[0, 0, 100, 5])
+    assert s.lookahead_m == 25.0 and isinstance(s.lookahead_m, float) and s.depth_rating_m == 300.0
+    assert s.waypoints == (0.0, 0.0, 100.0, 5.0)
+    assert GuidanceSettings.from_mapping(s.as_dict()) == s and set(s.as_dict()) == set(FIELDS)
+    assert s.as_dict()["waypoints"] == [0.0, 0.0, 100.0, 5.0]  # a list, as a ROS parameter or YAML holds it
+    for change, needle in (({"lookahead_m": True}, "lookahead_m must be a float, got True"),
+                           ({"lawnmower_legs": 4.0}, "lawnmower_legs must be a int, got 4.0"),
+                           ({"circle_clockwise": 1}, "circle_clockwise must be a bool, got 1"),
+                           ({"path": 3}, "path must be a str, got 3"),
+                           ({"depth_steps": [0.0, "ten"]}, "depth_steps must be a list of numbers"),
+                           ({"speed_mps": "2"}, "speed_mps must be a float, got '2'")):
+        with pytest.raises(GuidanceConfigError, match=needle):
+            s.replace(**change)
+    with pytest.raises(GuidanceConfigError, match=r"unknown guidance setting\(s\) \['lookahed_m'\]"):
+        GuidanceSettings.from_mapping({"lookahed_m": 20.0}, depth_rating_m=500.0)
+    with pytest.raises(GuidanceConfigError, match="depth_rating_m is not given"):
+        GuidanceSettings.from_mapping({"lookahead_m": 20.0})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.lookahead_m = 1.0
+    # the vehicle's rating bounds the settings' own
+    with pytest.raises(GuidanceConfigError, match="depth_rating_m = 600.0 m exceeds the vehicle's depth rating 500 m"):
+        build_guidance(GuidanceSettings(depth_rating_m=600.0), 500.0)
+    assert build_guidance(GuidanceSettings(depth_rating_m=400.0), 500.0).depth.depth_rating_m == 400.0
+
+
+def test_the_guidance_core_reads_no_plant_file_and_needs_no_plant_package():
+    """Plant data is passed in (the vehicle's depth rating), never read at import: importing the guidance
+    core, and the scenario module that uses it, loads neither the plant's parameter file nor infante_sim."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "import infante_control.guidance.core, infante_control.guidance.settings\n"
+            "assert not [m for m in sys.modules if m.startswith('infante_sim')], sorted(sys.modules)\n"
+            "import infante_sim.params as p\n"
+            "p.load_parameters = lambda *a, **k: (_ for _ in ()).throw(RuntimeError('plant file read at import'))\n"
+            "import infante_control.nodes.guidance_node, infante_missions.scenario\n"
+            "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]

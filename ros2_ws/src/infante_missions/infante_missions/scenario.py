@@ -192,25 +192,17 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     guidance = doc.get("guidance") or {}
     if not isinstance(guidance, dict):
         raise ScenarioError(f"{origin}: guidance must be a mapping, got {guidance!r}")
-    from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance
+    from infante_control.guidance.core import FIELDS, GuidanceConfigError, GuidanceSettings, build_guidance
 
-    unknown = sorted(set(guidance) - set(GUIDANCE_DEFAULTS))
+    unknown = sorted(set(guidance) - set(FIELDS))
     if unknown:
         raise ScenarioError(f"{origin}: unknown field(s) {[f'guidance.{u}' for u in unknown]}")
-    values = dict(GUIDANCE_DEFAULTS) | guidance
-    for key, value in guidance.items():
-        default = GUIDANCE_DEFAULTS[key]
-        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-            values[key] = float(value)
-        elif isinstance(default, list):
-            if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                      for v in value):
-                raise ScenarioError(f"{origin}: guidance.{key} must be a list of numbers, got {value!r}")
-            values[key] = [float(v) for v in value]
-        elif type(value) is not type(default):
-            raise ScenarioError(f"{origin}: guidance.{key} must be a {type(default).__name__}, got {value!r}")
     try:
-        build_guidance(values)
+        settings = GuidanceSettings.from_mapping(guidance, depth_rating_m=rating)
+    except GuidanceConfigError as exc:  # a setting of the wrong type: the message starts with its name
+        raise ScenarioError(f"{origin}: guidance.{exc}") from exc
+    try:
+        build_guidance(settings, rating)
     except GuidanceConfigError as exc:
         raise ScenarioError(f"{origin}: guidance: {exc}") from exc
     mpc = doc.get("mpc") or {}
@@ -233,7 +225,7 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     sensors = _sensors_section(doc.get("sensors"), duration, origin)
     return Scenario(name=name, description=str(doc.get("description", "")), duration_s=duration,
                     controllers=tuple(controllers), initial=initial, current=current, noise=noise,
-                    guidance={k: values[k] for k in GUIDANCE_DEFAULTS}, open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
+                    guidance=settings.as_dict(), open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
                     seed=seed, envelope=envelope, navigation=navigation, sensors=sensors)
 
 

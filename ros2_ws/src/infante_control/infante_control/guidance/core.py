@@ -65,9 +65,8 @@ from infante_control.guidance.profiles import (  # noqa: F401
     SpeedProfile,
     steps_from_flat,
 )
-from infante_control.guidance.settings import GuidanceConfigError  # noqa: F401
+from infante_control.guidance.settings import FIELDS, GuidanceConfigError, GuidanceSettings  # noqa: F401
 from infante_control.guidance.settings import check as _check
-from infante_sim.params import load_parameters
 
 
 @dataclasses.dataclass(frozen=True)
@@ -244,94 +243,52 @@ class Guidance:
                         path_leg=self.leg)
 
 
-#: Every guidance setting with its default (the guidance node's parameters, a scenario's
-#: ``guidance`` section). Units are in the names.
-#: The depth rating of the vehicle the package describes [m]: the one place it is set is the plant's
-#: parameter file; guidance, scenarios, controllers and the simulator all refuse depths beyond it.
-VEHICLE_DEPTH_RATING_M = load_parameters().depth_rating
-
-GUIDANCE_DEFAULTS = {
-    "period_s": 0.1,
-    "path": "circle",
-    "heading_rad": 0.0,
-    "circle_center_north_m": 0.0,
-    "circle_center_east_m": 100.0,
-    "circle_radius_m": 100.0,
-    "circle_clockwise": True,
-    "helix_depth_per_lap_m": 10.0,
-    "waypoints": [0.0, 0.0, 200.0, 0.0],
-    "acceptance_radius_m": 10.0,
-    "fillet_radius_m": 0.0,
-    "lawnmower_start_north_m": 0.0,
-    "lawnmower_start_east_m": 0.0,
-    "lawnmower_heading_rad": 0.0,
-    "lawnmower_leg_length_m": 200.0,
-    "lawnmower_spacing_m": 50.0,
-    "lawnmower_legs": 4,
-    "lawnmower_turn_right": True,
-    "lookahead_m": 20.0,
-    "turn_radius_m": 30.0,
-    "guidance_law": "alos",
-    "alos_gain": 0.05,
-    "ilos_sigma": 0.2,
-    "los_max_correction_rad": 0.3,
-    "los_adapt_band_m": 5.0,
-    "crab_compensation": True,
-    "crab_filter_bandwidth_rad_s": 0.2,
-    "depth_profile": "constant",
-    "depth_m": 10.0,
-    "depth_final_m": 10.0,
-    "depth_start_s": 10.0,
-    "pulse_amplitude_m": 8.0,
-    "pulse_period_s": 100.0,
-    "depth_rate_mps": 0.5,
-    "depth_steps": [0.0, 10.0],
-    "depth_rating_m": VEHICLE_DEPTH_RATING_M,
-    "speed_mps": 2.0,
-    "speed_final_mps": 2.0,
-    "speed_ramp_start_s": 0.0,
-    "speed_ramp_end_s": 0.0,
-}
+def guidance_defaults(vehicle_rating_m: float) -> dict:
+    """Every guidance setting's default by name, ``depth_rating_m`` the vehicle's rating [m] (node parameters)."""
+    return GuidanceSettings(depth_rating_m=vehicle_rating_m).as_dict()
 
 
-def build_guidance(values: dict, vehicle_rating_m: float = VEHICLE_DEPTH_RATING_M) -> Guidance:
-    """The guidance core from parameter values; raises GuidanceConfigError naming the value.
+def build_guidance(settings: GuidanceSettings | dict, vehicle_rating_m: float | None = None) -> Guidance:
+    """The guidance core from its settings; raises GuidanceConfigError naming the value.
 
-    ``depth_rating_m`` (the deepest depth guidance may ask) may not exceed the vehicle's own
-    rating, ``vehicle_rating_m`` [m] (the plant parameters' ``depth_rating``).
+    ``settings``: a :class:`GuidanceSettings`, or a mapping read into one (every key known,
+    ``depth_rating_m`` among them). ``vehicle_rating_m`` [m], the plant parameters'
+    ``depth_rating``: ``depth_rating_m`` (the deepest depth guidance may ask) may not exceed it.
+    None only for settings already checked against the vehicle (a loaded scenario's).
     """
-    if not values["depth_rating_m"] <= vehicle_rating_m:
-        raise GuidanceConfigError(f"depth_rating_m = {values['depth_rating_m']!r} m exceeds the vehicle's depth "
+    s = settings if isinstance(settings, GuidanceSettings) else GuidanceSettings.from_mapping(settings)
+    if vehicle_rating_m is not None and not s.depth_rating_m <= vehicle_rating_m:
+        raise GuidanceConfigError(f"depth_rating_m = {s.depth_rating_m!r} m exceeds the vehicle's depth "
                                   f"rating {vehicle_rating_m:g} m (infante_params.yaml: depth_rating)")
-    depth = DepthProfile(kind=values["depth_profile"], depth_m=values["depth_m"], final_m=values["depth_final_m"],
-                         start_s=values["depth_start_s"], amplitude_m=values["pulse_amplitude_m"],
-                         period_s=values["pulse_period_s"], rate_mps=values["depth_rate_mps"],
-                         steps=steps_from_flat(values["depth_steps"]) if values["depth_profile"] == "steps" else (),
-                         depth_rating_m=values["depth_rating_m"])
-    speed = SpeedProfile(values["speed_mps"], values["speed_final_mps"], values["speed_ramp_start_s"],
-                         values["speed_ramp_end_s"])
-    if values["path"] not in PATHS:
-        raise GuidanceConfigError(f"path = {values['path']!r} is not one of {PATHS}")
+    depth = DepthProfile(kind=s.depth_profile, depth_m=s.depth_m, final_m=s.depth_final_m,
+                         start_s=s.depth_start_s, amplitude_m=s.pulse_amplitude_m,
+                         period_s=s.pulse_period_s, rate_mps=s.depth_rate_mps,
+                         steps=steps_from_flat(s.depth_steps) if s.depth_profile == "steps" else (),
+                         depth_rating_m=s.depth_rating_m)
+    speed = SpeedProfile(s.speed_mps, s.speed_final_mps, s.speed_ramp_start_s,
+                         s.speed_ramp_end_s)
+    if s.path not in PATHS:
+        raise GuidanceConfigError(f"path = {s.path!r} is not one of {PATHS}")
     path = None
-    if values["path"] == "helix":
-        _check("depth_final_m", values["depth_final_m"], 0.0, values["depth_rating_m"], "m")
-    if values["path"] in ("circle", "helix"):
-        path = CirclePath(values["circle_center_north_m"], values["circle_center_east_m"], values["circle_radius_m"],
-                          values["circle_clockwise"], values["lookahead_m"])
-    elif values["path"] == "waypoints":
-        flat = values["waypoints"]
+    if s.path == "helix":
+        _check("depth_final_m", s.depth_final_m, 0.0, s.depth_rating_m, "m")
+    if s.path in ("circle", "helix"):
+        path = CirclePath(s.circle_center_north_m, s.circle_center_east_m, s.circle_radius_m,
+                          s.circle_clockwise, s.lookahead_m)
+    elif s.path == "waypoints":
+        flat = s.waypoints
         if len(flat) % 2:
             raise GuidanceConfigError(f"waypoints must be (north, east) pairs, got {len(flat)} numbers")
         path = WaypointPath(tuple((float(flat[i]), float(flat[i + 1])) for i in range(0, len(flat), 2)),
-                            values["acceptance_radius_m"], values["lookahead_m"], values["fillet_radius_m"])
-    elif values["path"] == "lawnmower":
-        path = WaypointPath(lawnmower_waypoints(values["lawnmower_start_north_m"], values["lawnmower_start_east_m"],
-                                                values["lawnmower_heading_rad"], values["lawnmower_leg_length_m"],
-                                                values["lawnmower_spacing_m"], values["lawnmower_legs"],
-                                                values["lawnmower_turn_right"]),
-                            values["acceptance_radius_m"], values["lookahead_m"], values["fillet_radius_m"])
-    los = LineOfSight(values["guidance_law"], values["lookahead_m"], values["alos_gain"], values["ilos_sigma"],
-                      values["los_max_correction_rad"], values["los_adapt_band_m"])
-    return Guidance(depth, speed, path, values["heading_rad"], los, values["crab_compensation"],
-                    values["helix_depth_per_lap_m"] if values["path"] == "helix" else 0.0, values["turn_radius_m"],
-                    CrabFilter(values["crab_filter_bandwidth_rad_s"]))
+                            s.acceptance_radius_m, s.lookahead_m, s.fillet_radius_m)
+    elif s.path == "lawnmower":
+        path = WaypointPath(lawnmower_waypoints(s.lawnmower_start_north_m, s.lawnmower_start_east_m,
+                                                s.lawnmower_heading_rad, s.lawnmower_leg_length_m,
+                                                s.lawnmower_spacing_m, s.lawnmower_legs,
+                                                s.lawnmower_turn_right),
+                            s.acceptance_radius_m, s.lookahead_m, s.fillet_radius_m)
+    los = LineOfSight(s.guidance_law, s.lookahead_m, s.alos_gain, s.ilos_sigma,
+                      s.los_max_correction_rad, s.los_adapt_band_m)
+    return Guidance(depth, speed, path, s.heading_rad, los, s.crab_compensation,
+                    s.helix_depth_per_lap_m if s.path == "helix" else 0.0, s.turn_radius_m,
+                    CrabFilter(s.crab_filter_bandwidth_rad_s))

@@ -31,15 +31,16 @@ from rclpy.parameter import Parameter
 from visualization_msgs.msg import Marker
 
 from infante_control.common.sampling import SampleClock
-from infante_control.guidance.core import GUIDANCE_DEFAULTS, GuidanceConfigError, build_guidance, same_geometry
+from infante_control.guidance.core import GuidanceConfigError, build_guidance, guidance_defaults, same_geometry
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros, target_marker_to_ros
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
+from infante_sim.params import load_parameters
 
-#: Descriptors (unit and meaning) of the guidance parameters; defaults in GUIDANCE_DEFAULTS. All but the
+#: Descriptors (unit and meaning) of the guidance parameters; defaults from guidance_defaults. All but the
 #: period are applied live, through the guidance core's validation (a bad value is refused, naming it).
 DESCRIPTORS = {
     "period_s": float_range("setpoint period [s] (read once)", 0.001, 10.0),
@@ -111,11 +112,14 @@ class GuidanceNode(Node):
         if unknown:
             raise InputError(f"parameter 'live_parameters': {unknown} cannot be live; choose among "
                              f"{sorted(LIVE_CAPABLE)}")
+        # the vehicle's depth rating, from the plant parameters: the default and the bound of depth_rating_m
+        self.vehicle_rating_m = load_parameters().depth_rating
+        defaults = guidance_defaults(self.vehicle_rating_m)
         for name, descriptor in DESCRIPTORS.items():
             descriptor = copy.copy(descriptor)
             descriptor.read_only = name not in live
-            self.declare_parameter(name, GUIDANCE_DEFAULTS[name], descriptor)
-        self.core = build_guidance(self._values())
+            self.declare_parameter(name, defaults[name], descriptor)
+        self.core = build_guidance(self._values(), self.vehicle_rating_m)
         self.clock_ = SampleClock(self.get_parameter("period_s").value)
         self.rejected_inputs = 0
         self.stamp_gate = StampGate("odometry")
@@ -139,7 +143,7 @@ class GuidanceNode(Node):
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         try:
-            core = build_guidance(self._values(changes))
+            core = build_guidance(self._values(changes), self.vehicle_rating_m)
         except (GuidanceConfigError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         same_path = same_geometry(core.path, self.core.path)
