@@ -213,7 +213,8 @@ def test_odometry_loss_goes_safe_within_the_timeout_and_resumes(ros):
             d.header.stamp = time_to_ros(t)
             pub_depth.publish(d)
             pub_sp.publish(setpoint_msg(t, 10.0, 0.0, 2.0))
-        ros.spin_until(lambda: False, 0.003)
+        ns = int(round(t * 1e9))  # a condition, not a rate: the node has taken this instant before the next
+        assert ros.spin_until(lambda: node.get_clock().now().nanoseconds >= ns, 30.0), t
 
     t = 0.0
     for _ in range(200):  # 2 s of healthy data

@@ -71,16 +71,19 @@ def test_circle_depth_follows_the_circle_and_the_depth(ros, tmp_path, controller
     assert s.path_xy_ned is not None and len(s.path_xy_ned) > 100
 
 
-@pytest.mark.slow  # > 10 s; still part of make test
 @pytest.mark.parametrize("controller", ["mpc", "gs"])
-def test_speed_schedule_and_current_stay_stable(ros, tmp_path, controller):
-    run_in_process(short("speed_schedule", 110.0), controller, tmp_path / "a", domain_id=ros.domain_id)
-    s = load_series(tmp_path / "a")
+def test_speed_schedule_and_current_stay_stable(controller):
+    """On the pure core, the loop the campaigns fly (the ROS stack flies the pure core's figures:
+    test_nav_stack's parity run; the controllers schedule on the speed log through ROS: test_stamps)."""
+    from types import SimpleNamespace
+
+    from infante_missions.campaign import run_scenario_core
+
+    s = SimpleNamespace(**run_scenario_core(short("speed_schedule", 110.0), controller))
     late = s.odometry["t"] > 100  # 8 m step at t = 40 s while the speed ramps
     assert np.max(np.abs(s.odometry["z"][late] - 18.0)) < 0.2
     assert fins_within_limits(s)
-    run_in_process(short("current", 150.0), controller, tmp_path / "c", domain_id=ros.domain_id)
-    s = load_series(tmp_path / "c")
+    s = SimpleNamespace(**run_scenario_core(short("current", 150.0), controller))
     late = s.odometry["t"] > 130  # the depth step to 20 m is at t = 60 s
     assert np.max(np.abs(s.odometry["z"][late] - 20.0)) < 0.1  # offset-free under a 0.3 m/s current
     assert np.max(np.abs(s.setpoint["cross_track_error_m"][s.setpoint["t"] > 100])) < 6.0

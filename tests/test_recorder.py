@@ -151,7 +151,7 @@ def test_lockstep_bags_are_logged_at_the_header_stamps(ros, tmp_path):
 def test_bag_sizes_per_second_of_mission_at_the_default_level_and_at_19(ros, tmp_path):
     """zstd level 3 by default: 27.1 KB/s over the 600 s demo with /tf (0.28 ms of CPU per second
     of mission); level 19 keeps the old 24.7 KB/s figure (<= 25 KB/s) for 70 times the CPU. Here
-    over 60 s; the uncompressed bag of the same run is more than three times larger."""
+    over 60 s; the messages' own bytes are more than three times the compressed bag."""
     import dataclasses
 
     from infante_missions.scenario import load_scenario
@@ -160,15 +160,17 @@ def test_bag_sizes_per_second_of_mission_at_the_default_level_and_at_19(ros, tmp
     scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=60.0)
     run_in_process(scenario, "gs", tmp_path / "z", domain_id=ros.domain_id)
     run_in_process(scenario, "gs", tmp_path / "z19", domain_id=ros.domain_id, compression="zstd:19")
-    run_in_process(scenario, "gs", tmp_path / "n", domain_id=ros.domain_id, compression="none")
     zstd = (tmp_path / "z" / "z_0.mcap").stat().st_size
     zstd19 = (tmp_path / "z19" / "z19_0.mcap").stat().st_size
-    plain = (tmp_path / "n" / "n_0.mcap").stat().st_size
     assert zstd / 60.0 <= 28_500, zstd
     assert zstd19 / 60.0 <= 25_000, zstd19
     assert zstd19 < zstd  # the level reached the compressor
-    assert plain > 3 * zstd
-    assert rosbags_counts(tmp_path / "z") == rosbags_counts(tmp_path / "n") == rosbags_counts(tmp_path / "z19")
+    from mcap.reader import make_reader
+
+    with open(tmp_path / "z" / "z_0.mcap", "rb") as stream:  # the messages' own bytes, uncompressed
+        payload = sum(len(message.data) for _, _, message in make_reader(stream).iter_messages())
+    assert payload > 3 * zstd
+    assert rosbags_counts(tmp_path / "z") == rosbags_counts(tmp_path / "z19")
 
 
 def test_the_bags_carry_the_transform_tree_with_jazzys_type_hash(ros, tmp_path):

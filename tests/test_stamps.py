@@ -28,8 +28,9 @@ def far_future_odometry() -> Odometry:
 class Driver:
     """Publishes /clock, odometry, depth and setpoint at 100 Hz of sim time; captures commands."""
 
-    def __init__(self, ros):
+    def __init__(self, ros, watch=None):
         self.ros = ros
+        self.watch = watch  # the node under test: each tick waits until its clock has taken the tick's time
         node = self.node = ros.add(Node("stamp_driver", context=ros.context))
         self.water = node.create_publisher(TwistStamped, topics.WATER_VELOCITY.name,
                                            qos_from_spec(topics.WATER_VELOCITY))
@@ -60,7 +61,11 @@ class Driver:
         d.header.stamp = time_to_ros(t)
         self.depth.publish(d)
         self.setpoint.publish(setpoint_msg(t, depth_setpoint, 0.0, 2.0))
-        self.ros.spin_until(lambda: False, 0.004)
+        if self.watch is None:
+            self.ros.spin_until(lambda: False, 0.004)
+        else:  # a condition, not a rate: however loaded the machine, the node is at this instant before the next
+            ns = int(round(t * 1e9))
+            assert self.ros.spin_until(lambda: self.watch.get_clock().now().nanoseconds >= ns, 30.0), t
         self.t = round(t + 0.01, 6)
 
     def commands_after(self, t: float) -> list[ActuatorCommand]:
@@ -74,7 +79,7 @@ def controller(request, ros):
     else:
         from infante_control.nodes.gs_node import GsNode as cls
     node = ros.add(cls(context=ros.context, parameter_overrides=[Parameter("use_sim_time", value=True)]))
-    driver = Driver(ros)
+    driver = Driver(ros, watch=node)
     driver.connect()
     return node, driver
 
@@ -111,7 +116,7 @@ def test_guidance_keeps_publishing_after_a_far_future_odometry(ros):
     from infante_control.nodes.guidance_node import GuidanceNode
 
     guidance = ros.add(GuidanceNode(context=ros.context, parameter_overrides=[Parameter("use_sim_time", value=True)]))
-    driver = Driver(ros)
+    driver = Driver(ros, watch=guidance)
     setpoints: list[GuidanceSetpoint] = []
     driver.ros.nodes[-1].create_subscription(GuidanceSetpoint, topics.SETPOINT.name, setpoints.append,
                                              qos_from_spec(topics.SETPOINT))

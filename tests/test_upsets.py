@@ -131,8 +131,10 @@ def test_mpc_recovers_from_a_foreign_publisher_through_ros(ros, tmp_path):
                                                                     for k, v in plan["sim"].items()]))
     foe = ros.add(Node("foe", context=ros.context))
     pub = foe.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name, qos_from_spec(topics.ACTUATOR_COMMAND))
-    assert ros.spin_until(lambda: sim.started, 30)
-    assert ros.spin_until(lambda: sim.sim.time >= 20.0, 60)
+    # generous wall timeouts (conditions, not rates): paced at 10x is 2 s of wall for 20 s of sim on a quiet
+    # machine, 20 s or more at a load of 8
+    assert ros.spin_until(lambda: sim.started, 120)
+    assert ros.spin_until(lambda: sim.sim.time >= 20.0, 600)
     start = sim.sim.time
     wall_end = time.monotonic() + 120.0  # generous: the attack lasts 2 s of sim time, however slow the machine
     while sim.sim.time < start + 2.0 and time.monotonic() < wall_end:
@@ -141,7 +143,7 @@ def test_mpc_recovers_from_a_foreign_publisher_through_ros(ros, tmp_path):
         pub.publish(msg)
         ros.executor.spin_once(timeout_sec=0.001)
     end = sim.sim.time
-    assert ros.spin_until(lambda: sim.sim.time >= end + 60.0, 60)
+    assert ros.spin_until(lambda: sim.sim.time >= end + 60.0, 600)
     rec.close()
     s = load_series(tmp_path / "bag")
     o = s.odometry
