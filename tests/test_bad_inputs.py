@@ -20,8 +20,18 @@ initial: {{depth_m: 10}}
 """
 
 
+#: This run's DDS domain (the session's, which this process has claimed): a script that gets as far as
+#: ROS runs there, never on a fixed domain another run may have taken.
+RUN_DOMAIN: list[int] = []
+
+
+@pytest.fixture(autouse=True)
+def _run_domain(domain_id):
+    RUN_DOMAIN[:] = [domain_id]
+
+
 def call(*args, cwd=None, domain_id: int = 0) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id or 1))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id or RUN_DOMAIN[0]))
     return subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True, timeout=120, env=env,
                           cwd=cwd)
 
