@@ -151,9 +151,10 @@ def test_the_layout_file_is_the_generated_one_in_the_apps_form_and_names_real_fi
     assert three_d["followTf"] == "base_link"
 
 
-def _ws_client(port: int, topic: str, out: dict) -> None:
+def _ws_client(port: int, topic: str, out: dict, also: tuple[str, ...] = ()) -> None:
     """Connect with the Foxglove SDK's subprotocol, read the advertisements, subscribe to ``topic``, keep
-    the first binary message data frame."""
+    the first binary message data frame; read on until the channels ``also`` are advertised too (each is
+    advertised when its topic appears, in whatever order a loaded machine gives)."""
     import websockets
 
     async def connect():
@@ -177,9 +178,13 @@ def _ws_client(port: int, topic: str, out: dict) -> None:
             out["channels"] = channels
             await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 42,
                                                                           "channelId": channels[topic]["id"]}]}))
-            while "payload" not in out:
+            while "payload" not in out or not set(also) <= set(channels):
                 frame = await asyncio.wait_for(ws.recv(), 20)
-                if isinstance(frame, bytes) and frame[0] == 0x01:  # message data
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg.get("op") == "advertise":
+                        channels.update({c["topic"]: c for c in msg["channels"]})
+                elif frame[0] == 0x01 and "payload" not in out:  # message data
                     out["subscription"], out["log_time"] = struct.unpack_from("<IQ", frame, 1)
                     out["payload"] = frame[13:]
 
@@ -206,7 +211,9 @@ def test_the_live_view_serves_the_stack_to_a_websocket_client(tmp_path):
         port = s.getsockname()[1]
     got: dict = {}
     scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=8.0)
-    client = threading.Thread(target=_ws_client, args=(port, "/infante/odometry", got), daemon=True)
+    client = threading.Thread(target=_ws_client, args=(port, "/infante/odometry", got,
+                                                       ("/tf", "/infante/vehicle_marker", "/infante/setpoint")),
+                              daemon=True)
     client.start()
     result = run_in_process(dataclasses.replace(scenario), "gs", None, domain_id=pick_domain(),
                             sim_overrides={"mode": "paced", "real_time_factor": 2.0},
