@@ -58,16 +58,29 @@ def test_turning_circle_open_loop(ros, tmp_path):
     assert np.max(np.abs(o["z"] - 30.0)) < 1.0
 
 
+@pytest.fixture(scope="module")
+def long_gs_run(domain_id, tmp_path_factory):
+    """The whole 600 s circle_depth mission with the GS controller through ROS, flown once per module:
+    (its StackResult, its bag). Its first 150 s are the short mission's (the same scenario, deterministic)."""
+    bag = tmp_path_factory.mktemp("long") / "long"
+    return run_in_process(load_scenario("circle_depth"), "gs", bag, domain_id=domain_id), bag
+
+
 @pytest.mark.parametrize("controller", ["mpc", "gs"])
-def test_circle_depth_follows_the_circle_and_the_depth(ros, tmp_path, controller):
-    run_in_process(short("circle_depth", 150.0), controller, tmp_path / "b", domain_id=ros.domain_id)
-    s = load_series(tmp_path / "b")
+def test_circle_depth_follows_the_circle_and_the_depth(ros, tmp_path, controller, request):
+    if controller == "gs":  # the 600 s run the module flies anyway
+        bag = request.getfixturevalue("long_gs_run")[1]
+    else:
+        bag = tmp_path / "b"
+        run_in_process(short("circle_depth", 150.0), controller, bag, domain_id=ros.domain_id)
+    s = load_series(bag)
     o, sp = s.odometry, s.setpoint
     assert fins_within_limits(s)
-    settled = sp["t"] > 110  # depth step to 20 m at t = 60 s; circle joined long before
+    # depth step to 20 m at t = 60 s (the next, to 15 m, at 300 s); circle joined long before
+    settled = (sp["t"] > 110) & (sp["t"] <= 150)
     assert np.max(np.abs(sp["cross_track_error_m"][settled])) < 3.0
-    late = o["t"] > 110
-    assert np.max(np.abs(o["z"][late] - 20.0)) < 0.3
+    late = (o["t"] > 110) & (o["t"] <= 150)
+    assert late.sum() > 3000 and np.max(np.abs(o["z"][late] - 20.0)) < 0.3
     assert s.path_xy_ned is not None and len(s.path_xy_ned) > 100
 
 
@@ -141,8 +154,8 @@ def test_output_names_never_escape_the_output_directory(tmp_path):
 
 
 @pytest.mark.slow  # > 10 s; still part of make test
-def test_a_600_s_mission_at_100_hz_loses_no_message(ros, tmp_path):
-    result = run_in_process(load_scenario("circle_depth"), "gs", tmp_path / "long", domain_id=ros.domain_id)
+def test_a_600_s_mission_at_100_hz_loses_no_message(long_gs_run):
+    result, bag = long_gs_run
     assert result.steps == 60000 and result.missed_commands == 0
     for topic in ("/infante/odometry", "/infante/depth", "/infante/actuator_state", "/clock"):
         assert result.recorded[topic] == 60001, topic
@@ -150,7 +163,7 @@ def test_a_600_s_mission_at_100_hz_loses_no_message(ros, tmp_path):
         assert result.recorded[topic] == 6001, topic
     from infante_bag.bag_reader import summary
 
-    counts = {t["topic"]: t["count"] for t in summary(tmp_path / "long")["topics"]}
+    counts = {t["topic"]: t["count"] for t in summary(bag)["topics"]}
     assert counts == {k: v for k, v in result.recorded.items()}
 
 
