@@ -84,3 +84,13 @@ def test_a_domain_another_run_has_claimed_is_passed_over_before_any_node_is_up(m
         holder.wait()
     assert discovery.claim_domain(a)  # the holder is gone: so is its lock
     discovery.release_domain(a)
+
+
+def test_a_lock_file_planted_as_a_symlink_is_not_followed(monkeypatch, tmp_path):
+    """/tmp is everybody's: a symlink named like a domain's lock file must neither be followed (creating
+    or opening its target) nor give the domain; the domain is passed over."""
+    monkeypatch.setattr(discovery, "LOCK_DIR", str(tmp_path))
+    target = tmp_path / "victim"
+    (tmp_path / "infante-dds-domain-9.lock").symlink_to(target)
+    assert not discovery.claim_domain(9)
+    assert not target.exists()

@@ -39,9 +39,9 @@ def claim_domain(domain_id: int) -> bool:
     claim of the same domain in one process is refused too (each lock is its own open file).
     """
     path = os.path.join(LOCK_DIR, f"infante-dds-domain-{domain_id}.lock")
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-    except OSError:  # another user's lock file that this one may not open: that domain is theirs
+    try:  # never through a symlink: a link planted in /tmp must not make this process create or open its target
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+    except OSError:  # another user's lock file that this one may not open, or a link: that domain is not ours
         return False
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
