@@ -151,6 +151,22 @@ MUTANTS = (
            "true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, s[0], s[1]))",
            "true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, meas.x, meas.y))",
            ("tests/test_navigation.py",)),
+    # this round: the suite on two cores, the recorder's drain, typed guidance settings
+    Mutant("disk margin: the frequency search stops before no frequency can raise mu",
+           "infante_control/infante_control/design/analysis.py",
+           "if sigma[i] * (1.0 + 1e-9) <= worst_mu:", "if sigma[i] * 0.9 <= worst_mu:",
+           ("tests/test_gs.py::test_the_simultaneous_disk_margin_is_python_controls_figure_in_fewer_slicot_calls",)),
+    Mutant("recorder: rclpy's own signal handling (no drain before the bag is finished)",
+           "infante_bag/infante_bag/recorder_node.py",
+           "on_exit=_finish, drain=lambda node: sum(node.received.values()))", "on_exit=_finish)",
+           ("tests/test_recorder.py::test_a_signal_right_after_a_burst_loses_none_of_it",)),
+    Mutant("domains: a domain another run has claimed is taken anyway", "infante_ros/infante_ros/discovery.py",
+           "        if not claim_domain(domain_id):\n            continue\n", "        claim_domain(domain_id)\n",
+           ("tests/test_discovery.py::test_a_domain_another_run_has_claimed_is_passed_over_before_any_node_is_up",)),
+    Mutant("guidance settings: a bool taken as a float", "infante_control/infante_control/guidance/settings.py",
+           "if isinstance(value, (int, float)) and not isinstance(value, bool):\n            return float(value)",
+           "if isinstance(value, (int, float)):\n            return float(value)",
+           ("tests/test_paths.py::test_guidance_settings_are_typed_and_checked_at_construction",)),
 )
 
 
