@@ -11,12 +11,23 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 @pytest.fixture(scope="session")
 def domain_id() -> int:
-    """The DDS domain of this test run: ``ROS_DOMAIN_ID`` when set, else one on which no other
-    ROS node is seen (probed once per run; the tests of one run are sequential and tear down
-    their nodes, so they share it)."""
+    """The DDS domain of this test run (of this pytest-xdist worker): ``ROS_DOMAIN_ID`` when set, else
+    one on which no other ROS node is seen, claimed for the worker's life (probed once per worker; a
+    worker's tests are sequential and tear down their nodes, so they share it).
+
+    With ``ROS_DOMAIN_ID`` set and several workers, the first worker (gw0) runs on it and every other
+    worker takes a free domain of its own, which its processes inherit: two workers on one domain
+    would hear each other's nodes. ``make test PYTEST_ARGS="-n 0"`` keeps the whole run on the one given.
+    """
     from infante_ros.discovery import pick_domain
 
-    domain = pick_domain()
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if os.environ.get("ROS_DOMAIN_ID", "").strip() and worker not in ("", "gw0"):
+        del os.environ["ROS_DOMAIN_ID"]
+        domain = pick_domain()
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+    else:
+        domain = pick_domain()
     # this run probed the domain: node processes the tests start need not look for a second stack
     # there (4 s each); the test of that look removes the variable
     os.environ["INFANTE_DOMAIN_CHECKED"] = str(domain)
