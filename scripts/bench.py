@@ -516,6 +516,31 @@ def bench_campaign(runs: int = 200) -> dict:
     return out
 
 
+def bench_nav(seconds: float = 2.0) -> dict:
+    """The navigation filter: an IMU prediction and the heading's correction (what every 10 ms costs), per kernel."""
+    import numpy as np
+    from infante_nav.ekf import FilterNoise, NavigationFilter
+
+    from infante_sim.sensors import load_sensor_parameters
+
+    noise = FilterNoise.from_sensor_parameters(load_sensor_parameters())
+    rate, force = np.array([0.001, -0.002, 0.01]), np.array([0.05, 0.0, -9.81])
+    rates = {}
+    for kind in ("numpy", "compiled"):
+        f = NavigationFilter(noise, (0.0, 0.0, 20.0), (2.0, 0.0, 0.0), 0.3, kernel=kind)
+        f.predict(0.01, rate, force, 0.0, 0.01)  # the first calls load (or compile) the kernels
+        f.correct_heading(0.3)
+        steps, start = 1, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            for _ in range(500):
+                steps += 1
+                f.predict(steps * 0.01, rate, force, 0.0, 0.01)
+                f.correct_heading(0.3)
+        rates[kind] = (steps - 1) / (time.perf_counter() - start)
+    return {"ekf_steps_per_s_numpy": round(rates["numpy"], 1), "ekf_steps_per_s": round(rates["compiled"], 1),
+            "ekf_speedup_vs_numpy": round(rates["compiled"] / rates["numpy"], 1)}
+
+
 def _noop(i: int) -> int:
     return i
 
@@ -524,6 +549,7 @@ SECTIONS = {
     "model": lambda: {**bench_model(), **bench_sim_node(), **bench_sim_node(executor_name="events")},
     "mpc": bench_mpc,
     "gs": bench_gs,
+    "nav": bench_nav,
     "stack": bench_stack,
     "recorder": bench_recorder,
     "campaign": bench_campaign,

@@ -12,6 +12,7 @@
   <exec_depend>infante_ros</exec_depend>
   <exec_depend>infante_sim</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -47,6 +47,8 @@ import numpy as np
 from infante_core.errors import InputError
 from infante_core.frames import wrap_angle
 
+from infante_nav import compiled_ekf
+
 N_STATES = 12
 #: The filter's own floor on the z-gyro bias's random walk [rad/s/sqrt(s)]: a FOG's datasheet walk
 #: (5e-9) would make a bias jump (a shock) unlearnable, the heading drift away from the AHRS's and
@@ -172,11 +174,14 @@ class NavigationFilter:
     initial_heading_rad : the first AHRS heading [rad] (its bias and noise set its variance)
     time_s : the filter's time at start [s]
     gates : sensor name -> GateSettings (``dvl``, ``pressure``, ``heading``, ``gnss``)
+    kernel : ``"compiled"`` (numba, :mod:`infante_nav.compiled_ekf`) or ``"numpy"`` (the reference);
+        default ``$INFANTE_EKF`` or compiled. Both give the same estimate to 1e-12.
     """
 
     def __init__(self, noise: FilterNoise, initial_position_ned, initial_velocity_body, initial_heading_rad: float,
                  time_s: float = 0.0, initial_position_sigma_m: float = 1.0, initial_velocity_sigma_mps: float = 0.1,
-                 gates: dict[str, GateSettings] | None = None):
+                 gates: dict[str, GateSettings] | None = None, kernel: str | None = None):
+        self.kernel = compiled_ekf.filter_kind(kernel)
         p0 = np.asarray(initial_position_ned, dtype=float).reshape(-1)
         v0 = np.asarray(initial_velocity_body, dtype=float).reshape(-1)
         if p0.shape != (3,) or not np.isfinite(p0).all():
@@ -191,6 +196,7 @@ class NavigationFilter:
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be > 0, got {value!r}")
         self.noise = noise
+        self._process = compiled_ekf.process_noise_vector(noise, GYRO_BIAS_WALK_FLOOR)
         self.gates = {**DEFAULT_GATES, **(gates or {})}
         unknown = sorted(set(self.gates) - set(DEFAULT_GATES))
         if unknown:
@@ -235,6 +241,11 @@ class NavigationFilter:
             raise InputError(f"AHRS pitch {theta!r} rad is beyond the filter's +/-1.4 rad (Euler singularity)")
         self.euler = (phi, theta, float(self.x[PSI]))
         if dt == 0.0:
+            return
+        if self.kernel == "compiled":
+            self.rate_body = compiled_ekf.predict(self.x, self.P, omega_m, force, phi, theta, dt, self._process)
+            self.time = float(time_s)
+            self.euler = (phi, theta, float(self.x[PSI]))
             return
         x, n = self.x, self.noise
         v, psi = x[VEL].copy(), float(x[PSI])
@@ -282,12 +293,15 @@ class NavigationFilter:
     # ------------------------------------------------------------------ corrections
     def _update(self, sensor: str, innovation: np.ndarray, H: np.ndarray, R: np.ndarray) -> bool:
         """One gated correction; True when fused (possibly after a re-acquisition)."""
-        S = H @ self.P @ H.T + R
+        compiled = self.kernel == "compiled"
         try:
-            S_inv = np.linalg.inv(S)
+            if compiled:
+                S_inv, nis = compiled_ekf.innovation_test(self.P, H, R, innovation)
+            else:
+                S_inv = np.linalg.inv(H @ self.P @ H.T + R)
+                nis = float(innovation @ S_inv @ innovation)
         except np.linalg.LinAlgError:  # pragma: no cover - S is a covariance plus a positive R
             return False
-        nis = float(innovation @ S_inv @ innovation)
         self.last_nis[sensor] = nis
         gate = self.gates[sensor]
         counts = self.counts[sensor]
@@ -304,6 +318,10 @@ class NavigationFilter:
             S_inv = np.linalg.inv(S)
             counts = dataclasses.replace(counts, reacquired=counts.reacquired + 1)
         self._rejected_in_a_row[sensor] = 0
+        if compiled:
+            compiled_ekf.fuse(self.x, self.P, H, R, S_inv, innovation)
+            self.counts[sensor] = dataclasses.replace(counts, fused=counts.fused + 1)
+            return True
         K = self.P @ H.T @ S_inv
         self.x = self.x + K @ innovation
         self.x[PSI] = wrap_angle(self.x[PSI])

@@ -1,0 +1,175 @@
+"""The navigation filter's prediction and correction arithmetic compiled with numba (pure core, no rclpy).
+
+:class:`infante_nav.ekf.NavigationFilter` keeps its numpy arithmetic as the reference (``kernel="numpy"``);
+these kernels do the same sums on the filter's own arrays, in place, without numpy's per-call cost
+(a 12-state prediction in numpy is some twenty small array operations, about 0.1 ms at 100 Hz;
+compiled it is a few microseconds). The two agree to 1e-12 over dispersed states, readings and
+covariances (``tests/test_compiled_ekf.py``). Why numba: the plant's step is compiled the same way
+(:mod:`infante_sim.compiled_model`), so the project has one compiler, one on-disk cache and one
+rule; the kernels are the reference's equations written as loops, not a second filter.
+
+Which arithmetic runs is chosen by :func:`filter_kind`: ``INFANTE_EKF=numpy`` selects the reference
+everywhere; the default is the compiled one. The gate logic (thresholds, counts, re-acquisition) is
+Python in both: only the linear algebra is compiled.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+from infante_core.errors import InputError
+from numba import njit
+
+FILTER_KINDS = ("compiled", "numpy")
+#: The process-noise figures the prediction needs, in this order (see :func:`process_noise_vector`).
+N_PROCESS = 8
+
+
+
+@njit(cache=True, nogil=True)
+def _wrap(angle):
+    """:func:`infante_core.frames.wrap_angle` compiled (numba has no math.fmod; np.fmod is the same exact op)."""
+    wrapped = np.fmod(angle + math.pi, 2.0 * math.pi)
+    if wrapped <= 0.0:
+        wrapped += 2.0 * math.pi
+    return wrapped - math.pi
+
+
+def wrap_angle(angle: float) -> float:
+    """The compiled wrap, callable from Python (for its test against the frames module's)."""
+    return float(_wrap(float(angle)))
+
+
+def filter_kind(requested: str | None = None) -> str:
+    """The filter arithmetic to use: ``requested``, else ``$INFANTE_EKF``, else ``"compiled"``.
+
+    Raises :class:`InputError` naming the value when it is not one of :data:`FILTER_KINDS`.
+    """
+    kind = requested if requested is not None else os.environ.get("INFANTE_EKF", "compiled")
+    if kind not in FILTER_KINDS:
+        raise InputError(f"filter kernel must be one of {', '.join(FILTER_KINDS)}, got {kind!r} (INFANTE_EKF)")
+    return kind
+
+
+def process_noise_vector(noise, gyro_bias_walk_floor: float) -> np.ndarray:
+    """What :func:`predict` needs of a :class:`~infante_nav.ekf.FilterNoise`, as float64[8].
+
+    (gravity [m/s^2], velocity noise density^2 [(m/s^2)^2/Hz], tilt-to-position factor sigma^2 / rate
+    [rad^2 s], heading density^2, accelerometer bias walk^2, gyro bias walk^2 (floored), spare, spare).
+    """
+    tilt_density2 = (noise.gravity * noise.roll_pitch_noise) ** 2 / noise.imu_rate_hz
+    return np.array([noise.gravity,
+                     noise.accel_noise_density ** 2 + tilt_density2,
+                     noise.roll_pitch_noise ** 2 / noise.imu_rate_hz,
+                     noise.gyro_noise_density ** 2 + 1e-12,
+                     noise.accel_bias_random_walk ** 2 + 1e-14,
+                     max(noise.gyro_bias_random_walk, gyro_bias_walk_floor) ** 2,
+                     0.0, 0.0])
+
+
+@njit(cache=True, nogil=True)
+def predict(x, P, omega_m, force, phi, theta, dt, q):
+    """One prediction over ``dt`` [s], in place on ``x`` (12) and ``P`` (12x12); returns the corrected rates (3).
+
+    The reference's sums (:meth:`NavigationFilter.predict` with ``kernel="numpy"``): the state by
+    Euler, P by Phi P Phi' + Q with Phi = I + F dt, then symmetrised.
+    """
+    n = 12
+    v0, v1, v2 = x[3], x[4], x[5]
+    psi = x[6]
+    wx, wy, wz = omega_m[0], omega_m[1], omega_m[2] - x[10]
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
+    R[1, 0], R[1, 1], R[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
+    R[2, 0], R[2, 1], R[2, 2] = -st, ct * sf, ct * cf
+    g = q[0]
+    gb0, gb1, gb2 = g * -math.sin(theta), g * (math.cos(theta) * math.sin(phi)), g * (math.cos(theta) * math.cos(phi))
+    # omega x v
+    c0 = wy * v2 - wz * v1
+    c1 = wz * v0 - wx * v2
+    c2 = wx * v1 - wy * v0
+    a0 = force[0] - x[7] + gb0 - c0
+    a1 = force[1] - x[8] + gb1 - c1
+    a2 = force[2] - x[9] + gb2 - c2
+    psi_dot = (wy * sf + wz * cf) / ct
+    # Phi = I + F dt (F: the Jacobian at the current estimate)
+    Phi = np.zeros((n, n))
+    for i in range(n):
+        Phi[i, i] = 1.0
+    for i in range(3):
+        for j in range(3):
+            Phi[i, 3 + j] = R[i, j] * dt
+    Phi[0, 6] = (-R[1, 0] * v0 + -R[1, 1] * v1 + -R[1, 2] * v2) * dt
+    Phi[1, 6] = (R[0, 0] * v0 + R[0, 1] * v1 + R[0, 2] * v2) * dt
+    # -skew(omega)
+    Phi[3, 4] += wz * dt
+    Phi[3, 5] += -wy * dt
+    Phi[4, 3] += -wz * dt
+    Phi[4, 5] += wx * dt
+    Phi[5, 3] += wy * dt
+    Phi[5, 4] += -wx * dt
+    for i in range(3):
+        Phi[3 + i, 7 + i] = -dt
+    Phi[3, 10] = -v1 * dt
+    Phi[4, 10] = v0 * dt
+    Phi[6, 10] = (-cf / ct) * dt
+    # the state
+    p0 = R[0, 0] * v0 + R[0, 1] * v1 + R[0, 2] * v2
+    p1 = R[1, 0] * v0 + R[1, 1] * v1 + R[1, 2] * v2
+    p2 = R[2, 0] * v0 + R[2, 1] * v1 + R[2, 2] * v2
+    x[0] = x[0] + p0 * dt
+    x[1] = x[1] + p1 * dt
+    x[2] = x[2] + p2 * dt
+    x[3] = v0 + a0 * dt
+    x[4] = v1 + a1 * dt
+    x[5] = v2 + a2 * dt
+    x[6] = _wrap(psi + psi_dot * dt)
+    # the covariance
+    M = Phi @ P
+    Pn = M @ Phi.T
+    speed2 = v0 * v0 + v1 * v1 + v2 * v2
+    for i in range(3):
+        Pn[3 + i, 3 + i] += q[1] * dt
+        Pn[i, i] += (speed2 * q[2] + 1e-8) * dt
+        Pn[7 + i, 7 + i] += q[4] * dt
+    Pn[6, 6] += q[3] * dt
+    Pn[10, 10] += q[5] * dt
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    rate = np.empty(3)
+    rate[0], rate[1], rate[2] = wx, wy, wz
+    return rate
+
+
+@njit(cache=True, nogil=True)
+def innovation_test(P, H, R, innovation):
+    """(S^-1, NIS) of one measurement: S = H P H' + R, NIS = innovation' S^-1 innovation."""
+    S = H @ P @ H.T + R
+    S_inv = np.linalg.inv(S)
+    nis = 0.0
+    m = innovation.shape[0]
+    for i in range(m):
+        for j in range(m):
+            nis += innovation[i] * S_inv[i, j] * innovation[j]
+    return S_inv, nis
+
+
+@njit(cache=True, nogil=True)
+def fuse(x, P, H, R, S_inv, innovation):
+    """The Kalman correction in place: x += K innovation, P by Joseph's form (K = P H' S^-1)."""
+    n = x.shape[0]
+    K = P @ H.T @ S_inv
+    dx = K @ innovation
+    for i in range(n):
+        x[i] = x[i] + dx[i]
+    x[6] = _wrap(x[6])
+    IKH = np.eye(n) - K @ H
+    Pn = IKH @ P @ IKH.T + K @ R @ K.T
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = Pn[i, j]
