@@ -344,6 +344,47 @@ def test_an_initial_pitch_of_a_quarter_radian_is_flown_out(params, bank):
     assert not off_at_end and back_at <= 20.0, back_at
 
 
+def test_a_pitch_at_low_speed_with_full_thrust_is_flown_out_with_a_saturated_bow(params, bank):
+    """0.25 rad nose up at 1 m/s while the surge loop drives to 2 m/s: the bow sits on its stop for
+    seconds. Clipped fin by fin, the stern alone then answered the depth error, its lift pitched the nose
+    further up, and the vehicle left the water (-62 m, 2 rad; measured). Scaled as one move, the fins keep
+    the combination the design gave them: back within 0.02 rad and 0.1 m in 13.2 s (measured)."""
+    from infante_sim.linearize import trimmed_state
+    from infante_sim.model import IX
+
+    state = list(trimmed_state(params, 1.0, 10.0, 0.0))
+    state[IX["theta"]] = 0.25
+    sim = Simulator(params, dt=0.01, initial_state=state)
+    out = run(sim, GsAutopilot(params, bank, initial_speed=1.0),
+              Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0, 2.0), None, 0.0), 60.0)
+    o = out["odometry"]
+    assert np.max(np.abs(out["command"]["bow"])) >= params.fin_limit - 1e-9  # the case is the saturated one
+    assert np.max(o["theta"]) <= 0.25 + 1e-6 and np.min(o["z"]) > 8.5
+    back_at, off_at_end = _pitch_and_depth_back(o, 0.0, pitch_tol=0.02)
+    assert not off_at_end and back_at <= 20.0, back_at
+
+
+def test_a_saturated_move_is_the_designed_move_scaled(bank):
+    """When a fin would pass its stop, the whole increment is scaled (its direction kept), not each fin
+    clipped on its own."""
+    points = bank["loops"]["vertical"]["points"]
+    n_meas = len(bank["loops"]["vertical"]["spec"]["measured"])
+
+    def loop(limit):
+        return VelocityFormLoop(points, n_meas, 2, None, 0.1, limit, 100.0, (5.0, 0.5), n_int=2)
+
+    bounded, free = loop(0.05), loop(100.0)
+    y0, y1 = np.zeros(n_meas), np.zeros(n_meas)
+    y1[1], y1[2] = 0.3, 0.3  # a pitch and a pitch rate
+    for lp in (bounded, free):
+        lp.step(2.0, y0, (0.0, 0.0))
+    u_bounded, sat = bounded.step(2.0, y1, (0.0, 0.0))
+    u_free, _ = free.step(2.0, y1, (0.0, 0.0))
+    assert sat and np.max(np.abs(u_free)) > 0.05 and np.max(np.abs(u_bounded)) == pytest.approx(0.05)
+    ratio = u_bounded / u_free
+    assert ratio[0] == pytest.approx(ratio[1], rel=1e-9) and 0.0 < ratio[0] < 1.0
+
+
 def test_a_bow_override_of_two_and_a_half_seconds_is_flown_out(params, bank):
     """A foreign 0.3 rad on the bow plane for 2.5 s: pitch within 0.005 rad and depth within 0.1 m
     13.8 s after it ends (measured; 16.2 s with the first two-integrator bank). With one integrator the

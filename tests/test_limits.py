@@ -78,18 +78,25 @@ def test_once_a_fin_saturates_the_gain_scheduled_integrators_stop():
     then on the integrators do not push on, so the stern plane, which has room, does not wind towards
     its own stop (measured with this bank: the stern moves 0.021 rad and stays at most 0.032 rad; without
     the anti-windup it moves 0.40 rad, onto its stop). With the decay-rate bank a depth error alone no
-    longer drives the bow onto its stop (0.33 rad at most)."""
+    longer drives the bow onto its stop (0.33 rad at most).
+
+    Since a saturated move is scaled as one (both fins), an integrator pushing into the stop would
+    freeze both fins; the anti-windup cuts that push, so the rest of the loop still acts: from 15 s a
+    pitch rate of 0.05 rad/s oscillates, and the fins answer it (the stern's moves 0.017 rad rms;
+    without the anti-windup none at all)."""
     loop = GsAutopilot(P).vertical
     outputs = []
-    for _ in range(300):
-        u, _saturated = loop.step(2.0, np.array([3.0, 0.1, 0.0]), (3.0, 0.1))
+    for k in range(300):
+        q = 0.05 * np.sin(2 * np.pi * k / 20) if k >= 150 else 0.0
+        u, _saturated = loop.step(2.0, np.array([3.0, 0.1, q]), (3.0, 0.1))
         outputs.append(np.array(u, dtype=float))
     outputs = np.array(outputs)
-    at_stop = np.flatnonzero(np.abs(outputs[:, 0]) >= LIM - 0.005)  # (it stops just inside the limit)
-    assert len(at_stop) and at_stop[0] < 150  # the bow plane is driven onto its stop
-    stern_after = outputs[at_stop[0]:, 1]
-    assert np.ptp(stern_after) < 0.05  # the stern does not wind on (0.40 rad without the anti-windup)
-    assert np.max(np.abs(stern_after)) < LIM - 0.1  # it keeps its room (0.032 rad; 0.436, its stop, without)
+    at_stop = np.flatnonzero(np.abs(outputs[:150, 0]) >= LIM - 0.005)  # (it stops just inside the limit)
+    assert len(at_stop) and at_stop[0] < 100  # the bow plane is driven onto its stop
+    stern_after = outputs[at_stop[0]:150, 1]
+    assert np.ptp(stern_after) < 0.05  # the stern does not wind on (0.40 rad with fins clipped one by one)
+    assert np.max(np.abs(stern_after)) < LIM - 0.1  # it keeps its room (0.032 rad)
+    assert np.std(np.diff(outputs[160:, 1])) > 0.005  # and still answers the pitch rate
 
 
 def test_the_surge_integrator_does_not_wind_up_while_the_thrust_is_saturated():

@@ -77,7 +77,10 @@ class GsAutopilot:
         lim, rate = params.fin_limit, params.fin_rate_limit
         v = self.bank["loops"]["vertical"]
         h = self.bank["loops"]["heading"]
-        self.vertical = VelocityFormLoop(v["points"], 3, 2, None, sample_time_s, lim, rate,
+        # the depth loop measures depth, pitch and pitch rate (the seed's three), and the heave velocity
+        # when its bank was designed with it (``measured`` holds w's index, 0)
+        self.measures_heave = 0 in v["spec"]["measured"]
+        self.vertical = VelocityFormLoop(v["points"], len(v["spec"]["measured"]), 2, None, sample_time_s, lim, rate,
                                          (DEPTH_ERROR_LIMIT_M, PITCH_ERROR_LIMIT_RAD), n_int=2)
         self.heading = VelocityFormLoop(h["points"], 2, 1, None, sample_time_s, lim, rate, HEADING_ERROR_LIMIT_RAD)
         speeds = tuple(float(p["speed"]) for p in h["points"])
@@ -110,7 +113,8 @@ class GsAutopilot:
         pitch_rate_command = (pitch_command - self.pitch_command) / self.sample_time_s
         self.pitch_command = pitch_command
         e_z, e_theta = meas.z - self.depth_command, meas.theta - pitch_command
-        fins, sat_v = self.vertical.step(speed, (e_z, e_theta, meas.q - pitch_rate_command), (e_z, e_theta))
+        outputs = (e_z, e_theta, meas.q - pitch_rate_command) + ((meas.w,) if self.measures_heave else ())
+        fins, sat_v = self.vertical.step(speed, outputs, (e_z, e_theta))
         psi = self.unwrap.update(meas.psi)
         e_psi = psi - self.unwrap.reference(setpoint.heading_rad)
         # the steady-turn rudder of the yaw-rate feed-forward, moved at most half the fin rate per

@@ -183,6 +183,20 @@ class VelocityFormLoop:
             x[2 * m + n_meas:] = 0.0
             new = (M @ x).tolist()
         saturated = False
+        # keep the fins' combination: the whole move is scaled so that no fin passes its stop. Clipped fin
+        # by fin, a bow held on its stop left the stern alone against the depth error, and its lift pitched
+        # the nose further up until the vehicle left the water (tests/test_gs.py, a pitch at low speed)
+        if m > 1:
+            scale = 1.0
+            for i in range(m):
+                step_i = new[m + i] - u_applied[i]
+                room = (lim - u_applied[i]) if step_i > 0 else (-lim - u_applied[i])
+                if abs(step_i) > 1e-15 and abs(step_i) > abs(room):
+                    scale = min(scale, max(room / step_i, 0.0))
+            if scale < 1.0:
+                for i in range(m):
+                    new[m + i] = u_applied[i] + scale * (new[m + i] - u_applied[i])
+                saturated = True
         for i in range(m):
             u_old = u_applied[i]
             eta_i = min(max(new[i], -rate), rate)
