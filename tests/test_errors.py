@@ -80,7 +80,7 @@ def test_a_node_that_cannot_be_built_from_bad_input_says_one_line_and_a_bug_keep
     ({"error_limit": (2.0, 0.0)}, "error_limit[1]"),
     ({"points": []}, "points is empty"),
     ({"points": "reversed"}, "strictly increasing"),
-    ({"points": "wrong shape"}, "2x7 matrix"),
+    ({"points": "wrong shape"}, "2x8 matrix"),  # the depth loop: 4 measured, 2 integrated, 2 filter states
 ])
 def test_a_velocity_form_loop_refuses_what_would_fly_wrongly(change, needle):
     """Limits, sample time, the design points' order and each gain's shape are checked when the loop is built,
@@ -91,7 +91,7 @@ def test_a_velocity_form_loop_refuses_what_would_fly_wrongly(change, needle):
     from infante_control.scheduled.velocity_form import VelocityFormLoop
 
     points = load_bank()["loops"]["vertical"]["points"]
-    args = {"points": points, "n_meas": 3, "m": 2, "filter_rad_s": None, "sample_time_s": 0.1, "u_limit": 0.4363,
+    args = {"points": points, "n_meas": 4, "m": 2, "filter_rad_s": None, "sample_time_s": 0.1, "u_limit": 0.4363,
             "rate_limit": 0.5236, "error_limit": (2.0, 0.2), "n_int": 2}
     if change.get("points") == "reversed":
         change = {"points": points[::-1]}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,6 +28,13 @@ from infante_sim.params import load_parameters
 from infante_sim.simulator import Simulator
 
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+
+
+#: The bank of the seed's three depth-loop measurements, kept beside the bank for comparison
+THREE_MEASUREMENT_BANK = Path(__file__).resolve().parent.parent / "ros2_ws" / "src" / "infante_control" / "config" \
+    / "gs_bank_three_measurements.json"
+#: The depth loop's measured outputs: depth, pitch, pitch rate and heave velocity (the bank's spec)
+N_VERTICAL = len(VERTICAL.measured)
 
 
 @pytest.fixture(scope="module")
@@ -114,11 +122,13 @@ def test_bank_for_another_plant_is_refused_naming_both_hashes(params, tmp_path):
 def _velocity_form_error(point, ts):
     """Largest difference between the velocity form and the LTI point design, relative to the command."""
     K, wf = np.array(point["K"]), point["filter_rad_s"]
-    loop = VelocityFormLoop([point], 3, 2, None, ts, u_limit=10.0, rate_limit=1e3, error_limit=1e3, n_int=2)
-    A, B, C = original_matrices(K, 3, 2, wf, n_int=2)
-    sysd = scipy.signal.cont2discrete((A, B, C, np.zeros((2, 5))), ts, method="zoh")
+    n_meas = K.shape[1] - 4  # [K_y, K_i (2), K_f (2)]
+    loop = VelocityFormLoop([point], n_meas, 2, None, ts, u_limit=10.0, rate_limit=1e3, error_limit=1e3, n_int=2)
+    A, B, C = original_matrices(K, n_meas, 2, wf, n_int=2)
+    sysd = scipy.signal.cont2discrete((A, B, C, np.zeros((2, n_meas + 2))), ts, method="zoh")
     t = np.arange(0, 20, ts)
-    y = np.stack([0.01 * np.sin(0.7 * t), 0.002 * np.sin(1.3 * t + 0.3), 0.003 * np.cos(0.9 * t)], axis=1)
+    y = np.stack([0.01 * np.sin(0.7 * t), 0.002 * np.sin(1.3 * t + 0.3), 0.003 * np.cos(0.9 * t),
+                  0.004 * np.sin(1.1 * t + 0.5)][:n_meas], axis=1)
     e = np.stack([0.02 * np.sin(0.4 * t), 0.003 * np.cos(0.6 * t)], axis=1)
     x = np.zeros(4)
     u_ref = []
@@ -126,7 +136,7 @@ def _velocity_form_error(point, ts):
         u_ref.append(sysd[2] @ x)
         x = sysd[0] @ x + sysd[1] @ np.concatenate([y[k], e[k]])
     u_vel = []
-    loop.y_prev = np.zeros(3)
+    loop.y_prev = np.zeros(n_meas)
     for k in range(len(t)):
         u_vel.append(loop.u)
         loop.step(point["speed"], y[k], e[k])
@@ -146,9 +156,9 @@ def test_velocity_form_equals_the_point_design_at_frozen_speed(bank):
 def test_no_transient_when_the_speed_changes_at_an_equilibrium(bank):
     """No trim values: at equilibrium (y' = 0, e = 0) a scheduling change leaves the fins alone."""
     v = bank["loops"]["vertical"]
-    loop = VelocityFormLoop(v["points"], 3, 2, None, 0.1, 0.4363, 0.5236, (2.0, 0.2), n_int=2)
+    loop = VelocityFormLoop(v["points"], N_VERTICAL, 2, None, 0.1, 0.4363, 0.5236, (2.0, 0.2), n_int=2)
     loop.reset(u0=np.array([0.05, -0.03]))
-    y = np.array([0.0, 0.02, 0.0])
+    y = np.array([0.0, 0.02, 0.0, 0.01][:N_VERTICAL])
     loop.step(2.0, y, (0.0, 0.0))
     for speed in np.linspace(2.0, 1.0, 50):
         u, _ = loop.step(float(speed), y, (0.0, 0.0))
@@ -210,13 +220,13 @@ def test_the_loop_flies_the_gain_of_the_measured_speed(bank):
 
     v = bank["loops"]["vertical"]
     ts = 0.1
-    loop = VelocityFormLoop(v["points"], 3, 2, None, ts, 0.4363, 0.5236, (2.0, 0.2), n_int=2)
+    loop = VelocityFormLoop(v["points"], N_VERTICAL, 2, None, ts, 0.4363, 0.5236, (2.0, 0.2), n_int=2)
     K = _vertical_gains(bank)
     wf = {p["speed"]: p["filter_rad_s"] for p in v["points"]}
     for speed, gain, filt in ((1.0, K[1.0], wf[1.0]),
                               (1.3, 0.8 * K[1.25] + 0.2 * K[1.5], 0.8 * wf[1.25] + 0.2 * wf[1.5]),
                               (2.5, K[2.5], wf[2.5])):
-        A, B = velocity_matrices(gain, 3, 2, filt, 2)
+        A, B = velocity_matrices(gain, N_VERTICAL, 2, filt, 2)
         big = np.zeros((A.shape[0] + B.shape[1],) * 2)
         big[:A.shape[0], :A.shape[0]], big[:A.shape[0], A.shape[0]:] = A, B
         e = scipy.linalg.expm(big * ts)[:A.shape[0]]
@@ -275,16 +285,18 @@ def _ramp_case(params, bank):
 
 
 def test_the_same_controller_frozen_at_one_speed_does_measurably_worse_on_the_ramp_case(params, bank):
-    """Measured: scheduled 0.47 % overshoot at 1 m/s; frozen at the seed's 2 m/s point 1.04 % (2.2x; the
-    first bank, slower, 1.12 % against 3.60 %); frozen at 1 m/s the fins are busier at 2.5 m/s."""
+    """Measured: scheduled 0.16 % overshoot at 1 m/s; frozen at the seed's 2 m/s point 0.37 % (2.3x); frozen
+    at 1 m/s the fins are 12 % busier at 2.5 m/s. The heave velocity's feedback leaves less to the schedule
+    than the three measurements did (0.47 against 1.04 %, 2.2x, and 78 % busier fins), the first bank
+    less still (1.12 against 3.60 %)."""
     scheduled = _ramp_case(params, bank)
     at_2 = _ramp_case(params, _frozen(bank, 2.0))
     at_1 = _ramp_case(params, _frozen(bank, 1.0))
     assert scheduled["final_error_m"] < 0.05
     assert scheduled["overshoot_slow_pct"] <= 2.0
     soft = at_2["overshoot_slow_pct"]  # too soft where the fins are weak
-    assert soft >= max(1.8 * scheduled["overshoot_slow_pct"], scheduled["overshoot_slow_pct"] + 0.4)
-    assert at_1["fin_rms_fast_rad"] >= 1.4 * scheduled["fin_rms_fast_rad"]  # too busy where they are strong
+    assert soft >= max(1.8 * scheduled["overshoot_slow_pct"], scheduled["overshoot_slow_pct"] + 0.15)
+    assert at_1["fin_rms_fast_rad"] >= 1.08 * scheduled["fin_rms_fast_rad"]  # too busy where they are strong
 
 
 def test_the_gains_change_across_the_speed_range(bank):
@@ -344,14 +356,19 @@ def test_an_initial_pitch_of_a_quarter_radian_is_flown_out(params, bank):
     assert not off_at_end and back_at <= 20.0, back_at
 
 
-def test_a_pitch_at_low_speed_with_full_thrust_is_flown_out_with_a_saturated_bow(params, bank):
+@pytest.mark.parametrize("which", ["bank", "three measurements"])
+def test_a_pitch_at_low_speed_with_full_thrust_is_flown_out_with_a_saturated_bow(params, bank, which):
     """0.25 rad nose up at 1 m/s while the surge loop drives to 2 m/s: the bow sits on its stop for
-    seconds. Clipped fin by fin, the stern alone then answered the depth error, its lift pitched the nose
-    further up, and the vehicle left the water (-62 m, 2 rad; measured). Scaled as one move, the fins keep
-    the combination the design gave them: back within 0.02 rad and 0.1 m in 13.2 s (measured)."""
+    seconds. With the seed's three measurements and the fins clipped one by one, the stern alone then
+    answered the depth error, its lift pitched the nose further up, and the vehicle left the water (-62 m,
+    2 rad; measured). Scaled as one move, the fins keep the combination the design gave them: back within
+    0.02 rad and 0.1 m in 13.2 s (three measurements; measured). (With the bank flown, clipping fin by fin
+    loses the vehicle on the bow override instead: test_a_bow_override_of_two_and_a_half_seconds_is_flown_out.)"""
     from infante_sim.linearize import trimmed_state
     from infante_sim.model import IX
 
+    if which != "bank":
+        bank = load_bank(THREE_MEASUREMENT_BANK, params=params)
     state = list(trimmed_state(params, 1.0, 10.0, 0.0))
     state[IX["theta"]] = 0.25
     sim = Simulator(params, dt=0.01, initial_state=state)
@@ -414,7 +431,9 @@ def test_simultaneous_input_disk_margin_with_the_fin_lag_at_every_grid_speed(par
         worst = min(worst, m["disk_margin_simultaneous"])
     assert worst >= 0.5, worst
     # the check catches a bad design: the 2 m/s gain with its pitch-rate column's sign flipped
-    bad = [dict(p, K=(np.array(p["K"]) * np.array([1, 1, -1, 1, 1, 1, 1])).tolist()) for p in points]
+    flip = np.ones(np.array(points[0]["K"]).shape[1])
+    flip[2] = -1.0
+    bad = [dict(p, K=(np.array(p["K"]) * flip).tolist()) for p in points]
     loop = frozen_loop(family, VERTICAL, bad, 2.0)
     from infante_control.design.analysis import closed_loop_poles
 
@@ -447,7 +466,7 @@ def test_the_simultaneous_disk_margin_is_python_controls_figure_in_fewer_slicot_
     M /= analysis._balanced_norm(M)[:, None, None]
     mu = max(slycot.ab13md(m, np.ones(3, dtype=int), np.full(3, 2, dtype=int))[0] for m in M)
     assert analysis.simultaneous_disk_margin(M + 0.5 * np.eye(3)) == pytest.approx(1.0 / mu, rel=1e-10)
-    # and the balanced bound is what makes it cheap: 14 AB13MD calls of 1500 on the vertical output loop
+    # and the balanced bound is what makes it cheap: 31 AB13MD calls of 1500 on the vertical output loop
     calls = []
     counted = lambda *args: calls.append(1) or ab13md(*args)  # noqa: E731
     ab13md, slycot.ab13md = slycot.ab13md, counted
@@ -456,7 +475,7 @@ def test_the_simultaneous_disk_margin_is_python_controls_figure_in_fewer_slicot_
         analysis.simultaneous_disk_margin(analysis._sensitivities(loop["output"], analysis.OMEGA)[1])
     finally:
         slycot.ab13md = ab13md
-    assert 0 < len(calls) <= 30, len(calls)
+    assert 0 < len(calls) <= 60, len(calls)
 
 
 def test_lpv_certificate_for_time_varying_speed(params, bank):
@@ -505,7 +524,8 @@ def test_the_slowest_vertical_mode_is_faster_than_five_seconds_at_every_speed(pa
     points = bank["loops"]["vertical"]["points"]
     taus = [slowest_time_constant_s(frozen_loop(family, VERTICAL, points, float(u))) for u in GRID]
     assert max(taus) <= 5.0, max(taus)
-    weak = np.array([1, 1, 1, 0.2, 0.2, 1, 1])
+    weak = np.ones(np.array(points[0]["K"]).shape[1])
+    weak[N_VERTICAL:N_VERTICAL + 2] = 0.2  # [K_y, K_i (2), K_f (2)]: the integrators' columns
     slow = [dict(p, K=(np.array(p["K"]) * weak).tolist()) for p in points]
     assert max(slowest_time_constant_s(frozen_loop(family, VERTICAL, slow, float(u))) for u in (1.0, 2.0)) > 5.0
 
@@ -547,21 +567,35 @@ def test_the_sampled_loop_is_certified_for_every_rate_the_speed_filter_allows(pa
     for spec in (VERTICAL, HEADING):
         points = bank["loops"][spec.name]["points"]
         grid = lpv.discrete_matrices(family, spec, points, GRID)
-        ok, P0, P1 = lpv.discrete_rate_feasible(grid, required * 0.1)
-        assert ok, spec.name
         fine = lpv.discrete_matrices(family, spec, points, np.round(np.arange(1.0, 2.5001, 0.005), 6))
+        found = lpv.discrete_certificate(grid, fine, required, 1.75)
+        assert found is not None, spec.name
+        P0, P1, _solved_at, _worst = found
         assert lpv.discrete_check(fine, P0, P1, required * 0.1, 1.75) < 0, spec.name
+    # the check itself: the depth loop with its pitch-rate gains reversed has no certificate
+    points = bank["loops"]["vertical"]["points"]
+    flip = np.ones(np.array(points[0]["K"]).shape[1])
+    flip[2] = -1.0
+    bad = [dict(p, K=(np.array(p["K"]) * flip).tolist()) for p in points]
+    grid = lpv.discrete_matrices(family, VERTICAL, bad, GRID)
+    fine = lpv.discrete_matrices(family, VERTICAL, bad, np.round(np.arange(1.0, 2.5001, 0.05), 6))
+    assert lpv.discrete_certificate(grid, fine, required, 1.75, headroom=(1.0,)) is None
 
 
-def test_speed_triangles_faster_than_the_filter_allows_break_the_vertical_loop(params, bank):
-    """The counter-example side: with the scheduled speed swept over the whole range and back in a
-    few samples (what the filter forbids), the vertical loop diverges; at the filter's own rate it does
-    not. The issue measured the old bank diverging for periods of 4-6 samples (5.0-7.5 m/s^2)."""
+def test_no_speed_triangle_breaks_the_vertical_loop_and_the_check_finds_one_that_breaks_the_seeds(params, bank):
+    """The counter-example side. The scheduled speed swept over the whole range and back in 2-60 samples
+    (up to 15 m/s^2, twenty times what the filter lets through): the vertical loop flown never grows
+    (per-sample radius at most 0.984, at 2 samples; measured). The same search on the bank of the seed's
+    three measurements finds its divergence: alternating 1.0 / 2.5 m/s every sample grows by 1.02 per
+    sample (the first bank diverged at 5.0-7.5 m/s^2, which the README once called safe)."""
     from infante_control.design import lpv
+    from infante_control.design.bank_design import VERTICAL_THREE_MEASUREMENTS
 
     family = PlantFamily(params, grid_step=None)
     points = bank["loops"]["vertical"]["points"]
-    result = lpv.slowest_destabilizing_triangle(family, VERTICAL, points, periods=range(2, 41))
-    bad = result["slowest_unstable"]
+    result = lpv.slowest_destabilizing_triangle(family, VERTICAL, points, periods=range(2, 61))
+    assert result["slowest_unstable"] is None and max(result["radius_by_period"].values()) < 0.995
+    seeds = load_bank(THREE_MEASUREMENT_BANK, params=params)["loops"]["vertical"]["points"]
+    bad = lpv.slowest_destabilizing_triangle(family, VERTICAL_THREE_MEASUREMENTS, seeds,
+                                             periods=range(2, 41))["slowest_unstable"]
     assert bad is not None and bad["rate_mps2"] > 0.75, bad
-    assert lpv.periodic_speed_radius(family, VERTICAL, points, 40) < 1.0  # 0.75 m/s^2: survives

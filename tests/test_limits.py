@@ -74,29 +74,26 @@ def test_the_mpc_keeps_its_own_fins_within_the_limit_and_the_rate():
 
 
 def test_once_a_fin_saturates_the_gain_scheduled_integrators_stop():
-    """A 3 m depth error and 0.1 rad of pitch error held for 30 s: the bow plane reaches its stop; from
-    then on the integrators do not push on, so the stern plane, which has room, does not wind towards
-    its own stop (measured with this bank: the stern moves 0.021 rad and stays at most 0.032 rad; without
-    the anti-windup it moves 0.40 rad, onto its stop). With the decay-rate bank a depth error alone no
-    longer drives the bow onto its stop (0.33 rad at most).
-
-    Since a saturated move is scaled as one (both fins), an integrator pushing into the stop would
-    freeze both fins; the anti-windup cuts that push, so the rest of the loop still acts: from 15 s a
-    pitch rate of 0.05 rad/s oscillates, and the fins answer it (the stern's moves 0.017 rad rms;
-    without the anti-windup none at all)."""
+    """A 3 m depth error and 0.1 rad of pitch error held: the integrators drive both fins (heave force)
+    until the bow reaches its stop at 1.2 s; from then on nothing winds on: the move is scaled as one,
+    so the stern stops where it was (0.4357 rad) and stays (clipped fin by fin, with the three-measurement
+    bank the stern wound 0.40 rad further). The anti-windup cuts the integrators' push into the stop,
+    so the rest of the loop still acts: from 15 s a pitch rate of 0.05 rad/s oscillates and the fins
+    answer it (the stern's moves 0.0097 rad rms, measured; without the anti-windup the integrators' push
+    scales every move to nothing: the fins do not move at all)."""
     loop = GsAutopilot(P).vertical
     outputs = []
     for k in range(300):
         q = 0.05 * np.sin(2 * np.pi * k / 20) if k >= 150 else 0.0
-        u, _saturated = loop.step(2.0, np.array([3.0, 0.1, q]), (3.0, 0.1))
+        u, _saturated = loop.step(2.0, np.array([3.0, 0.1, q, 0.0][:loop.n_meas]), (3.0, 0.1))
         outputs.append(np.array(u, dtype=float))
     outputs = np.array(outputs)
     at_stop = np.flatnonzero(np.abs(outputs[:150, 0]) >= LIM - 0.005)  # (it stops just inside the limit)
     assert len(at_stop) and at_stop[0] < 100  # the bow plane is driven onto its stop
-    stern_after = outputs[at_stop[0]:150, 1]
-    assert np.ptp(stern_after) < 0.05  # the stern does not wind on (0.40 rad with fins clipped one by one)
-    assert np.max(np.abs(stern_after)) < LIM - 0.1  # it keeps its room (0.032 rad)
-    assert np.std(np.diff(outputs[160:, 1])) > 0.005  # and still answers the pitch rate
+    stern_after = outputs[at_stop[0] + 1:150, 1]
+    assert np.ptp(stern_after) < 0.005  # the stern does not wind on
+    assert np.max(np.abs(outputs[:150])) <= LIM + 1e-12
+    assert np.std(np.diff(outputs[160:, 1])) > 0.005  # and the loop still answers the pitch rate
 
 
 def test_the_surge_integrator_does_not_wind_up_while_the_thrust_is_saturated():

@@ -142,20 +142,30 @@ class LoopSpec:
 #: interpolated; with the decay-rate constraint, four points (every 0.5 m/s) left a 7.3 s mode and
 #: a 0.27 sampled margin between them (at 1.1-1.2 m/s).
 VERTICAL_SPEEDS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5)
-#: The depth loop: the first bank's structure and weights (integrators 0.03, tracking 0.5 / 2.0)
-#: left its slowest mode, an integrator's, at 15-28 s (H-infinity minimizes the worst channel's
-#: peak and leaves a slow integrator alone); now every pole is placed left of -0.2 1/s (at most
-#: 5 s), and the margin this costs is bought back by designing against a 0.25 s lag (the servo's
-#: 0.1 s, the hold's half sample and the backward difference's) and a fin-rate weight of 1.0
-#: (0.2): sampled simultaneous input disk margin 0.75 -> 0.55, slowest mode 27.6 -> 4.35 s.
-#: Measured neighbours (decay, design lag, w_v -> slowest mode, sampled margin): 0.2, 0.1, 0.2 ->
-#: 4.66 s, 0.37; 0.2, 0.2, 0.5 -> 4.63 s, 0.50; 0.3, 0.25, 1.0 -> 3.02 s, 0.48 (a 0.25 rad pitch
-#: flown out in 10.5 s, against 14.1 s here).
-VERTICAL = LoopSpec(name="vertical", plant_states=("w", "q", "z", "theta"), inputs=("delta_b", "delta_s"),
-                    measured=(2, 3, 1), integrated=(2, 3), tracked=(2, 3), disturbed=(0, 1), uncertain=(0, 1),
-                    weights=Weights(filter_rad_s=2.0, w_int=(0.03, 0.03), w_tracked=(0.5, 2.0), w_fin=1.0, w_v=1.0,
-                                    w_disturbance=0.05, w_noise=(0.02, 0.002, 0.002)),
-                    design_lag_s=0.25, decay_rate_rad_s=0.2, speeds=VERTICAL_SPEEDS)
+#: The depth loop as the seed measures it (depth, pitch, pitch rate; heave velocity not measured):
+#: the first bank's weights (integrators 0.03, tracking 0.5 / 2.0) left its slowest mode, an
+#: integrator's, at 15-28 s (H-infinity minimizes the worst channel's peak and leaves a slow
+#: integrator alone); every pole placed left of -0.2 1/s (at most 5 s), with the margin this costs
+#: bought back by designing against a 0.25 s lag (the servo's 0.1 s, the hold's half sample and the
+#: backward difference's) and a fin-rate weight of 1.0 (0.2): sampled simultaneous input disk margin
+#: 0.75 -> 0.55, slowest mode 27.6 -> 4.46 s, a 0.25 rad pitch flown out in 14.1 s. Measured
+#: neighbours (decay, design lag, w_v -> slowest mode, sampled margin): 0.2, 0.1, 0.2 -> 4.66 s, 0.37;
+#: 0.2, 0.2, 0.5 -> 4.63 s, 0.50; 0.3, 0.25, 1.0 -> 3.02 s, 0.48 (the pitch in 10.5 s). Kept beside
+#: the bank (config/gs_bank_three_measurements.json) for comparison.
+VERTICAL_THREE_MEASUREMENTS = LoopSpec(
+    name="vertical", plant_states=("w", "q", "z", "theta"), inputs=("delta_b", "delta_s"), measured=(2, 3, 1),
+    integrated=(2, 3), tracked=(2, 3), disturbed=(0, 1), uncertain=(0, 1),
+    weights=Weights(filter_rad_s=2.0, w_int=(0.03, 0.03), w_tracked=(0.5, 2.0), w_fin=1.0, w_v=1.0,
+                    w_disturbance=0.05, w_noise=(0.02, 0.002, 0.002)),
+    design_lag_s=0.25, decay_rate_rad_s=0.2, speeds=VERTICAL_SPEEDS)
+#: The depth loop flown: the same weights with the heave velocity measured as well (the DVL's, or the
+#: estimate's: body w, 0 at trim; its noise weight 0.01 m/s) and every pole left of -0.3 1/s. With
+#: three measurements no design of the 20 tried traded the pitch against the margin (10.4 s at best);
+#: the fourth buys both: sampled input margin 0.545 -> 0.89, slowest mode 4.46 -> 2.45 s, the pitch
+#: in 14.1 -> 9.3 s; the output margin 0.465 -> 0.44.
+VERTICAL = dataclasses.replace(
+    VERTICAL_THREE_MEASUREMENTS, measured=(2, 3, 1, 0), decay_rate_rad_s=0.3,
+    weights=dataclasses.replace(VERTICAL_THREE_MEASUREMENTS.weights, w_noise=(0.02, 0.002, 0.002, 0.01)))
 HEADING = LoopSpec(name="heading", plant_states=("v", "r", "psi"), inputs=("delta_r",), measured=(2, 1),
                    integrated=(2,), tracked=(2,), disturbed=(1,), uncertain=(0, 1),
                    weights=Weights(filter_rad_s=2.0, w_int=(2.0,), w_tracked=(1.0,), w_fin=1.0, w_v=0.2,

@@ -207,6 +207,27 @@ def discrete_check(matrices: dict[float, np.ndarray], P0: np.ndarray, P1: np.nda
     return worst
 
 
+def discrete_certificate(grid: dict[float, np.ndarray], fine: dict[float, np.ndarray], rate_mps2: float, mid: float,
+                         sample_time_s: float = 0.1, headroom=(1.0, 2.0, 4.0)):
+    """A certificate of the sampled loop for |dU/dt| <= ``rate_mps2`` that holds on the ``fine`` grid too.
+
+    The LMIs are solved on ``grid`` at ``rate_mps2`` times each ``headroom`` factor in turn (a
+    certificate for a larger change per sample covers every smaller one: the decrease is affine in
+    d); the first solution whose decrease holds at every speed of ``fine`` at ``rate_mps2`` is
+    returned as (P0, P1, the rate it was solved at, the fine grid's worst eigenvalue). A solution at
+    the edge of feasibility on the grid can fail between its speeds; one solved with room does not.
+    None when no factor gives one.
+    """
+    for factor in headroom:
+        ok, P0, P1 = discrete_rate_feasible(grid, rate_mps2 * factor * sample_time_s)
+        if not ok:
+            return None
+        worst = discrete_check(fine, P0, P1, rate_mps2 * sample_time_s, mid)
+        if worst < 0:
+            return P0, P1, rate_mps2 * factor, worst
+    return None
+
+
 def scheduling_rate_limit_mps2(speed_range: tuple[float, float], filter_time_constant_s: float) -> float:
     """The fastest the scheduled speed can change [m/s^2], whatever the speed log reads.
 
@@ -266,11 +287,16 @@ def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict],
             high = trial
     rate, P0, P1 = best
     fine_worst = discrete_check(fine, P0, P1, rate * sample_time_s, mid)
+    if fine_worst >= 0:  # a solution at the edge of feasibility: one solved with room may hold between grid speeds
+        found = discrete_certificate(grid, fine, rate, mid, sample_time_s, headroom=(2.0, 4.0))
+        if found is not None:
+            P0, P1, _, fine_worst = found
     # a certificate that fails between grid speeds is no certificate: step down until the fine grid holds
     while fine_worst >= 0 and rate > 0:
         rate = rate * 0.9 if rate > 0.05 else 0.0
-        feasible, P0, P1 = discrete_rate_feasible(grid, rate * sample_time_s)
-        fine_worst = discrete_check(fine, P0, P1, rate * sample_time_s, mid) if feasible else math.inf
+        found = discrete_certificate(grid, fine, rate, mid, sample_time_s)
+        if found is not None:
+            P0, P1, _, fine_worst = found
     certified = fine_worst < 0
     return {**out, "rate_bound_mps2": rate if certified else 0.0, "certified": certified,
             "ceiling_certified": bool(certified and rate >= rate_max),  # the bisection's ceiling held
