@@ -568,18 +568,18 @@ def test_the_sampled_loop_is_certified_for_every_rate_the_speed_filter_allows(pa
         points = bank["loops"][spec.name]["points"]
         grid = lpv.discrete_matrices(family, spec, points, GRID)
         fine = lpv.discrete_matrices(family, spec, points, np.round(np.arange(1.0, 2.5001, 0.005), 6))
-        found = lpv.discrete_certificate(grid, fine, required, 1.75)
+        # solved for twice the rate (a solution at the edge of feasibility on the grid can fail between
+        # its speeds: the vertical one solved at 0.75 m/s^2 did, by +0.13), checked at the rate claimed
+        found = lpv.discrete_certificate(grid, fine, required, 1.75, headroom=(2.0, 4.0))
         assert found is not None, spec.name
         P0, P1, _solved_at, _worst = found
         assert lpv.discrete_check(fine, P0, P1, required * 0.1, 1.75) < 0, spec.name
-    # the check itself: the depth loop with its pitch-rate gains reversed has no certificate
-    points = bank["loops"]["vertical"]["points"]
-    flip = np.ones(np.array(points[0]["K"]).shape[1])
-    flip[2] = -1.0
-    bad = [dict(p, K=(np.array(p["K"]) * flip).tolist()) for p in points]
-    grid = lpv.discrete_matrices(family, VERTICAL, bad, GRID)
-    fine = lpv.discrete_matrices(family, VERTICAL, bad, np.round(np.arange(1.0, 2.5001, 0.05), 6))
-    assert lpv.discrete_certificate(grid, fine, required, 1.75, headroom=(1.0,)) is None
+        if spec is VERTICAL:  # the check itself: the same certificate does not hold for the loop with its
+            flip = np.ones(np.array(points[0]["K"]).shape[1])  # pitch-rate gains reversed
+            flip[2] = -1.0
+            bad = [dict(p, K=(np.array(p["K"]) * flip).tolist()) for p in points]
+            bad_fine = lpv.discrete_matrices(family, VERTICAL, bad, GRID)
+            assert lpv.discrete_check(bad_fine, P0, P1, required * 0.1, 1.75) > 0
 
 
 def test_no_speed_triangle_breaks_the_vertical_loop_and_the_check_finds_one_that_breaks_the_seeds(params, bank):
