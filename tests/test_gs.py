@@ -182,7 +182,8 @@ def test_seed_200m_dive_flies_with_the_fins_off_their_stops(params):
 
 
 def test_8m_change_while_the_speed_ramps_from_1_to_2_5(params):
-    """Measured 2.55 % (1.6 % with the one-integrator bank, which held pitch offsets: see below)."""
+    """Measured 0.01 % (0.93 % with the seed's three measurements, 2.55 % with the first two-integrator bank,
+    1.6 % with the one-integrator bank, which held pitch offsets: see below)."""
     m = gs_run(params, DepthProfile("step", depth_m=10.0, final_m=18.0, start_s=20.0),
                SpeedProfile(1.0, 2.5, 10.0, 60.0), 150.0, init_speed=1.0)
     assert m["depth_overshoot_pct"] <= 3.0
@@ -340,10 +341,10 @@ def _pitch_and_depth_back(o, after_s, pitch_tol=0.005, depth_tol=0.1, depth=10.0
 
 
 def test_an_initial_pitch_of_a_quarter_radian_is_flown_out(params, bank):
-    """Pitch back within 0.005 rad of trim and depth within 0.1 m 17.2 s after the start (measured; 14.1 s
-    within 0.02 rad; the first bank of two integrators took 49.1 s, its slowest mode 15-28 s; the goal
-    of 10 s is not met: see the README). With one integrator 0.1 rad stayed at 0.063 rad for good, and
-    from 0.25 rad the bow saturated and the depth error stayed at 1.7-3.6 m."""
+    """The goal: pitch back within 0.02 rad of trim and depth within 0.1 m in 10 s. Measured 9.25 s (11.5 s
+    to 0.005 rad); with the seed's three measurements 14.1 s, the first bank of two integrators 49.1 s
+    (its slowest mode 15-28 s). With one integrator 0.1 rad stayed at 0.063 rad for good, and from
+    0.25 rad the bow saturated and the depth error stayed at 1.7-3.6 m."""
     from infante_sim.linearize import trimmed_state
     from infante_sim.model import IX
 
@@ -352,8 +353,10 @@ def test_an_initial_pitch_of_a_quarter_radian_is_flown_out(params, bank):
     sim = Simulator(params, dt=0.01, initial_state=state)
     o = run(sim, GsAutopilot(params, bank), Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0),
                                                      None, 0.0), 120.0)["odometry"]
-    back_at, off_at_end = _pitch_and_depth_back(o, 0.0)
-    assert not off_at_end and back_at <= 20.0, back_at
+    back_at, off_at_end = _pitch_and_depth_back(o, 0.0, pitch_tol=0.02)
+    assert not off_at_end and back_at <= 10.0, back_at
+    settled_at, _ = _pitch_and_depth_back(o, 0.0)
+    assert settled_at <= 15.0, settled_at
 
 
 @pytest.mark.parametrize("which", ["bank", "three measurements"])
@@ -404,22 +407,24 @@ def test_a_saturated_move_is_the_designed_move_scaled(bank):
 
 def test_a_bow_override_of_two_and_a_half_seconds_is_flown_out(params, bank):
     """A foreign 0.3 rad on the bow plane for 2.5 s: pitch within 0.005 rad and depth within 0.1 m
-    13.8 s after it ends (measured; 16.2 s with the first two-integrator bank). With one integrator the
-    vehicle sat at 3.3 m instead of 10 m at t = 150 s."""
+    9.55 s after it ends (measured; 13.8 s with the seed's three measurements, 16.2 s with the first
+    two-integrator bank; with this bank and the fins clipped one by one the vehicle left the water). With
+    one integrator the vehicle sat at 3.3 m instead of 10 m at t = 150 s."""
     from infante_missions.closed_loop import FinUpset
 
     sim = Simulator(params, dt=0.01, initial_depth=10.0)
     o = run(sim, GsAutopilot(params, bank), Guidance(DepthProfile("constant", depth_m=10.0), SpeedProfile(2.0),
                                                      None, 0.0), 120.0, FinUpset("bow", 0.3, 30.0, 2.5))["odometry"]
     back_at, off_at_end = _pitch_and_depth_back(o, 32.5)
-    assert not off_at_end and back_at - 32.5 <= 20.0, back_at
+    assert not off_at_end and back_at - 32.5 <= 12.0, back_at
 
 
 def test_simultaneous_input_disk_margin_with_the_fin_lag_at_every_grid_speed(params, bank):
     """alpha >= 0.5 (gain [0.6, 1.67], phase +/-28 deg on both fins at once) with the 0.1 s lag, every
-    0.05 m/s, in continuous time; measured minimum 0.587 at 1.0 m/s (the first two-integrator bank
-    0.767, its slowest mode 27.6 s; 0.46-0.54 before). Loop at a time is larger still. The sampled
-    figure, as flown, is in test_sampled_disk_margins_as_flown_at_every_grid_speed."""
+    0.05 m/s, in continuous time; measured minimum 0.945 at 1.0 m/s (0.587 with the seed's three
+    measurements; the first two-integrator bank 0.767, its slowest mode 27.6 s; 0.46-0.54 before). Loop
+    at a time is larger still. The sampled figure, as flown, is in
+    test_sampled_disk_margins_as_flown_at_every_grid_speed."""
     from infante_control.design.analysis import frozen_loop, margins
 
     family = PlantFamily(params)
@@ -480,8 +485,8 @@ def test_the_simultaneous_disk_margin_is_python_controls_figure_in_fewer_slicot_
 
 def test_lpv_certificate_for_time_varying_speed(params, bank):
     """A parameter-dependent Lyapunov function P0 + (U - 1.75) P1 certifies the continuous interpolated
-    loop for |dU/dt| up to 2.78 m/s^2 (measured); a bank whose 1.5 m/s point destabilizes its loop gets
-    no certificate. The loop as flown, sampled, is certified in
+    loop for |dU/dt| up to 11.9 m/s^2 (measured; 2.78 with the seed's three measurements); a bank whose
+    1.5 m/s point destabilizes its loop gets no certificate. The loop as flown, sampled, is certified in
     test_the_sampled_loop_is_certified_for_every_rate_the_speed_filter_allows."""
     from infante_control.design import lpv
 
@@ -515,7 +520,8 @@ GRID = np.round(np.arange(1.0, 2.5001, 0.05), 6)
 
 def test_the_slowest_vertical_mode_is_faster_than_five_seconds_at_every_speed(params, bank):
     """Every 0.05 m/s the frozen vertical loop's slowest mode has a time constant <= 5 s (the design's
-    decay rate 0.2 1/s; measured at most 4.63 s, at 1.0 m/s; it was 15.5-27.6 s). The check catches a
+    decay rate 0.3 1/s; measured at most 2.50 s, at 1.0 m/s; 4.63 s with the seed's three measurements and
+    a decay rate of 0.2; it was 15.5-27.6 s). The check catches a
     slow design: the same gains with the integrators' columns at a fifth."""
     from infante_control.design.analysis import frozen_loop
     from infante_control.design.review import slowest_time_constant_s
