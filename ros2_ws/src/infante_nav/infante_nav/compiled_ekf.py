@@ -23,8 +23,6 @@ from infante_core.errors import InputError
 from numba import njit
 
 FILTER_KINDS = ("compiled", "numpy")
-#: The process-noise figures the prediction needs, in this order (see :func:`process_noise_vector`).
-N_PROCESS = 8
 
 
 
@@ -54,10 +52,10 @@ def filter_kind(requested: str | None = None) -> str:
 
 
 def process_noise_vector(noise, gyro_bias_walk_floor: float) -> np.ndarray:
-    """What :func:`predict` needs of a :class:`~infante_nav.ekf.FilterNoise`, as float64[8].
+    """What :func:`predict` needs of a :class:`~infante_nav.ekf.FilterNoise`, as float64[6].
 
     (gravity [m/s^2], velocity noise density^2 [(m/s^2)^2/Hz], tilt-to-position factor sigma^2 / rate
-    [rad^2 s], heading density^2, accelerometer bias walk^2, gyro bias walk^2 (floored), spare, spare).
+    [rad^2 s], heading density^2, accelerometer bias walk^2, gyro bias walk^2 (floored)).
     """
     tilt_density2 = (noise.gravity * noise.roll_pitch_noise) ** 2 / noise.imu_rate_hz
     return np.array([noise.gravity,
@@ -65,8 +63,7 @@ def process_noise_vector(noise, gyro_bias_walk_floor: float) -> np.ndarray:
                      noise.roll_pitch_noise ** 2 / noise.imu_rate_hz,
                      noise.gyro_noise_density ** 2 + 1e-12,
                      noise.accel_bias_random_walk ** 2 + 1e-14,
-                     max(noise.gyro_bias_random_walk, gyro_bias_walk_floor) ** 2,
-                     0.0, 0.0])
+                     max(noise.gyro_bias_random_walk, gyro_bias_walk_floor) ** 2])
 
 
 @njit(cache=True, nogil=True)

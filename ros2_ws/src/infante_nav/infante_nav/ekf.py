@@ -244,9 +244,13 @@ class NavigationFilter:
             return
         if self.kernel == "compiled":
             self.rate_body = compiled_ekf.predict(self.x, self.P, omega_m, force, phi, theta, dt, self._process)
-            self.time = float(time_s)
-            self.euler = (phi, theta, float(self.x[PSI]))
-            return
+        else:
+            self._predict_reference(omega_m, force, phi, theta, dt)
+        self.time = float(time_s)
+        self.euler = (phi, theta, float(self.x[PSI]))
+
+    def _predict_reference(self, omega_m: np.ndarray, force: np.ndarray, phi: float, theta: float, dt: float) -> None:
+        """The prediction in numpy (the oracle of :func:`infante_nav.compiled_ekf.predict`), in place."""
         x, n = self.x, self.noise
         v, psi = x[VEL].copy(), float(x[PSI])
         omega = omega_m - np.array([0.0, 0.0, x[BGZ]])
@@ -272,8 +276,6 @@ class NavigationFilter:
         Phi = _EYE + F * dt
         self.P = Phi @ self.P @ Phi.T + self._process_noise(R, v, dt)
         self.P = 0.5 * (self.P + self.P.T)
-        self.time = float(time_s)
-        self.euler = (phi, theta, float(x[PSI]))
 
     def _process_noise(self, R: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
         """Q over ``dt``: IMU white noise and bias walks; the AHRS's roll and pitch noise as it enters."""
@@ -320,13 +322,12 @@ class NavigationFilter:
         self._rejected_in_a_row[sensor] = 0
         if compiled:
             compiled_ekf.fuse(self.x, self.P, H, R, S_inv, innovation)
-            self.counts[sensor] = dataclasses.replace(counts, fused=counts.fused + 1)
-            return True
-        K = self.P @ H.T @ S_inv
-        self.x = self.x + K @ innovation
-        self.x[PSI] = wrap_angle(self.x[PSI])
-        IKH = _EYE - K @ H
-        self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive
+        else:
+            K = self.P @ H.T @ S_inv
+            self.x = self.x + K @ innovation
+            self.x[PSI] = wrap_angle(self.x[PSI])
+            IKH = _EYE - K @ H
+            self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive
         self.counts[sensor] = dataclasses.replace(counts, fused=counts.fused + 1)
         return True
 
