@@ -289,14 +289,13 @@ def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict],
     fine_worst = discrete_check(fine, P0, P1, rate * sample_time_s, mid)
     if fine_worst >= 0:  # a solution at the edge of feasibility: one solved with room may hold between grid speeds
         found = discrete_certificate(grid, fine, rate, mid, sample_time_s, headroom=(2.0, 4.0))
-        if found is not None:
-            P0, P1, _, fine_worst = found
+        fine_worst = found[3] if found is not None else fine_worst
     # a certificate that fails between grid speeds is no certificate: step down until the fine grid holds
     while fine_worst >= 0 and rate > 0:
         rate = rate * 0.9 if rate > 0.05 else 0.0
-        found = discrete_certificate(grid, fine, rate, mid, sample_time_s)
-        if found is not None:
-            P0, P1, _, fine_worst = found
+        found = discrete_certificate(grid, fine, rate, mid, sample_time_s,
+                                     headroom=(1.0, 2.0, 4.0) if rate > 0 else (1.0,))  # (0 x anything is 0)
+        fine_worst = found[3] if found is not None else math.inf
     certified = fine_worst < 0
     return {**out, "rate_bound_mps2": rate if certified else 0.0, "certified": certified,
             "ceiling_certified": bool(certified and rate >= rate_max),  # the bisection's ceiling held
