@@ -196,7 +196,9 @@ def _ws_client(port: int, topic: str, out: dict, also: tuple[str, ...] = ()) -> 
 
 def test_the_live_view_serves_the_stack_to_a_websocket_client(tmp_path):
     """run_in_process with a live view on a free port: a client receives the channel advertisements
-    (ros2msg schemas, cdr) and an odometry message that decodes to the vehicle's pose."""
+    (ros2msg schemas, cdr) and an odometry message that decodes to the vehicle's pose. The run lasts
+    until the client has what it waits for (the stack's ``should_stop``), not a fixed 4 s of wall time:
+    on a loaded machine an 8 s paced run ended before the client had subscribed."""
     import socket
 
     from mcap.records import Schema
@@ -210,16 +212,18 @@ def test_the_live_view_serves_the_stack_to_a_websocket_client(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     got: dict = {}
-    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=8.0)
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=200.0)
     client = threading.Thread(target=_ws_client, args=(port, "/infante/odometry", got,
                                                        ("/tf", "/infante/vehicle_marker", "/infante/setpoint")),
                               daemon=True)
     client.start()
     result = run_in_process(dataclasses.replace(scenario), "gs", None, domain_id=pick_domain(),
                             sim_overrides={"mode": "paced", "real_time_factor": 2.0},
-                            live={"port": port, "host": "127.0.0.1"})
+                            live={"port": port, "host": "127.0.0.1"}, should_stop=lambda: not client.is_alive())
     client.join(30)
-    assert result.completed and "error" not in got, got.get("error")
+    assert "error" not in got, got.get("error")
+    assert result.stop_reason.startswith("stopped on request"), result.stop_reason  # the client's end
+    assert not (result.diverged or result.lost), result
     odometry = got["channels"]["/infante/odometry"]
     assert odometry["encoding"] == "cdr" and odometry["schemaEncoding"] == "ros2msg"
     assert odometry["schemaName"] == "nav_msgs/msg/Odometry"
