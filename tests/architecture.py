@@ -20,6 +20,7 @@ SRC = REPO / "ros2_ws" / "src"
 #: requirements.lock when the stack runs from PyPI wheels).
 PYTHON_KEYS = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "osqp": "python3-osqp-pip",
+    "daqp": "python3-daqp-pip",
     "cvxpy": "python3-cvxpy-pip", "clarabel": "python3-clarabel-pip", "mcap": "python3-mcap-pip",
     "mcap_ros2": "python3-mcap-ros2-support-pip", "matplotlib": "python3-matplotlib",
     "control": "python3-control-pip", "slycot": "python3-slycot-pip", "tqdm": "python3-tqdm",

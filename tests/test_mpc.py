@@ -165,6 +165,32 @@ def test_condensed_and_sparse_forms_give_the_same_inputs(params):
     assert np.max(np.abs(condensed)) > 0.05  # the manoeuvre moves the fins
 
 
+def test_daqp_flies_the_qp_osqp_solves_to_a_tight_tolerance(params):
+    """The default solver of the condensed QP (DAQP, an exact active-set method, warm-started from
+    the last working set) and OSQP at 1e-9 apply the same fins through a dive, and the pulse case's
+    cold start and warm steps take few active-set iterations."""
+    ap = MpcAutopilot(params, load_preset("tuned"))
+    model = ap.vertical.model
+    assert ap.vertical.settings.solver == "daqp" and ap.heading.settings.solver == "daqp"
+    tight = dict(solver_eps_abs=1e-9, solver_eps_rel=1e-9, max_iterations=200000, qp_solver="osqp")
+    daqp = _dive_sequence(LinearMpc(model, ap.preset.vertical))
+    osqp = _dive_sequence(LinearMpc(model, _vertical_settings(ap.preset, **tight)))
+    assert np.max(np.abs(daqp - osqp)) < 1e-5
+    assert np.max(np.abs(daqp)) > 0.05
+    loose = _dive_sequence(LinearMpc(model, _vertical_settings(ap.preset, qp_solver="osqp")))
+    assert np.max(np.abs(loose - osqp)) > 10 * np.max(np.abs(daqp - osqp))  # OSQP at the preset's 1e-3 is rougher
+
+
+def test_a_solver_that_does_not_fit_the_form_is_named():
+    base = dict(sample_time_s=0.1, prediction_horizon=5, control_horizon=2, output_weights=(1.0,),
+                input_weights=(0.0,), input_rate_weights=(1.0,), soft_limits=(1.0,))
+    with pytest.raises(ValueError, match="qp_solver.*'qpoases'"):
+        MpcSettings(**base, qp_solver="qpoases")
+    with pytest.raises(ValueError, match="condensed QP only.*'sparse'"):
+        MpcSettings(**base, qp_solver="daqp", qp_form="sparse")
+    assert MpcSettings(**base, qp_form="sparse").solver == "osqp"
+
+
 def test_plan_does_not_depend_on_the_operating_depth(params):
     """Depth is an integrator: the QP is posed about the current estimate, so a dive from 10 m
     and the same dive from 400 m apply the same fins."""
@@ -175,11 +201,20 @@ def test_plan_does_not_depend_on_the_operating_depth(params):
 
 
 def test_cold_start_and_every_pulse_step_converge_in_few_iterations(params):
-    """Solver effort, counted in ADMM iterations (deterministic, unlike times): the scaled slack
-    makes the cold start cheap (it took 2 625 iterations unscaled), and the depth profile keeps
-    every warm-started QP of the seed's pulse case short, with no fallback."""
+    """Solver effort, counted in iterations (deterministic, unlike times). DAQP, warm-started from
+    the last working set: at most 4 active-set iterations for both loops together, cold start
+    included, over the seed's pulse case (measured: 2 for 1082 of its 1101 steps, 4 at most).
+    OSQP's ADMM with the scaled slack (2 625 iterations on the cold start unscaled): the cold start
+    within 100 iterations and every warm step within 80. No fallback either way."""
     out = pulse_run(params, load_preset("tuned"))
     iterations = np.asarray(out["status"]["iterations"])  # both loops
+    assert iterations.max() <= 4
+    assert out["metrics"]["fallback_steps"] == 0
+    preset = load_preset("tuned")
+    admm = dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, qp_solver="osqp"),
+                               heading=dataclasses.replace(preset.heading, qp_solver="osqp"))
+    out = pulse_run(params, admm)
+    iterations = np.asarray(out["status"]["iterations"])
     assert iterations[0] <= 100
     assert iterations[1:].max() <= 80
     assert out["metrics"]["fallback_steps"] == 0

@@ -49,6 +49,7 @@ import math
 import time
 from typing import NamedTuple
 
+import daqp
 import numpy as np
 import osqp
 import scipy.linalg
@@ -58,6 +59,9 @@ from infante_core.errors import InputError
 from infante_control.common.lti import zoh_discretize
 
 QP_FORMS = ("condensed", "sparse")
+#: "daqp": a dual active-set solver on the dense condensed QP (exact, warm-started from the last
+#: working set); "osqp": ADMM to the tolerances below (either QP form).
+QP_SOLVERS = ("daqp", "osqp")
 
 #: What ``set_model`` derives from a (model, settings) pair, shared by every LinearMpc of the
 #: process: a scheduled MPC rebuilds on a speed grid, and the runs of a campaign pass through
@@ -67,7 +71,12 @@ QP_FORMS = ("condensed", "sparse")
 _MODEL_CACHE: dict[bytes, tuple[dict, tuple]] = {}
 _MODEL_CACHE_SIZE = 64
 _SOLVER_ATTRIBUTES = frozenset(("_solver", "_ext", "_solved_value", "_P_csc", "_P_perm", "_A_csc", "_A_perm",
-                                "_qp_patterns", "_w", "_data", "_data_q", "_data_l", "_data_u", "_data_next"))
+                                "_qp_patterns", "_w", "_data", "_data_q", "_data_l", "_data_u", "_data_next",
+                                "_cold_sense"))
+#: DAQP's exit flags (its documentation's names) as the status a step reports.
+_DAQP_STATUS = {1: "solved", 2: "solved (soft constraints violated)", -1: "primal infeasible",
+                -2: "cycling detected", -3: "unbounded", -4: "iteration limit reached", -5: "nonconvex",
+                -6: "initial working set overdetermined"}
 #: The attributes set_model sets (learnt from the first instance built; see set_model).
 _MODEL_NAMES: set[str] = set()
 #: What a LinearMpc carries from step to step (set by __init__ and reset, not by set_model).
@@ -113,6 +122,9 @@ class MpcSettings:
         OSQP's termination tolerances (on the QP as posed: inputs in rad, states in their units).
     qp_form : str
         "condensed" (the states eliminated; default) or "sparse" (states kept, dynamics as rows).
+    qp_solver : str or None
+        "daqp" (condensed form only) or "osqp"; see :data:`QP_SOLVERS`. None (the default):
+        DAQP for the condensed form, OSQP for the sparse one.
     slack_scale : float or None
         The slack's variable is eps / slack_scale; None: 1 / slack_linear_weight (see set_model).
     max_iterations : int
@@ -140,6 +152,14 @@ class MpcSettings:
     solver_eps_rel: float = 1e-4
     qp_form: str = "condensed"
     slack_scale: float | None = None
+    qp_solver: str | None = None
+
+    @property
+    def solver(self) -> str:
+        """The QP solver flown: ``qp_solver``, or by default DAQP for the condensed form and OSQP for the sparse."""
+        if self.qp_solver is not None:
+            return self.qp_solver
+        return "daqp" if self.qp_form == "condensed" else "osqp"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sample_time_s) and self.sample_time_s > 0):
@@ -154,6 +174,10 @@ class MpcSettings:
                     raise InputError(f"{name}[{i}] must be a finite number >= 0, got {v!r}")
         if self.qp_form not in QP_FORMS:
             raise InputError(f"qp_form must be one of {QP_FORMS}, got {self.qp_form!r}")
+        if self.qp_solver is not None and self.qp_solver not in QP_SOLVERS:
+            raise InputError(f"qp_solver must be one of {QP_SOLVERS}, got {self.qp_solver!r}")
+        if self.qp_solver == "daqp" and self.qp_form != "condensed":
+            raise InputError(f"qp_solver 'daqp' solves the condensed QP only, got qp_form {self.qp_form!r}")
         if self.slack_scale is not None and not (math.isfinite(self.slack_scale) and self.slack_scale > 0):
             raise InputError(f"slack_scale must be a finite number > 0, got {self.slack_scale!r}")
         for name in ("solver_eps_abs", "solver_eps_rel"):
@@ -544,10 +568,13 @@ class LinearMpc:
         return qp
 
     def _install_qp(self, qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values) -> None:
-        """Set OSQP up on the first model; write the new values in place on a model update."""
+        """Set the solver up on the first model; write the new values in place on a model update."""
         s, nz, nx, n_rows = self.settings, self._nz, self._nx, self._n_rows
         nv = nz - nx if s.qp_form == "condensed" else nz  # the QP's variables: [u; eps] or [x; u; eps]
         n_qp_rows = n_rows - (self._rows_box if s.qp_form == "condensed" else 0)
+        if s.solver == "daqp":
+            self._install_daqp(qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values, nv, n_qp_rows)
+            return
         if self._solver is None:
             self._P_csc, self._P_perm = _pattern_csc(qp_P_pattern, qp_P_values, (nv, nv))
             self._A_csc, self._A_perm = _pattern_csc(qp_A_pattern, qp_A_values, (n_qp_rows, nv))
@@ -575,6 +602,43 @@ class LinearMpc:
             infinity = self._solver.constant("OSQP_INFTY")
             self._l0 = np.clip(self._l0, -infinity, infinity)
             self._u0 = np.clip(self._u0, -infinity, infinity)
+
+    def _install_daqp(self, qp_P_pattern, qp_P_values, qp_A_pattern, qp_A_values, nv: int, n_qp_rows: int) -> None:
+        """DAQP on the dense condensed QP: set up on the first model, its H and A replaced on a model update.
+
+        DAQP (Arnstrom, Bemporad & Axehill, IEEE TAC 67(8), 2022) is a dual active-set method
+        for small dense QPs, the MPC's case (7 variables, 92 rows for the depth loop). It solves
+        each QP exactly (to its 1e-6 primal tolerance, instead of ADMM's 1e-3 here), and its
+        model keeps the last working set, so a warm-started step takes 1-2 iterations. A step
+        whose plan was dropped (``reset``) starts from an empty working set.
+        """
+        H_upper = np.zeros((nv, nv))
+        for (r, c), v in zip(qp_P_pattern, qp_P_values):
+            H_upper[r, c] = v
+        H = H_upper + np.triu(H_upper, 1).T
+        A = np.zeros((n_qp_rows, nv))
+        for (r, c), v in zip(qp_A_pattern, qp_A_values):
+            A[r, c] = v
+        infinity = 1e30  # DAQP_INF: a bound at or beyond it is no bound
+        self._l0 = np.clip(self._l0, -infinity, infinity)
+        self._u0 = np.clip(self._u0, -infinity, infinity)
+        rows_qp = slice(self._n_rows - n_qp_rows, self._n_rows)
+        if self._solver is None:
+            self._qp_patterns = (qp_P_pattern, qp_A_pattern)
+            self._solver = daqp.Model()
+            flag, _ = self._solver.setup(H, np.zeros(nv), A, self._u0[rows_qp].copy(), self._l0[rows_qp].copy())
+            if flag < 0:
+                raise InputError(f"DAQP could not set the QP up: {_DAQP_STATUS.get(flag, flag)} (exit flag {flag})")
+            self._solver.settings = {"iter_limit": self.settings.max_iterations}
+            self._ext = None  # no OSQP extension: _solve_step takes DAQP's path
+            self._solved_value = 1
+            self._cold_sense = np.zeros(n_qp_rows, dtype=np.int32)  # no constraint in the working set
+        else:
+            if (qp_P_pattern, qp_A_pattern) != self._qp_patterns:
+                raise InputError("model update changed the QP's sparsity pattern (dimensions differ)")
+            flag = self._solver.update(H=H, A=A)
+            if flag < 0:
+                raise InputError(f"DAQP could not take the new model: exit flag {flag}")
 
     def _condense(self, P_values, A_pattern, A_values):
         """Eliminate the predicted states with the dynamics rows: z = T v + G b, v = [u; eps].
@@ -791,19 +855,27 @@ class LinearMpc:
         w[su] = self.u_prev
         np.dot(self._M_step, w, out=self._data)  # q, l, u and the estimator's A_a est (see above)
         ext = self._ext
-        ext.update_data_vec(q=self._data_q, l=self._data_l, u=self._data_u)
-        if self.plan is None:  # a cold start (no warm start yet) may take longer; it happens once
-            self._solver.update_settings(max_iter=10 * self.settings.max_iterations)
-            ext.solve()
-            self._solver.update_settings(max_iter=self.settings.max_iterations)
+        if ext is None:  # DAQP
+            x, _, flag, info = self._solve_daqp()
+            status = _DAQP_STATUS.get(flag, f"DAQP exit flag {flag}")
+            solved = flag == self._solved_value
+            iterations = info["iterations"]
         else:
-            ext.solve()
-        info = ext.info
-        status = info.status
-        solved = info.status_val == self._solved_value
+            ext.update_data_vec(q=self._data_q, l=self._data_l, u=self._data_u)
+            if self.plan is None:  # a cold start (no warm start yet) may take longer; it happens once
+                self._solver.update_settings(max_iter=10 * self.settings.max_iterations)
+                ext.solve()
+                self._solver.update_settings(max_iter=self.settings.max_iterations)
+            else:
+                ext.solve()
+            info = ext.info
+            status = info.status
+            solved = info.status_val == self._solved_value
+            iterations = info.iter
         fallback = ""
         if solved:
-            x = ext.solution.x
+            if ext is not None:
+                x = ext.solution.x
             plan = x[self._qp_offset:self._qp_offset + self._nu]
             solved = math.isfinite(float(plan.sum()))
             if not solved:
@@ -813,7 +885,8 @@ class LinearMpc:
             self._plan_start = w[:-1].copy()  # what the plan was made from (its estimate: K_est w)
             u = self.plan[0]
             slack = max(0.0, float(x[-1]) * self._slack_scale)
-            act = int(np.count_nonzero(np.abs(ext.solution.y[self._qp_rows_from:]) > 1e-7))
+            duals = info["lam"] if ext is None else ext.solution.y[self._qp_rows_from:]
+            act = int(np.count_nonzero(np.abs(duals) > 1e-7))
         else:
             slack, act = math.nan, 0
             if self.plan is not None and self.plan_index + 1 < self._hu:
@@ -829,8 +902,21 @@ class LinearMpc:
         self.x_hat = self._data_next + self.Ba @ u
         self.u_prev = u
         elapsed = (time.perf_counter() - start) * 1e6
-        return MpcResult(u=u, status=status, solved=solved, iterations=info.iter, solve_time_us=elapsed,
+        return MpcResult(u=u, status=status, solved=solved, iterations=iterations, solve_time_us=elapsed,
                          max_slack=slack, active_constraints=act, fallback=fallback)
+
+    def _solve_daqp(self):
+        """DAQP on this step's QP: warm from the last working set, or cold (10x the iterations) without a plan."""
+        d = self._solver
+        if self.plan is None:  # no plan to warm-start from (the first step, after reset): an empty working set
+            d.update(f=self._data_q, bupper=self._data_u, blower=self._data_l, sense=self._cold_sense)
+            d.settings = {"iter_limit": 10 * self.settings.max_iterations}
+            try:
+                return d.solve()
+            finally:
+                d.settings = {"iter_limit": self.settings.max_iterations}
+        d.update(f=self._data_q, bupper=self._data_u, blower=self._data_l)
+        return d.solve()
 
 
 def clamp_input(u: list[float], u_prev: list[float], limits: list[tuple[float, float, float]]) -> list[float]:
