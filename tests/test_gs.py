@@ -153,6 +153,35 @@ def test_velocity_form_equals_the_point_design_at_frozen_speed(bank):
     assert fine == pytest.approx(coarse / 2, rel=0.1)
 
 
+def test_the_grid_cache_gives_the_matrices_a_loop_would_compute(bank):
+    """The discretized grid is shared by loops built from the same points and arguments (one per run of a
+    campaign): the same matrices as computed afresh, read-only, and never another bank's or sample time's."""
+    import copy
+
+    from infante_control.scheduled import velocity_form
+
+    v = bank["loops"]["vertical"]
+
+    def loop(points, ts=0.1):
+        return VelocityFormLoop(points, N_VERTICAL, 2, None, ts, 0.4363, 0.5236, (2.0, 0.2), n_int=2)
+
+    velocity_form._GRID_CACHE.clear()
+    computed = loop(v["points"])
+    cached = loop(copy.deepcopy(v["points"]))
+    assert len(velocity_form._GRID_CACHE) == 1 and all(a is b for a, b in zip(cached._M, computed._M))
+    velocity_form._GRID_CACHE.clear()
+    fresh = loop(v["points"])
+    for a, b in zip(fresh._M, cached._M):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="read-only"):
+        cached._M[0][0, 0] = 1.0
+    other = copy.deepcopy(v["points"])
+    other[3]["K"] = (np.asarray(other[3]["K"]) * 1.01).tolist()
+    changed = loop(other)
+    assert not np.array_equal(changed.matrix(other[3]["speed"]), fresh.matrix(other[3]["speed"]))
+    assert not np.array_equal(loop(v["points"], ts=0.05).matrix(1.5), fresh.matrix(1.5))
+
+
 def test_no_transient_when_the_speed_changes_at_an_equilibrium(bank):
     """No trim values: at equilibrium (y' = 0, e = 0) a scheduling change leaves the fins alone."""
     v = bank["loops"]["vertical"]

@@ -34,6 +34,20 @@ from infante_core.errors import InputError
 from infante_control.common.lti import zoh_discretize
 from infante_control.scheduled.bank import interpolate_gain
 
+#: The discretized grid of a loop, shared by every loop of the process with the same points, sizes,
+#: filter, sample time and grid (a campaign builds an autopilot per run from the same bank; the
+#: ~300 matrix exponentials cost about 20 ms). Read-only arrays: a write would be a bug.
+_GRID_CACHE: dict[bytes, tuple[np.ndarray, list[np.ndarray]]] = {}
+_GRID_CACHE_SIZE = 16
+
+
+def _grid_key(points: list[dict], *numbers) -> bytes:
+    """A key that changes with any number of the points (speed, K, filter) or of the loop's arguments."""
+    parts = [repr(numbers).encode()]
+    for p in points:
+        parts += [repr((p["speed"], p.get("filter_rad_s"))).encode(), np.asarray(p["K"], dtype=float).tobytes()]
+    return b"\0".join(parts)
+
 
 def split_gain(K: np.ndarray, n_meas: int, m: int, n_int: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """K = [K_y (m x n_meas), K_i (m x n_int), K_f (m x m)] as in the SOF measurement order."""
@@ -120,14 +134,23 @@ class VelocityFormLoop:
         self.error_limits = [float(v) for v in limits]
         self.ts, self.wf = sample_time_s, filter_rad_s
         self.u_limit, self.rate_limit, self.error_limit = u_limit, rate_limit, error_limit
-        lo, hi = points[0]["speed"], points[-1]["speed"]
-        self.grid = np.round(np.arange(lo, hi + 1e-9, grid_step), 6)
         self.grid_step = grid_step
-        mats = [zoh_discretize(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m,
-                                                  self.filter_at(float(s)), n_int), sample_time_s)
-                for s in self.grid]
-        # one matrix per grid speed acting on [eta; u; y'; e]: new [eta; u] = M @ that
-        self._M = [np.hstack([a, b]) for a, b in mats]
+        key = _grid_key(points, n_meas, m, n_int, filter_rad_s, sample_time_s, grid_step)
+        cached = _GRID_CACHE.get(key)
+        if cached is None:
+            lo, hi = points[0]["speed"], points[-1]["speed"]
+            grid = np.round(np.arange(lo, hi + 1e-9, grid_step), 6)
+            mats = [zoh_discretize(*velocity_matrices(interpolate_gain(points, float(s)), n_meas, m,
+                                                      self.filter_at(float(s)), n_int), sample_time_s)
+                    for s in grid]
+            # one matrix per grid speed acting on [eta; u; y'; e]: new [eta; u] = M @ that
+            matrices = [np.hstack([a, b]) for a, b in mats]
+            for array in [grid, *matrices]:
+                array.flags.writeable = False
+            if len(_GRID_CACHE) >= _GRID_CACHE_SIZE:
+                _GRID_CACHE.pop(next(iter(_GRID_CACHE)))
+            cached = _GRID_CACHE[key] = (grid, matrices)
+        self.grid, self._M = cached[0], list(cached[1])
         self.reset()
 
     def filter_at(self, speed: float) -> float:
