@@ -53,6 +53,36 @@ def write_bag(path: Path, n: int = 200, close: bool = True, **kwargs) -> BagWrit
     return writer
 
 
+def test_the_lean_message_path_writes_the_bytes_mcaps_own_add_message_writes(tmp_path, monkeypatch):
+    """BagWriter appends each message to mcap's open chunk itself (no Message object per message): the
+    file is byte for byte what mcap's Writer.add_message makes, over several chunks, every channel,
+    log times out of order and both flush paths (chunk full, flush timer)."""
+    # serialized once: rclpy's CDR leaves its padding bytes as they were in memory
+    messages = [[(topic, serialize_message(msg)) for topic, msg in sample_messages(i).items()] for i in range(300)]
+
+    def written(path: Path, chunk_size: int) -> bytes:
+        writer = BagWriter(path, chunk_size=chunk_size, wall_clock=lambda: 0.0)
+        for topic, msgtype in TOPICS.items():
+            writer.add_topic(topic, msgtype)
+        for i in range(300):
+            for topic, data in messages[i]:
+                log_time = (i + (7 if i % 50 == 3 else 0)) * 10_000_000  # a few late and early log times
+                writer.write(topic, data, log_time_ns=log_time)
+            if i == 120:
+                writer.flush()
+        writer.close()
+        return (path / f"{path.name}_0.mcap").read_bytes()
+
+    for chunk_size in (4096, 768 * 1024):
+        lean = written(tmp_path / f"lean{chunk_size}" / "bag", chunk_size)
+        with monkeypatch.context() as patch:
+            patch.setattr(BagWriter, "_append_message", lambda self, channel, log, publish, data:
+                          self._writer.add_message(channel, log_time=log, data=data, publish_time=publish, sequence=0))
+            own = written(tmp_path / f"own{chunk_size}" / "bag", chunk_size)
+        assert lean == own, chunk_size
+    assert sum(1 for _ in read_messages(tmp_path / "lean4096" / "bag")) == 300 * len(TOPICS)
+
+
 def test_schema_carries_every_dependency():
     schema = MessageDefinitions().schema("nav_msgs/msg/Odometry")
     for dep in ("MSG: std_msgs/Header", "MSG: builtin_interfaces/Time", "MSG: geometry_msgs/PoseWithCovariance",

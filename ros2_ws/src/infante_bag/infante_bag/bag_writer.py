@@ -34,6 +34,8 @@ from pathlib import Path
 import mcap.writer
 import yaml
 from infante_core.errors import InfanteError
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 LIBRARY = "infante_bag 0.1 (mcap python)"
@@ -80,6 +82,23 @@ def _use_zstd_level(level: int) -> None:
     if isinstance(getattr(mcap.writer, "zstandard", None), _LevelledZstd):
         mcap.writer.zstandard.level = level
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
+
+#: A Message record's head as MCAP writes it: opcode, record length (the 22 bytes of fields and the
+#: data), channel id, sequence, log time, publish time (mcap.records.Message.write, in one pack).
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_FIELDS_BYTES = 22
+
+
+class _PackedMessageIndex(MessageIndex):
+    """mcap's MessageIndex record, its (log time, offset) entries written in one pack (the same bytes)."""
+
+    def write(self, stream) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        flat = [value for entry in self.records for value in entry]
+        stream.write(struct.pack(f"<{len(flat)}Q", *flat))
+        stream.finish_record()
 
 
 class BagError(InfanteError, RuntimeError):
@@ -306,6 +325,11 @@ class BagWriter:
                        "lz4": CompressionType.LZ4}[self.compression]
         self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=compression)
         self._writer.start(profile="ros2", library=LIBRARY)
+        # The writer's own statistics and open chunk, which _append_message fills as its add_message does
+        # (mcap is pinned: tests/test_recorder.py holds the two paths to the same bytes).
+        self._statistics = self._writer._Writer__statistics
+        self._chunk_builder = self._writer._Writer__chunk_builder
+        self._finalize_chunk = self._writer._Writer__finalize_chunk
         self._schemas: dict[str, int] = {}
         self._schema_texts: dict[str, str] = {}
         self._last_flush = self.wall_clock()
@@ -350,15 +374,52 @@ class BagWriter:
         if publish_time_ns is None:
             publish_time_ns = stamp_from_cdr(data, entry.stamp_offset) if entry.stamped else None
             publish_time_ns = log_time_ns if publish_time_ns is None or publish_time_ns < 0 else publish_time_ns
-        _use_zstd_level(self.zstd_level)
-        self._writer.add_message(entry.channel_id, log_time=log_time_ns, data=bytes(data),
-                                 publish_time=int(publish_time_ns), sequence=0)
+        self._append_message(entry.channel_id, log_time_ns, int(publish_time_ns), data)
         entry.count += 1
         self.first_ns = log_time_ns if self.first_ns is None else min(self.first_ns, log_time_ns)
         self.last_ns = log_time_ns if self.last_ns is None else max(self.last_ns, log_time_ns)
         now = self.wall_clock()
         if now - self._last_flush >= self.flush_period_s:
             self.flush()
+
+    def _append_message(self, channel_id: int, log_time_ns: int, publish_time_ns: int, data: bytes) -> None:
+        """What ``mcap.writer.Writer.add_message`` does for a chunked file, without its per-message objects.
+
+        The same statistics, the same message index entry (log time, offset in the chunk), the same
+        record bytes, and the chunk closed at the same size; about a third of the CPU (no Message
+        dataclass, one struct pack instead of five, no seek back to write the length).
+        ``mcap``'s writer still does everything else: chunks, compression, indexes, summary.
+        """
+        if type(data) is not bytes:
+            data = bytes(data)  # a bytearray or memoryview: its bytes, as add_message would store them
+        stats, chunk = self._statistics, self._chunk_builder
+        if stats.message_count == 0:
+            stats.message_start_time = log_time_ns
+        elif log_time_ns < stats.message_start_time:
+            stats.message_start_time = log_time_ns
+        if log_time_ns > stats.message_end_time:
+            stats.message_end_time = log_time_ns
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if chunk.num_messages == 0:
+            chunk.message_start_time = log_time_ns
+        elif log_time_ns < chunk.message_start_time:
+            chunk.message_start_time = log_time_ns
+        if log_time_ns > chunk.message_end_time:
+            chunk.message_end_time = log_time_ns
+        index = chunk.message_indices.get(channel_id)
+        if not index:
+            index = chunk.message_indices[channel_id] = _PackedMessageIndex(channel_id=channel_id, records=[])
+        buffer = chunk.record_writer._buffer  # replaced by a new one each time the chunk ends
+        offset = buffer.tell()
+        index.records.append((log_time_ns, offset))
+        chunk.num_messages += 1
+        buffer.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIELDS_BYTES + len(data), channel_id, 0,
+                                        log_time_ns, publish_time_ns))
+        buffer.write(data)
+        if buffer.tell() > self.chunk_size:  # the writer's __maybe_finalize_chunk: count > chunk_size
+            _use_zstd_level(self.zstd_level)
+            self._finalize_chunk()
 
     def flush(self) -> None:
         """Write the open chunk and flush the file (what a kill would otherwise lose)."""
