@@ -153,6 +153,36 @@ def test_velocity_form_equals_the_point_design_at_frozen_speed(bank):
     assert fine == pytest.approx(coarse / 2, rel=0.1)
 
 
+def test_the_compiled_loop_step_is_the_python_reference_to_the_last_bits(bank):
+    """The compiled sample (numba) against the Python reference over dispersed speeds, measurements,
+    errors and feed-forwards, large enough to drive the fins onto their stops and rate limits (the
+    anti-windup, the move scaled as one, the per-fin clips all act): the commands agree to 1e-12
+    and the saturation flags exactly, both loops."""
+    rng = np.random.default_rng(7)
+    v, h = bank["loops"]["vertical"], bank["loops"]["heading"]
+    cases = [(v["points"], N_VERTICAL, 2, (2.0, 0.2), 2), (h["points"], 2, 1, 0.5, 1)]
+    for points, n_meas, m, error_limit, n_int in cases:
+        loops = [VelocityFormLoop(points, n_meas, m, None, 0.1, 0.4363, 0.5236, error_limit, n_int=n_int,
+                                  compiled=compiled) for compiled in (True, False)]
+        acted = {"saturated": 0, "free": 0}
+        for k in range(3000):
+            if k % 100 == 0:  # from anywhere, and often from next to a stop
+                u0 = rng.uniform(-0.4, 0.4, m) if k % 200 else rng.choice([-1.0, 1.0], m) * rng.uniform(0.38, 0.43, m)
+                for loop in loops:
+                    loop.reset(u0=u0)
+            scale = 10.0 ** rng.uniform(-3, 0.5)
+            speed = float(rng.uniform(0.8, 2.7))
+            y = rng.normal(0.0, scale, n_meas)
+            error = rng.normal(0.0, scale, n_int) if n_int > 1 else float(rng.normal(0.0, scale))
+            feedforward = rng.uniform(-0.05, 0.05, m) if k % 3 == 0 else None
+            (u_c, sat_c), (u_r, sat_r) = (loop.step(speed, y, error, feedforward) for loop in loops)
+            np.testing.assert_allclose(u_c, u_r, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(loops[0]._x, loops[1]._x, rtol=0, atol=1e-12)
+            assert sat_c == sat_r
+            acted["saturated" if sat_c else "free"] += 1
+        assert min(acted.values()) > 300, acted  # both regimes exercised
+
+
 def test_the_grid_cache_gives_the_matrices_a_loop_would_compute(bank):
     """The discretized grid is shared by loops built from the same points and arguments (one per run of a
     campaign): the same matrices as computed afresh, read-only, and never another bank's or sample time's."""

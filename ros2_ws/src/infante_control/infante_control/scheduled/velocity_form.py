@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 from infante_core.errors import InputError
+from numba import njit
 
 from infante_control.common.lti import zoh_discretize
 from infante_control.scheduled.bank import interpolate_gain
@@ -103,6 +104,68 @@ def _check_loop_arguments(points, n_meas, m, n_int, sample_time_s, u_limit, rate
                              f"([K_y, K_i, K_f]), got shape {K.shape}")
 
 
+@njit(cache=True, nogil=True)
+def _loop_step(M, x, m, n_meas, u_applied, y, y_prev, has_prev, ts, errors, error_limits, lim, rate):
+    """The sample of :meth:`VelocityFormLoop._step_reference` after its feed-forward, compiled (numba).
+
+    ``x`` = [eta; u; y'; e] is updated in place; ``u_applied`` is the command sent last (before the
+    feed-forward's shift). The same operations in the same order as the reference, on float64:
+    the derivative of the measurements, the saturated errors, the update (a row-by-column sum
+    instead of BLAS's, so the two may differ in the last bits), the anti-windup, the move scaled
+    as one, the per-fin rate and box. Returns whether the command is saturated.
+    """
+    n_int = errors.shape[0]
+    for i in range(n_meas):
+        x[2 * m + i] = (y[i] - y_prev[i]) / ts if has_prev else 0.0
+    any_error = False
+    for i in range(n_int):
+        e = min(max(errors[i], -error_limits[i]), error_limits[i])
+        x[2 * m + n_meas + i] = e
+        any_error = any_error or e != 0.0
+    new = _small_product(M, x)
+    if any_error:
+        pushes = False
+        for i in range(m):
+            if (new[m + i] > lim and new[i] > 0) or (new[m + i] < -lim and new[i] < 0):
+                pushes = True
+        if pushes:
+            for i in range(n_int):
+                x[2 * m + n_meas + i] = 0.0
+            new = _small_product(M, x)
+    saturated = False
+    if m > 1:
+        scale = 1.0
+        for i in range(m):
+            step_i = new[m + i] - u_applied[i]
+            room = (lim - u_applied[i]) if step_i > 0 else (-lim - u_applied[i])
+            if abs(step_i) > 1e-15 and abs(step_i) > abs(room):
+                scale = min(scale, max(room / step_i, 0.0))
+        if scale < 1.0:
+            for i in range(m):
+                new[m + i] = u_applied[i] + scale * (new[m + i] - u_applied[i])
+            saturated = True
+    for i in range(m):
+        u_old = u_applied[i]
+        eta_i = min(max(new[i], -rate), rate)
+        u_i = min(max(new[m + i], -lim, u_old - rate * ts), lim, u_old + rate * ts)
+        if u_i != new[m + i]:
+            saturated, eta_i = True, 0.0
+        x[i], x[m + i] = eta_i, u_i
+    return saturated
+
+
+@njit(cache=True, nogil=True)
+def _small_product(M, x):
+    """M @ x summed row by row, left to right."""
+    out = np.zeros(M.shape[0])
+    for r in range(M.shape[0]):
+        total = 0.0
+        for c in range(M.shape[1]):
+            total += M[r, c] * x[c]
+        out[r] = total
+    return out
+
+
 class VelocityFormLoop:
     """One scheduled loop (vertical or heading) in velocity form.
 
@@ -122,16 +185,22 @@ class VelocityFormLoop:
         Saturation of each integrated error [its unit].
     grid_step : float
         Speed grid for the discretized matrices [m/s].
+    compiled : bool
+        Each sample through the compiled kernel (:func:`_loop_step`; default) or through the
+        Python reference (:meth:`_step_reference`), which the tests hold it to.
     """
 
     def __init__(self, points: list[dict], n_meas: int, m: int, filter_rad_s: float, sample_time_s: float,
-                 u_limit: float, rate_limit: float, error_limit, grid_step: float = 0.01, n_int: int = 1):
+                 u_limit: float, rate_limit: float, error_limit, grid_step: float = 0.01, n_int: int = 1,
+                 compiled: bool = True):
         self.points, self.n_meas, self.m, self.n_int = points, n_meas, m, n_int
+        self.compiled = bool(compiled)
         limits = [error_limit] * n_int if np.isscalar(error_limit) else list(error_limit)
         if len(limits) != n_int:
             raise InputError(f"error_limit needs {n_int} entries, got {error_limit!r}")
         _check_loop_arguments(points, n_meas, m, n_int, sample_time_s, u_limit, rate_limit, limits, grid_step)
         self.error_limits = [float(v) for v in limits]
+        self._error_limits = np.array(self.error_limits)
         self.ts, self.wf = sample_time_s, filter_rad_s
         self.u_limit, self.rate_limit, self.error_limit = u_limit, rate_limit, error_limit
         self.grid_step = grid_step
@@ -183,6 +252,27 @@ class VelocityFormLoop:
         the last sample shifts the loop's own last output, so the limits, the rate limit and the
         anti-windup act on the sum, and the integrators need not build it up.
         """
+        if not self.compiled:
+            return self._step_reference(speed, y, error, feedforward)
+        m, x = self.m, self._x
+        u_applied = x[m:2 * m].copy()  # the last command sent: the rate limit is from it
+        if feedforward is not None:
+            ff = [float(v) for v in feedforward]
+            previous = self.ff_prev if self.ff_prev is not None else [0.0] * m
+            x[m:2 * m] += np.array([a - b for a, b in zip(ff, previous)])
+            self.ff_prev = ff
+        y = np.array(y, dtype=float)
+        errors = np.array([error] if self.n_int == 1 and np.isscalar(error) else error, dtype=float)
+        y_prev = self.y_prev
+        has_prev = y_prev is not None
+        saturated = _loop_step(self.matrix(speed), x, m, self.n_meas, u_applied, y,
+                               np.asarray(y_prev, dtype=float) if has_prev else y, has_prev, self.ts, errors,
+                               self._error_limits, float(self.u_limit), float(self.rate_limit))
+        self.y_prev = y
+        return x[m:2 * m].copy(), saturated
+
+    def _step_reference(self, speed: float, y: np.ndarray, error, feedforward=None) -> tuple[np.ndarray, bool]:
+        """:meth:`step` in Python, element by element: the compiled kernel's reference."""
         m, n_meas, n_int, x = self.m, self.n_meas, self.n_int, self._x
         u_applied = x[m:2 * m].tolist()  # the last command sent: the rate limit is from it
         if feedforward is not None:
