@@ -181,6 +181,56 @@ def test_daqp_flies_the_qp_osqp_solves_to_a_tight_tolerance(params):
     assert np.max(np.abs(loose - osqp)) > 10 * np.max(np.abs(daqp - osqp))  # OSQP at the preset's 1e-3 is rougher
 
 
+@pytest.mark.parametrize("solver", ["daqp", "osqp"])
+def test_the_compiled_step_is_the_numpy_reference_to_the_last_bits(params, solver):
+    """The arithmetic around the solve in numba (pose, the measured fins, the plan's input and the next
+    estimate) against the numpy step as first written: the whole pulse case in closed loop, on a plant
+    20 % off in its stern planes and 2 % heavy (the estimator's correction and the fins' limits at work),
+    gives the same fins to 1e-12 rad with DAQP (exact), 1e-9 with OSQP (ADMM at the preset's 1e-3
+    tolerance carries a last-bit difference on into its iterates: measured 5.6e-12)."""
+    preset = load_preset("tuned")
+    preset = dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, qp_solver=solver),
+                                 heading=dataclasses.replace(preset.heading, qp_solver=solver))
+    plant = params.replace(buoyancy_ratio=0.98, Z_ds=params.Z_ds * 0.8, M_ds=params.M_ds * 0.8)
+    runs = []
+    for compiled in (True, False):
+        ap = MpcAutopilot(params, preset)
+        ap.vertical.compiled = ap.heading.compiled = compiled
+        sim = Simulator(plant, dt=0.01, initial_depth=10.0, current=CurrentConfig((0.0, 0.2, 0.0)))
+        guidance = Guidance(DepthProfile("pulse", depth_m=10.0, amplitude_m=8.0, start_s=5.0, period_s=60.0),
+                            SpeedProfile(2.0), None, 0.3)
+        runs.append(run(sim, ap, guidance, 60.0))
+    for fin in ("bow", "stern", "rudder"):
+        np.testing.assert_allclose(runs[0]["command"][fin], runs[1]["command"][fin], rtol=0,
+                                   atol=1e-12 if solver == "daqp" else 1e-9)
+    assert np.max(np.abs(runs[0]["command"]["stern"])) > 0.1  # the fins did move
+    assert runs[0]["status"]["max_slack"].max() == pytest.approx(runs[1]["status"]["max_slack"].max(), abs=1e-12)
+    if solver == "osqp":
+        return  # (ADMM's iteration limit on the dive below is met or missed by a last bit: its status differs)
+    # what each step reports: the active rows and the slack, through a dive that rides the pitch bound
+    loops = [LinearMpc(ap.vertical.model, preset.vertical, compiled=compiled) for compiled in (True, False)]
+    x = np.array([0.0, 0.0, 10.0, 0.0])
+    active = []
+    for _ in range(60):
+        fast, slow = (mpc.step(np.array([x[2], x[3], x[1]]), np.array([30.0, 0.0, 0.0])) for mpc in loops)
+        assert (fast.active_constraints, fast.fallback) == (slow.active_constraints, slow.fallback)
+        assert fast.max_slack == pytest.approx(slow.max_slack, abs=1e-12)
+        active.append(fast.active_constraints)
+        x = loops[0].Ad @ x + loops[0].Bd @ fast.u
+    assert max(active) >= 2
+
+
+def test_a_wrong_sized_measurement_is_named_not_read_past():
+    model = PlantModel(A=np.array([[0.0, 1.0], [0.0, 0.0]]), B=np.array([[0.0], [1.0]]), B_d=np.array([[0.0], [1.0]]),
+                       C_meas=np.eye(2), C_y=np.array([[1.0, 0.0]]), C_soft=np.array([[0.0, 1.0]]),
+                       u_min=np.array([-1.0]), u_max=np.array([1.0]), du_max=np.array([0.2]))
+    mpc = LinearMpc(model, MpcSettings(0.1, 20, 3, (1.0,), (0.0,), (0.1,), (0.5,)))
+    with pytest.raises(ValueError, match="2, 1 and 1 entries.*\\(3,\\)"):
+        mpc.step(np.zeros(3), np.array([5.0]))
+    with pytest.raises(ValueError, match="reference_rate"):
+        mpc.step(np.zeros(2), np.array([5.0]), np.zeros(4))
+
+
 def test_a_solver_that_does_not_fit_the_form_is_named():
     base = dict(sample_time_s=0.1, prediction_horizon=5, control_horizon=2, output_weights=(1.0,),
                 input_weights=(0.0,), input_rate_weights=(1.0,), soft_limits=(1.0,))

@@ -18,6 +18,7 @@
   <exec_depend>python3-cvxpy-pip</exec_depend>
   <exec_depend>python3-daqp-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-osqp-pip</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-slycot-pip</exec_depend>

@@ -57,6 +57,7 @@ import scipy.sparse as sp
 from infante_core.errors import InputError
 
 from infante_control.common.lti import zoh_discretize
+from infante_control.mpc import step_kernels
 
 QP_FORMS = ("condensed", "sparse")
 #: "daqp": a dual active-set solver on the dense condensed QP (exact, warm-started from the last
@@ -286,10 +287,14 @@ class LinearMpc:
     ----------
     model : PlantModel
     settings : MpcSettings
+    compiled : bool
+        The arithmetic around the solve through :mod:`~infante_control.mpc.step_kernels`
+        (default), or through numpy as first written (the kernels' reference, ``False``).
     """
 
-    def __init__(self, model: PlantModel, settings: MpcSettings):
+    def __init__(self, model: PlantModel, settings: MpcSettings, compiled: bool = True):
         self.settings = settings
+        self.compiled = bool(compiled)
         self._solver: osqp.OSQP | None = None
         self.set_model(model)
         self.reset()
@@ -735,6 +740,7 @@ class LinearMpc:
         self._step_sizes = (nw, nv, nr)
         model = self.model
         self._limits = list(zip(model.u_min.tolist(), model.u_max.tolist(), model.du_max.tolist()))
+        self._u_lo, self._u_hi, self._du_max = model.u_min.copy(), model.u_max.copy(), model.du_max.copy()
 
     def _make_step_buffers(self) -> None:
         """The per-step work vectors: w, and [q; l; u; next] with its four parts as views of one array.
@@ -748,6 +754,7 @@ class LinearMpc:
         d = self._data
         self._data_q, self._data_l = d[:nv], d[nv:nv + nr]
         self._data_u, self._data_next = d[nv + nr:nv + 2 * nr], d[nv + 2 * nr:]
+        self._zero_rate = np.zeros(self.ny)
 
     # ------------------------------------------------------------------ run time
     def predicted_outputs(self) -> np.ndarray | None:
@@ -804,11 +811,25 @@ class LinearMpc:
             ``safe`` (no solution: the caller must apply its safe command).
         """
         start = time.perf_counter()
+        y_meas = np.asarray(y_meas, dtype=float)
+        reference = np.asarray(reference, dtype=float)
+        if reference_rate is not None:
+            reference_rate = np.asarray(reference_rate, dtype=float)
+        if (y_meas.shape != (self.p,) or reference.shape != (self.ny,)
+                or (reference_rate is not None and reference_rate.shape != (self.ny,))):
+            raise InputError(f"LinearMpc.step: y_meas, reference and reference_rate must have {self.p}, {self.ny} "
+                             f"and {self.ny} entries, got shapes {y_meas.shape}, {reference.shape}, "
+                             f"{None if reference_rate is None else reference_rate.shape}")
         if not self.initialized:
             # start the estimate at the first measurement (unmeasured states 0, no disturbance)
             self.x_hat = np.concatenate([np.linalg.pinv(self.model.C_meas) @ y_meas, np.zeros(self.nd)])
             self.initialized = True
-        if u_applied is not None and self.plan is not None:
+        if u_applied is not None and self.plan is not None and self.compiled:
+            u_applied = np.asarray(u_applied, dtype=float)
+            if u_applied.shape == self.u_prev.shape:  # not finite: ignored (the kernel's third value)
+                self.x_hat, self.u_prev, _ = step_kernels.measured_input(u_applied, self.u_prev, self.x_hat, self.Ba,
+                                                                         self._u_lo, self._u_hi)
+        elif u_applied is not None and self.plan is not None:
             u_applied = np.asarray(u_applied, dtype=float)
             if u_applied.shape == self.u_prev.shape and np.all(np.isfinite(u_applied)):
                 # the prediction assumed u_prev; the plant got u_applied, which no actuator puts
@@ -847,13 +868,17 @@ class LinearMpc:
                     start: float) -> MpcResult:
         """Pose and solve this step's QP; apply the plan, or the shifted plan, or hold."""
         w = self._w
-        sx, sy, sr, srr, su = self._w_slices
-        w[sx] = self.x_hat
-        w[sy] = y_meas
-        w[sr] = reference
-        w[srr] = 0.0 if reference_rate is None else reference_rate
-        w[su] = self.u_prev
-        np.dot(self._M_step, w, out=self._data)  # q, l, u and the estimator's A_a est (see above)
+        if self.compiled:
+            rate = self._zero_rate if reference_rate is None else reference_rate
+            step_kernels.pose(self._M_step, w, self.x_hat, y_meas, reference, rate, self.u_prev, self._data)
+        else:
+            sx, sy, sr, srr, su = self._w_slices
+            w[sx] = self.x_hat
+            w[sy] = y_meas
+            w[sr] = reference
+            w[srr] = 0.0 if reference_rate is None else reference_rate
+            w[su] = self.u_prev
+            np.dot(self._M_step, w, out=self._data)  # q, l, u and the estimator's A_a est (see above)
         ext = self._ext
         if ext is None:  # DAQP
             x, _, flag, info = self._solve_daqp()
@@ -873,6 +898,21 @@ class LinearMpc:
             solved = info.status_val == self._solved_value
             iterations = info.iter
         fallback = ""
+        if solved and self.compiled:
+            if ext is not None:
+                x, duals = ext.solution.x, ext.solution.y[self._qp_rows_from:]
+            else:
+                duals = info["lam"]
+            code, plan, u, slack, act, x_next = step_kernels.finish(
+                x, duals, self._qp_offset, self._hu, self.m, self._slack_scale, self.u_prev, self._u_lo, self._u_hi,
+                self._du_max, self._data_next, self.Ba)
+            if code == 0:  # the common case; otherwise the reference's handling below (not finite: fall back)
+                self.plan, self.plan_index = plan, 0
+                self._plan_start = w[:-1].copy()
+                self.x_hat, self.u_prev = x_next, u
+                return MpcResult(u=u, status=status, solved=True, iterations=iterations,
+                                 solve_time_us=(time.perf_counter() - start) * 1e6, max_slack=slack,
+                                 active_constraints=act, fallback="")
         if solved:
             if ext is not None:
                 x = ext.solution.x
