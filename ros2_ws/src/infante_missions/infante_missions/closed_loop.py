@@ -144,8 +144,8 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
     sp_rows, cmd_rows, status = [], [], []
     s = sim.state
     m = sim.measure_flat()
-    odo = [np.array([[m[0], s[0], s[1], s[2], s[3], s[4], s[5], *m[7:13]]])]
-    act = [np.array([[m[0], s[12], s[13], s[14], s[15]]])]
+    # the true states and the readings at t = 0, then a block per advance
+    state_blocks, reading_blocks = [np.array([s], dtype=float)], [np.array([m], dtype=float)]
     k = 0
     while True:
         # the instant k: what autopilot_measurement gives (the depth sensor's z, the speed log's speed, yaw wrapped)
@@ -158,14 +158,18 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
         if n <= 0:
             break
         states, readings = sim.advance(n)  # the steps to the next instant, each with its reading
-        odo.append(np.column_stack([readings[:, 0], states[:, :6], readings[:, 7:13]]))
-        act.append(np.column_stack([readings[:, 0], states[:, 12:16]]))
+        state_blocks.append(states)
+        reading_blocks.append(readings)
         k += n
         if n < every:  # the run ends between two instants
             break
         s, m = sim.state, tuple(readings[-1].tolist())
-    return _series_and_metrics(sim, guidance, {"odometry": np.vstack(odo), "setpoint": sp_rows, "command": cmd_rows,
-                                               "actuators": np.vstack(act), "status": status})
+    states, readings = np.vstack(state_blocks), np.vstack(reading_blocks)
+    # the odometry: time, the true pose, the sensed velocities and rates; the actuators: time, the fins and thrust
+    odometry = np.column_stack([readings[:, 0], states[:, :6], readings[:, 7:13]])
+    actuators = np.column_stack([readings[:, 0], states[:, 12:16]])
+    return _series_and_metrics(sim, guidance, {"odometry": odometry, "setpoint": sp_rows, "command": cmd_rows,
+                                               "actuators": actuators, "status": status})
 
 
 def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: float,

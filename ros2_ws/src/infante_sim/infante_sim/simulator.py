@@ -87,6 +87,10 @@ class CommandCheck:
     reason: str = ""
 
 
+#: A command taken as it was (frozen: one instance serves every such command).
+_ACCEPTED = CommandCheck(True)
+
+
 @dataclasses.dataclass(frozen=True)
 class Measurement:
     """What the vehicle's sensors report at one instant (NED/FRD, ground-referenced velocity).
@@ -213,6 +217,18 @@ class Simulator:
         A non-finite or malformed command is rejected (counted; the last valid command is
         held). A command beyond the limits is saturated and flagged.
         """
+        p = self.params
+        try:  # the common case: four finite floats within the limits, checked in one pass
+            bow, stern, rudder, thrust = (float(c) for c in command)
+            fin = p.fin_limit
+            if (-fin <= bow <= fin and -fin <= stern <= fin and -fin <= rudder <= fin
+                    and p.thrust_min <= thrust <= p.thrust_max):
+                self.command = (bow, stern, rudder, thrust)
+                self.last_command_time = self.time
+                self.in_safe_mode = False
+                return _ACCEPTED
+        except (TypeError, ValueError):
+            pass
         try:
             values = [float(c) for c in command]
         except (TypeError, ValueError):
@@ -226,7 +242,6 @@ class Simulator:
             if not math.isfinite(value):
                 self.rejected_commands += 1
                 return CommandCheck(False, reason=f"command field '{name}' is not finite: {value!r}")
-        p = self.params
         limits = [(-p.fin_limit, p.fin_limit)] * 3 + [(p.thrust_min, p.thrust_max)]
         clipped = []
         saturated = []
@@ -352,8 +367,10 @@ class Simulator:
             raise SimulationDiverged(
                 f"state became non-finite at t = {self.time + self.dt:.3f} s (command {command}); "
                 "simulation stopped")
-        times = np.array([(first + i + 1) * self.dt for i in range(n)])
-        return states, np.column_stack([times, readings])
+        out = np.empty((n, 17))
+        out[:, 0] = np.arange(first + 1, first + n + 1) * self.dt  # (first + i + 1) dt, as step() counts time
+        out[:, 1:] = readings
+        return states, out
 
     def measure(self) -> Measurement:
         """The sensors' view of the current state (noise added when configured)."""
