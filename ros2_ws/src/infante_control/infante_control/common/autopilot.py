@@ -218,6 +218,20 @@ class HeadingUnwrapper:
         return self.value + wrap_angle(psi_ref - self.value)
 
 
+@lru_cache(maxsize=4096)
+def _shared_linearization(params: InfanteParameters, speed: float) -> LinearModel:
+    """``linearize_full(params, speed)``, shared by every PlantFamily of the process, its arrays read-only.
+
+    A campaign builds an autopilot per run on the same nominal plant: the trims and Jacobians of
+    its grid speeds (a least-squares trim each, a few ms) are then computed once per process.
+    """
+    model = linearize_full(params, speed)
+    for value in [*vars(model).values(), *vars(model.trim).values()]:
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return model
+
+
 class PlantFamily:
     """Linearizations of the plant on a speed grid (computed once per speed, cached).
 
@@ -234,7 +248,7 @@ class PlantFamily:
         #: Step of the speed grid [m/s]; None: linearize at the speed asked (to 1e-6 m/s), as the
         #: design-time certificates do (a snapped plant would hide what happens between grid speeds).
         self.grid_step = grid_step
-        self._full = lru_cache(maxsize=4096)(lambda speed: linearize_full(params, speed))
+        self._full = lru_cache(maxsize=4096)(lambda speed: _shared_linearization(params, speed))
 
     def snap(self, speed: float) -> float:
         """The grid speed nearest to ``speed`` (clipped to the family's range; 1e-6 m/s without a grid)."""
