@@ -81,6 +81,21 @@ def test_the_lean_message_path_writes_the_bytes_mcaps_own_add_message_writes(tmp
             own = written(tmp_path / f"own{chunk_size}" / "bag", chunk_size)
         assert lean == own, chunk_size
     assert sum(1 for _ in read_messages(tmp_path / "lean4096" / "bag")) == 300 * len(TOPICS)
+    # the recorder's call (a message logged and published at its stamp) writes what write() does with both
+    files = []
+    for name, stamped in (("write", False), ("stamped", True)):
+        writer = BagWriter(tmp_path / name / "bag", chunk_size=4096, wall_clock=lambda: 0.0)
+        for topic, msgtype in TOPICS.items():
+            writer.add_topic(topic, msgtype)
+        for i in range(300):
+            for topic, data in messages[(i * 7) % 300]:  # stamps out of order
+                t = (i * 7) % 300 * 10_000_000
+                writer.write_stamped(writer.topics[topic], data, t) if stamped else writer.write(topic, data, t, t)
+        writer.close()
+        files.append((tmp_path / name / "bag" / "bag_0.mcap").read_bytes())
+        assert yaml.safe_load((tmp_path / name / "bag" / "metadata.yaml").read_text())[
+            "rosbag2_bagfile_information"]["duration"]["nanoseconds"] == 299 * 10_000_000
+    assert files[0] == files[1]
 
 
 def test_schema_carries_every_dependency():

@@ -258,10 +258,15 @@ def stamp_from_cdr(data: bytes, offset: int = 4) -> int | None:
     if len(data) < offset + 8:
         return None
     little = data[1] in (1, 3)
-    if offset == 8 and struct.unpack("<I" if little else ">I", data[4:8])[0] == 0:
+    if offset == 8 and (_LITTLE_COUNT if little else _BIG_COUNT).unpack_from(data, 4)[0] == 0:
         return None
-    sec, nanosec = struct.unpack("<iI" if little else ">iI", data[offset:offset + 8])
+    sec, nanosec = (_LITTLE_TIME if little else _BIG_TIME).unpack_from(data, offset)
     return sec * 1_000_000_000 + nanosec
+
+
+# builtin_interfaces/Time (int32 sec, uint32 nanosec) and a sequence's uint32 length, in either byte order
+_LITTLE_TIME, _BIG_TIME = struct.Struct("<iI"), struct.Struct(">iI")
+_LITTLE_COUNT, _BIG_COUNT = struct.Struct("<I"), struct.Struct(">I")
 
 
 # ---------------------------------------------------------------------- writer
@@ -380,6 +385,24 @@ class BagWriter:
         self.last_ns = log_time_ns if self.last_ns is None else max(self.last_ns, log_time_ns)
         now = self.wall_clock()
         if now - self._last_flush >= self.flush_period_s:
+            self.flush()
+
+    def write_stamped(self, entry: _Topic, data: bytes, stamp_ns: int) -> None:
+        """:meth:`write` of a message logged and published at its own stamp ``stamp_ns`` >= 0 (the recorder's case).
+
+        ``entry`` is this bag's own topic record (``topics[name]``); the stamp is taken as it is.
+        """
+        if self.closed:
+            raise BagError(f"bag '{self.path}' is closed")
+        self._append_message(entry.channel_id, stamp_ns, stamp_ns, data)
+        entry.count += 1
+        if self.first_ns is None:
+            self.first_ns = self.last_ns = stamp_ns
+        elif stamp_ns < self.first_ns:
+            self.first_ns = stamp_ns
+        elif stamp_ns > self.last_ns:
+            self.last_ns = stamp_ns
+        if self.wall_clock() - self._last_flush >= self.flush_period_s:
             self.flush()
 
     def _append_message(self, channel_id: int, log_time_ns: int, publish_time_ns: int, data: bytes) -> None:

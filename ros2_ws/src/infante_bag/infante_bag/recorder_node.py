@@ -135,16 +135,17 @@ class RecorderNode(Node):
             return
         self.received[topic] += 1
         log_time = None
-        entry = self.writer.topics.get(topic) or self._add_channel(topic)
-        if self.log_time_from_stamp and entry.stamped:
+        writer = self.writer
+        entry = writer.topics.get(topic) or self._add_channel(topic)
+        if self.log_time_from_stamp and entry.stamp_offset is not None:
             log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
             if log_time is not None:  # (None: an empty /tf, a truncated message: logged at its receive time)
                 log_time = self._plausible_log_time(topic, log_time)
         try:
             if log_time is None:
-                self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+                writer.write(topic, data, self.get_clock().now().nanoseconds)
             else:  # the stamp is the publish time too: the writer need not read it again
-                self.writer.write(topic, data, log_time, log_time)
+                writer.write_stamped(entry, data, log_time)
         except (OSError, BagError) as exc:  # a full disk: say it once, stop writing (the run stops on it)
             self.failure = f"{type(exc).__name__}: {exc}"
             self.get_logger().error(f"recording stopped: {self.failure}")
