@@ -183,6 +183,19 @@ def test_the_compiled_loop_step_is_the_python_reference_to_the_last_bits(bank):
         assert min(acted.values()) > 300, acted  # both regimes exercised
 
 
+def test_a_wrong_sized_loop_input_is_named_not_read_past(bank):
+    v = bank["loops"]["vertical"]
+    loop = VelocityFormLoop(v["points"], N_VERTICAL, 2, None, 0.1, 0.4363, 0.5236, (2.0, 0.2), n_int=2)
+    with pytest.raises(ValueError, match=f"{N_VERTICAL}, 2 and 2 entries.*\\(7,\\)"):
+        loop.step(1.5, np.zeros(7), (0.0, 0.0))
+    with pytest.raises(ValueError, match="error"):
+        loop.step(1.5, np.zeros(N_VERTICAL), (0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="feedforward"):
+        loop.step(1.5, np.zeros(N_VERTICAL), (0.0, 0.0), feedforward=(0.1, 0.1, 0.1))
+    u, _ = loop.step(1.5, np.zeros(N_VERTICAL), (0.0, 0.0))
+    assert np.all(np.isfinite(u))
+
+
 def test_the_grid_cache_gives_the_matrices_a_loop_would_compute(bank):
     """The discretized grid is shared by loops built from the same points and arguments (one per run of a
     campaign): the same matrices as computed afresh, read-only, and never another bank's or sample time's."""

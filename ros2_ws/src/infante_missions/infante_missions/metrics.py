@@ -60,7 +60,7 @@ def step_metrics(t: np.ndarray, depth: np.ndarray, t_ref: np.ndarray, depth_ref:
     ``min_segment_s`` is not judged: there is no response to judge yet.
     """
     ref = hold(t, t_ref, depth_ref)
-    changes = [i for i in range(1, len(ref)) if abs(ref[i] - ref[i - 1]) > min_step_m]
+    changes = (np.nonzero(np.abs(np.diff(ref)) > min_step_m)[0] + 1).tolist()  # where the held setpoint jumps
     results = []
     bounds = changes + [len(t)]
     for k, start in enumerate(changes):

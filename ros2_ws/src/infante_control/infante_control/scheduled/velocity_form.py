@@ -105,15 +105,19 @@ def _check_loop_arguments(points, n_meas, m, n_int, sample_time_s, u_limit, rate
 
 
 @njit(cache=True, nogil=True)
-def _loop_step(M, x, m, n_meas, u_applied, y, y_prev, has_prev, ts, errors, error_limits, lim, rate):
-    """The sample of :meth:`VelocityFormLoop._step_reference` after its feed-forward, compiled (numba).
+def _loop_step(M, x, m, n_meas, y, y_prev, has_prev, ts, errors, error_limits, lim, rate, ff, ff_prev):
+    """The sample of :meth:`VelocityFormLoop._step_reference`, compiled (numba).
 
-    ``x`` = [eta; u; y'; e] is updated in place; ``u_applied`` is the command sent last (before the
-    feed-forward's shift). The same operations in the same order as the reference, on float64:
-    the derivative of the measurements, the saturated errors, the update (a row-by-column sum
-    instead of BLAS's, so the two may differ in the last bits), the anti-windup, the move scaled
-    as one, the per-fin rate and box. Returns whether the command is saturated.
+    ``x`` = [eta; u; y'; e] is updated in place. The same operations in the same order as the
+    reference, on float64: the feed-forward's change (``ff - ff_prev``, both empty without one)
+    added to the command sent last, the derivative of the measurements, the saturated errors,
+    the update (a row-by-column sum instead of BLAS's, so the two may differ in the last bits),
+    the anti-windup, the move scaled as one, the per-fin rate and box from the command sent
+    last. Returns whether the command is saturated.
     """
+    u_applied = x[m:2 * m].copy()  # the last command sent: the rate limit is from it
+    for i in range(ff.shape[0]):
+        x[m + i] += ff[i] - ff_prev[i]
     n_int = errors.shape[0]
     for i in range(n_meas):
         x[2 * m + i] = (y[i] - y_prev[i]) / ts if has_prev else 0.0
@@ -203,6 +207,7 @@ class VelocityFormLoop:
         self._error_limits = np.array(self.error_limits)
         self.ts, self.wf = sample_time_s, filter_rad_s
         self.u_limit, self.rate_limit, self.error_limit = u_limit, rate_limit, error_limit
+        self._u_limit, self._rate_limit = float(u_limit), float(rate_limit)
         self.grid_step = grid_step
         key = _grid_key(points, n_meas, m, n_int, filter_rad_s, sample_time_s, grid_step)
         cached = _GRID_CACHE.get(key)
@@ -220,6 +225,8 @@ class VelocityFormLoop:
                 _GRID_CACHE.pop(next(iter(_GRID_CACHE)))
             cached = _GRID_CACHE[key] = (grid, matrices)
         self.grid, self._M = cached[0], list(cached[1])
+        self._grid0 = float(self.grid[0])
+        self._no_feedforward = np.zeros(0)
         self.reset()
 
     def filter_at(self, speed: float) -> float:
@@ -241,7 +248,7 @@ class VelocityFormLoop:
 
     def matrix(self, speed: float) -> np.ndarray:
         """The discrete [eta; u] update at ``speed`` (nearest grid point, 0.01 m/s; held beyond the ends)."""
-        index = int(round((speed - self.grid[0]) / self.grid_step))
+        index = int(round((speed - self._grid0) / self.grid_step))
         return self._M[min(max(index, 0), len(self._M) - 1)]
 
     def step(self, speed: float, y: np.ndarray, error, feedforward=None) -> tuple[np.ndarray, bool]:
@@ -255,19 +262,22 @@ class VelocityFormLoop:
         if not self.compiled:
             return self._step_reference(speed, y, error, feedforward)
         m, x = self.m, self._x
-        u_applied = x[m:2 * m].copy()  # the last command sent: the rate limit is from it
-        if feedforward is not None:
-            ff = [float(v) for v in feedforward]
-            previous = self.ff_prev if self.ff_prev is not None else [0.0] * m
-            x[m:2 * m] += np.array([a - b for a, b in zip(ff, previous)])
+        if feedforward is None:
+            ff = ff_prev = self._no_feedforward
+        else:
+            ff = np.array(feedforward, dtype=float)
+            ff_prev = np.zeros(m) if self.ff_prev is None else np.asarray(self.ff_prev, dtype=float)
             self.ff_prev = ff
         y = np.array(y, dtype=float)
-        errors = np.array([error] if self.n_int == 1 and np.isscalar(error) else error, dtype=float)
+        errors = np.array(error, dtype=float).reshape(-1)
+        if y.shape != (self.n_meas,) or errors.shape != (self.n_int,) or ff.shape[0] not in (0, m):
+            raise InputError(f"VelocityFormLoop.step: y, error and feedforward must have {self.n_meas}, {self.n_int} "
+                             f"and {m} entries, got shapes {y.shape}, {errors.shape}, {ff.shape}")
         y_prev = self.y_prev
         has_prev = y_prev is not None
-        saturated = _loop_step(self.matrix(speed), x, m, self.n_meas, u_applied, y,
+        saturated = _loop_step(self.matrix(speed), x, m, self.n_meas, y,
                                np.asarray(y_prev, dtype=float) if has_prev else y, has_prev, self.ts, errors,
-                               self._error_limits, float(self.u_limit), float(self.rate_limit))
+                               self._error_limits, self._u_limit, self._rate_limit, ff, ff_prev)
         self.y_prev = y
         return x[m:2 * m].copy(), saturated
 
