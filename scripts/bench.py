@@ -11,8 +11,11 @@
                    against a fixed-command controller, one process)
   bench.py mpc     mpc_step_us_p50/p99 (tuned autopilot step: both MPC loops, update + solve, over the
                    seed's pulse case on the nonlinear plant), mpc_baseline_ratio (the same vertical QP
-                   through cvxpy, per step, over our vertical step; same run), and the sparse QP
-                   form's step time for comparison
+                   through cvxpy, per step, over our vertical step; same run), the sparse QP
+                   form's and OSQP's step times for comparison (mpc_osqp_*), and each solver's
+                   largest first move away from the same QP solved by OSQP to 1e-9
+                   (mpc_input_error_vs_exact_qp_rad_max: DAQP, the default; mpc_osqp_...: OSQP at the
+                   preset's tolerance)
   bench.py gs      gs_step_us_p50/p99 (scheduled autopilot step), gs_design_s (whole bank design)
   bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 600 s, lockstep, recorder on, one
                    process, EventsExecutor), stack_ceiling_rtf (scripts/bench_ceiling.py: the same
@@ -179,6 +182,13 @@ def _with_qp_form(preset, form: str):
                                heading=dataclasses.replace(preset.heading, qp_form=form))
 
 
+def _with_solver(preset, solver: str):
+    import dataclasses
+
+    return dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, qp_solver=solver),
+                               heading=dataclasses.replace(preset.heading, qp_solver=solver))
+
+
 def bench_mpc() -> dict:
     """Closed-loop runs of the pulse case (deterministic, so they pose the same QPs): timed and
     untouched ones, one recording every vertical QP for the cvxpy baseline and the accuracy
@@ -214,9 +224,27 @@ def bench_mpc() -> dict:
     whole, ours, out = min(runs, key=lambda r: float(np.median(r[0])))
     sparse_whole, _, _ = min((timed_run(_with_qp_form(tuned, "sparse")) for _ in range(3)),
                              key=lambda r: float(np.median(r[0])))
+    with_osqp = _with_solver(tuned, "osqp")
+    osqp_whole, _, osqp_out = min((timed_run(with_osqp) for _ in range(3)), key=lambda r: float(np.median(r[0])))
 
-    # record every vertical QP (q, l, u) as posed, with the matrices it was posed with
+    # DAQP (the default): every vertical QP as posed and its applied move, against OSQP at 1e-9 below
     autopilot = MpcAutopilot(params, tuned)
+    vertical = autopilot.vertical
+    daqp_recorded = []
+    solve_daqp = vertical._solve_daqp
+
+    def recording_daqp():
+        x, fval, flag, info = solve_daqp()
+        H, A = vertical._qp_dense
+        daqp_recorded.append((H.copy(), A.copy(), vertical._data_q.copy(), vertical._data_l.copy(),
+                              vertical._data_u.copy(), x[:vertical.m].copy() if flag == 1 else None))
+        return x, fval, flag, info
+
+    vertical._solve_daqp = recording_daqp
+    _pulse_run(autopilot)
+
+    # record every vertical QP (q, l, u) as posed through OSQP, with the matrices it was posed with
+    autopilot = MpcAutopilot(params, with_osqp)
     vertical = autopilot.vertical
     recorded, applied = [], []
 
@@ -271,6 +299,14 @@ def bench_mpc() -> dict:
     # accuracy of the tolerance chosen: first input against the same QP solved to 1e-9
     import osqp
 
+    def exact_first_move(P, q, A, lo, hi):
+        solver = osqp.OSQP()
+        solver.setup(P=sp.triu(sp.csc_matrix(P)).tocsc(), q=q, A=sp.csc_matrix(A), l=lo, u=hi, verbose=False,
+                     eps_abs=1e-9, eps_rel=1e-9, max_iter=200000, polishing=True)
+        return solver.solve().x[:vertical.m]
+
+    daqp_error = [float(np.max(np.abs(u - exact_first_move(H, q, A, lo, hi))))
+                  for H, A, q, lo, hi, u in daqp_recorded[::10] if u is not None]  # every tenth: 1e-9 is slow
     exact_error = []
     reference_solver, reference_key = None, None
     for ((P_upper, A), qv, lv, uv), ours_u in zip(recorded, applied):
@@ -297,7 +333,11 @@ def bench_mpc() -> dict:
             "mpc_iterations_p99": int(np.percentile(out["status"]["iterations"], 99)),
             "mpc_qp_fallbacks": int(out["metrics"]["fallback_steps"]),
             "mpc_cvxpy_models": len(problems),
-            "mpc_input_error_vs_exact_qp_rad_max": float(f"{max(exact_error):.2e}")}
+            "mpc_osqp_step_us_p50": round(float(np.percentile(osqp_whole, 50)), 1),
+            "mpc_osqp_step_us_p99": round(float(np.percentile(osqp_whole, 99)), 1),
+            "mpc_osqp_iterations_p99": int(np.percentile(osqp_out["status"]["iterations"], 99)),
+            "mpc_input_error_vs_exact_qp_rad_max": float(f"{max(daqp_error):.2e}"),
+            "mpc_osqp_input_error_vs_exact_qp_rad_max": float(f"{max(exact_error):.2e}")}
 
 
 def bench_gs() -> dict:

@@ -73,7 +73,7 @@ _MODEL_CACHE: dict[bytes, tuple[dict, tuple]] = {}
 _MODEL_CACHE_SIZE = 64
 _SOLVER_ATTRIBUTES = frozenset(("_solver", "_ext", "_solved_value", "_P_csc", "_P_perm", "_A_csc", "_A_perm",
                                 "_qp_patterns", "_w", "_data", "_data_q", "_data_l", "_data_u", "_data_next",
-                                "_cold_sense"))
+                                "_cold_sense", "_qp_dense"))
 #: DAQP's exit flags (its documentation's names) as the status a step reports.
 _DAQP_STATUS = {1: "solved", 2: "solved (soft constraints violated)", -1: "primal infeasible",
                 -2: "cycling detected", -3: "unbounded", -4: "iteration limit reached", -5: "nonconvex",
@@ -624,6 +624,7 @@ class LinearMpc:
         A = np.zeros((n_qp_rows, nv))
         for (r, c), v in zip(qp_A_pattern, qp_A_values):
             A[r, c] = v
+        self._qp_dense = (H, A)  # what DAQP is given (for inspection and the benchmarks' exact reference)
         infinity = 1e30  # DAQP_INF: a bound at or beyond it is no bound
         self._l0 = np.clip(self._l0, -infinity, infinity)
         self._u0 = np.clip(self._u0, -infinity, infinity)
