@@ -354,7 +354,7 @@ def bench_gs() -> dict:
     out = _pulse_run(GsAutopilot(params))
     steps = out["status"]["solve_time_us"]
     loop = GsAutopilot(params).vertical
-    y = np.array([0.1, 0.01, 0.0])
+    y = np.array([0.1, 0.01, 0.0, 0.02])[:loop.n_meas]  # (its measurements: e_z, e_theta, q, and w when measured)
     loop_times = []
     for k in range(5000):
         start = time.perf_counter()
