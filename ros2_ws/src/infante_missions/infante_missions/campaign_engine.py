@@ -174,10 +174,21 @@ def warm_up(client) -> None:
 
 
 def _warm() -> None:
-    from infante_missions.campaign import _controller_parts
+    """What a worker's first run would pay: the bank and preset read, every compiled kernel loaded.
+
+    A second of flight of each controller loads the plant's, the MPC's and the GS's numba
+    kernels from their disk cache (about 0.5 s a set), so that no run of the campaign pays it.
+    """
+    import dataclasses
+
+    from infante_missions.campaign import _controller_parts, run_scenario_core
+    from infante_missions.scenario import load_scenario
 
     _controller_parts("mpc", "tuned")
     _controller_parts("gs", "")
+    second = dataclasses.replace(load_scenario("mc_depth_step"), duration_s=1.0)
+    for controller in ("mpc", "gs"):
+        run_scenario_core(second, controller)
 
 
 def run_campaign(campaign: Campaign, out: Path, client, progress: bool = True, flush_s: float = 2.0,
