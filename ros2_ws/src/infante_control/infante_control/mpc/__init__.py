@@ -1,1 +1,1 @@
-"""The constrained MPC of depth and pitch (OSQP), its autopilot and depth reference."""
+"""The constrained MPC of depth and pitch (DAQP or OSQP), its step kernels, its autopilot and depth reference."""

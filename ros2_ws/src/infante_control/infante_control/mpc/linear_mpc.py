@@ -1,4 +1,4 @@
-"""Linear MPC on OSQP, condensed or sparse, with offset-free estimation (numpy/scipy/osqp, no rclpy).
+"""Linear MPC, condensed (DAQP or OSQP) or sparse (OSQP), with offset-free estimation (no rclpy).
 
 Problem (the seed's eq. 19 plus a terminal cost and soft output bounds), at each sample::
 
@@ -25,10 +25,13 @@ scaled means two things done here:
   QP, so its data are the size of the tracking error rather than of the operating point, and
   OSQP's relative tolerances mean the same at 10 m as at 400 m deep.
 
-The QP is always feasible (holding the input and a large eps satisfy it). It is set up in OSQP
-once per model; each step is one matrix-vector product for all its vectors (gradient, bounds
-and the estimator), a warm-started solve, and a check of the status. When the speed changes,
-``set_model`` writes the new matrix values in place (same sparsity pattern).
+The QP is always feasible (holding the input and a large eps satisfy it). It is set up in the
+solver once per model: DAQP (the default for the condensed form: a dual active-set method, exact,
+warm-started from the last working set) or OSQP (ADMM to ``solver_eps_*``; the sparse form). Each
+step is one matrix-vector product for all its vectors (gradient, bounds and the estimator), a
+warm-started solve, and a check of the status; the arithmetic around the solve runs in
+:mod:`infante_control.mpc.step_kernels` (numba), the numpy code kept as its reference. When the
+speed changes, ``set_model`` writes the new matrix values in place (same pattern).
 
 Offset-free tracking follows MATLAB MPC Toolbox's idea of an unmeasured disturbance model with
 an observer: a constant *input* disturbance d (generalized acceleration on chosen states)
