@@ -331,7 +331,7 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=compression)
         self._writer.start(profile="ros2", library=LIBRARY)
         # The writer's own statistics and open chunk, which _append_message fills as its add_message does
-        # (mcap is pinned: tests/test_recorder.py holds the two paths to the same bytes).
+        # (mcap is pinned: tests/test_bags.py holds the two paths to the same bytes).
         self._statistics = self._writer._Writer__statistics
         self._chunk_builder = self._writer._Writer__chunk_builder
         self._finalize_chunk = self._writer._Writer__finalize_chunk
