@@ -25,6 +25,7 @@ from tf2_msgs.msg import TFMessage
 
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
+from infante_ros.cdr_templates import CdrTemplate, stamp_parts
 from infante_ros.qos import qos_from_spec
 
 STEP_S = 0.01
@@ -37,8 +38,9 @@ def _stamp(msg, t: float) -> None:
 
 
 class _Sim(Node):
-    def __init__(self, context: Context, duration_s: float):
+    def __init__(self, context: Context, duration_s: float, raw: bool = False):
         super().__init__("ceiling_sim", context=context)
+        self.raw = raw
         self.steps_total = int(round(duration_s / STEP_S))
         self.step = 0
         self.finished = False
@@ -60,9 +62,24 @@ class _Sim(Node):
         self.water.header.frame_id = "base_link"
         self.create_subscription(ActuatorCommand, topics.ACTUATOR_COMMAND.name, self._on_command,
                                  qos_from_spec(topics.ACTUATOR_COMMAND))
+        stamp = ("header.stamp.sec", "header.stamp.nanosec")
+        self.templates = [(self.pubs[name], CdrTemplate(msg, fields).encode) for name, msg, fields in (
+            (topics.CLOCK.name, self.clock, ("clock.sec", "clock.nanosec")), (topics.ODOMETRY.name, self.odom, stamp),
+            (topics.TF.name, self.tf, ("transforms.0.header.stamp.sec", "transforms.0.header.stamp.nanosec")),
+            (topics.DEPTH.name, self.depth, stamp), (topics.ACTUATOR_STATE.name, self.actual, stamp))]
+        self.water_template = CdrTemplate(self.water, stamp).encode
 
     def publish_step(self) -> None:
         t = self.step * STEP_S
+        if self.raw:  # pre-serialized, only the stamps patched: as the real simulator publishes
+            sec, nanosec = stamp_parts(t)
+            for publisher, encode in self.templates[:4]:
+                publisher.publish(encode(sec, nanosec))
+            if self.step % STEPS_PER_COMMAND == 0:
+                self.pubs[topics.WATER_VELOCITY.name].publish(self.water_template(sec, nanosec))
+            publisher, encode = self.templates[4]
+            publisher.publish(encode(sec, nanosec))
+            return
         for stamp in (self.clock.clock, self.odom.header.stamp, self.tf.transforms[0].header.stamp,
                       self.depth.header.stamp, self.actual.header.stamp):
             _stamp(stamp, t)
@@ -154,7 +171,7 @@ class _Recorder(Node):
         self.received += 1
 
 
-def ceiling(duration_s: float, domain_id: int) -> dict:
+def ceiling(duration_s: float, domain_id: int, raw: bool = False) -> dict:
     """Sim seconds per wall second of the ping-pong over ``duration_s`` of sim time (EventsExecutor)."""
     from rclpy.experimental import EventsExecutor
 
@@ -162,7 +179,7 @@ def ceiling(duration_s: float, domain_id: int) -> dict:
     rclpy.init(context=context, domain_id=domain_id)
     executor = EventsExecutor(context=context)
     nodes = [_Recorder(context), _Guidance(context), _Controller(context)]
-    sim = _Sim(context, duration_s)
+    sim = _Sim(context, duration_s, raw)
     nodes.append(sim)
     for node in nodes:
         executor.add_node(node)

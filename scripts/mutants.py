@@ -205,6 +205,15 @@ MUTANTS = (
            "if isinstance(value, (int, float)) and not isinstance(value, bool):\n            return float(value)",
            "if isinstance(value, (int, float)):\n            return float(value)",
            ("tests/test_paths.py::test_guidance_settings_are_typed_and_checked_at_construction",)),
+    Mutant("simulator messages: the twist published in FRD, not FLU", "infante_ros/infante_ros/instant_messages.py",
+           "*frd_to_flu((u, v, w)), *frd_to_flu((p, q, r))", "u, v, w, *frd_to_flu((p, q, r))",
+           ("tests/test_cdr_templates.py",)),
+    Mutant("simulator messages: /tf's rotation one slot off", "infante_ros/infante_ros/instant_messages.py",
+           'transform.rotation.{c}" for c in "xyzw")', 'transform.rotation.{c}" for c in "wxyz")',
+           ("tests/test_cdr_templates.py",)),
+    Mutant("cdr templates: two fields packed as one run across a gap", "infante_ros/infante_ros/cdr_templates.py",
+           "calcsize(formats[runs[-1][-1]]) == offsets[i]:", "calcsize(formats[runs[-1][-1]]) <= offsets[i]:",
+           ("tests/test_cdr_templates.py",)),
 )
 
 

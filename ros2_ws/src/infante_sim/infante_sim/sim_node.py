@@ -55,7 +55,7 @@ import time as wall
 from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
 from infante_core.errors import InputError
 from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
-from infante_core.samples import ActuatorSample, OdometrySample
+from infante_core.samples import OdometrySample, WaterVelocitySample
 from infante_core.stamps import MAX_LEAD_S, RefusalLog
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -69,21 +69,18 @@ from infante_msgs.srv import ResetSimulation
 from infante_ros import topics
 from infante_ros.conversions import (
     command_from_ros,
-    command_to_ros,
-    depth_to_ros,
     dvl_to_ros,
     gnss_to_ros,
     imu_to_ros,
-    odometry_to_ros,
     pressure_to_ros,
     static_transforms,
     time_from_ros,
     time_to_ros,
-    transform_from_odometry,
     vehicle_marker_to_ros,
     water_velocity_to_ros,
 )
 from infante_ros.discovery import SECOND_STACK, graph_interference
+from infante_ros.instant_messages import encode_instant, instant_templates
 from infante_ros.parameters import flag, float_list, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
@@ -218,8 +215,8 @@ class SimNode(Node):
         self._hull = vehicle_triangles(self.sim.params)
         self._next_marker_s = 0.0
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
-        self._messages = {"clock": Clock(), "odometry": Odometry(), "tf": transform_from_odometry(Odometry()),
-                          "depth": DepthStamped(), "actuators": ActuatorCommand(), "imu": Imu()}
+        self._messages = {"imu": Imu()}
+        self._templates = instant_templates(self.sim.noise.depth_m ** 2)
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -289,28 +286,29 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
-        meas = self.sim.measure()
-        out = self._messages  # filled in place each step (rclpy serializes in publish(): nothing keeps them)
-        clock = out["clock"]
-        clock.clock = time_to_ros(meas.time)
+        """One instant's messages, pre-serialized (:func:`state_templates`): the same fields as the conversions give."""
+        sim = self.sim
+        reading = sim.measure_flat()
+        t = reading[0]
+        clock, odometry, tf, depth, actuators = encode_instant(self._templates, reading, sim.state[12:16])
         self.pub_clock.publish(clock)
         if self.sensors is None:
-            odometry = odometry_to_ros(meas.odometry(), out["odometry"])
             self.pub_odom.publish(odometry)
-            self.pub_tf.publish(transform_from_odometry(odometry, out["tf"]))
-            self.pub_depth.publish(depth_to_ros(meas.depth_sample(), out["depth"]))
-        else:
-            self.pub_odom.publish(odometry_to_ros(self._truth(meas.time), out["odometry"]))
+            self.pub_tf.publish(tf)
+            self.pub_depth.publish(depth)
+        else:  # the truth, on its own topic (never on /tf)
+            tr = self._truth(t)
+            truth = (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi, tr.u, tr.v, tr.w, tr.p, tr.q, tr.r, tr.z)
+            self.pub_odom.publish(encode_instant(self._templates, truth, sim.state[12:16])[1])
         if self._speed_log_due():
-            self.pub_water.publish(water_velocity_to_ros(meas.water_velocity()))
-        self.pub_actuators.publish(command_to_ros(ActuatorSample(meas.time, *meas.actuators, source="sim_actual"),
-                                                  out["actuators"]))
+            self.pub_water.publish(water_velocity_to_ros(WaterVelocitySample(t, *reading[14:17])))
+        self.pub_actuators.publish(actuators)
         if self.sensors is not None:
             self._publish_sensors()
         due = self._next_marker_s - 1e-9
-        if not due - VEHICLE_MARKER_PERIOD_S < meas.time < due:  # due, or time went back (a reset)
-            self.pub_marker.publish(vehicle_marker_to_ros(clock.clock, self._hull))
-            self._next_marker_s = meas.time + VEHICLE_MARKER_PERIOD_S
+        if not due - VEHICLE_MARKER_PERIOD_S < t < due:  # due, or time went back (a reset)
+            self.pub_marker.publish(vehicle_marker_to_ros(time_to_ros(t), self._hull))
+            self._next_marker_s = t + VEHICLE_MARKER_PERIOD_S
 
     def _truth(self, t: float) -> OdometrySample:
         """The true state as a navigation sample (velocity over ground: through the water plus the current)."""

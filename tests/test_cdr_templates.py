@@ -1,0 +1,97 @@
+"""Pre-serialized messages: a CdrTemplate says what rclpy says; the simulator's instant what the conversions say."""
+
+from __future__ import annotations
+
+import struct
+
+import pytest
+from geometry_msgs.msg import TwistStamped
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from infante_core.samples import ActuatorSample
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
+
+from infante_msgs.msg import ActuatorCommand, DepthStamped
+from infante_ros.cdr_templates import CdrTemplate, stamp_parts
+from infante_ros.conversions import (
+    command_to_ros,
+    depth_to_ros,
+    odometry_to_ros,
+    time_to_ros,
+    transform_from_odometry,
+)
+from infante_ros.instant_messages import encode_instant, instant_templates
+from infante_sim.simulator import Measurement
+
+finite = st.floats(-1e6, 1e6, allow_nan=False)
+
+
+def _field_bytes_equal(encoded: bytes, typed: bytes, template: CdrTemplate, formats: str) -> None:
+    """Every patched field's bytes are rclpy's (the padding between fields is rclpy's leftover, not compared)."""
+    assert len(encoded) == len(typed) == template.size
+    for offset, fmt in zip(template.offsets, formats):
+        size = struct.calcsize(fmt)
+        assert encoded[offset:offset + size] == typed[offset:offset + size]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(0, 10**9 - 1), st.lists(finite, min_size=6, max_size=6))
+def test_template_is_rclpys_message(sec, nanosec, values):
+    msg = TwistStamped()
+    msg.header.frame_id = "base_link"
+    template = CdrTemplate(msg, ("header.stamp.sec", "header.stamp.nanosec", "twist.linear.x", "twist.linear.y",
+                                 "twist.linear.z", "twist.angular.x", "twist.angular.y", "twist.angular.z"))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    lin, ang = msg.twist.linear, msg.twist.angular
+    lin.x, lin.y, lin.z, ang.x, ang.y, ang.z = values
+    encoded = template.encode(sec, nanosec, *values)
+    assert deserialize_message(encoded, TwistStamped) == msg
+    _field_bytes_equal(encoded, serialize_message(msg), template, "iI" + "d" * 6)
+
+
+def test_template_fields_in_any_order_and_its_refusals():
+    msg = DepthStamped()
+    msg.header.frame_id = "base_link"
+    template = CdrTemplate(msg, ("depth_m", "header.stamp.nanosec", "header.stamp.sec"))
+    msg.depth_m, msg.header.stamp.nanosec, msg.header.stamp.sec = 12.5, 7, 3
+    assert deserialize_message(template.encode(12.5, 7, 3), DepthStamped) == msg
+    with pytest.raises(ValueError, match="2 values for 3 fields"):
+        template.encode(1.0, 2)
+    with pytest.raises(ValueError, match="'header.frame_id'.*'string'"):
+        CdrTemplate(DepthStamped(), ("header.frame_id",))
+    with pytest.raises(struct.error):
+        template.encode(1.0, -1, 0)  # a negative nanosec does not fit its uint32
+
+
+def _measurement(values) -> Measurement:
+    t = round(abs(values[0]), 3)
+    x, y, z, phi, theta, psi, u, v, w, p, q, r, depth = values[1:14]
+    return Measurement(time=t, position_ned=(x, y, z), euler=(phi, theta, psi), nu_ground=(u, v, w, p, q, r),
+                       depth=depth, depth_variance=0.04, actuators=tuple(values[14:18]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-50.0, 50.0), min_size=18, max_size=18))
+def test_the_simulators_instant_is_what_the_conversions_give(values):
+    """The five pre-serialized messages deserialize to the conversions' messages of the same reading."""
+    meas = _measurement(values)
+    reading = (meas.time, *meas.position_ned, *meas.euler, *meas.nu_ground, meas.depth)
+    clock, odometry, tf, depth, actuators = encode_instant(instant_templates(0.04), reading, meas.actuators)
+    assert deserialize_message(clock, Clock) == Clock(clock=time_to_ros(meas.time))
+    typed_odometry = odometry_to_ros(meas.odometry())
+    assert deserialize_message(odometry, Odometry) == typed_odometry
+    assert deserialize_message(tf, TFMessage) == transform_from_odometry(typed_odometry)
+    assert deserialize_message(depth, DepthStamped) == depth_to_ros(meas.depth_sample())
+    assert deserialize_message(actuators, ActuatorCommand) == command_to_ros(
+        ActuatorSample(meas.time, *meas.actuators, source="sim_actual"))
+
+
+def test_stamp_parts_round_to_the_nanosecond_as_time_to_ros():
+    for t in (0.0, 0.01, 0.1 * 3, 123.456789, 599.99, 1e-10, 2.0 ** 30 + 0.5):
+        stamp = time_to_ros(t)
+        assert stamp_parts(t) == (stamp.sec, stamp.nanosec)
+    assert stamp_parts(0.1 * 3) == (0, 300_000_000)  # 0.30000000000000004 s: rounded, not truncated
+    assert stamp_parts(0.29999999999) == (0, 300_000_000)
