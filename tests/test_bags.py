@@ -76,26 +76,44 @@ def test_the_lean_message_path_writes_the_bytes_mcaps_own_add_message_writes(tmp
     for chunk_size in (4096, 768 * 1024):
         lean = written(tmp_path / f"lean{chunk_size}" / "bag", chunk_size)
         with monkeypatch.context() as patch:
-            patch.setattr(BagWriter, "_append_message", lambda self, channel, log, publish, data:
-                          self._writer.add_message(channel, log_time=log, data=data, publish_time=publish, sequence=0))
+            patch.setattr(BagWriter, "_append_messages", _through_add_message)
             own = written(tmp_path / f"own{chunk_size}" / "bag", chunk_size)
         assert lean == own, chunk_size
     assert sum(1 for _ in read_messages(tmp_path / "lean4096" / "bag")) == 300 * len(TOPICS)
     # the recorder's call (a message logged and published at its stamp) writes what write() does with both
+    # and so does its batch call, whatever the batches (a chunk may close inside one)
     files = []
-    for name, stamped in (("write", False), ("stamped", True)):
+    for name in ("write", "stamped", "batch"):
         writer = BagWriter(tmp_path / name / "bag", chunk_size=4096, wall_clock=lambda: 0.0)
         for topic, msgtype in TOPICS.items():
             writer.add_topic(topic, msgtype)
+        batch = []
         for i in range(300):
             for topic, data in messages[(i * 7) % 300]:  # stamps out of order
                 t = (i * 7) % 300 * 10_000_000
-                writer.write_stamped(writer.topics[topic], data, t) if stamped else writer.write(topic, data, t, t)
+                if name == "write":
+                    writer.write(topic, data, t, t)
+                elif name == "stamped":
+                    writer.write_stamped(writer.topics[topic], data, t)
+                else:
+                    batch.append((writer.topics[topic], data, t))
+                    if len(batch) == 37 or i == 299:
+                        writer.write_stamped_batch(batch)
+                        batch = []
         writer.close()
         files.append((tmp_path / name / "bag" / "bag_0.mcap").read_bytes())
         assert yaml.safe_load((tmp_path / name / "bag" / "metadata.yaml").read_text())[
             "rosbag2_bagfile_information"]["duration"]["nanoseconds"] == 299 * 10_000_000
-    assert files[0] == files[1]
+    assert files[0] == files[1] == files[2]
+
+
+def _through_add_message(self, rows):
+    """BagWriter._append_messages as mcap's own Writer.add_message does it (and the writer's bookkeeping)."""
+    for entry, data, log, publish in rows:
+        self._writer.add_message(entry.channel_id, log_time=log, data=data, publish_time=publish, sequence=0)
+        entry.count += 1
+        self.first_ns = log if self.first_ns is None else min(self.first_ns, log)
+        self.last_ns = log if self.last_ns is None else max(self.last_ns, log)
 
 
 def test_schema_carries_every_dependency():

@@ -239,3 +239,39 @@ def test_a_signal_right_after_a_burst_loses_none_of_it(ros, tmp_path):
         proc.kill()
     assert "bag finished" in out, out
     assert rosbags_counts(tmp_path / "burst")["/infante/odometry"] == 1500
+
+
+def test_stamped_messages_are_written_in_batches_the_flush_timer_and_close_write(ros, tmp_path):
+    """Logged at their stamps, messages wait in a batch of at most PENDING_MESSAGES: the flush timer
+    puts what waits in the file (a kill -9 then loses nothing older), close writes the rest; an
+    implausible stamp on the way is logged at its receive time, after what came before it."""
+    from infante_bag.recorder_node import PENDING_MESSAGES
+    from infante_ros.instant_messages import encode_instant, instant_templates
+
+    recorder = ros.add(RecorderNode(bag=str(tmp_path / "bag"), context=ros.context, parameter_overrides=[
+        Parameter("log_time", value="stamp"), Parameter("use_sim_time", value=True)]))
+    encode = instant_templates(0.0)
+    names = ("/clock", "/infante/odometry", "/tf", "/infante/depth", "/infante/actuator_state")
+
+    def instant(k: int, t: float | None = None) -> None:
+        messages = encode_instant(encode, ((k * 0.01) if t is None else t,) + (0.5,) * 13, (0.0, 0.0, 0.0, 0.0))
+        for name, data in zip(names, messages):
+            recorder._on_message(name, data)
+
+    for k in range(10):  # 50 messages: fewer than a batch
+        instant(k)
+    assert 50 < PENDING_MESSAGES
+    recorder._flush()
+    recover(tmp_path / "bag" / "bag_0.mcap", tmp_path / "after_flush")
+    assert rosbags_counts(tmp_path / "after_flush") == {name: 10 for name in names}
+    for k in range(10, 110):
+        instant(k)
+    instant(110, t=2.0e9)  # 63 years ahead: not a log time
+    instant(111)
+    recorder.close()
+    assert rosbags_counts(tmp_path / "bag") == {name: 112 for name in names}
+    assert recorder.implausible_stamps == {name: 1 for name in names}
+    from infante_bag.bag_reader import read_messages
+
+    times = [m.log_time_ns for m in read_messages(tmp_path / "bag") if m.topic == "/infante/depth"]
+    assert len(times) == 112 and set(times) >= {k * 10_000_000 for k in range(112) if k != 110}

@@ -379,12 +379,8 @@ class BagWriter:
         if publish_time_ns is None:
             publish_time_ns = stamp_from_cdr(data, entry.stamp_offset) if entry.stamped else None
             publish_time_ns = log_time_ns if publish_time_ns is None or publish_time_ns < 0 else publish_time_ns
-        self._append_message(entry.channel_id, log_time_ns, int(publish_time_ns), data)
-        entry.count += 1
-        self.first_ns = log_time_ns if self.first_ns is None else min(self.first_ns, log_time_ns)
-        self.last_ns = log_time_ns if self.last_ns is None else max(self.last_ns, log_time_ns)
-        now = self.wall_clock()
-        if now - self._last_flush >= self.flush_period_s:
+        self._append_messages(((entry, data, log_time_ns, int(publish_time_ns)),))
+        if self.wall_clock() - self._last_flush >= self.flush_period_s:
             self.flush()
 
     def write_stamped(self, entry: _Topic, data: bytes, stamp_ns: int) -> None:
@@ -392,57 +388,68 @@ class BagWriter:
 
         ``entry`` is this bag's own topic record (``topics[name]``); the stamp is taken as it is.
         """
+        self.write_stamped_batch(((entry, data, stamp_ns),))
+
+    def write_stamped_batch(self, rows: Iterable[tuple[_Topic, bytes, int]]) -> None:
+        """:meth:`write_stamped` of many messages, in order: ``(entry, data, stamp_ns)`` rows (the recorder's)."""
         if self.closed:
             raise BagError(f"bag '{self.path}' is closed")
-        self._append_message(entry.channel_id, stamp_ns, stamp_ns, data)
-        entry.count += 1
-        if self.first_ns is None:
-            self.first_ns = self.last_ns = stamp_ns
-        elif stamp_ns < self.first_ns:
-            self.first_ns = stamp_ns
-        elif stamp_ns > self.last_ns:
-            self.last_ns = stamp_ns
+        self._append_messages((entry, data, stamp, stamp) for entry, data, stamp in rows)
         if self.wall_clock() - self._last_flush >= self.flush_period_s:
             self.flush()
 
-    def _append_message(self, channel_id: int, log_time_ns: int, publish_time_ns: int, data: bytes) -> None:
-        """What ``mcap.writer.Writer.add_message`` does for a chunked file, without its per-message objects.
+    def _append_messages(self, rows: Iterable[tuple[_Topic, bytes, int, int]]) -> None:
+        """What ``mcap.writer.Writer.add_message`` does for a chunked file, per ``(entry, data, log, publish)`` row.
 
-        The same statistics, the same message index entry (log time, offset in the chunk), the same
-        record bytes, and the chunk closed at the same size; about a third of the CPU (no Message
-        dataclass, one struct pack instead of five, no seek back to write the length).
-        ``mcap``'s writer still does everything else: chunks, compression, indexes, summary.
+        The same statistics, the same message index entries (log time, offset in the chunk), the
+        same record bytes, and the chunk closed at the same size; about a third of the CPU (no
+        Message dataclass, one struct pack instead of five, no seek back to write the length, one
+        call for a batch). ``mcap``'s writer still does everything else: chunks, compression,
+        indexes, summary. Also counts each topic's messages and the bag's first and last log time.
         """
-        if type(data) is not bytes:
-            data = bytes(data)  # a bytearray or memoryview: its bytes, as add_message would store them
         stats, chunk = self._statistics, self._chunk_builder
-        if stats.message_count == 0:
-            stats.message_start_time = log_time_ns
-        elif log_time_ns < stats.message_start_time:
-            stats.message_start_time = log_time_ns
-        if log_time_ns > stats.message_end_time:
-            stats.message_end_time = log_time_ns
-        stats.channel_message_counts[channel_id] += 1
-        stats.message_count += 1
-        if chunk.num_messages == 0:
-            chunk.message_start_time = log_time_ns
-        elif log_time_ns < chunk.message_start_time:
-            chunk.message_start_time = log_time_ns
-        if log_time_ns > chunk.message_end_time:
-            chunk.message_end_time = log_time_ns
-        index = chunk.message_indices.get(channel_id)
-        if not index:
-            index = chunk.message_indices[channel_id] = _PackedMessageIndex(channel_id=channel_id, records=[])
+        counts, indices = stats.channel_message_counts, chunk.message_indices
         buffer = chunk.record_writer._buffer  # replaced by a new one each time the chunk ends
-        offset = buffer.tell()
-        index.records.append((log_time_ns, offset))
-        chunk.num_messages += 1
-        buffer.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIELDS_BYTES + len(data), channel_id, 0,
-                                        log_time_ns, publish_time_ns))
-        buffer.write(data)
-        if buffer.tell() > self.chunk_size:  # the writer's __maybe_finalize_chunk: count > chunk_size
-            _use_zstd_level(self.zstd_level)
-            self._finalize_chunk()
+        pack, message_opcode, limit = _MESSAGE_HEAD.pack, Opcode.MESSAGE, self.chunk_size
+        first, last = self.first_ns, self.last_ns
+        for entry, data, log_time_ns, publish_time_ns in rows:
+            if type(data) is not bytes:
+                data = bytes(data)  # a bytearray or memoryview: its bytes, as add_message would store them
+            channel_id = entry.channel_id
+            if stats.message_count == 0:
+                stats.message_start_time = log_time_ns
+            elif log_time_ns < stats.message_start_time:
+                stats.message_start_time = log_time_ns
+            if log_time_ns > stats.message_end_time:
+                stats.message_end_time = log_time_ns
+            counts[channel_id] += 1
+            stats.message_count += 1
+            if chunk.num_messages == 0:
+                chunk.message_start_time = log_time_ns
+            elif log_time_ns < chunk.message_start_time:
+                chunk.message_start_time = log_time_ns
+            if log_time_ns > chunk.message_end_time:
+                chunk.message_end_time = log_time_ns
+            index = indices.get(channel_id)
+            if not index:
+                index = indices[channel_id] = _PackedMessageIndex(channel_id=channel_id, records=[])
+            index.records.append((log_time_ns, buffer.tell()))
+            chunk.num_messages += 1
+            buffer.write(pack(message_opcode, _MESSAGE_FIELDS_BYTES + len(data), channel_id, 0, log_time_ns,
+                              publish_time_ns))
+            buffer.write(data)
+            entry.count += 1
+            if first is None:
+                first = last = log_time_ns
+            elif log_time_ns < first:
+                first = log_time_ns
+            elif log_time_ns > last:
+                last = log_time_ns
+            if buffer.tell() > limit:  # the writer's __maybe_finalize_chunk: count > chunk_size
+                _use_zstd_level(self.zstd_level)
+                self._finalize_chunk()
+                indices, buffer = chunk.message_indices, chunk.record_writer._buffer
+        self.first_ns, self.last_ns = first, last
 
     def flush(self) -> None:
         """Write the open chunk and flush the file (what a kill would otherwise lose)."""

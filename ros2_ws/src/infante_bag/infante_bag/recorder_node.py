@@ -4,6 +4,8 @@ It subscribes up front to the stack's topics (:mod:`infante_ros.topics`), with t
 types and QoS known, so that nothing is lost to discovery; with ``discover_others`` it also
 records any other topic that appears (QoS adapted to its publishers, as rosbag2 does).
 Messages are taken serialized (``raw=True``) and written as they are: no decode, no copy.
+Those logged at their stamps are written in batches (:data:`PENDING_MESSAGES`; one writer call
+each), which the flush timer and close write too.
 
 log_time is the receive time on the node's clock (sim time under ``use_sim_time``), as
 rosbag2 records; publish_time is the message's own stamp. A topic's channel is written when its
@@ -41,6 +43,10 @@ EXCLUDED = ("/rosout", "/parameter_events")
 RECORD_DEPTH = 2000
 #: How far [ns] a header stamp may lead the latest sim time seen before it is not taken as log time.
 STAMP_LEAD_NS = 10_000_000_000
+#: Messages logged at their stamp are written in batches of this many (one writer call; the flush
+#: timer and close write what is pending): 64 are 0.13 s of the stack's sim time, and no more is at
+#: risk in a kill -9 than the open chunk, which is written at the same flushes.
+PENDING_MESSAGES = 64
 
 
 def message_class(msgtype: str):
@@ -91,6 +97,7 @@ class RecorderNode(Node):
         self.failure = ""  # why recording stopped (a full disk), empty while it runs
         self.implausible_stamps: dict[str, int] = {}  # per topic: stamps outside the run's window, logged at receipt
         self._latest_clock_ns = 0
+        self._pending: list[tuple] = []  # (topic entry, data, stamp [ns]) taken, not yet written: see PENDING_MESSAGES
         self._refusal_log = RefusalLog(self.get_logger().warning)
         self._recorded: dict[str, object] = {}
         self._specs: dict[str, TopicSpec] = {}
@@ -135,20 +142,43 @@ class RecorderNode(Node):
             return
         self.received[topic] += 1
         log_time = None
-        writer = self.writer
-        entry = writer.topics.get(topic) or self._add_channel(topic)
+        entry = self.writer.topics.get(topic) or self._add_channel(topic)
         if self.log_time_from_stamp and entry.stamp_offset is not None:
             log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
             if log_time is not None:  # (None: an empty /tf, a truncated message: logged at its receive time)
+                if 0 <= log_time <= self._latest_clock_ns + STAMP_LEAD_NS:  # the common case (as _plausible_log_time)
+                    if topic == "/clock" and log_time > self._latest_clock_ns:
+                        self._latest_clock_ns = log_time
+                    # the stamp is the publish time too; written with the next batch
+                    self._pending.append((entry, data, log_time))
+                    if len(self._pending) >= PENDING_MESSAGES:
+                        self._write_pending()
+                    return
                 log_time = self._plausible_log_time(topic, log_time)
+        self._write_pending()  # what came before goes first
         try:
             if log_time is None:
-                writer.write(topic, data, self.get_clock().now().nanoseconds)
-            else:  # the stamp is the publish time too: the writer need not read it again
-                writer.write_stamped(entry, data, log_time)
-        except (OSError, BagError) as exc:  # a full disk: say it once, stop writing (the run stops on it)
-            self.failure = f"{type(exc).__name__}: {exc}"
-            self.get_logger().error(f"recording stopped: {self.failure}")
+                self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+            else:
+                self._pending.append((entry, data, log_time))
+                self._write_pending()
+        except (OSError, BagError) as exc:
+            self._stop(exc)
+
+    def _write_pending(self) -> None:
+        """Write the messages taken since the last batch, in the order they came."""
+        if not self._pending or self.failure:
+            return
+        pending, self._pending = self._pending, []
+        try:
+            self.writer.write_stamped_batch(pending)
+        except (OSError, BagError) as exc:
+            self._stop(exc)
+
+    def _stop(self, exc: Exception) -> None:
+        """A full disk: say it once, stop writing (the run stops on it)."""
+        self.failure = f"{type(exc).__name__}: {exc}"
+        self.get_logger().error(f"recording stopped: {self.failure}")
 
     def _plausible_log_time(self, topic: str, stamp_ns: int) -> int | None:
         """``stamp_ns`` when it lies in the run's sim time window, else None (receive time; counted).
@@ -195,13 +225,13 @@ class RecorderNode(Node):
         return self.writer.topics[topic]
 
     def _flush(self) -> None:
+        self._write_pending()
         if self.failure:
             return
         try:
             self.writer.flush()
         except (OSError, BagError) as exc:
-            self.failure = f"{type(exc).__name__}: {exc}"
-            self.get_logger().error(f"recording stopped: {self.failure}")
+            self._stop(exc)
 
     def close(self) -> Path:
         """Finish the bag (idempotent).
@@ -209,6 +239,7 @@ class RecorderNode(Node):
         After a write failure the bag cannot be finished where it is: raises OSError naming it and
         how to salvage it elsewhere.
         """
+        self._write_pending()
         if not self.failure and not self.writer.closed:
             for topic in self._specs:  # topics that never had a message are in the bag too, as rosbag2 has them
                 if topic not in self.writer.topics:

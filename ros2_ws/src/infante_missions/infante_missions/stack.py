@@ -37,6 +37,8 @@ from infante_sim.sim_node import SimNode
 
 #: Wall time without progress of sim time after which a run is stalled and stops [s].
 STALL_S = 30.0
+#: Wall time the executor spins between two looks at the run (stall, stop request, recorder) [s].
+SPIN_CHUNK_S = 0.05
 
 
 @dataclasses.dataclass
@@ -118,6 +120,24 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
     return nodes
 
 
+def share_sim_clock(nodes: list) -> None:
+    """One /clock subscription for every node of this process that runs on sim time (the first one's).
+
+    Each rclpy node with ``use_sim_time`` subscribes to /clock for itself: in one process that is
+    one more delivery of every 0.01 s tick per node, and one more callback, to set the same time.
+    Here the others' clocks are attached to the first node's time source instead (rclpy's
+    ``TimeSource.attach_clock``, as a node attaches its own): they read the same sim time, set
+    by the same message, before any other message of the instant is handled.
+    """
+    on_sim_time = [n for n in nodes if n.get_parameter("use_sim_time").value]
+    if len(on_sim_time) < 2:
+        return
+    source = on_sim_time[0]._time_source
+    for node in on_sim_time[1:]:
+        node._time_source.detach_node()  # its /clock subscription goes
+        source.attach_clock(node.get_clock())
+
+
 def run_in_process(scenario: Scenario, controller: str, bag: Path | None, executor: str = "events",
                    domain_id: int | None = None, progress: Callable[[float], None] | None = None,
                    should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
@@ -142,6 +162,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     wall_start = time.perf_counter()
     try:
         nodes = make_nodes(scenario, controller, bag, context, sim_overrides, compression, live)
+        share_sim_clock(list(nodes.values()))
         for node in nodes.values():
             spinner.add_node(node)
         sim = nodes["sim"]
@@ -170,7 +191,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             if "recorder" in nodes and nodes["recorder"].failure:
                 stop_reason = f"the recorder stopped at sim time {sim.sim.time:.2f} s: {nodes['recorder'].failure}"
                 break
-            spinner.spin_once(timeout_sec=0.1)
+            # the executor's own loop (C++) until the run ends or SPIN_CHUNK_S pass: no Python per message here
+            spinner.spin_until_future_complete(sim.finished_future, timeout_sec=SPIN_CHUNK_S)
             if progress is not None and sim.sim.time - last_report >= 1.0:
                 last_report = sim.sim.time
                 progress(sim.sim.time)
