@@ -19,8 +19,10 @@
   bench.py gs      gs_step_us_p50/p99 (scheduled autopilot step), gs_design_s (whole bank design)
   bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 600 s, lockstep, recorder on, one
                    process, EventsExecutor), stack_ceiling_rtf (scripts/bench_ceiling.py: the same
-                   exchange with no work), stack_efficiency (the MPC stack's RTF / the ceiling's; _gs
-                   too), recorder_cpu_ms_per_mission_s (the recorder's callbacks' CPU per second of
+                   exchange with no work, typed messages), stack_efficiency (the MPC stack's RTF / the
+                   ceiling's; _gs too), stack_ceiling_raw_rtf and stack_efficiency_vs_raw_ceiling(_gs)
+                   (the same ping-pong with the simulator's messages pre-serialized, as the real
+                   simulator publishes them), recorder_cpu_ms_per_mission_s (the recorder's callbacks' CPU per second of
                    mission), stack_peak_rss_mb, stack_dropped_messages, and the
                    SingleThreadedExecutor's RTF for comparison
   bench.py recorder  recorder_kb_per_s_zstd<L> and recorder_compress_ms_per_mission_s_zstd<L> for
@@ -404,10 +406,10 @@ def _stack_one(controller: str, executor: str, duration: float, domain_id: int) 
             "recorder_cpu_ms_per_mission_s": 1000 * cpu[0] / duration}
 
 
-def _ceiling_one(duration: float, domain_id: int) -> dict:
+def _ceiling_one(duration: float, domain_id: int, raw: bool = False) -> dict:
     from bench_ceiling import ceiling
 
-    return ceiling(duration, domain_id)
+    return ceiling(duration, domain_id, raw)
 
 
 def _child(call: str) -> dict:
@@ -424,14 +426,19 @@ def _child(call: str) -> dict:
 
 def bench_stack() -> dict:
     domain = _domain()
-    mpc = _child(f"_stack_one('mpc', 'events', 600.0, {domain})")
-    gs = _child(f"_stack_one('gs', 'events', 600.0, {domain})")
+    # interleaved, so that a drift of the machine's speed falls on both sides of each ratio
     ceiling = _child(f"_ceiling_one(600.0, {domain})")
+    mpc = _child(f"_stack_one('mpc', 'events', 600.0, {domain})")
+    raw = _child(f"_ceiling_one(600.0, {domain}, raw=True)")
+    gs = _child(f"_stack_one('gs', 'events', 600.0, {domain})")
     single = _child(f"_stack_one('mpc', 'single', 120.0, {domain})")
     return {"stack_rtf_mpc": round(mpc["rtf"], 1), "stack_rtf_gs": round(gs["rtf"], 1),
             "stack_ceiling_rtf": round(ceiling["rtf"], 1),
             "stack_efficiency": round(mpc["rtf"] / ceiling["rtf"], 3),
             "stack_efficiency_gs": round(gs["rtf"] / ceiling["rtf"], 3),
+            "stack_ceiling_raw_rtf": round(raw["rtf"], 1),
+            "stack_efficiency_vs_raw_ceiling": round(mpc["rtf"] / raw["rtf"], 3),
+            "stack_efficiency_vs_raw_ceiling_gs": round(gs["rtf"] / raw["rtf"], 3),
             "recorder_cpu_ms_per_mission_s": round(mpc["recorder_cpu_ms_per_mission_s"], 2),
             "stack_peak_rss_mb": round(max(mpc["peak_rss_mb"], gs["peak_rss_mb"]), 1),
             "stack_dropped_messages": mpc["dropped"] + gs["dropped"],

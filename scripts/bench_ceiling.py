@@ -6,7 +6,9 @@ publishes /clock, odometry, /tf, depth and the measured fins (pre-built messages
 stamps change), every 0.1 s the speed log; the guidance answers each 0.1 s odometry with a
 setpoint, the controller answers the odometry and the setpoint of the instant with a command
 and a status, and the simulator steps the next 0.1 s when the command arrives. The recorder
-takes every topic serialized (as the real one) and only counts. What the real stack does beyond
+takes every topic serialized (as the real one) and only counts. With ``raw`` the simulator publishes
+pre-serialized bytes, as the real one does (:mod:`infante_ros.instant_messages`); else typed
+messages, the plain rclpy ping-pong. What the real stack does beyond
 this (the model, the control laws, the conversions, the MCAP writing) is its work:
 ``stack_efficiency`` = stack RTF / this RTF (``bench.py stack``).
 """
@@ -172,7 +174,11 @@ class _Recorder(Node):
 
 
 def ceiling(duration_s: float, domain_id: int, raw: bool = False) -> dict:
-    """Sim seconds per wall second of the ping-pong over ``duration_s`` of sim time (EventsExecutor)."""
+    """Sim seconds per wall second of the ping-pong over ``duration_s`` of sim time (EventsExecutor).
+
+    ``raw``: the simulator publishes pre-serialized bytes (only the stamps patched), as the real
+    one does; else rclpy's typed messages (the minimal rclpy ping-pong).
+    """
     from rclpy.experimental import EventsExecutor
 
     context = Context()

@@ -41,6 +41,20 @@ STALL_S = 30.0
 SPIN_CHUNK_S = 0.05
 
 
+def _spin_for(spinner, sim, seconds: float) -> None:
+    """Handle events for ``seconds`` of wall time or until the simulator finishes: one spin_once per event.
+
+    (The EventsExecutor's spin_until_future_complete would loop in C++, but its timeout is not
+    honoured while events flow: a run would not come back to its stall and stop checks.)
+    """
+    spin, clock = spinner.spin_once, time.monotonic
+    until = clock() + seconds
+    while not sim.finished:
+        spin(seconds)
+        if clock() >= until:
+            return
+
+
 @dataclasses.dataclass
 class StackResult:
     """What one run did: times [s], counts, and whether it ran to the scenario's end.
@@ -191,8 +205,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             if "recorder" in nodes and nodes["recorder"].failure:
                 stop_reason = f"the recorder stopped at sim time {sim.sim.time:.2f} s: {nodes['recorder'].failure}"
                 break
-            # the executor's own loop (C++) until the run ends or SPIN_CHUNK_S pass: no Python per message here
-            spinner.spin_until_future_complete(sim.finished_future, timeout_sec=SPIN_CHUNK_S)
+            _spin_for(spinner, sim, SPIN_CHUNK_S)
             if progress is not None and sim.sim.time - last_report >= 1.0:
                 last_report = sim.sim.time
                 progress(sim.sim.time)

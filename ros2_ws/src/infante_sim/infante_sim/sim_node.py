@@ -59,7 +59,6 @@ from infante_core.samples import OdometrySample, WaterVelocitySample
 from infante_core.stamps import MAX_LEAD_S, RefusalLog
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, NavSatFix
 from tf2_msgs.msg import TFMessage
@@ -226,9 +225,7 @@ class SimNode(Node):
         self.lost = ""  # why the vehicle left its envelope (empty while it is inside)
 
         self.started = False
-        #: done when the run is (``finished`` set): an executor can spin until it without a Python loop
-        self.finished_future = Future()
-        self._finished = False
+        self.finished = False
         self.diverged: str = ""
         self.waiting_for: float | None = None
         self._wait_started = 0.0
@@ -249,19 +246,6 @@ class SimNode(Node):
         self.get_logger().info(f"INFANTE simulator ready: mode={self.mode}, dt={self.sim.dt} s, "
                                f"plant hash {self.plant_hash}")
         guard_parameters(self)
-
-    @property
-    def finished(self) -> bool:
-        """Whether the run is over: its duration reached, the vehicle lost, the simulation diverged or stopped."""
-        return self._finished
-
-    @finished.setter
-    def finished(self, value: bool) -> None:
-        self._finished = value
-        if value and not self.finished_future.done():
-            self.finished_future.set_result(True)
-        elif not value and self.finished_future.done():  # a reset after the end: the run goes on
-            self.finished_future = Future()
 
     def _sensor_suite(self) -> SensorSuite:
         """The navigation sensors from the parameters (their file, seed, sea floor and faults)."""
