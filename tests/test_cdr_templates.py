@@ -9,17 +9,34 @@ from geometry_msgs.msg import TwistStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from infante_core.samples import ActuatorSample
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker
 
-from infante_msgs.msg import ActuatorCommand, DepthStamped
+from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros.cdr_templates import CdrTemplate, stamp_parts
+from infante_ros.control_messages import (
+    command_encoder,
+    command_message,
+    path_encoder,
+    path_message,
+    setpoint_encoder,
+    setpoint_message,
+    status_encoder,
+    status_message,
+    target_encoder,
+    target_message,
+)
 from infante_ros.conversions import (
     command_to_ros,
     depth_to_ros,
     odometry_to_ros,
+    path_to_ros,
+    setpoint_to_ros,
+    status_to_ros,
+    target_marker_to_ros,
     time_to_ros,
     transform_from_odometry,
 )
@@ -95,3 +112,61 @@ def test_stamp_parts_round_to_the_nanosecond_as_time_to_ros():
         assert stamp_parts(t) == (stamp.sec, stamp.nanosec)
     assert stamp_parts(0.1 * 3) == (0, 300_000_000)  # 0.30000000000000004 s: rounded, not truncated
     assert stamp_parts(0.29999999999) == (0, 300_000_000)
+
+
+# ---------------------------------------------------------------- the controllers' and guidance's messages
+def _typed(cls, data):
+    return data if not isinstance(data, bytes) else deserialize_message(data, cls)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0.0, 1e5), st.lists(st.floats(-10.0, 1e4), min_size=8, max_size=8), st.integers(0, 2**31),
+       st.sampled_from(["mpc", "gs", "safe"]), st.lists(st.booleans(), min_size=3, max_size=3))
+def test_commands_and_statuses_are_the_conversions(t, numbers, count, source, saturated):
+    commands, statuses = command_encoder(), status_encoder()
+    data = command_message(commands, t, *numbers[:4], source)
+    assert isinstance(data, bytes)
+    assert deserialize_message(data, ActuatorCommand) == command_to_ros(ActuatorSample(t, *numbers[:4], source))
+    fields = dict(solve_time_us=numbers[4], iterations=count // 7, scheduled_speed_mps=numbers[5],
+                  active_constraints=count % 97, max_slack=numbers[6], rejected_inputs=count, late_steps=count // 3,
+                  input_age_s=numbers[7])
+    data = status_message(statuses, t, "mpc", "tracking", "solved", "", tuple(saturated), **fields)
+    assert isinstance(data, bytes)
+    assert deserialize_message(data, ControllerStatus) == status_to_ros(t, "mpc", "tracking", "solved", "",
+                                                                         tuple(saturated), **fields)
+
+
+def test_a_layout_per_string_and_typed_past_the_limit():
+    statuses = status_encoder()
+    numbers = dict(solve_time_us=1.0, iterations=2, scheduled_speed_mps=2.0, active_constraints=0, max_slack=-1.0,
+                   rejected_inputs=0, late_steps=0, input_age_s=0.0)
+    out = [status_message(statuses, 1.0, "gs", "safe", "n/a", f"odometry lost for {k} s", (True, False, False),
+                          **numbers) for k in range(20)]
+    assert all(isinstance(m, bytes) for m in out[:16]) and all(isinstance(m, ControllerStatus) for m in out[16:])
+    for k, message in enumerate(out):
+        assert _typed(ControllerStatus, message) == status_to_ros(1.0, "gs", "safe", "n/a", f"odometry lost for {k} s",
+                                                                  (True, False, False), **numbers)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(0, 10**9 - 1), st.lists(finite, min_size=9, max_size=9),
+       st.integers(0, 2**32 - 1), st.sampled_from(["constant", "pulse", "steps"]))
+def test_setpoints_and_targets_are_the_conversions(sec, nanosec, numbers, leg, profile):
+    names = ("depth_m", "pitch_rad", "heading_rad", "yaw_rate_ff_rad_s", "surge_speed_mps", "cross_track_error_m",
+             "along_track_m", "los_target_north_m", "los_target_east_m")
+    fields = dict(zip(names, numbers), path_leg=leg)
+    data = setpoint_message(setpoint_encoder(), sec, nanosec, depth_profile=profile, **fields)
+    assert deserialize_message(data, GuidanceSetpoint) == setpoint_to_ros(sec, nanosec, depth_profile=profile, **fields)
+    stamp = time_to_ros(0.0)
+    stamp.sec, stamp.nanosec = sec, nanosec
+    data = target_message(target_encoder(), sec, nanosec, *numbers[:3])
+    typed = target_marker_to_ros(stamp, *numbers[:3])  # its float32 colour as rclpy stores it, through CDR
+    assert deserialize_message(data, Marker) == deserialize_message(serialize_message(typed), Marker)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(0.0, 1e5), st.lists(st.tuples(finite, finite, finite), min_size=1, max_size=25))
+def test_paths_are_the_conversions(t, points):
+    times = [t + 0.1 * k for k in range(len(points))]
+    data = path_message(path_encoder(), t, points, times)
+    assert deserialize_message(data, Path) == path_to_ros(t, points, times)

@@ -34,13 +34,16 @@ FUZZ = settings(max_examples=1000, deadline=None, suppress_health_check=list(Hea
 
 
 class Capture:
-    """Stands in for a publisher: keeps what the node publishes."""
+    """Stands in for ``publisher``: keeps what the node publishes, as a subscriber gets it (typed)."""
 
-    def __init__(self):
+    def __init__(self, publisher):
         self.messages = []
+        self.msg_type = publisher.msg_type
 
     def publish(self, msg):
-        self.messages.append(msg)
+        from rclpy.serialization import deserialize_message
+
+        self.messages.append(deserialize_message(msg, self.msg_type) if isinstance(msg, bytes) else msg)
 
 
 def assert_commands_safe(messages):
@@ -81,7 +84,7 @@ def controller_node(request, ros):
     else:
         from infante_control.nodes.gs_node import GsNode as cls
     node = ros.add(cls(context=ros.context, parameter_overrides=[Parameter("wait_for_setpoint", value=False)]))
-    node.pub_command, node.pub_status = Capture(), Capture()
+    node.pub_command, node.pub_status = Capture(node.pub_command), Capture(node.pub_status)
     return node
 
 
@@ -147,7 +150,7 @@ def test_guidance_odometry_input_fuzzed(ros):
     from infante_control.nodes.guidance_node import GuidanceNode
 
     node = ros.add(GuidanceNode(context=ros.context, parameter_overrides=[Parameter("period_s", value=0.05)]))
-    node.pub_setpoint = Capture()
+    node.pub_setpoint = Capture(node.pub_setpoint)
     clock = {"k": 0, "finite": 0}
 
     @FUZZ

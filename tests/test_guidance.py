@@ -124,7 +124,13 @@ def test_setpoint_and_path_are_in_the_odometry_frame(ros):
     from infante_ros.conversions import odometry_to_ros
 
     node._on_odometry(odometry_to_ros(OdometrySample(0.0, 0, 0, 10.0, 0, 0, 0, 2.0, 0, 0, 0, 0, 0)))
-    assert WORLD_FRAME == "odom" and [m.header.frame_id for m in captured] == ["odom"]
+    from rclpy.serialization import deserialize_message
+
+    from infante_msgs.msg import GuidanceSetpoint
+
+    # published pre-serialized (infante_ros.control_messages): what a subscriber gets
+    setpoints = [deserialize_message(m, GuidanceSetpoint) if isinstance(m, bytes) else m for m in captured]
+    assert WORLD_FRAME == "odom" and [m.header.frame_id for m in setpoints] == ["odom"]
 
 
 def test_a_long_circle_on_the_pure_core_runs_past_the_first_laps():

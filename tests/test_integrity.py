@@ -39,7 +39,7 @@ def _controller(ros, kind: str):
     else:
         from infante_control.nodes.gs_node import GsNode as cls
     node = ros.add(cls(context=ros.context, parameter_overrides=[Parameter("wait_for_setpoint", value=False)]))
-    node.pub_command, node.pub_status = Capture(), Capture()
+    node.pub_command, node.pub_status = Capture(node.pub_command), Capture(node.pub_status)
     return node
 
 
@@ -179,7 +179,7 @@ def test_a_controller_that_missed_the_instants_sample_still_steps_on_the_next(ro
 
     cls = MpcNode if kind == "mpc" else GsNode
     node = ros.add(cls(context=ros.context, parameter_overrides=[Parameter("wait_for_setpoint", value=True)]))
-    node.pub_command, node.pub_status = Capture(), Capture()
+    node.pub_command, node.pub_status = Capture(node.pub_command), Capture(node.pub_status)
     node._now = lambda: 10.0
 
     def sensors(t_odom: float, t_instant: float) -> None:

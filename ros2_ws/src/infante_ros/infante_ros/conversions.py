@@ -34,7 +34,7 @@ from sensor_msgs.msg import FluidPressure, Imu, NavSatFix, NavSatStatus
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker
 
-from infante_msgs.msg import ActuatorCommand, DepthStamped
+from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 
 
 class OdometryError(InfanteError, ValueError):
@@ -195,6 +195,46 @@ def command_from_ros(msg: ActuatorCommand) -> ActuatorSample:
     """``infante_msgs/ActuatorCommand`` -> fin deflections and thrust (not validated: see the simulator)."""
     return ActuatorSample(time_from_ros(msg.header.stamp), msg.bow_plane_rad, msg.stern_plane_rad, msg.rudder_rad,
                           msg.thrust_n, msg.source)
+
+
+def status_to_ros(t: float, controller: str, mode: str, solver_status: str, fault_reason: str,
+                  saturated: tuple[bool, bool, bool], *, solve_time_us: float, iterations: int,
+                  scheduled_speed_mps: float, active_constraints: int, max_slack: float, rejected_inputs: int,
+                  late_steps: int, input_age_s: float) -> ControllerStatus:
+    """A controller step's account -> ``infante_msgs/ControllerStatus`` (frame ``base_link``) at sim time ``t`` [s].
+
+    ``saturated``: (bow, stern, rudder) at a limit; the rest as the message's fields say.
+    """
+    msg = ControllerStatus()
+    _stamp_into(msg.header.stamp, t)
+    msg.header.frame_id = BODY_FRAME
+    msg.controller, msg.mode, msg.solver_status, msg.fault_reason = controller, mode, solver_status, fault_reason
+    msg.bow_saturated, msg.stern_saturated, msg.rudder_saturated = (bool(v) for v in saturated)
+    msg.solve_time_us, msg.iterations = float(solve_time_us), int(iterations)
+    msg.scheduled_speed_mps, msg.active_constraints = float(scheduled_speed_mps), int(active_constraints)
+    msg.max_slack, msg.rejected_inputs = float(max_slack), int(rejected_inputs)
+    msg.late_steps, msg.input_age_s = int(late_steps), float(input_age_s)
+    return msg
+
+
+def setpoint_to_ros(sec: int, nanosec: int, *, depth_profile: str, depth_m: float, pitch_rad: float,
+                    heading_rad: float, yaw_rate_ff_rad_s: float, surge_speed_mps: float, cross_track_error_m: float,
+                    along_track_m: float, los_target_north_m: float, los_target_east_m: float,
+                    path_leg: int) -> GuidanceSetpoint:
+    """Guidance's setpoint -> ``infante_msgs/GuidanceSetpoint`` (frame ``odom``, the path's and the odometry's).
+
+    Stamped (sec, nanosec) as given: the odometry's stamp it answers, to the nanosecond.
+    """
+    msg = GuidanceSetpoint()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = WORLD_FRAME
+    msg.depth_m, msg.pitch_rad, msg.heading_rad = float(depth_m), float(pitch_rad), float(heading_rad)
+    msg.yaw_rate_ff_rad_s, msg.surge_speed_mps = float(yaw_rate_ff_rad_s), float(surge_speed_mps)
+    msg.cross_track_error_m, msg.along_track_m = float(cross_track_error_m), float(along_track_m)
+    msg.depth_profile = depth_profile
+    msg.los_target_north_m, msg.los_target_east_m = float(los_target_north_m), float(los_target_east_m)
+    msg.path_leg = int(path_leg)
+    return msg
 
 
 def path_to_ros(time: float, points_ned: list[tuple[float, float, float]],

@@ -32,7 +32,6 @@ from __future__ import annotations
 import math
 
 from geometry_msgs.msg import TwistStamped
-from infante_core.frames import BODY_FRAME
 from infante_core.ranges import DEPTH_M, SPEED_MPS
 from infante_core.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
 from infante_core.stamps import RefusalLog, StampGate
@@ -51,14 +50,13 @@ from infante_control.common.autopilot import (
 from infante_control.common.sampling import SampleClock
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
+from infante_ros.control_messages import command_encoder, command_message, status_encoder, status_message
 from infante_ros.conversions import (
     OdometryError,
     command_from_ros,
-    command_to_ros,
     depth_from_ros,
     odometry_from_ros,
     time_from_ros,
-    time_to_ros,
     water_velocity_from_ros,
 )
 from infante_ros.discovery import publisher_names
@@ -113,6 +111,7 @@ class AutopilotNode(Node):
                                                                "water velocity")}
         self.safe = False
         self.fault = ""
+        self._command_cdr, self._status_cdr = command_encoder(), status_encoder()
         self.pub_command = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
                                                  qos_from_spec(topics.ACTUATOR_COMMAND))
         self.pub_status = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS.name,
@@ -342,24 +341,13 @@ class AutopilotNode(Node):
         lim = getattr(self.autopilot, "params", None)
         fin_limit = lim.fin_limit if lim is not None else 1.0
         source = self.autopilot.name if command.mode != "safe" else "safe"
-        self.pub_command.publish(command_to_ros(ActuatorSample(t, command.bow, command.stern, command.rudder,
-                                                               command.thrust, source)))
-        status = ControllerStatus()
-        status.header.stamp = time_to_ros(t)
-        status.header.frame_id = BODY_FRAME
-        status.controller = self.autopilot.name
-        status.mode = command.mode
-        status.solver_status = command.solver_status
-        status.solve_time_us = float(command.solve_time_us)
-        status.iterations = int(command.iterations)
-        status.scheduled_speed_mps = float(command.scheduled_speed)
-        status.active_constraints = int(command.active_constraints)
-        status.max_slack = float(command.max_slack) if math.isfinite(command.max_slack) else -1.0
-        status.bow_saturated = abs(command.bow) >= 0.99 * fin_limit
-        status.stern_saturated = abs(command.stern) >= 0.99 * fin_limit
-        status.rudder_saturated = abs(command.rudder) >= 0.99 * fin_limit
-        status.rejected_inputs = self.rejected_inputs
-        status.late_steps = self.late_steps
-        status.input_age_s = float(self.input_age_s)
-        status.fault_reason = command.fault_reason
-        self.pub_status.publish(status)
+        # pre-serialized (infante_ros.control_messages): the conversions' messages, only the numbers packed
+        self.pub_command.publish(command_message(self._command_cdr, t, command.bow, command.stern, command.rudder,
+                                                 command.thrust, source))
+        saturated = tuple(abs(v) >= 0.99 * fin_limit for v in (command.bow, command.stern, command.rudder))
+        self.pub_status.publish(status_message(
+            self._status_cdr, t, self.autopilot.name, command.mode, command.solver_status, command.fault_reason,
+            saturated, solve_time_us=command.solve_time_us, iterations=command.iterations,
+            scheduled_speed_mps=command.scheduled_speed, active_constraints=command.active_constraints,
+            max_slack=command.max_slack if math.isfinite(command.max_slack) else -1.0,
+            rejected_inputs=self.rejected_inputs, late_steps=self.late_steps, input_age_s=self.input_age_s))

@@ -21,7 +21,6 @@ import math
 import sys
 
 from infante_core.errors import InputError
-from infante_core.frames import WORLD_FRAME
 from infante_core.ranges import DEPTH_M, HEADING_RAD
 from infante_core.stamps import RefusalLog, StampGate
 from nav_msgs.msg import Odometry, Path
@@ -34,7 +33,8 @@ from infante_control.common.sampling import SampleClock
 from infante_control.guidance.core import GuidanceConfigError, build_guidance, guidance_defaults, same_geometry
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
-from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros, target_marker_to_ros
+from infante_ros.control_messages import setpoint_encoder, setpoint_message, target_encoder, target_message
+from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
@@ -124,6 +124,7 @@ class GuidanceNode(Node):
         self.rejected_inputs = 0
         self.stamp_gate = StampGate("odometry")
         self._refusal_log = RefusalLog(self.get_logger().warning)
+        self._setpoint_cdr, self._target_cdr = setpoint_encoder(), target_encoder()
         self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
                                                   qos_from_spec(topics.SETPOINT))
         self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
@@ -170,20 +171,17 @@ class GuidanceNode(Node):
         if not self.clock_.is_due(t):
             return
         sp = self.core.update(t, state.x, state.y, math.atan2(state.v, state.u), state.u)  # crab over ground
-        out = GuidanceSetpoint()
-        out.header.stamp = msg.header.stamp
-        out.header.frame_id = WORLD_FRAME  # the frame its path and odometry are in
-        out.depth_m, out.pitch_rad, out.heading_rad = sp.depth_m, sp.pitch_rad, sp.heading_rad
-        out.yaw_rate_ff_rad_s, out.surge_speed_mps = sp.yaw_rate_ff_rad_s, sp.surge_speed_mps
-        out.cross_track_error_m, out.along_track_m = sp.cross_track_error_m, sp.along_track_m
-        out.depth_profile = sp.depth_profile
-        out.los_target_north_m, out.los_target_east_m = sp.los_target_north_m, sp.los_target_east_m
-        out.path_leg = sp.path_leg
-        self.pub_setpoint.publish(out)
+        stamp = msg.header.stamp  # the odometry's, to the nanosecond; frame odom (the path's and the odometry's)
+        self.pub_setpoint.publish(setpoint_message(
+            self._setpoint_cdr, stamp.sec, stamp.nanosec, depth_profile=sp.depth_profile, depth_m=sp.depth_m,
+            pitch_rad=sp.pitch_rad, heading_rad=sp.heading_rad, yaw_rate_ff_rad_s=sp.yaw_rate_ff_rad_s,
+            surge_speed_mps=sp.surge_speed_mps, cross_track_error_m=sp.cross_track_error_m,
+            along_track_m=sp.along_track_m, los_target_north_m=sp.los_target_north_m,
+            los_target_east_m=sp.los_target_east_m, path_leg=sp.path_leg))
         if math.isfinite(sp.los_target_north_m) and t >= self._next_target_s - 1e-9:
             self._next_target_s = t + TARGET_PERIOD_S
-            self.pub_target.publish(target_marker_to_ros(msg.header.stamp, sp.los_target_north_m, sp.los_target_east_m,
-                                                 sp.depth_m))
+            self.pub_target.publish(target_message(self._target_cdr, stamp.sec, stamp.nanosec, sp.los_target_north_m,
+                                                   sp.los_target_east_m, sp.depth_m))
 
 
 def main(args=None) -> int:

@@ -20,7 +20,7 @@ from rclpy.node import Node
 from infante_control.mpc.autopilot import MpcAutopilot, load_preset
 from infante_control.nodes.autopilot_node import AutopilotNode
 from infante_ros import topics
-from infante_ros.conversions import path_to_ros
+from infante_ros.control_messages import path_encoder, path_message
 from infante_ros.parameters import float_range, load_from_parameter, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
@@ -50,6 +50,7 @@ class MpcNode(AutopilotNode):
         self.pub_prediction = self.create_publisher(Path, topics.MPC_PREDICTION.name,
                                                     qos_from_spec(topics.MPC_PREDICTION))
         self._next_prediction_s = 0.0
+        self._path_cdr = path_encoder()
 
     def _after_step(self, meas) -> None:
         if not self.prediction_period_s or meas.time < self._next_prediction_s - 1e-9:
@@ -57,8 +58,8 @@ class MpcNode(AutopilotNode):
         self._next_prediction_s = meas.time + self.prediction_period_s
         plan = self.autopilot.predicted_path(meas)
         if plan:  # each pose stamped with its time along the horizon
-            self.pub_prediction.publish(path_to_ros(meas.time, [(n, e, d) for _, n, e, d in plan],
-                                                    [meas.time + ahead for ahead, _, _, _ in plan]))
+            self.pub_prediction.publish(path_message(self._path_cdr, meas.time, [(n, e, d) for _, n, e, d in plan],
+                                                     [meas.time + ahead for ahead, _, _, _ in plan]))
 
 
 def main(args=None) -> int:
