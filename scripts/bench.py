@@ -17,9 +17,10 @@
                    (mpc_input_error_vs_exact_qp_rad_max: DAQP, the default; mpc_osqp_...: OSQP at the
                    preset's tolerance)
   bench.py gs      gs_step_us_p50/p99 (scheduled autopilot step), gs_design_s (whole bank design)
-  bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 600 s, lockstep, recorder on, one
-                   process, EventsExecutor), stack_ceiling_rtf (scripts/bench_ceiling.py: the same
-                   exchange with no work, typed messages), stack_efficiency (the MPC stack's RTF / the
+  bench.py stack   stack_rtf_mpc, stack_rtf_gs (circle_depth, 300 s, lockstep, recorder on, one
+                   process, EventsExecutor; medians of 3 interleaved rounds, each ratio within a
+                   round), stack_ceiling_rtf (scripts/bench_ceiling.py: the same exchange with no
+                   work, typed messages), stack_efficiency (the MPC stack's RTF / the
                    ceiling's; _gs too), stack_ceiling_raw_rtf and stack_efficiency_vs_raw_ceiling(_gs)
                    (the same ping-pong with the simulator's messages pre-serialized, as the real
                    simulator publishes them), recorder_cpu_ms_per_mission_s (the recorder's callbacks' CPU per second of
@@ -424,26 +425,50 @@ def _child(call: str) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def bench_stack() -> dict:
+#: Rounds of (typed ceiling, MPC stack, raw ceiling, GS stack) in bench_stack, and each run's sim time [s].
+STACK_ROUNDS, STACK_SECONDS = 3, 300.0
+
+
+def bench_stack(rounds: int = STACK_ROUNDS, seconds: float = STACK_SECONDS) -> dict:
+    """The stacks' RTF and their efficiency against the ceilings: medians over interleaved rounds.
+
+    This machine's speed drifts by tens of percent within a minute (a shared VM); each round runs
+    the four back to back, so a ratio is taken within a round, and the median of the rounds'
+    ratios is what is printed (every round's ratio is in the JSON too).
+    """
+    import statistics
+
     domain = _domain()
-    # interleaved, so that a drift of the machine's speed falls on both sides of each ratio
-    ceiling = _child(f"_ceiling_one(600.0, {domain})")
-    mpc = _child(f"_stack_one('mpc', 'events', 600.0, {domain})")
-    raw = _child(f"_ceiling_one(600.0, {domain}, raw=True)")
-    gs = _child(f"_stack_one('gs', 'events', 600.0, {domain})")
+    runs: dict[str, list[dict]] = {"ceiling": [], "mpc": [], "raw": [], "gs": []}
+    for _ in range(rounds):
+        runs["ceiling"].append(_child(f"_ceiling_one({seconds}, {domain})"))
+        runs["mpc"].append(_child(f"_stack_one('mpc', 'events', {seconds}, {domain})"))
+        runs["raw"].append(_child(f"_ceiling_one({seconds}, {domain}, raw=True)"))
+        runs["gs"].append(_child(f"_stack_one('gs', 'events', {seconds}, {domain})"))
     single = _child(f"_stack_one('mpc', 'single', 120.0, {domain})")
-    return {"stack_rtf_mpc": round(mpc["rtf"], 1), "stack_rtf_gs": round(gs["rtf"], 1),
-            "stack_ceiling_rtf": round(ceiling["rtf"], 1),
-            "stack_efficiency": round(mpc["rtf"] / ceiling["rtf"], 3),
-            "stack_efficiency_gs": round(gs["rtf"] / ceiling["rtf"], 3),
-            "stack_ceiling_raw_rtf": round(raw["rtf"], 1),
-            "stack_efficiency_vs_raw_ceiling": round(mpc["rtf"] / raw["rtf"], 3),
-            "stack_efficiency_vs_raw_ceiling_gs": round(gs["rtf"] / raw["rtf"], 3),
-            "recorder_cpu_ms_per_mission_s": round(mpc["recorder_cpu_ms_per_mission_s"], 2),
-            "stack_peak_rss_mb": round(max(mpc["peak_rss_mb"], gs["peak_rss_mb"]), 1),
-            "stack_dropped_messages": mpc["dropped"] + gs["dropped"],
-            "stack_missed_commands": mpc["missed_commands"] + gs["missed_commands"],
-            "stack_rtf_mpc_single_threaded_executor": round(single["rtf"], 1)}
+
+    def rtf(kind: str) -> float:
+        return round(statistics.median(r["rtf"] for r in runs[kind]), 1)
+
+    def ratios(kind: str, ceiling: str) -> list[float]:
+        return [round(a["rtf"] / b["rtf"], 3) for a, b in zip(runs[kind], runs[ceiling])]
+
+    out = {"stack_rtf_mpc": rtf("mpc"), "stack_rtf_gs": rtf("gs"), "stack_ceiling_rtf": rtf("ceiling"),
+           "stack_ceiling_raw_rtf": rtf("raw")}
+    for key, kind, ceiling in (("stack_efficiency", "mpc", "ceiling"), ("stack_efficiency_gs", "gs", "ceiling"),
+                               ("stack_efficiency_vs_raw_ceiling", "mpc", "raw"),
+                               ("stack_efficiency_vs_raw_ceiling_gs", "gs", "raw")):
+        values = ratios(kind, ceiling)
+        out[key] = round(statistics.median(values), 3)
+        out[key + "_rounds"] = values
+    mpc, gs = runs["mpc"], runs["gs"]
+    out.update({
+        "recorder_cpu_ms_per_mission_s": round(statistics.median(r["recorder_cpu_ms_per_mission_s"] for r in mpc), 2),
+        "stack_peak_rss_mb": round(max(r["peak_rss_mb"] for r in mpc + gs), 1),
+        "stack_dropped_messages": sum(r["dropped"] for r in mpc + gs),
+        "stack_missed_commands": sum(r["missed_commands"] for r in mpc + gs),
+        "stack_rtf_mpc_single_threaded_executor": round(single["rtf"], 1)})
+    return out
 
 
 def _recorded_bag(duration: float, domain_id: int, out: str) -> dict:

@@ -27,7 +27,7 @@ from tf2_msgs.msg import TFMessage
 
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
-from infante_ros.cdr_templates import CdrTemplate, stamp_parts
+from infante_ros.cdr_templates import CdrTemplate, raw_sender, stamp_parts
 from infante_ros.qos import qos_from_spec
 
 STEP_S = 0.01
@@ -65,7 +65,7 @@ class _Sim(Node):
         self.create_subscription(ActuatorCommand, topics.ACTUATOR_COMMAND.name, self._on_command,
                                  qos_from_spec(topics.ACTUATOR_COMMAND))
         stamp = ("header.stamp.sec", "header.stamp.nanosec")
-        self.templates = [(self.pubs[name], CdrTemplate(msg, fields).encode) for name, msg, fields in (
+        self.templates = [(raw_sender(self.pubs[name]), CdrTemplate(msg, fields).encode) for name, msg, fields in (
             (topics.CLOCK.name, self.clock, ("clock.sec", "clock.nanosec")), (topics.ODOMETRY.name, self.odom, stamp),
             (topics.TF.name, self.tf, ("transforms.0.header.stamp.sec", "transforms.0.header.stamp.nanosec")),
             (topics.DEPTH.name, self.depth, stamp), (topics.ACTUATOR_STATE.name, self.actual, stamp))]
@@ -75,12 +75,12 @@ class _Sim(Node):
         t = self.step * STEP_S
         if self.raw:  # pre-serialized, only the stamps patched: as the real simulator publishes
             sec, nanosec = stamp_parts(t)
-            for publisher, encode in self.templates[:4]:
-                publisher.publish(encode(sec, nanosec))
+            for send, encode in self.templates[:4]:
+                send(encode(sec, nanosec))
             if self.step % STEPS_PER_COMMAND == 0:
                 self.pubs[topics.WATER_VELOCITY.name].publish(self.water_template(sec, nanosec))
-            publisher, encode = self.templates[4]
-            publisher.publish(encode(sec, nanosec))
+            send, encode = self.templates[4]
+            send(encode(sec, nanosec))
             return
         for stamp in (self.clock.clock, self.odom.header.stamp, self.tf.transforms[0].header.stamp,
                       self.depth.header.stamp, self.actual.header.stamp):

@@ -20,7 +20,7 @@ deserializes to the typed one, field for field, and every byte of every field is
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from rclpy.serialization import serialize_message
 
@@ -54,7 +54,7 @@ class CdrTemplate:
 
     ``template``: a message with every other field as it will always be (it is copied by
     serialization: changing it afterwards changes nothing). ``encode(*values)`` takes the values
-    in the order of ``fields`` and returns the message's bytes.
+    in the order of ``fields`` and returns the message's bytes (one ``struct.pack``: :func:`_packer`).
     """
 
     def __init__(self, template, fields: Sequence[str]):
@@ -78,41 +78,59 @@ class CdrTemplate:
         self.size = len(marked)
         if len(serialize_message(template)) != self.size:
             raise ValueError(f"{self.msgtype.__name__}: the template's layout changes with its values")
-        self._base = bytearray(serialize_message(template))
-        # consecutive fields that sit back to back are packed by one struct: one pack_into per run
-        order = sorted(range(len(self.fields)), key=offsets.__getitem__)
-        runs: list[list[int]] = []
-        for i in order:
-            if runs and offsets[runs[-1][-1]] + struct.calcsize(formats[runs[-1][-1]]) == offsets[i]:
-                runs[-1].append(i)
-            else:
-                runs.append([i])
+        base = serialize_message(template)
         self.offsets = tuple(offsets)
-        self._runs = tuple((struct.Struct("<" + "".join(formats[i] for i in run)), offsets[run[0]], tuple(run))
-                           for run in runs)
-        # the common case of fields given in their byte order: slices of the arguments, no reordering
-        self._in_order = order == list(range(len(self.fields)))
-        self._slices = []
-        start = 0
-        for packer, offset, run in self._runs:
-            self._slices.append((packer.pack_into, offset, start, start + len(run)))
-            start += len(run)
+        self.encode = _packer(self.msgtype.__name__, base, offsets, formats)
 
-    def encode(self, *values) -> bytes:
-        """The message's CDR with ``values`` (in the order of ``fields``) in place.
 
-        Raises struct.error when a value does not fit its field (a float for an int32, 2**40 for one).
-        """
-        if len(values) != len(self.fields):
-            raise ValueError(f"{self.msgtype.__name__}: {len(values)} values for {len(self.fields)} fields")
-        buffer = self._base
-        if self._in_order:
-            for pack_into, offset, start, stop in self._slices:
-                pack_into(buffer, offset, *values[start:stop])
-        else:
-            for packer, offset, run in self._runs:
-                packer.pack_into(buffer, offset, *(values[i] for i in run))
-        return bytes(buffer)
+def _packer(name: str, base: bytes, offsets: Sequence[int], formats: Sequence[str]) -> Callable[..., bytes]:
+    """``encode(*values)``: one ``struct.pack`` of the whole message, the template's bytes between the fields.
+
+    The format runs through the message in byte order: each stretch of constant bytes is an
+    ``Ns`` item (given the template's bytes), each field its own item, little endian with no
+    padding of struct's own; so one C call builds the message. The function is generated once
+    (as ``collections.namedtuple`` generates its methods): its source holds only indices.
+    """
+    order = sorted(range(len(offsets)), key=offsets.__getitem__)
+    fmt, args, constants, position = ["<"], [], {}, 0
+    for i in order:
+        gap = offsets[i] - position
+        if gap:
+            fmt.append(f"{gap}s")
+            constants[f"c{len(constants)}"] = base[position:offsets[i]]
+            args.append(f"c{len(constants) - 1}")
+        fmt.append(formats[i])
+        args.append(f"values[{i}]")
+        position = offsets[i] + struct.calcsize("<" + formats[i])
+    if position < len(base):
+        fmt.append(f"{len(base) - position}s")
+        constants[f"c{len(constants)}"] = base[position:]
+        args.append(f"c{len(constants) - 1}")
+    packer = struct.Struct("".join(fmt))
+    if packer.size != len(base):
+        raise ValueError(f"{name}: the fields overlap in the CDR")
+    count = len(offsets)
+    source = (f"def encode(*values):\n"
+              f"    if len(values) != {count}:\n"
+              f"        raise ValueError(f\"{{name}}: {{len(values)}} values for {count} fields\")\n"
+              f"    return pack({', '.join(args)})\n")
+    namespace = {"pack": packer.pack, "name": name, **constants}
+    exec(source, namespace)  # noqa: S102 - generated above from integers and names of this module
+    encode = namespace["encode"]
+    encode.__doc__ = ("The message's CDR with ``values`` (in the order of the template's fields) in place; "
+                      "struct.error when a value does not fit its field (a float for an int32, 2**40 for one).")
+    return encode
+
+
+def raw_sender(publisher) -> Callable[[bytes], None]:
+    """``publisher``'s publish of serialized bytes, without ``Publisher.publish``'s per-call checks.
+
+    ``Publisher.publish(data)`` enters the handle's context and tests the argument's type each
+    time, then calls the handle's ``publish_raw``; at 500 messages per sim second that is a tenth
+    of the simulator's own time. This is the same call, for a publisher that lives as long as its
+    node (the executor never destroys it while a callback runs).
+    """
+    return publisher.handle.publish_raw
 
 
 def _copy(msg):

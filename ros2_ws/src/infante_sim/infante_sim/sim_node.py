@@ -67,6 +67,7 @@ from visualization_msgs.msg import Marker
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
 from infante_ros import topics
+from infante_ros.cdr_templates import raw_sender
 from infante_ros.conversions import (
     command_from_ros,
     dvl_to_ros,
@@ -217,6 +218,10 @@ class SimNode(Node):
         self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
         self._messages = {"imu": Imu()}
         self._templates = instant_templates(self.sim.noise.depth_m ** 2)
+        self._send = {name: raw_sender(publisher) for name, publisher in (
+            ("clock", self.pub_clock), ("odometry", self.pub_odom), ("actuators", self.pub_actuators))}
+        if self.sensors is None:
+            self._send.update(tf=raw_sender(self.pub_tf), depth=raw_sender(self.pub_depth))
         self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -291,18 +296,19 @@ class SimNode(Node):
         reading = sim.measure_flat()
         t = reading[0]
         clock, odometry, tf, depth, actuators = encode_instant(self._templates, reading, sim.state[12:16])
-        self.pub_clock.publish(clock)
+        send = self._send
+        send["clock"](clock)
         if self.sensors is None:
-            self.pub_odom.publish(odometry)
-            self.pub_tf.publish(tf)
-            self.pub_depth.publish(depth)
+            send["odometry"](odometry)
+            send["tf"](tf)
+            send["depth"](depth)
         else:  # the truth, on its own topic (never on /tf)
             tr = self._truth(t)
             truth = (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi, tr.u, tr.v, tr.w, tr.p, tr.q, tr.r, tr.z)
             self.pub_odom.publish(encode_instant(self._templates, truth, sim.state[12:16])[1])
         if self._speed_log_due():
             self.pub_water.publish(water_velocity_to_ros(WaterVelocitySample(t, *reading[14:17])))
-        self.pub_actuators.publish(actuators)
+        send["actuators"](actuators)
         if self.sensors is not None:
             self._publish_sensors()
         due = self._next_marker_s - 1e-9
