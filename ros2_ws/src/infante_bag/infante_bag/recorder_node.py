@@ -22,7 +22,9 @@ stretch the bag's duration.
 
 from __future__ import annotations
 
+import functools
 import importlib
+import struct
 import sys
 from pathlib import Path
 
@@ -40,6 +42,7 @@ from infante_ros.spin import spin_node
 from infante_ros.topics import TopicSpec
 
 EXCLUDED = ("/rosout", "/parameter_events")
+_LITTLE_TIME = struct.Struct("<iI")  # builtin_interfaces/Time
 RECORD_DEPTH = 2000
 #: How far [ns] a header stamp may lead the latest sim time seen before it is not taken as log time.
 STAMP_LEAD_NS = 10_000_000_000
@@ -119,7 +122,7 @@ class RecorderNode(Node):
         self._specs[spec.name] = spec
         self.received[spec.name] = 0
         self._recorded[spec.name] = self.create_subscription(
-            message_class(spec.msgtype), spec.name, lambda data, topic=spec.name: self._on_message(topic, data),
+            message_class(spec.msgtype), spec.name, functools.partial(self._on_message, spec.name),
             qos_from_spec(spec, depth=RECORD_DEPTH), raw=True)
 
     def _discover(self) -> None:
@@ -144,7 +147,11 @@ class RecorderNode(Node):
         log_time = None
         entry = self.writer.topics.get(topic) or self._add_channel(topic)
         if self.log_time_from_stamp and entry.stamp_offset is not None:
-            log_time = stamp_from_cdr(data, entry.stamp_offset)  # the header stamp (/clock: its time; /tf: the first)
+            if entry.stamp_offset == 4 and data[1] == 1 and len(data) >= 12:  # a leading stamp, little endian
+                sec, nanosec = _LITTLE_TIME.unpack_from(data, 4)
+                log_time = sec * 1_000_000_000 + nanosec
+            else:  # the header stamp (/clock: its time; /tf: the first), either byte order
+                log_time = stamp_from_cdr(data, entry.stamp_offset)
             if log_time is not None:  # (None: an empty /tf, a truncated message: logged at its receive time)
                 if 0 <= log_time <= self._latest_clock_ns + STAMP_LEAD_NS:  # the common case (as _plausible_log_time)
                     if topic == "/clock" and log_time > self._latest_clock_ns:
