@@ -154,6 +154,8 @@ def cmd_diff(args) -> int:
     print(f"{'topic':34s} {'type':38s} {'A':>8s} {'B':>8s}  payloads")
     for r in rows:
         verdict = "identical" if r.identical else f"differ from message {r.first_difference}"
+        if r.identical and not r.bytes_identical:
+            verdict += " (every field; the CDR alignment padding differs)"
         if r.ignored_fields:
             verdict += f" (wall-clock fields left out: {', '.join(r.ignored_fields)})"
         print(f"{r.topic:34s} {r.msgtype:38s} {r.count_a:8d} {r.count_b:8d}  {verdict}")

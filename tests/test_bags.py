@@ -307,3 +307,34 @@ def test_the_column_reader_gives_what_the_message_decoder_gives_on_mixed_layouts
     assert fast.counts == reference.counts
     assert "intruder" in set(fast.command["source"]) and len(fast.actuators["t"]) == 294
     assert set(fast.status["mode"]) == set(modes) and np.isnan(fast.odometry["phi"][150])
+
+
+def test_a_diff_compares_fields_not_the_alignment_padding(tmp_path):
+    """Two bags whose payloads differ only in CDR padding (a serializer leaves it as it found it)
+    are identical field for field; one changed field, one changed string length, are differences."""
+    from infante_bag.bag_diff import diff_bags
+
+    typed = sample_messages(3)["/infante/odometry"]
+    data = bytearray(serialize_message(typed))
+    padding = data.index(b"odom\x00") + 5  # "odom" + NUL end at 21: 22 and 23 pad the next length word
+    assert padding % 4 != 0
+    variants = {"same": bytes(data)}
+    data[padding:padding + 3] = b"\xab\xcd\xef"[: 4 - padding % 4]
+    variants["padding"] = bytes(data)
+    changed = sample_messages(3)["/infante/odometry"]
+    changed.pose.pose.position.x += 1e-9
+    variants["field"] = serialize_message(changed)
+    typed.child_frame_id = "base_link_frd"
+    variants["string"] = serialize_message(typed)
+    for name, payload in variants.items():
+        writer = BagWriter(tmp_path / name)
+        writer.add_topic("/infante/odometry", "nav_msgs/msg/Odometry")
+        writer.write("/infante/odometry", variants["same"] if name == "same" else payload, 30_000_000)
+        writer.close()
+    (same,) = diff_bags(tmp_path / "same", tmp_path / "same")
+    assert same.identical and same.bytes_identical
+    (padded,) = diff_bags(tmp_path / "same", tmp_path / "padding")
+    assert padded.identical and not padded.bytes_identical
+    for name in ("field", "string"):
+        (row,) = diff_bags(tmp_path / "same", tmp_path / name)
+        assert not row.identical and row.first_difference == 0, name

@@ -2,7 +2,10 @@
 
 Payloads are compared in each topic's log-time order. Fields that hold wall-clock time differ
 between any two runs and are left out of the comparison (:data:`WALL_CLOCK_FIELDS`); every
-other topic is compared byte for byte on its CDR payload. Log times are not compared (the
+other topic is compared on its CDR payload, field by field: byte for byte where the bytes are
+equal, else every field's bytes (and every string's and sequence's length), not the alignment
+padding between them, which a serializer may leave as it found it in memory (rclpy's does;
+``bytes_identical`` says whether the padding was the same too). Log times are not compared (the
 payloads carry their own header stamps). Pure Python, no rclpy.
 """
 
@@ -50,6 +53,7 @@ class TopicDiff:
     first_difference: int | None
     ignored_fields: tuple[str, ...]
     largest_differences: dict[str, float] = dataclasses.field(default_factory=dict)
+    bytes_identical: bool = True
 
 
 class BagDiffError(InfanteError, ValueError):
@@ -124,8 +128,9 @@ def diff_bags(bag_a: str | Path, bag_b: str | Path) -> list[TopicDiff]:
                 pairs = zip(_normalized(msgtype, a, schemas[msgtype]), _normalized(msgtype, b, schemas[msgtype]))
             else:
                 pairs = zip(a, b)
+            same_fields = _FieldComparison(msgtype, schemas.get(msgtype, b""))
             for index, (x, y) in enumerate(pairs):
-                if x != y:
+                if x != y and (ignored or not same_fields(x, y)):
                     first = index
                     break
             if first is None and len(a) != len(b):
@@ -133,8 +138,56 @@ def diff_bags(bag_a: str | Path, bag_b: str | Path) -> list[TopicDiff]:
         sizes = {}
         if first is not None and len(a) == len(b) and a and types_a.get(topic) == types_b.get(topic):
             sizes = field_differences(msgtype, schemas.get(msgtype, b""), a, b, ignored)
-        out.append(TopicDiff(topic, msgtype, len(a), len(b), first is None, first, ignored, sizes))
+        out.append(TopicDiff(topic, msgtype, len(a), len(b), first is None, first, ignored, sizes,
+                             bytes_identical=first is None and (bool(ignored) or a == b)))
     return out
+
+
+class _FieldComparison:
+    """``(x, y) -> bool``: whether two CDR payloads of one type hold the same fields, padding aside.
+
+    The layout (every leaf's offset and size, the length of every string and sequence) comes from
+    the bag's own definition (:mod:`infante_bag.cdr_columns`), found once per payload size and
+    checked against each pair's length words. A payload the definition does not fit is unequal.
+    """
+
+    def __init__(self, msgtype: str, schema_text: bytes):
+        from infante_bag.cdr_columns import parse_definitions
+
+        self.msgtype = msgtype
+        try:
+            self.defs = parse_definitions(msgtype, schema_text.decode("utf-8", "replace"))
+        except ValueError:
+            self.defs = None
+        self._spans: dict[int, tuple] = {}
+
+    def _layout(self, x: bytes):
+        from infante_bag.cdr_columns import PRIMITIVES_BY_FORMAT, CdrLayoutError, message_layout
+
+        try:
+            layout = message_layout(x, self.msgtype, self.defs)
+        except CdrLayoutError:
+            return None
+        spans = [(offset, 4) for offset, _ in layout.checks]  # the header and every length word
+        for leaf in layout.leaves.values():
+            fmt, offset = leaf[0], leaf[1]
+            if fmt == "string":
+                spans.append((offset, leaf[2]))
+            else:
+                spans.append((offset, PRIMITIVES_BY_FORMAT[fmt] * (leaf[2] if len(leaf) == 3 else 1)))
+        return layout.checks, tuple(spans)
+
+    def __call__(self, x: bytes, y: bytes) -> bool:
+        if len(x) != len(y) or self.defs is None:
+            return False
+        cached = self._spans.get(len(x))
+        if cached is None or not all(x[o:o + 4] == y[o:o + 4] == v.to_bytes(4, "little" if x[1] else "big")
+                                     for o, v in cached[0][1:]):
+            cached = self._layout(x)
+            if cached is None:
+                return False
+            self._spans[len(x)] = cached
+        return all(x[o:o + n] == y[o:o + n] for o, n in cached[1])
 
 
 def field_differences(msgtype: str, schema_text: bytes, a: list[bytes], b: list[bytes],
