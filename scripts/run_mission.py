@@ -271,13 +271,14 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
     try:
         result = run_in_process(scenario, controller, bag, executor=args.executor, domain_id=args.domain_id,
                                 progress=update, should_stop=lambda: stop["flag"], sim_overrides=paced,
-                                compression=args.compression, live=live)  # ends with its sim time, or a stall
+                                compression=args.compression, live=live,  # ends with its sim time, or a stall
+                                keep_series=True)  # the report reads the recorded series from memory
     finally:
         bar.close()
     if not result.completed:
         print(f"run_mission.py: {scenario.name}/{controller} cut short: {result.stop_reason}", file=sys.stderr)
     return {"bag": bag, "real_time_factor": result.real_time_factor, "wall_time_s": result.wall_time_s,
-            "completed": result.completed, "stop_reason": result.stop_reason}
+            "completed": result.completed, "stop_reason": result.stop_reason, "raw": result.raw}
 
 
 if __name__ == "__main__":

@@ -275,3 +275,45 @@ def test_stamped_messages_are_written_in_batches_the_flush_timer_and_close_write
 
     times = [m.log_time_ns for m in read_messages(tmp_path / "bag") if m.topic == "/infante/depth"]
     assert len(times) == 112 and set(times) >= {k * 10_000_000 for k in range(112) if k != 110}
+
+
+def test_the_series_a_run_keeps_in_memory_are_the_bags(ros, tmp_path):
+    """keep_series: the report's topics as the recorder wrote them; load_series from them is load_series
+    from the bag, array for array (the demo's report does not read its bags back)."""
+    import dataclasses
+
+    import numpy as np
+
+    from infante_bag.bag_reader import load_series
+    from infante_missions.scenario import load_scenario
+    from infante_missions.stack import run_in_process
+
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=8.0)
+    result = run_in_process(scenario, "mpc", tmp_path / "b", domain_id=ros.domain_id, keep_series=True)
+    assert result.raw is not None and len(result.raw["/infante/odometry"].data) == 801
+    from_bag, from_memory = load_series(tmp_path / "b"), load_series(tmp_path / "b", raw=result.raw)
+    for table in ("odometry", "setpoint", "command", "actuators", "status"):
+        a, b = getattr(from_bag, table), getattr(from_memory, table)
+        assert a.keys() == b.keys() and len(a["t"]) > 70, table
+        for name in a:
+            assert np.array_equal(a[name], b[name]) if a[name].dtype == object else \
+                np.array_equal(a[name], b[name], equal_nan=True), (table, name)
+    assert np.array_equal(from_bag.path_xy_ned, from_memory.path_xy_ned)
+    assert run_in_process(scenario, "gs", tmp_path / "c", domain_id=ros.domain_id).raw is None  # not asked
+
+
+def test_a_recorder_keeps_no_more_than_it_is_allowed(ros, tmp_path):
+    from infante_ros.instant_messages import encode_instant, instant_templates
+
+    recorder = ros.add(RecorderNode(bag=str(tmp_path / "bag"), context=ros.context, parameter_overrides=[
+        Parameter("log_time", value="stamp"), Parameter("use_sim_time", value=True)]))
+    recorder.keep(["/infante/odometry"], max_bytes=100 * 724)
+    encode = instant_templates(0.0)
+    for k in range(99):
+        recorder._on_message("/infante/odometry", encode_instant(encode, (k * 0.01,) + (0.5,) * 13, (0.0,) * 4)[1])
+    recorder._flush()
+    assert len(recorder.kept["/infante/odometry"].data) == 99
+    for k in range(99, 200):
+        recorder._on_message("/infante/odometry", encode_instant(encode, (k * 0.01,) + (0.5,) * 13, (0.0,) * 4)[1])
+    recorder.close()
+    assert recorder.kept is None and rosbags_counts(tmp_path / "bag") == {"/infante/odometry": 200}

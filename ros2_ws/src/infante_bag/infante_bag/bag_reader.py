@@ -220,6 +220,7 @@ class Series:
 
 
 #: The topics :func:`load_series` decodes; every other topic is only counted (from the file's statistics).
+#: The topics load_series reads (a recorder that keeps them for a report keeps these).
 SERIES_TOPICS = ["/infante/odometry", "/infante/setpoint", "/infante/actuator_command", "/infante/actuator_state",
                  "/infante/controller_status", "/infante/path", "/infante/ground_truth/odometry"]
 GROUND_TRUTH_TOPIC = "/infante/ground_truth/odometry"
@@ -230,15 +231,19 @@ _POSE_TO_NED = np.array([[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, -1, 0], [0, 0, 0, -1
 _TWIST_TO_FRD = np.diag([1.0, -1.0, -1.0])
 
 
-def load_series(bag: str | Path) -> Series:
+def load_series(bag: str | Path, raw: dict | None = None) -> Series:
     """The stack's topics of a bag as arrays in the core's conventions (NED/FRD, stamps in s).
 
     Only :data:`SERIES_TOPICS` are read, as columns straight from their CDR bytes
     (:mod:`infante_bag.cdr_columns`: an order of magnitude faster than decoding each message);
     ``counts`` has every topic, from the file's summary. The values are those the message-by-message
     decoder gives (:func:`load_series_decoded`, kept as the reference; tested equal).
+
+    ``raw``: the same topics' messages as the recorder kept them in memory while it wrote the bag
+    (topic -> :class:`infante_bag.cdr_columns.RawTopic`, see ``RecorderNode.keep``): the columns
+    come from them instead of from reading the file again (tested equal).
     """
-    from infante_bag.cdr_columns import CdrLayoutError, read_topic_columns
+    from infante_bag.cdr_columns import CdrLayoutError, columns_from_raw, read_topic_columns
 
     path = mcap_path(bag)
     check_mcap(path)
@@ -246,7 +251,7 @@ def load_series(bag: str | Path) -> Series:
     series.counts = {t["topic"]: t["count"] for t in summary(bag)["topics"] if t["count"]}
     wanted = {topic: [f for f, _ in fields] for topic, fields in _COLUMN_FIELDS.items()}
     try:
-        columns = read_topic_columns(path, wanted)
+        columns = read_topic_columns(path, wanted) if raw is None else columns_from_raw(raw, wanted)
     except CdrLayoutError as exc:
         raise BagReadError(f"'{path}': {exc}") from exc
     except _mcap_errors() + (_rosbags_error(),) as exc:

@@ -365,6 +365,10 @@ class BagWriter:
         self.topics[name] = _Topic(name, msgtype, channel_id, qos, type_hash,
                                    stamp_offset(msgtype, self._schema_texts[msgtype]))
 
+    def schema_text(self, msgtype: str) -> str:
+        """The ros2msg schema this bag stores for ``msgtype`` (a type of one of its topics)."""
+        return self._schema_texts[msgtype]
+
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one CDR-serialized message (with its 4-byte encapsulation header).
 

@@ -295,6 +295,34 @@ def read_topic_columns(path: Path, wanted: dict[str, list[str]]) -> dict[str, To
         reader.close()
 
 
+@dataclass
+class RawTopic:
+    """One topic's messages as a recorder took them: its type, its ros2msg schema, log times [ns] and CDR bytes."""
+
+    msgtype: str
+    schema_text: str
+    log_time_ns: list[int] = field(default_factory=list)
+    data: list[bytes] = field(default_factory=list)
+
+
+def columns_from_raw(raw: dict[str, RawTopic], wanted: dict[str, list[str]]) -> dict[str, TopicColumns]:
+    """:func:`read_topic_columns` of messages already in memory (what the recorder wrote to the bag).
+
+    Each topic's messages are taken in log-time order (stable: as a reader of the bag gives them).
+    """
+    out: dict[str, TopicColumns] = {}
+    for topic, fields in wanted.items():
+        got = raw.get(topic)
+        if got is None or not got.data:
+            continue
+        order = np.argsort(np.array(got.log_time_ns, dtype=np.int64), kind="stable")
+        raws = [got.data[i] for i in order]
+        columns, layouts = columns_of(raws, got.msgtype, parse_definitions(got.msgtype, got.schema_text), fields)
+        out[topic] = TopicColumns(topic, got.msgtype, np.array(got.log_time_ns, dtype=np.int64)[order], columns,
+                                  layouts)
+    return out
+
+
 def _schema_text(reader, connection) -> str:
     definition = getattr(connection, "msgdef", None)
     text = getattr(definition, "data", None)

@@ -35,6 +35,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from infante_bag.bag_writer import CHUNK_SIZE_BYTES, ZSTD_LEVEL, BagError, BagWriter, qos_profile, stamp_from_cdr
+from infante_bag.cdr_columns import RawTopic
 from infante_ros import topics as stack_topics
 from infante_ros.parameters import flag, float_range, guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
@@ -46,6 +47,8 @@ _LITTLE_TIME = struct.Struct("<iI")  # builtin_interfaces/Time
 RECORD_DEPTH = 2000
 #: How far [ns] a header stamp may lead the latest sim time seen before it is not taken as log time.
 STAMP_LEAD_NS = 10_000_000_000
+#: The most a recorder keeps in memory for a report (keep()) [B]: a 600 s mission's series are ~50 MB.
+KEEP_MAX_BYTES = 512 << 20
 #: Messages logged at their stamp are written in batches of this many (one writer call; the flush
 #: timer and close write what is pending): 64 are 0.13 s of the stack's sim time, and no more is at
 #: risk in a kill -9 than the open chunk, which is written at the same flushes.
@@ -100,6 +103,7 @@ class RecorderNode(Node):
         self.failure = ""  # why recording stopped (a full disk), empty while it runs
         self.implausible_stamps: dict[str, int] = {}  # per topic: stamps outside the run's window, logged at receipt
         self._latest_clock_ns = 0
+        self.kept: dict[str, RawTopic] | None = None  # see keep()
         self._pending: list[tuple] = []  # (topic entry, data, stamp [ns]) taken, not yet written: see PENDING_MESSAGES
         self._refusal_log = RefusalLog(self.get_logger().warning)
         self._recorded: dict[str, object] = {}
@@ -165,18 +169,46 @@ class RecorderNode(Node):
         self._write_pending()  # what came before goes first
         try:
             if log_time is None:
-                self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+                now = self.get_clock().now().nanoseconds
+                self.writer.write(topic, data, now)
+                if self.kept is not None:
+                    self._keep_rows(((entry, data, max(0, now)),))
             else:
                 self._pending.append((entry, data, log_time))
                 self._write_pending()
         except (OSError, BagError) as exc:
             self._stop(exc)
 
+    def keep(self, topics: list[str], max_bytes: int = KEEP_MAX_BYTES) -> None:
+        """Also keep ``topics``' messages in memory as they are written (``kept``: topic -> RawTopic).
+
+        For a report in the same process (``load_series(bag, raw=...)``) that need not read the bag
+        again. Beyond ``max_bytes`` in all, nothing more is kept and ``kept`` is None (read the bag).
+        """
+        self.kept = {}
+        self._keep_topics, self._kept_bytes, self._keep_max = set(topics), 0, max_bytes
+
+    def _keep_rows(self, rows) -> None:
+        """(entry, data, log time) rows as written: the kept topics' go to ``kept``."""
+        kept, wanted = self.kept, self._keep_topics
+        for entry, data, log_time in rows:
+            if entry.name in wanted:
+                got = kept.get(entry.name)
+                if got is None:
+                    got = kept[entry.name] = RawTopic(entry.msgtype, self.writer.schema_text(entry.msgtype))
+                got.log_time_ns.append(log_time)
+                got.data.append(data)
+                self._kept_bytes += len(data)
+        if self._kept_bytes > self._keep_max:
+            self.kept = None  # too much for memory: the report reads the bag
+
     def _write_pending(self) -> None:
         """Write the messages taken since the last batch, in the order they came."""
         if not self._pending or self.failure:
             return
         pending, self._pending = self._pending, []
+        if self.kept is not None:
+            self._keep_rows(pending)
         try:
             self.writer.write_stamped_batch(pending)
         except (OSError, BagError) as exc:

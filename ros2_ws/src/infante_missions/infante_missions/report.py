@@ -81,7 +81,7 @@ def metrics_json(metrics: dict) -> str:
     return json.dumps(json_ready(metrics), indent=2, allow_nan=False)
 
 
-def bag_metrics(bag: Path, fin_limit: float, path=None) -> tuple[dict, object]:
+def bag_metrics(bag: Path, fin_limit: float, path=None, raw: dict | None = None) -> tuple[dict, object]:
     """A bag's metrics (see :func:`infante_missions.metrics.run_metrics`) and its series.
 
     The first lap or leg (for the steady cross-track figures) is that of the recorded ``/infante/path``.
@@ -95,7 +95,7 @@ def bag_metrics(bag: Path, fin_limit: float, path=None) -> tuple[dict, object]:
     Adds, from the controller status: step-time percentiles [us], steps not in ``tracking``,
     the largest soft-constraint slack and the controller's rejected-input count.
     """
-    series = load_series(bag)
+    series = load_series(bag, raw)  # raw: the recorder's in-memory copy of the bag's series, when it kept one
     points = series.path_xy_ned
     length = first_lap_length(points) if points is not None and len(points) > 1 else None
     vehicle, setpoint, navigation = series.odometry, series.setpoint, {}
@@ -316,7 +316,7 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
 
         path = build_guidance(scenario.guidance).path
     for name, run in runs.items():
-        m, s = bag_metrics(Path(run["bag"]), fin_limit, path)
+        m, s = bag_metrics(Path(run["bag"]), fin_limit, path, run.get("raw"))
         m["real_time_factor"] = run.get("real_time_factor", math.nan)
         if run.get("sim_time_s") is None and run.get("wall_time_s") and len(s.odometry["t"]):
             # a process-per-node run knows its wall time, not how far the sim got: the bag does

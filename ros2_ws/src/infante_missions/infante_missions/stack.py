@@ -79,6 +79,8 @@ class StackResult:
     stop_reason: str = ""
     lost: str = ""
     late_steps: int = 0
+    #: with ``keep_series``: the recorded series topics' messages (load_series(bag, raw=...)); else None
+    raw: dict | None = dataclasses.field(default=None, repr=False)
 
     @property
     def real_time_factor(self) -> float:
@@ -156,7 +158,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
                    domain_id: int | None = None, progress: Callable[[float], None] | None = None,
                    should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
                    sim_overrides: dict | None = None, compression: str = "zstd",
-                   live: dict | None = None, stall_s: float = STALL_S) -> StackResult:
+                   live: dict | None = None, stall_s: float = STALL_S, keep_series: bool = False) -> StackResult:
     """Run one scenario with one controller; returns counts and timing. The bag is always finished.
 
     ``compression``: the bag's MCAP chunk compression (``zstd``, ``lz4`` or ``none``); ``live``
@@ -165,17 +167,24 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     A run ends when its sim time does, however long that takes on a slow or loaded machine; what
     stops it early is a stall: no progress of sim time for ``stall_s`` of wall time (the start-up
     included), said in ``stop_reason``. ``timeout_s`` adds a wall deadline only when given.
+    ``keep_series``: the recorder also keeps the report's topics in memory (``StackResult.raw``), so
+    that the report need not read the bag back (None when the recorder failed or kept too much).
     """
     from rclpy.experimental import EventsExecutor
+
+    from infante_bag.bag_reader import SERIES_TOPICS
 
     context = Context()
     # no rclpy signal handlers: the caller's (a stop request) ends the run and the bag is finished
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     nodes: dict = {}
+    result = None
     spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
     wall_start = time.perf_counter()
     try:
         nodes = make_nodes(scenario, controller, bag, context, sim_overrides, compression, live)
+        if keep_series and "recorder" in nodes:
+            nodes["recorder"].keep(SERIES_TOPICS)
         share_sim_clock(list(nodes.values()))
         for node in nodes.values():
             spinner.add_node(node)
@@ -227,7 +236,9 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     finally:
         recorder = nodes.get("recorder")
         if recorder is not None:
-            recorder.close()
+            recorder.close()  # what was pending is written (and kept) first
+            if result is not None and keep_series:
+                result.raw = recorder.kept if not recorder.failure else None
         if "live" in nodes:
             nodes["live"].close()
         spinner.shutdown()
