@@ -338,3 +338,19 @@ def test_a_diff_compares_fields_not_the_alignment_padding(tmp_path):
     for name in ("field", "string"):
         (row,) = diff_bags(tmp_path / "same", tmp_path / name)
         assert not row.identical and row.first_difference == 0, name
+
+
+def test_the_array_attitudes_are_the_scalar_ones_to_the_bit():
+    """load_series' quaternion -> NED Euler on arrays gives the bits the scalar frames functions give."""
+    import numpy as np
+
+    from infante_bag.bag_reader import _attitude, attitudes
+
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(20000, 4)) * rng.choice([1e-6, 1.0, 1e3], size=(20000, 1))
+    q[:5] = [[0, 0, 0, 0], [np.nan, 0, 0, 1], [np.inf, 0, 0, 1], [0, 0, 0, 1e-12], [0, 0, 0.5 ** 0.5, 0.5 ** 0.5]]
+    got = attitudes(*q.T)
+    want = np.array([_attitude(*row) for row in q])
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.isnan(got[:4]).all() and np.isfinite(got[4:]).all()
+    assert attitudes([], [], [], []).shape == (0, 3)

@@ -267,9 +267,8 @@ def load_series(bag: str | Path, raw: dict | None = None) -> Series:
         if kind == "odometry" and np.nan_to_num(f.get("pose.covariance.35", np.zeros(1))).any():
             series.estimate_covariance = _covariances(t, f)
         if kind in ("odometry", "ground_truth"):
-            attitude = np.array([_attitude(*q) for q in zip(f["pose.pose.orientation.x"], f["pose.pose.orientation.y"],
-                                                             f["pose.pose.orientation.z"], f["pose.pose.orientation.w"])
-                                 ]).reshape(-1, 3)
+            attitude = attitudes(f["pose.pose.orientation.x"], f["pose.pose.orientation.y"],
+                                 f["pose.pose.orientation.z"], f["pose.pose.orientation.w"])
             cols = (t, f["pose.pose.position.y"], f["pose.pose.position.x"], -f["pose.pose.position.z"],
                     attitude[:, 0], attitude[:, 1], attitude[:, 2],
                     f["twist.twist.linear.x"], -f["twist.twist.linear.y"], -f["twist.twist.linear.z"],
@@ -349,6 +348,28 @@ def _append(table: dict, key: str, cols: tuple, log_time_ns: np.ndarray) -> None
         values = np.asarray(values, dtype=object if name in ("mode", "source") else
                             np.int64 if name == "_log_time_ns" else float)
         table[name] = np.concatenate([table[name], values]) if name in table else values
+
+
+def attitudes(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(n, 3) NED Euler angles [rad] of n ENU quaternions: :func:`_attitude` of each, the same operations on arrays.
+
+    The same IEEE operations in the same order (numpy's sqrt, arctan2, arcsin and fmod are the C
+    library's here), so the same bits (tests/test_bags.py holds them equal); NaN for a zero or
+    non-finite quaternion.
+    """
+    x, y, z, w = (np.asarray(v, dtype=float) for v in (x, y, z, w))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        norm = np.sqrt(x * x + y * y + z * z + w * w)
+        bad = ~np.isfinite(norm) | (norm < 1e-9)
+        x, y, z, w = x / norm, y / norm, z / norm, w / norm
+        roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = np.arcsin(np.maximum(-1.0, np.minimum(1.0, 2 * (w * y - z * x))))
+        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        heading = np.fmod(math.pi / 2.0 - yaw + math.pi, 2.0 * math.pi)  # wrap_angle, as frames does it
+        heading = np.where(heading <= 0.0, heading + 2.0 * math.pi, heading) - math.pi
+    out = np.stack([roll, -pitch, heading], axis=1) if len(x) else np.zeros((0, 3))
+    out[bad] = math.nan
+    return out
 
 
 def _attitude(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
