@@ -58,6 +58,7 @@ from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DE
 from infante_core.samples import OdometrySample, WaterVelocitySample
 from infante_core.stamps import MAX_LEAD_S, RefusalLog
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, NavSatFix
@@ -98,6 +99,8 @@ SENSOR_QOS = qos_from_spec(topics.ODOMETRY)
 COMMAND_QOS = qos_from_spec(topics.ACTUATOR_COMMAND)
 
 MAX_BURST = 200
+#: Wall time a simulator process waits at its end for its readers to acknowledge the last samples [s].
+DELIVERY_WAIT_S = 10.0
 #: Sim time between two publications of the vehicle's marker [s].
 VEHICLE_MARKER_PERIOD_S = 30.0
 #: Paced mode: how old [s of sim time] a command's stamp may be (a controller answers the odometry
@@ -477,6 +480,20 @@ class SimNode(Node):
             self.waiting_for = None
             self._advance()
 
+    def wait_for_delivery(self, timeout_s: float = DELIVERY_WAIT_S) -> bool:
+        """Wait (at most ``timeout_s`` of wall time) until every reader has acknowledged what was published.
+
+        A process that exits as soon as its run is over takes its unacknowledged samples with it: a
+        recorder in another process that lags behind would lose the run's last steps. False when a
+        reader did not acknowledge in time.
+        """
+        deadline = wall.monotonic() + timeout_s
+        acked = True
+        for publisher in list(self.publishers):
+            left = max(0.0, deadline - wall.monotonic())
+            acked = publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+        return acked
+
     def _on_reset(self, request: ResetSimulation.Request, response: ResetSimulation.Response):
         try:
             self.sim.reset(None, request.surge_speed_mps, request.depth_m, request.heading_rad, keep_time=True)
@@ -498,6 +515,7 @@ class SimNode(Node):
 def main(args=None) -> int:
     """Run the simulator until its duration is reached, Ctrl-C or SIGTERM (exit 1 if it diverged)."""
     return spin_node(SimNode, args, until=lambda node: node.finished,
+                     on_exit=lambda node: node.finished and node.wait_for_delivery(),  # a run's end, not a Ctrl-C
                      exit_code=lambda node: 1 if node.diverged else 3 if node.interference or node.lost else 0)
 
 
