@@ -235,8 +235,9 @@ MUTANTS = (
     Mutant("control messages: a status's counters swapped", "infante_ros/infante_ros/control_messages.py",
            '"rejected_inputs", "late_steps", "input_age_s")', '"late_steps", "rejected_inputs", "input_age_s")',
            ("tests/test_cdr_templates.py",)),
-    Mutant("cdr templates: two fields packed as one run across a gap", "infante_ros/infante_ros/cdr_templates.py",
-           "calcsize(formats[runs[-1][-1]]) == offsets[i]:", "calcsize(formats[runs[-1][-1]]) <= offsets[i]:",
+    Mutant("cdr templates: the template's bytes between fields taken one byte late",
+           "infante_ros/infante_ros/cdr_templates.py",
+           "= base[position:offsets[i]]", "= base[position + 1:offsets[i] + 1]",
            ("tests/test_cdr_templates.py",)),
 )
 
