@@ -221,7 +221,7 @@ MUTANTS = (
            'transform.rotation.{c}" for c in "xyzw")', 'transform.rotation.{c}" for c in "wxyz")',
            ("tests/test_cdr_templates.py",)),
     Mutant("simulator: a non-finite compiled step taken as finite", "infante_sim/infante_sim/simulator.py",
-           "finite = math.isfinite(sum(new_state))", "finite = True",
+           "if not is_finite_state(new_state):  # either plant", "if False:",
            ("tests/test_simulator_core.py::test_non_finite_state_stops_the_simulator",)),
     Mutant("bag diff: payloads of one size taken as equal", "infante_bag/infante_bag/bag_diff.py",
            "return all(x[o:o + n] == y[o:o + n] for o, n in cached[1])", "return True",

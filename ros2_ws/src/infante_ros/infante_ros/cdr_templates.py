@@ -22,7 +22,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable, Sequence
 
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 #: Field kinds this supports: the ROS type name -> struct format character.
 _FORMATS = {"double": "d", "float": "f", "int32": "i", "uint32": "I", "int64": "q", "uint64": "Q"}
@@ -75,10 +75,10 @@ class CdrTemplate:
             if at < 0 or marked.find(pattern, at + 1) >= 0:
                 raise ValueError(f"field '{path}' of {self.msgtype.__name__}: its place in the CDR is not unique")
             offsets.append(at)
-        self.size = len(marked)
-        if len(serialize_message(template)) != self.size:
-            raise ValueError(f"{self.msgtype.__name__}: the template's layout changes with its values")
         base = serialize_message(template)
+        self.size = len(marked)
+        if len(base) != self.size:
+            raise ValueError(f"{self.msgtype.__name__}: the template's layout changes with its values")
         self.offsets = tuple(offsets)
         self.encode = _packer(self.msgtype.__name__, base, offsets, formats)
 
@@ -134,8 +134,6 @@ def raw_sender(publisher) -> Callable[[bytes], None]:
 
 
 def _copy(msg):
-    from rclpy.serialization import deserialize_message
-
     return deserialize_message(serialize_message(msg), type(msg))
 
 

@@ -50,6 +50,19 @@ def instant_templates(depth_variance_m2: float) -> dict[str, Callable[..., bytes
     }
 
 
+def _pose(x: float, y: float, z: float, phi: float, theta: float, psi: float) -> tuple[float, ...]:
+    """NED position [m] and ZYX Euler angles [rad] -> ENU position and quaternion (x, y, z, w), as odometry_to_ros."""
+    return (*ned_to_enu((x, y, z)), *quaternion_from_euler(*euler_ned_to_enu(phi, theta, psi)))
+
+
+def encode_odometry(encode: dict[str, Callable[..., bytes]], reading: Sequence[float]) -> bytes:
+    """The odometry of ``reading`` alone (its first 13 values, as :func:`encode_instant`): the truth's topic."""
+    t, x, y, z, phi, theta, psi, u, v, w, p, q, r = reading[:13]
+    sec, nanosec = stamp_parts(t)
+    return encode["odometry"](sec, nanosec, *_pose(x, y, z, phi, theta, psi), *frd_to_flu((u, v, w)),
+                              *frd_to_flu((p, q, r)))
+
+
 def encode_instant(encode: dict[str, Callable[..., bytes]], reading: Sequence[float],
                    actuators: Sequence[float]) -> tuple[bytes, bytes, bytes, bytes, bytes]:
     """(clock, odometry, tf, depth, actuators) CDR of one instant.
@@ -61,7 +74,7 @@ def encode_instant(encode: dict[str, Callable[..., bytes]], reading: Sequence[fl
     """
     t, x, y, z, phi, theta, psi, u, v, w, p, q, r, depth = reading[:14]
     sec, nanosec = stamp_parts(t)
-    pose = (*ned_to_enu((x, y, z)), *quaternion_from_euler(*euler_ned_to_enu(phi, theta, psi)))
+    pose = _pose(x, y, z, phi, theta, psi)
     bow, stern, rudder, thrust = actuators
     return (encode["clock"](sec, nanosec),
             encode["odometry"](sec, nanosec, *pose, *frd_to_flu((u, v, w)), *frd_to_flu((p, q, r))),

@@ -82,7 +82,7 @@ from infante_ros.conversions import (
     water_velocity_to_ros,
 )
 from infante_ros.discovery import SECOND_STACK, graph_interference
-from infante_ros.instant_messages import encode_instant, instant_templates
+from infante_ros.instant_messages import encode_instant, encode_odometry, instant_templates
 from infante_ros.parameters import flag, float_list, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
@@ -294,21 +294,23 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
-        """One instant's messages, pre-serialized (:func:`state_templates`): the same fields as the conversions give."""
+        """One instant's messages, pre-serialized (:mod:`infante_ros.instant_messages`): the conversions' fields."""
         sim = self.sim
         reading = sim.measure_flat()
         t = reading[0]
-        clock, odometry, tf, depth, actuators = encode_instant(self._templates, reading, sim.state[12:16])
         send = self._send
-        send["clock"](clock)
         if self.sensors is None:
+            clock, odometry, tf, depth, actuators = encode_instant(self._templates, reading, sim.state[12:16])
+            send["clock"](clock)
             send["odometry"](odometry)
             send["tf"](tf)
             send["depth"](depth)
-        else:  # the truth, on its own topic (never on /tf)
+        else:  # the truth, on its own topic (never on /tf); the estimator publishes /tf and depth
+            clock, _, _, _, actuators = encode_instant(self._templates, reading, sim.state[12:16])
+            send["clock"](clock)
             tr = self._truth(t)
-            truth = (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi, tr.u, tr.v, tr.w, tr.p, tr.q, tr.r, tr.z)
-            self.pub_odom.publish(encode_instant(self._templates, truth, sim.state[12:16])[1])
+            send["odometry"](encode_odometry(self._templates, (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi,
+                                                                tr.u, tr.v, tr.w, tr.p, tr.q, tr.r)))
         if self._speed_log_due():
             self.pub_water.publish(water_velocity_to_ros(WaterVelocitySample(t, *reading[14:17])))
         send["actuators"](actuators)
@@ -488,11 +490,15 @@ class SimNode(Node):
         reader did not acknowledge in time.
         """
         deadline = wall.monotonic() + timeout_s
-        acked = True
+        late = []
         for publisher in list(self.publishers):
             left = max(0.0, deadline - wall.monotonic())
-            acked = publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
-        return acked
+            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                late.append(publisher.topic_name)
+        if late:  # said, not hidden: a reader that lags this much may miss the run's last samples
+            self.get_logger().warning(f"readers of {', '.join(late)} did not acknowledge the last samples within "
+                                      f"{timeout_s:g} s of wall time; a recorder may lack the run's end")
+        return not late
 
     def _on_reset(self, request: ResetSimulation.Request, response: ResetSimulation.Response):
         try:

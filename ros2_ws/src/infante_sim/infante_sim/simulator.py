@@ -268,12 +268,9 @@ class Simulator:
                 self._arrays_of[1], self._arrays[1] = self.current_ned, np.array(self.current_ned, dtype=float)
             new_state = rk4_step(np.array(self.state), self._arrays[0], self.dt, self._arrays[1],
                                  self.substeps, self.model.coefficients).tolist()
-            # a NaN or an infinity anywhere makes the sum one (so would values beyond 1e308: diverged too)
-            finite = math.isfinite(sum(new_state))
         else:
             new_state = self.model.step(self.state, command, self.dt, self.current_ned, self.substeps)
-            finite = is_finite_state(new_state)
-        if not finite:
+        if not is_finite_state(new_state):  # either plant
             raise SimulationDiverged(
                 f"state became non-finite at t = {self.time + self.dt:.3f} s (command {command}); "
                 "simulation stopped")
