@@ -340,8 +340,13 @@ def test_a_diff_compares_fields_not_the_alignment_padding(tmp_path):
         assert not row.identical and row.first_difference == 0, name
 
 
-def test_the_array_attitudes_are_the_scalar_ones_to_the_bit():
-    """load_series' quaternion -> NED Euler on arrays gives the bits the scalar frames functions give."""
+def test_the_array_attitudes_are_the_scalar_ones_to_the_last_bits():
+    """load_series' quaternion -> NED Euler on arrays gives what the scalar frames functions give.
+
+    To a few units in the last place of pi, not to the bit: on a CPU with AVX-512 numpy's arcsin and
+    arctan2 are SIMD versions (1-2 ulp from the C library the scalar path calls); elsewhere they are
+    bit-equal. A wrong sign, axis or wrap is off by far more.
+    """
     import numpy as np
 
     from infante_bag.bag_reader import _attitude, attitudes
@@ -351,6 +356,8 @@ def test_the_array_attitudes_are_the_scalar_ones_to_the_bit():
     q[:5] = [[0, 0, 0, 0], [np.nan, 0, 0, 1], [np.inf, 0, 0, 1], [0, 0, 0, 1e-12], [0, 0, 0.5 ** 0.5, 0.5 ** 0.5]]
     got = attitudes(*q.T)
     want = np.array([_attitude(*row) for row in q])
-    assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    finite = np.isfinite(want)
+    assert np.abs(got[finite] - want[finite]).max() <= 8 * np.spacing(np.pi)
     assert np.isnan(got[:4]).all() and np.isfinite(got[4:]).all()
     assert attitudes([], [], [], []).shape == (0, 3)

@@ -353,8 +353,9 @@ def _append(table: dict, key: str, cols: tuple, log_time_ns: np.ndarray) -> None
 def attitudes(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
     """(n, 3) NED Euler angles [rad] of n ENU quaternions: :func:`_attitude` of each, the same operations on arrays.
 
-    The same IEEE operations in the same order (numpy's sqrt, arctan2, arcsin and fmod are the C
-    library's here), so the same bits (tests/test_bags.py holds them equal); NaN for a zero or
+    The same IEEE operations in the same order, so the same values to the last bits: numpy's
+    arcsin and arctan2 are the C library's on most CPUs (the same bits) and SIMD versions on one
+    with AVX-512 (within 2 ulp of pi here; tests/test_bags.py bounds it at 8). NaN for a zero or
     non-finite quaternion.
     """
     x, y, z, w = (np.asarray(v, dtype=float) for v in (x, y, z, w))

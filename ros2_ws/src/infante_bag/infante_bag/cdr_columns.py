@@ -215,8 +215,9 @@ def _column(rows: np.ndarray, leaf: tuple, endian: str) -> np.ndarray:
         chunk = np.ascontiguousarray(rows[:, offset:offset + length - 1])
         return np.array([b.decode("utf-8", "replace") for b in chunk.view(f"S{length - 1}").ravel()], dtype=object)
     dtype = np.dtype(_NUMPY[fmt]).newbyteorder(endian)
-    size = dtype.itemsize
-    return np.ascontiguousarray(rows[:, offset:offset + size]).view(dtype).ravel()
+    if rows.flags.c_contiguous:  # a strided view of the field in every row: no copy of the rows
+        return np.ndarray((rows.shape[0],), dtype, buffer=rows, offset=offset, strides=(rows.strides[0],))
+    return np.ascontiguousarray(rows[:, offset:offset + dtype.itemsize]).view(dtype).ravel()
 
 
 def _array_element(layout: Layout, name: str) -> tuple | None:
@@ -250,13 +251,16 @@ def columns_of(raws: list[bytes], msgtype: str, defs: dict, wanted: list[str]) -
             for offset, value in layout.checks:
                 field_bytes = np.ascontiguousarray(rows[:, offset:offset + 4])
                 match &= field_bytes.view("<u4" if offset == 0 else layout.endian + "u4").ravel() == value
+            every = bool(match.all())
+            matching_rows = rows if every else rows[match]  # one copy per layout, not one per field
+            matching_index = index if every else index[match]
             for name in wanted:
                 leaf = layout.leaves.get(name) or _array_element(layout, name)
                 if name not in out:
                     is_string = leaf is not None and leaf[0] == "string"
                     out[name] = np.full(n, "" if is_string else np.nan, dtype=object if is_string else float)
                 if leaf is not None:
-                    out[name][index[match]] = _column(rows[match], leaf, layout.endian)
+                    out[name][matching_index] = _column(matching_rows, leaf, layout.endian)
             index, rows = index[~match], rows[~match]
     for name in wanted:
         out.setdefault(name, np.full(n, np.nan))

@@ -216,7 +216,7 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     axes[2].set_ylabel("surge speed u [m/s]")
     axes[2].set_xlabel("time [s]")
     for ax in axes:
-        ax.legend(loc="best")
+        _legend_beside(ax)
         ax.grid(alpha=0.3)
     fig.suptitle(f"{title}: depth, pitch, speed")
     fig.tight_layout()
@@ -235,7 +235,7 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
         ax.axhline(-fin_limit, color="k", linestyle=":", linewidth=1)
         ax.set_ylabel(f"{fin} [rad]")
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="best")
+    _legend_beside(axes[0])
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: fin deflections (actual) and limits")
     fig.tight_layout()
@@ -253,10 +253,10 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     ax.set_ylabel("north [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best")
     for name, s in series.items():
         if len(s.ground_truth.get("t", [])):
             ax.plot(s.odometry["y"], s.odometry["x"], linestyle=":", label=f"{name} (estimate)")
+    _legend_beside(ax)
     ax.set_title(f"{title}: XY track")
     fig.tight_layout()
     files.append(out_dir / f"{prefix}track.png")
@@ -265,6 +265,15 @@ def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: floa
     if any(len(s.ground_truth.get("t", [])) for s in series.values()):
         files.append(_navigation_figure(series, out_dir / f"{prefix}navigation.png", title))
     return files
+
+
+def _legend_beside(ax) -> None:
+    """The legend to the right of the axes: it never hides a curve, and costs no search for a free spot.
+
+    (``loc="best"`` tests every vertex of every line against each candidate spot: 0.6 s of the
+    demo's 1.2 s of figures for 60 001-sample series.)
+    """
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
 
 
 def _vehicle(s):
@@ -293,7 +302,7 @@ def _navigation_figure(series: dict, file: Path, title: str) -> Path:
     for ax, label in zip(axes, ("horizontal error [m]", "depth error [m]", "heading error [deg]")):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(loc="best")
+        _legend_beside(ax)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: navigation estimate against the truth")
     fig.tight_layout()
