@@ -33,26 +33,14 @@ from rclpy.signals import SignalHandlerOptions
 
 from infante_bag.recorder_node import RecorderNode
 from infante_missions.scenario import Scenario, stack_parameters
+from infante_ros.spin import WallChunkSpinner
 from infante_sim.sim_node import SimNode
 
 #: Wall time without progress of sim time after which a run is stalled and stops [s].
 STALL_S = 30.0
-#: Wall time the executor spins between two looks at the run (stall, stop request, recorder) [s].
+#: Wall time the executor spins in its own loop between two looks at the run (stall, stop request,
+#: recorder) [s]: :class:`infante_ros.spin.WallChunkSpinner`.
 SPIN_CHUNK_S = 0.05
-
-
-def _spin_for(spinner, sim, seconds: float) -> None:
-    """Handle events for ``seconds`` of wall time or until the simulator finishes: one spin_once per event.
-
-    (The EventsExecutor's spin_until_future_complete would loop in C++, but its timeout is not
-    honoured while events flow: a run would not come back to its stall and stop checks.)
-    """
-    spin, clock = spinner.spin_once, time.monotonic
-    until = clock() + seconds
-    while not sim.finished:
-        spin(seconds)
-        if clock() >= until:
-            return
 
 
 @dataclasses.dataclass
@@ -193,6 +181,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         progress_at, progress_time = time.monotonic(), -1.0
         while not sim.started and time.monotonic() < min(deadline, progress_at + stall_s):
             spinner.spin_once(timeout_sec=0.05)
+        chunks = WallChunkSpinner(spinner, sim, SPIN_CHUNK_S)
         wall_start = time.perf_counter()
         last_report = 0.0
         stop_reason = "" if sim.started else f"the simulator did not start within {stall_s:g} s of wall time"
@@ -214,11 +203,12 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             if "recorder" in nodes and nodes["recorder"].failure:
                 stop_reason = f"the recorder stopped at sim time {sim.sim.time:.2f} s: {nodes['recorder'].failure}"
                 break
-            _spin_for(spinner, sim, SPIN_CHUNK_S)
+            chunks.spin_chunk()
             if progress is not None and sim.sim.time - last_report >= 1.0:
                 last_report = sim.sim.time
                 progress(sim.sim.time)
         wall = time.perf_counter() - wall_start
+        chunks.close()
         # let the last command and status reach the recorder
         end = time.monotonic() + 0.5
         while time.monotonic() < end:

@@ -132,3 +132,41 @@ def _drain(executor, node, count: Callable[[object], int], signals: list[int]) -
         current = count(node)
         if current != last:
             last, quiet_since = current, time.monotonic()
+
+
+class WallChunkSpinner:
+    """Spin an executor for chunks of wall time in the executor's own loop, not one call per event.
+
+    ``spin_once`` per event costs a Python call and a ``Context.ok()`` per event (about 2 us; a
+    lockstep run has about a thousand events per second of mission). ``spin_until_future_complete``
+    loops in C++ for the EventsExecutor, but its timeout is not looked at while events flow, so a
+    wall-clock timer on ``node`` (steady time: a sim-time clock would not tick in a stall)
+    completes the chunk's future every ``period_s``; the caller looks at its run between chunks.
+    """
+
+    def __init__(self, executor, node, period_s: float):
+        from rclpy.clock import Clock, ClockType
+
+        self._executor, self._node, self._period_s = executor, node, period_s
+        self._future = None
+        self._timer = node.create_timer(period_s, self._end_chunk, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _end_chunk(self) -> None:
+        future = self._future
+        if future is not None and not future.done():
+            future.set_result(None)
+
+    def spin_chunk(self) -> None:
+        """Handle events until the next tick of the timer (at most ``period_s`` of wall time, about)."""
+        from rclpy.task import Future
+
+        self._future = Future()
+        try:
+            # the timeout is only a backstop for an idle executor; the timer is what ends a busy chunk
+            self._executor.spin_until_future_complete(self._future, timeout_sec=4 * self._period_s)
+        finally:
+            self._future = None
+
+    def close(self) -> None:
+        """Remove the timer (the node stays)."""
+        self._node.destroy_timer(self._timer)

@@ -1,0 +1,52 @@
+"""The stack's main loop spins the executor in wall-time chunks (infante_ros.spin.WallChunkSpinner)."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_a_chunk_comes_back_while_events_keep_flowing(domain_id, executor):
+    """A ping-pong that never pauses (each message answered at once) does not keep a chunk from ending.
+
+    The run's stall and stop checks happen between chunks: a chunk that ran until the events ran
+    out would miss them. Without the chunk's wall-clock timer the spin lasts until the whole flood
+    is through; with it, the chunk ends long before (the count, not a wall-clock rate, is checked).
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import UInt32
+
+    from infante_ros.spin import WallChunkSpinner
+
+    flood = 100_000
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
+    node = Node("chunk_probe", context=context)
+    seen = []
+    publisher = node.create_publisher(UInt32, "chunk_probe", 10)
+
+    def answer(msg):
+        seen.append(msg.data)
+        if msg.data < flood:
+            publisher.publish(UInt32(data=msg.data + 1))
+
+    node.create_subscription(UInt32, "chunk_probe", answer, 10)
+    spinner.add_node(node)
+    try:
+        chunks = WallChunkSpinner(spinner, node, 0.05)
+        publisher.publish(UInt32(data=0))
+        chunks.spin_chunk()
+        first = len(seen)
+        chunks.spin_chunk()  # and the next chunk goes on with the flow
+        assert 0 < len(seen) and first < len(seen) < flood, (first, len(seen))
+        chunks.close()
+        assert not list(node.timers)
+    finally:
+        spinner.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
