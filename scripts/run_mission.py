@@ -79,6 +79,23 @@ def listen_problem(host: str, port: int) -> str:
     return ""
 
 
+def _start_domain_probe():
+    """:func:`infante_ros.discovery.pick_domain` in a thread; its future.
+
+    Picking a free domain listens for other nodes for a second; that wait overlaps the imports
+    and the scenario's loading instead of adding to them. The thread is an ordinary one: a run
+    that fails before it needs the domain still exits cleanly once the probe is done.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from infante_ros.discovery import pick_domain
+
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="infante-domain-probe")
+    future = pool.submit(pick_domain)
+    pool.shutdown(wait=False)
+    return future
+
+
 def fail(message: str, code: int = 2) -> int:
     """One line on stderr, a non-zero exit."""
     print(f"run_mission.py: {message}", file=sys.stderr)
@@ -138,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
     args = parser.parse_args(argv)
     configure_ros_environment(args.domain_id)
+    domain_probe = None if args.list else _start_domain_probe()
     if args.rtf is not None and not (0.01 <= args.rtf <= 1000):
         parser.error(f"--rtf must be within [0.01, 1000], got {args.rtf}")
     if args.live is not None and not 0 <= args.live <= 65535:
@@ -190,11 +208,11 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = make_run_dir(Path(args.out), scenario.name)
     except (OSError, ValueError) as exc:
         return fail(f"--out {args.out}: {exc}")
-    from infante_ros.discovery import pick_domain, stack_on
+    from infante_ros.discovery import stack_on
 
     chosen = args.domain_id is not None or os.environ.get("ROS_DOMAIN_ID", "").strip() != ""
     try:
-        args.domain_id = pick_domain()  # ROS_DOMAIN_ID when given (--domain-id sets it), else a free one
+        args.domain_id = domain_probe.result()  # ROS_DOMAIN_ID when given (--domain-id sets it), else a free one
     except (RuntimeError, ValueError) as exc:
         run_dir.rmdir()
         return fail(str(exc))
