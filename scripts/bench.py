@@ -629,6 +629,27 @@ SECTIONS = {
 }
 
 
+def _section_in_own_process(name: str) -> dict:
+    """``bench.py <name>`` in a new process (its figures printed as it goes); the figures it wrote.
+
+    (In one process, the stack measured after the MPC and GS sections ran at 0.47 of the ceiling
+    where it gives 0.64 alone: a figure must not depend on what ran before it.)
+    """
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / f"{name}.json"
+        with subprocess.Popen([sys.executable, str(Path(__file__).resolve()), name, "--json", str(out)],
+                              stdout=subprocess.PIPE, text=True) as child:
+            for line in child.stdout:
+                if not line.startswith(f"wrote {out}"):  # its file is this function's, not the user's
+                    print(line, end="", flush=True)
+        if child.returncode != 0 or not out.is_file():
+            raise RuntimeError(f"bench.py {name} exited {child.returncode}")
+        return json.loads(out.read_text(encoding="utf-8"))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("section", choices=[*SECTIONS, "all"])
@@ -640,10 +661,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     configure_ros_environment(None)
     results: dict = {}
-    for name in SECTIONS if args.section == "all" else [args.section]:
-        figures = SECTIONS[name]()
+    if args.section == "all":  # each section in a process of its own: none inherits another's threads or heap
+        for name in SECTIONS:
+            try:
+                results.update(_section_in_own_process(name))
+            except RuntimeError as exc:
+                print(f"bench.py: {exc}", file=sys.stderr)
+                return 1
+    else:
+        figures = SECTIONS[args.section]()
         for key, value in figures.items():
-            print(f"{key:32s} {value}")
+            print(f"{key:32s} {value}", flush=True)
         results.update(figures)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
