@@ -168,3 +168,16 @@ def test_wrap_angle():
     assert wrap_angle(math.pi) == pytest.approx(math.pi)
     assert wrap_angle(-math.pi) == pytest.approx(math.pi)
     assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+
+
+def test_a_state_is_finite_only_when_every_entry_is():
+    """is_finite_state's fast path (a finite sum) and its fallback (a sum that overflowed) agree with every entry."""
+    from infante_sim.model import is_finite_state
+
+    state = [0.1 * i for i in range(16)]
+    assert is_finite_state(state)
+    for bad in (math.nan, math.inf, -math.inf):
+        for index in (0, 7, 15):
+            assert not is_finite_state(state[:index] + [bad] + state[index + 1:])
+    assert is_finite_state([1e308, 1e308] + state[2:])  # finite entries whose sum overflows
+    assert not is_finite_state([math.inf, -math.inf] + state[2:])  # a sum of NaN from two infinities

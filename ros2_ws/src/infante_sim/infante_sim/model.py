@@ -218,5 +218,9 @@ def _clip(value: float, low: float, high: float) -> float:
 
 
 def is_finite_state(x: Sequence[float]) -> bool:
-    """True when every entry of a state is finite."""
-    return all(math.isfinite(value) for value in x)
+    """True when every entry of a state is finite.
+
+    A finite sum proves it (a NaN or an infinity in any entry makes the sum NaN or infinite): one
+    C loop for the common case; a sum that overflowed is looked at entry by entry.
+    """
+    return math.isfinite(sum(x)) or all(math.isfinite(value) for value in x)
