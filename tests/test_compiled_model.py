@@ -160,3 +160,30 @@ def test_advance_is_step_then_measure_n_times_and_diverges_at_the_same_step():
     with pytest.raises(SimulationDiverged) as advancing:
         at_once.advance(10)
     assert str(advancing.value) == str(stepping.value) and at_once.time == by_steps.time
+    assert len(advancing.value.readings) == len(advancing.value.states) == at_once.steps - 37  # the steps before it
+
+
+def test_advance_runs_compiled_under_a_command_timeout_that_does_not_expire_and_rewinds_to_a_step():
+    """The stack's simulator has a 1 s command timeout: a burst before it expires is one compiled call, the same
+    numbers as step by step; one that would switch to the safe command within is not. rewind_advance(k) is step k."""
+    def make():
+        sim = Simulator(PARAMS, dt=0.01, initial_depth=12.0, current=CurrentConfig((0.2, -0.1, 0.01), 0.05, 20.0),
+                        noise=NoiseConfig(0.02, 0.001, 0.001, 0.01, 0.5), seed=3, command_timeout=1.0)
+        sim.apply_command((0.2, -0.1, 0.3, 300.0))
+        return sim
+
+    by_steps, at_once = make(), make()
+    assert at_once.compiled_advance(101) and not at_once.compiled_advance(102)  # step 101 starts at t = 1.01 s
+    rows = [(by_steps.step(), by_steps.state, by_steps.measure_flat(), by_steps.current_ned)[1:] for _ in range(101)]
+    states, readings = at_once.advance(101)
+    np.testing.assert_array_equal(states, np.array([r[0] for r in rows]))
+    np.testing.assert_array_equal(readings, np.array([r[1] for r in rows]))
+    at_once.rewind_advance(40)
+    assert at_once.state == rows[40][0] and at_once.current_ned == rows[40][2]
+    assert at_once.steps == 41 and at_once.time == 41 * 0.01
+    late = make()
+    late.advance(150)  # past the timeout: step by step, into safe mode at t = 1.01 s
+    by_steps.step()
+    for _ in range(48):
+        by_steps.step()
+    assert late.in_safe_mode and late.state == by_steps.state

@@ -262,7 +262,10 @@ def test_a_silent_controller_loses_the_run(ros):
         Parameter("initial_depth_m", value=10.0), Parameter("command_period_s", value=0.0),
         Parameter("duration_s", value=20.0), Parameter("command_timeout_s", value=0.0)]))
     assert ros.spin_until(lambda: sim.finished, 120)
-    assert sim.lost.startswith("controller silent") and 3.0 < sim.sim.time < 10.0, (sim.lost, sim.sim.time)
+    # at the first step past the 3 s bound, though the simulator takes 2 s of steps in one compiled call:
+    # it goes back to the step that left the envelope (SimNode._step_burst), and the run ends there
+    assert sim.lost.startswith("controller silent") and "at t = 3.01 s" in sim.lost, sim.lost
+    assert sim.sim.time == pytest.approx(3.01, abs=1e-9) and sim.sim.steps == 301, (sim.sim.time, sim.sim.steps)
 
 
 # ------------------------------------------------------------------ guarded control channels

@@ -11,6 +11,7 @@
   <exec_depend>infante_control</exec_depend>
   <exec_depend>infante_core</exec_depend>
   <exec_depend>infante_nav</exec_depend>
+  <exec_depend>infante_ros</exec_depend>
   <exec_depend>infante_sim</exec_depend>
   <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>

@@ -295,23 +295,28 @@ class SimNode(Node):
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
         """One instant's messages, pre-serialized (:mod:`infante_ros.instant_messages`): the conversions' fields."""
-        sim = self.sim
-        reading = sim.measure_flat()
+        self._publish_reading(self.sim.measure_flat(), self.sim.state[12:16])
+
+    def _publish_reading(self, reading, actual) -> None:
+        """The messages of the instant of ``reading`` (``measure_flat``'s 17 values) with the fins ``actual`` [rad, N].
+
+        With sensors, the simulator is at that instant (their models read its state).
+        """
         t = reading[0]
         send = self._send
         if self.sensors is None:
-            clock, odometry, tf, depth, actuators = encode_instant(self._templates, reading, sim.state[12:16])
+            clock, odometry, tf, depth, actuators = encode_instant(self._templates, reading, actual)
             send["clock"](clock)
             send["odometry"](odometry)
             send["tf"](tf)
             send["depth"](depth)
         else:  # the truth, on its own topic (never on /tf); the estimator publishes /tf and depth
-            clock, _, _, _, actuators = encode_instant(self._templates, reading, sim.state[12:16])
+            clock, _, _, _, actuators = encode_instant(self._templates, reading, actual)
             send["clock"](clock)
             tr = self._truth(t)
             send["odometry"](encode_odometry(self._templates, (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi,
                                                                 tr.u, tr.v, tr.w, tr.p, tr.q, tr.r)))
-        if self._speed_log_due():
+        if self._speed_log_due(t):
             self.pub_water.publish(water_velocity_to_ros(WaterVelocitySample(t, *reading[14:17])))
         send["actuators"](actuators)
         if self.sensors is not None:
@@ -328,20 +333,25 @@ class SimNode(Node):
         return OdometrySample(t, s[0], s[1], s[2], s[3], s[4], s[5], s[6] + cb[0], s[7] + cb[1], s[8] + cb[2],
                               s[9], s[10], s[11])
 
-    def _speed_log_due(self) -> bool:
-        """Whether the speed log reports now: at the command period (10 Hz by default; 0.1 s without one).
+    def _speed_log_due(self, t: float) -> bool:
+        """Whether the speed log reports at sim time ``t`` [s]: at the command period (10 Hz by default; else 0.1 s).
 
         That is when the controllers read it; a DVL water track gives 1-10 Hz.
         """
         period = self.command_period if self.command_period > 0 else 0.1
-        k = self.sim.time / period
+        k = t / period
         return abs(k - round(k)) < 1e-6
 
-    def _command_due(self) -> bool:
+    def _command_due(self, t: float) -> bool:
+        """Whether sim time ``t`` [s] is a command instant (a multiple of the command period)."""
         if self.command_period <= 0:
             return False
-        k = self.sim.time / self.command_period
+        k = t / self.command_period
         return abs(k - round(k)) < 1e-6
+
+    def _pauses_at(self, t: float) -> bool:
+        """Whether a lockstep run stops stepping after the step that ends at ``t`` (:meth:`_after_publish`)."""
+        return (self.duration > 0 and t >= self.duration - 1e-9) or self._command_due(t)
 
     def _after_publish(self) -> None:
         if self.duration > 0 and self.sim.time >= self.duration - 1e-9:
@@ -349,7 +359,7 @@ class SimNode(Node):
             return
         if self.mode != "lockstep":
             return
-        if self._command_due():
+        if self._command_due(self.sim.time):
             self.waiting_for = self.sim.time
             self._wait_started = wall.monotonic()
 
@@ -375,13 +385,62 @@ class SimNode(Node):
         self._after_publish()
 
     def _advance(self) -> None:
-        """Lockstep: step until the next command instant (or MAX_BURST steps)."""
+        """Lockstep: step until the next command instant (or MAX_BURST steps).
+
+        Without sensor models, the steps to the pause are taken in one compiled call
+        (:meth:`_step_burst`) where the simulator can; else one by one. The same messages either way.
+        """
         steps = 0
         while not self._blocked() and steps < MAX_BURST:
-            self._step_once()
-            steps += 1
+            burst = self._burst_length(MAX_BURST - steps)
+            if burst > 1 and self.sensors is None and self.sim.compiled_advance(burst):
+                self._step_burst(burst)
+                steps += burst
+            else:
+                self._step_once()
+                steps += 1
         if not self._blocked():
             self._continue.reset()
+
+    def _burst_length(self, limit: int) -> int:
+        """How many steps until the one after which the run pauses (a command instant, the end); at most ``limit``."""
+        first, dt = self.sim.steps, self.sim.dt
+        for k in range(1, limit + 1):
+            if self._pauses_at((first + k) * dt):  # sim time after step k, as the simulator counts it
+                return k
+        return limit
+
+    def _step_burst(self, n: int) -> None:
+        """``n`` steps in one compiled call, then each step's messages and envelope check, as :meth:`_step_once` does.
+
+        No step in between is a pause (:meth:`_burst_length`), so only the last one's
+        :meth:`_after_publish` can act. A vehicle out of its envelope at step k takes the simulator
+        back to that step (the run ends there, as step by step); a divergence at step k publishes the
+        steps before it.
+        """
+        sim = self.sim
+        diverged = None
+        try:
+            states, readings = sim.advance(n)
+        except SimulationDiverged as exc:
+            diverged, states, readings = exc, exc.states, exc.readings
+        last_command = sim.last_command_time
+        for k in range(len(readings)):
+            reading, state = readings[k].tolist(), states[k]
+            self._publish_reading(reading, state[12:16].tolist())
+            breach = self.envelope.breach(reading[0], float(state[2]), float(state[4]), last_command)
+            if breach and not self.lost:
+                sim.rewind_advance(k)
+                self.lost = breach
+                self.finished = True
+                self.get_logger().error(f"vehicle lost: {breach}; the run has failed")
+                return
+        if diverged is not None:
+            self.diverged = str(diverged)
+            self.finished = True
+            self.get_logger().error(str(diverged))
+            return
+        self._after_publish()
 
     def _on_continue(self) -> None:
         self._continue.cancel()

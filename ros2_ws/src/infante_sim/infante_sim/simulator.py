@@ -32,7 +32,16 @@ SAFE_COMMAND = (0.2, -0.2, 0.0, 0.0)
 
 
 class SimulationDiverged(RuntimeError):
-    """The state became non-finite; the simulator stops and never publishes it."""
+    """The state became non-finite; the simulator stops and never publishes it.
+
+    Raised by :meth:`Simulator.advance`, ``states`` and ``readings`` are the steps it took before
+    the one that diverged (as it returns them); else they are empty.
+    """
+
+    def __init__(self, message: str, states: np.ndarray | None = None, readings: np.ndarray | None = None):
+        super().__init__(message)
+        self.states = np.empty((0, 16)) if states is None else states
+        self.readings = np.empty((0, 17)) if readings is None else readings
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,6 +171,7 @@ class Simulator:
         self._compiled = isinstance(self.model, CompiledInfanteModel)
         self._arrays_of: list = [None, None]  # the command and current tuples that _arrays hold
         self._arrays: list = [None, None]
+        self._last_advance: tuple | None = None  # (first step, states, currents) of the last compiled advance
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.current_config = current or CurrentConfig()
@@ -198,6 +208,7 @@ class Simulator:
         self.in_safe_mode = False
         self._rng_current = np.random.default_rng(self.seed)
         self._rng_noise = np.random.default_rng(self.seed + 1)
+        self._last_advance = None
         self.current_ned = tuple(float(c) for c in self.current_config.mean_ned)
 
     @property
@@ -328,15 +339,20 @@ class Simulator:
         The same as ``n`` times :meth:`step` then :meth:`measure_flat`: the same numbers and the
         same random draws.
         Returns (the true states (n, 16), the readings (n, 17) as measure_flat gives them, time
-        first). Falls back to the step-by-step loop for the Python plant or a command timeout
-        (its safe mode may switch within the steps). Raises SimulationDiverged as :meth:`step`.
+        first). Falls back to the step-by-step loop where :meth:`compiled_advance` says it cannot.
+        Raises SimulationDiverged as :meth:`step`, with the steps taken before (its ``states`` and
+        ``readings``). :meth:`rewind_advance` takes the simulator back to one of those steps.
         """
-        if not self._compiled or self.command_timeout > 0 or self.in_safe_mode:
+        if not self.compiled_advance(n):
             states, readings = [], []
-            for _ in range(n):
-                self.step()
-                states.append(self.state)
-                readings.append(self.measure_flat())
+            try:
+                for _ in range(n):
+                    self.step()
+                    states.append(self.state)
+                    readings.append(self.measure_flat())
+            except SimulationDiverged as exc:
+                raise SimulationDiverged(str(exc), np.array(states, dtype=float).reshape(-1, 16),
+                                         np.array(readings, dtype=float).reshape(-1, 17)) from None
             return np.array(states, dtype=float).reshape(n, 16), np.array(readings, dtype=float).reshape(n, 17)
         cfg = self.current_config
         if cfg.gm_sigma > 0:
@@ -358,16 +374,44 @@ class Simulator:
             self.state = states[taken - 1].tolist()
             self.current_ned = tuple(currents[taken - 1].tolist())
         first = self.steps
+        self._last_advance = (first, states, currents)
         self.steps += taken
         self.time = self.steps * self.dt
+        out = np.empty((taken, 17))
+        out[:, 0] = np.arange(first + 1, first + taken + 1) * self.dt  # (first + i + 1) dt, as step() counts time
+        out[:, 1:] = readings[:taken]
         if taken < n:
             raise SimulationDiverged(
                 f"state became non-finite at t = {self.time + self.dt:.3f} s (command {command}); "
-                "simulation stopped")
-        out = np.empty((n, 17))
-        out[:, 0] = np.arange(first + 1, first + n + 1) * self.dt  # (first + i + 1) dt, as step() counts time
-        out[:, 1:] = readings
+                "simulation stopped", states[:taken], out)
         return states, out
+
+    def compiled_advance(self, n: int) -> bool:
+        """Whether :meth:`advance` of ``n`` steps runs as one compiled call.
+
+        The compiled plant, outside safe mode, and no switch to it within the ``n`` steps: the
+        command timeout (looked at by :meth:`step` before each step, at sim time ``steps * dt``)
+        does not expire before the last of them.
+        """
+        if not self._compiled or self.in_safe_mode:
+            return False
+        return self.command_timeout <= 0 or (
+            (self.steps + n - 1) * self.dt - self.last_command_time <= self.command_timeout + 1e-9)
+
+    def rewind_advance(self, k: int) -> None:
+        """Back to just after step ``k`` (0-based) of the last compiled :meth:`advance`: its state, current and time.
+
+        For a caller that finds, in the steps it got, one after which the run ends (a vehicle out
+        of its envelope). The random streams stay where the advance left them (a :meth:`reset`
+        starts them again from the seed).
+        """
+        if self._last_advance is None:
+            raise RuntimeError("rewind_advance: no compiled advance to go back into")
+        first, states, currents = self._last_advance
+        self.state = states[k].tolist()
+        self.current_ned = tuple(currents[k].tolist())
+        self.steps = first + k + 1
+        self.time = self.steps * self.dt
 
     def measure(self) -> Measurement:
         """The sensors' view of the current state (noise added when configured)."""
