@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import re
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from infante_core.errors import InputError
@@ -71,3 +73,13 @@ def output_dir_problem(value: str | None, flag: str) -> str:
     if not probe.is_dir() or not os.access(probe, os.W_OK):
         return f"{flag} {value}: {probe} is not a writable directory"
     return ""
+
+
+def exit_with(main: Callable[[], int]) -> None:
+    """``sys.exit(main())``, with a Ctrl-C that ``main`` does not handle as one line and exit 130, not a traceback."""
+    try:
+        code = main()
+    except KeyboardInterrupt:
+        print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
+        code = 130
+    sys.exit(code)

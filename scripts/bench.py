@@ -52,7 +52,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment, output_file_problem  # noqa: E402
+from _common import configure_ros_environment, exit_with, output_file_problem  # noqa: E402
 
 
 def bench_model(seconds: float = 2.0) -> dict:
@@ -680,4 +680,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_with(main)

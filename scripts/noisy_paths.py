@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import output_file_problem  # noqa: E402
+from _common import exit_with, output_file_problem  # noqa: E402
 from infante_core.errors import InfanteError  # noqa: E402
 
 PATH_SCENARIOS = ("circle_depth", "circle_current", "lawnmower", "waypoints", "helix")
@@ -96,4 +96,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_with(main)

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import output_file_problem  # noqa: E402
+from _common import exit_with, output_file_problem  # noqa: E402
 
 #: Exit status when a check of the review fails (a claim the design does not meet); 2 is bad input.
 CHECK_FAILED = 4
@@ -313,4 +313,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_with(main)

@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment, output_dir_problem, output_file_problem  # noqa: E402
+from _common import configure_ros_environment, exit_with, output_dir_problem, output_file_problem  # noqa: E402
 
 
 def fail(message: str, code: int = 2) -> int:
@@ -177,4 +177,4 @@ def _spot_checks(campaign, table, count: int, out: Path, domain_id: int | None) 
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_with(main)

@@ -17,14 +17,24 @@ run cleanly with the bags finished. Discovery is localhost-only; --domain-id pic
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
-import os
 import signal
 import sys
-import time
-from datetime import datetime
-from pathlib import Path
+
+
+def _interrupted_early(signum, frame):
+    """Until main() has its own handlers: a Ctrl-C during the first imports, one line and exit 130."""
+    print("run_mission.py: interrupted before the first run; nothing was recorded", file=sys.stderr)
+    sys.exit(130)
+
+
+signal.signal(signal.SIGINT, _interrupted_early)
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import os  # noqa: E402
+import time  # noqa: E402
+from datetime import datetime  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import REPO, configure_ros_environment, safe_child  # noqa: E402
@@ -154,6 +164,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="also fly LOS, ILOS and ALOS on the pure core and compare them (guidance_laws.json)")
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
     args = parser.parse_args(argv)
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True  # the run loop ends, the bags are finished, the report covers what ran
+
+    # from the start: a signal while it imports and probes for a domain ends it cleanly too
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
     configure_ros_environment(args.domain_id)
     domain_probe = None if args.list else _start_domain_probe()
     if args.rtf is not None and not (0.01 <= args.rtf <= 1000):
@@ -223,13 +241,9 @@ def main(argv: list[str] | None = None) -> int:
             run_dir.rmdir()
             return fail(f"DDS domain {args.domain_id} is taken by another INFANTE run (nodes {taken}); "
                         "choose another --domain-id, or leave it out for a free one")
-    stop = {"flag": False}
-
-    def on_signal(signum, frame):
-        stop["flag"] = True  # the run loop ends, the bags are finished, the report covers what ran
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    if stop["flag"]:  # Ctrl-C or SIGTERM while it got ready: nothing ran
+        run_dir.rmdir()
+        return fail("interrupted before the first run; nothing was recorded", 130)
     runs: dict[str, dict] = {}
     started = time.perf_counter()
     for controller in controllers:
@@ -300,4 +314,8 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # Ctrl-C before main's handlers (the interpreter's first imports)
+        print("run_mission.py: interrupted before the first run; nothing was recorded", file=sys.stderr)
+        sys.exit(130)

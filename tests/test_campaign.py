@@ -110,6 +110,20 @@ def test_the_script_says_one_line_and_exits_2_on_a_bad_campaign(tmp_path):
 
 
 # ----------------------------------------------------------------------------- reproducibility
+@pytest.mark.parametrize("delay_s", [0.3, 1.5])
+def test_a_ctrl_c_at_any_moment_is_one_line_and_exit_130(tmp_path, delay_s):
+    """Early (the imports: scripts/_common.exit_with) or late (the campaign's own handler): no traceback."""
+    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "robustness.py"), "--runs", "40", "--out",
+                             str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, out + err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "robustness.py: " in err, err
+
+
 def test_a_runs_draw_depends_on_its_index_only(tmp_path):
     campaign = _campaign(tmp_path, runs=5)
     forward = [draw_run(campaign, i) for i in range(5)]

@@ -240,6 +240,27 @@ def test_another_stack_on_the_domain_stops_the_run_naming_its_nodes(ros, tmp_pat
     assert "/infante_guidance" in result.stop_reason
 
 
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signal_while_it_gets_ready_ends_it_with_one_line(tmp_path, sig, domain_id):
+    """A Ctrl-C in the first second (the imports, the domain probe): exit 130, one line, no traceback, no run left."""
+    import signal
+    import time
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "circle_depth",
+                             "--controller", "both", "--out", str(tmp_path)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                                                signal.SIG_DFL))
+    time.sleep(0.8)  # past the interpreter's start; the domain probe alone listens for a second after it
+    proc.send_signal(getattr(signal, sig))
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, out + err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "run_mission.py: " in err, err
+    if "nothing was recorded" in err:  # it had not started (the usual case): no run directory either
+        assert not list(tmp_path.glob("circle_depth_*")), list(tmp_path.iterdir())
+
+
 @pytest.mark.slow  # > 10 s; still part of make test
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
 def test_a_signal_ends_a_mission_cleanly_with_the_report_of_what_ran(tmp_path, sig, domain_id):
