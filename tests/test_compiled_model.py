@@ -181,6 +181,8 @@ def test_advance_runs_compiled_under_a_command_timeout_that_does_not_expire_and_
     at_once.rewind_advance(40)
     assert at_once.state == rows[40][0] and at_once.current_ned == rows[40][2]
     assert at_once.steps == 41 and at_once.time == 41 * 0.01
+    with pytest.raises(RuntimeError, match="not a step of the last compiled advance"):
+        at_once.rewind_advance(10)  # the simulator is no longer where that advance left it
     late = make()
     late.advance(150)  # past the timeout: step by step, into safe mode at t = 1.01 s
     by_steps.step()

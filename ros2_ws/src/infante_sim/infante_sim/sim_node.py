@@ -68,7 +68,7 @@ from visualization_msgs.msg import Marker
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
 from infante_ros import topics
-from infante_ros.cdr_templates import raw_sender
+from infante_ros.cdr_templates import raw_sender, stamp_parts
 from infante_ros.conversions import (
     command_from_ros,
     dvl_to_ros,
@@ -311,8 +311,10 @@ class SimNode(Node):
             send["tf"](tf)
             send["depth"](depth)
         else:  # the truth, on its own topic (never on /tf); the estimator publishes /tf and depth
-            clock, _, _, _, actuators = encode_instant(self._templates, reading, actual)
-            send["clock"](clock)
+            encode = self._templates
+            sec, nanosec = stamp_parts(t)
+            actuators = encode["actuators"](sec, nanosec, *actual)
+            send["clock"](encode["clock"](sec, nanosec))
             tr = self._truth(t)
             send["odometry"](encode_odometry(self._templates, (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi,
                                                                 tr.u, tr.v, tr.w, tr.p, tr.q, tr.r)))
@@ -349,12 +351,16 @@ class SimNode(Node):
         k = t / self.command_period
         return abs(k - round(k)) < 1e-6
 
+    def _ends_at(self, t: float) -> bool:
+        """Whether sim time ``t`` [s] is the run's end (its duration; never without one)."""
+        return self.duration > 0 and t >= self.duration - 1e-9
+
     def _pauses_at(self, t: float) -> bool:
         """Whether a lockstep run stops stepping after the step that ends at ``t`` (:meth:`_after_publish`)."""
-        return (self.duration > 0 and t >= self.duration - 1e-9) or self._command_due(t)
+        return self._ends_at(t) or self._command_due(t)
 
     def _after_publish(self) -> None:
-        if self.duration > 0 and self.sim.time >= self.duration - 1e-9:
+        if self._ends_at(self.sim.time):
             self.finished = True
             return
         if self.mode != "lockstep":
@@ -371,18 +377,24 @@ class SimNode(Node):
         try:
             self.sim.step()
         except SimulationDiverged as exc:
-            self.diverged = str(exc)
-            self.finished = True
-            self.get_logger().error(str(exc))
+            self._stop_diverged(exc)
             return
         self._publish_state()
         breach = self.envelope.breach(self.sim.time, self.sim.depth, self.sim.pitch, self.sim.last_command_time)
         if breach and not self.lost:
-            self.lost = breach
-            self.finished = True
-            self.get_logger().error(f"vehicle lost: {breach}; the run has failed")
+            self._stop_lost(breach)
             return
         self._after_publish()
+
+    def _stop_diverged(self, exc: SimulationDiverged) -> None:
+        self.diverged = str(exc)
+        self.finished = True
+        self.get_logger().error(str(exc))
+
+    def _stop_lost(self, breach: str) -> None:
+        self.lost = breach
+        self.finished = True
+        self.get_logger().error(f"vehicle lost: {breach}; the run has failed")
 
     def _advance(self) -> None:
         """Lockstep: step until the next command instant (or MAX_BURST steps).
@@ -431,14 +443,10 @@ class SimNode(Node):
             breach = self.envelope.breach(reading[0], float(state[2]), float(state[4]), last_command)
             if breach and not self.lost:
                 sim.rewind_advance(k)
-                self.lost = breach
-                self.finished = True
-                self.get_logger().error(f"vehicle lost: {breach}; the run has failed")
+                self._stop_lost(breach)
                 return
         if diverged is not None:
-            self.diverged = str(diverged)
-            self.finished = True
-            self.get_logger().error(str(diverged))
+            self._stop_diverged(diverged)
             return
         self._after_publish()
 

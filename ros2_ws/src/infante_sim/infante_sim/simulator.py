@@ -171,7 +171,6 @@ class Simulator:
         self._compiled = isinstance(self.model, CompiledInfanteModel)
         self._arrays_of: list = [None, None]  # the command and current tuples that _arrays hold
         self._arrays: list = [None, None]
-        self._last_advance: tuple | None = None  # (first step, states, currents) of the last compiled advance
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.current_config = current or CurrentConfig()
@@ -208,7 +207,7 @@ class Simulator:
         self.in_safe_mode = False
         self._rng_current = np.random.default_rng(self.seed)
         self._rng_noise = np.random.default_rng(self.seed + 1)
-        self._last_advance = None
+        self._last_advance: tuple | None = None  # the last compiled advance: first step, steps taken, states, currents
         self.current_ned = tuple(float(c) for c in self.current_config.mean_ned)
 
     @property
@@ -374,7 +373,7 @@ class Simulator:
             self.state = states[taken - 1].tolist()
             self.current_ned = tuple(currents[taken - 1].tolist())
         first = self.steps
-        self._last_advance = (first, states, currents)
+        self._last_advance = (first, taken, states, currents)
         self.steps += taken
         self.time = self.steps * self.dt
         out = np.empty((taken, 17))
@@ -405,9 +404,9 @@ class Simulator:
         of its envelope). The random streams stay where the advance left them (a :meth:`reset`
         starts them again from the seed).
         """
-        if self._last_advance is None:
-            raise RuntimeError("rewind_advance: no compiled advance to go back into")
-        first, states, currents = self._last_advance
+        first, taken, states, currents = self._last_advance or (0, 0, None, None)
+        if self.steps != first + taken or not 0 <= k < taken:  # none, or the simulator has moved on since
+            raise RuntimeError(f"rewind_advance({k}): not a step of the last compiled advance")
         self.state = states[k].tolist()
         self.current_ned = tuple(currents[k].tolist())
         self.steps = first + k + 1
