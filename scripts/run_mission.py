@@ -37,7 +37,7 @@ from datetime import datetime  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import REPO, configure_ros_environment, safe_child  # noqa: E402
+from _common import REPO, configure_ros_environment, exit_with, safe_child  # noqa: E402
 from infante_core.errors import InfanteError  # noqa: E402
 
 
@@ -173,7 +173,6 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     configure_ros_environment(args.domain_id)
-    domain_probe = None if args.list else _start_domain_probe()
     if args.rtf is not None and not (0.01 <= args.rtf <= 1000):
         parser.error(f"--rtf must be within [0.01, 1000], got {args.rtf}")
     if args.live is not None and not 0 <= args.live <= 65535:
@@ -194,6 +193,7 @@ def main(argv: list[str] | None = None) -> int:
               f"layout foxglove/infante.json){'' if args.rtf else '; add --rtf 1 to watch at real time'}",
               flush=True)
 
+    domain_probe = None if args.list else _start_domain_probe()  # the flags are checked: now it may listen
     from infante_missions.report import write_report
     from infante_missions.scenario import ScenarioError, check_mpc_preset, list_scenarios, load_scenario
     from infante_sim.params import load_parameters
@@ -314,8 +314,4 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:  # Ctrl-C before main's handlers (the interpreter's first imports)
-        print("run_mission.py: interrupted before the first run; nothing was recorded", file=sys.stderr)
-        sys.exit(130)
+    exit_with(main)
