@@ -6,9 +6,9 @@ publishes /clock, odometry, /tf, depth and the measured fins (pre-built messages
 stamps change), every 0.1 s the speed log; the guidance answers each 0.1 s odometry with a
 setpoint, the controller answers the odometry and the setpoint of the instant with a command
 and a status, and the simulator steps the next 0.1 s when the command arrives. The recorder
-takes every topic serialized (as the real one) and only counts. With ``raw`` the simulator publishes
-pre-serialized bytes, as the real one does (:mod:`infante_ros.instant_messages`); else typed
-messages, the plain rclpy ping-pong. What the real stack does beyond
+takes every topic serialized, as deep as the real one (every /clock message too), and only
+counts. With ``raw`` the simulator publishes pre-serialized bytes, as the real one does
+(:mod:`infante_ros.instant_messages`); else typed messages, the plain rclpy ping-pong. What the real stack does beyond
 this (the model, the control laws, the conversions, the MCAP writing) is its work:
 ``stack_efficiency`` = stack RTF / this RTF (``bench.py stack``).
 """
@@ -25,6 +25,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
 
+from infante_bag.recorder_node import RECORD_DEPTH
 from infante_missions.stack import SPIN_CHUNK_S
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
@@ -169,7 +170,8 @@ class _Recorder(Node):
                    "infante_msgs/msg/ControllerStatus": ControllerStatus}
         for spec in (topics.CLOCK, topics.ODOMETRY, topics.TF, topics.DEPTH, topics.ACTUATOR_STATE,
                      topics.WATER_VELOCITY, topics.SETPOINT, topics.ACTUATOR_COMMAND, topics.CONTROLLER_STATUS):
-            self.create_subscription(classes[spec.msgtype], spec.name, self._on_message, qos_from_spec(spec), raw=True)
+            self.create_subscription(classes[spec.msgtype], spec.name, self._on_message,
+                                     qos_from_spec(spec, depth=RECORD_DEPTH), raw=True)
 
     def _on_message(self, data: bytes) -> None:
         self.received += 1
