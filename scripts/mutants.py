@@ -248,6 +248,22 @@ MUTANTS = (
            "infante_ros/infante_ros/cdr_templates.py",
            "= base[position:offsets[i]]", "= base[position + 1:offsets[i] + 1]",
            ("tests/test_cdr_templates.py",)),
+    Mutant("cdr inputs: the odometry's twist read one double early", "infante_ros/infante_ros/cdr_inputs.py",
+           "*_SIX.unpack_from(data, at + _ODOMETRY_TWIST_AT))", "*_SIX.unpack_from(data, at + _ODOMETRY_TWIST_AT - 8))",
+           ("tests/test_cdr_inputs.py",)),
+    Mutant("cdr inputs: the speed log taken in FLU, not FRD", "infante_ros/infante_ros/cdr_inputs.py",
+           "u, v, w = flu_to_frd(_THREE.unpack_from(data, at))", "u, v, w = _THREE.unpack_from(data, at)",
+           ("tests/test_cdr_inputs.py",)),
+    Mutant("cdr inputs: a string without its NUL read as if it had one", "infante_ros/infante_ros/cdr_inputs.py",
+           "if end > len(data) or data[end - 1] != 0:", "if end > len(data):", ("tests/test_cdr_inputs.py",)),
+    Mutant("cdr inputs: a truncated depth read past its end", "infante_ros/infante_ros/cdr_inputs.py",
+           "if at >= 0 and at + 16 <= len(data):", "if at >= 0 and at + 8 <= len(data):",
+           ("tests/test_cdr_inputs.py",)),
+    Mutant("controller: bytes that are no sensor message let through",
+           "infante_control/infante_control/nodes/autopilot_node.py",
+           "        except CdrError as exc:\n            self._reject(what, str(exc))",
+           "        except ZeroDivisionError as exc:\n            self._reject(what, str(exc))",
+           ("tests/test_stamps.py::test_bytes_that_are_no_message_cannot_silence_a_controller",)),
 )
 
 

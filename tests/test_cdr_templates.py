@@ -8,7 +8,7 @@ import pytest
 from geometry_msgs.msg import TwistStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from infante_core.samples import ActuatorSample
+from infante_core.samples import ActuatorSample, WaterVelocitySample
 from nav_msgs.msg import Odometry, Path
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -39,8 +39,9 @@ from infante_ros.conversions import (
     target_marker_to_ros,
     time_to_ros,
     transform_from_odometry,
+    water_velocity_to_ros,
 )
-from infante_ros.instant_messages import encode_instant, instant_templates
+from infante_ros.instant_messages import encode_instant, encode_water_velocity, instant_templates
 from infante_sim.simulator import Measurement
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
@@ -93,7 +94,7 @@ def _measurement(values) -> Measurement:
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.floats(-50.0, 50.0), min_size=18, max_size=18))
 def test_the_simulators_instant_is_what_the_conversions_give(values):
-    """The five pre-serialized messages deserialize to the conversions' messages of the same reading."""
+    """The five pre-serialized messages and the speed log's are the conversions' messages of the same reading."""
     meas = _measurement(values)
     reading = (meas.time, *meas.position_ned, *meas.euler, *meas.nu_ground, meas.depth)
     clock, odometry, tf, depth, actuators = encode_instant(instant_templates(0.04), reading, meas.actuators)
@@ -104,6 +105,9 @@ def test_the_simulators_instant_is_what_the_conversions_give(values):
     assert deserialize_message(depth, DepthStamped) == depth_to_ros(meas.depth_sample())
     assert deserialize_message(actuators, ActuatorCommand) == command_to_ros(
         ActuatorSample(meas.time, *meas.actuators, source="sim_actual"))
+    water = encode_water_velocity(instant_templates(0.04), meas.time, *values[14:17])
+    assert deserialize_message(water, TwistStamped) == water_velocity_to_ros(
+        WaterVelocitySample(meas.time, *values[14:17]))
 
 
 def test_stamp_parts_round_to_the_nanosecond_as_time_to_ros():

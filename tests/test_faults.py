@@ -18,6 +18,7 @@ from infante_core.frames import euler_ned_to_enu, quaternion_from_euler
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from infante_msgs.msg import ActuatorCommand, DepthStamped, GuidanceSetpoint
@@ -103,9 +104,9 @@ def test_controller_inputs_fuzzed_never_crash_nor_emit_a_bad_command(controller_
         msg = odometry(t, z, theta, u, q)
         d = DepthStamped(depth_m=float(depth) if math.isfinite(depth) else depth)
         d.header.stamp = time_to_ros(t if math.isfinite(t) and 0 <= t < 1e6 else 0.0)
-        node._on_depth(d)
+        node._on_depth(serialize_message(d))
         node._on_setpoint(setpoint_msg(t, sp_depth, sp_heading, sp_speed))
-        node._on_odometry(msg)
+        node._on_odometry(serialize_message(msg))
         bad = not all(math.isfinite(v) for v in (z, theta, u, q, sp_depth, sp_heading, sp_speed, depth))
         if bad:
             assert node.rejected_inputs > before  # every non-finite input is counted
@@ -133,7 +134,7 @@ def test_simulator_command_input_fuzzed(ros):
         rejected, dropped = sim.sim.rejected_commands, sim.dropped_commands
         msg = ActuatorCommand(bow_plane_rad=b, stern_plane_rad=s, rudder_rad=r, thrust_n=thrust, source="fuzz")
         msg.header.stamp.sec = sec
-        sim._on_command(msg)
+        sim._on_command(serialize_message(msg))
         sim.sim.step()
         assert all(math.isfinite(v) for v in sim.sim.state)
         if not -PACED_STAMP_WINDOW_S <= sec - now <= MAX_LEAD_S:
@@ -158,7 +159,7 @@ def test_guidance_odometry_input_fuzzed(ros):
     def feed(x, z, u):
         clock["k"] += 1
         published, rejected = len(node.pub_setpoint.messages), node.rejected_inputs
-        node._on_odometry(odometry(round(clock["k"] * 0.05, 9), z, 0.0, u, 0.0, extra=x))
+        node._on_odometry(serialize_message(odometry(round(clock["k"] * 0.05, 9), z, 0.0, u, 0.0, extra=x)))
         if all(math.isfinite(v) for v in (x, z, u)):  # a valid sample at a due instant: one setpoint
             clock["finite"] += 1
             assert len(node.pub_setpoint.messages) == published + 1 and node.rejected_inputs == rejected

@@ -6,6 +6,7 @@ import math
 
 import pytest
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 
 from infante_control.guidance.core import (
     MIN_CIRCLE_RADIUS_M,
@@ -123,7 +124,7 @@ def test_setpoint_and_path_are_in_the_odometry_frame(ros):
 
     from infante_ros.conversions import odometry_to_ros
 
-    node._on_odometry(odometry_to_ros(OdometrySample(0.0, 0, 0, 10.0, 0, 0, 0, 2.0, 0, 0, 0, 0, 0)))
+    node._on_odometry(serialize_message(odometry_to_ros(OdometrySample(0.0, 0, 0, 10.0, 0, 0, 0, 2.0, 0, 0, 0, 0, 0))))
     from rclpy.serialization import deserialize_message
 
     from infante_msgs.msg import GuidanceSetpoint

@@ -19,6 +19,7 @@ import pytest
 from infante_core.samples import ActuatorSample, WaterVelocitySample
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from test_faults import Capture, assert_commands_safe, odometry, setpoint_msg
 
 from infante_control.common.autopilot import Command, actuator_implausibility, clamp_command
@@ -54,8 +55,8 @@ def _fly(node, steps: int, fins=None, t0: float = 0.0, depth: float = 10.0) -> N
         t = round(t0 + 0.1 * k, 6)
         node._on_setpoint(setpoint_msg(t, 14.0, 0.0, 2.0))
         if fins is not None:
-            node._on_actuators(fins(t))
-        node._on_odometry(odometry(t, depth, 0.0, 2.0, 0.0))
+            node._on_actuators(serialize_message(fins(t)))
+        node._on_odometry(serialize_message(odometry(t, depth, 0.0, 2.0, 0.0)))
 
 
 # ------------------------------------------------------------------ measured fins are data, not truth
@@ -183,13 +184,13 @@ def test_a_controller_that_missed_the_instants_sample_still_steps_on_the_next(ro
     node._now = lambda: 10.0
 
     def sensors(t_odom: float, t_instant: float) -> None:
-        node._on_water(water_velocity_to_ros(WaterVelocitySample(t_instant, 2.0, 0.0, 0.0)))
+        node._on_water(serialize_message(water_velocity_to_ros(WaterVelocitySample(t_instant, 2.0, 0.0, 0.0))))
         node._on_setpoint(setpoint_msg(t_instant, 10.0, 0.0, 2.0))
         depth = DepthStamped(depth_m=10.0)
         depth.header.stamp = time_to_ros(t_odom)
-        node._on_depth(depth)
-        node._on_actuators(_fins(t_odom, 0.0))
-        node._on_odometry(odometry(t_odom, 10.0, 0.0, 2.0, 0.0))
+        node._on_depth(serialize_message(depth))
+        node._on_actuators(serialize_message(_fins(t_odom, 0.0)))
+        node._on_odometry(serialize_message(odometry(t_odom, 10.0, 0.0, 2.0, 0.0)))
 
     sensors(0.0, 0.0)
     sensors(0.11, 0.1)
@@ -215,10 +216,11 @@ def test_odometry_out_of_order_is_counted_not_silently_dropped(ros):
     node = _controller(ros, "gs")
     node._now = lambda: 10.0
     node._on_setpoint(setpoint_msg(0.0, 10.0, 0.0, 2.0))
-    node._on_odometry(odometry(1.2, 10.0, 0.0, 2.0, 0.0))  # stamped ahead of the real stream (within the lead)
+    # stamped ahead of the real stream (within the lead)
+    node._on_odometry(serialize_message(odometry(1.2, 10.0, 0.0, 2.0, 0.0)))
     before = node.rejected_inputs
     for k in range(5):
-        node._on_odometry(odometry(1.0 + 0.01 * k, 10.0, 0.0, 2.0, 0.0))
+        node._on_odometry(serialize_message(odometry(1.0 + 0.01 * k, 10.0, 0.0, 2.0, 0.0)))
     assert node.rejected_inputs - before == 5
 
 
@@ -230,8 +232,8 @@ def test_refusals_are_rate_limited_per_node_even_when_two_inputs_alternate(ros):
     start = time.monotonic()
     for k in range(200):
         t = 0.01 * k
-        node._on_actuators(_fins(t, 1e6))  # refused: beyond the limit
-        node._on_water(water_velocity_to_ros(WaterVelocitySample(t, 40.0, 0.0, 0.0)))  # refused: 40 m/s
+        node._on_actuators(serialize_message(_fins(t, 1e6)))  # refused: beyond the limit
+        node._on_water(serialize_message(water_velocity_to_ros(WaterVelocitySample(t, 40.0, 0.0, 0.0))))  # 40 m/s
     elapsed = time.monotonic() - start
     bucket = node._refusal_log.bucket
     assert node.rejected_inputs >= 400

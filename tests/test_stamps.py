@@ -8,8 +8,9 @@ from infante_core.samples import WaterVelocitySample
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from test_faults import odometry, setpoint_msg
+from test_faults import Capture, odometry, setpoint_msg
 
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
@@ -100,6 +101,26 @@ def test_one_far_future_odometry_cannot_silence_a_controller(controller):
     assert driver.status[-1].rejected_inputs == 1
 
 
+#: Bytes that are no message of any type (a string length past the end): what a broken or hostile raw publisher sends.
+JUNK = b"\x00\x01\x00\x00" + b"\xff" * 40
+
+
+def test_bytes_that_are_no_message_cannot_silence_a_controller(controller):
+    """The sensor inputs are raw subscriptions (infante_ros.cdr_inputs): junk is refused and counted, never a crash."""
+    node, driver = controller
+    for _ in range(100):
+        driver.tick(water_speed=2.0)
+    attack = driver.t
+    for publisher in (driver.odom, driver.depth, driver.water):
+        publisher.publish(JUNK)  # Publisher.publish of bytes: published as they are
+        assert driver.ros.spin_until(lambda n=node.rejected_inputs: node.rejected_inputs > n, 30)
+    for _ in range(100):
+        driver.tick(water_speed=2.0)
+    after = driver.commands_after(attack)
+    assert len(after) >= 8 and all(c.source == node.autopilot.name for c in after)
+    assert not node.safe and node.rejected_inputs == 3 and driver.status[-1].rejected_inputs == 3
+
+
 def test_one_far_future_setpoint_cannot_take_a_controller_over(controller):
     """The guidance setpoint stamped 2e6 s asks 17 m; the real ones keep asking 10 m and win."""
     node, driver = controller
@@ -133,8 +154,20 @@ def test_guidance_keeps_publishing_after_a_far_future_odometry(ros):
     assert len([s for s in setpoints if time_from_ros(s.header.stamp) > attack]) >= 4
 
 
+def test_guidance_refuses_bytes_that_are_no_odometry_and_goes_on(ros):
+    from infante_control.nodes.guidance_node import GuidanceNode
+
+    guidance = ros.add(GuidanceNode(context=ros.context))
+    guidance.pub_setpoint = Capture(guidance.pub_setpoint)
+    guidance._on_odometry(JUNK)
+    assert guidance.rejected_inputs == 1 and not guidance.pub_setpoint.messages
+    guidance._on_odometry(serialize_message(odometry(0.0, 10.0, 0.0, 2.0, 0.0)))
+    assert guidance.rejected_inputs == 1 and len(guidance.pub_setpoint.messages) == 1
+
+
 def test_the_simulator_takes_only_the_command_for_the_instant_it_awaits(ros):
-    """Lockstep: a far-future, a stale and a negative stamp are dropped and counted; none releases the wait."""
+    """Lockstep: a far-future, a stale and a negative stamp, and bytes that are no command, are dropped and
+    counted; none releases the wait."""
     from infante_sim.sim_node import SimNode
     from infante_sim.simulator import SAFE_COMMAND
 
@@ -147,12 +180,14 @@ def test_the_simulator_takes_only_the_command_for_the_instant_it_awaits(ros):
         msg.header.stamp = time_to_ros(sec) if sec >= 0 else time_to_ros(0.0)
         if sec < 0:
             msg.header.stamp.sec = -3
-        sim._on_command(msg)
+        sim._on_command(serialize_message(msg))
         assert sim.waiting_for == 0.0 and sim.sim.time == 0.0
-    assert sim.dropped_commands == 3 and sim.applied_commands == 0 and sim.sim.command[0] != 0.3
+    sim._on_command(JUNK)  # no command at all: dropped and counted too
+    assert sim.waiting_for == 0.0 and sim.dropped_commands == 4
+    assert sim.applied_commands == 0 and sim.sim.command[0] != 0.3
     good = ActuatorCommand(bow_plane_rad=0.05, stern_plane_rad=0.0, rudder_rad=0.0, thrust_n=150.0, source="mpc")
     good.header.stamp = time_to_ros(0.0)
-    sim._on_command(good)
+    sim._on_command(serialize_message(good))
     assert sim.applied_commands == 1 and sim.sim.time == pytest.approx(0.1)
     assert sim.sim.command[0] == 0.05 and SAFE_COMMAND[0] != 0.05
 

@@ -77,16 +77,10 @@ def odometry_to_ros(sample: OdometrySample, out: Odometry | None = None) -> Odom
     return msg
 
 
-_ODOMETRY_FIELDS = (
-    ("pose.position.x", lambda m: m.pose.pose.position.x), ("pose.position.y", lambda m: m.pose.pose.position.y),
-    ("pose.position.z", lambda m: m.pose.pose.position.z),
-    ("pose.orientation.x", lambda m: m.pose.pose.orientation.x),
-    ("pose.orientation.y", lambda m: m.pose.pose.orientation.y),
-    ("pose.orientation.z", lambda m: m.pose.pose.orientation.z),
-    ("pose.orientation.w", lambda m: m.pose.pose.orientation.w),
-    ("twist.linear.x", lambda m: m.twist.twist.linear.x), ("twist.linear.y", lambda m: m.twist.twist.linear.y),
-    ("twist.linear.z", lambda m: m.twist.twist.linear.z), ("twist.angular.x", lambda m: m.twist.twist.angular.x),
-    ("twist.angular.y", lambda m: m.twist.twist.angular.y), ("twist.angular.z", lambda m: m.twist.twist.angular.z))
+#: The fields odometry_from_fields checks, in its arguments' order (the names its errors give).
+ODOMETRY_FIELDS = ("pose.position.x", "pose.position.y", "pose.position.z", "pose.orientation.x",
+                   "pose.orientation.y", "pose.orientation.z", "pose.orientation.w", "twist.linear.x",
+                   "twist.linear.y", "twist.linear.z", "twist.angular.x", "twist.angular.y", "twist.angular.z")
 
 
 def odometry_from_ros(msg: Odometry) -> OdometrySample:
@@ -97,23 +91,33 @@ def odometry_from_ros(msg: Odometry) -> OdometrySample:
     OdometryError
         Naming the first non-finite field, or a zero quaternion.
     """
-    for name, get in _ODOMETRY_FIELDS:
-        value = get(msg)
-        if not math.isfinite(value):
-            raise OdometryError(f"odometry field '{name}' is not finite: {value!r}")
     p = msg.pose.pose.position
     o = msg.pose.pose.orientation
     lin = msg.twist.twist.linear
     ang = msg.twist.twist.angular
+    return odometry_from_fields(time_from_ros(msg.header.stamp), p.x, p.y, p.z, o.x, o.y, o.z, o.w,
+                                lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+
+
+def odometry_from_fields(time: float, *fields: float) -> OdometrySample:
+    """:func:`odometry_from_ros` of the message's 13 fields (:data:`ODOMETRY_FIELDS`' order) at ``time`` [s].
+
+    Position ENU [m], orientation quaternion (x, y, z, w) of ``base_link`` (FLU) in ``odom``,
+    linear [m/s] and angular [rad/s] velocity in ``base_link``. Raises OdometryError as it does.
+    """
+    for name, value in zip(ODOMETRY_FIELDS, fields):
+        if not math.isfinite(value):
+            raise OdometryError(f"odometry field '{name}' is not finite: {value!r}")
+    px, py, pz, ox, oy, oz, ow, vx, vy, vz, wx, wy, wz = fields
     try:
-        roll, pitch, yaw = euler_from_quaternion(o.x, o.y, o.z, o.w)
+        roll, pitch, yaw = euler_from_quaternion(ox, oy, oz, ow)
     except ValueError as exc:
         raise OdometryError(f"odometry field 'pose.orientation': {exc}") from exc
     phi, theta, psi = euler_enu_to_ned(roll, pitch, yaw)
-    x, y, z = enu_to_ned((p.x, p.y, p.z))
-    u, v, w = flu_to_frd((lin.x, lin.y, lin.z))
-    pr, q, r = flu_to_frd((ang.x, ang.y, ang.z))
-    return OdometrySample(time_from_ros(msg.header.stamp), x, y, z, phi, theta, psi, u, v, w, pr, q, r)
+    x, y, z = enu_to_ned((px, py, pz))
+    u, v, w = flu_to_frd((vx, vy, vz))
+    pr, q, r = flu_to_frd((wx, wy, wz))
+    return OdometrySample(time, x, y, z, phi, theta, psi, u, v, w, pr, q, r)
 
 
 def depth_to_ros(sample: DepthSample, out: DepthStamped | None = None) -> DepthStamped:

@@ -15,23 +15,29 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from infante_core.frames import euler_ned_to_enu, frd_to_flu, ned_to_enu, quaternion_from_euler
-from infante_core.samples import ActuatorSample, DepthSample, OdometrySample
+from infante_core.samples import ActuatorSample, DepthSample, OdometrySample, WaterVelocitySample
 from rosgraph_msgs.msg import Clock
 
 from infante_ros.cdr_templates import CdrTemplate, stamp_parts
-from infante_ros.conversions import command_to_ros, depth_to_ros, odometry_to_ros, transform_from_odometry
+from infante_ros.conversions import (
+    command_to_ros,
+    depth_to_ros,
+    odometry_to_ros,
+    transform_from_odometry,
+    water_velocity_to_ros,
+)
 
 _STAMP = ("header.stamp.sec", "header.stamp.nanosec")
 _XYZ = ("x", "y", "z")
 
 
 def instant_templates(depth_variance_m2: float) -> dict[str, Callable[..., bytes]]:
-    """The five encoders, ``name -> encode(sec, nanosec, *values)``.
+    """The five encoders of every instant and the speed log's, ``name -> encode(sec, nanosec, *values)``.
 
     ``clock`` (sec, nanosec); ``odometry`` (stamp, position ENU [m], quaternion x y z w, linear
     [m/s] and angular [rad/s] velocity FLU); ``tf`` (stamp, translation, rotation); ``depth``
     (stamp, depth [m]; the variance ``depth_variance_m2`` [m^2] is fixed); ``actuators`` (stamp,
-    bow, stern, rudder [rad], thrust [N]).
+    bow, stern, rudder [rad], thrust [N]); ``water`` (stamp, velocity through the water FLU [m/s]).
     """
     odometry = odometry_to_ros(OdometrySample(0.0, *([0.0] * 12)))
     tf = "transforms.0."
@@ -47,6 +53,8 @@ def instant_templates(depth_variance_m2: float) -> dict[str, Callable[..., bytes
         "depth": CdrTemplate(depth_to_ros(DepthSample(0.0, 0.0, depth_variance_m2)), _STAMP + ("depth_m",)).encode,
         "actuators": CdrTemplate(command_to_ros(ActuatorSample(0.0, 0.0, 0.0, 0.0, 0.0, source="sim_actual")),
                                  _STAMP + ("bow_plane_rad", "stern_plane_rad", "rudder_rad", "thrust_n")).encode,
+        "water": CdrTemplate(water_velocity_to_ros(WaterVelocitySample(0.0, 0.0, 0.0, 0.0)),
+                             _STAMP + tuple(f"twist.linear.{c}" for c in _XYZ)).encode,
     }
 
 
@@ -61,6 +69,15 @@ def encode_odometry(encode: dict[str, Callable[..., bytes]], reading: Sequence[f
     sec, nanosec = stamp_parts(t)
     return encode["odometry"](sec, nanosec, *_pose(x, y, z, phi, theta, psi), *frd_to_flu((u, v, w)),
                               *frd_to_flu((p, q, r)))
+
+
+def encode_water_velocity(encode: dict[str, Callable[..., bytes]], t: float, u: float, v: float, w: float) -> bytes:
+    """The speed log's TwistStamped at sim time ``t`` [s]: the velocity through the water (FRD) [m/s].
+
+    As :func:`infante_ros.conversions.water_velocity_to_ros` builds it.
+    """
+    sec, nanosec = stamp_parts(t)
+    return encode["water"](sec, nanosec, *frd_to_flu((u, v, w)))
 
 
 def encode_instant(encode: dict[str, Callable[..., bytes]], reading: Sequence[float],

@@ -55,7 +55,7 @@ import time as wall
 from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
 from infante_core.errors import InputError
 from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
-from infante_core.samples import OdometrySample, WaterVelocitySample
+from infante_core.samples import OdometrySample
 from infante_core.stamps import MAX_LEAD_S, RefusalLog
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
@@ -68,21 +68,19 @@ from visualization_msgs.msg import Marker
 from infante_msgs.msg import ActuatorCommand, DepthStamped
 from infante_msgs.srv import ResetSimulation
 from infante_ros import topics
+from infante_ros.cdr_inputs import CdrError, command_from_cdr
 from infante_ros.cdr_templates import raw_sender, stamp_parts
 from infante_ros.conversions import (
-    command_from_ros,
     dvl_to_ros,
     gnss_to_ros,
     imu_to_ros,
     pressure_to_ros,
     static_transforms,
-    time_from_ros,
     time_to_ros,
     vehicle_marker_to_ros,
-    water_velocity_to_ros,
 )
 from infante_ros.discovery import SECOND_STACK, graph_interference
-from infante_ros.instant_messages import encode_instant, encode_odometry, instant_templates
+from infante_ros.instant_messages import encode_instant, encode_odometry, encode_water_velocity, instant_templates
 from infante_ros.parameters import flag, float_list, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
@@ -222,10 +220,12 @@ class SimNode(Node):
         self._messages = {"imu": Imu()}
         self._templates = instant_templates(self.sim.noise.depth_m ** 2)
         self._send = {name: raw_sender(publisher) for name, publisher in (
-            ("clock", self.pub_clock), ("odometry", self.pub_odom), ("actuators", self.pub_actuators))}
+            ("clock", self.pub_clock), ("odometry", self.pub_odom), ("actuators", self.pub_actuators),
+            ("water", self.pub_water))}
         if self.sensors is None:
             self._send.update(tf=raw_sender(self.pub_tf), depth=raw_sender(self.pub_depth))
-        self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS)
+        self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS,
+                                 raw=True)  # read by infante_ros.cdr_inputs: the typed path's sample
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
         self.envelope = Envelope(gp("envelope_max_pitch_rad").value, gp("envelope_above_surface_m").value,
@@ -319,7 +319,7 @@ class SimNode(Node):
             send["odometry"](encode_odometry(self._templates, (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi,
                                                                 tr.u, tr.v, tr.w, tr.p, tr.q, tr.r)))
         if self._speed_log_due(t):
-            self.pub_water.publish(water_velocity_to_ros(WaterVelocitySample(t, *reading[14:17])))
+            send["water"](encode_water_velocity(self._templates, t, *reading[14:17]))
         send["actuators"](actuators)
         if self.sensors is not None:
             self._publish_sensors()
@@ -528,23 +528,29 @@ class SimNode(Node):
                     f"around the sim time")
         return None
 
-    def _on_command(self, msg: ActuatorCommand) -> None:
-        stamp = time_from_ros(msg.header.stamp)
+    def _on_command(self, data: bytes) -> None:
+        try:
+            command = command_from_cdr(data)
+        except CdrError as exc:
+            self.dropped_commands += 1
+            self._refusal_log(f"dropped command: {exc} (dropped {self.dropped_commands})")
+            return
+        stamp = command.time
         refusal = self._command_refusal(stamp)
         if refusal is not None:
             self.dropped_commands += 1
             if not self.finished:  # after the end, the last answer is expected
-                self._refusal_log(f"dropped command from '{msg.source}': {refusal} "
+                self._refusal_log(f"dropped command from '{command.source}': {refusal} "
                                   f"(dropped {self.dropped_commands})")
             return
-        check = self.sim.apply_command(command_from_ros(msg).values)
+        check = self.sim.apply_command(command.values)
         if not check.accepted:
-            self._refusal_log(f"rejected command from '{msg.source}': {check.reason} "
+            self._refusal_log(f"rejected command from '{command.source}': {check.reason} "
                               f"(rejected {self.sim.rejected_commands}; holding the last valid one)")
             return
         self.applied_commands += 1
         if any(check.saturated):
-            self._refusal_log(f"command from '{msg.source}' saturated at the limits {check.saturated}")
+            self._refusal_log(f"command from '{command.source}' saturated at the limits {check.saturated}")
         if self.waiting_for is not None and stamp >= self.waiting_for - 1e-6:
             self.waiting_for = None
             self._advance()

@@ -50,15 +50,15 @@ from infante_control.common.autopilot import (
 from infante_control.common.sampling import SampleClock
 from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, GuidanceSetpoint
 from infante_ros import topics
-from infante_ros.control_messages import command_encoder, command_message, status_encoder, status_message
-from infante_ros.conversions import (
-    OdometryError,
-    command_from_ros,
-    depth_from_ros,
-    odometry_from_ros,
-    time_from_ros,
-    water_velocity_from_ros,
+from infante_ros.cdr_inputs import (
+    CdrError,
+    command_from_cdr,
+    depth_from_cdr,
+    odometry_from_cdr,
+    water_velocity_from_cdr,
 )
+from infante_ros.control_messages import command_encoder, command_message, status_encoder, status_message
+from infante_ros.conversions import OdometryError, time_from_ros
 from infante_ros.discovery import publisher_names
 from infante_ros.parameters import flag, float_range, guard_parameters
 from infante_ros.qos import qos_from_spec
@@ -116,16 +116,19 @@ class AutopilotNode(Node):
                                                  qos_from_spec(topics.ACTUATOR_COMMAND))
         self.pub_status = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS.name,
                                                 qos_from_spec(topics.CONTROLLER_STATUS))
-        # the newest sample only (depth 1): a node that falls behind skips to the present
+        # the newest sample only (depth 1): a node that falls behind skips to the present. The
+        # sensors' bytes are read by infante_ros.cdr_inputs (raw): the typed path's samples, without
+        # rclpy building every field of every message first
         self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,
-                                 qos_from_spec(topics.ODOMETRY, depth=1))
+                                 qos_from_spec(topics.ODOMETRY, depth=1), raw=True)
         self.create_subscription(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint,
                                  qos_from_spec(topics.SETPOINT))
-        self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH, depth=1))
+        self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH, depth=1),
+                                 raw=True)
         self.create_subscription(ActuatorCommand, topics.ACTUATOR_STATE.name, self._on_actuators,
-                                 qos_from_spec(topics.ACTUATOR_STATE, depth=1))
+                                 qos_from_spec(topics.ACTUATOR_STATE, depth=1), raw=True)
         self.create_subscription(TwistStamped, topics.WATER_VELOCITY.name, self._on_water,
-                                 qos_from_spec(topics.WATER_VELOCITY, depth=1))
+                                 qos_from_spec(topics.WATER_VELOCITY, depth=1), raw=True)
         self.create_timer(self.odometry_timeout / 2, self._check_odometry)
         self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_fin_publishers,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))  # wall time: the graph is not sim time
@@ -160,6 +163,17 @@ class AutopilotNode(Node):
         self._heard[what] = max(self._heard[what], stamp)
         return True
 
+    def _read(self, what: str, reader, data: bytes):
+        """``reader``'s sample of the bytes ``data`` (infante_ros.cdr_inputs), or None.
+
+        None: bytes that are no message of the topic's type, refused and counted.
+        """
+        try:
+            return reader(data)
+        except CdrError as exc:
+            self._reject(what, str(exc))
+            return None
+
     def _refuse_content(self, what: str, reason: str) -> None:
         self._reject(what, reason)
         self._try_pending()
@@ -178,9 +192,9 @@ class AutopilotNode(Node):
         self.setpoint, self.setpoint_time = msg, stamp
         self._try_pending()
 
-    def _on_depth(self, msg: DepthStamped) -> None:
-        sample = depth_from_ros(msg)
-        if not self._heard_at("depth", sample.time):
+    def _on_depth(self, data: bytes) -> None:
+        sample = self._read("depth", depth_from_cdr, data)
+        if sample is None or not self._heard_at("depth", sample.time):
             return
         if not all(math.isfinite(v) for v in (sample.depth_m, sample.variance_m2)):
             self._refuse_content("depth", f"depth_m = {sample.depth_m!r} (variance {sample.variance_m2!r}) at stamp "
@@ -195,9 +209,9 @@ class AutopilotNode(Node):
         self.depth = sample
         self._try_pending()
 
-    def _on_actuators(self, msg: ActuatorCommand) -> None:
-        sample = command_from_ros(msg)
-        if not self._heard_at("actuator state", sample.time):
+    def _on_actuators(self, data: bytes) -> None:
+        sample = self._read("actuator state", command_from_cdr, data)
+        if sample is None or not self._heard_at("actuator state", sample.time):
             return
         if not all(math.isfinite(v) for v in sample.values):
             self._refuse_content("actuator state", f"a field is not finite: {sample.values} at stamp {sample.time!r}")
@@ -206,7 +220,7 @@ class AutopilotNode(Node):
             return
         reason = actuator_implausibility(sample, self.actuators, self.autopilot.params)
         if reason:
-            self._refuse_content("actuator state", f"{reason} (from '{msg.source}')")
+            self._refuse_content("actuator state", f"{reason} (from '{sample.source}')")
             return
         self.actuators = sample
         self._try_pending()
@@ -224,9 +238,9 @@ class AutopilotNode(Node):
                                         "the measured fins are not trusted; flying on the commanded ones")
             self.fins_trusted = trusted
 
-    def _on_water(self, msg: TwistStamped) -> None:
-        sample = water_velocity_from_ros(msg)
-        if not self._heard_at("water velocity", sample.time):
+    def _on_water(self, data: bytes) -> None:
+        sample = self._read("water velocity", water_velocity_from_cdr, data)
+        if sample is None or not self._heard_at("water velocity", sample.time):
             return
         values = (sample.u, sample.v, sample.w)
         if not all(math.isfinite(v) for v in values):
@@ -263,10 +277,10 @@ class AutopilotNode(Node):
             meas, self.pending = self.pending, None
             self._step(meas)
 
-    def _on_odometry(self, msg: Odometry) -> None:
+    def _on_odometry(self, data: bytes) -> None:
         try:
-            meas = odometry_from_ros(msg)
-        except OdometryError as exc:
+            meas = odometry_from_cdr(data)[0]
+        except (OdometryError, CdrError) as exc:
             self._reject("odometry", str(exc))
             return
         if self._stamp_refused("odometry", meas.time):

@@ -33,8 +33,9 @@ from infante_control.common.sampling import SampleClock
 from infante_control.guidance.core import GuidanceConfigError, build_guidance, guidance_defaults, same_geometry
 from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
+from infante_ros.cdr_inputs import CdrError, odometry_from_cdr
 from infante_ros.control_messages import setpoint_encoder, setpoint_message, target_encoder, target_message
-from infante_ros.conversions import OdometryError, odometry_from_ros, path_to_ros
+from infante_ros.conversions import OdometryError, path_to_ros
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
@@ -130,8 +131,8 @@ class GuidanceNode(Node):
         self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
         self._next_target_s = 0.0
         self.pub_target = self.create_publisher(Marker, topics.LOS_TARGET.name, qos_from_spec(topics.LOS_TARGET))
-        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,
-                                 qos_from_spec(topics.ODOMETRY, depth=1))  # the newest sample only
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,  # the newest sample only;
+                                 qos_from_spec(topics.ODOMETRY, depth=1), raw=True)  # read by cdr_inputs
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_parameters(self, live)  # runs first: what is not live never reaches the core
         self._publish_path(0.0)
@@ -157,10 +158,10 @@ class GuidanceNode(Node):
     def _publish_path(self, t: float) -> None:
         self.pub_path.publish(path_to_ros(t, self.core.path_points(t)))
 
-    def _on_odometry(self, msg: Odometry) -> None:
+    def _on_odometry(self, data: bytes) -> None:
         try:
-            state = odometry_from_ros(msg)
-        except OdometryError as exc:
+            state, sec, nanosec = odometry_from_cdr(data)
+        except (OdometryError, CdrError) as exc:
             self.rejected_inputs += 1
             self._refusal_log(f"rejected odometry: {exc}")
             return
@@ -171,16 +172,16 @@ class GuidanceNode(Node):
         if not self.clock_.is_due(t):
             return
         sp = self.core.update(t, state.x, state.y, math.atan2(state.v, state.u), state.u)  # crab over ground
-        stamp = msg.header.stamp  # the odometry's, to the nanosecond; frame odom (the path's and the odometry's)
+        # stamped with the odometry's stamp, to the nanosecond; frame odom (the path's and the odometry's)
         self.pub_setpoint.publish(setpoint_message(
-            self._setpoint_cdr, stamp.sec, stamp.nanosec, depth_profile=sp.depth_profile, depth_m=sp.depth_m,
+            self._setpoint_cdr, sec, nanosec, depth_profile=sp.depth_profile, depth_m=sp.depth_m,
             pitch_rad=sp.pitch_rad, heading_rad=sp.heading_rad, yaw_rate_ff_rad_s=sp.yaw_rate_ff_rad_s,
             surge_speed_mps=sp.surge_speed_mps, cross_track_error_m=sp.cross_track_error_m,
             along_track_m=sp.along_track_m, los_target_north_m=sp.los_target_north_m,
             los_target_east_m=sp.los_target_east_m, path_leg=sp.path_leg))
         if math.isfinite(sp.los_target_north_m) and t >= self._next_target_s - 1e-9:
             self._next_target_s = t + TARGET_PERIOD_S
-            self.pub_target.publish(target_message(self._target_cdr, stamp.sec, stamp.nanosec, sp.los_target_north_m,
+            self.pub_target.publish(target_message(self._target_cdr, sec, nanosec, sp.los_target_north_m,
                                                    sp.los_target_east_m, sp.depth_m))
 
 
