@@ -31,7 +31,7 @@ from infante_msgs.msg import ActuatorCommand, ControllerStatus, DepthStamped, Gu
 from infante_ros import topics
 from infante_ros.cdr_templates import CdrTemplate, raw_sender, stamp_parts
 from infante_ros.qos import qos_from_spec
-from infante_ros.spin import WallChunkSpinner
+from infante_ros.spin import WallChunkSpinner, long_lived_frozen
 
 STEP_S = 0.01
 STEPS_PER_COMMAND = 10
@@ -201,13 +201,14 @@ def ceiling(duration_s: float, domain_id: int, raw: bool = False) -> dict:
         while time.monotonic() < end:  # discovery of every pair, as the real simulator's start settle
             executor.spin_once(timeout_sec=0.05)
         chunks = WallChunkSpinner(executor, sim, SPIN_CHUNK_S)  # the executor's own loop, as the stack spins
-        start = time.perf_counter()
-        sim.publish_step()
-        while not sim.finished:
-            chunks.spin_chunk()
-            if time.perf_counter() - start > 600:
-                raise RuntimeError(f"the ceiling ping-pong stalled at step {sim.step}")
-        wall = time.perf_counter() - start
+        with long_lived_frozen():  # and its heap out of the full collections, as the stack's
+            start = time.perf_counter()
+            sim.publish_step()
+            while not sim.finished:
+                chunks.spin_chunk()
+                if time.perf_counter() - start > 600:
+                    raise RuntimeError(f"the ceiling ping-pong stalled at step {sim.step}")
+            wall = time.perf_counter() - start
         chunks.close()
         return {"rtf": duration_s / wall, "received": nodes[0].received}
     finally:

@@ -264,6 +264,10 @@ MUTANTS = (
            "        except CdrError as exc:\n            self._reject(what, str(exc))",
            "        except ZeroDivisionError as exc:\n            self._reject(what, str(exc))",
            ("tests/test_stamps.py::test_bytes_that_are_no_message_cannot_silence_a_controller",)),
+    Mutant("stack: the run flies with every long-lived object in the full collections",
+           "infante_missions/infante_missions/stack.py", "        with long_lived_frozen():  # the nodes",
+           "        if True:  # the nodes",
+           ("tests/test_spin_chunks.py::test_the_stack_flies_with_its_long_lived_heap_frozen",)),
 )
 
 

@@ -50,3 +50,52 @@ def test_a_chunk_comes_back_while_events_keep_flowing(domain_id, executor):
         spinner.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+
+def test_long_lived_frozen_leaves_out_what_lives_and_still_collects_new_cycles():
+    """What lives at the block's start is out of the collector's generations; a cycle made inside is freed."""
+    import gc
+    import weakref
+
+    from infante_ros.spin import long_lived_frozen
+
+    class Cell:
+        pass
+
+    def tracked(obj) -> bool:
+        return any(o is obj for o in gc.get_objects())  # (identity: some objects' == raises)
+
+    before = Cell()
+    with long_lived_frozen():
+        assert gc.get_freeze_count() > 0 and not tracked(before)
+        fresh = Cell()
+        fresh.me = fresh
+        gone = weakref.ref(fresh)
+        del fresh
+        gc.collect()
+        assert gone() is None
+    assert gc.get_freeze_count() == 0 and tracked(before)
+
+
+def test_the_stack_flies_with_its_long_lived_heap_frozen(tmp_path, domain_id, monkeypatch):
+    """Every chunk of a run spins with the heap frozen (else each full collection walks ~150 000 objects)."""
+    import dataclasses
+    import gc
+
+    from infante_missions import stack
+    from infante_missions.scenario import load_scenario
+    from infante_ros.spin import WallChunkSpinner
+
+    frozen = []
+    spin_chunk = WallChunkSpinner.spin_chunk
+
+    def spy(self):
+        frozen.append(gc.get_freeze_count())
+        return spin_chunk(self)
+
+    monkeypatch.setattr(WallChunkSpinner, "spin_chunk", spy)
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=2.0)
+    result = stack.run_in_process(scenario, "gs", tmp_path / "bag", domain_id=domain_id)
+    assert result.completed and frozen and min(frozen) > 10_000
+    assert gc.get_freeze_count() == 0  # and thawed once it is over

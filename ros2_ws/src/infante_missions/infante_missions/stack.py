@@ -33,7 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from infante_bag.recorder_node import RecorderNode
 from infante_missions.scenario import Scenario, stack_parameters
-from infante_ros.spin import WallChunkSpinner
+from infante_ros.spin import WallChunkSpinner, long_lived_frozen
 from infante_sim.sim_node import SimNode
 
 #: Wall time without progress of sim time after which a run is stalled and stops [s].
@@ -182,31 +182,32 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         while not sim.started and time.monotonic() < min(deadline, progress_at + stall_s):
             spinner.spin_once(timeout_sec=0.05)
         chunks = WallChunkSpinner(spinner, sim, SPIN_CHUNK_S)
-        wall_start = time.perf_counter()
-        last_report = 0.0
-        stop_reason = "" if sim.started else f"the simulator did not start within {stall_s:g} s of wall time"
-        while not sim.finished and not stop_reason:
-            now = time.monotonic()
-            if sim.sim.time > progress_time:
-                progress_at, progress_time = now, sim.sim.time
-            elif now - progress_at > stall_s:
-                stop_reason = (f"stalled: sim time stayed at {sim.sim.time:.2f} s of {scenario.duration_s:g} s "
-                               f"for {stall_s:g} s of wall time")
-                break
-            if now >= deadline:
-                stop_reason = (f"wall deadline of {timeout_s:.0f} s reached at sim time {sim.sim.time:.2f} s "
-                               f"of {scenario.duration_s:g} s")
-                break
-            if should_stop is not None and should_stop():
-                stop_reason = f"stopped on request at sim time {sim.sim.time:.2f} s"
-                break
-            if "recorder" in nodes and nodes["recorder"].failure:
-                stop_reason = f"the recorder stopped at sim time {sim.sim.time:.2f} s: {nodes['recorder'].failure}"
-                break
-            chunks.spin_chunk()
-            if progress is not None and sim.sim.time - last_report >= 1.0:
-                last_report = sim.sim.time
-                progress(sim.sim.time)
+        with long_lived_frozen():  # the nodes, kernels and modules out of the full collections while it flies
+            wall_start = time.perf_counter()
+            last_report = 0.0
+            stop_reason = "" if sim.started else f"the simulator did not start within {stall_s:g} s of wall time"
+            while not sim.finished and not stop_reason:
+                now = time.monotonic()
+                if sim.sim.time > progress_time:
+                    progress_at, progress_time = now, sim.sim.time
+                elif now - progress_at > stall_s:
+                    stop_reason = (f"stalled: sim time stayed at {sim.sim.time:.2f} s of {scenario.duration_s:g} s "
+                                   f"for {stall_s:g} s of wall time")
+                    break
+                if now >= deadline:
+                    stop_reason = (f"wall deadline of {timeout_s:.0f} s reached at sim time {sim.sim.time:.2f} s "
+                                   f"of {scenario.duration_s:g} s")
+                    break
+                if should_stop is not None and should_stop():
+                    stop_reason = f"stopped on request at sim time {sim.sim.time:.2f} s"
+                    break
+                if "recorder" in nodes and nodes["recorder"].failure:
+                    stop_reason = f"the recorder stopped at sim time {sim.sim.time:.2f} s: {nodes['recorder'].failure}"
+                    break
+                chunks.spin_chunk()
+                if progress is not None and sim.sim.time - last_report >= 1.0:
+                    last_report = sim.sim.time
+                    progress(sim.sim.time)
         wall = time.perf_counter() - wall_start
         chunks.close()
         # let the last command and status reach the recorder

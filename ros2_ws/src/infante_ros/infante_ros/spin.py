@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import rclpy
 from infante_core.errors import InfanteError, InputError
@@ -26,6 +28,25 @@ BAD_INPUT = (InfanteError, ParameterException, OSError)
 DRAIN_QUIET_S = 0.5
 #: ... or once it has drained for this long [s], whichever comes first (a second Ctrl-C stops it at once).
 DRAIN_MAX_S = 10.0
+
+
+@contextlib.contextmanager
+def long_lived_frozen() -> Iterator[None]:
+    """While the block runs, the objects alive at its start are left out of the cyclic collector's passes.
+
+    What a node or a stack holds for its whole run (the modules, rclpy, numpy and numba's kernels,
+    the controllers' plans: about 150 000 tracked objects) would otherwise be walked by every full
+    (generation 2) collection, 45-60 ms each, about one per 120 s of mission in the stack. The block
+    starts with a collection, then ``gc.freeze()`` moves the survivors to the permanent generation;
+    reference counting still frees them, only a cycle among them waits for ``gc.unfreeze()`` at the
+    end. What the run allocates is collected as before.
+    """
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def check_overrides(node) -> None:
@@ -98,6 +119,8 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
             print(_one_line(exc), file=sys.stderr)
             return 2
         executor.add_node(node)
+        gc.collect()
+        gc.freeze()  # what the node holds for its life, out of the full collections (as long_lived_frozen)
         if until is None and drain is None:
             executor.spin()
         else:
