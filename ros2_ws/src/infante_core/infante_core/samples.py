@@ -65,13 +65,17 @@ class OdometrySample:
         """The speed the controllers schedule on: through the water when known, else over ground [m/s]."""
         return self.water_speed_mps if self.water_speed_mps is not None else self.u
 
+    # (built field by field: dataclasses.replace reads every field through getattr and checks the
+    # names, 6 us a call, twice per control instant; tests/test_samples.py holds them to it)
     def with_water_speed(self, speed_mps: float) -> OdometrySample:
         """The same sample with the speed log's forward speed through the water [m/s]."""
-        return dataclasses.replace(self, water_speed_mps=speed_mps)
+        return OdometrySample(self.time, self.x, self.y, self.z, self.phi, self.theta, self.psi, self.u, self.v,
+                              self.w, self.p, self.q, self.r, speed_mps)
 
     def with_depth(self, depth_m: float) -> OdometrySample:
         """The same sample with ``z`` replaced by a depth reading [m] (the depth sensor's)."""
-        return dataclasses.replace(self, z=depth_m)
+        return OdometrySample(self.time, self.x, self.y, depth_m, self.phi, self.theta, self.psi, self.u, self.v,
+                              self.w, self.p, self.q, self.r, self.water_speed_mps)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
