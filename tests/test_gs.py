@@ -626,6 +626,7 @@ def test_sampled_disk_margins_as_flown_at_every_grid_speed(params, bank):
     sampled = sampled_margins(family, HEADING, heading, 2.1)["input"]["disk_margin_simultaneous"]
     continuous = margins(frozen_loop(family, HEADING, heading, 2.1))["input"]["disk_margin_simultaneous"]
     assert sampled < continuous - 0.05
+    assert sampled == pytest.approx(0.80, abs=0.01)  # the figure above: a sampled loop built wrong moves it
     damped_less = [dict(p, K=(np.array(p["K"]) * np.array([1, 0.3, 1, 1])).tolist()) for p in heading]
     assert sampled_margins(family, HEADING, damped_less, 2.0)["input"]["disk_margin_simultaneous"] < 0.5
 
