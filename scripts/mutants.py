@@ -256,6 +256,8 @@ MUTANTS = (
            ("tests/test_cdr_inputs.py",)),
     Mutant("cdr inputs: a string without its NUL read as if it had one", "infante_ros/infante_ros/cdr_inputs.py",
            "if end > len(data) or data[end - 1] != 0:", "if end > len(data):", ("tests/test_cdr_inputs.py",)),
+    Mutant("cdr inputs: every message through the slow path", "infante_ros/infante_ros/cdr_inputs.py",
+           "    if data[:_HEADER_BYTES] != LITTLE_ENDIAN_CDR:", "    if True:", ("tests/test_cdr_inputs.py",)),
     Mutant("cdr inputs: a truncated depth read past its end", "infante_ros/infante_ros/cdr_inputs.py",
            "if at >= 0 and at + 16 <= len(data):", "if at >= 0 and at + 8 <= len(data):",
            ("tests/test_cdr_inputs.py",)),

@@ -16,6 +16,7 @@ import pytest
 from geometry_msgs.msg import TwistStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from infante_core.samples import ActuatorSample, DepthSample, WaterVelocitySample
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 
@@ -112,14 +113,26 @@ def test_odometry_is_the_typed_paths(stamp, frames, values, data):
     _same(raw, odometry_from_cdr, Odometry, odometry_from_ros, with_stamp=True)
 
 
-def test_odometry_takes_the_fast_path_for_the_stacks_messages(monkeypatch):
-    """The simulator's odometry (frames odom / base_link) never reaches deserialize_message."""
-    msg = _odometry((12, 340_000_000), ("odom", "base_link"), [1.0, 2.0, -3.0, 0.0, 0.0, 0.0, 1.0] + [0.5] * 6)
-    raw = serialize_message(msg)
-    monkeypatch.setattr(cdr_inputs, "deserialize_message", None)
-    sample, sec, nanosec = odometry_from_cdr(raw)
-    assert (sec, nanosec) == (12, 340_000_000)
-    assert repr(sample) == repr(odometry_from_ros(msg))
+def test_the_stacks_own_messages_take_the_fast_path(monkeypatch):
+    """What the simulator and the controllers publish (their pre-serialized bytes) never reaches
+    deserialize_message, and reads back to the numbers that went in."""
+    from infante_ros.control_messages import command_encoder, command_message
+    from infante_ros.instant_messages import encode_instant, encode_water_velocity, instant_templates
+
+    templates = instant_templates(0.04)
+    reading = (12.34, 1.0, 2.0, 10.5, 0.01, 0.02, 1.0, 2.0, 0.1, 0.05, 0.001, 0.002, 0.01, 10.6)
+    _, odometry, _, depth, actuators = encode_instant(templates, reading, (0.1, -0.05, 0.02, 150.0))
+    water = encode_water_velocity(templates, 12.34, 2.0, 0.1, -0.05)
+    command = command_message(command_encoder(), 12.4, 0.2, -0.1, 0.05, 120.0, "mpc")
+    typed_odometry = odometry_from_ros(deserialize_message(odometry, Odometry))
+    monkeypatch.setattr(cdr_inputs, "deserialize_message", None)  # the slow path would fail now
+    sample, sec, nanosec = odometry_from_cdr(odometry)
+    assert (sec, nanosec) == (12, 340_000_000) and repr(sample) == repr(typed_odometry)
+    assert sample.z == 10.5 and sample.u == 2.0
+    assert depth_from_cdr(depth) == DepthSample(12.34, 10.6, 0.04)
+    assert command_from_cdr(actuators) == ActuatorSample(12.34, 0.1, -0.05, 0.02, 150.0, "sim_actual")
+    assert command_from_cdr(command) == ActuatorSample(12.4, 0.2, -0.1, 0.05, 120.0, "mpc")
+    assert water_velocity_from_cdr(water) == WaterVelocitySample(12.34, 2.0, 0.1, -0.05)
 
 
 @settings(max_examples=300, deadline=None)
