@@ -7,14 +7,21 @@ stamps change), every 0.1 s the speed log; the guidance answers each 0.1 s odome
 setpoint, the controller answers the odometry and the setpoint of the instant with a command
 and a status, and the simulator steps the next 0.1 s when the command arrives. The recorder
 takes every topic serialized, as deep as the real one (every /clock message too), and only
-counts. With ``raw`` the simulator publishes pre-serialized bytes, as the real one does
-(:mod:`infante_ros.instant_messages`); else typed messages, the plain rclpy ping-pong. What the real stack does beyond
-this (the model, the control laws, the conversions, the MCAP writing) is its work:
-``stack_efficiency`` = stack RTF / this RTF (``bench.py stack``).
+counts. Typed (the default): every node publishes and takes rclpy's typed messages, the plain
+rclpy ping-pong the issue names. With ``raw``, the stack's own data paths: every message but the
+recorder's is published pre-serialized (:mod:`infante_ros.instant_messages`,
+:mod:`infante_ros.control_messages`), and the controller, the guidance and the simulator take
+their inputs as bytes (the controller its setpoint typed), as :mod:`infante_ros.cdr_inputs` lets
+the real ones. What the real stack does beyond this (the model, the control laws, the checks, the
+MCAP writing) is its work: ``stack_efficiency`` = stack RTF / the typed RTF,
+``stack_efficiency_vs_raw_ceiling`` = stack RTF / the raw RTF (``bench.py stack``).
 """
 
 from __future__ import annotations
 
+import collections
+import functools
+import struct
 import time
 
 import rclpy
@@ -33,6 +40,7 @@ from infante_ros.cdr_templates import CdrTemplate, raw_sender, stamp_parts
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import WallChunkSpinner, long_lived_frozen
 
+_CDR_STAMP = struct.Struct("<iI")
 STEP_S = 0.01
 STEPS_PER_COMMAND = 10
 
@@ -66,7 +74,7 @@ class _Sim(Node):
         self.water = TwistStamped()
         self.water.header.frame_id = "base_link"
         self.create_subscription(ActuatorCommand, topics.ACTUATOR_COMMAND.name, self._on_command,
-                                 qos_from_spec(topics.ACTUATOR_COMMAND))
+                                 qos_from_spec(topics.ACTUATOR_COMMAND), raw=raw)
         stamp = ("header.stamp.sec", "header.stamp.nanosec")
         self.templates = [(raw_sender(self.pubs[name]), CdrTemplate(msg, fields).encode) for name, msg, fields in (
             (topics.CLOCK.name, self.clock, ("clock.sec", "clock.nanosec")), (topics.ODOMETRY.name, self.odom, stamp),
@@ -109,22 +117,37 @@ class _Sim(Node):
                 return
 
 
+def _stamp_ns(msg) -> int:
+    """The header stamp [ns] of a typed message, or of its little-endian CDR bytes (a raw subscription's)."""
+    if isinstance(msg, bytes):
+        sec, nanosec = _CDR_STAMP.unpack_from(msg, 4)
+    else:
+        sec, nanosec = msg.header.stamp.sec, msg.header.stamp.nanosec
+    return sec * 1_000_000_000 + nanosec
+
+
 class _Guidance(Node):
-    def __init__(self, context: Context):
+    def __init__(self, context: Context, raw: bool = False):
         super().__init__("ceiling_guidance", context=context)
         self.pub = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name, qos_from_spec(topics.SETPOINT))
         self.setpoint = GuidanceSetpoint()
-        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY, 1))
+        self.send = raw_sender(self.pub) if raw else None
+        self.encode = CdrTemplate(self.setpoint, ("header.stamp.sec", "header.stamp.nanosec")).encode
+        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY, 1),
+                                 raw=raw)
 
-    def _on_odometry(self, msg: Odometry) -> None:
-        stamp = msg.header.stamp
-        if (stamp.sec * 1_000_000_000 + stamp.nanosec) % 100_000_000 == 0:
-            self.setpoint.header.stamp = stamp
-            self.pub.publish(self.setpoint)
+    def _on_odometry(self, msg) -> None:
+        ns = _stamp_ns(msg)
+        if ns % 100_000_000 == 0:
+            if self.send is not None:
+                self.send(self.encode(*divmod(ns, 1_000_000_000)))
+            else:
+                self.setpoint.header.stamp = msg.header.stamp
+                self.pub.publish(self.setpoint)
 
 
 class _Controller(Node):
-    def __init__(self, context: Context):
+    def __init__(self, context: Context, raw: bool = False):
         super().__init__("ceiling_controller", context=context)
         self.pub_command = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
                                                  qos_from_spec(topics.ACTUATOR_COMMAND))
@@ -132,27 +155,37 @@ class _Controller(Node):
                                                 qos_from_spec(topics.CONTROLLER_STATUS))
         self.command = ActuatorCommand(source="mpc")
         self.status = ControllerStatus(controller="mpc", mode="tracking", solver_status="solved")
+        stamp = ("header.stamp.sec", "header.stamp.nanosec")
+        self.raw = [(raw_sender(self.pub_command), CdrTemplate(self.command, stamp).encode),
+                    (raw_sender(self.pub_status), CdrTemplate(self.status, stamp).encode)] if raw else None
         self.odometry_ns = -1
         self.setpoint_ns = -2
         self.answered_ns = -1
-        for spec, cls, callback in ((topics.ODOMETRY, Odometry, self._on_odometry),
-                                    (topics.SETPOINT, GuidanceSetpoint, self._on_setpoint),
-                                    (topics.DEPTH, DepthStamped, None), (topics.ACTUATOR_STATE, ActuatorCommand, None),
-                                    (topics.WATER_VELOCITY, TwistStamped, None)):
-            self.create_subscription(cls, spec.name, callback or (lambda _msg: None), qos_from_spec(spec, 1))
+        # raw: the stack's data paths (its controllers read the sensors' bytes, the setpoint typed)
+        for spec, cls, callback, as_bytes in ((topics.ODOMETRY, Odometry, self._on_odometry, raw),
+                                              (topics.SETPOINT, GuidanceSetpoint, self._on_setpoint, False),
+                                              (topics.DEPTH, DepthStamped, None, raw),
+                                              (topics.ACTUATOR_STATE, ActuatorCommand, None, raw),
+                                              (topics.WATER_VELOCITY, TwistStamped, None, raw)):
+            self.create_subscription(cls, spec.name, callback or (lambda _msg: None), qos_from_spec(spec, 1),
+                                     raw=as_bytes)
 
-    def _on_odometry(self, msg: Odometry) -> None:
-        self.odometry_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def _on_odometry(self, msg) -> None:
+        self.odometry_ns = _stamp_ns(msg)
         self._answer()
 
     def _on_setpoint(self, msg: GuidanceSetpoint) -> None:
-        self.setpoint_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.setpoint_ns = _stamp_ns(msg)
         self._answer()
 
     def _answer(self) -> None:
         if self.setpoint_ns == self.odometry_ns and self.setpoint_ns != self.answered_ns:
             self.answered_ns = self.setpoint_ns
             stamp = divmod(self.setpoint_ns, 1_000_000_000)
+            if self.raw is not None:
+                for send, encode in self.raw:
+                    send(encode(*stamp))
+                return
             self.command.header.stamp.sec, self.command.header.stamp.nanosec = stamp
             self.status.header.stamp.sec, self.status.header.stamp.nanosec = stamp
             self.pub_command.publish(self.command)
@@ -162,7 +195,7 @@ class _Controller(Node):
 class _Recorder(Node):
     def __init__(self, context: Context):
         super().__init__("ceiling_recorder", context=context)
-        self.received = 0
+        self.received: collections.Counter = collections.Counter()  # messages per topic
         classes = {"rosgraph_msgs/msg/Clock": Clock, "nav_msgs/msg/Odometry": Odometry,
                    "tf2_msgs/msg/TFMessage": TFMessage, "infante_msgs/msg/DepthStamped": DepthStamped,
                    "infante_msgs/msg/ActuatorCommand": ActuatorCommand, "geometry_msgs/msg/TwistStamped": TwistStamped,
@@ -170,25 +203,26 @@ class _Recorder(Node):
                    "infante_msgs/msg/ControllerStatus": ControllerStatus}
         for spec in (topics.CLOCK, topics.ODOMETRY, topics.TF, topics.DEPTH, topics.ACTUATOR_STATE,
                      topics.WATER_VELOCITY, topics.SETPOINT, topics.ACTUATOR_COMMAND, topics.CONTROLLER_STATUS):
-            self.create_subscription(classes[spec.msgtype], spec.name, self._on_message,
+            self.create_subscription(classes[spec.msgtype], spec.name, functools.partial(self._on_message, spec.name),
                                      qos_from_spec(spec, depth=RECORD_DEPTH), raw=True)
 
-    def _on_message(self, data: bytes) -> None:
-        self.received += 1
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.received[topic] += 1
 
 
 def ceiling(duration_s: float, domain_id: int, raw: bool = False) -> dict:
     """Sim seconds per wall second of the ping-pong over ``duration_s`` of sim time (EventsExecutor).
 
-    ``raw``: the simulator publishes pre-serialized bytes (only the stamps patched), as the real
-    one does; else rclpy's typed messages (the minimal rclpy ping-pong).
+    ``raw``: the stack's data paths (pre-serialized bytes out, only the stamps patched; the
+    sensors and commands taken as bytes); else rclpy's typed messages (the minimal rclpy ping-pong).
+    ``received``: the recorder's messages per topic (after a 0.5 s drain, as the stack's end).
     """
     from rclpy.experimental import EventsExecutor
 
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     executor = EventsExecutor(context=context)
-    nodes = [_Recorder(context), _Guidance(context), _Controller(context)]
+    nodes = [_Recorder(context), _Guidance(context, raw), _Controller(context, raw)]
     sim = _Sim(context, duration_s, raw)
     nodes.append(sim)
     for node in nodes:
@@ -210,7 +244,10 @@ def ceiling(duration_s: float, domain_id: int, raw: bool = False) -> dict:
                     raise RuntimeError(f"the ceiling ping-pong stalled at step {sim.step}")
             wall = time.perf_counter() - start
         chunks.close()
-        return {"rtf": duration_s / wall, "received": nodes[0].received}
+        end = time.monotonic() + 0.5  # the last command and status reach the recorder (as the stack's end)
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+        return {"rtf": duration_s / wall, "received": dict(nodes[0].received)}
     finally:
         executor.shutdown()
         for node in nodes:
