@@ -99,3 +99,27 @@ def test_the_stack_flies_with_its_long_lived_heap_frozen(tmp_path, domain_id, mo
     result = stack.run_in_process(scenario, "gs", tmp_path / "bag", domain_id=domain_id)
     assert result.completed and frozen and min(frozen) > 10_000
     assert gc.get_freeze_count() == 0  # and thawed once it is over
+
+
+@pytest.mark.parametrize("raw", [False, True])
+def test_the_ceiling_exchanges_what_the_stack_does_topic_for_topic(tmp_path, domain_id, monkeypatch, raw):
+    """bench_ceiling's ping-pong (the denominator of stack_efficiency) carries, per topic, as many
+    messages as a stack run of the same sim time records: a ceiling that dropped some (its recorder
+    once kept one /clock message in ten) would be a flattering ceiling."""
+    import dataclasses
+    import sys
+    from pathlib import Path
+
+    from infante_missions import stack
+    from infante_missions.scenario import load_scenario
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent / "scripts"))
+    sys.modules.pop("bench_ceiling", None)
+    import bench_ceiling
+
+    seconds = 3.0
+    ceiling = bench_ceiling.ceiling(seconds, domain_id, raw=raw)["received"]
+    scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=seconds)
+    recorded = stack.run_in_process(scenario, "mpc", tmp_path / "bag", domain_id=domain_id).recorded
+    assert ceiling["/clock"] == 301 and set(ceiling) <= set(recorded)
+    assert {topic: recorded[topic] for topic in ceiling} == ceiling
