@@ -210,6 +210,13 @@ class _Recorder(Node):
         self.received[topic] += 1
 
 
+def _all_matched(nodes: list[Node]) -> bool:
+    """Whether every publisher of ``nodes`` has matched every subscription the nodes hold on its topic."""
+    readers = collections.Counter(s.topic_name for node in nodes for s in node.subscriptions)
+    return all(p.get_subscription_count() >= readers[p.topic_name]
+               for node in nodes for p in node.publishers if p.topic_name in readers)
+
+
 def ceiling(duration_s: float, domain_id: int, raw: bool = False) -> dict:
     """Sim seconds per wall second of the ping-pong over ``duration_s`` of sim time (EventsExecutor).
 
@@ -228,8 +235,8 @@ def ceiling(duration_s: float, domain_id: int, raw: bool = False) -> dict:
     for node in nodes:
         executor.add_node(node)
     try:
-        settle = time.monotonic() + 10.0
-        while sim.pubs[topics.ODOMETRY.name].get_subscription_count() < 3 and time.monotonic() < settle:
+        settle = time.monotonic() + 60.0  # a condition, not a rate: every reader matched, however loaded the machine
+        while not _all_matched(nodes) and time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.05)
         end = time.monotonic() + 1.0
         while time.monotonic() < end:  # discovery of every pair, as the real simulator's start settle

@@ -119,15 +119,14 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
             print(_one_line(exc), file=sys.stderr)
             return 2
         executor.add_node(node)
-        gc.collect()
-        gc.freeze()  # what the node holds for its life, out of the full collections (as long_lived_frozen)
-        if until is None and drain is None:
-            executor.spin()
-        else:
-            while rclpy.ok() and not signals and not (until is not None and until(node)):
-                executor.spin_once(timeout_sec=0.1)
-            if drain is not None and signals and rclpy.ok():
-                _drain(executor, node, drain, signals)
+        with long_lived_frozen():  # what the node holds for its life, out of the full collections
+            if until is None and drain is None:
+                executor.spin()
+            else:
+                while rclpy.ok() and not signals and not (until is not None and until(node)):
+                    executor.spin_once(timeout_sec=0.1)
+                if drain is not None and signals and rclpy.ok():
+                    _drain(executor, node, drain, signals)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (RCLError, RuntimeError):
