@@ -153,34 +153,36 @@ def test_velocity_form_equals_the_point_design_at_frozen_speed(bank):
     assert fine == pytest.approx(coarse / 2, rel=0.1)
 
 
-def test_the_compiled_loop_step_is_the_python_reference_to_the_last_bits(bank):
-    """The compiled sample (numba) against the Python reference over dispersed speeds, measurements,
-    errors and feed-forwards, large enough to drive the fins onto their stops and rate limits (the
-    anti-windup, the move scaled as one, the per-fin clips all act): the commands agree to 1e-12
-    and the saturation flags exactly, both loops."""
+def test_an_unsaturated_sample_is_the_discretized_systems_matrix_product(bank):
+    """While nothing saturates, a sample is [eta; u] <- M [eta; u; y'; e] (numpy's dense product, a different
+    method from the flown kernel's row sums), with y' the measurements' backward difference, the
+    feed-forward's change added to the command sent last, and the errors as given: over dispersed
+    speeds, measurements, errors and feed-forwards small enough to keep every fin off its stops and its
+    rate, both loops, to 1e-12; no sample reports saturation."""
     rng = np.random.default_rng(7)
     v, h = bank["loops"]["vertical"], bank["loops"]["heading"]
-    cases = [(v["points"], N_VERTICAL, 2, (2.0, 0.2), 2), (h["points"], 2, 1, 0.5, 1)]
-    for points, n_meas, m, error_limit, n_int in cases:
-        loops = [VelocityFormLoop(points, n_meas, m, None, 0.1, 0.4363, 0.5236, error_limit, n_int=n_int,
-                                  compiled=compiled) for compiled in (True, False)]
-        acted = {"saturated": 0, "free": 0}
-        for k in range(3000):
-            if k % 100 == 0:  # from anywhere, and often from next to a stop
-                u0 = rng.uniform(-0.4, 0.4, m) if k % 200 else rng.choice([-1.0, 1.0], m) * rng.uniform(0.38, 0.43, m)
-                for loop in loops:
-                    loop.reset(u0=u0)
-            scale = 10.0 ** rng.uniform(-3, 0.5)
+    for points, n_meas, m, error_limit, n_int in [(v["points"], N_VERTICAL, 2, (2.0, 0.2), 2),
+                                                  (h["points"], 2, 1, math.inf, 1)]:
+        loop = VelocityFormLoop(points, n_meas, m, None, 0.1, 0.4363, 0.5236, error_limit, n_int=n_int)
+        y_prev, ff_prev = None, np.zeros(m)
+        for k in range(2000):
+            if k % 50 == 0:
+                loop.reset(u0=rng.uniform(-0.1, 0.1, m))
+                y_prev, ff_prev = None, np.zeros(m)
+                loop.ff_prev = None
             speed = float(rng.uniform(0.8, 2.7))
-            y = rng.normal(0.0, scale, n_meas)
-            error = rng.normal(0.0, scale, n_int) if n_int > 1 else float(rng.normal(0.0, scale))
-            feedforward = rng.uniform(-0.05, 0.05, m) if k % 3 == 0 else None
-            (u_c, sat_c), (u_r, sat_r) = (loop.step(speed, y, error, feedforward) for loop in loops)
-            np.testing.assert_allclose(u_c, u_r, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(loops[0]._x, loops[1]._x, rtol=0, atol=1e-12)
-            assert sat_c == sat_r
-            acted["saturated" if sat_c else "free"] += 1
-        assert min(acted.values()) > 300, acted  # both regimes exercised
+            y = rng.normal(0.0, 1e-4, n_meas)
+            error = rng.normal(0.0, 1e-4, n_int)
+            ff = rng.uniform(-1e-3, 1e-3, m)
+            state = loop._x.copy()
+            eta, u = state[:m], state[m:2 * m] + (ff - ff_prev)
+            y_dot = np.zeros(n_meas) if y_prev is None else (y - y_prev) / 0.1
+            expected = loop.matrix(speed) @ np.concatenate([eta, u, y_dot, error])
+            command, saturated = loop.step(speed, y, error, ff)
+            assert not saturated
+            np.testing.assert_allclose(loop._x[:2 * m], expected, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(command, expected[m:], rtol=0, atol=1e-12)
+            y_prev, ff_prev = y, ff
 
 
 def test_a_wrong_sized_loop_input_is_named_not_read_past(bank):

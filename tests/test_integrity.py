@@ -133,9 +133,11 @@ def test_mpc_core_holds_within_its_box_on_every_fallback_path(monkeypatch):
     monkeypatch.setattr(mpc, "_solve_step", lambda *a: unsolved)
     held = mpc.step(y, ref)
     assert held.fallback == "reinitialized" and np.all(held.u >= lo) and np.all(held.u <= hi), held.u
-    limits = list(zip(lo.tolist(), hi.tolist(), mpc.model.du_max.tolist()))
-    assert clamp_input([-1e6, 1e6], [-1e6, 1e6], limits) == [lo[0], hi[1]]
-    assert clamp_input([0.5, 0.5], [0.0, 0.0], limits) == [min(hi[0], limits[0][2]), min(hi[1], limits[1][2])]
+    du = mpc.model.du_max
+    far = np.array([-1e6, 1e6])
+    assert clamp_input(far, far, lo, hi, du).tolist() == [lo[0], hi[1]]
+    assert clamp_input(np.array([0.5, 0.5]), np.zeros(2), lo, hi, du).tolist() == [min(hi[0], du[0]),
+                                                                                    min(hi[1], du[1])]
 
 
 # ------------------------------------------------------------------ a second publisher of the measured fins

@@ -65,6 +65,23 @@ def test_the_gain_scheduled_autopilot_keeps_its_own_fins_within_the_limit():
     assert np.max(np.abs(fins)) <= LIM + 1e-12
 
 
+def test_the_gain_scheduled_loops_keep_their_own_fin_rate():
+    """The GS's own rate limit, on its loops' output alone (no plant after it): measurements that jump
+    back and forth (a pitch and a pitch rate of +-0.3 rad(/s), a heading of +-1 rad) ask for moves far
+    beyond the rate; the fins move as fast as they may, and never faster, from the command sent last."""
+    gs = GsAutopilot(P)
+    for loop, jump in ((gs.vertical, np.array([0.0, 0.3, 0.3, 0.0][:gs.vertical.n_meas])),
+                       (gs.heading, np.array([1.0, 0.0]))):
+        errors = (0.0, 0.0) if loop.n_int == 2 else 0.0
+        out = [np.zeros(loop.m)]
+        for k in range(40):
+            out.append(loop.step(2.0, jump * (1 if k % 2 else -1), errors)[0])
+        moves = np.abs(np.diff(np.array(out), axis=0))
+        assert np.max(moves) == pytest.approx(RATE * 0.1, rel=1e-9)  # the demand reaches the rate
+        assert np.max(moves) <= RATE * 0.1 * (1 + 1e-12)
+        assert np.max(np.abs(out)) <= LIM + 1e-12
+
+
 def test_the_mpc_keeps_its_own_fins_within_the_limit_and_the_rate():
     fins = _dive_demand(MpcAutopilot(P, load_preset("tuned")))
     moves = np.abs(np.diff(fins, axis=0))

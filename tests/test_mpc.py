@@ -76,8 +76,12 @@ def test_unsolved_qps_escalate_shifted_plan_then_cold_start_then_safe(params):
     meas = OdometrySample(0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     sp = Guidance(DepthProfile("constant", depth_m=12.0), SpeedProfile(2.0)).update(0.0, 0.0, 0.0)
     assert ap.step(meas, sp).mode == "tracking"
-    solved_value = ap.vertical._solved_value
-    ap.vertical._solved_value = object()  # from now on no solution counts as solved
+    solve = ap.vertical.solver.solve
+
+    def unsolved(*args):  # from now on no solution counts as solved
+        return solve(*args)._replace(solved=False, status="broken on purpose")
+
+    ap.vertical.solver.solve = unsolved
     hu, cold = ap.preset.vertical.control_horizon, COLD_START_STEPS
     n = hu - 1 + cold + 2
     cmds = [ap.step(dataclasses.replace(meas, time=0.1 * (k + 1)), sp) for k in range(n)]
@@ -90,7 +94,7 @@ def test_unsolved_qps_escalate_shifted_plan_then_cold_start_then_safe(params):
     assert all((c.bow, c.stern) == (held.bow, held.stern) for c in cmds[hu - 1:hu - 1 + cold])  # input held
     assert "cold start" in cmds[-1].fault_reason
     assert (cmds[-1].bow, cmds[-1].stern, cmds[-1].thrust) == (SAFE_COMMAND[0], SAFE_COMMAND[1], SAFE_COMMAND[3])
-    ap.vertical._solved_value = solved_value  # the solver works again: a cold start, then tracking
+    ap.vertical.solver.solve = solve  # the solver works again: a cold start, then tracking
     assert ap.step(dataclasses.replace(meas, time=0.1 * (n + 1)), sp).mode == "tracking"
 
 def test_bad_measurement_is_refused_naming_the_field(params):
@@ -181,45 +185,6 @@ def test_daqp_flies_the_qp_osqp_solves_to_a_tight_tolerance(params):
     assert np.max(np.abs(loose - osqp)) > 10 * np.max(np.abs(daqp - osqp))  # OSQP at the preset's 1e-3 is rougher
 
 
-@pytest.mark.parametrize("solver", ["daqp", "osqp"])
-def test_the_compiled_step_is_the_numpy_reference_to_the_last_bits(params, solver):
-    """The arithmetic around the solve in numba (pose, the measured fins, the plan's input and the next
-    estimate) against the numpy step as first written: the whole pulse case in closed loop, on a plant
-    20 % off in its stern planes and 2 % heavy (the estimator's correction and the fins' limits at work),
-    gives the same fins to 1e-12 rad with DAQP (exact), 1e-9 with OSQP (ADMM at the preset's 1e-3
-    tolerance carries a last-bit difference on into its iterates: measured 5.6e-12)."""
-    preset = load_preset("tuned")
-    preset = dataclasses.replace(preset, vertical=dataclasses.replace(preset.vertical, qp_solver=solver),
-                                 heading=dataclasses.replace(preset.heading, qp_solver=solver))
-    plant = params.replace(buoyancy_ratio=0.98, Z_ds=params.Z_ds * 0.8, M_ds=params.M_ds * 0.8)
-    runs = []
-    for compiled in (True, False):
-        ap = MpcAutopilot(params, preset)
-        ap.vertical.compiled = ap.heading.compiled = compiled
-        sim = Simulator(plant, dt=0.01, initial_depth=10.0, current=CurrentConfig((0.0, 0.2, 0.0)))
-        guidance = Guidance(DepthProfile("pulse", depth_m=10.0, amplitude_m=8.0, start_s=5.0, period_s=60.0),
-                            SpeedProfile(2.0), None, 0.3)
-        runs.append(run(sim, ap, guidance, 60.0))
-    for fin in ("bow", "stern", "rudder"):
-        np.testing.assert_allclose(runs[0]["command"][fin], runs[1]["command"][fin], rtol=0,
-                                   atol=1e-12 if solver == "daqp" else 1e-9)
-    assert np.max(np.abs(runs[0]["command"]["stern"])) > 0.1  # the fins did move
-    assert runs[0]["status"]["max_slack"].max() == pytest.approx(runs[1]["status"]["max_slack"].max(), abs=1e-12)
-    if solver == "osqp":
-        return  # (ADMM's iteration limit on the dive below is met or missed by a last bit: its status differs)
-    # what each step reports: the active rows and the slack, through a dive that rides the pitch bound
-    loops = [LinearMpc(ap.vertical.model, preset.vertical, compiled=compiled) for compiled in (True, False)]
-    x = np.array([0.0, 0.0, 10.0, 0.0])
-    active = []
-    for _ in range(60):
-        fast, slow = (mpc.step(np.array([x[2], x[3], x[1]]), np.array([30.0, 0.0, 0.0])) for mpc in loops)
-        assert (fast.active_constraints, fast.fallback) == (slow.active_constraints, slow.fallback)
-        assert fast.max_slack == pytest.approx(slow.max_slack, abs=1e-12)
-        active.append(fast.active_constraints)
-        x = loops[0].Ad @ x + loops[0].Bd @ fast.u
-    assert max(active) >= 2
-
-
 def test_a_wrong_sized_measurement_is_named_not_read_past():
     model = PlantModel(A=np.array([[0.0, 1.0], [0.0, 0.0]]), B=np.array([[0.0], [1.0]]), B_d=np.array([[0.0], [1.0]]),
                        C_meas=np.eye(2), C_y=np.array([[1.0, 0.0]]), C_soft=np.array([[0.0, 1.0]]),
@@ -292,9 +257,9 @@ def test_the_model_cache_gives_the_controller_it_would_compute(params):
     preset = load_preset("tuned")
     ap = MpcAutopilot(params, preset, initial_speed=2.0)
     model_2, model_15 = ap._vertical_model(2.0), ap._vertical_model(1.5)
-    linear_mpc._MODEL_CACHE.clear()
+    linear_mpc._PROBLEM_CACHE.clear()
     computed = _dive_sequence(LinearMpc(model_2, preset.vertical), 30)
-    assert len(linear_mpc._MODEL_CACHE) == 1
+    assert len(linear_mpc._PROBLEM_CACHE) == 1
     flown = LinearMpc(model_2, preset.vertical)
     _dive_sequence(flown, 10)  # a run state the next instance must not inherit
     from_cache = _dive_sequence(LinearMpc(model_2, preset.vertical), 30)
@@ -306,7 +271,7 @@ def test_the_model_cache_gives_the_controller_it_would_compute(params):
         _dive_sequence(mpc, before)
         for model in (model_15, model_2):
             if not cached:
-                linear_mpc._MODEL_CACHE.clear()
+                linear_mpc._PROBLEM_CACHE.clear()
             mpc.set_model(model)
         return _dive_sequence(mpc, 20)
 

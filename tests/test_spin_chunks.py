@@ -114,8 +114,8 @@ def test_the_ceiling_exchanges_what_the_stack_does_topic_for_topic(tmp_path, dom
     from infante_missions.scenario import load_scenario
 
     monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent / "scripts"))
-    sys.modules.pop("bench_ceiling", None)
-    import bench_ceiling
+    sys.modules.pop("benchmarks.ceiling", None)
+    from benchmarks import ceiling as bench_ceiling
 
     seconds = 3.0
     ceiling = bench_ceiling.ceiling(seconds, domain_id, raw=raw)["received"]

@@ -1,29 +1,22 @@
-"""The navigation filter's prediction and correction arithmetic compiled with numba (pure core, no rclpy).
+"""The navigation filter's arithmetic, written once and compiled with numba (pure core, no rclpy).
 
-:class:`infante_nav.ekf.NavigationFilter` keeps its numpy arithmetic as the reference (``kernel="numpy"``);
-these kernels do the same sums on the filter's own arrays, in place, without numpy's per-call cost
-(a 12-state prediction in numpy is some twenty small array operations, about 0.1 ms at 100 Hz;
-compiled it is a few microseconds). The two agree to 1e-12 over dispersed states, readings and
-covariances (``tests/test_compiled_ekf.py``). Why numba: the plant's step is compiled the same way
+:class:`infante_nav.ekf.NavigationFilter` holds the state, the gates and the counts; every sum of
+its prediction and correction is here, in the subset of Python numba compiles, and runs compiled
+(a 12-state prediction in numpy was some twenty small array operations, about 0.1 ms at 100 Hz;
+compiled it is a few microseconds). Why numba: the plant's step is compiled the same way
 (:mod:`infante_sim.compiled_model`), so the project has one compiler, one on-disk cache and one
-rule; the kernels are the reference's equations written as loops, not a second filter.
-
-Which arithmetic runs is chosen by :func:`filter_kind`: ``INFANTE_EKF=numpy`` selects the reference
-everywhere; the default is the compiled one. The gate logic (thresholds, counts, re-acquisition) is
-Python in both: only the linear algebra is compiled.
+rule. The tests hold these functions to different methods, not to a second copy: the transition
+matrix to the finite-difference Jacobian of the state update, the state update to rotations scipy
+builds, the process noise and the correction to a dense re-derivation
+(``tests/test_ekf_arithmetic.py``).
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
-from infante_core.errors import InputError
 from numba import njit
-
-FILTER_KINDS = ("compiled", "numpy")
-
 
 
 @njit(cache=True, nogil=True)
@@ -40,19 +33,11 @@ def wrap_angle(angle: float) -> float:
     return float(_wrap(float(angle)))
 
 
-def filter_kind(requested: str | None = None) -> str:
-    """The filter arithmetic to use: ``requested``, else ``$INFANTE_EKF``, else ``"compiled"``.
-
-    Raises :class:`InputError` naming the value when it is not one of :data:`FILTER_KINDS`.
-    """
-    kind = requested if requested is not None else os.environ.get("INFANTE_EKF", "compiled")
-    if kind not in FILTER_KINDS:
-        raise InputError(f"filter kernel must be one of {', '.join(FILTER_KINDS)}, got {kind!r} (INFANTE_EKF)")
-    return kind
-
-
 def process_noise_vector(noise, gyro_bias_walk_floor: float) -> np.ndarray:
     """What :func:`predict` needs of a :class:`~infante_nav.ekf.FilterNoise`, as float64[6].
+
+    The tilt terms: roll and pitch are the AHRS's, not states; their white noise (sigma per reading)
+    tilts gravity (g sigma) and the velocity's rotation (|v| sigma), with the density sigma^2 / rate.
 
     (gravity [m/s^2], velocity noise density^2 [(m/s^2)^2/Hz], tilt-to-position factor sigma^2 / rate
     [rad^2 s], heading density^2, accelerometer bias walk^2, gyro bias walk^2 (floored)).
@@ -67,11 +52,14 @@ def process_noise_vector(noise, gyro_bias_walk_floor: float) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def predict(x, P, omega_m, force, phi, theta, dt, q):
-    """One prediction over ``dt`` [s], in place on ``x`` (12) and ``P`` (12x12); returns the corrected rates (3).
+def transition(x, omega_m, force, phi, theta, dt, gravity):
+    """One step of the strapdown model over ``dt`` [s] from ``x`` (12): (the next state, Phi, the corrected rates).
 
-    The reference's sums (:meth:`NavigationFilter.predict` with ``kernel="numpy"``): the state by
-    Euler, P by Phi P Phi' + Q with Phi = I + F dt, then symmetrised.
+    The model (:mod:`infante_nav.ekf`'s docstring): ``p' = R v``, ``v' = (f - b_a) + g_b - omega x v``,
+    ``psi' = (q sin(phi) + r cos(phi)) / cos(theta)``, ``omega = omega_m - (0, 0, b_gz)``, the reading
+    held over the interval, ``gravity`` [m/s^2] down in NED; the state by Euler (the IMU's 100 Hz
+    makes the second-order terms negligible) and ``Phi = I + F dt`` with F the model's Jacobian at
+    ``x`` (the Jacobian of this very update). ``x`` is not written.
     """
     n = 12
     v0, v1, v2 = x[3], x[4], x[5]
@@ -83,7 +71,7 @@ def predict(x, P, omega_m, force, phi, theta, dt, q):
     R[0, 0], R[0, 1], R[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
     R[1, 0], R[1, 1], R[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
     R[2, 0], R[2, 1], R[2, 2] = -st, ct * sf, ct * cf
-    g = q[0]
+    g = gravity
     gb0, gb1, gb2 = g * -math.sin(theta), g * (math.cos(theta) * math.sin(phi)), g * (math.cos(theta) * math.cos(phi))
     # omega x v
     c0 = wy * v2 - wz * v1
@@ -118,28 +106,54 @@ def predict(x, P, omega_m, force, phi, theta, dt, q):
     p0 = R[0, 0] * v0 + R[0, 1] * v1 + R[0, 2] * v2
     p1 = R[1, 0] * v0 + R[1, 1] * v1 + R[1, 2] * v2
     p2 = R[2, 0] * v0 + R[2, 1] * v1 + R[2, 2] * v2
-    x[0] = x[0] + p0 * dt
-    x[1] = x[1] + p1 * dt
-    x[2] = x[2] + p2 * dt
-    x[3] = v0 + a0 * dt
-    x[4] = v1 + a1 * dt
-    x[5] = v2 + a2 * dt
-    x[6] = _wrap(psi + psi_dot * dt)
-    # the covariance
+    x_next = x.copy()
+    x_next[0] = x[0] + p0 * dt
+    x_next[1] = x[1] + p1 * dt
+    x_next[2] = x[2] + p2 * dt
+    x_next[3] = v0 + a0 * dt
+    x_next[4] = v1 + a1 * dt
+    x_next[5] = v2 + a2 * dt
+    x_next[6] = _wrap(psi + psi_dot * dt)
+    rate = np.empty(3)
+    rate[0], rate[1], rate[2] = wx, wy, wz
+    return x_next, Phi, rate
+
+
+@njit(cache=True, nogil=True)
+def add_process_noise(P, v, dt, q):
+    """Q over ``dt`` [s] added to ``P`` in place, at the velocity ``v`` (3, body) [m/s].
+
+    ``q`` is :func:`process_noise_vector`'s: the velocity's white noise (accelerometer and the
+    AHRS tilt's), the position's (the tilt rotating ``v``), the heading's (the gyro's), the
+    accelerometer biases' and the z-gyro bias's random walks; the AHRS bias is a constant.
+    """
+    speed2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    for i in range(3):
+        P[3 + i, 3 + i] += q[1] * dt
+        P[i, i] += (speed2 * q[2] + 1e-8) * dt
+        P[7 + i, 7 + i] += q[4] * dt
+    P[6, 6] += q[3] * dt
+    P[10, 10] += q[5] * dt
+
+
+@njit(cache=True, nogil=True)
+def predict(x, P, omega_m, force, phi, theta, dt, q):
+    """One prediction over ``dt`` [s], in place on ``x`` (12) and ``P`` (12x12); returns the corrected rates (3).
+
+    :func:`transition` for the state and Phi, then ``P = Phi P Phi' + Q`` (:func:`add_process_noise`,
+    at the velocity before the step), symmetrised.
+    """
+    n = 12
+    x_next, Phi, rate = transition(x, omega_m, force, phi, theta, dt, q[0])
+    v = x[3:6].copy()
+    for i in range(n):
+        x[i] = x_next[i]
     M = Phi @ P
     Pn = M @ Phi.T
-    speed2 = v0 * v0 + v1 * v1 + v2 * v2
-    for i in range(3):
-        Pn[3 + i, 3 + i] += q[1] * dt
-        Pn[i, i] += (speed2 * q[2] + 1e-8) * dt
-        Pn[7 + i, 7 + i] += q[4] * dt
-    Pn[6, 6] += q[3] * dt
-    Pn[10, 10] += q[5] * dt
+    add_process_noise(Pn, v, dt, q)
     for i in range(n):
         for j in range(n):
             P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-    rate = np.empty(3)
-    rate[0], rate[1], rate[2] = wx, wy, wz
     return rate
 
 

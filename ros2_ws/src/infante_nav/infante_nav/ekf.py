@@ -55,8 +55,6 @@ N_STATES = 12
 #: the gate reject the AHRS. With 1e-6 the filter learns a jump in tens of seconds and the extra
 #: heading uncertainty it costs is held down by the AHRS heading. A tuning choice, stated as one.
 GYRO_BIAS_WALK_FLOOR = 1.0e-6
-_EYE3 = np.eye(3)
-_EYE = np.eye(N_STATES)
 POS, VEL, PSI, BA, BGZ, BH = slice(0, 3), slice(3, 6), 6, slice(7, 10), 10, 11
 #: The states that the truth can be compared with (the NEES's): position, velocity, heading.
 NAV_STATES = (0, 1, 2, 3, 4, 5, 6)
@@ -144,25 +142,6 @@ class GateCounts:
     reacquired: int = 0
 
 
-def rotation_ned_from_body(phi: float, theta: float, psi: float) -> np.ndarray:
-    """R (3x3): body FRD -> NED for ZYX Euler angles [rad]."""
-    cf, sf, ct, st, cp, sp = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), \
-        math.sin(psi)
-    return np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-                     [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-                     [-st, ct * sf, ct * cf]])
-
-
-def cross(a, b) -> np.ndarray:
-    """A x b for 3-vectors (numpy's cross costs 20 us a call: its axis handling)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def gravity_in_body(phi: float, theta: float, g: float) -> np.ndarray:
-    """Gravity (0, 0, g) NED expressed in the body frame FRD [m/s^2]."""
-    return g * np.array([-math.sin(theta), math.cos(theta) * math.sin(phi), math.cos(theta) * math.cos(phi)])
-
-
 class NavigationFilter:
     """The EKF. Feed it :meth:`predict` with every IMU reading and the corrections as they come.
 
@@ -174,14 +153,13 @@ class NavigationFilter:
     initial_heading_rad : the first AHRS heading [rad] (its bias and noise set its variance)
     time_s : the filter's time at start [s]
     gates : sensor name -> GateSettings (``dvl``, ``pressure``, ``heading``, ``gnss``)
-    kernel : ``"compiled"`` (numba, :mod:`infante_nav.compiled_ekf`) or ``"numpy"`` (the reference);
-        default ``$INFANTE_EKF`` or compiled. Both give the same estimate to 1e-12.
+
+    The arithmetic of the prediction and of every correction is :mod:`infante_nav.compiled_ekf`'s.
     """
 
     def __init__(self, noise: FilterNoise, initial_position_ned, initial_velocity_body, initial_heading_rad: float,
                  time_s: float = 0.0, initial_position_sigma_m: float = 1.0, initial_velocity_sigma_mps: float = 0.1,
-                 gates: dict[str, GateSettings] | None = None, kernel: str | None = None):
-        self.kernel = compiled_ekf.filter_kind(kernel)
+                 gates: dict[str, GateSettings] | None = None):
         p0 = np.asarray(initial_position_ned, dtype=float).reshape(-1)
         v0 = np.asarray(initial_velocity_body, dtype=float).reshape(-1)
         if p0.shape != (3,) or not np.isfinite(p0).all():
@@ -242,66 +220,15 @@ class NavigationFilter:
         self.euler = (phi, theta, float(self.x[PSI]))
         if dt == 0.0:
             return
-        if self.kernel == "compiled":
-            self.rate_body = compiled_ekf.predict(self.x, self.P, omega_m, force, phi, theta, dt, self._process)
-        else:
-            self._predict_reference(omega_m, force, phi, theta, dt)
+        self.rate_body = compiled_ekf.predict(self.x, self.P, omega_m, force, phi, theta, dt, self._process)
         self.time = float(time_s)
         self.euler = (phi, theta, float(self.x[PSI]))
-
-    def _predict_reference(self, omega_m: np.ndarray, force: np.ndarray, phi: float, theta: float, dt: float) -> None:
-        """The prediction in numpy (the oracle of :func:`infante_nav.compiled_ekf.predict`), in place."""
-        x, n = self.x, self.noise
-        v, psi = x[VEL].copy(), float(x[PSI])
-        omega = omega_m - np.array([0.0, 0.0, x[BGZ]])
-        self.rate_body = omega
-        R = rotation_ned_from_body(phi, theta, psi)
-        cf, sf, ct = math.cos(phi), math.sin(phi), math.cos(theta)
-        accel = force - x[BA] + gravity_in_body(phi, theta, n.gravity) - cross(omega, v)
-        psi_dot = (omega[1] * sf + omega[2] * cf) / ct
-        # Jacobian F of the continuous model at the current estimate
-        F = np.zeros((N_STATES, N_STATES))
-        F[POS, VEL] = R
-        dR = np.array([[-R[1, 0], -R[1, 1], -R[1, 2]], [R[0, 0], R[0, 1], R[0, 2]], [0.0, 0.0, 0.0]])
-        F[POS, PSI] = dR @ v
-        wx, wy, wz = omega
-        F[VEL, VEL] = -np.array([[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]])
-        F[VEL, BA] = -_EYE3
-        F[VEL, BGZ] = np.array([-v[1], v[0], 0.0])
-        F[PSI, BGZ] = -cf / ct
-        # propagate: the state by Euler (the IMU's 100 Hz makes the second-order terms negligible), P by I + F dt
-        x[POS] = x[POS] + R @ v * dt
-        x[VEL] = v + accel * dt
-        x[PSI] = wrap_angle(psi + psi_dot * dt)
-        Phi = _EYE + F * dt
-        self.P = Phi @ self.P @ Phi.T + self._process_noise(R, v, dt)
-        self.P = 0.5 * (self.P + self.P.T)
-
-    def _process_noise(self, R: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
-        """Q over ``dt``: IMU white noise and bias walks; the AHRS's roll and pitch noise as it enters."""
-        n = self.noise
-        Q = np.zeros((N_STATES, N_STATES))
-        # roll/pitch white noise tilts gravity (g sigma) and the velocity's rotation (|v| sigma); per reading,
-        # so its density is sigma^2 / rate
-        tilt_density2 = (n.gravity * n.roll_pitch_noise) ** 2 / n.imu_rate_hz
-        Q[VEL, VEL] = np.eye(3) * (n.accel_noise_density ** 2 + tilt_density2) * dt
-        speed2 = float(v @ v)
-        Q[POS, POS] = np.eye(3) * (speed2 * n.roll_pitch_noise ** 2 / n.imu_rate_hz + 1e-8) * dt
-        Q[PSI, PSI] = (n.gyro_noise_density ** 2 + 1e-12) * dt
-        Q[BA, BA] = np.eye(3) * (n.accel_bias_random_walk ** 2 + 1e-14) * dt
-        Q[BGZ, BGZ] = max(n.gyro_bias_random_walk, GYRO_BIAS_WALK_FLOOR) ** 2 * dt
-        return Q
 
     # ------------------------------------------------------------------ corrections
     def _update(self, sensor: str, innovation: np.ndarray, H: np.ndarray, R: np.ndarray) -> bool:
         """One gated correction; True when fused (possibly after a re-acquisition)."""
-        compiled = self.kernel == "compiled"
         try:
-            if compiled:
-                S_inv, nis = compiled_ekf.innovation_test(self.P, H, R, innovation)
-            else:
-                S_inv = np.linalg.inv(H @ self.P @ H.T + R)
-                nis = float(innovation @ S_inv @ innovation)
+            S_inv, nis = compiled_ekf.innovation_test(self.P, H, R, innovation)
         except np.linalg.LinAlgError:  # pragma: no cover - S is a covariance plus a positive R
             return False
         self.last_nis[sensor] = nis
@@ -316,18 +243,10 @@ class NavigationFilter:
             for row, value in zip(H, innovation):
                 states = np.nonzero(row)[0]
                 self.P[states, states] += value ** 2
-            S = H @ self.P @ H.T + R
-            S_inv = np.linalg.inv(S)
+            S_inv, _ = compiled_ekf.innovation_test(self.P, H, R, innovation)
             counts = dataclasses.replace(counts, reacquired=counts.reacquired + 1)
         self._rejected_in_a_row[sensor] = 0
-        if compiled:
-            compiled_ekf.fuse(self.x, self.P, H, R, S_inv, innovation)
-        else:
-            K = self.P @ H.T @ S_inv
-            self.x = self.x + K @ innovation
-            self.x[PSI] = wrap_angle(self.x[PSI])
-            IKH = _EYE - K @ H
-            self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive
+        compiled_ekf.fuse(self.x, self.P, H, R, S_inv, innovation)  # Joseph form: stays symmetric positive
         self.counts[sensor] = dataclasses.replace(counts, fused=counts.fused + 1)
         return True
 

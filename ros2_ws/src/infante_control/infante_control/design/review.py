@@ -194,14 +194,15 @@ def mpc_linear_law(mpc: LinearMpc) -> MpcLinearLaw:
     """The first move of the unconstrained QP solution, as a matrix on the step's data (condensed form)."""
     if mpc.settings.qp_form != "condensed":
         mpc = LinearMpc(mpc.model, dataclasses.replace(mpc.settings, qp_form="condensed"))
-    nu, m, na = mpc._nu, mpc.m, mpc.n + mpc.nd
-    H = mpc._T.T @ mpc._P_full @ mpc._T
+    problem = mpc.problem
+    nu, m, na = problem.qp.dims.nu, mpc.m, mpc.n + mpc.nd
+    H = problem.condensed.hessian
     H_uu = H[:nu, :nu]
-    M = mpc._M_step[:, :-1]
+    M = problem.step_matrix[:, :-1]
     Q_u = M[:nu]  # the gradient's input part (its constant part is on the slack only)
     F = -np.linalg.solve(H_uu, Q_u)[:m]
     N = M[-na:]
-    return MpcLinearLaw(F, N, mpc.Ba, mpc._w_slices, H, mpc.settings.sample_time_s)
+    return MpcLinearLaw(F, N, mpc.Ba, problem.w_slices, H, mpc.settings.sample_time_s)
 
 
 def mpc_controller(law: MpcLinearLaw) -> control.StateSpace:
@@ -252,7 +253,8 @@ def mpc_point_review(autopilot: MpcAutopilot, loop: str, speed: float, lag_s: fl
     z = np.linalg.eigvals(cl.A)
     s = np.log(z.astype(complex)) / ts
     rho = float(np.max(np.abs(z)))
-    hess_eig = np.linalg.eigvalsh((law.hessian[:mpc._nu, :mpc._nu] + law.hessian[:mpc._nu, :mpc._nu].T) / 2)
+    nu = mpc.problem.qp.dims.nu
+    hess_eig = np.linalg.eigvalsh((law.hessian[:nu, :nu] + law.hessian[:nu, :nu].T) / 2)
     # steady state of the unconstrained loop: a unit step of the first controlled output's reference
     ref_gain = _reference_offset(law, own, model)
     out = {"speed_mps": speed, "sample_time_s": ts, "stable": rho < 1.0, "spectral_radius": rho,

@@ -46,7 +46,8 @@ from infante_control.common.autopilot import (
 )
 from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
-from infante_control.mpc.linear_mpc import LinearMpc, MpcSettings, PlantModel
+from infante_control.mpc.linear_mpc import LinearMpc
+from infante_control.mpc.settings import MpcSettings, PlantModel, from_mapping
 from infante_sim.params import InfanteParameters
 from infante_sim.simulator import SAFE_COMMAND
 from infante_sim.yaml_io import load_yaml
@@ -79,33 +80,31 @@ def _presets_document(path: str | Path | None) -> dict:
     return document
 
 
+#: The keys of a preset's entry in the presets file.
+PRESET_KEYS = ("description", "vertical", "heading", "reference")
+
+
 def load_preset(name: str = "tuned", path: str | Path | None = None) -> MpcPreset:
-    """A preset from ``config/mpc_presets.yaml``; raises ValueError naming a bad field."""
+    """A preset from ``config/mpc_presets.yaml``; raises InputError naming a bad, unknown or missing field."""
     document = _presets_document(path)
     if not isinstance(name, str) or name not in document:
         raise InputError(f"MPC preset must be one of {sorted(document)}, got {name!r}")
     entry = document[name]
-    vertical = _settings(MpcSettings, entry.get("vertical") or {}, f"MPC preset '{name}'.vertical")
-    heading = _settings(MpcSettings, entry.get("heading") or {}, f"MPC preset '{name}'.heading")
+    where = f"MPC preset '{name}'"
+    if not isinstance(entry, dict):
+        raise InputError(f"{where} must be a mapping of {', '.join(PRESET_KEYS)}, got {entry!r}")
+    unknown = sorted(set(entry) - set(PRESET_KEYS))
+    if unknown:
+        raise InputError(f"{where}: unknown key(s) {unknown} (known: {', '.join(PRESET_KEYS)})")
+    for key in ("vertical", "heading"):
+        if key not in entry:
+            raise InputError(f"{where}: missing key '{key}'")
+    vertical = from_mapping(MpcSettings, entry["vertical"], f"{where}.vertical")
+    heading = from_mapping(MpcSettings, entry["heading"], f"{where}.heading")
     raw_reference = entry.get("reference")
     reference = (None if raw_reference is None
-                 else _settings(DepthReferenceSettings, raw_reference, f"MPC preset '{name}'.reference"))
+                 else from_mapping(DepthReferenceSettings, raw_reference, f"{where}.reference"))
     return MpcPreset(name, str(entry.get("description", "")), vertical, heading, reference)
-
-
-def _settings(cls, raw, where: str):
-    """``cls(**raw)`` from a YAML mapping (lists become tuples of floats); errors name ``where``."""
-    if not isinstance(raw, dict):
-        raise InputError(f"{where} must be a mapping, got {raw!r}")
-    unknown = sorted(set(raw) - {f.name for f in dataclasses.fields(cls)})
-    if unknown:
-        raise InputError(f"{where}: unknown field(s) {unknown}")
-    values = {key: tuple(float(v) for v in value) if isinstance(value, list) else value
-              for key, value in raw.items()}
-    try:
-        return cls(**values)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{where}: {exc}") from exc
 
 
 def _presets_file() -> Path:

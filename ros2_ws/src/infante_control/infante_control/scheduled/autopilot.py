@@ -21,6 +21,7 @@ the bank's range: the fins' authority follows the dynamic pressure, which a curr
 from __future__ import annotations
 
 import functools
+import math
 import time
 
 import numpy as np
@@ -34,9 +35,13 @@ from infante_control.scheduled.velocity_form import VelocityFormLoop
 from infante_sim.linearize import horizontal_plane
 from infante_sim.params import InfanteParameters
 
+#: Saturation of the depth and pitch loops' integrated errors [m, rad]: it bounds the depth rate the
+#: integrators can command in a long manoeuvre (the seed's 200 m dive). The heading loop's integrated
+#: error is not saturated: a limit there (0.5 rad until 2026-12) never acted, because a heading error
+#: that large saturates the rudder and the anti-windup has already cut the integrator's input (a 20 s
+#: rudder held at -0.4 rad and heading steps up to 3 rad flew the same with 0.5 or 5 rad).
 DEPTH_ERROR_LIMIT_M = 2.0
 PITCH_ERROR_LIMIT_RAD = 0.2
-HEADING_ERROR_LIMIT_RAD = 0.5
 #: Glide pitch of the depth profile's cruise rate [rad] and the profile's acceleration at 2 m/s
 #: [m/s^2] (it scales with U^2, the fins' authority).
 DIVE_PITCH_RAD = 0.25
@@ -82,7 +87,7 @@ class GsAutopilot:
         self.measures_heave = 0 in v["spec"]["measured"]
         self.vertical = VelocityFormLoop(v["points"], len(v["spec"]["measured"]), 2, None, sample_time_s, lim, rate,
                                          (DEPTH_ERROR_LIMIT_M, PITCH_ERROR_LIMIT_RAD), n_int=2)
-        self.heading = VelocityFormLoop(h["points"], 2, 1, None, sample_time_s, lim, rate, HEADING_ERROR_LIMIT_RAD)
+        self.heading = VelocityFormLoop(h["points"], 2, 1, None, sample_time_s, lim, rate, math.inf)
         speeds = tuple(float(p["speed"]) for p in h["points"])
         self._turn_speeds = np.array(speeds)
         self._rudder_per_yaw_rate = np.array(steady_turn_rudder_per_yaw_rate(params, speeds))

@@ -23,7 +23,12 @@ system discretized exactly (zero-order hold) on a fine speed grid, interpolated 
 Anti-windup: u is clipped to the fin limits and eta to the rate limit; while u sits at a
 limit, the integrator's input (e) is cut in the direction that pushes further; e itself is
 saturated to ``error_limit`` (a bounded integrator input limits the commanded depth rate in
-large manoeuvres such as the seed's 200 m dive).
+large manoeuvres such as the seed's 200 m dive; ``math.inf`` leaves an error unsaturated).
+
+The sample is written once, :func:`loop_step`, in the subset of Python that numba compiles, and
+flown compiled. Its tests hold it to what a different method gives (the dense matrix product of
+the discretized system while nothing saturates, the LTI point design at a frozen speed) and to
+each limit's behaviour (box, rate, the move scaled as one, anti-windup), not to a second copy.
 """
 
 from __future__ import annotations
@@ -90,7 +95,8 @@ def _check_loop_arguments(points, n_meas, m, n_int, sample_time_s, u_limit, rate
                         ("grid_step", grid_step)):
         positive(name, value)
     for i, value in enumerate(error_limits):
-        positive(f"error_limit[{i}]", value)
+        if not (isinstance(value, (int, float)) and value > 0):  # math.inf: that error is not saturated
+            raise InputError(f"VelocityFormLoop: error_limit[{i}] must be a number > 0 (inf: none), got {value!r}")
     if not points:
         raise InputError("VelocityFormLoop: points is empty (no design point to schedule)")
     speeds = [p.get("speed") for p in points]
@@ -105,15 +111,29 @@ def _check_loop_arguments(points, n_meas, m, n_int, sample_time_s, u_limit, rate
 
 
 @njit(cache=True, nogil=True)
-def _loop_step(M, x, m, n_meas, y, y_prev, has_prev, ts, errors, error_limits, lim, rate, ff, ff_prev):
-    """The sample of :meth:`VelocityFormLoop._step_reference`, compiled (numba).
+def loop_step(M, x, m, n_meas, y, y_prev, has_prev, ts, errors, error_limits, lim, rate, ff, ff_prev):
+    """One sample of a velocity-form loop, in place on ``x`` = [eta; u; y'; e]; returns whether it saturated.
 
-    ``x`` = [eta; u; y'; e] is updated in place. The same operations in the same order as the
-    reference, on float64: the feed-forward's change (``ff - ff_prev``, both empty without one)
-    added to the command sent last, the derivative of the measurements, the saturated errors,
-    the update (a row-by-column sum instead of BLAS's, so the two may differ in the last bits),
-    the anti-windup, the move scaled as one, the per-fin rate and box from the command sent
-    last. Returns whether the command is saturated.
+    In order: the feed-forward's change (``ff - ff_prev``, both empty without one) added to the
+    command sent last; the measurements' derivative ``(y - y_prev) / ts`` (0 on the first sample,
+    ``has_prev`` False); the errors saturated to ``error_limits``; the update ``M @ x`` (a
+    row-by-column sum); the anti-windup (the integrators' input cut when the new command passes a
+    stop in the direction eta pushes); the move scaled as one so that no fin passes its stop (the
+    fins' combination kept); then per fin the rate ``rate`` [rad/s] and box ``lim`` [rad] from the
+    command sent last, eta zeroed on a clipped fin.
+
+    Parameters
+    ----------
+    M : array, shape (2 m, 2 m + n_meas + n_int)
+        The discretized [eta; u] update at the scheduled speed (:meth:`VelocityFormLoop.matrix`).
+    x : array, shape (2 m + n_meas + n_int,)
+        The loop's state, updated in place.
+    y, y_prev : arrays, shape (n_meas,)
+        The measurements now and at the last sample.
+    errors, error_limits : arrays, shape (n_int,)
+        The integrated errors and their saturation (``inf``: none).
+    ff, ff_prev : arrays, shape (m,) or (0,)
+        The feed-forward now and at the last sample (empty: none).
     """
     u_applied = x[m:2 * m].copy()  # the last command sent: the rate limit is from it
     for i in range(ff.shape[0]):
@@ -186,19 +206,14 @@ class VelocityFormLoop:
     u_limit, rate_limit : float
         Actuator deflection [rad] and rate [rad/s] limits.
     error_limit : float or sequence of float
-        Saturation of each integrated error [its unit].
+        Saturation of each integrated error [its unit]; ``math.inf`` for none.
     grid_step : float
         Speed grid for the discretized matrices [m/s].
-    compiled : bool
-        Each sample through the compiled kernel (:func:`_loop_step`; default) or through the
-        Python reference (:meth:`_step_reference`), which the tests hold it to.
     """
 
     def __init__(self, points: list[dict], n_meas: int, m: int, filter_rad_s: float, sample_time_s: float,
-                 u_limit: float, rate_limit: float, error_limit, grid_step: float = 0.01, n_int: int = 1,
-                 compiled: bool = True):
+                 u_limit: float, rate_limit: float, error_limit, grid_step: float = 0.01, n_int: int = 1):
         self.points, self.n_meas, self.m, self.n_int = points, n_meas, m, n_int
-        self.compiled = bool(compiled)
         limits = [error_limit] * n_int if np.isscalar(error_limit) else list(error_limit)
         if len(limits) != n_int:
             raise InputError(f"error_limit needs {n_int} entries, got {error_limit!r}")
@@ -259,8 +274,6 @@ class VelocityFormLoop:
         the last sample shifts the loop's own last output, so the limits, the rate limit and the
         anti-windup act on the sum, and the integrators need not build it up.
         """
-        if not self.compiled:
-            return self._step_reference(speed, y, error, feedforward)
         m, x = self.m, self._x
         if feedforward is None:
             ff = ff_prev = self._no_feedforward
@@ -275,56 +288,8 @@ class VelocityFormLoop:
                              f"and {m} entries, got shapes {y.shape}, {errors.shape}, {ff.shape}")
         y_prev = self.y_prev
         has_prev = y_prev is not None
-        saturated = _loop_step(self.matrix(speed), x, m, self.n_meas, y,
+        saturated = loop_step(self.matrix(speed), x, m, self.n_meas, y,
                                np.asarray(y_prev, dtype=float) if has_prev else y, has_prev, self.ts, errors,
                                self._error_limits, self._u_limit, self._rate_limit, ff, ff_prev)
         self.y_prev = y
-        return x[m:2 * m].copy(), saturated
-
-    def _step_reference(self, speed: float, y: np.ndarray, error, feedforward=None) -> tuple[np.ndarray, bool]:
-        """:meth:`step` in Python, element by element: the compiled kernel's reference."""
-        m, n_meas, n_int, x = self.m, self.n_meas, self.n_int, self._x
-        u_applied = x[m:2 * m].tolist()  # the last command sent: the rate limit is from it
-        if feedforward is not None:
-            ff = [float(v) for v in feedforward]
-            previous = self.ff_prev if self.ff_prev is not None else [0.0] * m
-            x[m:2 * m] += np.array([a - b for a, b in zip(ff, previous)])
-            self.ff_prev = ff
-        y = [float(v) for v in y]  # a short list: cheaper than an array for what follows
-        ts = self.ts
-        x[2 * m:2 * m + n_meas] = 0.0 if self.y_prev is None else [(a - b) / ts for a, b in zip(y, self.y_prev)]
-        self.y_prev = y
-        errors = [error] if n_int == 1 and np.isscalar(error) else list(error)
-        e = [min(max(float(v), -lim_e), lim_e) for v, lim_e in zip(errors, self.error_limits)]
-        x[2 * m + n_meas:] = e
-        M = self.matrix(speed)
-        new = (M @ x).tolist()  # element-wise logic below on Python floats (numpy scalars are slow)
-        lim, rate = self.u_limit, self.rate_limit
-        # anti-windup: cut the integrators' push into a saturated actuator
-        if any(e) and any((new[m + i] > lim and new[i] > 0) or (new[m + i] < -lim and new[i] < 0)
-                          for i in range(m)):
-            x[2 * m + n_meas:] = 0.0
-            new = (M @ x).tolist()
-        saturated = False
-        # keep the fins' combination: the whole move is scaled so that no fin passes its stop. Clipped fin
-        # by fin, a bow held on its stop left the stern alone against the depth error, and its lift pitched
-        # the nose further up until the vehicle left the water (tests/test_gs.py, a pitch at low speed)
-        if m > 1:
-            scale = 1.0
-            for i in range(m):
-                step_i = new[m + i] - u_applied[i]
-                room = (lim - u_applied[i]) if step_i > 0 else (-lim - u_applied[i])
-                if abs(step_i) > 1e-15 and abs(step_i) > abs(room):
-                    scale = min(scale, max(room / step_i, 0.0))
-            if scale < 1.0:
-                for i in range(m):
-                    new[m + i] = u_applied[i] + scale * (new[m + i] - u_applied[i])
-                saturated = True
-        for i in range(m):
-            u_old = u_applied[i]
-            eta_i = min(max(new[i], -rate), rate)
-            u_i = min(max(new[m + i], -lim, u_old - rate * ts), lim, u_old + rate * ts)
-            if u_i != new[m + i]:
-                saturated, eta_i = True, 0.0
-            x[i], x[m + i] = eta_i, u_i
         return x[m:2 * m].copy(), saturated
