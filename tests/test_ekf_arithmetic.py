@@ -145,3 +145,28 @@ def test_the_compiled_wrap_is_the_frames_wrap_bit_for_bit():
                              [0.0, math.pi, -math.pi, 3 * math.pi, -3 * math.pi, 2 * math.pi, 1e-300, -1e-300]])
     for a in values:
         assert compiled_ekf.wrap_angle(a) == wrap_angle(a), a
+
+
+def test_the_published_covariances_carry_the_filters_terms():
+    """The pose covariance is the filter's on position and heading (with their cross terms) and the
+    AHRS's on roll and pitch; the twist's yaw rate is the gyro's white noise over a reading plus the
+    z-gyro bias's variance (the bias-corrected rate is what is published)."""
+    from infante_nav.navigator import Navigator
+
+    sensors = load_sensor_parameters()
+    nav = Navigator(NOISE, (sensors.gnss.datum_latitude, sensors.gnss.datum_longitude), (0.0, 0.0, 10.0),
+                    (2.0, 0.0, 0.0), 0.2)
+    f = nav.filter
+    rng = np.random.default_rng(5)
+    A = rng.normal(0.0, 0.1, (12, 12))
+    f.P = A @ A.T + np.diag(rng.uniform(1e-4, 1e-2, 12))
+    pose, twist = nav.pose_twist_covariance()
+    idx = [0, 1, 2]
+    np.testing.assert_array_equal(pose[np.ix_(idx, idx)], f.P[np.ix_(idx, idx)])
+    np.testing.assert_array_equal(pose[0:3, 5], f.P[0:3, 6])
+    assert pose[5, 5] == f.P[6, 6] and pose[3, 3] == pose[4, 4] == NOISE.roll_pitch_noise ** 2
+    np.testing.assert_array_equal(twist[0:3, 0:3], f.P[3:6, 3:6])
+    white = NOISE.gyro_noise_density ** 2 * NOISE.imu_rate_hz
+    assert twist[3, 3] == twist[4, 4] == pytest.approx(white, rel=1e-12)
+    assert twist[5, 5] == pytest.approx(white + f.P[10, 10], rel=1e-12)
+    assert f.P[10, 10] > 0.1 * white  # the bias term is not negligible here: leaving it out shows

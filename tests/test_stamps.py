@@ -260,3 +260,19 @@ def test_the_controllers_schedule_on_the_speed_log_and_refuse_a_broken_one(contr
     assert reported()
     assert driver.status[-1].scheduled_speed_mps == pytest.approx(1.5, abs=0.05)
     assert driver.status[-1].mode == "tracking"
+
+
+def test_the_refusal_log_after_an_idle_spell_allows_a_burst_not_the_whole_spell():
+    """A node quiet for 1000 s gets its burst back (5 lines), not 1000 lines: the bucket is capped."""
+    from infante_core.stamps import RefusalLog, TokenBucket
+
+    lines, t = [], [0.0]
+    log = RefusalLog(lines.append, TokenBucket(rate_per_s=1.0, burst=5, clock=lambda: t[0]))
+    for k in range(20):
+        log(f"refusal {k}")
+    assert len(lines) == 5  # the burst, then nothing within the same instant
+    t[0] = 1000.0
+    for k in range(20):
+        log(f"late refusal {k}")
+    assert len(lines) == 10, lines
+    assert lines[5] == "late refusal 0 (15 more refusals not logged)"
