@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import math
 import os
 import re
 import sys
@@ -14,12 +16,22 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def configure_ros_environment(domain_id: int | None) -> None:
-    """Localhost-only discovery by default; a chosen ROS_DOMAIN_ID (0..101) if given."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if domain_id is not None:
-        if not 0 <= domain_id <= 101:
-            raise SystemExit(f"--domain-id must be within 0..101, got {domain_id}")
-        os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+    """The loopback only by default (infante_ros.discovery.localhost_only); ROS_DOMAIN_ID if given (``--domain-id``).
+
+    A bad ``--domain-id`` or ``ROS_DOMAIN_ID`` (the same range) is one line naming the program, the
+    flag and the value, and exit 2.
+    """
+    from infante_ros.discovery import localhost_only, parse_domain
+
+    localhost_only()  # 127.0.0.1 only, unless the user asked for more
+    try:
+        if domain_id is not None:
+            os.environ["ROS_DOMAIN_ID"] = str(parse_domain(domain_id, "--domain-id"))
+        elif os.environ.get("ROS_DOMAIN_ID", "").strip():
+            parse_domain(os.environ["ROS_DOMAIN_ID"], "ROS_DOMAIN_ID")
+    except InputError as exc:
+        print(f"{Path(sys.argv[0]).name}: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
@@ -76,10 +88,45 @@ def output_dir_problem(value: str | None, flag: str) -> str:
 
 
 def exit_with(main: Callable[[], int]) -> None:
-    """``sys.exit(main())``, with a Ctrl-C that ``main`` does not handle as one line and exit 130, not a traceback."""
+    """``sys.exit(main())``, with a Ctrl-C that ``main`` does not handle as one line and exit 130, not a traceback.
+
+    SIGINT goes to Python's own handling first (``_early.ready``): until then, a Ctrl-C while the
+    script imported was already one line.
+    """
+    import _early
+
+    _early.ready()
     try:
         code = main()
     except KeyboardInterrupt:
         print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
         code = 130
     sys.exit(code)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser whose errors are one line (``<script>: <what>``) and exit 2, without the usage block."""
+
+    def error(self, message: str):  # noqa: D102 - argparse's
+        print(f"{self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def number(low: float = -math.inf, high: float = math.inf, integer: bool = False, unit: str = ""):
+    """An argparse ``type``: a finite number (a whole one with ``integer``) within [low, high], else one line.
+
+    ``nan``, ``inf`` and a value out of its range are refused before any work, naming the value and the range.
+    """
+    def parse(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {'a whole number' if integer else 'a number'}, "
+                                             f"got {text!r}") from None
+        if not (math.isfinite(value) and low <= value <= high):
+            bounds = f"[{low:g}, {high:g}]{' ' + unit if unit else ''}"
+            raise argparse.ArgumentTypeError(f"must be {'a whole number' if integer else 'a finite number'} in "
+                                             f"{bounds}, got {text!r}")
+        return value
+
+    return parse

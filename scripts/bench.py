@@ -45,13 +45,15 @@ Absolute times drift on a shared machine; compare ratios taken in one run.
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment, exit_with, output_file_problem  # noqa: E402
+from _common import ArgumentParser, configure_ros_environment, exit_with, output_file_problem  # noqa: E402
 
 #: Each section: (module of benchmarks/, function); imported when run.
 SECTIONS = {
@@ -96,7 +98,7 @@ def _section_in_own_process(name: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("section", choices=[*SECTIONS, "all"])
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args(argv)

@@ -14,6 +14,8 @@ the interpolated controller every --check-step m/s. scripts/review_design.py rev
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import sys
 import time
@@ -21,15 +23,17 @@ import warnings
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import exit_with, output_file_problem  # noqa: E402
+from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
 from infante_core.errors import InfanteError  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--speeds", type=float, nargs="+", default=None, help="design speeds [m/s]")
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--speeds", type=number(0.5, 3.0, unit="m/s"), nargs="+", default=None,
+                        help="design speeds [m/s], within the plant family's 0.5-3.0")
     parser.add_argument("--out", help="bank file (default: the package's config/gs_bank.json)")
-    parser.add_argument("--check-step", type=float, default=0.05, help="fine-grid check step [m/s]")
+    parser.add_argument("--check-step", type=number(0.001, 1.0, unit="m/s"), default=0.05,
+                        help="fine-grid check step [m/s]")
     parser.add_argument("--params", help="plant parameter file (default: the package's)")
     args = parser.parse_args(argv)
     problem = output_file_problem(args.out, "--out")
@@ -42,9 +46,6 @@ def main(argv: list[str] | None = None) -> int:
     from infante_sim.params import load_parameters
 
     speeds = args.speeds
-    for s in speeds or ():
-        if not 0.5 <= s <= 3.0:
-            parser.error(f"--speeds: {s} m/s is outside the plant family's range [0.5, 3.0] m/s")
     try:
         params = load_parameters(args.params)
     except (OSError, InfanteError) as exc:

@@ -7,19 +7,21 @@ shells see each other (`--domain-id`). Exits after ``--seconds`` of wall time.
 
 from __future__ import annotations
 
-import argparse
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment, exit_with  # noqa: E402
+from _common import ArgumentParser, configure_ros_environment, exit_with, number  # noqa: E402
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--domain-id", type=int, default=None)
-    parser.add_argument("--seconds", type=float, default=20.0)
+    parser = ArgumentParser(description=__doc__)
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (0..232)")
+    parser.add_argument("--seconds", type=number(0.1, 1e6, unit="s"), default=20.0,
+                        help="how long to echo [s of wall time]")
     args = parser.parse_args()
     configure_ros_environment(args.domain_id)
 

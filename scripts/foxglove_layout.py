@@ -19,9 +19,13 @@ config under ``<type>!<id>``, its title as ``foxglovePanelTitle``), ``layout`` (
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import sys
 from pathlib import Path
+
+from _common import ArgumentParser  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 OUT = REPO / "foxglove" / "infante.json"
@@ -131,7 +135,7 @@ def app_layout(sdk_layout: dict) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--stdout", action="store_true", help="print the layout instead of writing it")
     args = parser.parse_args(argv)
     import json
@@ -150,4 +154,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from _common import exit_with
+
+    exit_with(main)

@@ -16,10 +16,14 @@ bag: 1), never a traceback; an unreadable metadata.yaml is a warning and the .mc
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import csv
 import sys
 from pathlib import Path
+
+from _common import ArgumentParser  # noqa: E402
 
 
 def cmd_info(args) -> int:
@@ -167,7 +171,7 @@ def cmd_diff(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("info")
     p.add_argument("bag")

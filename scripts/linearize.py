@@ -12,6 +12,8 @@ model about level trimmed flight. At 2.0 m/s this is the seed paper's A and B.
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import json
 import sys
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import exit_with, output_file_problem  # noqa: E402
+from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
 from infante_core.errors import InfanteError  # noqa: E402
 
 
@@ -35,8 +37,9 @@ def _eig_text(eigs: np.ndarray) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--speed", type=float, default=2.0, help="forward speed [m/s] (default 2.0)")
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--speed", type=number(0.05, 5.0, unit="m/s"), default=2.0,
+                        help="forward speed [m/s] (default 2.0)")
     parser.add_argument("--json", metavar="FILE", help="write the model as JSON")
     parser.add_argument("--table", action="store_true", help="linearizations from 1.0 to 2.5 m/s")
     parser.add_argument("--params", metavar="YAML", help="plant parameter file (default: the package's)")

@@ -16,6 +16,8 @@ test that reads a file the copy lacks), every mutant would look killed, and the 
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import dataclasses
 import os
@@ -25,6 +27,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _common import ArgumentParser  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 SRC = REPO / "ros2_ws" / "src"
@@ -267,6 +271,45 @@ MUTANTS = (
            "        except CdrError as exc:\n            self._reject(what, str(exc))",
            "        except ZeroDivisionError as exc:\n            self._reject(what, str(exc))",
            ("tests/test_stamps.py::test_bytes_that_are_no_message_cannot_silence_a_controller",)),
+    # issue 40: sensors that cannot be spoofed between two graph checks, honest verdicts, start-up in any order
+    Mutant("guard: a reader that has matched two publishers takes their messages",
+           "infante_ros/infante_ros/publisher_guard.py", "        if matched <= publishers:\n", "        if True:\n",
+           ("tests/test_publisher_guard.py",)),
+    Mutant("navigation: a rejected sensor re-acquired without its span of time",
+           "infante_nav/infante_nav/ekf.py",
+           "spanned = self.time - self._rejected_since[sensor] >= gate.reacquire_span_s - 1e-9",
+           "spanned = True", ("tests/test_filter_integrity.py",)),
+    Mutant("navigation: rejected readings taken to agree whatever their scatter", "infante_nav/infante_nav/ekf.py",
+           "    return chi2_sum <= _agreement_bound(m * (K - 2)), now", "    return True, now",
+           ("tests/test_filter_integrity.py",)),
+    Mutant("navigation: a GNSS fix taken with the antenna under water", "infante_nav/infante_nav/navigator.py",
+           "        if depth > reach:", "        if False:", ("tests/test_filter_integrity.py",)),
+    Mutant("navigation: a fix's own sigma taken below the datasheet's", "infante_nav/infante_nav/ekf.py",
+           "sigma = floor if sigma_m is None else max(floor, float(sigma_m))",
+           "sigma = floor if sigma_m is None else float(sigma_m)", ("tests/test_filter_integrity.py",)),
+    Mutant("navigation: readings stamped faster than the sensor reads taken", "infante_nav/infante_nav/navigator.py",
+           "if last is not None and time_s - last < MIN_PERIOD_SHARE * self._period[sensor] - 1e-9:",
+           "if False:", ("tests/test_filter_integrity.py",)),
+    Mutant("simulator: the run starts without waiting for its first command", "infante_sim/infante_sim/sim_node.py",
+           "        self.first_command_pending = self.wait_for_first_command\n",
+           "        self.first_command_pending = False\n",
+           ("tests/test_startup.py::test_a_paced_run_holds_at_t_0_until_a_late_controller_answers_and_drops_nothing",)),
+    Mutant("controller: a stamp judged against a stale clock",
+           "infante_control/infante_control/nodes/autopilot_node.py",
+           "if gate.refusal(stamp, self._now()) is not None and refresh_sim_clock(self):", "if False:",
+           ("tests/test_publisher_guard.py::test_a_controller_judges_a_stamp_against_the_clock_that_has_arrived",)),
+    Mutant("verdict: the safe command flown not a degradation", "infante_missions/infante_missions/verdict.py",
+           "        if self.safe_command_episodes:\n", "        if False:\n",
+           ("tests/test_startup.py::test_a_run_in_which_the_safe_command_flew_is_degraded_and_exits_5",)),
+    Mutant("simulator: a command's source logged as it came", "infante_sim/infante_sim/sim_node.py",
+           "f\"dropped command from {printable(command.source)}: {refusal} \"",
+           "f\"dropped command from {command.source}: {refusal} \"",
+           ("tests/test_startup.py::test_strings_from_the_wire_are_escaped_before_they_are_logged",)),
+    Mutant("domains: a descriptor of the lock file taken for a claim without its lock",
+           "infante_ros/infante_ros/discovery.py",
+           "        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # the same open file",
+           "        pass  # the same open file",
+           ("tests/test_startup.py::test_only_an_inherited_claim_lets_a_node_skip_the_look_for_a_second_stack",)),
     Mutant("stack: the run flies with every long-lived object in the full collections",
            "infante_missions/infante_missions/stack.py", "        with long_lived_frozen():  # the nodes",
            "        if True:  # the nodes",
@@ -308,7 +351,7 @@ def run_mutant(mutant: Mutant, work: Path) -> tuple[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("names", nargs="*", help="run only the mutants whose names start with these")
     parser.add_argument("--list", action="store_true", help="list the mutants and exit")
     args = parser.parse_args(argv)
@@ -339,4 +382,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from _common import exit_with
+
+    exit_with(main)

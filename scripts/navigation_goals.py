@@ -12,6 +12,8 @@ the gyro bias step and the surfacing. Exit 1 when a goal is missed, 2 on bad arg
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import dataclasses
 import json
@@ -20,6 +22,8 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from _common import ArgumentParser, number, output_file_problem  # noqa: E402
 
 FAULTS = ("nav_dvl_dropout", "nav_pressure_outliers", "nav_gyro_bias_step", "nav_surfacing")
 
@@ -79,13 +83,15 @@ def one(job: tuple[str, str, int]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seeds", type=int, default=5, help="lawnmower seeds per controller (default 5)")
-    parser.add_argument("--workers", type=int, default=2)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=number(1, 1000, integer=True), default=5,
+                        help="lawnmower seeds per controller (default 5)")
+    parser.add_argument("--workers", type=number(1, 64, integer=True), default=2)
     parser.add_argument("--json", type=Path, help="write every run's figures here")
     args = parser.parse_args(argv)
-    if not 1 <= args.seeds <= 1000 or not 1 <= args.workers <= 64:
-        print("navigation_goals.py: --seeds must be in [1, 1000] and --workers in [1, 64]", file=sys.stderr)
+    problem = output_file_problem(str(args.json) if args.json is not None else None, "--json")
+    if problem:  # before the minutes of runs, not after them
+        print(f"navigation_goals.py: {problem}", file=sys.stderr)
         return 2
     jobs = [("nav_lawnmower", c, s) for c in ("mpc", "gs") for s in range(args.seeds)]
     jobs += [("lawnmower", c, 0) for c in ("mpc", "gs")] + [(f, "mpc", 0) for f in FAULTS]
@@ -160,4 +166,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from _common import exit_with
+
+    exit_with(main)

@@ -17,6 +17,8 @@ Exit status: 0 when every run flew, 3 when one diverged, 2 on bad arguments.
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import dataclasses
 import json
@@ -25,7 +27,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import exit_with, output_file_problem  # noqa: E402
+from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
 from infante_core.errors import InfanteError  # noqa: E402
 
 PATH_SCENARIOS = ("circle_depth", "circle_current", "lawnmower", "waypoints", "helix")
@@ -36,11 +38,11 @@ FIGURES = ("cross_track_rms_steady_m", "cross_track_max_steady_m", "cross_track_
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenarios", nargs="+", default=list(PATH_SCENARIOS), help="path scenarios to fly")
     parser.add_argument("--laws", nargs="+", default=["los", "ilos", "alos"], help="guidance laws")
     parser.add_argument("--controllers", nargs="+", default=["mpc", "gs"], help="controllers")
-    parser.add_argument("--crab-bandwidth", type=float, default=None,
+    parser.add_argument("--crab-bandwidth", type=number(0.0, 10.0, unit="rad/s"), default=None,
                         help="crab filter bandwidth [rad/s] (default: the scenario's, 0.2; 0: the raw crab)")
     parser.add_argument("--no-clean", action="store_true", help="skip the noise-free runs")
     parser.add_argument("--json", help="write the figures here")
@@ -51,15 +53,17 @@ def main(argv: list[str] | None = None) -> int:
     for c in args.controllers:
         if c not in ("mpc", "gs"):
             parser.error(f"--controllers: {c!r} is not 'mpc' or 'gs'")
+    from infante_control.guidance.laws import GUIDANCE_LAWS
 
-    from infante_control.guidance.core import GUIDANCE_LAWS
+    for law in args.laws:  # every flag checked before the first run
+        if law not in GUIDANCE_LAWS:
+            parser.error(f"--laws: {law!r} is not one of {GUIDANCE_LAWS}")
+
+    from infante_control.guidance.core import GUIDANCE_LAWS  # noqa: F811 (the same tuple)
     from infante_missions.campaign import run_scenario_core
     from infante_missions.scenario import load_scenario
     from infante_sim.simulator import SimulationDiverged
 
-    for law in args.laws:
-        if law not in GUIDANCE_LAWS:
-            parser.error(f"--laws: {law!r} is not one of {GUIDANCE_LAWS}")
     try:
         scenarios = {name: load_scenario(name) for name in args.scenarios}
     except (OSError, InfanteError) as exc:

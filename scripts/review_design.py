@@ -23,6 +23,8 @@ JSON and the HTML still written), 2 on bad arguments or an unreadable bank, pres
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import base64
 import io
@@ -35,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import exit_with, output_file_problem  # noqa: E402
+from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
 
 #: Exit status when a check of the review fails (a claim the design does not meet); 2 is bad input.
 CHECK_FAILED = 4
@@ -247,12 +249,12 @@ def html_document(doc: dict, figures: list[tuple[str, str]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", type=Path, help="write the review document here")
     parser.add_argument("--html", type=Path, help="write the HTML review (tables and plots) here")
     parser.add_argument("--bank", type=Path, help="controller bank (default: the package's)")
     parser.add_argument("--presets", nargs="+", help="MPC presets to review (default: all)")
-    parser.add_argument("--grid-step", type=float, default=0.05,
+    parser.add_argument("--grid-step", type=number(0.01, 1.5, unit="m/s"), default=0.05,
                         help="speed grid of the spectral radius and disk margin figures [m/s] (default 0.05; the "
                              "LPV certificates are always solved every 0.05 m/s)")
     parser.add_argument("--quick", action="store_true",

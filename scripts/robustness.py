@@ -18,6 +18,8 @@ each on a DDS domain of its own, and compares them with the pure-core runs.
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import dataclasses
 import json
@@ -27,7 +29,14 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment, exit_with, output_dir_problem, output_file_problem  # noqa: E402
+from _common import (  # noqa: E402
+    ArgumentParser,
+    configure_ros_environment,
+    exit_with,
+    number,
+    output_dir_problem,
+    output_file_problem,
+)
 
 
 def fail(message: str, code: int = 2) -> int:
@@ -54,11 +63,13 @@ def spot_check(campaign, scenario_name: str, controller: str, index: int, out: P
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("campaign", nargs="?", default="default", help="a campaign name or YAML file (default)")
-    parser.add_argument("--runs", type=int, help="runs per scenario and controller (overrides the file's)")
-    parser.add_argument("--seed", type=int, help="master seed (overrides the file's)")
-    parser.add_argument("--workers", type=int, default=2, help="embedded cluster's worker processes (default 2)")
+    parser.add_argument("--runs", type=number(1, 10_000_000, integer=True),
+                        help="runs per scenario and controller (overrides the file's)")
+    parser.add_argument("--seed", type=number(0, 2**31 - 1, integer=True), help="master seed (overrides the file's)")
+    parser.add_argument("--workers", type=number(1, 64, integer=True), default=2,
+                        help="embedded cluster's worker processes (default 2)")
     parser.add_argument("--scheduler", help="run on this dask scheduler instead (tcp://HOST:PORT)")
     parser.add_argument("--out", help="results directory (default out/campaigns/<name>)")
     parser.add_argument("--json", help="write the summary (mc_success_<c>, mc_success_ci95_<c>, mc_runs, ...)")
@@ -66,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--dashboard", action="store_true",
                         help="serve dask's dashboard on 127.0.0.1 (default: the embedded cluster has no HTTP server)")
-    parser.add_argument("--spot-checks", type=int, default=0, help="samples per controller through ROS (default 0)")
+    parser.add_argument("--spot-checks", type=number(0, 1000, integer=True), default=0,
+                        help="samples per controller through ROS (default 0)")
     parser.add_argument("--domain-id", type=int, default=None, help="DDS domain of the spot checks (default: free)")
     args = parser.parse_args(argv)
     problem = output_file_problem(args.json, "--json") or output_dir_problem(args.out, "--out")

@@ -17,6 +17,8 @@ run cleanly with the bags finished. Discovery is localhost-only; --domain-id pic
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import signal
 import sys
 
@@ -37,7 +39,7 @@ from datetime import datetime  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import REPO, configure_ros_environment, exit_with, safe_child  # noqa: E402
+from _common import REPO, ArgumentParser, configure_ros_environment, exit_with, number, safe_child  # noqa: E402
 from infante_core.errors import InfanteError  # noqa: E402
 
 
@@ -68,7 +70,7 @@ def run_processes(scenario, controller: str, bag: Path, domain_id: int | None, r
         print(f"run_mission.py: {scenario.name}/{controller} cut short: {result.stop_reason}", file=sys.stderr)
     rtf_measured = result.real_time_factor if result.completed else float("nan")  # else: the bag tells
     return {"bag": bag, "real_time_factor": rtf_measured, "wall_time_s": result.wall_time_s, "sim_time_s": None,
-            "completed": result.completed, "stop_reason": result.stop_reason}
+            "completed": result.completed, "stop_reason": result.stop_reason, "health": result.health}
 
 
 def listen_problem(host: str, port: int) -> str:
@@ -143,15 +145,17 @@ def _readable_bag(bag: Path) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", help="a scenario name (see --list) or a YAML file")
     parser.add_argument("--controller", choices=["mpc", "gs", "both", "open_loop"], default="both")
     parser.add_argument("--processes", action="store_true", help="one process per node, DDS on loopback")
-    parser.add_argument("--rtf", type=float, default=None, help="paced at this real-time factor (default lockstep)")
+    parser.add_argument("--rtf", type=number(0.01, 1000.0), default=None,
+                        help="paced at this real-time factor (default lockstep)")
     parser.add_argument("--out", default="out", help="base output directory (default ./out)")
-    parser.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    parser.add_argument("--duration", type=number(0.1, 1e6, unit="s"), default=None,
+                        help="override the scenario's duration [s]")
     parser.add_argument("--mpc-preset", default=None, help="override the scenario's MPC preset (tuned, seed)")
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (0..101)")
+    parser.add_argument("--domain-id", type=number(0, 232, integer=True), default=None, help="ROS_DOMAIN_ID (0..232)")
     parser.add_argument("--executor", choices=["events", "single"], default="events")
     parser.add_argument("--compression", default="zstd", metavar="{zstd,zstd:LEVEL,lz4,none}",
                         help="bag chunk compression (default zstd at level 3: about a fifth of the disk; "
@@ -163,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--compare-laws", action="store_true",
                         help="also fly LOS, ILOS and ALOS on the pure core and compare them (guidance_laws.json)")
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    parser.add_argument("--domain-lock-fd", type=int, default=None, help=argparse.SUPPRESS)  # a caller's claim
     args = parser.parse_args(argv)
     stop = {"flag": False}
 
@@ -235,7 +240,14 @@ def main(argv: list[str] | None = None) -> int:
         run_dir.rmdir()
         return fail(str(exc))
     os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-    if chosen:
+    from infante_ros.discovery import adopt_claim, claim_domain, claim_fd, lock_path
+
+    adopted = args.domain_lock_fd is not None and adopt_claim(args.domain_lock_fd, args.domain_id)
+    if chosen and not adopted:  # (a caller that holds the domain has looked at it: a test, another script)
+        if claim_fd(args.domain_id) is None and not claim_domain(args.domain_id):  # another run holds it
+            run_dir.rmdir()
+            return fail(f"DDS domain {args.domain_id} is taken by another INFANTE run (it holds "
+                        f"{lock_path(args.domain_id)}); choose another --domain-id, or leave it out for a free one")
         taken = stack_on(args.domain_id)
         if taken:  # the other run goes on undisturbed: nothing of this one ever joined its domain
             run_dir.rmdir()
@@ -286,13 +298,34 @@ def main(argv: list[str] | None = None) -> int:
     for name, run in runs.items():
         print(f"bag ({name}): {run['bag']}")
     print(f"metrics: {run_dir / 'metrics.json'}")
-    if stop["flag"]:
-        return 130
-    cut = [name for name, run in runs.items() if not run.get("completed", True)]
-    if cut:
+    return verdict(runs, interrupted=stop["flag"])
+
+
+def verdict(runs: dict, interrupted: bool) -> int:
+    """The run's health per controller (one line each), then the exit code (infante_missions.verdict's table)."""
+    from infante_missions.verdict import EXIT_DEGRADED, EXIT_FAILED, exit_code
+
+    codes = []
+    for name, run in runs.items():
+        health = run.get("health")
+        if health is not None:
+            h = health
+            print(f"health ({name}): commands applied {h.commands_applied}, missed {h.commands_missed}, dropped "
+                  f"{h.commands_dropped}, rejected {h.commands_rejected}; safe command {h.safe_command_episodes} "
+                  f"episodes, {h.safe_command_s:g} s; controller safe commands {h.controller_safe_commands}; samples "
+                  f"refused as ahead {h.samples_refused_ahead}; steps on a stale sample {h.late_steps}")
+        codes.append(exit_code(run.get("completed", True), health, interrupted))
+    severity = {130: 3, EXIT_FAILED: 2, EXIT_DEGRADED: 1}  # interrupted, then failed, then degraded, then 0
+    code = max(codes, key=lambda c: severity.get(c, 0), default=0)
+    if code == EXIT_FAILED:
+        cut = [name for name, run in runs.items() if not run.get("completed", True)]
         print(f"run_mission.py: runs cut short: {', '.join(cut)} (see the report)", file=sys.stderr)
-        return 3
-    return 0
+    elif code == EXIT_DEGRADED:
+        for name, run in runs.items():
+            reasons = run["health"].degraded_reasons if run.get("health") is not None else []
+            if reasons:
+                print(f"run_mission.py: {name} degraded: {'; '.join(reasons)} (exit {EXIT_DEGRADED})", file=sys.stderr)
+    return code
 
 
 def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: dict, live: dict | None = None) -> dict:
@@ -310,7 +343,8 @@ def run_in_process_with_bar(scenario, controller: str, bag: Path, args, stop: di
     if not result.completed:
         print(f"run_mission.py: {scenario.name}/{controller} cut short: {result.stop_reason}", file=sys.stderr)
     return {"bag": bag, "real_time_factor": result.real_time_factor, "wall_time_s": result.wall_time_s,
-            "completed": result.completed, "stop_reason": result.stop_reason, "raw": result.raw}
+            "completed": result.completed, "stop_reason": result.stop_reason, "raw": result.raw,
+            "health": result.health}
 
 
 if __name__ == "__main__":

@@ -8,20 +8,24 @@ Nodes: sim, mpc, gs, guidance, recorder, open_loop (fixed command), live (the Fo
 Every node runs with use_sim_time except the simulator, which owns /clock. Discovery is
 localhost-only unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise; --domain-id picks a ROS_DOMAIN_ID.
 A node whose name already runs on the domain (a second stack) is refused before it joins: the
-run that is there goes on undisturbed.
+run that is there goes on undisturbed. (``run_mission.py --processes`` hands its nodes its claim
+on the domain, an inherited descriptor of the domain's lock file, with ``--domain-lock-fd``: a
+node that holds its run's claim need not look. Nothing else switches the look off.)
+Ctrl-C at any moment, SIGTERM, or the death of the process that started it: the node ends.
 """
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import importlib
 import os
-import signal
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import configure_ros_environment  # noqa: E402
+from _common import ArgumentParser, configure_ros_environment  # noqa: E402
 
 NODES = {
     "sim": "infante_sim.sim_node",
@@ -40,12 +44,13 @@ NODE_NAMES = {"sim": "infante_sim", "mpc": "infante_mpc", "gs": "infante_gs", "g
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("node", choices=sorted(NODES))
     parser.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
                         help="a ROS parameter (repeatable)")
     parser.add_argument("--params-file", metavar="YAML", help="a ROS 2 parameter file")
-    parser.add_argument("--domain-id", type=int, default=None)
+    parser.add_argument("--domain-id", default=None, help="ROS_DOMAIN_ID (0..232)")
+    parser.add_argument("--domain-lock-fd", type=int, default=None, help=argparse.SUPPRESS)  # run_mission.py's
     args = parser.parse_args(argv)
     configure_ros_environment(args.domain_id)
     ros_args = ["--ros-args"]
@@ -57,15 +62,12 @@ def main(argv: list[str] | None = None) -> int:
         ros_args += ["-p", item]
     if args.params_file:
         ros_args += ["--params-file", args.params_file]
-    domain = os.environ.get("ROS_DOMAIN_ID", "").strip() or "0"
-    if os.environ.get("INFANTE_DOMAIN_CHECKED") != domain:  # run_mission.py probed it for its own nodes
-        from infante_ros.discovery import stack_on
+    domain = int(os.environ.get("ROS_DOMAIN_ID", "").strip() or "0")  # (checked by configure_ros_environment)
+    from infante_ros.discovery import holds_claim, stack_on
 
+    if args.domain_lock_fd is None or not holds_claim(args.domain_lock_fd, domain):
         name = NODE_NAMES[args.node]
-        if not domain.isdigit():
-            print(f"start_node.py: ROS_DOMAIN_ID must be an integer, got {domain!r}", file=sys.stderr)
-            return 2
-        if name in [n.rsplit("/", 1)[-1] for n in stack_on(int(domain), want=name)]:
+        if name in [n.rsplit("/", 1)[-1] for n in stack_on(domain, want=name)]:
             print(f"start_node.py: DDS domain {domain} is taken: a node '{name}' already runs there (another "
                   "stack); choose another --domain-id", file=sys.stderr)
             return 2
@@ -74,10 +76,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    # a Ctrl-C before rclpy takes SIGINT over (while Python imports) ends the node too, quietly; a
-    # background job of a non-interactive shell inherits SIGINT ignored, which would lose it
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        sys.exit(130)
+    from _common import exit_with
+
+    exit_with(main)

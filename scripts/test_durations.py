@@ -9,6 +9,8 @@ Exit 2 when the log has no durations (run pytest with --durations=0).
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import json
 import re
@@ -16,15 +18,21 @@ import subprocess
 import sys
 from pathlib import Path
 
+from _common import ArgumentParser, output_file_problem  # noqa: E402
+
 REPO = Path(__file__).resolve().parent.parent
 LINE = re.compile(r"^\s*([0-9.]+)s (setup|call|teardown)\s+(\S+)\s*$")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("log", type=Path, help="a pytest log with the --durations=0 table")
     parser.add_argument("--out", type=Path, default=REPO / "tests" / "durations.json")
     args = parser.parse_args(argv)
+    problem = output_file_problem(str(args.out), "--out")
+    if problem:
+        print(f"test_durations.py: {problem}", file=sys.stderr)
+        return 2
     try:
         text = args.log.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
@@ -50,4 +58,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from _common import exit_with
+
+    exit_with(main)

@@ -11,6 +11,8 @@ See infante_sim.turning for what Table 2 gives, what is assumed, and what the mo
 
 from __future__ import annotations
 
+import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one line and exit 130
+
 import argparse
 import json
 import math
@@ -18,13 +20,14 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import exit_with, output_file_problem  # noqa: E402
+from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
 from infante_core.errors import InfanteError  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--rudder", type=float, default=0.2, help="held rudder [rad] (default 0.2, the seed's)")
+    parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--rudder", type=number(-0.6, 0.6, unit="rad"), default=0.2,
+                        help="held rudder [rad] (default 0.2, the seed's)")
     parser.add_argument("--params", help="plant parameter file (default: the package's)")
     parser.add_argument("--json", help="write the table as JSON")
     parser.add_argument("--write-munk-params", metavar="FILE", help="write the Munk-rescaled plant's parameters")

@@ -6,7 +6,9 @@ import os
 
 import pytest
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+from infante_ros.discovery import localhost_only  # noqa: E402
+
+localhost_only()  # every socket on the loopback (make test has it from scripts/env.sh already)
 
 
 @pytest.fixture(scope="session")
@@ -28,10 +30,20 @@ def domain_id() -> int:
         os.environ["ROS_DOMAIN_ID"] = str(domain)
     else:
         domain = pick_domain()
-    # this run probed the domain: node processes the tests start need not look for a second stack
-    # there (4 s each); the test of that look removes the variable
-    os.environ["INFANTE_DOMAIN_CHECKED"] = str(domain)
     return domain
+
+
+def claim_args(domain_id: int) -> tuple[list[str], tuple[int, ...]]:
+    """(``--domain-lock-fd N`` for a script, the descriptors to pass it): this run's claim on its domain.
+
+    A script started with them knows the domain was looked at and is held (start_node.py, run_mission.py),
+    and skips its own look for a second stack (4 s). Empty when this process holds no claim (a given
+    ROS_DOMAIN_ID that another process holds).
+    """
+    from infante_ros.discovery import claim_fd
+
+    fd = claim_fd(domain_id)
+    return (["--domain-lock-fd", str(fd)], (fd,)) if fd is not None else ([], ())
 
 
 class RosHarness:

@@ -22,6 +22,7 @@ FLOORS = {
 #: Modules that talk to ROS (rclpy or message types); every other module is pure core.
 ROS_MODULES = ("infante_ros.conversions", "infante_ros.cdr_templates", "infante_ros.cdr_inputs",
                "infante_ros.instant_messages", "infante_ros.qos", "infante_ros.parameters", "infante_ros.spin",
+               "infante_ros.publisher_guard",
                "infante_bag.live_view",
                "infante_ros.discovery", "infante_sim.sim_node", "infante_control.nodes.", "infante_bag.recorder_node",
                "infante_missions.stack", "infante_nav.nav_node")

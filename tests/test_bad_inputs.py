@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import claim_args
 
 REPO = Path(__file__).resolve().parent.parent
 RUN = str(REPO / "scripts" / "run_mission.py")
@@ -31,9 +32,11 @@ def _run_domain(domain_id):
 
 
 def call(*args, cwd=None, domain_id: int = 0) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id or RUN_DOMAIN[0]))
-    return subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True, timeout=120, env=env,
-                          cwd=cwd)
+    domain = domain_id or RUN_DOMAIN[0]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    claim, fds = claim_args(domain) if str(args[0]).endswith(("run_mission.py", "start_node.py")) else ([], ())
+    return subprocess.run([sys.executable, *map(str, args), *claim], capture_output=True, text=True, timeout=120,
+                          env=env, cwd=cwd, pass_fds=fds)
 
 
 def assert_one_line_error(done: subprocess.CompletedProcess, *needles: str) -> None:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import claim_args
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from infante_core.frames import euler_ned_to_enu, quaternion_from_euler
@@ -265,8 +266,9 @@ def test_killed_controller_process_leads_to_the_safe_command_and_a_readable_bag(
     ros.add(GuidanceNode(context=ros.context, parameter_overrides=sim_time + [
         Parameter(k, value=v) for k, v in plan["guidance"].items()]))
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id))
-    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "start_node.py"), "mpc"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    claim, fds = claim_args(ros.domain_id)
+    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "start_node.py"), "mpc", *claim], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=fds)
     try:
         sim = ros.add(SimNode(context=ros.context, parameter_overrides=[
             Parameter(k, value=v) for k, v in plan["sim"].items()]))

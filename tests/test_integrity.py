@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import claim_args
 from infante_core.samples import ActuatorSample, WaterVelocitySample
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -264,7 +265,8 @@ def test_a_silent_controller_loses_the_run(ros):
 
     sim = ros.add(SimNode(context=ros.context, parameter_overrides=[
         Parameter("initial_depth_m", value=10.0), Parameter("command_period_s", value=0.0),
-        Parameter("duration_s", value=20.0), Parameter("command_timeout_s", value=0.0)]))
+        Parameter("duration_s", value=20.0), Parameter("command_timeout_s", value=0.0),
+        Parameter("wait_for_first_command", value=False)]))  # (a controller that never answered: see below)
     assert ros.spin_until(lambda: sim.finished, 120)
     # at the first step past the 3 s bound, though the simulator takes 2 s of steps in one compiled call:
     # it goes back to the step that left the envelope (SimNode._step_burst), and the run ends there
@@ -316,7 +318,7 @@ def test_a_second_stack_refuses_to_start_on_a_taken_domain_and_the_first_goes_on
     assert first.context.ok()
     import os
 
-    env = {k: v for k, v in os.environ.items() if k != "INFANTE_DOMAIN_CHECKED"}  # the look is what is tested
+    env = dict(os.environ)  # no claim passed: the look is what is tested
     node = subprocess.run([sys.executable, str(REPO / "scripts" / "start_node.py"), "sim", "--domain-id",
                            str(ros.domain_id)], capture_output=True, text=True, timeout=120, env=env)
     assert node.returncode == 2 and "is taken" in node.stderr and "Traceback" not in node.stderr
@@ -388,9 +390,10 @@ def test_a_far_future_stamp_is_not_taken_as_log_time(ros, tmp_path):
 def test_scripts_refuse_bad_output_and_parameters_in_one_line(tmp_path, argv, says, domain_id):
     import os
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), INFANTE_DOMAIN_CHECKED=str(domain_id))
-    run = subprocess.run([sys.executable, str(REPO / "scripts" / argv[0]), *argv[1:]], capture_output=True,
-                         text=True, timeout=120, cwd=tmp_path, env=env)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    claim, fds = claim_args(domain_id) if argv[0] in ("run_mission.py", "start_node.py") else ([], ())
+    run = subprocess.run([sys.executable, str(REPO / "scripts" / argv[0]), *argv[1:], *claim], capture_output=True,
+                         text=True, timeout=120, cwd=tmp_path, env=env, pass_fds=fds)
     assert run.returncode == 2, (run.returncode, run.stderr[-500:])
     assert says in run.stderr and "Traceback" not in run.stderr, run.stderr[-500:]
     assert list(tmp_path.iterdir()) == []  # nothing made

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import claim_args
 
 from infante_bag.bag_reader import load_series, read_messages
 from infante_missions.metrics import fit_circle
@@ -130,9 +131,10 @@ def test_same_scenario_twice_gives_identical_payloads(ros, tmp_path):
 @pytest.mark.slow  # > 10 s; still part of make test
 def test_mission_runner_with_a_process_per_node(ros, tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id))
+    claim, fds = claim_args(ros.domain_id)
     result = subprocess.run([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "seed_mpc_pulse",
-                             "--controller", "gs", "--processes", "--duration", "40", "--out", str(tmp_path)],
-                            env=env, capture_output=True, text=True, timeout=300)
+                             "--controller", "gs", "--processes", "--duration", "40", "--out", str(tmp_path), *claim],
+                            env=env, capture_output=True, text=True, timeout=300, pass_fds=fds)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     run_dir = next(tmp_path.iterdir())
     assert (run_dir / "report.html").is_file() and (run_dir / "metrics.json").is_file()
@@ -203,16 +205,17 @@ def test_a_lockstep_run_has_no_wall_deadline_but_a_stall_stops_it(ros, tmp_path)
 
 @pytest.mark.slow  # > 10 s; still part of make test
 def test_a_run_of_processes_has_no_wall_deadline_but_a_stall_stops_it(tmp_path, domain_id):
-    """The same held simulator, each node its own process: the bag stops growing, and 5 s of wall time
-    later the run stops as stalled; every process is gone and its log is kept."""
+    """The same held simulator, each node its own process: its sim time (its status file) stops, and 5 s of
+    wall time later the run stops as stalled; every process is gone and its log and status are kept."""
     from infante_missions.stack import run_processes
 
     scenario = load_scenario("seed_mpc_pulse")
     result = run_processes(scenario, "gs", tmp_path / "b", REPO / "scripts" / "start_node.py", domain_id=domain_id,
                            stall_s=5.0, sim_overrides={"command_period_s": 0.05, "lockstep_hold_s": 3600.0})
-    assert not result.completed and result.stop_reason.startswith("stalled: the bag did not grow for 5 s")
+    assert not result.completed and result.stop_reason.startswith("stalled: sim time stayed at 0.05 s for 5 s")
     assert sorted(p.name for p in (tmp_path / "logs").iterdir()) == [
-        "gs_gs.log", "gs_guidance.log", "gs_recorder.log", "gs_sim.log"]
+        "gs_gs.log", "gs_gs_status.json", "gs_guidance.log", "gs_recorder.log", "gs_sim.log", "gs_sim_status.json"]
+    assert result.sim_time_s == pytest.approx(0.05) and result.health.commands_applied == 1
     assert (tmp_path / "b" / "metadata.yaml").is_file()  # the recorder finished its bag on SIGINT
 
 
@@ -226,7 +229,7 @@ def test_a_foreign_command_publisher_stops_the_run_naming_it(ros, tmp_path):
     foe = ros.add(Node("foe", context=ros.context))
     foe.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name, qos_from_spec(topics.ACTUATOR_COMMAND))
     result = run_in_process(short("circle_depth", 600.0), "gs", tmp_path / "b", domain_id=ros.domain_id)
-    assert not result.completed and "2 publishers on /infante/actuator_command" in result.stop_reason
+    assert not result.completed and "2 publishers have matched /infante/actuator_command" in result.stop_reason
     assert "/foe" in result.stop_reason
     assert (tmp_path / "b" / "metadata.yaml").is_file()  # the bag is finished all the same
 
@@ -247,10 +250,11 @@ def test_a_signal_while_it_gets_ready_ends_it_with_one_line(tmp_path, sig, domai
     import time
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    claim, fds = claim_args(domain_id)
     proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "circle_depth",
-                             "--controller", "both", "--out", str(tmp_path)], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT,
-                                                                                                signal.SIG_DFL))
+                             "--controller", "both", "--out", str(tmp_path), *claim], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, pass_fds=fds,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(0.8)  # past the interpreter's start; the domain probe alone listens for a second after it
     proc.send_signal(getattr(signal, sig))
     out, err = proc.communicate(timeout=300)
@@ -270,9 +274,10 @@ def test_a_signal_ends_a_mission_cleanly_with_the_report_of_what_ran(tmp_path, s
     import time
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    claim, fds = claim_args(domain_id)
     proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--scenario", "circle_depth",
-                             "--controller", "both", "--out", str(tmp_path)], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                             "--controller", "both", "--out", str(tmp_path), *claim], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, pass_fds=fds)
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and not list(tmp_path.glob("*/bag_mpc/*.mcap")):
         time.sleep(0.2)

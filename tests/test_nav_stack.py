@@ -98,7 +98,8 @@ def test_a_second_imu_publisher_stops_the_run_naming_it(ros, tmp_path):
     foe.create_publisher(Imu, topics.IMU.name, qos_from_spec(topics.IMU))
     scenario = dataclasses.replace(load_scenario("nav_pressure_outliers"), duration_s=600.0)
     result = run_in_process(scenario, "gs", tmp_path / "b", domain_id=ros.domain_id)
-    assert not result.completed and "2 publishers on /infante/imu" in result.stop_reason
+    # the estimator's guard (DDS's matched count) or the simulator's look at the graph: either names it
+    assert not result.completed and "publishers" in result.stop_reason and "/infante/imu" in result.stop_reason
     assert "/foe" in result.stop_reason
 
 

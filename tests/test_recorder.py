@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from conftest import claim_args
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -58,10 +59,11 @@ def _start_recorder(bag: Path, domain: int) -> subprocess.Popen:
     """A recorder process flushing every 0.25 s wall, with chunks too large (64 MiB) to ever fill
     in these runs: whatever reaches the file before a kill got there by the flush timer alone."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    claim, fds = claim_args(domain)
     return subprocess.Popen([sys.executable, str(REPO / "scripts" / "start_node.py"), "recorder",
                              "--param", f"bag:={bag}", "--param", "flush_period_s:=0.25",
-                             "--param", f"chunk_size_bytes:={64 << 20}"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                             "--param", f"chunk_size_bytes:={64 << 20}", *claim],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, pass_fds=fds)
 
 
 def _paced_run(ros, seconds_before: float, proc: subprocess.Popen):

@@ -41,7 +41,7 @@ class EchoController(Node):
 
 def make_sim(ros, **overrides):
     params = {"dt_s": 0.01, "command_period_s": 0.1, "duration_s": 2.0, "wait_for_subscribers": 1,
-              "initial_depth_m": 10.0}
+              "initial_depth_m": 10.0, "wait_for_first_command": False}
     params.update(overrides)
     return ros.add(SimNode(context=ros.context,
                            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]))

@@ -72,7 +72,7 @@ class LiveViewNode(Node):
             raise InputError(f"live view: cannot listen on {host}:{self.get_parameter('port').value} ({exc})") from None
         self.port = self.server.port
         self.latched: dict[str, tuple[bytes, int]] = {}  # transient-local topic -> (latest message, log time)
-        self._latched_topics = {spec.name for spec in specs if spec.durability == "transient_local"}
+        self._latched_topics = {spec.name for spec in specs if spec.latched}
         self._last_time_ns = -TIME_PERIOD_NS
         self.replayed = 0
         definitions = MessageDefinitions()
@@ -84,8 +84,8 @@ class LiveViewNode(Node):
                 context=self.context_)
             self.channels[spec.name] = (channel, stamp_offset(spec.msgtype, schema_text))
             self.create_subscription(message_class(spec.msgtype), spec.name,
-                                     lambda data, topic=spec.name: self._forward(topic, data), qos_from_spec(spec),
-                                     raw=True)
+                                     lambda data, topic=spec.name: self._forward(topic, data),
+                                     qos_from_spec(spec, any_writer=True), raw=True)
         self.forwarded = 0
         self.get_logger().info(f"live view: ws://{host}:{self.port} ({len(self.channels)} topics; in Foxglove: "
                                "Open connection -> Foxglove WebSocket)")

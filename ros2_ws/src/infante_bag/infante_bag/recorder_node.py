@@ -127,7 +127,7 @@ class RecorderNode(Node):
         self.received[spec.name] = 0
         self._recorded[spec.name] = self.create_subscription(
             message_class(spec.msgtype), spec.name, functools.partial(self._on_message, spec.name),
-            qos_from_spec(spec, depth=RECORD_DEPTH), raw=True)
+            qos_from_spec(spec, depth=RECORD_DEPTH, any_writer=True), raw=True)
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():

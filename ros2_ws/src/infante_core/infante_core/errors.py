@@ -26,3 +26,24 @@ class InputError(InfanteError, ValueError):
     >>> issubclass(InputError, ValueError), isinstance(InputError("x"), InfanteError)
     (True, True)
     """
+
+
+def printable(text, limit: int = 80) -> str:
+    r"""``text`` (a string from the wire) as a log line may show it: quoted, control characters escaped, cut.
+
+    A newline, a carriage return, an ANSI escape or a NUL in a field someone else wrote would
+    otherwise forge log lines or repaint a terminal; ``repr`` escapes them all. At most ``limit``
+    characters of the text are shown.
+
+    Examples
+    --------
+    >>> printable("mpc")
+    "'mpc'"
+    >>> printable("gs\n[ERROR] forged\x1b[2J\x00")
+    "'gs\\n[ERROR] forged\\x1b[2J\\x00'"
+    >>> printable("x" * 100, limit=5)
+    "'xxxxx'... (100 characters)"
+    """
+    text = str(text)
+    shown = repr(text[:limit])
+    return shown if len(text) <= limit else f"{shown}... ({len(text)} characters)"

@@ -41,6 +41,11 @@ TABLE_ROWS = (
     ("solve_time_us_p99", "controller step p99 [us]", "{:.0f}"),
     ("late_steps", "controller steps on a stale sample", "{:.0f}"),
     ("real_time_factor", "stack real-time factor", "{:.1f}"),
+    ("health_commands_missed", "commands missed (lockstep instants stepped without one)", "{:.0f}"),
+    ("health_commands_dropped", "commands dropped for their stamp during the run", "{:.0f}"),
+    ("health_safe_command_s", "safe command flown [s]", "{:.2f}"),
+    ("health_controller_safe_commands", "controller safe commands", "{:.0f}"),
+    ("health_samples_refused_ahead", "controller samples refused as ahead of its clock", "{:.0f}"),
     ("drift_final_pct", "navigation: drift at the end [% of distance]", "{:.3f}"),
     ("drift_max_pct", "navigation: largest drift [% of distance]", "{:.3f}"),
     ("horizontal_error_max_m", "navigation: largest horizontal error [m]", "{:.2f}"),
@@ -332,6 +337,10 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
             m["real_time_factor"] = float(s.odometry["t"][-1]) / float(run["wall_time_s"])
         m["completed"] = bool(run.get("completed", True))
         m["stop_reason"] = str(run.get("stop_reason", ""))
+        health = run.get("health")
+        if health is not None:  # what the nodes counted about the run (infante_missions.verdict)
+            m.update({f"health_{key}": value for key, value in health.as_dict().items()})
+            m["health_degraded"] = "; ".join(health.degraded_reasons)
         metrics[name], series[name] = m, s
     figures = comparison_figures(series, out_dir / "figures", fin_limit, scenario.name)
     table = format_table(metrics)

@@ -33,7 +33,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from infante_bag.recorder_node import RecorderNode
 from infante_missions.scenario import Scenario, stack_parameters
+from infante_missions.verdict import RunHealth
 from infante_ros.spin import WallChunkSpinner, long_lived_frozen
+from infante_ros.status_file import read_status_file
 from infante_sim.sim_node import SimNode
 
 #: Wall time without progress of sim time after which a run is stalled and stops [s].
@@ -67,8 +69,15 @@ class StackResult:
     stop_reason: str = ""
     lost: str = ""
     late_steps: int = 0
+    #: what the nodes counted about the run (dropped and missed commands, the safe command, refused samples)
+    health: RunHealth = dataclasses.field(default_factory=RunHealth)
     #: with ``keep_series``: the recorded series topics' messages (load_series(bag, raw=...)); else None
     raw: dict | None = dataclasses.field(default=None, repr=False)
+
+    @property
+    def degraded(self) -> bool:
+        """The run flew but not as asked (the safe command flew, commands were missed or dropped)."""
+        return bool(self.health.degraded_reasons)
 
     @property
     def real_time_factor(self) -> float:
@@ -191,8 +200,9 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
                 if sim.sim.time > progress_time:
                     progress_at, progress_time = now, sim.sim.time
                 elif now - progress_at > stall_s:
+                    holding = " (holding at t = 0 for the first command)" if sim.first_command_pending else ""
                     stop_reason = (f"stalled: sim time stayed at {sim.sim.time:.2f} s of {scenario.duration_s:g} s "
-                                   f"for {stall_s:g} s of wall time")
+                                   f"for {stall_s:g} s of wall time{holding}")
                     break
                 if now >= deadline:
                     stop_reason = (f"wall deadline of {timeout_s:.0f} s reached at sim time {sim.sim.time:.2f} s "
@@ -200,6 +210,10 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
                     break
                 if should_stop is not None and should_stop():
                     stop_reason = f"stopped on request at sim time {sim.sim.time:.2f} s"
+                    break
+                intruded = _interference(nodes)
+                if intruded:
+                    stop_reason = intruded
                     break
                 if "recorder" in nodes and nodes["recorder"].failure:
                     stop_reason = f"the recorder stopped at sim time {sim.sim.time:.2f} s: {nodes['recorder'].failure}"
@@ -215,6 +229,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         while time.monotonic() < end:
             spinner.spin_once(timeout_sec=0.02)
         recorder = nodes.get("recorder")
+        control = nodes.get("controller")
+        health = RunHealth.from_counts(sim.status(), control.status() if hasattr(control, "status") else {})
         result = StackResult(
             scenario=scenario.name, controller=controller, bag=bag, sim_time_s=sim.sim.time, wall_time_s=wall,
             steps=sim.sim.steps, diverged=sim.diverged,
@@ -222,7 +238,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             missed_commands=sim.missed_commands, rejected_commands=sim.sim.rejected_commands,
             completed=not (stop_reason or sim.diverged or sim.interference or sim.lost),
             stop_reason=stop_reason or sim.lost or sim.interference or sim.diverged, lost=sim.lost,
-            late_steps=getattr(nodes.get("controller"), "late_steps", 0))
+            late_steps=getattr(nodes.get("controller"), "late_steps", 0), health=health)
         return result
     finally:
         recorder = nodes.get("recorder")
@@ -238,6 +254,15 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         rclpy.try_shutdown(context=context)
 
 
+def _interference(nodes: dict) -> str:
+    """The first node's ``interference`` (a second publisher on one of its inputs), named; "" for none."""
+    for name, node in nodes.items():
+        reason = getattr(node, "interference", "")
+        if reason:
+            return f"{name}: {reason}"
+    return ""
+
+
 def _last_error(log: Path) -> str:
     """The last ERROR line of a node's log (else its last line), without the logger's prefix."""
     try:
@@ -250,25 +275,35 @@ def _last_error(log: Path) -> str:
     return line.split("]: ", 1)[-1] if "]: " in line else line
 
 
-def _bag_bytes(bag: Path) -> int:
+#: Wall time a process-per-node run gives its nodes to come up, join and answer the first instant [s]
+#: (a loaded machine imports and loads the compiled kernels slowly; the stall timer starts after it).
+START_S = 180.0
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child, between fork and exec
+    """The child gets SIGTERM when the process that started it dies, however it dies (Linux's PR_SET_PDEATHSIG)."""
+    import ctypes
+
     try:
-        return sum(f.stat().st_size for f in Path(bag).glob("*.mcap"))
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
     except OSError:
-        return 0
+        pass
 
 
 def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path, domain_id: int | None = None,
                   rtf: float | None = None, should_stop: Callable[[], bool] | None = None,
                   compression: str = "zstd", live: dict | None = None, stall_s: float = STALL_S,
-                  sim_overrides: dict | None = None) -> StackResult:
+                  sim_overrides: dict | None = None, start_s: float = START_S) -> StackResult:
     """Each node its own process (``launcher``: scripts/start_node.py), DDS between them; waits for the simulator.
 
     Every node's output goes to ``<bag's directory>/logs/<controller>_<node>.log`` (a file, never an
-    unread pipe: a node that logs 64 KiB into a pipe nobody reads blocks). Progress is the bag
-    growing (the recorder flushes every 0.5 s of wall time while messages flow): no growth for
-    ``stall_s`` of wall time stops the run as stalled. A node that exits early raises RuntimeError
-    naming it and its last error line. Sim time is not watched here: ``sim_time_s`` is the scenario's duration
-    for a run that completed, NaN for one cut short (the bag has how far it got).
+    unread pipe: a node that logs 64 KiB into a pipe nobody reads blocks). The simulator and the
+    controller keep status files beside them (:mod:`infante_ros.status_file`): the run's progress is
+    the simulator's sim time there, and its counts are the run's :class:`RunHealth`. The nodes have
+    ``start_s`` of wall time to come up and answer the first instant (the simulator holds at t = 0
+    until then); from then on no progress of sim time for ``stall_s`` stops the run as stalled. A
+    node that exits early raises RuntimeError naming it and its last error line. Every node gets
+    SIGTERM if this process dies, however (PR_SET_PDEATHSIG), so none outlives the run.
     """
     plan = stack_parameters(scenario, controller, str(bag), compression)
     plan["sim"].update(sim_overrides or {})
@@ -281,19 +316,29 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["INFANTE_DOMAIN_CHECKED"] = env.get("ROS_DOMAIN_ID", "")  # the caller probed it: the nodes need not
     procs: dict[str, subprocess.Popen] = {}
     logs: dict[str, Path] = {}
     log_dir = Path(bag).parent / "logs"
     log_dir.mkdir(exist_ok=True)
+    status = {key: log_dir / f"{controller}_{key}_status.json" for key in ("sim", "mpc", "gs") if key in plan}
+    for key, path in status.items():
+        path.unlink(missing_ok=True)
+        plan[key]["status_file"] = str(path)
+    # the nodes share this run's claim on the domain (an inherited descriptor of its lock file): each knows the
+    # run has looked at the domain and holds it, and need not look for a second stack itself (4 s)
+    from infante_ros.discovery import claim_fd
+
+    claim = claim_fd(int(env.get("ROS_DOMAIN_ID", "-1") or -1))
+    claimed = ["--domain-lock-fd", str(claim)] if claim is not None else []
 
     def launch(node: str, params: dict) -> subprocess.Popen:
-        args = [sys.executable, str(launcher), node]
+        args = [sys.executable, str(launcher), node, *claimed]
         for key, value in params.items():
             args += ["--param", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
         logs[node] = log_dir / f"{controller}_{node}.log"
         with open(logs[node], "wb") as log:
-            return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+            return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                    preexec_fn=_die_with_parent, pass_fds=(claim,) if claim is not None else ())
 
     start = time.perf_counter()
     stop_reason, sim_rc = "", None
@@ -302,19 +347,31 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
             if key in plan:
                 procs[key] = launch(key, plan[key])
         procs["sim"] = launch("sim", plan["sim"])
-        grown_at, size = time.monotonic(), -1
+        began = time.monotonic()
+        progress_at, progress_time, running = began, -1.0, False
         while procs["sim"].poll() is None:
             time.sleep(0.2)
             now = time.monotonic()
             if should_stop is not None and should_stop():
                 stop_reason = "stopped on request"
                 break
-            current = _bag_bytes(bag)
-            if current != size:
-                grown_at, size = now, current
-            elif now - grown_at > stall_s:
-                stop_reason = f"stalled: the bag did not grow for {stall_s:g} s of wall time"
-                break
+            state = read_status_file(status["sim"])
+            if not running:
+                running = bool(state.get("started")) and not state.get("holding_for_first_command")
+                if running:
+                    progress_at = now
+                elif now - began > start_s:
+                    what = ("holding at t = 0: no controller answered its first instant" if state.get("started")
+                            else "waiting for its readers (the controller, guidance and recorder)")
+                    stop_reason = f"the run did not start within {start_s:g} s of wall time: the simulator was {what}"
+                    break
+            else:
+                sim_time = float(state.get("sim_time_s", progress_time))
+                if sim_time > progress_time:
+                    progress_at, progress_time = now, sim_time
+                elif now - progress_at > stall_s:
+                    stop_reason = f"stalled: sim time stayed at {progress_time:.2f} s for {stall_s:g} s of wall time"
+                    break
             for key, proc in procs.items():
                 if key != "sim" and proc.poll() is not None:
                     raise RuntimeError(f"node '{key}' exited early (code {proc.returncode}): "
@@ -337,7 +394,11 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
     elif sim_rc not in (0, None):
         raise RuntimeError(f"the simulator process failed (code {sim_rc}): {_last_error(logs['sim'])} "
                            f"(log: {logs['sim']})")
+    final = read_status_file(status["sim"])
+    health = RunHealth.from_counts(final, read_status_file(status[controller]) if controller in status else {})
     return StackResult(scenario=scenario.name, controller=controller, bag=bag,
-                       sim_time_s=scenario.duration_s if not stop_reason else math.nan, wall_time_s=wall,
-                       steps=0, diverged="", recorded={}, missed_commands=0, rejected_commands=0,
-                       completed=not stop_reason, stop_reason=stop_reason, lost=lost)
+                       sim_time_s=float(final.get("sim_time_s", math.nan)), wall_time_s=wall,
+                       steps=int(final.get("steps", 0)), diverged=str(final.get("diverged") or ""), recorded={},
+                       missed_commands=health.commands_missed, rejected_commands=health.commands_rejected,
+                       completed=not stop_reason, stop_reason=stop_reason, lost=lost, health=health,
+                       late_steps=health.late_steps)

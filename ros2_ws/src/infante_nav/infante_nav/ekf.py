@@ -30,9 +30,11 @@ measurements correct it:
 
 Each measurement passes a Mahalanobis gate first (robot_localization's rule: rejected when
 innovation' S^-1 innovation >= threshold^2, the threshold in standard deviations); a sensor whose
-readings are all rejected for ``reacquire_after`` in a row is taken again with its states'
-covariance widened to its innovation (the filter, not the sensor, was wrong: a long dropout
-or a fix after a long dead reckoning).
+readings have all been rejected for a span of time (:class:`GateSettings`' ``reacquire_span_s``) is
+taken again, with its states' covariance widened to the innovation, only when the rejected readings
+of that span agree with each other (:func:`readings_agree`): the filter, not the sensor, was wrong
+(a long dropout, a fix after a long dead reckoning). A burst of forged readings spans no time, and
+readings that scatter are outliers; neither can force the filter.
 
 Anchored on robot_localization's EKF (its per-sensor fusion and rejection thresholds) and on
 Fossen (2021, ch. 14, aided inertial navigation); robot_localization itself is not on PyPI.
@@ -40,7 +42,9 @@ Fossen (2021, ch. 14, aided inertial navigation); robot_localization itself is n
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -86,6 +90,10 @@ class FilterNoise:
     atmosphere_pa: float                 # Pa
     gnss_horizontal_noise: float         # m
     gravity: float = 9.81                # m/s^2
+    dvl_rate_hz: float = 5.0             # Hz: how often the DVL reads (its stamps advance by 1 / rate)
+    pressure_rate_hz: float = 10.0       # Hz
+    gnss_rate_hz: float = 1.0            # Hz
+    gnss_antenna_depth_max: float = 0.3  # m: deeper than this the antenna is under water (no fix)
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
@@ -93,7 +101,7 @@ class FilterNoise:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InputError(f"filter noise '{field.name}' must be a finite number >= 0, got {value!r}")
         for name in ("imu_rate_hz", "water_density", "gravity", "pressure_noise_pa", "heading_noise",
-                     "gnss_horizontal_noise"):
+                     "gnss_horizontal_noise", "dvl_rate_hz", "pressure_rate_hz", "gnss_rate_hz"):
             if getattr(self, name) <= 0:
                 raise InputError(f"filter noise '{name}' must be > 0, got {getattr(self, name)!r}")
 
@@ -108,29 +116,90 @@ class FilterNoise:
                    s.imu.accel_noise_density, s.imu.accel_bias_random_walk, s.imu.accel_bias_initial,
                    s.ahrs.roll_pitch_noise, s.ahrs.heading_noise, s.ahrs.heading_bias, s.dvl.scale_noise,
                    s.dvl.offset_noise, s.pressure.noise_pa, s.pressure.water_density, s.pressure.atmosphere,
-                   s.gnss.horizontal_noise)
+                   s.gnss.horizontal_noise, dvl_rate_hz=s.dvl.rate_hz, pressure_rate_hz=s.pressure.rate_hz,
+                   gnss_rate_hz=s.gnss.rate_hz, gnss_antenna_depth_max=s.gnss.antenna_depth_max)
 
 
 @dataclasses.dataclass(frozen=True)
 class GateSettings:
-    """One sensor's Mahalanobis gate: ``threshold`` [standard deviations], ``reacquire_after`` [readings]."""
+    """One sensor's Mahalanobis gate and when a rejected sensor is taken again.
+
+    ``threshold`` [standard deviations]: a reading whose innovation' S^-1 innovation is at least
+    threshold^2 is rejected. ``reacquire_span_s`` [s of sim time]: a sensor whose readings have
+    all been rejected for at least this long is taken again, but only if the rejected readings of
+    the last ``reacquire_span_s`` agree with each other (their innovations lie on one straight line in
+    time to the sensor's own noise: a chi-square test at 99.9 %) and there are at least
+    :data:`REACQUIRE_MIN_READINGS` of them. A burst of readings, however many, spans no time; readings
+    that scatter are outliers, not a filter that went wrong.
+    """
 
     threshold: float
-    reacquire_after: int
+    reacquire_span_s: float
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.threshold) and self.threshold > 0):
+        if not (isinstance(self.threshold, (int, float)) and math.isfinite(self.threshold) and self.threshold > 0):
             raise InputError(f"gate threshold must be > 0 standard deviations, got {self.threshold!r}")
-        if isinstance(self.reacquire_after, bool) or int(self.reacquire_after) != self.reacquire_after \
-                or self.reacquire_after < 1:
-            raise InputError(f"gate reacquire_after must be a whole number >= 1, got {self.reacquire_after!r}")
+        if isinstance(self.reacquire_span_s, bool) or not isinstance(self.reacquire_span_s, (int, float)) \
+                or not (math.isfinite(self.reacquire_span_s) and self.reacquire_span_s > 0):
+            raise InputError(f"gate reacquire_span_s must be a time > 0 s, got {self.reacquire_span_s!r}")
 
 
-#: Defaults: 5 sigma for every sensor (robot_localization leaves its thresholds to the user);
-#: the pressure sensor is taken again after 5 s of rejections, the DVL after 5 s, the AHRS
-#: after 1 s, GNSS after 5 fixes.
-DEFAULT_GATES = {"dvl": GateSettings(5.0, 25), "pressure": GateSettings(5.0, 50), "heading": GateSettings(5.0, 100),
-                 "gnss": GateSettings(5.0, 5)}
+#: Defaults: 5 sigma for every sensor (robot_localization leaves its thresholds to the user); a
+#: sensor is taken again after 5 s of rejected readings that agree (the DVL, the pressure sensor, GNSS:
+#: 25, 50 and 5 or 6 readings), the AHRS heading after 1 s (100 readings).
+DEFAULT_GATES = {"dvl": GateSettings(5.0, 5.0), "pressure": GateSettings(5.0, 5.0),
+                 "heading": GateSettings(5.0, 1.0), "gnss": GateSettings(5.0, 5.0)}
+#: Fewest rejected readings within the span that a re-acquisition is judged on (a line through two
+#: points fits any two readings).
+REACQUIRE_MIN_READINGS = 4
+#: The agreement test's confidence: the rejected readings' scatter about their line, against the
+#: chi-square quantile of that confidence.
+REACQUIRE_CONFIDENCE = 0.999
+
+
+@functools.lru_cache(maxsize=256)
+def _agreement_bound(dof: int) -> float:
+    """The chi-square quantile at :data:`REACQUIRE_CONFIDENCE` for ``dof`` degrees of freedom."""
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(REACQUIRE_CONFIDENCE, dof))
+
+
+def readings_agree(times: np.ndarray, innovations: np.ndarray, variances: np.ndarray) -> tuple[bool, np.ndarray]:
+    """Whether rejected readings agree with each other, and the innovation their line gives at the last time.
+
+    ``times`` (K,) [s], ``innovations`` (K, m), ``variances`` (K, m): each reading's noise variance per
+    component (the diagonal of its R). The innovations are fitted, per component, with a straight line
+    in time (least squares, weighted by 1 / variance); the readings agree when the weighted squared
+    residuals sum to no more than the chi-square quantile for m (K - 2) degrees of freedom. A constant
+    offset (a position jump, a sensor back after a dropout the filter drifted through) or a slow drift
+    agrees; readings that scatter beyond their noise do not.
+
+    Examples
+    --------
+    >>> t = np.arange(10) * 0.2
+    >>> offset = np.full((10, 1), 3.0)                    # a filter 3 m off, readings 0.01 m apart
+    >>> agree, now = readings_agree(t, offset, np.full((10, 1), 0.01 ** 2))
+    >>> bool(agree), round(float(now[0]), 6)
+    (True, 3.0)
+    >>> scattered = np.array([[3.0], [-3.0]] * 5)         # two sources, 6 m apart
+    >>> bool(readings_agree(t, scattered, np.full((10, 1), 0.01 ** 2))[0])
+    False
+    """
+    K, m = innovations.shape
+    if K < 3:
+        return False, innovations[-1].copy()
+    tau = times - times[-1]  # the fit's origin at the last reading: its intercept is the innovation now
+    chi2_sum, now = 0.0, np.empty(m)
+    for j in range(m):
+        weight = 1.0 / variances[:, j]
+        A = np.column_stack([np.ones(K), tau]) * np.sqrt(weight)[:, None]
+        b = innovations[:, j] * np.sqrt(weight)
+        coef, *_ = np.linalg.lstsq(A, b, rcond=None)
+        residual = b - A @ coef
+        chi2_sum += float(residual @ residual)
+        now[j] = coef[0]
+    return chi2_sum <= _agreement_bound(m * (K - 2)), now
 
 
 @dataclasses.dataclass(frozen=True)
@@ -196,7 +265,9 @@ class NavigationFilter:
         self.euler = (0.0, 0.0, float(self.x[PSI]))  # roll and pitch: the last AHRS's
         self.rate_body = np.zeros(3)  # the last bias-corrected angular rate [rad/s]
         self.counts = {name: GateCounts() for name in self.gates}
-        self._rejected_in_a_row = {name: 0 for name in self.gates}
+        #: per sensor, the rejected readings of the current run (time, innovation, noise variances), the last span
+        self._rejected_run = {name: collections.deque() for name in self.gates}
+        self._rejected_since: dict[str, float] = {}  # when each sensor's current run of rejections began [s]
         self.last_nis: dict[str, float] = {}
 
     # ------------------------------------------------------------------ prediction
@@ -226,7 +297,14 @@ class NavigationFilter:
 
     # ------------------------------------------------------------------ corrections
     def _update(self, sensor: str, innovation: np.ndarray, H: np.ndarray, R: np.ndarray) -> bool:
-        """One gated correction; True when fused (possibly after a re-acquisition)."""
+        """One gated correction at the filter's time; True when fused (possibly after a re-acquisition).
+
+        A rejected reading is kept (its time, innovation and noise) while the sensor's readings are
+        rejected in a row; once they span the gate's ``reacquire_span_s`` and those of the last span
+        agree (:func:`readings_agree`), the measured states' covariance is widened by the square of
+        the innovation their line gives now, and the reading is fused: the filter, not the sensor,
+        was wrong (a long dropout, a fix after a long dead reckoning).
+        """
         try:
             S_inv, nis = compiled_ekf.innovation_test(self.P, H, R, innovation)
         except np.linalg.LinAlgError:  # pragma: no cover - S is a covariance plus a positive R
@@ -235,34 +313,53 @@ class NavigationFilter:
         gate = self.gates[sensor]
         counts = self.counts[sensor]
         if nis >= gate.threshold ** 2:
-            self._rejected_in_a_row[sensor] += 1
-            if self._rejected_in_a_row[sensor] <= gate.reacquire_after:
+            run = self._rejected_run[sensor]
+            self._rejected_since.setdefault(sensor, self.time)
+            run.append((self.time, innovation.copy(), np.diag(R).copy()))
+            while self.time - run[0][0] > gate.reacquire_span_s + 1e-9:  # the last span's readings only
+                run.popleft()
+            spanned = self.time - self._rejected_since[sensor] >= gate.reacquire_span_s - 1e-9
+            agree, now = False, innovation
+            if spanned and len(run) >= REACQUIRE_MIN_READINGS:
+                agree, now = readings_agree(np.array([r[0] for r in run]), np.array([r[1] for r in run]),
+                                            np.array([r[2] for r in run]))
+            if not agree:
                 self.counts[sensor] = dataclasses.replace(counts, rejected=counts.rejected + 1)
                 return False
-            # re-acquisition: widen the measured states' covariance to the innovation, then fuse
-            for row, value in zip(H, innovation):
+            # re-acquisition: widen the measured states' covariance to the innovation the readings agree on
+            for row, value in zip(H, now):
                 states = np.nonzero(row)[0]
                 self.P[states, states] += value ** 2
             S_inv, _ = compiled_ekf.innovation_test(self.P, H, R, innovation)
             counts = dataclasses.replace(counts, reacquired=counts.reacquired + 1)
-        self._rejected_in_a_row[sensor] = 0
+        self._rejected_run[sensor].clear()
+        self._rejected_since.pop(sensor, None)
         compiled_ekf.fuse(self.x, self.P, H, R, S_inv, innovation)  # Joseph form: stays symmetric positive
         self.counts[sensor] = dataclasses.replace(counts, fused=counts.fused + 1)
         return True
 
-    def correct_dvl(self, velocity_body) -> bool:
-        """A DVL bottom-track velocity [m/s] (body FRD); True when fused."""
+    def correct_dvl(self, velocity_body, sigma_mps: float | None = None) -> bool:
+        """A DVL bottom-track velocity [m/s] (body FRD); True when fused.
+
+        Its sigma per axis is the datasheet's ``hypot(scale |v|, offset)``, or ``sigma_mps`` (what the
+        reading says of itself) when that is larger: never lower than the configuration.
+        """
         z = np.asarray(velocity_body, dtype=float).reshape(-1)
         if z.shape != (3,) or not np.isfinite(z).all():
             raise InputError(f"DVL velocity must be 3 finite numbers [m/s], got {velocity_body!r}")
         n = self.noise
         sigma = math.hypot(n.dvl_scale_noise * float(np.linalg.norm(z)), n.dvl_offset_noise)
+        if sigma_mps is not None and math.isfinite(sigma_mps):
+            sigma = max(sigma, float(sigma_mps))
         H = np.zeros((3, N_STATES))
         H[:, VEL] = np.eye(3)
         return self._update("dvl", z - self.x[VEL], H, np.eye(3) * max(sigma, 1e-4) ** 2)
 
-    def correct_pressure(self, pressure_pa: float) -> bool:
-        """An absolute pressure [Pa]; its depth (p - p_atm) / (rho g) corrects D. True when fused."""
+    def correct_pressure(self, pressure_pa: float, sigma_pa: float | None = None) -> bool:
+        """An absolute pressure [Pa]; its depth (p - p_atm) / (rho g) corrects D. True when fused.
+
+        Its sigma is the datasheet's, or ``sigma_pa`` (what the reading says) when that is larger.
+        """
         if not math.isfinite(pressure_pa):
             raise InputError(f"pressure must be finite [Pa], got {pressure_pa!r}")
         n = self.noise
@@ -270,7 +367,10 @@ class NavigationFilter:
         depth = n.depth_from_pressure(pressure_pa)
         H = np.zeros((1, N_STATES))
         H[0, 2] = 1.0
-        variance = (n.pressure_noise_pa / rho_g) ** 2
+        sigma = n.pressure_noise_pa
+        if sigma_pa is not None and math.isfinite(sigma_pa):
+            sigma = max(sigma, float(sigma_pa))
+        variance = (sigma / rho_g) ** 2
         return self._update("pressure", np.array([depth - self.x[2]]), H, np.array([[variance]]))
 
     def correct_heading(self, heading_rad: float) -> bool:
@@ -283,8 +383,13 @@ class NavigationFilter:
         return self._update("heading", np.array([innovation]), H, np.array([[self.noise.heading_noise ** 2]]))
 
     def correct_gnss(self, north_m: float, east_m: float, sigma_m: float | None = None) -> bool:
-        """A GNSS fix as a NED offset from the datum [m] (sigma per axis; the datasheet's by default)."""
-        sigma = self.noise.gnss_horizontal_noise if sigma_m is None else float(sigma_m)
+        """A GNSS fix as a NED offset from the datum [m]; its sigma per axis the datasheet's, or ``sigma_m`` if larger.
+
+        A fix can say it is worse than the datasheet, never better: a message that claims 1 cm is
+        taken at the configured figure.
+        """
+        floor = self.noise.gnss_horizontal_noise
+        sigma = floor if sigma_m is None else max(floor, float(sigma_m))
         if not (math.isfinite(north_m) and math.isfinite(east_m) and math.isfinite(sigma) and sigma > 0):
             raise InputError(f"GNSS fix must be finite with a sigma > 0, got ({north_m!r}, {east_m!r}, {sigma!r})")
         H = np.zeros((2, N_STATES))

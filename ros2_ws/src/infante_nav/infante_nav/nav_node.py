@@ -34,7 +34,7 @@ from sensor_msgs.msg import FluidPressure, Imu, NavSatFix
 from tf2_msgs.msg import TFMessage
 
 from infante_msgs.msg import DepthStamped
-from infante_nav.ekf import FilterNoise, GateSettings
+from infante_nav.ekf import DEFAULT_GATES, FilterNoise, GateSettings
 from infante_nav.navigator import Navigator
 from infante_ros import topics
 from infante_ros.conversions import (
@@ -46,7 +46,8 @@ from infante_ros.conversions import (
     pressure_from_ros,
     transform_from_odometry,
 )
-from infante_ros.parameters import float_range, guard_parameters, int_range, load_from_parameter, text
+from infante_ros.parameters import float_range, guard_parameters, load_from_parameter, text
+from infante_ros.publisher_guard import PublisherGuard, refresh_sim_clock
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 from infante_sim.sensors import load_sensor_parameters
@@ -69,19 +70,19 @@ class NavNode(Node):
         dp("initial_position_sigma_m", 1.0, float_range("how well the start is known, per axis [m]", 0.01, 1000.0))
         dp("initial_speed_mps", 2.0, float_range("forward speed to start from without a DVL reading [m/s]",
                                                  -5.0, 5.0))
-        for sensor, (threshold, reacquire) in {"dvl": (5.0, 25), "pressure": (5.0, 50), "heading": (5.0, 100),
-                                               "gnss": (5.0, 5)}.items():
-            dp(f"{sensor}_rejection_threshold", threshold, float_range(
+        for sensor, gate in DEFAULT_GATES.items():
+            dp(f"{sensor}_rejection_threshold", gate.threshold, float_range(
                 f"{sensor}: Mahalanobis gate [standard deviations] (robot_localization's *_rejection_threshold)",
                 0.1, 1e9))
-            dp(f"{sensor}_reacquire_after", reacquire, int_range(
-                f"{sensor}: readings rejected in a row before the filter takes the sensor again", 1, 1_000_000))
+            dp(f"{sensor}_reacquire_span_s", gate.reacquire_span_s, float_range(
+                f"{sensor}: sim time of rejected readings that agree with each other before the filter takes "
+                "the sensor again [s]", 0.01, 1e6))
         gp = self.get_parameter
         sensors = load_from_parameter(self, "sensors_file", load_sensor_parameters)
         self.noise = FilterNoise.from_sensor_parameters(sensors)
         self.datum = (sensors.gnss.datum_latitude, sensors.gnss.datum_longitude)
-        self.gates = {s: GateSettings(gp(f"{s}_rejection_threshold").value, gp(f"{s}_reacquire_after").value)
-                      for s in ("dvl", "pressure", "heading", "gnss")}
+        self.gates = {s: GateSettings(gp(f"{s}_rejection_threshold").value, gp(f"{s}_reacquire_span_s").value)
+                      for s in DEFAULT_GATES}
         self.start = (gp("initial_north_m").value, gp("initial_east_m").value, gp("initial_depth_m").value)
         self.start_sigma = gp("initial_position_sigma_m").value
         self.start_speed = gp("initial_speed_mps").value
@@ -95,16 +96,25 @@ class NavNode(Node):
         self._refusal_log = RefusalLog(self.get_logger().warning)
         self._messages = {"odometry": Odometry(), "tf": transform_from_odometry(Odometry()), "depth": DepthStamped()}
 
-        qos = qos_from_spec(topics.IMU)  # reliable, deep: the filter needs every reading
-        self.create_subscription(Imu, topics.IMU.name, self._on_imu, qos)
-        self.create_subscription(TwistWithCovarianceStamped, topics.DVL.name, self._on_dvl, qos_from_spec(topics.DVL))
-        self.create_subscription(FluidPressure, topics.PRESSURE.name, self._on_pressure, qos_from_spec(topics.PRESSURE))
-        self.create_subscription(NavSatFix, topics.GNSS.name, self._on_gnss, qos_from_spec(topics.GNSS))
+        # each sensor has one publisher, the vehicle's: a reader that has matched a second one is refused
+        # from the intruder's first message (infante_ros.publisher_guard) and the node's run stops naming it
+        self.guard = PublisherGuard(self, lambda reason: self.get_logger().error(f"{reason}; navigation stops"))
+        self.guard.guard_clock()
+        subscribe = self.guard.subscription
+        subscribe(Imu, topics.IMU.name, self._on_imu, qos_from_spec(topics.IMU))  # reliable, deep: every reading
+        subscribe(TwistWithCovarianceStamped, topics.DVL.name, self._on_dvl, qos_from_spec(topics.DVL))
+        subscribe(FluidPressure, topics.PRESSURE.name, self._on_pressure, qos_from_spec(topics.PRESSURE))
+        subscribe(NavSatFix, topics.GNSS.name, self._on_gnss, qos_from_spec(topics.GNSS))
         self.pub_odom = self.create_publisher(Odometry, topics.ODOMETRY.name, qos_from_spec(topics.ODOMETRY))
         self.pub_depth = self.create_publisher(DepthStamped, topics.DEPTH.name, qos_from_spec(topics.DEPTH))
         self.pub_tf = self.create_publisher(TFMessage, topics.TF.name, qos_from_spec(topics.TF))
         self.get_logger().info("INFANTE navigation ready: EKF on IMU, DVL, pressure, AHRS heading and GNSS")
         guard_parameters(self)
+
+    @property
+    def interference(self) -> str:
+        """A second publisher on one of the sensors ("" while none): the node's run stops."""
+        return self.guard.interference
 
     # ------------------------------------------------------------------ input hygiene
     def _now(self) -> float:
@@ -116,6 +126,8 @@ class NavNode(Node):
 
     def _admissible(self, what: str, stamp: float, frame_id: str) -> bool:
         """The stamp is a sim time not far ahead of the clock, and the frame is one the filter knows."""
+        if self._gates[what].refusal(stamp, self._now()) is not None:
+            refresh_sim_clock(self)  # judged against the /clock that has arrived, not an older one
         if self._gates[what].refuse(stamp, self._now(), lambda reason: self._refuse(what, reason)):
             return False
         if frame_id != BODY_FRAME:
@@ -151,7 +163,7 @@ class NavNode(Node):
         if not self._admissible(sensor, stamp, frame_id):
             return
         if sensor == "dvl" and self.navigator is None:
-            self.last_dvl = values
+            self.last_dvl = values[0]
         if sensor == "pressure" and self.navigator is None and 0.0 < values[0] < 1.0e8:
             self.last_pressure = values[0]
         if self.navigator is not None and stamp <= self.navigator.filter.time + 1e-9:
@@ -164,19 +176,19 @@ class NavNode(Node):
     def _fuse(self, sensor: str, stamp: float, values: tuple) -> None:
         nav = self.navigator  # a refusal reaches _refuse through the navigator's on_refusal
         if sensor == "dvl":
-            nav.dvl(stamp, values)
+            nav.dvl(stamp, values[0], values[1])
         elif sensor == "pressure":
-            nav.pressure(stamp, values[0])
+            nav.pressure(stamp, values[0], values[1])
         else:
             nav.gnss(stamp, *values)
 
     def _on_dvl(self, msg: TwistWithCovarianceStamped) -> None:
-        t, velocity = dvl_from_ros(msg)
-        self._aiding("dvl", t, msg.header.frame_id, tuple(velocity))
+        t, velocity, sigma = dvl_from_ros(msg)
+        self._aiding("dvl", t, msg.header.frame_id, (tuple(velocity), sigma))
 
     def _on_pressure(self, msg: FluidPressure) -> None:
-        t, pressure = pressure_from_ros(msg)
-        self._aiding("pressure", t, msg.header.frame_id, (pressure,))
+        t, pressure, sigma = pressure_from_ros(msg)
+        self._aiding("pressure", t, msg.header.frame_id, (pressure, sigma))
 
     def _on_gnss(self, msg: NavSatFix) -> None:
         t, lat, lon, sigma = gnss_from_ros(msg)

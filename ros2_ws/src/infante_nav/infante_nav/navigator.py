@@ -29,6 +29,12 @@ REACQUIRE_IMU_AFTER = 50
 MAX_RATE_RAD_S = 10.0          # a 4.5 m hull does not turn at 570 deg/s
 MAX_SPECIFIC_FORCE_M_S2 = 100.0  # 10 g
 MAX_DVL_SPEED_MPS = 10.0       # twice the plant family's top speed, and more
+#: A sensor's stamps advance at its rate: a reading stamped less than this share of the sensor's period
+#: after the last one taken is refused (a second reading of one instant, a burst of them).
+MIN_PERIOD_SHARE = 0.5
+#: How many standard deviations of the estimated depth the GNSS antenna may be taken to be above its
+#: estimate: a fix is taken only while the estimate puts the antenna within reach of the surface.
+GNSS_DEPTH_SIGMAS = 3.0
 
 
 class Navigator:
@@ -51,6 +57,11 @@ class Navigator:
         self.refused: collections.Counter[str] = collections.Counter()
         self.last_refusal = ""
         self._imu_jumps_in_a_row = 0
+        self._imu_at_start = True  # the first reading may carry the filter's start time
+        #: each aiding sensor's last stamp taken [s] and its period [s] (1 / its rate)
+        self._last_stamp: dict[str, float] = {}
+        self._period = {"dvl": 1.0 / noise.dvl_rate_hz, "pressure": 1.0 / noise.pressure_rate_hz,
+                        "gnss": 1.0 / noise.gnss_rate_hz}
         self._on_refusal = on_refusal
 
     def _refuse(self, sensor: str, reason: str) -> bool:
@@ -65,6 +76,9 @@ class Navigator:
         """An IMU reading with its AHRS attitude (roll, pitch, heading [rad]): predict, then fuse the heading."""
         if not math.isfinite(time_s) or time_s < self.filter.time:
             return self._refuse("imu", f"stamp {time_s!r} s is before the filter's {self.filter.time} s")
+        if time_s == self.filter.time and not self._imu_at_start:
+            return self._refuse("imu", f"a second reading for the instant {time_s:.3f} s (one per stamp)")
+        self._imu_at_start = False
         if time_s - self.filter.time > MAX_IMU_GAP_S:
             self._imu_jumps_in_a_row += 1
             if self._imu_jumps_in_a_row < REACQUIRE_IMU_AFTER:
@@ -88,23 +102,35 @@ class Navigator:
             self._refuse("heading", f"heading {heading!r} is not finite")
         return True
 
-    def dvl(self, time_s: float, velocity_body) -> bool:
-        """A DVL bottom-track velocity [m/s] (body FRD); True when fused."""
+    def dvl(self, time_s: float, velocity_body, sigma_mps: float | None = None) -> bool:
+        """A DVL bottom-track velocity [m/s] (body FRD), its stated sigma [m/s] if any; True when fused."""
         v = np.asarray(velocity_body, dtype=float)
         if v.shape == (3,) and np.isfinite(v).all() and np.linalg.norm(v) > MAX_DVL_SPEED_MPS:
             return self._refuse("dvl", f"velocity {v.tolist()} m/s is beyond {MAX_DVL_SPEED_MPS:g} m/s")
-        return self._correct("dvl", time_s, self.filter.correct_dvl, velocity_body)
+        return self._correct("dvl", time_s, lambda z: self.filter.correct_dvl(z, sigma_mps), velocity_body)
 
-    def pressure(self, time_s: float, pressure_pa: float) -> bool:
-        """An absolute pressure [Pa]; True when fused."""
+    def pressure(self, time_s: float, pressure_pa: float, sigma_pa: float | None = None) -> bool:
+        """An absolute pressure [Pa], its stated sigma [Pa] if any; True when fused."""
         if not (math.isfinite(pressure_pa) and 0.0 < pressure_pa < 1.0e8):
             return self._refuse("pressure", f"pressure {pressure_pa!r} Pa is outside (0, 1e8)")
-        return self._correct("pressure", time_s, self.filter.correct_pressure, pressure_pa)
+        return self._correct("pressure", time_s, lambda p: self.filter.correct_pressure(p, sigma_pa), pressure_pa)
 
     def gnss(self, time_s: float, latitude_deg: float, longitude_deg: float, sigma_m: float | None = None) -> bool:
-        """A GNSS fix (latitude, longitude [deg]); True when fused."""
+        """A GNSS fix (latitude, longitude [deg]) and its stated sigma [m]; True when fused.
+
+        Refused while the estimate puts the antenna under water: deeper than the antenna's
+        ``gnss_antenna_depth_max`` by more than :data:`GNSS_DEPTH_SIGMAS` of the depth's standard
+        deviation (a fix cannot come from there; a forged one would move the estimate).
+        """
         if not (math.isfinite(latitude_deg) and math.isfinite(longitude_deg) and abs(latitude_deg) <= 90.0):
             return self._refuse("gnss", f"fix ({latitude_deg!r}, {longitude_deg!r}) deg is not a position")
+        f = self.filter
+        depth, sigma_depth = float(f.x[2]), math.sqrt(max(float(f.P[2, 2]), 0.0))
+        reach = f.noise.gnss_antenna_depth_max + GNSS_DEPTH_SIGMAS * sigma_depth
+        if depth > reach:
+            return self._refuse("gnss", f"a fix while the estimate puts the antenna {depth:.2f} m deep (at most "
+                                        f"{reach:.2f} m: {f.noise.gnss_antenna_depth_max:g} m + "
+                                        f"{GNSS_DEPTH_SIGMAS:g} sigma)")
         north, east = ned_from_geodetic(latitude_deg, longitude_deg, *self.datum)
         return self._correct("gnss", time_s, lambda ne: self.filter.correct_gnss(ne[0], ne[1], sigma_m), (north, east))
 
@@ -113,6 +139,11 @@ class Navigator:
         late = self.filter.time - time_s
         if not math.isfinite(time_s) or late > 1.0 / self.filter.noise.imu_rate_hz + 1e-9 or late < -1e-9:
             return self._refuse(sensor, f"stamp {time_s!r} s is not the filter's instant {self.filter.time} s")
+        last = self._last_stamp.get(sensor)
+        if last is not None and time_s - last < MIN_PERIOD_SHARE * self._period[sensor] - 1e-9:
+            return self._refuse(sensor, f"stamp {time_s:.3f} s is {time_s - last:.3f} s after the last reading taken "
+                                        f"({last:.3f} s); the sensor reads every {self._period[sensor]:g} s")
+        self._last_stamp[sensor] = time_s
         try:
             return correct(value)
         except InputError as exc:

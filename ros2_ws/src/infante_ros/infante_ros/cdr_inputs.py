@@ -131,14 +131,15 @@ def depth_from_cdr(data: bytes) -> DepthSample:
 def command_from_cdr(data: bytes) -> ActuatorSample:
     """``infante_msgs/ActuatorCommand`` bytes -> fins and thrust, as command_from_ros (not validated; CdrError).
 
-    The ``source`` string is UTF-8 with invalid bytes replaced, as rclpy decodes it.
+    The ``source`` string is UTF-8 with invalid bytes replaced, up to its first NUL, as rclpy decodes it
+    (a C string: an embedded NUL ends it there too). Log it through :func:`infante_core.errors.printable`.
     """
     at = _after_header(data)
     if at >= 0:
         end = _string_end(data, at + 32)
         if end >= 0:
-            return ActuatorSample(_time(data), *_FOUR.unpack_from(data, at),
-                                  data[at + 36:end - 1].decode("utf-8", "replace"))
+            text = data[at + 36:end - 1].split(b"\0", 1)[0]
+            return ActuatorSample(_time(data), *_FOUR.unpack_from(data, at), text.decode("utf-8", "replace"))
     return command_from_ros(_typed(data, ActuatorCommand))
 
 

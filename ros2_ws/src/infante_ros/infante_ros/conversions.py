@@ -392,10 +392,17 @@ def dvl_to_ros(time: float, velocity_frd, variance: float) -> TwistWithCovarianc
     return msg
 
 
-def dvl_from_ros(msg: TwistWithCovarianceStamped) -> tuple[float, tuple]:
-    """``TwistWithCovarianceStamped`` (FLU) -> (time [s], velocity FRD [m/s])."""
+def dvl_from_ros(msg: TwistWithCovarianceStamped) -> tuple[float, tuple, float | None]:
+    """``TwistWithCovarianceStamped`` (FLU) -> (time [s], velocity FRD [m/s], its stated sigma [m/s] or None).
+
+    The sigma is the root of the largest of the linear velocity's three variances (None when none
+    is a finite number > 0); the estimator takes the larger of it and its own figure.
+    """
     lin = msg.twist.twist.linear
-    return time_from_ros(msg.header.stamp), flu_to_frd((lin.x, lin.y, lin.z))
+    cov = msg.twist.covariance
+    variance = max(float(cov[0]), float(cov[7]), float(cov[14]))
+    sigma = math.sqrt(variance) if math.isfinite(variance) and variance > 0 else None
+    return time_from_ros(msg.header.stamp), flu_to_frd((lin.x, lin.y, lin.z)), sigma
 
 
 def pressure_to_ros(time: float, pressure_pa: float, variance_pa2: float) -> FluidPressure:
@@ -408,9 +415,15 @@ def pressure_to_ros(time: float, pressure_pa: float, variance_pa2: float) -> Flu
     return msg
 
 
-def pressure_from_ros(msg: FluidPressure) -> tuple[float, float]:
-    """``sensor_msgs/FluidPressure`` -> (time [s], pressure [Pa])."""
-    return time_from_ros(msg.header.stamp), float(msg.fluid_pressure)
+def pressure_from_ros(msg: FluidPressure) -> tuple[float, float, float | None]:
+    """``sensor_msgs/FluidPressure`` -> (time [s], pressure [Pa], its stated sigma [Pa] or None).
+
+    The sigma is the root of the message's variance (None unless it is a finite number > 0; 0 is
+    "unknown" in sensor_msgs); the estimator takes the larger of it and its own figure.
+    """
+    variance = float(msg.variance)
+    sigma = math.sqrt(variance) if math.isfinite(variance) and variance > 0 else None
+    return time_from_ros(msg.header.stamp), float(msg.fluid_pressure), sigma
 
 
 def gnss_to_ros(time: float, latitude_deg: float, longitude_deg: float, sigma_m: float) -> NavSatFix:

@@ -20,14 +20,41 @@ from infante_core.errors import InputError
 
 from infante_ros import topics
 
-#: Domain ids that work with Fast DDS's default port mapping on one machine (0 is left to users).
+#: Domain ids a run picks from when it is given none (0 is left to users; up to 101 every id fits
+#: Fast DDS's default port mapping with the participants of several runs on one machine).
 DOMAIN_RANGE = range(1, 102)
+#: Domain ids a user may give (``--domain-id``, ``ROS_DOMAIN_ID``): ROS 2's valid range.
+VALID_DOMAINS = range(0, 233)
 
 
 #: Where a run claims its domain: ``infante-dds-domain-<id>.lock``, flock'ed while the process lives.
 LOCK_DIR = tempfile.gettempdir()
 #: The lock files this process holds (domain id -> open file descriptor; closed when the process ends).
 _CLAIMED: dict[int, int] = {}
+
+
+#: The Fast DDS profile that puts every socket on the loopback (see its comment).
+LOCALHOST_PROFILE = os.path.join(os.path.dirname(os.path.realpath(__file__)), "fastdds_localhost.xml")
+
+
+def localhost_only(environ=os.environ) -> str:
+    """Make "localhost only" mean the loopback in ``environ`` (before any participant is made); what it chose.
+
+    Unless the user asked for more than this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE`` SUBNET or OFF,
+    or a Fast DDS profile file of their own), discovery and data stay on 127.0.0.1: the loopback
+    profile (:data:`LOCALHOST_PROFILE`) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``, so that
+    rmw takes the profile as it is. rmw_fastrtps's own LOCALHOST range keeps discovery local but binds
+    two sockets per participant on 0.0.0.0 and the machine's address. Returns a short description.
+    """
+    wanted = environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() or "LOCALHOST"
+    own_profile = environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or environ.get("FASTDDS_DEFAULT_PROFILES_FILE")
+    if own_profile and os.path.realpath(own_profile) != LOCALHOST_PROFILE:
+        return f"the user's Fast DDS profile {own_profile} (range {wanted})"
+    if wanted not in ("LOCALHOST", "SYSTEM_DEFAULT") or (wanted == "SYSTEM_DEFAULT" and not own_profile):
+        return f"range {wanted}"
+    environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = environ["FASTDDS_DEFAULT_PROFILES_FILE"] = LOCALHOST_PROFILE
+    environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+    return "the loopback only (infante_ros/fastdds_localhost.xml)"
 
 
 def claim_domain(domain_id: int) -> bool:
@@ -38,7 +65,7 @@ def claim_domain(domain_id: int) -> bool:
     processes (they run on the domain their parent gives them in ``ROS_DOMAIN_ID``). A second
     claim of the same domain in one process is refused too (each lock is its own open file).
     """
-    path = os.path.join(LOCK_DIR, f"infante-dds-domain-{domain_id}.lock")
+    path = lock_path(domain_id)
     try:  # never through a symlink: a link planted in /tmp must not make this process create or open its target
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
     except OSError:  # another user's lock file that this one may not open, or a link: that domain is not ours
@@ -49,6 +76,49 @@ def claim_domain(domain_id: int) -> bool:
         os.close(fd)
         return False
     _CLAIMED[domain_id] = fd
+    return True
+
+
+def lock_path(domain_id: int) -> str:
+    """The lock file that claims ``domain_id`` for a run."""
+    return os.path.join(LOCK_DIR, f"infante-dds-domain-{domain_id}.lock")
+
+
+def claim_fd(domain_id: int) -> int | None:
+    """The file descriptor of this process's claim on ``domain_id`` (None: it holds none)."""
+    return _CLAIMED.get(domain_id)
+
+
+def holds_claim(fd: int, domain_id: int) -> bool:
+    """Whether ``fd`` (inherited from the run that started this process) is that run's claim on ``domain_id``.
+
+    True only for a descriptor of ``domain_id``'s own lock file whose lock this process shares (a
+    flock belongs to the open file: a child that inherited the descriptor holds it with its
+    parent). A number made up, another file, or a lock held by another run is False. This is how a
+    node started by ``run_mission.py`` knows that its run has looked at the domain and holds it,
+    where an environment variable anyone can set would not.
+    """
+    try:
+        if not isinstance(fd, int) or fd < 0:
+            return False
+        held, path = os.fstat(fd), os.stat(lock_path(domain_id), follow_symlinks=False)
+        if (held.st_dev, held.st_ino) != (path.st_dev, path.st_ino):
+            return False
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # the same open file: succeeds only for its holders
+        return True
+    except OSError:
+        return False
+
+
+def adopt_claim(fd: int, domain_id: int) -> bool:
+    """Take ``fd``, inherited from the run that started this process, as this process's claim on ``domain_id``.
+
+    Only a descriptor :func:`holds_claim` accepts; True then (and :func:`claim_fd` gives it to this
+    process's own children).
+    """
+    if not holds_claim(fd, domain_id):
+        return False
+    _CLAIMED.setdefault(domain_id, fd)
     return True
 
 
@@ -95,6 +165,25 @@ def other_nodes_on(domain_id: int, wait_s: float = 1.0, stack_only: bool = False
         rclpy.try_shutdown(context=context)
 
 
+def parse_domain(value, name: str = "--domain-id") -> int:
+    """A domain id a user gave, as an int in :data:`VALID_DOMAINS`; InputError naming ``name`` and the value.
+
+    Examples
+    --------
+    >>> parse_domain("150", "ROS_DOMAIN_ID")
+    150
+    >>> parse_domain("233")
+    Traceback (most recent call last):
+    ...
+    infante_core.errors.InputError: --domain-id must be an integer in 0..232, got '233'
+    """
+    text = str(value).strip()
+    if not text.isdigit() or int(text) not in VALID_DOMAINS:
+        raise InputError(f"{name} must be an integer in {VALID_DOMAINS.start}..{VALID_DOMAINS.stop - 1}, "
+                         f"got {value!r}")
+    return int(text)
+
+
 def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None) -> int:
     """``ROS_DOMAIN_ID`` if set, else a random domain of :data:`DOMAIN_RANGE` where no other node is seen.
 
@@ -110,9 +199,7 @@ def pick_domain(wait_s: float = 1.0, attempts: int = 20, seed: int | None = None
     """
     given = os.environ.get("ROS_DOMAIN_ID", "").strip()
     if given:
-        if not given.isdigit() or not 0 <= int(given) <= 232:
-            raise InputError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {given!r}")
-        return int(given)
+        return parse_domain(given, "ROS_DOMAIN_ID")
     rng = random.Random(seed if seed is not None else os.getpid() ^ time.time_ns())
     candidates = rng.sample(list(DOMAIN_RANGE), min(attempts, len(DOMAIN_RANGE)))
     for domain_id in candidates:

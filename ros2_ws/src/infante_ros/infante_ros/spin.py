@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 import rclpy
 from infante_core.errors import InfanteError, InputError
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
 try:  # rclpy's C extension error (a bad --params-file, a context already shut down)
@@ -24,6 +24,8 @@ except ImportError:  # pragma: no cover - other rclpy layouts
 #: the project's own (InfanteError), rclpy's parameter errors, and the OS's (a path). Anything else is a bug.
 BAD_INPUT = (InfanteError, ParameterException, OSError)
 
+#: Wall time a node's executor spins in its own loop between two looks at the node's state [s].
+SPIN_CHUNK_S = 0.1
 #: A draining node (``spin_node(drain=...)``) stops taking messages once none has come for this long [s] ...
 DRAIN_QUIET_S = 0.5
 #: ... or once it has drained for this long [s], whichever comes first (a second Ctrl-C stops it at once).
@@ -78,12 +80,38 @@ def _quietly(action: Callable[[], object]) -> None:
         pass
 
 
+def events_executor(context=None):
+    """The EventsExecutor of rclpy on ``context`` (the default one if None).
+
+    rclpy's factory first turns the faulthandler on for the standard error, which fails when that
+    is no file (a test capturing it); the executor is then made as the factory makes it, without.
+    """
+    import io
+
+    from rclpy.experimental import EventsExecutor
+
+    try:
+        return EventsExecutor(context=context)
+    except io.UnsupportedOperation:
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+
+        context = context if context is not None else rclpy.get_default_context()
+        executor = rclpy_implementation.EventsExecutor(context)
+        context.on_shutdown(executor.wake)
+        return executor
+
+
 def spin_node(factory: Callable[[], object], args=None, until: Callable[[object], bool] | None = None,
               on_exit: Callable[[object], None] | None = None,
               exit_code: Callable[[object], int] | None = None,
               drain: Callable[[object], int] | None = None) -> int:
     """Create the node, spin it until Ctrl-C / SIGTERM (or ``until(node)``), always shut down.
 
+    The executor is rclpy's EventsExecutor: it hands the node its messages in the order they
+    arrived. (The SingleThreadedExecutor serves every entity one wait found ready before it waits
+    again, each taking its *newest* message then: after one long callback a node took the sensors'
+    samples of now with the /clock of before it, and refused them as "ahead of the clock"; on a
+    loaded machine that lasted seconds.)
     ``on_exit(node)`` runs before the node is destroyed (a recorder finishes its bag there).
     ``drain(node)``, a count of what the node has taken (a recorder's messages): with it, Ctrl-C and
     SIGTERM do not shut the context down at once (rclpy's own handlers would, and the messages that
@@ -91,10 +119,13 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
     spinning until the count has not moved for :data:`DRAIN_QUIET_S` (at most :data:`DRAIN_MAX_S`; a
     second signal ends it at once), and only then ``on_exit`` runs. This is what keeps the last
     messages of a run whose recorder lags behind a fast simulator on a loaded machine.
+    A node with an ``interference`` (:class:`infante_ros.publisher_guard.PublisherGuard`: a second
+    publisher on one of its inputs) stops once it is set, and exits 3 unless ``exit_code`` says otherwise.
     Bad input while *building* the node (a bad parameter, bank, scenario or file, a bag path that
     exists, a ``--params-file`` that rclpy cannot read) is printed as one line and gives exit 2.
-    A Ctrl-C that lands while the executor takes a message or the context is shutting down ends
-    the node like any other Ctrl-C (exit 0), without a traceback. Once the node runs, anything
+    A Ctrl-C or SIGTERM (wherever it lands: while the executor takes a message, while the context
+    shuts down) ends the node with one line and exit 130, without a traceback, unless the node had
+    already done its work (``until``). Once the node runs, anything
     else that escapes a callback while the context is still up is a bug and keeps its traceback.
     """
     signals: list[int] = []
@@ -109,37 +140,55 @@ def spin_node(factory: Callable[[], object], args=None, until: Callable[[object]
     if drain is not None:
         for number in (signal.SIGINT, signal.SIGTERM):
             signal.signal(number, lambda signum, _frame: signals.append(signum))
-    executor = SingleThreadedExecutor()
+    executor = events_executor()
     node = None
+
+    def interfered(n) -> bool:
+        return bool(getattr(n, "interference", ""))
+
+    def done(n) -> bool:
+        return until is not None and until(n)
+
+    interrupted = False
     try:
         try:
             node = factory()
+            name = node.get_name()
             check_overrides(node)
         except BAD_INPUT as exc:  # a bad parameter, bank, scenario, file: one line
             print(_one_line(exc), file=sys.stderr)
             return 2
         executor.add_node(node)
+        chunks = WallChunkSpinner(executor, node, SPIN_CHUNK_S)  # the events in C++, a look between chunks
         with long_lived_frozen():  # what the node holds for its life, out of the full collections
-            if until is None and drain is None:
-                executor.spin()
-            else:
-                while rclpy.ok() and not signals and not (until is not None and until(node)):
-                    executor.spin_once(timeout_sec=0.1)
-                if drain is not None and signals and rclpy.ok():
-                    _drain(executor, node, drain, signals)
+            while rclpy.ok() and not signals and not interfered(node) and not done(node):
+                chunks.spin_chunk()
+            interrupted = bool(signals) or not rclpy.ok()
+            if drain is not None and signals and rclpy.ok():
+                _drain(executor, node, drain, signals)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        interrupted = True
     except (RCLError, RuntimeError):
         if rclpy.ok():  # the context is up: a real error, not a shutdown race
             raise
+        interrupted = True
     finally:
+        if node is not None and hasattr(node, "write_status"):
+            node.write_status()  # its counts, for the run that started it (a status file, when asked for)
         if node is not None and on_exit is not None:
             on_exit(node)
         _quietly(executor.shutdown)
         if node is not None:
             _quietly(node.destroy_node)
         _quietly(rclpy.try_shutdown)
-    return exit_code(node) if exit_code is not None and node is not None else 0
+    if node is None:
+        return 0
+    if interrupted and not done(node) and not interfered(node):
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
+    if exit_code is not None:
+        return exit_code(node)
+    return 3 if interfered(node) else 0
 
 
 def _drain(executor, node, count: Callable[[object], int], signals: list[int]) -> None:

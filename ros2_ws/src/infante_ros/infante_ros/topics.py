@@ -5,6 +5,14 @@ and the recorder subscribes to all of them up front, so that a lockstep run lose
 to discovery delays. QoS choices:
 
 - ``/clock``: best effort, depth 1, as rclpy's time source subscribes.
+- the data that flows between the stack's nodes (the sensors and the navigation solution, the
+  measured fins, the speed log, the setpoint, the command): transient local as well as reliable.
+  A reader that the writer has matched may not yet have matched the writer (discovery goes both
+  ways, and a process on a loaded machine takes its time); a volatile reader loses what was sent
+  in between, and with it a run's first instant, which the simulator holds until it is answered
+  (so nodes may start in any order). Transient local hands a reader that matches late the
+  writer's history (its newest sample, for the stack's depth-1 readers). A volatile reader (a
+  foreign tool's) still matches.
 - simulated sensors: reliable (a recorder must lose nothing; a best-effort subscriber
   still matches), keep last 1000. A reliable writer can resend only what its history still
   holds: at depth 20 that was 0.2 s of sim time, 10-15 ms of wall time in a lockstep run at
@@ -34,14 +42,23 @@ class TopicSpec:
     durability: str = "volatile"  # "volatile" | "transient_local"
     depth: int = 10
 
+    @property
+    def latched(self) -> bool:
+        """A configuration topic whose last message a late viewer needs (the path, /tf_static, the hull)."""
+        return self.durability == "transient_local" and self.depth == 1
+
 
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliability="best_effort", depth=1)
-ODOMETRY = TopicSpec("/infante/odometry", "nav_msgs/msg/Odometry", depth=1000)
-DEPTH = TopicSpec("/infante/depth", "infante_msgs/msg/DepthStamped", depth=1000)
-WATER_VELOCITY = TopicSpec("/infante/water_velocity", "geometry_msgs/msg/TwistStamped", depth=1000)
-ACTUATOR_STATE = TopicSpec("/infante/actuator_state", "infante_msgs/msg/ActuatorCommand", depth=1000)
-ACTUATOR_COMMAND = TopicSpec("/infante/actuator_command", "infante_msgs/msg/ActuatorCommand", depth=10)
-SETPOINT = TopicSpec("/infante/setpoint", "infante_msgs/msg/GuidanceSetpoint", depth=10)
+_HANDED = "transient_local"  # (see the module docstring: what flows between the stack's nodes)
+ODOMETRY = TopicSpec("/infante/odometry", "nav_msgs/msg/Odometry", durability=_HANDED, depth=1000)
+DEPTH = TopicSpec("/infante/depth", "infante_msgs/msg/DepthStamped", durability=_HANDED, depth=1000)
+WATER_VELOCITY = TopicSpec("/infante/water_velocity", "geometry_msgs/msg/TwistStamped", durability=_HANDED,
+                           depth=1000)
+ACTUATOR_STATE = TopicSpec("/infante/actuator_state", "infante_msgs/msg/ActuatorCommand", durability=_HANDED,
+                           depth=1000)
+ACTUATOR_COMMAND = TopicSpec("/infante/actuator_command", "infante_msgs/msg/ActuatorCommand", durability=_HANDED,
+                             depth=10)
+SETPOINT = TopicSpec("/infante/setpoint", "infante_msgs/msg/GuidanceSetpoint", durability=_HANDED, depth=10)
 PATH = TopicSpec("/infante/path", "nav_msgs/msg/Path", durability="transient_local", depth=1)
 TF = TopicSpec("/tf", "tf2_msgs/msg/TFMessage", depth=1000)
 TF_STATIC = TopicSpec("/tf_static", "tf2_msgs/msg/TFMessage", durability="transient_local", depth=1)
@@ -50,11 +67,11 @@ MPC_PREDICTION = TopicSpec("/infante/mpc_prediction", "nav_msgs/msg/Path", depth
 VEHICLE_MARKER = TopicSpec("/infante/vehicle_marker", "visualization_msgs/msg/Marker", durability="transient_local",
                            depth=1)
 # navigation (issue 25): the simulator's sensors and the truth with the estimator's output on ODOMETRY / DEPTH / TF
-IMU = TopicSpec("/infante/imu", "sensor_msgs/msg/Imu", depth=1000)
-DVL = TopicSpec("/infante/dvl", "geometry_msgs/msg/TwistWithCovarianceStamped", depth=1000)
-PRESSURE = TopicSpec("/infante/pressure", "sensor_msgs/msg/FluidPressure", depth=1000)
-GNSS = TopicSpec("/infante/gnss", "sensor_msgs/msg/NavSatFix", depth=1000)
-GROUND_TRUTH = TopicSpec("/infante/ground_truth/odometry", "nav_msgs/msg/Odometry", depth=1000)
+IMU = TopicSpec("/infante/imu", "sensor_msgs/msg/Imu", durability=_HANDED, depth=1000)
+DVL = TopicSpec("/infante/dvl", "geometry_msgs/msg/TwistWithCovarianceStamped", durability=_HANDED, depth=1000)
+PRESSURE = TopicSpec("/infante/pressure", "sensor_msgs/msg/FluidPressure", durability=_HANDED, depth=1000)
+GNSS = TopicSpec("/infante/gnss", "sensor_msgs/msg/NavSatFix", durability=_HANDED, depth=1000)
+GROUND_TRUTH = TopicSpec("/infante/ground_truth/odometry", "nav_msgs/msg/Odometry", durability=_HANDED, depth=1000)
 CONTROLLER_STATUS = TopicSpec("/infante/controller_status", "infante_msgs/msg/ControllerStatus", depth=10)
 
 STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH,

@@ -53,7 +53,7 @@ import sys
 import time as wall
 
 from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
-from infante_core.errors import InputError
+from infante_core.errors import InputError, printable
 from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
 from infante_core.samples import OdometrySample
 from infante_core.stamps import MAX_LEAD_S, RefusalLog
@@ -84,8 +84,10 @@ from infante_ros.instant_messages import encode_instant, encode_odometry, encode
 from infante_ros.parameters import flag, float_list, guard_parameters, load_from_parameter, text
 from infante_ros.parameters import float_range as _float
 from infante_ros.parameters import int_range as _int
+from infante_ros.publisher_guard import PublisherGuard
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
+from infante_ros.status_file import write_status_file
 from infante_sim.envelope import Envelope
 from infante_sim.params import load_parameters
 from infante_sim.sensors import SensorFaults, SensorSuite, load_sensor_parameters
@@ -109,6 +111,10 @@ GRAPH_CHECK_PERIOD_S = 0.25
 #: A simulator younger than this [s of wall time] that sees a second stack is the newcomer and stops;
 #: an older one stops only if the second stack is still there this long after it appeared.
 STACK_GRACE_S = 5.0
+#: Wall time between two notes that the run still holds at t = 0 for its first command [s].
+FIRST_COMMAND_LOG_S = 10.0
+#: Wall time between two writes of the status file [s].
+STATUS_PERIOD_S = 1.0
 TOPIC_ODOMETRY = topics.ODOMETRY.name
 TOPIC_DEPTH = topics.DEPTH.name
 TOPIC_COMMAND = topics.ACTUATOR_COMMAND.name
@@ -166,6 +172,11 @@ class SimNode(Node):
                                                   "bursts; [0.0] = none"))
         dp("gyro_bias_steps", [0.0], float_list("flat [time, x, y, z, ...] [s, rad/s] gyro bias jumps; "
                                                 "[0.0] = none"))
+        dp("wait_for_first_command", True, flag("hold the run at t = 0 until a command for it is taken (re-sending "
+                                                "that instant to every reader that joins meanwhile): the nodes may "
+                                                "start in any order and the silence check starts with the controller"))
+        dp("status_file", "", text("a JSON file kept with the run's state and counts (every second of wall time "
+                                   "and at the end; empty: none): how a process-per-node run reports"))
         dp("envelope_silent_s", 3.0, _float("the run is lost after this much sim time without an applied command "
                                             "[s]; 0 = never", 0.0, 3600.0))
 
@@ -224,8 +235,11 @@ class SimNode(Node):
             ("water", self.pub_water))}
         if self.sensors is None:
             self._send.update(tf=raw_sender(self.pub_tf), depth=raw_sender(self.pub_depth))
-        self.create_subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS,
-                                 raw=True)  # read by infante_ros.cdr_inputs: the typed path's sample
+        # one publisher (the controller): a reader that has matched a second one is refused from the intruder's
+        # first command on (infante_ros.publisher_guard), and the run stops naming it
+        self.guard = PublisherGuard(self, self._on_guard, enforce=gp("refuse_interference").value)
+        self.guard.subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS,
+                                raw=True)  # read by infante_ros.cdr_inputs: the typed path's sample
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
         self.envelope = Envelope(gp("envelope_max_pitch_rad").value, gp("envelope_above_surface_m").value,
@@ -240,6 +254,16 @@ class SimNode(Node):
         self.missed_commands = 0
         self.applied_commands = 0
         self.dropped_commands = 0  # stamped for another instant (stale, foreign, far future): never applied
+        self.dropped_during_run = 0  # of those, the ones dropped while the run went on (not its last answer)
+        self.resets = 0  # through the reset service (allow_reset), each logged with its numbers
+        self.wait_for_first_command = gp("wait_for_first_command").value
+        self.first_command_pending = False  # while True the run holds at t = 0
+        self._first_wait_logged = 0.0
+        self.status_path = gp("status_file").value
+        self._status_written = 0.0
+        self._status_failed = False
+        self._started_wall = 0.0
+        self._sensor_cache: tuple | None = None  # (step, readings): an instant sent again is the same instant
         self._refusal_log = RefusalLog(self.get_logger().warning)
         self._continue = self.create_timer(1e-4, self._on_continue)
         self._continue.cancel()
@@ -277,7 +301,12 @@ class SimNode(Node):
     def _publish_sensors(self) -> None:
         """The sensors' readings of this step: the aiding ones first, the IMU (which closes the instant) last."""
         sim, p = self.sim, self.sensor_params
-        readings = self.sensors.sample(sim.steps, sim.time, sim.state, sim.current_body())
+        cache = self._sensor_cache
+        if cache is not None and cache[0] == sim.steps:
+            readings = cache[1]
+        else:
+            readings = self.sensors.sample(sim.steps, sim.time, sim.state, sim.current_body())
+            self._sensor_cache = (sim.steps, readings)
         t = readings.time
         if readings.dvl is not None:
             self.pub_dvl.publish(dvl_to_ros(t, readings.dvl, self.sensors.dvl.sigma(readings.dvl) ** 2))
@@ -371,7 +400,7 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _blocked(self) -> bool:
-        return self.finished or bool(self.diverged) or self.waiting_for is not None
+        return self.finished or bool(self.diverged) or self.waiting_for is not None or self.first_command_pending
 
     def _step_once(self) -> None:
         try:
@@ -455,15 +484,42 @@ class SimNode(Node):
         self._advance()
 
     def _on_paced_timer(self) -> None:
-        if self.started and not self.finished and not self.diverged:
+        if self.started and not self.finished and not self.diverged and not self.first_command_pending:
             self._step_once()
 
     def _start(self) -> None:
         self.started = True
+        self.first_command_pending = self.wait_for_first_command
+        self._started_wall = wall.monotonic()
         self._publish_state()
         self._after_publish()
+        self.write_status()
         if self.mode == "lockstep":
             self._advance()
+
+    def _reader_counts(self) -> tuple[int, int]:
+        """How many readers the first instant's messages have (odometry or the truth, and the IMU) [count]."""
+        return (self.pub_odom.get_subscription_count(),
+                self.pub_imu.get_subscription_count() if self.sensors is not None else 0)
+
+    def _hold_first_instant(self) -> None:
+        """While the run holds at t = 0 for its first command: a note every FIRST_COMMAND_LOG_S of wall time.
+
+        A node that joins late still gets the first instant: the stack's data topics are transient
+        local (:mod:`infante_ros.topics`), so a reader that matches after it went out is handed it.
+        """
+        waited = wall.monotonic() - self._started_wall
+        if waited - self._first_wait_logged >= FIRST_COMMAND_LOG_S:
+            self._first_wait_logged = waited
+            self.get_logger().info(f"holding at t = 0 for the first command ({waited:.0f} s of wall time so far; "
+                                   f"readers of the odometry: {self._reader_counts()[0]})")
+
+    def _on_guard(self, reason: str) -> None:
+        """A second publisher on the command topic (:class:`~infante_ros.publisher_guard.PublisherGuard`)."""
+        if not self.interference:
+            self.interference = reason
+            self.finished = True
+            self.get_logger().error(f"{reason}; the simulation stopped")
 
     def _check_interference(self) -> None:
         if self.interference or self.finished:
@@ -499,6 +555,11 @@ class SimNode(Node):
             if self._ready_since is not None and wall.monotonic() - self._ready_since >= self.start_settle:
                 self._start()
             return
+        if wall.monotonic() - self._status_written >= STATUS_PERIOD_S:
+            self.write_status()
+        if self.first_command_pending:
+            self._hold_first_instant()
+            return
         if self.waiting_for is not None and wall.monotonic() - self._wait_started > self.hold:
             self.missed_commands += 1
             self.get_logger().warning(
@@ -519,6 +580,8 @@ class SimNode(Node):
             return f"stamp {stamp!r} is not a valid sim time"
         if self.mode == "lockstep":
             if self.waiting_for is None:
+                if self.first_command_pending and abs(stamp - now) <= 1e-6:
+                    return None  # (no command period: the first command is for now)
                 return f"stamped {stamp:.3f} s while no command is awaited (sim time {now:.3f} s)"
             if abs(stamp - self.waiting_for) > 1e-6:
                 return f"stamped {stamp:.3f} s, not for the awaited instant {self.waiting_for:.3f} s"
@@ -540,20 +603,46 @@ class SimNode(Node):
         if refusal is not None:
             self.dropped_commands += 1
             if not self.finished:  # after the end, the last answer is expected
-                self._refusal_log(f"dropped command from '{command.source}': {refusal} "
+                self.dropped_during_run += 1
+                self._refusal_log(f"dropped command from {printable(command.source)}: {refusal} "
                                   f"(dropped {self.dropped_commands})")
             return
         check = self.sim.apply_command(command.values)
         if not check.accepted:
-            self._refusal_log(f"rejected command from '{command.source}': {check.reason} "
+            self._refusal_log(f"rejected command from {printable(command.source)}: {check.reason} "
                               f"(rejected {self.sim.rejected_commands}; holding the last valid one)")
             return
         self.applied_commands += 1
+        if self.first_command_pending:
+            self.first_command_pending = False
+            self.get_logger().info(f"first command from {printable(command.source)} after "
+                                   f"{wall.monotonic() - self._started_wall:.2f} s of wall time: the run goes on")
         if any(check.saturated):
-            self._refusal_log(f"command from '{command.source}' saturated at the limits {check.saturated}")
+            self._refusal_log(f"command from {printable(command.source)} saturated at the limits {check.saturated}")
         if self.waiting_for is not None and stamp >= self.waiting_for - 1e-6:
             self.waiting_for = None
             self._advance()
+        elif self.mode == "lockstep" and self.command_period <= 0:
+            self._advance()
+
+    def status(self) -> dict:
+        """The run's state and counts (what the status file holds; JSON-ready)."""
+        sim = self.sim
+        return {"node": self.get_name(), "started": self.started, "finished": self.finished,
+                "holding_for_first_command": self.first_command_pending, "sim_time_s": sim.time, "steps": sim.steps,
+                "duration_s": self.duration, "lost": self.lost, "interference": self.interference,
+                "diverged": self.diverged, "applied_commands": self.applied_commands,
+                "missed_commands": self.missed_commands, "dropped_commands": self.dropped_commands,
+                "dropped_commands_during_run": self.dropped_during_run, "rejected_commands": sim.rejected_commands,
+                "safe_command_episodes": sim.safe_episodes, "safe_command_s": round(sim.safe_steps * sim.dt, 6),
+                "resets": self.resets}
+
+    def write_status(self) -> None:
+        """The status file, replaced whole (a reader never sees half of one); a failure is said once."""
+        self._status_written = wall.monotonic()
+        if not self.status_path or self._status_failed:
+            return
+        write_status_file(self.status_path, self.status(), self.get_logger(), self)
 
     def wait_for_delivery(self, timeout_s: float = DELIVERY_WAIT_S) -> bool:
         """Wait (at most ``timeout_s`` of wall time) until every reader has acknowledged what was published.
@@ -574,11 +663,22 @@ class SimNode(Node):
         return not late
 
     def _on_reset(self, request: ResetSimulation.Request, response: ResetSimulation.Response):
+        before = (self.sim.state[0], self.sim.state[1], self.sim.depth)
         try:
             self.sim.reset(None, request.surge_speed_mps, request.depth_m, request.heading_rad, keep_time=True)
         except ValueError as exc:
             response.success, response.message = False, str(exc)
+            self.get_logger().warning(f"reset refused at t = {self.sim.time:.3f} s: {exc}")
             return response
+        after = (self.sim.state[0], self.sim.state[1], self.sim.depth)
+        jump = math.dist(before, after)
+        self.resets += 1
+        self._sensor_cache = None
+        self.get_logger().warning(
+            f"reset by a service call at t = {self.sim.time:.3f} s: the vehicle moved {jump:.1f} m, from "
+            f"(north {before[0]:.1f}, east {before[1]:.1f}, depth {before[2]:.1f}) m to (north {after[0]:.1f}, "
+            f"east {after[1]:.1f}, depth {after[2]:.1f}) m, speed {request.surge_speed_mps:g} m/s, heading "
+            f"{request.heading_rad:g} rad (resets {self.resets})")
         self.finished = False
         self.diverged = ""
         self.waiting_for = None
@@ -587,14 +687,18 @@ class SimNode(Node):
             self._after_publish()
             if self.mode == "lockstep":
                 self._advance()
-        response.success, response.message = True, f"reset to depth {request.depth_m} m"
+        response.success, response.message = True, f"reset to depth {request.depth_m} m (moved {jump:.1f} m)"
         return response
+
+
+def _at_exit(node: SimNode) -> None:
+    if node.finished:  # a run's end, not a Ctrl-C: the readers' acknowledgements first
+        node.wait_for_delivery()
 
 
 def main(args=None) -> int:
     """Run the simulator until its duration is reached, Ctrl-C or SIGTERM (exit 1 if it diverged)."""
-    return spin_node(SimNode, args, until=lambda node: node.finished,
-                     on_exit=lambda node: node.finished and node.wait_for_delivery(),  # a run's end, not a Ctrl-C
+    return spin_node(SimNode, args, until=lambda node: node.finished, on_exit=_at_exit,
                      exit_code=lambda node: 1 if node.diverged else 3 if node.interference or node.lost else 0)
 
 

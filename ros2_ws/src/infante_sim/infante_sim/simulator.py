@@ -178,6 +178,8 @@ class Simulator:
         self.command_timeout = float(command_timeout)
         self.seed = int(seed)
         self.rejected_commands = 0
+        self.safe_episodes = 0  # times the command timeout put the safe command on
+        self.safe_steps = 0  # steps flown on the safe command
         self._noise_sigmas: np.ndarray | None = None
         self._noise_on = self.noise.enabled
         self.reset(initial_state, initial_speed, initial_depth, initial_heading)
@@ -269,6 +271,9 @@ class Simulator:
         if (self.command_timeout > 0 and not self.in_safe_mode
                 and self.time - self.last_command_time > self.command_timeout + 1e-9):
             self.in_safe_mode = True
+            self.safe_episodes += 1
+        if self.in_safe_mode:
+            self.safe_steps += 1
         command = SAFE_COMMAND if self.in_safe_mode else self.command
         if self._compiled:
             # the command and the current as arrays, made again only when they change (both are tuples)

@@ -60,8 +60,10 @@ from infante_ros.cdr_inputs import (
 from infante_ros.control_messages import command_encoder, command_message, status_encoder, status_message
 from infante_ros.conversions import OdometryError, time_from_ros
 from infante_ros.discovery import publisher_names
-from infante_ros.parameters import flag, float_range, guard_parameters
+from infante_ros.parameters import flag, float_range, guard_parameters, text
+from infante_ros.publisher_guard import PublisherGuard, refresh_sim_clock
 from infante_ros.qos import qos_from_spec
+from infante_ros.status_file import write_status_file
 from infante_sim.simulator import SAFE_COMMAND
 
 #: How far above the surface a depth reading may be (waves, a sensor offset) before it is refused [m].
@@ -77,11 +79,23 @@ WATER_SPEED_MARGIN_MPS = 2.0
 GRAPH_CHECK_PERIOD_S = 0.25
 
 
+def warm_up(core) -> None:
+    """Step ``core`` once on a level sample at 10 m, 2 m/s, with a setpoint to hold them (then drop it)."""
+    meas = OdometrySample(0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0)
+    setpoint = GuidanceSetpoint(depth_m=10.0, pitch_rad=0.0, heading_rad=0.0, yaw_rate_ff_rad_s=0.0,
+                                surge_speed_mps=2.0)
+    core.step(meas, setpoint, ActuatorSample(0.0, 0.0, 0.0, 0.0, 141.6, "warm-up"))
+
+
 class AutopilotNode(Node):
     """The ROS shell shared by the MPC and gain-scheduled nodes.
 
-    ``make_autopilot(node)`` declares the controller's own parameters and returns the core
-    (an object with ``name``, ``sample_time_s``, ``params`` and ``step(meas, setpoint)``).
+    ``make_autopilot(node)`` declares the controller's own parameters and returns a builder of the
+    core (a call gives a new object with ``name``, ``sample_time_s``, ``params`` and ``step(meas,
+    setpoint)``). A first core is stepped once on a nominal sample and dropped before the node
+    subscribes to anything (:func:`warm_up`): its compiled kernels are loaded from numba's cache
+    then, so the first instant of the run is not answered a second late (the simulator starts
+    once its readers are there).
     """
 
     def __init__(self, node_name: str, make_autopilot, **kwargs):
@@ -90,7 +104,11 @@ class AutopilotNode(Node):
             "step only once the setpoint stamped with the same instant has arrived (lockstep)"))
         self.declare_parameter("odometry_timeout_s", 0.5, float_range(
             "sim time without valid odometry before the safe command [s]", 0.01, 60.0))
-        self.autopilot = make_autopilot(self)
+        self.declare_parameter("status_file", "", text(
+            "a JSON file kept with the node's counts (every second of wall time and at the end; empty: none)"))
+        build = make_autopilot(self)
+        warm_up(build())
+        self.autopilot = build()
         self.wait_for_setpoint = self.get_parameter("wait_for_setpoint").value
         self.odometry_timeout = self.get_parameter("odometry_timeout_s").value
         self.clock_ = SampleClock(self.autopilot.sample_time_s)
@@ -102,7 +120,11 @@ class AutopilotNode(Node):
         self.pending: OdometrySample | None = None
         self.last_odometry_time: float | None = None
         self.rejected_inputs = 0
+        self.refused_ahead = 0  # samples refused for a stamp ahead of the clock (or not a sim time)
+        self.clock_refreshed = 0  # /clock messages taken ahead of the executor's turn, to judge a stamp
         self.late_steps = 0
+        self.steps = 0  # control steps taken (commands published from the core)
+        self.safe_commands = 0  # commands published in the safe mode (odometry lost, the core refused or failed)
         self.input_age_s = 0.0
         self.fins_trusted = True  # False while a second publisher is on the actuator-state topic
         self._refusal_log = RefusalLog(self.get_logger().warning)
@@ -116,23 +138,37 @@ class AutopilotNode(Node):
                                                  qos_from_spec(topics.ACTUATOR_COMMAND))
         self.pub_status = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS.name,
                                                 qos_from_spec(topics.CONTROLLER_STATUS))
+        # every input has one publisher in a run: a reader that has matched a second one is refused from the
+        # intruder's first message (infante_ros.publisher_guard), and the node's run stops naming it
+        self.guard = PublisherGuard(self, self._on_interference)
+        self.guard.guard_clock()
+        subscribe = self.guard.subscription
         # the newest sample only (depth 1): a node that falls behind skips to the present. The
         # sensors' bytes are read by infante_ros.cdr_inputs (raw): the typed path's samples, without
         # rclpy building every field of every message first
-        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,
-                                 qos_from_spec(topics.ODOMETRY, depth=1), raw=True)
-        self.create_subscription(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint,
-                                 qos_from_spec(topics.SETPOINT))
-        self.create_subscription(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH, depth=1),
-                                 raw=True)
-        self.create_subscription(ActuatorCommand, topics.ACTUATOR_STATE.name, self._on_actuators,
-                                 qos_from_spec(topics.ACTUATOR_STATE, depth=1), raw=True)
-        self.create_subscription(TwistStamped, topics.WATER_VELOCITY.name, self._on_water,
-                                 qos_from_spec(topics.WATER_VELOCITY, depth=1), raw=True)
+        subscribe(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY, depth=1), raw=True)
+        subscribe(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint, qos_from_spec(topics.SETPOINT))
+        subscribe(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH, depth=1), raw=True)
+        subscribe(ActuatorCommand, topics.ACTUATOR_STATE.name, self._on_actuators,
+                  qos_from_spec(topics.ACTUATOR_STATE, depth=1), raw=True)
+        subscribe(TwistStamped, topics.WATER_VELOCITY.name, self._on_water,
+                  qos_from_spec(topics.WATER_VELOCITY, depth=1), raw=True)
         self.create_timer(self.odometry_timeout / 2, self._check_odometry)
+        self.status_path = self.get_parameter("status_file").value
+        self._status_failed = False
+        if self.status_path:
+            self.create_timer(1.0, self.write_status, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_fin_publishers,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))  # wall time: the graph is not sim time
         guard_parameters(self)
+
+    @property
+    def interference(self) -> str:
+        """Why the run cannot be trusted ("" while it can): a second publisher on one of this node's inputs."""
+        return self.guard.interference
+
+    def _on_interference(self, reason: str) -> None:
+        self.get_logger().error(f"{reason}; this controller's run stops")
 
     # ------------------------------------------------------------------ inputs
     def _reject(self, what: str, reason: str) -> None:
@@ -143,9 +179,18 @@ class AutopilotNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _stamp_refused(self, what: str, stamp: float) -> bool:
-        """True (counted in rejected_inputs, logged, rate-limited) for a stamp ahead of this node's clock."""
-        if self._gates[what].refuse(stamp, self._now(), self._refusal_log):
+        """True (counted in rejected_inputs, logged, rate-limited) for a stamp ahead of this node's clock.
+
+        Before a stamp is refused as ahead, the clock is brought up to the /clock that has already
+        arrived (:func:`~infante_ros.publisher_guard.refresh_sim_clock`): a sample is never judged
+        against a clock older than itself for want of a turn of the executor.
+        """
+        gate = self._gates[what]
+        if gate.refusal(stamp, self._now()) is not None and refresh_sim_clock(self):
+            self.clock_refreshed += 1
+        if gate.refuse(stamp, self._now(), self._refusal_log):
             self.rejected_inputs += 1
+            self.refused_ahead += 1
             return True
         return False
 
@@ -350,8 +395,24 @@ class AutopilotNode(Node):
         if self.safe:
             self._publish(now, self._safe_command(self.fault))
 
+    def status(self) -> dict:
+        """The node's counts (what its status file holds)."""
+        return {"node": self.get_name(), "steps": self.steps, "safe_commands": self.safe_commands,
+                "rejected_inputs": self.rejected_inputs, "refused_ahead": self.refused_ahead,
+                "clock_refreshed": self.clock_refreshed, "late_steps": self.late_steps,
+                "interference": self.interference, "guard_refused": dict(self.guard.refused)}
+
+    def write_status(self) -> None:
+        """The status file (``status_file``), if one was asked for."""
+        if self.status_path and not self._status_failed:
+            write_status_file(self.status_path, self.status(), self.get_logger(), self)
+
     def _publish(self, t: float, command: Command) -> None:
         command = clamp_command(command, self.autopilot.params)  # the last guard, whatever the core returned
+        if command.mode == "safe":
+            self.safe_commands += 1
+        else:
+            self.steps += 1
         lim = getattr(self.autopilot, "params", None)
         fin_limit = lim.fin_limit if lim is not None else 1.0
         source = self.autopilot.name if command.mode != "safe" else "safe"

@@ -8,6 +8,7 @@ another plant is refused at start with both plant hashes named.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 
 from infante_core.ranges import SPEED_MPS
 from rclpy.node import Node
@@ -20,8 +21,8 @@ from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
 
 
-def make_gs_autopilot(node: Node) -> GsAutopilot:
-    """Declare the gain-scheduled controller's parameters on ``node`` and build its core."""
+def make_gs_autopilot(node: Node) -> Callable[[], GsAutopilot]:
+    """Declare the gain-scheduled controller's parameters on ``node``; a builder of its core (each call a new one)."""
     node.declare_parameter("bank_file", "", text("controller bank JSON; empty = the package's"))
     node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
     node.declare_parameter("sample_time_s", 0.1, float_range("control period [s]", 0.01, 1.0))
@@ -29,7 +30,8 @@ def make_gs_autopilot(node: Node) -> GsAutopilot:
     g = node.get_parameter
     params = load_from_parameter(node, "params_file", load_parameters)
     bank = load_from_parameter(node, "bank_file", lambda path: load_bank(path, params=params))
-    return GsAutopilot(params, bank, g("sample_time_s").value, g("initial_speed_mps").value)
+    sample_time, speed = g("sample_time_s").value, g("initial_speed_mps").value
+    return lambda: GsAutopilot(params, bank, sample_time, speed)
 
 
 class GsNode(AutopilotNode):

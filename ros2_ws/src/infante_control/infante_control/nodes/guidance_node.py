@@ -37,6 +37,7 @@ from infante_ros.cdr_inputs import CdrError, odometry_from_cdr
 from infante_ros.control_messages import setpoint_encoder, setpoint_message, target_encoder, target_message
 from infante_ros.conversions import OdometryError, path_to_ros
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
+from infante_ros.publisher_guard import PublisherGuard, refresh_sim_clock
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
@@ -131,11 +132,18 @@ class GuidanceNode(Node):
         self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
         self._next_target_s = 0.0
         self.pub_target = self.create_publisher(Marker, topics.LOS_TARGET.name, qos_from_spec(topics.LOS_TARGET))
-        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,  # the newest sample only;
-                                 qos_from_spec(topics.ODOMETRY, depth=1), raw=True)  # read by cdr_inputs
+        self.guard = PublisherGuard(self, lambda reason: self.get_logger().error(f"{reason}; the guidance stops"))
+        self.guard.guard_clock()
+        self.guard.subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,  # the newest sample only;
+                                qos_from_spec(topics.ODOMETRY, depth=1), raw=True)  # read by cdr_inputs
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_parameters(self, live)  # runs first: what is not live never reaches the core
         self._publish_path(0.0)
+
+    @property
+    def interference(self) -> str:
+        """A second publisher on the odometry ("" while none): the guidance's run stops."""
+        return self.guard.interference
 
     def _values(self, changes: list[Parameter] | None = None) -> dict:
         values = {name: self.get_parameter(name).value for name in DESCRIPTORS}
@@ -166,6 +174,8 @@ class GuidanceNode(Node):
             self._refusal_log(f"rejected odometry: {exc}")
             return
         t = state.time
+        if self.stamp_gate.refusal(t, self.get_clock().now().nanoseconds * 1e-9) is not None:
+            refresh_sim_clock(self)  # judged against the /clock that has arrived, not an older one
         if self.stamp_gate.refuse(t, self.get_clock().now().nanoseconds * 1e-9, self._refusal_log):
             self.rejected_inputs += 1
             return

@@ -12,6 +12,7 @@ take the vehicle over the depth loop's horizon (nav_msgs/Path in ``odom``, ENU),
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 
 from infante_core.ranges import SPEED_MPS
 from nav_msgs.msg import Path
@@ -27,8 +28,8 @@ from infante_ros.spin import spin_node
 from infante_sim.params import load_parameters
 
 
-def make_mpc_autopilot(node: Node) -> MpcAutopilot:
-    """Declare the MPC's parameters on ``node`` and build its core."""
+def make_mpc_autopilot(node: Node) -> Callable[[], MpcAutopilot]:
+    """Declare the MPC's parameters on ``node``; a builder of its core (each call a new one)."""
     node.declare_parameter("preset", "tuned", text("MPC preset: 'tuned' (default) or 'seed' (the paper's)"))
     node.declare_parameter("presets_file", "", text("MPC presets YAML; empty = the package's"))
     node.declare_parameter("params_file", "", text("plant parameter YAML; empty = the package's"))
@@ -36,7 +37,8 @@ def make_mpc_autopilot(node: Node) -> MpcAutopilot:
     g = node.get_parameter
     preset = load_from_parameter(node, "presets_file", lambda path: load_preset(g("preset").value, path))
     params = load_from_parameter(node, "params_file", load_parameters)
-    return MpcAutopilot(params, preset, g("initial_speed_mps").value)
+    speed = g("initial_speed_mps").value
+    return lambda: MpcAutopilot(params, preset, speed)
 
 
 class MpcNode(AutopilotNode):

@@ -18,6 +18,7 @@ from infante_ros import topics
 from infante_ros.conversions import command_to_ros, time_from_ros
 from infante_ros.parameters import float_range as _range
 from infante_ros.parameters import guard_parameters
+from infante_ros.publisher_guard import PublisherGuard
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 
@@ -39,8 +40,15 @@ class OpenLoopNode(Node):
         self.sent = 0
         self.pub = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
                                          qos_from_spec(topics.ACTUATOR_COMMAND))
-        self.create_subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
+        self.guard = PublisherGuard(self, lambda reason: self.get_logger().error(f"{reason}; the node stops"))
+        self.guard.guard_clock()
+        self.guard.subscription(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY))
         guard_parameters(self)
+
+    @property
+    def interference(self) -> str:
+        """A second publisher on the odometry ("" while none)."""
+        return self.guard.interference
 
     def _on_odometry(self, msg: Odometry) -> None:
         t = time_from_ros(msg.header.stamp)

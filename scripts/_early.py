@@ -1,0 +1,29 @@
+"""What every script imports first: a Ctrl-C before it is ready is one line and exit 130, never a traceback.
+
+Importing this module installs a SIGINT handler that writes ``<script>: interrupted while starting``
+and ends the process at once (nothing has been made yet); it also takes SIGINT back when the
+process inherited it ignored (a background job of a non-interactive shell), which would lose
+it. :func:`ready` then hands SIGINT to Python's own handling (a KeyboardInterrupt, which
+``_common.exit_with`` turns into one line and exit 130), once the script's own handlers can act.
+It imports nothing but the standard library's ``os``, ``signal`` and ``sys``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+
+def _interrupted_while_starting(signum, frame) -> None:
+    name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "python"
+    os.write(2, f"{name}: interrupted while starting; nothing was done\n".encode())
+    os._exit(130)
+
+
+signal.signal(signal.SIGINT, _interrupted_while_starting)
+
+
+def ready() -> None:
+    """From now on a Ctrl-C is a KeyboardInterrupt, whatever disposition the process inherited."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
