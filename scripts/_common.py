@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
@@ -67,6 +68,16 @@ def output_file_problem(value: str | None, flag: str) -> str:
         return f"{flag} {value}: its directory {parent} is not writable"
     if path.exists() and not os.access(path, os.W_OK):
         return f"{flag} {value}: the file exists and is not writable"
+    existed = path.exists()
+    try:  # the permission bits are not the whole story (/proc, a read-only mount): open it, as the end will
+        with open(path, "a", encoding="utf-8"):
+            pass
+    except OSError as exc:
+        return f"{flag} {value}: cannot be written ({exc.strerror or exc})"
+    finally:
+        if not existed:
+            with contextlib.suppress(OSError):
+                path.unlink()
     return ""
 
 
@@ -96,12 +107,16 @@ def exit_with(main: Callable[[], int]) -> None:
     import _early
 
     _early.ready()
+    code: list = [130]
     try:
-        code = main()
+        try:
+            code[0] = main()
+        finally:  # a Ctrl-C from here on cannot turn the exit into a KeyboardInterrupt (exit -2)
+            _early.exit_at_once(code)
     except KeyboardInterrupt:
+        code[0] = 130
         print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
-        code = 130
-    sys.exit(code)
+    sys.exit(code[0])
 
 
 class ArgumentParser(argparse.ArgumentParser):

@@ -27,3 +27,27 @@ signal.signal(signal.SIGINT, _interrupted_while_starting)
 def ready() -> None:
     """From now on a Ctrl-C is a KeyboardInterrupt, whatever disposition the process inherited."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def exit_at_once(code: list) -> None:
+    """From now on a Ctrl-C ends the process at once with ``code[0]`` (the work is done; teardown is all that is left).
+
+    A KeyboardInterrupt that lands while ``sys.exit`` unwinds would otherwise replace its SystemExit,
+    and CPython ends a process whose KeyboardInterrupt escaped by killing itself with SIGINT (exit -2).
+    The interpreter's finalization then puts SIGINT back to its default action (the signal module's
+    own teardown), after which a Ctrl-C would kill the process the same way: so the last act of the
+    ``atexit`` handlers (registered here, they run first) is to ignore SIGINT for the few
+    milliseconds the process has left.
+    """
+    import atexit
+    def handler(signum, frame) -> None:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001, S110 - a closed stream: nothing to flush
+                pass
+        value = code[0]
+        os._exit(value if isinstance(value, int) else 0 if value is None else 1)
+
+    signal.signal(signal.SIGINT, handler)
+    atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)

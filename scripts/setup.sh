@@ -19,7 +19,7 @@ log() { printf '[setup] %s\n' "$*"; }
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -d' ' -f1; }
 
 # ---------------------------------------------------------------- 0. what the machine must have
-# (Python 3.10-3.13 with venv, ensurepip and its headers, C and C++ compilers, make): one
+# (Python 3.11-3.13 with venv, ensurepip and its headers, C and C++ compilers, make): one
 # line per missing item naming the package, before anything is installed
 bash "$repo/scripts/check_prerequisites.sh" || { log "install what is named above, then run make setup again"; exit 1; }
 
@@ -78,6 +78,11 @@ if [ "${INFANTE_SETUP_STAGE:-all}" = "packages" ]; then
   log "packages installed (INFANTE_SETUP_STAGE=packages: workspace not built)"
   exit 0
 fi
+
+# ---------------------------------------------------------------- 2b. the start-up SIGINT guard
+# Two .pth files bracket the environment's start-up hooks, so that a Ctrl-C while a script starts is
+# one line and exit 130, even when SIGINT was inherited ignored (scripts/_startup_guard.py says how).
+"$venv/bin/python" "$repo/scripts/_startup_guard.py"
 
 # ---------------------------------------------------------------- 3. the workspace
 # Build inputs: every package manifest, CMake file, interface definition and setup file.

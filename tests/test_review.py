@@ -90,7 +90,7 @@ def test_review_script_bad_arguments_are_one_line_errors(args, needle):
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_a_check_that_fails_is_flagged_in_the_html_and_on_stderr_and_exits_4(capsys):
+def test_a_check_that_fails_is_flagged_in_the_html_and_on_stderr_and_exits_4(capsys, monkeypatch):
     """The review's verdict is its checks: one that fails (here the depth loop's slowest mode, 27.6 s as
     the first two-integrator bank had it) is in ``failed_checks``, a red FAILS row in the HTML, printed
     on stderr, and the exit status is 4; the same document with the mode at 4.35 s passes every check."""
@@ -98,6 +98,7 @@ def test_a_check_that_fails_is_flagged_in_the_html_and_on_stderr_and_exits_4(cap
 
     from infante_control.design.review import checks
 
+    monkeypatch.syspath_prepend(str(REPO / "scripts"))  # the script's own imports (_early, _common)
     spec = importlib.util.spec_from_file_location("review_design", REPO / "scripts" / "review_design.py")
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)

@@ -202,3 +202,28 @@ def test_a_reset_is_logged_with_its_numbers(ros):
                              ResetSimulation.Response())
     assert response.success and sim.resets == 1
     assert any("reset by a service call" in m and "moved 290.0 m" in m and "depth 300.0" in m for m in logged), logged
+
+
+GUARD = str(REPO / "scripts" / "_startup_guard.py")
+
+
+def test_the_environment_s_start_up_guard_is_installed_and_current():
+    assert subprocess.run([sys.executable, GUARD, "--check"], capture_output=True, text=True).returncode == 0
+
+
+@pytest.mark.parametrize("disposition", ["default", "ignored"])
+def test_a_sigint_during_the_environment_s_start_up_hooks_is_one_line_and_130(disposition):
+    """A script finds the guard in place after the .pth hooks (its SIGINT is not lost, even when it came
+    ignored), and the guard's SIGINT is one line and 130; any other program gets its disposition back."""
+    handler = signal.SIG_IGN if disposition == "ignored" else signal.SIG_DFL
+    run = dict(capture_output=True, text=True, timeout=60, preexec_fn=lambda: signal.signal(signal.SIGINT, handler))
+    assert subprocess.run([sys.executable, GUARD, "--which"], **run).stdout.strip() == "_infante_interrupted"
+    interrupted = subprocess.run([sys.executable, GUARD, "--self-interrupt"], **run)
+    assert interrupted.returncode == 130
+    assert interrupted.stderr.strip().splitlines() == [
+        "_startup_guard.py: interrupted while starting; nothing was done"]
+    probe = ("import os, signal; h = signal.getsignal(signal.SIGINT); "
+             "print(h.__name__ if callable(h) else int(h), os.environ.get('_INFANTE_SIGINT_INHERITED'))")
+    other = subprocess.run([sys.executable, "-c", probe], **run)
+    # as inherited, and the hand-over variable does not leak to what runs after
+    assert other.stdout.split() == ["1" if disposition == "ignored" else "default_int_handler", "None"], other.stdout

@@ -195,6 +195,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
             wall_start = time.perf_counter()
             last_report = 0.0
             stop_reason = "" if sim.started else f"the simulator did not start within {stall_s:g} s of wall time"
+            intruded = ""
             while not sim.finished and not stop_reason:
                 now = time.monotonic()
                 if sim.sim.time > progress_time:
@@ -228,6 +229,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             spinner.spin_once(timeout_sec=0.02)
+        if stop_reason and stop_reason == intruded:
+            stop_reason = _interference(nodes) or stop_reason  # the intruder named, now that the graph knows it
         recorder = nodes.get("recorder")
         control = nodes.get("controller")
         health = RunHealth.from_counts(sim.status(), control.status() if hasattr(control, "status") else {})
@@ -252,6 +255,19 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         for node in nodes.values():
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def stop_processes(procs, timeout_s: float) -> None:
+    """SIGINT to every process still running, then wait ``timeout_s`` [s] for each; kill what is still there."""
+    procs = list(procs)
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 def _interference(nodes: dict) -> str:
@@ -372,22 +388,20 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
                 elif now - progress_at > stall_s:
                     stop_reason = f"stalled: sim time stayed at {progress_time:.2f} s for {stall_s:g} s of wall time"
                     break
-            for key, proc in procs.items():
-                if key != "sim" and proc.poll() is not None:
-                    raise RuntimeError(f"node '{key}' exited early (code {proc.returncode}): "
-                                       f"{_last_error(logs[key])} (log: {logs[key]})")
+            ended = [(key, proc.returncode) for key, proc in procs.items() if key != "sim" and proc.poll() is not None]
+            for key, code in ended:
+                if code == 3:  # it stopped on interference (a second publisher on one of its inputs): named
+                    stop_reason = f"{key}: {_last_error(logs[key])}"
+                    break
+                raise RuntimeError(f"node '{key}' exited early (code {code}): "
+                                   f"{_last_error(logs[key])} (log: {logs[key]})")
+            if stop_reason:
+                break
         wall = time.perf_counter() - start
         if not stop_reason:
             sim_rc = procs["sim"].wait(timeout=10)
     finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in procs.values():
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        stop_processes(procs.values(), timeout_s=20.0)
     lost = ""
     if sim_rc == 3:  # the vehicle left its envelope, or the graph showed interference: the run failed
         lost = stop_reason = _last_error(logs["sim"])

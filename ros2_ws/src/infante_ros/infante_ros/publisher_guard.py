@@ -49,7 +49,8 @@ class PublisherGuard:
         self._node = node
         self._on_interference = on_interference
         self.enforce = bool(enforce)
-        self.interference = ""
+        self._interference = ""
+        self._unnamed: tuple[str, int, int] | None = None  # (topic, matched, publishers) while a name is unknown
         self.noted = ""  # (enforce False) the second publisher seen, not refused
         self.refused: collections.Counter[str] = collections.Counter()
         self._bad_topics: set[str] = set()
@@ -92,27 +93,52 @@ class PublisherGuard:
         self._node.destroy_subscription(old)
         source._clock_sub = self.subscription(msg_type, topic, source.clock_callback, qos)
 
+    @property
+    def interference(self) -> str:
+        """What was refused and why ("" while nothing was); the intruder's node named as soon as the graph knows it.
+
+        DDS matches a writer before its participant's node names reach the graph, so the first
+        look may see ``_NODE_NAME_UNKNOWN_``; every later read of this property looks again until
+        the names are known."""
+        if self._unnamed is not None:
+            topic, matched, publishers = self._unnamed
+            reason, named = self._reason(topic, matched, publishers)
+            if named:
+                self._interference, self._unnamed = reason, None
+        return self._interference
+
+    def _reason(self, topic: str, matched: int, publishers: int) -> tuple[str, bool]:
+        """The refusal's sentence, and whether every publisher the graph shows has a known node name."""
+        from infante_ros.discovery import publisher_names
+
+        try:
+            names = publisher_names(self._node, topic)
+        except Exception:  # noqa: BLE001 - the graph may be gone at shutdown; the count still stands
+            names = []
+        unknown = [n for n in names if "_NODE_NAME_UNKNOWN_" in n]
+        known = [n for n in names if n not in unknown]
+        if unknown:
+            seen = f"the graph now shows {known} and {len(unknown)} publisher(s) whose node is not yet named"
+        else:
+            seen = f"the graph now shows {names}" if names else "the graph no longer shows it"
+        reason = (f"{matched} publishers have matched {topic} (it has {publishers} in a run; {seen}): "
+                  f"refused from its first message")
+        return reason, not unknown
+
     def _check(self, topic: str, matched: int, publishers: int) -> bool:
         """True while ``topic``'s reader has matched no more than ``publishers``; else refuse it for good."""
         if matched <= publishers:
             return topic not in self._bad_topics
         if topic not in self._bad_topics:
             self._bad_topics.add(topic)
-            from infante_ros.discovery import publisher_names
-
-            try:
-                names = publisher_names(self._node, topic)
-            except Exception:  # noqa: BLE001 - the graph may be gone at shutdown; the count still stands
-                names = []
-            seen = f"the graph now shows {names}" if names else "the graph no longer shows it"
-            reason = (f"{matched} publishers have matched {topic} (it has {publishers} in a run; {seen}): "
-                      f"refused from its first message")
+            reason, named = self._reason(topic, matched, publishers)
             if not self.enforce:
                 self._node.get_logger().warning(f"{reason.replace('refused from its first message', 'taken')} "
                                                 "(not refused: interference is not refused here)")
                 self.noted = reason
-            elif not self.interference:
-                self.interference = reason
+            elif not self._interference:
+                self._interference = reason
+                self._unnamed = None if named else (topic, matched, publishers)
                 if self._on_interference is not None:
                     self._on_interference(reason)
         return False
