@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 ENV := source scripts/env.sh &&
 
-.PHONY: setup test test-fast demo lint bench mutants clean check-fresh
+.PHONY: setup test test-fast demo docs lint bench mutants clean check-fresh
 
 setup:
 	bash scripts/setup.sh
@@ -16,6 +16,10 @@ test-fast: setup
 
 demo: setup
 	$(ENV) python scripts/run_mission.py --scenario circle_depth --controller both --out out/demo
+
+# The documentation site: docs/ (Sphinx + MyST, the API reference from the docstrings) -> docs/_build/html.
+docs: setup
+	$(ENV) python -m sphinx -b html -W --keep-going -j 2 docs docs/_build/html && echo "open docs/_build/html/index.html"
 
 lint: setup
 	$(ENV) ruff check . && hadolint Dockerfile
@@ -32,4 +36,4 @@ check-fresh:
 	bash scripts/check_fresh_machine.sh bookworm && bash scripts/check_fresh_machine.sh trixie
 
 clean:
-	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log out
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log out docs/_build docs/generated

@@ -68,6 +68,32 @@ SECTIONS = {
 }
 
 
+#: The goals some figures are held to (issue 24's speed goals, the MPC step's budget): key -> (op, bound).
+GOALS = {"model_speedup_vs_python": (">=", 20.0), "campaign_speedup_vs_reference": (">=", 5.0),
+         "campaign_10000_runs_h": ("<=", 0.17), "stack_efficiency": (">=", 0.7), "stack_efficiency_gs": (">=", 0.7),
+         "demo_report_share": ("<=", 0.1), "demo_wall_over_stacks": ("<=", 1.2),
+         "recorder_cpu_ms_per_mission_s": ("<=", 5.0), "mpc_step_us_p99": ("<=", 200.0)}
+
+
+def results_page(results: dict, sections: list[str]) -> str:
+    """The figures as the docs' results page's body: every key, its goal and whether it is met."""
+    from _results import markdown_table
+
+    rows = []
+    for key, value in results.items():
+        goal = GOALS.get(key)
+        if goal is None:
+            rows.append([f"`{key}`", "", value, ""])
+            continue
+        op, bound = goal
+        met = value >= bound if op == ">=" else value <= bound
+        rows.append([f"`{key}`", f"{op} {bound:g}", value, "met" if met else "**missed**"])
+    return (f"Sections: {', '.join(sections)}, each in a process of its own (`bench.py`'s docstring says what "
+            "every key measures). Absolute times drift on a shared machine: compare ratios taken in one run, "
+            "and read `mpc_cvxpy_step_us_p50` (somebody else's code) as the day's yardstick beside the "
+            "loop's.\n\n" + markdown_table(["key", "goal", "measured", ""], rows))
+
+
 def run_section(name: str) -> dict:
     """The figures of section ``name`` (its module imported now)."""
     import importlib
@@ -101,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("section", choices=[*SECTIONS, "all"])
     parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--docs", action="store_true", help="also write docs/results/speed.md")
     args = parser.parse_args(argv)
     problem = output_file_problem(args.json, "--json")
     if problem:  # before any work, not after it
@@ -123,6 +150,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
+    if args.docs:
+        from _results import write_results
+
+        sections = list(SECTIONS) if args.section == "all" else [args.section]
+        page = write_results("speed.md" if args.section == "all" else f"speed_{args.section}.md",
+                             f"Speed ({', '.join(sections)})", f"scripts/bench.py {args.section} --docs",
+                             results_page(results, sections))
+        print(f"wrote {page}")
     return 0
 
 

@@ -88,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="lawnmower seeds per controller (default 5)")
     parser.add_argument("--workers", type=number(1, 64, integer=True), default=2)
     parser.add_argument("--json", type=Path, help="write every run's figures here")
+    parser.add_argument("--docs", action="store_true", help="also write docs/results/navigation.md")
     args = parser.parse_args(argv)
     problem = output_file_problem(str(args.json) if args.json is not None else None, "--json")
     if problem:  # before the minutes of runs, not after them
@@ -162,6 +163,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.write_text(json.dumps({"runs": rows, "goals": [
             {"goal": g[0], "value": g[1], "bound": g[2], "met": g[3]} for g in goals]}, indent=1, default=float))
+    if args.docs:
+        from _results import goals_table, write_results
+
+        body = (f"{len(rows)} runs on the pure core ({args.seeds} lawnmower seeds per controller, the truth-fed "
+                "lawnmower, the four fault scenarios), the worst of the runs where a goal is per run.\n\n"
+                + goals_table(goals))
+        command = f"scripts/navigation_goals.py --seeds {args.seeds} --docs"
+        print(f"wrote {write_results('navigation.md', 'Navigation goals', command, body)}")
     return 0 if all(g[3] for g in goals) else 1
 
 

@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="crab filter bandwidth [rad/s] (default: the scenario's, 0.2; 0: the raw crab)")
     parser.add_argument("--no-clean", action="store_true", help="skip the noise-free runs")
     parser.add_argument("--json", help="write the figures here")
+    parser.add_argument("--docs", action="store_true", help="also write docs/results/paths.md")
     args = parser.parse_args(argv)
     if problem := output_file_problem(args.json, "--json"):
         print(f"noisy_paths.py: {problem}", file=sys.stderr)
@@ -96,7 +97,43 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json).write_text(json.dumps({"noise": CAMPAIGN_NOISE, "paths": out}, indent=1) + "\n",
                                    encoding="utf-8")
         print(f"wrote {args.json}")
+    if args.docs:
+        print(f"wrote {write_paths_page(out, args)}")
     return 3 if lost else 0
+
+
+def write_paths_page(out: dict, args) -> Path:
+    """docs/results/paths.md: per path and figure, each law's MPC / GS figures with noise (noise-free in brackets)."""
+    from _results import markdown_table, write_results
+
+    labels = {"cross_track_rms_steady_m": "steady cross-track RMS [m]",
+              "cross_track_max_steady_m": "steady cross-track max [m]",
+              "cross_track_max_legs_m": "cross-track on the legs after 30 s, max [m]",
+              "turn_overshoot_max_m": "overshoot past a new leg after a turn [m]"}
+
+    def cell(runs: dict, figure: str) -> str:
+        values = [runs.get(c, {}).get(figure) for c in args.controllers]
+        return " / ".join("-" if v is None else f"{v:.3f}" for v in values)
+
+    rows = []
+    for name, kinds in out.items():
+        for figure, label in labels.items():
+            noisy = kinds.get("noise", {})
+            if not any(figure in noisy.get(law, {}).get(c, {}) for law in args.laws for c in args.controllers):
+                continue
+            row = [f"`{name}`: {label}"]
+            for law in args.laws:
+                text = cell(noisy.get(law, {}), figure)
+                if "clean" in kinds:
+                    text += f" ({cell(kinds['clean'].get(law, {}), figure)})"
+                row.append(text)
+            rows.append(row)
+    body = (f"Every path with each guidance law, {' / '.join(args.controllers)}, with the Monte Carlo campaigns' "
+            f"sensor noise (depth {CAMPAIGN_NOISE['depth_m']} m, attitude {CAMPAIGN_NOISE['attitude_rad']} rad, rates "
+            f"{CAMPAIGN_NOISE['rate_rad_s']} rad/s, velocity {CAMPAIGN_NOISE['velocity_mps']} m/s), noise-free in "
+            "brackets; the pure core, the nonlinear plant.\n\n"
+            + markdown_table(["path, figure", *args.laws], rows))
+    return write_results("paths.md", "Paths and guidance laws", "scripts/noisy_paths.py --docs", body)
 
 
 if __name__ == "__main__":

@@ -50,5 +50,5 @@ def test_an_unsupported_python_and_missing_headers_are_named(tmp_path):
     bins = tool_dir(tmp_path, ["cc", "gcc", "c++", "g++", "make"])
     done = check([bins, Path("/usr/bin"), Path("/bin")], str(fake))
     assert done.returncode == 1
-    assert "Python 3.9" in done.stderr and "3.10 to 3.13" in done.stderr
+    assert "Python 3.9" in done.stderr and "3.11 to 3.13" in done.stderr
     assert "python3-dev" in done.stderr and "python3-devel" in done.stderr

@@ -41,7 +41,7 @@ class TopicDiff:
         The wall-clock fields left out for this type.
     largest_differences : dict
         Where the payloads differ (same type, same count): each numeric field that differs and
-        the largest |A - B| over the messages, in the field's unit, largest first ({} otherwise;
+        the largest ``|A - B|`` over the messages, in the field's unit, largest first ({} otherwise;
         fixed-size arrays such as covariances are compared whole, not field by field).
     """
 
@@ -192,7 +192,7 @@ class _FieldComparison:
 
 def field_differences(msgtype: str, schema_text: bytes, a: list[bytes], b: list[bytes],
                       ignored: tuple[str, ...] = ()) -> dict[str, float]:
-    """The largest |A - B| of each numeric field that differs between two equally long payload lists."""
+    """The largest ``|A - B|`` of each numeric field that differs between two equally long payload lists."""
     import numpy as np
 
     from infante_bag.cdr_columns import CdrLayoutError, columns_of, message_layout, parse_definitions

@@ -4,18 +4,18 @@ Depth is positive down [m]; times [s]; fins [rad]. A *step* is every instant whe
 commanded depth changes by more than ``min_step_m``; each step is judged on its own segment
 (up to the next step or the end), and the run reports the worst step:
 
-- overshoot [%]: largest excursion past the new setpoint, in the step's direction, over |step|,
+- overshoot [%]: largest excursion past the new setpoint, in the step's direction, over ``|step|``,
   anywhere in the segment: a current that pushes the vehicle past the setpoint a minute after
   the step counts as overshoot too;
 - first-peak overshoot [%]: the same over the first overshoot lobe only (from the step until the
   depth, having passed the setpoint, comes back to it; the whole segment if it never does): the
   step response's own overshoot, what a wander later in the segment does not change;
-- wander [m]: the largest |error| after the depth first comes within the settling band: what the
+- wander [m]: the largest ``|error|`` after the depth first comes within the settling band: what the
   disturbances (a current, noise) do to a settled vehicle, not the step response;
 - rise time [s]: from 10% to 90% of the step;
-- settling time [s]: from the step until the error stays within ``band`` (2%) of |step|;
+- settling time [s]: from the step until the error stays within ``band`` (2%) of ``|step|``;
   NaN if it never settles within the segment;
-- steady-state error [m]: mean |error| over the last ``steady_window_s`` of the segment.
+- steady-state error [m]: mean ``|error|`` over the last ``steady_window_s`` of the segment.
 """
 
 from __future__ import annotations

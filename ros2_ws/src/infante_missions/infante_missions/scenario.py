@@ -1,7 +1,7 @@
 """Mission scenarios: a YAML file validated into a dataclass (pure, no rclpy).
 
 A scenario says where the vehicle starts, what the water does, what guidance asks, how long
-it runs and which controllers it suits. Every error names the field and the value.
+it runs and which controllers it suits. Every error names the field and the value::
 
     name: circle_depth
     description: ...

@@ -37,7 +37,7 @@ def process_noise_vector(noise, gyro_bias_walk_floor: float) -> np.ndarray:
     """What :func:`predict` needs of a :class:`~infante_nav.ekf.FilterNoise`, as float64[6].
 
     The tilt terms: roll and pitch are the AHRS's, not states; their white noise (sigma per reading)
-    tilts gravity (g sigma) and the velocity's rotation (|v| sigma), with the density sigma^2 / rate.
+    tilts gravity (g sigma) and the velocity's rotation (``|v|`` sigma), with the density sigma^2 / rate.
 
     (gravity [m/s^2], velocity noise density^2 [(m/s^2)^2/Hz], tilt-to-position factor sigma^2 / rate
     [rad^2 s], heading density^2, accelerometer bias walk^2, gyro bias walk^2 (floored)).

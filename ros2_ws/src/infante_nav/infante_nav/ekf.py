@@ -23,7 +23,7 @@ with the specific force f and the rates omega_m measured, and roll and pitch tak
 (at 0.01 deg they are not worth states of their own: their noise enters the process noise). The
 measurements correct it:
 
-* DVL bottom track: v (3), noise sigma = hypot(scale * |v|, offset) per axis;
+* DVL bottom track: v (3), noise sigma = hypot(scale * ``|v|``, offset) per axis;
 * pressure: D = (p - p_atm) / (rho g), noise sigma_p / (rho g);
 * AHRS heading: psi + b_h, the bias a random constant drawn per unit (observable only with GNSS);
 * GNSS at the surface: N, E.
@@ -214,16 +214,22 @@ class GateCounts:
 class NavigationFilter:
     """The EKF. Feed it :meth:`predict` with every IMU reading and the corrections as they come.
 
+    The arithmetic of the prediction and of every correction is :mod:`infante_nav.compiled_ekf`'s.
+
     Parameters
     ----------
     noise : FilterNoise
-    initial_position_ned : 3 floats [m]; ``initial_position_sigma_m`` its standard deviation per axis
-    initial_velocity_body : 3 floats [m/s]; ``initial_velocity_sigma_mps`` likewise
-    initial_heading_rad : the first AHRS heading [rad] (its bias and noise set its variance)
-    time_s : the filter's time at start [s]
-    gates : sensor name -> GateSettings (``dvl``, ``pressure``, ``heading``, ``gnss``)
-
-    The arithmetic of the prediction and of every correction is :mod:`infante_nav.compiled_ekf`'s.
+        The sensor figures the filter is tuned to.
+    initial_position_ned : sequence of 3 floats
+        The start [m, NED]; ``initial_position_sigma_m`` its standard deviation per axis [m].
+    initial_velocity_body : sequence of 3 floats
+        The start's velocity [m/s, body FRD]; ``initial_velocity_sigma_mps`` likewise [m/s].
+    initial_heading_rad : float
+        The first AHRS heading [rad] (its bias and noise set its variance).
+    time_s : float
+        The filter's time at start [s].
+    gates : dict, optional
+        Sensor name -> :class:`GateSettings` (``dvl``, ``pressure``, ``heading``, ``gnss``).
     """
 
     def __init__(self, noise: FilterNoise, initial_position_ned, initial_velocity_body, initial_heading_rad: float,

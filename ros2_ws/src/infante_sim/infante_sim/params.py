@@ -48,7 +48,7 @@ class InfanteParameters:
     """Dimensional coefficients of the INFANTE 6-DOF model (SI units, body FRD, CG origin).
 
     Force terms follow the seed's eqs. (10)-(15): e.g. heave ``Z = Z_uw*u*w + Z_uq*u*q +
-    Z_ww*w*|w| + Z_qq*q*|q| + Z_ds*u**2*delta_s + Z_db*u**2*delta_b`` plus restoring forces.
+    Z_ww*w*``|w|`` + Z_qq*q*``|q|`` + Z_ds*u**2*delta_s + Z_db*u**2*delta_b`` plus restoring forces.
     Added-mass terms (``*_dot``) sit in the mass matrix.
     """
 

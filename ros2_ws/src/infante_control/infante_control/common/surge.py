@@ -1,6 +1,6 @@
 """Surge speed loop on thrust: drag feed-forward plus PI with anti-windup (pure, no rclpy).
 
-thrust = -X_uu u_ref |u_ref| + Kp (u_ref - u) + Ki * integral, clipped to the thrust limits;
+thrust = -X_uu u_ref ``|u_ref|`` + Kp (u_ref - u) + Ki * integral, clipped to the thrust limits;
 the integrator stops while the output is saturated in the direction of the error.
 """
 

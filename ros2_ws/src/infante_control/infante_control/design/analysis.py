@@ -211,7 +211,7 @@ def _sensitivities(L: control.StateSpace, omega: np.ndarray) -> tuple[np.ndarray
 
 
 def loop_margins(loops: dict[str, control.StateSpace], omega: np.ndarray) -> dict:
-    """Disk margins (loop at a time and simultaneous), delay margins, peak |S| and |T| of each named loop.
+    """Disk margins (loop at a time and simultaneous), delay margins, peak ``|S|`` and ``|T|`` of each named loop.
 
     Continuous loops, or sampled ones with ``omega`` below their Nyquist frequency.
     """
@@ -293,7 +293,7 @@ def delay_margin(Ljw: np.ndarray, omega: np.ndarray) -> float:
 
 
 def loop_curves(loops: dict[str, control.StateSpace], omega: np.ndarray) -> dict:
-    """Largest singular values of S and T, and |L| and phase of each channel, for each named loop (plots)."""
+    """Largest singular values of S and T, and ``|L|`` and phase of each channel, for each named loop (plots)."""
     out = {}
     for where, L in loops.items():
         Ljw, S, T = _sensitivities(L, omega)

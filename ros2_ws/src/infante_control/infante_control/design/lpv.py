@@ -11,7 +11,7 @@ lag, the controller with the gain and filter interpolated at U; see
 
     P(U) = P0 + (U - U_mid) P1     (affine in the speed U [m/s])
 
-V = x' P(U) x decreases along every trajectory with U(t) in [U_lo, U_hi] and |U'| <= nu if
+V = x' P(U) x decreases along every trajectory with U(t) in [U_lo, U_hi] and ``|U'|`` <= nu if
 
     P(U) > 0,   A(U)' P(U) + P(U) A(U) + s nu P1 < 0     for s = -1, +1
 
@@ -76,7 +76,7 @@ def _affine_lyapunov(matrices: dict[float, np.ndarray], decrease) -> tuple[bool,
 
 
 def rate_feasible(matrices: dict[float, np.ndarray], rate: float) -> tuple[bool, np.ndarray | None, np.ndarray | None]:
-    """Whether an affine P(U) certifies the family ``{U: A(U)}`` for |U'| <= ``rate``; and (P0, P1)."""
+    """Whether an affine P(U) certifies the family ``{U: A(U)}`` for ``|U'|`` <= ``rate``; and (P0, P1)."""
     def decrease(A, P, P1):
         eye = np.eye(A.shape[0])
         return [_sym(A.T @ P + P @ A + sign * rate * P1) << -MARGIN * eye for sign in (-1.0, 1.0)]
@@ -119,7 +119,7 @@ def quadratically_stable(matrices: dict[float, np.ndarray]) -> bool:
 
 def rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict], step: float = 0.05,
                rate_max: float = 100.0, tolerance: float = 0.02) -> dict:
-    """The largest |dU/dt| [m/s^2] certified for the loop over its bank's speed range, by bisection.
+    """The largest ``|dU/dt|`` [m/s^2] certified for the loop over its bank's speed range, by bisection.
 
     Returns ``rate_bound_mps2`` (0 when not even a frozen-speed P(U) is found; ``rate_max`` when
     the ceiling itself is certified), whether the family is quadratically stable, the grids,
@@ -166,7 +166,7 @@ def discrete_matrices(family: PlantFamily, spec: LoopSpec, points: list[dict], s
 
 def discrete_rate_feasible(matrices: dict[float, np.ndarray], step_mps: float
                            ) -> tuple[bool, np.ndarray | None, np.ndarray | None]:
-    """Whether an affine P(U) = P0 + (U - U_mid) P1 certifies x(k+1) = A_d(U_k) x(k) for |dU| <= ``step_mps``.
+    """Whether an affine P(U) = P0 + (U - U_mid) P1 certifies x(k+1) = A_d(U_k) x(k) for ``|dU|`` <= ``step_mps``.
 
     dU = U_{k+1} - U_k, the change of the scheduled speed in one sample [m/s].
 
@@ -209,7 +209,7 @@ def discrete_check(matrices: dict[float, np.ndarray], P0: np.ndarray, P1: np.nda
 
 def discrete_certificate(grid: dict[float, np.ndarray], fine: dict[float, np.ndarray], rate_mps2: float, mid: float,
                          sample_time_s: float = 0.1, headroom=(1.0, 2.0, 4.0)):
-    """A certificate of the sampled loop for |dU/dt| <= ``rate_mps2`` that holds on the ``fine`` grid too.
+    """A certificate of the sampled loop for ``|dU/dt|`` <= ``rate_mps2`` that holds on the ``fine`` grid too.
 
     The LMIs are solved on ``grid`` at ``rate_mps2`` times each ``headroom`` factor in turn (a
     certificate for a larger change per sample covers every smaller one: the decrease is affine in
@@ -232,7 +232,7 @@ def scheduling_rate_limit_mps2(speed_range: tuple[float, float], filter_time_con
     """The fastest the scheduled speed can change [m/s^2], whatever the speed log reads.
 
     The autopilot clips the measured speed to the bank's range [lo, hi] and low-passes it,
-    U_f(k+1) = U_f(k) + (Ts / T_f) (U_m(k) - U_f(k)), so |U_f(k+1) - U_f(k)| <= (Ts / T_f) (hi - lo)
+    U_f(k+1) = U_f(k) + (Ts / T_f) (U_m(k) - U_f(k)), so ``|U_f(k+1) - U_f(k)|`` <= (Ts / T_f) (hi - lo)
     per sample: a rate of (hi - lo) / T_f.
 
     >>> scheduling_rate_limit_mps2((1.0, 2.5), 2.0)
@@ -244,7 +244,7 @@ def scheduling_rate_limit_mps2(speed_range: tuple[float, float], filter_time_con
 def discrete_rate_bound(family: PlantFamily, spec: LoopSpec, points: list[dict], sample_time_s: float = 0.1,
                         step: float = 0.05, fine_step: float = 0.005, rate_max: float = 100.0,
                         tolerance: float = 0.05, required_rate_mps2: float | None = None) -> dict:
-    """The largest |dU/dt| [m/s^2] certified for the sampled loop as flown, by bisection.
+    """The largest ``|dU/dt|`` [m/s^2] certified for the sampled loop as flown, by bisection.
 
     The LMIs of :func:`discrete_rate_feasible` on a ``step`` grid; the certificate found is then
     checked on a ``fine_step`` grid (the plant linearized at each of those speeds, the node's

@@ -2,7 +2,7 @@
 
 Gain-scheduled controller, at each review speed: closed-loop poles of the frozen loop, disk
 margins at the plant input and output (loop at a time and simultaneous) with the fins' 0.1 s
-servo lag, delay margins, peak |S| and |T|, gamma and the full-order gamma of the design
+servo lag, delay margins, peak ``|S|`` and ``|T|``, gamma and the full-order gamma of the design
 points; over the 0.05 m/s grid the spectral radius of the sampled velocity-form loop and the
 worst simultaneous input disk margin; the LPV rate bound (:mod:`.lpv`).
 

@@ -36,7 +36,7 @@ class MpcSettings:
     input_weights, input_rate_weights : tuple of float, shape (m,)
         W_u and W_du.
     soft_limits : tuple of float, shape (n_soft,)
-        |y_soft| <= limit, one per row of ``C_soft`` [output units].
+        ``|y_soft|`` <= limit, one per row of ``C_soft`` [output units].
     terminal_cost : bool
         Add the LQR cost-to-go of (W_y, W_u) at the end of the horizon.
     ramp_target : bool
