@@ -99,7 +99,8 @@ class PublisherGuard:
 
         DDS matches a writer before its participant's node names reach the graph, so the first
         look may see ``_NODE_NAME_UNKNOWN_``; every later read of this property looks again until
-        the names are known."""
+        the names are known.
+        """
         if self._unnamed is not None:
             topic, matched, publishers = self._unnamed
             reason, named = self._reason(topic, matched, publishers)
