@@ -80,8 +80,13 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
         series("/infante/odometry.pose.pose.position.y", "north (estimate)", "#2ca02c"),
         series("/infante/ground_truth/odometry.pose.pose.position.y", "north (truth)", "#2ca02c", dashed=True)],
         unit="m")
-    cross_track = plot("cross-track error [m]", [
-        series("/infante/setpoint.cross_track_error_m", "cross-track", "#d62728")], unit="m")
+    # the Lyapunov follower (guidance_law 'lyapunov'): its virtual target is /infante/los_target in the 3D
+    # panel, and the vehicle's errors in the target's frame here (NaN, so not drawn, with a LOS law)
+    cross_track = plot("cross-track error [m]; the virtual target's along/cross errors", [
+        series("/infante/setpoint.cross_track_error_m", "cross-track", "#d62728"),
+        series("/infante/setpoint.along_track_error_m", "along-track to the virtual target", "#8c564b", dashed=True),
+        series("/infante/setpoint.target_cross_track_m", "cross-track to the virtual target", "#e377c2",
+               dashed=True)], unit="m")
     fins = plot(f"fins [rad] (axis: the deflection limit +/-{fin_limit_rad:.3f} rad)", [
         series("/infante/actuator_state.bow_plane_rad", "bow", "#1f77b4"),
         series("/infante/actuator_state.stern_plane_rad", "stern", "#2ca02c"),

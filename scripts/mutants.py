@@ -47,6 +47,9 @@ class Mutant:
     tests: tuple[str, ...]
 
 
+_FOLLOWER = "infante_control/infante_control/guidance/follower.py"
+_FOLLOWER_TESTS = "tests/test_follower.py"
+
 MUTANTS = (
     Mutant("kinematics: sign of cos(phi) r tan(theta) in phi_dot", "infante_sim/infante_sim/model.py",
            "phi_dot = pr + (sphi * q + cphi * r) * tth", "phi_dot = pr + (sphi * q - cphi * r) * tth",
@@ -314,6 +317,45 @@ MUTANTS = (
            "infante_missions/infante_missions/stack.py", "        with long_lived_frozen():  # the nodes",
            "        if True:  # the nodes",
            ("tests/test_spin_chunks.py::test_the_stack_flies_with_its_long_lived_heap_frozen",)),
+    Mutant("follower: the approach angle turned away from the path", _FOLLOWER,
+           "        delta = -k_th * th\n", "        delta = k_th * th\n",
+           (_FOLLOWER_TESTS + "::test_from_100_m_off_and_facing_away_it_joins_the_circle_without_a_loop_or_an_"
+            "overshoot",)),
+    Mutant("follower: the sign of a_v's adaptation", _FOLLOWER,
+           'a["a_v"].update(u_w * v_hat * z, dt)', 'a["a_v"].update(-u_w * v_hat * z, dt)',
+           (_FOLLOWER_TESTS + "::test_the_adaptation_moves_each_estimate_towards_the_plant_it_flies",)),
+    Mutant("follower: the sign of b's adaptation", _FOLLOWER,
+           'a["b"].update(u_w * u_w * rudder * z, dt)', 'a["b"].update(-u_w * u_w * rudder * z, dt)',
+           (_FOLLOWER_TESTS + "::test_the_adaptation_moves_each_estimate_towards_the_plant_it_flies",)),
+    Mutant("follower: no projection of the estimates", _FOLLOWER,
+           "self.value = min(max(self.value + self.rate * derivative * dt, self.low), self.high)",
+           "self.value = self.value + self.rate * derivative * dt",
+           (_FOLLOWER_TESTS + "::test_the_projection_holds_each_estimate_in_its_box_and_keeps_its_sign",)),
+    Mutant("follower: a wrong term of r_d' (delta's second derivative)", _FOLLOWER,
+           "dd_delta = 2.0 * k_th * k_d * k_d * th * sech2", "dd_delta = -2.0 * k_th * k_d * k_d * th * sech2",
+           (_FOLLOWER_TESTS + "::test_the_backstepping_uses_the_true_derivative_of_the_yaw_rate_reference",)),
+    Mutant("follower: the windowed curvature's slope left out of r_d'", _FOLLOWER,
+           "psi_d_ddot = kappa_ref * s_ddot + kappa_ref_slope * s_dot * s_dot + delta_ddot - beta_acc",
+           "psi_d_ddot = kappa_ref * s_ddot + delta_ddot - beta_acc",
+           (_FOLLOWER_TESTS + "::test_the_backstepping_uses_the_true_derivative_of_the_yaw_rate_reference",)),
+    Mutant("follower: the sign of the yaw damping's model term in the rudder", _FOLLOWER,
+           '- a["a_r"].value * u_w * r_d - cross_flow', '+ a["a_r"].value * u_w * r_d - cross_flow',
+           (_FOLLOWER_TESTS + "::test_from_100_m_off_and_facing_away_it_joins_the_circle_without_a_loop_or_an_"
+            "overshoot",)),
+    Mutant("follower: an approach angle above pi/2 accepted", _FOLLOWER,
+           "and 0.0 < self.approach_angle_rad <= math.pi / 2):", "and 0.0 < self.approach_angle_rad <= math.pi):",
+           (_FOLLOWER_TESTS + "::test_a_gain_that_would_void_the_lyapunov_argument_is_refused_naming_it",)),
+    Mutant("autopilot node: a path follower's rudder flown however old it is",
+           "infante_control/infante_control/nodes/autopilot_node.py",
+           'if not getattr(sp, "commands_rudder_and_thrust", False) or t - self.setpoint_time <= STALE_DIRECT_S:',
+           'if True:',
+           (_FOLLOWER_TESTS + "::test_a_controller_flies_the_followers_rudder_only_while_it_is_fresh",)),
+    Mutant("autopilot: a setpoint's rudder flown without the follower's flag",
+           "infante_control/infante_control/common/autopilot.py",
+           'if getattr(setpoint, "commands_rudder_and_thrust", False) is not True:',
+           'if not math.isfinite(getattr(setpoint, "rudder_rad", math.nan)):',
+           (_FOLLOWER_TESTS + "::test_the_setpoint_message_carries_the_follower_and_a_default_message_leaves_the_"
+            "rudder_to_the_autopilot",)),
 )
 
 

@@ -71,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=number(1, 64, integer=True), default=2,
                         help="embedded cluster's worker processes (default 2)")
     parser.add_argument("--scheduler", help="run on this dask scheduler instead (tcp://HOST:PORT)")
+    parser.add_argument("--guidance-law", help="fly every scenario of the campaign with this path-following law "
+                        "('los', 'ilos', 'alos', 'lyapunov'; default each scenario's own); results go to "
+                        "out/campaigns/<name>-<law> unless --out says otherwise")
     parser.add_argument("--out", help="results directory (default out/campaigns/<name>)")
     parser.add_argument("--json", help="write the summary (mc_success_<c>, mc_success_ci95_<c>, mc_runs, ...)")
     parser.add_argument("--no-report", action="store_true", help="skip the HTML report")
@@ -105,6 +108,14 @@ def main(argv: list[str] | None = None) -> int:
         return fail(str(exc))
     campaign = dataclasses.replace(campaign, runs=args.runs if args.runs is not None else campaign.runs,
                                    seed=args.seed if args.seed is not None else campaign.seed)
+    if args.guidance_law is not None:
+        from infante_control.guidance.laws import GUIDANCE_LAWS
+
+        if args.guidance_law not in GUIDANCE_LAWS:
+            return fail(f"--guidance-law: {args.guidance_law!r} is not one of {GUIDANCE_LAWS}")
+        campaign = dataclasses.replace(campaign, name=f"{campaign.name}-{args.guidance_law}", scenarios=tuple(
+            dataclasses.replace(s, guidance=dict(s.guidance, guidance_law=args.guidance_law))
+            for s in campaign.scenarios))
     out = Path(args.out or f"out/campaigns/{campaign.name}")
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -153,12 +153,13 @@ def test_a_layout_per_string_and_typed_past_the_limit():
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.integers(0, 10**9 - 1), st.lists(finite, min_size=9, max_size=9),
-       st.integers(0, 2**32 - 1), st.sampled_from(["constant", "pulse", "steps"]))
-def test_setpoints_and_targets_are_the_conversions(sec, nanosec, numbers, leg, profile):
+@given(st.integers(0, 2**31 - 1), st.integers(0, 10**9 - 1), st.lists(finite, min_size=15, max_size=15),
+       st.integers(0, 2**32 - 1), st.sampled_from(["constant", "pulse", "steps"]), st.booleans())
+def test_setpoints_and_targets_are_the_conversions(sec, nanosec, numbers, leg, profile, direct):
     names = ("depth_m", "pitch_rad", "heading_rad", "yaw_rate_ff_rad_s", "surge_speed_mps", "cross_track_error_m",
-             "along_track_m", "los_target_north_m", "los_target_east_m")
-    fields = dict(zip(names, numbers), path_leg=leg)
+             "along_track_m", "los_target_north_m", "los_target_east_m", "rudder_rad", "thrust_n", "target_s_m",
+             "target_speed_mps", "along_track_error_m", "target_cross_track_m")
+    fields = dict(zip(names, numbers), path_leg=leg, commands_rudder_and_thrust=direct)
     data = setpoint_message(setpoint_encoder(), sec, nanosec, depth_profile=profile, **fields)
     assert deserialize_message(data, GuidanceSetpoint) == setpoint_to_ros(sec, nanosec, depth_profile=profile, **fields)
     stamp = time_to_ros(0.0)

@@ -304,8 +304,8 @@ def _far_outside_run(pitch_reference: float):
     sim = Simulator(PARAMS, dt=0.01, initial_state=state)
 
     class WithPitch(Guidance):
-        def update(self, t, north, east, crab_rad=None, forward_speed_mps=None):
-            return dataclasses.replace(super().update(t, north, east, crab_rad, forward_speed_mps),
+        def update(self, t, north, east, crab_rad=None, forward_speed_mps=None, measurement=None):
+            return dataclasses.replace(super().update(t, north, east, crab_rad, forward_speed_mps, measurement),
                                        pitch_rad=pitch_reference)
 
     autopilot = MpcAutopilot(PARAMS, load_preset("tuned"))

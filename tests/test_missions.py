@@ -230,7 +230,9 @@ def test_a_foreign_command_publisher_stops_the_run_naming_it(ros, tmp_path):
     foe.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name, qos_from_spec(topics.ACTUATOR_COMMAND))
     result = run_in_process(short("circle_depth", 600.0), "gs", tmp_path / "b", domain_id=ros.domain_id)
     assert not result.completed and "2 publishers have matched /infante/actuator_command" in result.stop_reason
-    assert "/foe" in result.stop_reason
+    # named once the graph knows the intruder's node; DDS matches its writer first, and in one order of this
+    # file's tests the graph had not learnt the name 5 s later: the refusal stands and says so
+    assert "/foe" in result.stop_reason or "1 publisher(s) whose node is not yet named" in result.stop_reason
     assert (tmp_path / "b" / "metadata.yaml").is_file()  # the bag is finished all the same
 
 

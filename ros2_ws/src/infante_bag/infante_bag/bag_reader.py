@@ -198,7 +198,9 @@ class Series:
 
     ``odometry``: t, x, y, z (NED [m]), phi, theta, psi [rad], u, v, w [m/s], p, q, r [rad/s].
     ``setpoint``: t, depth_m, pitch_rad, heading_rad, surge_speed_mps, cross_track_error_m, along_track_m,
-    los_target_north_m, los_target_east_m, path_leg, yaw_rate_ff_rad_s.
+    los_target_north_m, los_target_east_m, path_leg, yaw_rate_ff_rad_s, and the path follower's
+    target_s_m, target_speed_mps, along_track_error_m, target_cross_track_m (NaN with a LOS law, and
+    in bags written before they existed).
     ``command`` / ``actuators``: t, bow, stern, rudder [rad], thrust [N] (commanded / actual).
     ``status``: t, solve_time_us, iterations, max_slack, rejected_inputs, late_steps, input_age_s [s],
     mode (strings). Bags written before ``late_steps`` and ``input_age_s`` existed read 0 there.
@@ -303,7 +305,8 @@ def load_series(bag: str | Path, raw: dict | None = None) -> Series:
 
 
 _SETPOINT_FIELDS = ("depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m", "along_track_m",
-                    "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s")
+                    "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s", "target_s_m",
+                    "target_speed_mps", "along_track_error_m", "target_cross_track_m")
 _STAMP = [("header.stamp.sec", float), ("header.stamp.nanosec", float)]
 _COLUMN_FIELDS = {
     "/infante/odometry": _STAMP + [(f"pose.pose.position.{a}", float) for a in "xyz"]
@@ -336,7 +339,8 @@ def _covariances(t: np.ndarray, f: dict) -> dict[str, np.ndarray]:
 _SERIES_NAMES = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
                  "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
                               "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg",
-                              "yaw_rate_ff_rad_s"),
+                              "yaw_rate_ff_rad_s", "target_s_m", "target_speed_mps", "along_track_error_m",
+                              "target_cross_track_m"),
                  "command": ("t", "bow", "stern", "rudder", "thrust", "source"),
                  "actuators": ("t", "bow", "stern", "rudder", "thrust", "source"),
                  "status": ("t", "solve_time_us", "iterations", "max_slack", "rejected_inputs", "late_steps",
@@ -407,7 +411,8 @@ def load_series_decoded(bag: str | Path) -> Series:
         elif item.msgtype == "infante_msgs/msg/GuidanceSetpoint":
             rows["setpoint"].append((_stamp(m), m.depth_m, m.pitch_rad, m.heading_rad, m.surge_speed_mps,
                                      m.cross_track_error_m, m.along_track_m, m.los_target_north_m,
-                                     m.los_target_east_m, m.path_leg, m.yaw_rate_ff_rad_s))
+                                     m.los_target_east_m, m.path_leg, m.yaw_rate_ff_rad_s,
+                                     *(getattr(m, n, math.nan) for n in _SETPOINT_FIELDS[-4:])))
         elif item.msgtype == "infante_msgs/msg/ActuatorCommand":
             key = "actuators" if m.source == "sim_actual" else "command"
             rows[key].append((_stamp(m), m.bow_plane_rad, m.stern_plane_rad, m.rudder_rad, m.thrust_n, m.source))

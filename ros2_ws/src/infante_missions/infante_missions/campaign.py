@@ -389,10 +389,12 @@ def make_autopilot(controller: str, scenario: Scenario):
 
 
 def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParameters | None = None,
-                      sensors=None) -> dict:
+                      sensors=None, guidance=None) -> dict:
     """One run of ``scenario`` on the pure core (no ROS): the closed-loop result dict (series and metrics).
 
     ``sensors``: the vehicle's sensor parameters when the scenario flies on the estimate (the file's by default).
+    ``guidance``: the guidance core to fly (default: built from the scenario's section), for a caller
+    that looks into it afterwards (a path follower's adapted coefficients).
 
     Raises SimulationDiverged or ValueError when the plant or the loop gives out.
     """
@@ -408,8 +410,10 @@ def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParamet
                                           c["gm_time_constant_s"]),
                     noise=NoiseConfig(n["depth_m"], n["attitude_rad"], n["rate_rad_s"], n["velocity_mps"]),
                     seed=scenario.seed)
-    return run(sim, make_autopilot(controller, scenario), build_guidance(scenario.guidance, plant.depth_rating),
-               scenario.duration_s, navigation=navigation_setup(scenario, sensors))
+    if guidance is None:
+        guidance = build_guidance(scenario.guidance, plant.depth_rating)
+    return run(sim, make_autopilot(controller, scenario), guidance, scenario.duration_s,
+               navigation=navigation_setup(scenario, sensors))
 
 
 def navigation_setup(scenario: Scenario, sensors=None):

@@ -61,7 +61,8 @@ _FIN_INDEX = {"bow": 0, "stern": 1, "rudder": 2}
 
 _COLUMNS = {"odometry": ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"),
             "setpoint": ("t", "depth_m", "pitch_rad", "heading_rad", "surge_speed_mps", "cross_track_error_m",
-                         "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s"),
+                         "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg", "yaw_rate_ff_rad_s",
+                         "target_s_m", "target_speed_mps", "along_track_error_m", "target_cross_track_m"),
             "command": ("t", "bow", "stern", "rudder", "thrust"),
             "actuators": ("t", "bow", "stern", "rudder", "thrust"),
             "status": ("t", "solve_time_us", "iterations", "max_slack", "fallback")}
@@ -74,7 +75,8 @@ def _command_and_record(sim: Simulator, autopilot, meas: OdometrySample, setpoin
     sim.apply_command((command.bow, command.stern, command.rudder, command.thrust))
     sp_rows.append((t, setpoint.depth_m, setpoint.pitch_rad, setpoint.heading_rad, setpoint.surge_speed_mps,
                     setpoint.cross_track_error_m, setpoint.along_track_m, setpoint.los_target_north_m,
-                    setpoint.los_target_east_m, setpoint.path_leg, setpoint.yaw_rate_ff_rad_s))
+                    setpoint.los_target_east_m, setpoint.path_leg, setpoint.yaw_rate_ff_rad_s, setpoint.target_s_m,
+                    setpoint.target_speed_mps, setpoint.along_track_error_m, setpoint.target_cross_track_m))
     cmd_rows.append((t, command.bow, command.stern, command.rudder, command.thrust))
     status.append((t, command.solve_time_us, command.iterations,
                    command.max_slack if math.isfinite(command.max_slack) else 0.0,
@@ -152,7 +154,8 @@ def run(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, upset:
         t = m[0]
         meas = OdometrySample(t, m[1], m[2], m[13], m[4], m[5], wrap_angle(m[6]), m[7], m[8], m[9],
                               m[10], m[11], m[12], m[14])
-        setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)  # crab over ground
+        # the crab over ground, and the sample (the Lyapunov follower flies on it)
+        setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u, measurement=meas)
         _command_and_record(sim, autopilot, meas, setpoint, t, s, sp_rows, cmd_rows, status)
         n = min(every, steps - k)
         if n <= 0:
@@ -185,7 +188,8 @@ def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
         act_rows.append((meas.time, s[12], s[13], s[14], s[15]))
         if k % every == 0:
             # the crab over ground, and the forward speed it is read at
-            setpoint = guidance.update(meas.time, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)
+            setpoint = guidance.update(meas.time, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u,
+                                       measurement=meas)
             _command_and_record(sim, autopilot, meas, setpoint, meas.time, s, sp_rows, cmd_rows, status)
         if upset is not None and upset.active(meas.time):
             foreign = list(sim.command)
@@ -243,7 +247,7 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
                         f.nees(np.array(truth)), f.x[10], f.x[11], s[0], s[1], s[2], wrap_angle(s[5]),
                         suite.imu.gyro_bias[2], f.counts["gnss"].fused))
             meas = navigator.odometry(water_speed_mps=m[14])
-            setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u)
+            setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u, measurement=meas)
             true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, s[0], s[1]))
             _command_and_record(sim, autopilot, meas, setpoint, t, s, sp_rows, cmd_rows, status)
         if k < steps:

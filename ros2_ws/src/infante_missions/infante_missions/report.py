@@ -393,7 +393,7 @@ LAW_FIGURES = (("cross_track_rms_steady_m", "cross-track RMS after the first lap
 
 
 def compare_laws(scenario, controllers: list[str]) -> dict:
-    """The scenario flown with each guidance law (LOS, ILOS, ALOS) by each controller, on the pure core.
+    """The scenario flown with each guidance law (LOS, ILOS, ALOS, the Lyapunov follower) by each controller.
 
     The same closed loop as the ROS stack's lockstep run, without the middleware (so a few
     seconds per run); the scenario's own law is the one its bags fly. {} without a path.
@@ -434,7 +434,9 @@ def laws_html(laws: dict, scenario) -> str:
         rows.append(f"<tr><th>{html.escape(label)}</th>{cells}</tr>")
     return (f"<h2>Guidance laws compared</h2><p>The scenario flown with plain LOS, integral LOS (Lekkas and "
             f"Fossen 2014) and adaptive LOS (Fossen, Pettersen and Galeazzi 2015), each with the crab "
-            f"compensated, on the pure core (the same loop as the lockstep ROS run, without the middleware). "
+            f"compensated, and the seed's Lyapunov/backstepping path follower with a virtual target, surge "
+            f"control and adaptation ('lyapunov': it commands the rudder and the thrust, the controller keeps the "
+            f"planes), on the pure core (the same loop as the lockstep ROS run, without the middleware). "
             f"The bags fly '{html.escape(own)}'.</p><table><tr><th>figure</th>{head}</tr>{''.join(rows)}</table>")
 
 

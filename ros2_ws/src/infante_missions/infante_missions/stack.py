@@ -229,8 +229,11 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             spinner.spin_once(timeout_sec=0.02)
-        if stop_reason and stop_reason == intruded:
-            stop_reason = _interference(nodes) or stop_reason  # the intruder named, now that the graph knows it
+        if stop_reason and stop_reason == intruded:  # the intruder named once the graph knows its node (a few s)
+            named_by = time.monotonic() + INTRUDER_NAME_WAIT_S
+            while "not yet named" in (_interference(nodes) or "") and time.monotonic() < named_by:
+                spinner.spin_once(timeout_sec=0.05)
+            stop_reason = _interference(nodes) or stop_reason
         recorder = nodes.get("recorder")
         control = nodes.get("controller")
         health = RunHealth.from_counts(sim.status(), control.status() if hasattr(control, "status") else {})
@@ -255,6 +258,10 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
         for node in nodes.values():
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+#: How long a run stopped by an intruder waits for the graph to name the intruder's node [s].
+INTRUDER_NAME_WAIT_S = 5.0
 
 
 def stop_processes(procs, timeout_s: float) -> None:

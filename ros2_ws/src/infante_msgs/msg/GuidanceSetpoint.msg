@@ -11,5 +11,16 @@ float64 cross_track_error_m       # signed distance to the path, positive = vehi
 float64 along_track_m             # arc length travelled along the path [m]
 float64 los_target_north_m        # the line-of-sight aim point, lookahead ahead of the vehicle's
 float64 los_target_east_m         # projection on the path, NED in odom_ned [m]; NaN without a path
+bool commands_rudder_and_thrust   # true: a path follower (guidance_law 'lyapunov') commands the rudder and
+                                  # the thrust below, which the controller flies as they are (it keeps the
+                                  # bow and stern planes); false: heading_rad and surge_speed_mps are its
+float64 rudder_rad                # the path follower's rudder (positive turns right) [rad]; NaN otherwise
+float64 thrust_n                  # the path follower's thrust [N]; NaN otherwise
+float64 target_s_m                # the virtual target's path parameter, arc length from the path's start [m]
+float64 target_speed_mps          # the virtual target's speed along the path [m/s]
+float64 along_track_error_m       # the vehicle ahead (+) of the virtual target along its tangent [m]
+float64 target_cross_track_m      # the vehicle right (+) of the virtual target's tangent [m]
+                                  # (the last four NaN with a line-of-sight law; los_target_* is then the
+                                  # virtual target's position)
 uint32 path_leg                   # the waypoint leg being flown (from 0; 0 on a circle)
 string depth_profile              # the depth profile in use, e.g. "constant", "pulse", "steps"

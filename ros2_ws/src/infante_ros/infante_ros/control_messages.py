@@ -12,6 +12,7 @@ tests/test_cdr_templates.py holds every one to its conversion.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Hashable, Sequence
 
 from infante_core.frames import ned_to_enu
@@ -98,20 +99,31 @@ def status_message(encoder: PreSerialized, t: float, controller: str, mode: str,
 
 
 _SETPOINT_NUMBERS = ("depth_m", "pitch_rad", "heading_rad", "yaw_rate_ff_rad_s", "surge_speed_mps",
-                     "cross_track_error_m", "along_track_m", "los_target_north_m", "los_target_east_m", "path_leg")
+                     "cross_track_error_m", "along_track_m", "los_target_north_m", "los_target_east_m",
+                     "rudder_rad", "thrust_n", "target_s_m", "target_speed_mps", "along_track_error_m",
+                     "target_cross_track_m", "path_leg")
+#: The path follower's fields: NaN when the setpoint does not carry them (a line-of-sight law).
+_FOLLOWER_NUMBERS = ("rudder_rad", "thrust_n", "target_s_m", "target_speed_mps", "along_track_error_m",
+                     "target_cross_track_m")
 
 
 def setpoint_encoder() -> PreSerialized:
-    """Guidance setpoints, a layout per depth profile."""
-    return PreSerialized(lambda profile: setpoint_to_ros(0, 0, depth_profile=profile, **dict.fromkeys(
-        _SETPOINT_NUMBERS, 0)), lambda _: _STAMP + _SETPOINT_NUMBERS)
+    """Guidance setpoints, a layout per (depth profile, whether the path follower commands rudder and thrust)."""
+    return PreSerialized(lambda key: setpoint_to_ros(0, 0, depth_profile=key[0], commands_rudder_and_thrust=key[1],
+                                                     **dict.fromkeys(_SETPOINT_NUMBERS, 0)),
+                         lambda _: _STAMP + _SETPOINT_NUMBERS)
 
 
-def setpoint_message(encoder: PreSerialized, sec: int, nanosec: int, depth_profile: str, **numbers):
+def setpoint_message(encoder: PreSerialized, sec: int, nanosec: int, depth_profile: str,
+                     commands_rudder_and_thrust: bool = False, **numbers):
     """The setpoint stamped (sec, nanosec) (the fields as :func:`infante_ros.conversions.setpoint_to_ros`)."""
+    for name in _FOLLOWER_NUMBERS:
+        numbers.setdefault(name, math.nan)
     values = [float(numbers[name]) for name in _SETPOINT_NUMBERS[:-1]] + [int(numbers["path_leg"])]
-    data = encoder.encode(depth_profile, sec, nanosec, *values)
-    return data if data is not None else setpoint_to_ros(sec, nanosec, depth_profile=depth_profile, **numbers)
+    data = encoder.encode((depth_profile, bool(commands_rudder_and_thrust)), sec, nanosec, *values)
+    return data if data is not None else setpoint_to_ros(sec, nanosec, depth_profile=depth_profile,
+                                                         commands_rudder_and_thrust=commands_rudder_and_thrust,
+                                                         **numbers)
 
 
 def path_encoder() -> PreSerialized:

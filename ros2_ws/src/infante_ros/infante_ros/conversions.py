@@ -224,7 +224,9 @@ def status_to_ros(t: float, controller: str, mode: str, solver_status: str, faul
 def setpoint_to_ros(sec: int, nanosec: int, *, depth_profile: str, depth_m: float, pitch_rad: float,
                     heading_rad: float, yaw_rate_ff_rad_s: float, surge_speed_mps: float, cross_track_error_m: float,
                     along_track_m: float, los_target_north_m: float, los_target_east_m: float,
-                    path_leg: int) -> GuidanceSetpoint:
+                    path_leg: int, commands_rudder_and_thrust: bool = False, rudder_rad: float = math.nan,
+                    thrust_n: float = math.nan, target_s_m: float = math.nan, target_speed_mps: float = math.nan,
+                    along_track_error_m: float = math.nan, target_cross_track_m: float = math.nan) -> GuidanceSetpoint:
     """Guidance's setpoint -> ``infante_msgs/GuidanceSetpoint`` (frame ``odom``, the path's and the odometry's).
 
     Stamped (sec, nanosec) as given: the odometry's stamp it answers, to the nanosecond.
@@ -238,6 +240,10 @@ def setpoint_to_ros(sec: int, nanosec: int, *, depth_profile: str, depth_m: floa
     msg.depth_profile = depth_profile
     msg.los_target_north_m, msg.los_target_east_m = float(los_target_north_m), float(los_target_east_m)
     msg.path_leg = int(path_leg)
+    msg.commands_rudder_and_thrust = bool(commands_rudder_and_thrust)
+    msg.rudder_rad, msg.thrust_n = float(rudder_rad), float(thrust_n)
+    msg.target_s_m, msg.target_speed_mps = float(target_s_m), float(target_speed_mps)
+    msg.along_track_error_m, msg.target_cross_track_m = float(along_track_error_m), float(target_cross_track_m)
     return msg
 
 

@@ -134,6 +134,32 @@ def validate_setpoint(sp, depth_rating_m: float | None = None) -> None:
             raise SetpointError(f"setpoint field '{name}' = {value!r} is outside [{low}, {high}]")
 
 
+def direct_horizontal(setpoint, params: InfanteParameters) -> tuple[float, float] | None:
+    """The rudder [rad] and thrust [N] a path follower commands itself, or None when the setpoint leaves them to us.
+
+    A path follower that backsteps to the rudder and controls the surge
+    (:mod:`infante_control.guidance.follower`) sets ``commands_rudder_and_thrust`` and sends its
+    ``rudder_rad`` and ``thrust_n`` in the setpoint; an autopilot then keeps the bow and stern
+    planes (the vertical plane) and flies these two as they are, instead of its heading and
+    surge loops. Without the flag (the LOS laws; a message whose fields kept their zero
+    defaults) they are the autopilot's. With it, a value that is not finite, a rudder beyond
+    ``fin_limit`` or a thrust outside the thruster's range is refused (:class:`SetpointError`,
+    naming the field and the value).
+    """
+    if getattr(setpoint, "commands_rudder_and_thrust", False) is not True:
+        return None
+    rudder = getattr(setpoint, "rudder_rad", math.nan)
+    thrust = getattr(setpoint, "thrust_n", math.nan)
+    for name, value, low, high, unit in (("rudder_rad", rudder, -params.fin_limit, params.fin_limit, "rad"),
+                                         ("thrust_n", thrust, params.thrust_min, params.thrust_max, "N")):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise SetpointError(f"setpoint field '{name}' must be a finite number when "
+                                f"commands_rudder_and_thrust is set, got {value!r}")
+        if not low <= value <= high:
+            raise SetpointError(f"setpoint field '{name}' = {value!r} {unit} is outside [{low:g}, {high:g}] {unit}")
+    return float(rudder), float(thrust)
+
+
 def clamp_command(command: Command, params: InfanteParameters) -> Command:
     """``command`` with every fin within +/- ``fin_limit`` [rad] and the thrust within its range [N].
 

@@ -1,4 +1,9 @@
-"""Guidance: paths followed by line-of-sight, and depth and speed profiles (no rclpy).
+"""Guidance: paths followed by line-of-sight or by the seed's Lyapunov follower, depth and speed profiles (no rclpy).
+
+With ``guidance_law`` 'lyapunov' the path is followed by :class:`~.follower.PathFollower` (a
+virtual target, backstepping to the rudder, surge control, adaptation: see
+:mod:`infante_control.guidance.follower`); the setpoint then carries the rudder and the thrust
+(``rudder_rad``, ``thrust_n``), which the autopilots fly as they are, keeping the planes.
 
 Paths: a circle; a helix (the circle while the depth changes a set amount per lap); waypoint
 lines, each leg left when the vehicle comes within the circle of acceptance of its end (or
@@ -42,8 +47,11 @@ import math
 
 from infante_core.frames import wrap_angle
 
+from infante_control.guidance.curves import curve_of
+from infante_control.guidance.follower import FollowerGains, HorizontalModel, PathFollower
 from infante_control.guidance.laws import (  # noqa: F401  (re-exported: the one import users need)
     GUIDANCE_LAWS,
+    LOS_LAWS,
     MAX_CRAB_RAD,
     MAX_CRAB_RATE_RAD_S,
     MIN_CRAB_SPEED_MPS,
@@ -85,6 +93,13 @@ class Setpoint:
     los_target_north_m: float = math.nan  # the LOS aim point: lookahead ahead of the projection (NED) [m]
     los_target_east_m: float = math.nan
     path_leg: int = 0  # the waypoint leg being flown (0 on a circle)
+    commands_rudder_and_thrust: bool = False  # True: the autopilot flies rudder_rad and thrust_n as they are
+    rudder_rad: float = math.nan  # the path follower's rudder [rad] (NaN with a LOS law: the heading loop steers)
+    thrust_n: float = math.nan  # the path follower's thrust [N] (NaN with a LOS law: the autopilot's surge loop)
+    target_s_m: float = math.nan  # the virtual target's path parameter (arc length) [m]
+    target_speed_mps: float = math.nan  # its speed along the path s' [m/s]
+    along_track_error_m: float = math.nan  # s1: the vehicle ahead (+) of the virtual target, along its tangent [m]
+    target_cross_track_m: float = math.nan  # y1: the vehicle right (+) of the virtual target's tangent [m]
 
 
 class Guidance:
@@ -112,12 +127,18 @@ class Guidance:
         ``U / turn_radius_m`` [rad/s], and while it is so limited the yaw-rate feed-forward is that
         rate (a turn onto a new leg is a ramp the heading loops track, not a step of up to pi
         they saturate on). 0 leaves the law's heading as it is.
+    follower : tuple of (FollowerGains, HorizontalModel), optional
+        The Lyapunov path follower instead of ``los`` (guidance_law 'lyapunov'): its gains and
+        what it is told of the plant. It needs the measurement at every update.
+    period_s : float
+        The follower's sample period [s] (the guidance period).
     """
 
     def __init__(self, depth: DepthProfile, speed: SpeedProfile, path: CirclePath | WaypointPath | None = None,
                  heading_rad: float = 0.0, los: LineOfSight | None = None, compensate_crab: bool = True,
                  helix_depth_per_lap_m: float = 0.0, turn_radius_m: float = 0.0,
-                 crab_filter: CrabFilter | None = None):
+                 crab_filter: CrabFilter | None = None,
+                 follower: tuple[FollowerGains, HorizontalModel] | None = None, period_s: float = 0.1):
         _check("heading_rad", heading_rad, -2 * math.pi, 2 * math.pi, "rad")
         self.depth = depth
         self.speed = speed
@@ -133,6 +154,13 @@ class Guidance:
         if turn_radius_m:
             _check("turn_radius_m", turn_radius_m, MIN_CIRCLE_RADIUS_M / 2, 1e4, "m")
         self.turn_radius_m = float(turn_radius_m)
+        self.follower_setup = follower
+        if follower is not None and path is not None:
+            curve_of(path, 0.0, 0.0)  # a path the follower cannot fly (sharp corners) is refused here, not in flight
+        self.period_s = float(period_s)
+        self.follower: PathFollower | None = None  # made at the first update (the circle's s = 0 is the start)
+        #: The speed asked instead of the profile's [m/s] (a fleet's coordination sets it); None: the profile.
+        self.speed_override_mps: float | None = None
         self._last_heading: float | None = None  # the last heading setpoint (rate-limited) [rad]
         self._last_bearing: float | None = None
         self._last_time: float | None = None
@@ -149,6 +177,9 @@ class Guidance:
         if same_geometry(self.path, previous.path):
             self.along_track_m, self.leg = previous.along_track_m, previous.leg
             self._legs_done_m, self._last_bearing = previous._legs_done_m, previous._last_bearing
+        if self.follower_setup is not None and previous.follower is not None and same_geometry(
+                self.path, previous.path) and self.follower_setup == previous.follower_setup:
+            self.follower = previous.follower  # same path, same gains: the target and the estimates go on
         if self.los.law == previous.los.law:
             self.los.crab_rad, self.los.integral_m = previous.los.crab_rad, previous.los.integral_m
         if self.crab_filter.bandwidth_rad_s == previous.crab_filter.bandwidth_rad_s:
@@ -183,8 +214,13 @@ class Guidance:
         laps = abs(self.along_track_m) / (2 * math.pi * self.path.radius_m)
         return start + math.copysign(min(laps * self.helix_depth_per_lap_m, abs(end - start)), end - start)
 
+    @property
+    def law(self) -> str:
+        """The path-following law flown: 'lyapunov' or the LOS law's name."""
+        return "lyapunov" if self.follower_setup is not None else self.los.law
+
     def update(self, t: float, north: float, east: float, crab_rad: float | None = None,
-               forward_speed_mps: float | None = None) -> Setpoint:
+               forward_speed_mps: float | None = None, measurement=None) -> Setpoint:
         """Setpoint at time ``t`` [s] for a vehicle at (north, east) [m].
 
         ``crab_rad`` is the measured angle from heading to course over ground, atan2(v, u) of the
@@ -192,9 +228,15 @@ class Guidance:
         the commanded speed). Given, the law's course is turned into a heading with the crab
         filtered by :attr:`crab_filter` (sideslip and current compensated by measurement; ALOS
         then adapts only to what remains, such as the heading loop's lag); None steers the
-        heading directly.
+        heading directly. ``measurement``, the navigation sample (an
+        :class:`infante_core.samples.OdometrySample`, NED/FRD), is what the Lyapunov follower
+        flies on (its velocities, yaw rate and water speed); the LOS laws need only the position.
         """
-        speed = self.speed(t)
+        if self.follower_setup is not None and self.path is not None:
+            if measurement is None:
+                raise GuidanceConfigError("guidance_law 'lyapunov' needs the vehicle's measurement at every update")
+            return self._follow(t, measurement)
+        speed = self.speed(t) if self.speed_override_mps is None else self.speed_override_mps
         dt = 0.0 if self._last_time is None else min(max(t - self._last_time, 0.0), 1.0)
         self._last_time = t
         crab = None
@@ -243,18 +285,58 @@ class Guidance:
                         path_leg=self.leg)
 
 
+    def _follow(self, t: float, meas) -> Setpoint:
+        """The Lyapunov follower's setpoint: its rudder and thrust, heading and yaw-rate references, the target."""
+        if self.speed_override_mps is None:
+            speed = self.speed(t)
+            h = 0.05  # the speed profile's rate by a central difference [m/s^2] (it is piecewise linear)
+            speed_rate = (self.speed(t + h) - self.speed(max(t - h, 0.0))) / (t + h - max(t - h, 0.0))
+        else:
+            speed, speed_rate = self.speed_override_mps, 0.0
+        if self.follower is None:
+            gains, model = self.follower_setup
+            curve = curve_of(self.path, meas.x, meas.y)
+            self.follower = PathFollower(curve, model, gains, self.period_s, self.turn_radius_m or 30.0,
+                                         curve.start_parameter(meas.x, meas.y))
+            self._target_start_m = self.follower.s_m
+        out = self.follower.step(t, meas, speed, speed_rate)
+        self.along_track_m = out.target_s_m - self._target_start_m
+        self.leg = out.target.segment
+        depth, kind = self.depth(t), self.depth.kind
+        if isinstance(self.path, CirclePath) and self.helix_depth_per_lap_m:
+            depth, kind = self.helix_depth(), "helix"
+        # the path's own rate at the target (curvature times its speed: 0 on a straight), as a LOS law's feed-forward
+        path_rate = min(max(out.target.curvature_per_m * out.target_speed_mps, -1.0), 1.0)
+        if isinstance(self.path, WaypointPath):  # the cross-track error as the LOS laws measure it: to the segment
+            cross = self.path.leg_geometry(self.leg, meas.x, meas.y)[1]
+        else:
+            cross = self.path.geometry(meas.x, meas.y)[1]
+        return Setpoint(time=t, depth_m=depth, pitch_rad=0.0, heading_rad=wrap_angle(out.heading_ref_rad),
+                        yaw_rate_ff_rad_s=path_rate, surge_speed_mps=speed,
+                        cross_track_error_m=cross, along_track_m=self.along_track_m,
+                        depth_profile=kind, los_target_north_m=out.target.north_m,
+                        los_target_east_m=out.target.east_m, path_leg=self.leg, commands_rudder_and_thrust=True,
+                        rudder_rad=out.rudder_rad,
+                        thrust_n=out.thrust_n, target_s_m=out.target_s_m, target_speed_mps=out.target_speed_mps,
+                        along_track_error_m=out.along_track_error_m,
+                        target_cross_track_m=out.cross_track_error_m)
+
+
 def guidance_defaults(vehicle_rating_m: float) -> dict:
     """Every guidance setting's default by name, ``depth_rating_m`` the vehicle's rating [m] (node parameters)."""
     return GuidanceSettings(depth_rating_m=vehicle_rating_m).as_dict()
 
 
-def build_guidance(settings: GuidanceSettings | dict, vehicle_rating_m: float | None = None) -> Guidance:
+def build_guidance(settings: GuidanceSettings | dict, vehicle_rating_m: float | None = None,
+                   plant_parameters=None) -> Guidance:
     """The guidance core from its settings; raises GuidanceConfigError naming the value.
 
     ``settings``: a :class:`GuidanceSettings`, or a mapping read into one (every key known,
     ``depth_rating_m`` among them). ``vehicle_rating_m`` [m], the plant parameters'
     ``depth_rating``: ``depth_rating_m`` (the deepest depth guidance may ask) may not exceed it.
     None only for settings already checked against the vehicle (a loaded scenario's).
+    ``plant_parameters``: what the Lyapunov follower is told of the plant (an
+    :class:`infante_sim.params.InfanteParameters`; None: the package's ``infante_params.yaml``).
     """
     s = settings if isinstance(settings, GuidanceSettings) else GuidanceSettings.from_mapping(settings)
     if vehicle_rating_m is not None and not s.depth_rating_m <= vehicle_rating_m:
@@ -287,8 +369,18 @@ def build_guidance(settings: GuidanceSettings | dict, vehicle_rating_m: float | 
                                                 s.lawnmower_spacing_m, s.lawnmower_legs,
                                                 s.lawnmower_turn_right),
                             s.acceptance_radius_m, s.lookahead_m, s.fillet_radius_m)
-    los = LineOfSight(s.guidance_law, s.lookahead_m, s.alos_gain, s.ilos_sigma,
-                      s.los_max_correction_rad, s.los_adapt_band_m)
+    if s.guidance_law not in GUIDANCE_LAWS:
+        raise GuidanceConfigError(f"guidance_law = {s.guidance_law!r} is not one of {GUIDANCE_LAWS}")
+    follower = None
+    if s.guidance_law == "lyapunov":
+        if plant_parameters is None:
+            from infante_sim.params import load_parameters
+
+            plant_parameters = load_parameters()
+        gains = FollowerGains(**{f.name: getattr(s, f"follower_{f.name}") for f in dataclasses.fields(FollowerGains)})
+        follower = (gains, HorizontalModel.from_parameters(plant_parameters))
+    los = LineOfSight(s.guidance_law if s.guidance_law in LOS_LAWS else "los", s.lookahead_m, s.alos_gain,
+                      s.ilos_sigma, s.los_max_correction_rad, s.los_adapt_band_m)
     return Guidance(depth, speed, path, s.heading_rad, los, s.crab_compensation,
                     s.helix_depth_per_lap_m if s.path == "helix" else 0.0, s.turn_radius_m,
-                    CrabFilter(s.crab_filter_bandwidth_rad_s))
+                    CrabFilter(s.crab_filter_bandwidth_rad_s), follower, s.period_s)

@@ -9,7 +9,11 @@ from infante_core.frames import wrap_angle
 from infante_control.guidance.settings import GuidanceConfigError
 from infante_control.guidance.settings import check as _check
 
-GUIDANCE_LAWS = ("los", "ilos", "alos")
+#: The line-of-sight laws (:class:`LineOfSight`): a heading for the autopilot's heading loop.
+LOS_LAWS = ("los", "ilos", "alos")
+#: Every path-following law: the LOS laws and the seed's Lyapunov/backstepping follower
+#: (:mod:`infante_control.guidance.follower`), which commands the rudder and the thrust itself.
+GUIDANCE_LAWS = (*LOS_LAWS, "lyapunov")
 #: Largest measured crab angle (heading to course) guidance compensates [rad]: beyond it the
 #: reading is not a crab (the vehicle is barely moving or sliding sideways).
 MAX_CRAB_RAD = 0.5
@@ -95,8 +99,9 @@ class LineOfSight:
 
     def __init__(self, law: str = "alos", lookahead_m: float = 20.0, alos_gain: float = 0.05,
                  ilos_sigma: float = 0.2, max_correction_rad: float = 0.3, adapt_band_m: float = 5.0):
-        if law not in GUIDANCE_LAWS:
-            raise GuidanceConfigError(f"guidance_law = {law!r} is not one of {GUIDANCE_LAWS}")
+        if law not in LOS_LAWS:
+            raise GuidanceConfigError(f"guidance_law = {law!r} is not one of {GUIDANCE_LAWS}"
+                                      + (" (a line-of-sight law here)" if law in GUIDANCE_LAWS else ""))
         _check("lookahead_m", lookahead_m, 1.0, 1e4, "m")
         _check("alos_gain", alos_gain, 0.0, 10.0, "1/m")
         _check("ilos_sigma", ilos_sigma, 0.0, 10.0, "-")

@@ -63,6 +63,18 @@ class GuidanceSettings:
     los_adapt_band_m: float = 5.0
     crab_compensation: bool = True
     crab_filter_bandwidth_rad_s: float = 0.2
+    # the Lyapunov/backstepping follower (guidance_law 'lyapunov'; infante_control.guidance.follower)
+    follower_approach_angle_rad: float = 1.0
+    follower_approach_gain_per_m: float = 0.05
+    follower_target_gain_per_s: float = 1.5
+    follower_heading_gain_per_s: float = 0.5
+    follower_yaw_rate_gain_per_s: float = 1.0
+    follower_coupling_gain: float = 0.002
+    follower_surge_gain_per_s: float = 0.5
+    follower_adaptation_rate: float = 1.0
+    follower_adaptation_bound: float = 0.6
+    follower_crab_filter_rad_s: float = 0.5
+    follower_curvature_window_m: float = 10.0
     depth_profile: str = "constant"
     depth_m: float = 10.0
     depth_final_m: float = 10.0

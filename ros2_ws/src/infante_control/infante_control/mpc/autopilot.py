@@ -41,12 +41,13 @@ from infante_control.common.autopilot import (
     Command,
     HeadingUnwrapper,
     PlantFamily,
+    direct_horizontal,
     validate_measurement,
     validate_setpoint,
 )
 from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
-from infante_control.mpc.linear_mpc import LinearMpc
+from infante_control.mpc.linear_mpc import LinearMpc, MpcResult
 from infante_control.mpc.settings import MpcSettings, PlantModel, from_mapping
 from infante_sim.params import InfanteParameters
 from infante_sim.simulator import SAFE_COMMAND
@@ -125,6 +126,10 @@ _BD_HEAD = np.array([[0], [1], [0]], dtype=float)  # yaw acceleration
 
 
 #: The status mode of each LinearMpc fallback ("safe" is handled on its own).
+#: The heading MPC's part of a step whose rudder the setpoint gives (a path follower's): nothing solved.
+_HEADING_LEFT_TO_GUIDANCE = MpcResult(u=np.zeros(1), status="solved", solved=True, iterations=0, solve_time_us=0.0,
+                                      max_slack=0.0, active_constraints=0)
+
 _MODE_OF_FALLBACK = {"": "tracking", "shifted_plan": "hold_plan", "hold": "hold_plan", "reinitialized": "reinitialized"}
 
 
@@ -246,8 +251,15 @@ class MpcAutopilot:
         psi = self.unwrap.update(meas.psi)
         psi_ref = self.unwrap.reference(setpoint.heading_rad)
         ff = setpoint.yaw_rate_ff_rad_s
-        rh = self.heading.step(np.array([psi, meas.r]), np.array([psi_ref, ff]), np.array([ff, 0.0]), applied_head)
-        thrust = self.surge.step(setpoint.surge_speed_mps, meas.scheduling_speed_mps)
+        direct = direct_horizontal(setpoint, self.params)
+        if direct is None:
+            rh = self.heading.step(np.array([psi, meas.r]), np.array([psi_ref, ff]), np.array([ff, 0.0]),
+                                   applied_head)
+            rudder = float(rh.u[0])
+            thrust = self.surge.step(setpoint.surge_speed_mps, meas.scheduling_speed_mps)
+        else:  # a path follower flies the rudder and the thrust itself: the vertical MPC keeps the planes
+            rh = _HEADING_LEFT_TO_GUIDANCE
+            rudder, thrust = direct
         fallback = rv.fallback or rh.fallback
         if "safe" in (rv.fallback, rh.fallback):
             bow, stern, rudder, safe_thrust = SAFE_COMMAND
@@ -257,7 +269,7 @@ class MpcAutopilot:
                                         f"({rv.status} / {rh.status}): safe command")
         mode = _MODE_OF_FALLBACK[fallback]
         return Command(
-            bow=float(rv.u[0] + b0), stern=float(rv.u[1] + s0), rudder=float(rh.u[0]), thrust=thrust,
+            bow=float(rv.u[0] + b0), stern=float(rv.u[1] + s0), rudder=rudder, thrust=thrust,
             mode=mode,
             solver_status=rv.status if rv.status != "solved" or rh.status == "solved" else f"heading:{rh.status}",
             solve_time_us=rv.solve_time_us + rh.solve_time_us, iterations=rv.iterations + rh.iterations,

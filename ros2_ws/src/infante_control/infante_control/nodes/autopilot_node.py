@@ -29,6 +29,7 @@ tracking on the next valid sample. No command with a non-finite value is ever pu
 
 from __future__ import annotations
 
+import copy
 import math
 
 from geometry_msgs.msg import TwistStamped
@@ -77,6 +78,9 @@ DEPTH_AGREEMENT_M = 2.0
 WATER_SPEED_MARGIN_MPS = 2.0
 #: Wall time between two looks at the graph for a second publisher of the measured fins [s].
 GRAPH_CHECK_PERIOD_S = 0.25
+#: Oldest a path follower's rudder and thrust may be and still be flown [s] (five guidance periods);
+#: beyond it the setpoint's heading and speed are flown by the controller's own loops.
+STALE_DIRECT_S = 0.5
 
 
 def warm_up(core) -> None:
@@ -114,6 +118,7 @@ class AutopilotNode(Node):
         self.clock_ = SampleClock(self.autopilot.sample_time_s)
         self.setpoint: GuidanceSetpoint | None = None
         self.setpoint_time = -math.inf
+        self._direct_stale = False  # the follower's rudder and thrust are too old to fly (see _setpoint_for)
         self.depth: DepthSample | None = None  # the depth sensor's latest reading
         self.actuators: ActuatorSample | None = None  # the measured fin positions: what the plant got
         self.water: WaterVelocitySample | None = None  # the speed log's latest reading
@@ -365,7 +370,7 @@ class AutopilotNode(Node):
         try:
             fins = self.actuators if (self.fins_trusted and self.actuators is not None
                                       and abs(self.actuators.time - meas.time) < 1.0) else None
-            command = self.autopilot.step(meas, self.setpoint, fins)
+            command = self.autopilot.step(meas, self._setpoint_for(meas.time), fins)
         except (MeasurementError, SetpointError) as exc:
             self._reject("measurement", str(exc))
             command = self._safe_command(f"controller refused its input: {exc}")
@@ -375,6 +380,27 @@ class AutopilotNode(Node):
         self._publish(meas.time, command)
         if command.mode != "safe":
             self._after_step(meas)
+
+    def _setpoint_for(self, t: float):
+        """The setpoint to fly at ``t`` [s]: a path follower's rudder and thrust only while they are fresh.
+
+        A heading is a reference the autopilot's own loop closes; a rudder is open loop. So a
+        setpoint that commands the rudder and the thrust (guidance_law 'lyapunov') older than
+        :data:`STALE_DIRECT_S` (the guidance silent, its messages lost) is flown as its heading and
+        speed by the autopilot's own loops instead, and that is logged (once per spell).
+        """
+        sp = self.setpoint
+        if not getattr(sp, "commands_rudder_and_thrust", False) or t - self.setpoint_time <= STALE_DIRECT_S:
+            self._direct_stale = False
+            return sp
+        if not self._direct_stale:
+            self._direct_stale = True
+            self.get_logger().warning(f"the path follower's rudder and thrust of t = {self.setpoint_time:.2f} s are "
+                                      f"{t - self.setpoint_time:.2f} s old at t = {t:.2f} s: flying its heading "
+                                      "and speed with this controller's own loops until a fresh one comes")
+        held = copy.copy(sp)
+        held.commands_rudder_and_thrust = False
+        return held
 
     def _after_step(self, meas: OdometrySample) -> None:
         """What a controller adds after a step's command is out (the MPC: its predicted path)."""

@@ -68,7 +68,8 @@ DESCRIPTORS = {
     "lookahead_m": float_range("line-of-sight lookahead distance [m]", read_only=False),
     "turn_radius_m": float_range("tightest turn asked for: the heading setpoint turns at most U / turn_radius_m, "
                                  "with that yaw-rate feed-forward (0: unlimited) [m]", read_only=False),
-    "guidance_law": text("'los', 'ilos' (integral) or 'alos' (adaptive sideslip, the default); another law "
+    "guidance_law": text("'los', 'ilos' (integral), 'alos' (adaptive sideslip, the default) or 'lyapunov' (the "
+                         "seed's backstepping path follower: it commands the rudder and the thrust); another law "
                          "starts from zero", read_only=False),
     "alos_gain": float_range("ALOS adaptation gain gamma [1/m]", read_only=False),
     "ilos_sigma": float_range("ILOS integral weight sigma [-]", read_only=False),
@@ -78,6 +79,25 @@ DESCRIPTORS = {
                               "heading setpoint", read_only=False),
     "crab_filter_bandwidth_rad_s": float_range("bandwidth of the tracking filter on the measured crab angle "
                                                "(0: unfiltered) [rad/s]", read_only=False),
+    "follower_approach_angle_rad": float_range("'lyapunov': approach angle theta_a, in (0, pi/2] [rad]",
+                                               read_only=False),
+    "follower_approach_gain_per_m": float_range("'lyapunov': approach gain k_delta [1/m]", read_only=False),
+    "follower_target_gain_per_s": float_range("'lyapunov': virtual target's gain k_s on the along-track error [1/s]",
+                                              read_only=False),
+    "follower_heading_gain_per_s": float_range("'lyapunov': heading error gain k_psi [1/s]", read_only=False),
+    "follower_yaw_rate_gain_per_s": float_range("'lyapunov': yaw-rate error gain k_z [1/s]", read_only=False),
+    "follower_coupling_gain": float_range("'lyapunov': weight k_g of the heading errors in V [rad^2/m^2]",
+                                          read_only=False),
+    "follower_surge_gain_per_s": float_range("'lyapunov': surge error gain k_u [1/s]", read_only=False),
+    "follower_adaptation_rate": float_range("'lyapunov': scale of every adaptation gain (0: none) [-]",
+                                            read_only=False),
+    "follower_adaptation_bound": float_range("'lyapunov': box of each adapted coefficient, a fraction of its "
+                                             "nominal value [-]", read_only=False),
+    "follower_crab_filter_rad_s": float_range("'lyapunov': bandwidth of the crab's tracking filter [rad/s]",
+                                              read_only=False),
+    "follower_curvature_window_m": float_range("'lyapunov': the path's curvature averaged over this window "
+                                               "around the target in the yaw-rate reference (0: exact) [m]",
+                                               read_only=False),
     "depth_profile": text("'constant', 'step', 'pulse', 'ramp' or 'steps'", read_only=False),
     "depth_m": float_range("base depth, positive down [m]", read_only=False),
     "depth_final_m": float_range("final depth of 'step' and 'ramp' [m]", read_only=False),
@@ -181,14 +201,18 @@ class GuidanceNode(Node):
             return
         if not self.clock_.is_due(t):
             return
-        sp = self.core.update(t, state.x, state.y, math.atan2(state.v, state.u), state.u)  # crab over ground
+        sp = self.core.update(t, state.x, state.y, math.atan2(state.v, state.u), state.u,  # crab over ground
+                              measurement=state)
         # stamped with the odometry's stamp, to the nanosecond; frame odom (the path's and the odometry's)
         self.pub_setpoint.publish(setpoint_message(
             self._setpoint_cdr, sec, nanosec, depth_profile=sp.depth_profile, depth_m=sp.depth_m,
             pitch_rad=sp.pitch_rad, heading_rad=sp.heading_rad, yaw_rate_ff_rad_s=sp.yaw_rate_ff_rad_s,
             surge_speed_mps=sp.surge_speed_mps, cross_track_error_m=sp.cross_track_error_m,
             along_track_m=sp.along_track_m, los_target_north_m=sp.los_target_north_m,
-            los_target_east_m=sp.los_target_east_m, path_leg=sp.path_leg))
+            los_target_east_m=sp.los_target_east_m, path_leg=sp.path_leg,
+            commands_rudder_and_thrust=sp.commands_rudder_and_thrust, rudder_rad=sp.rudder_rad, thrust_n=sp.thrust_n,
+            target_s_m=sp.target_s_m, target_speed_mps=sp.target_speed_mps, along_track_error_m=sp.along_track_error_m,
+            target_cross_track_m=sp.target_cross_track_m))
         if math.isfinite(sp.los_target_north_m) and t >= self._next_target_s - 1e-9:
             self._next_target_s = t + TARGET_PERIOD_S
             self.pub_target.publish(target_message(self._target_cdr, sec, nanosec, sp.los_target_north_m,

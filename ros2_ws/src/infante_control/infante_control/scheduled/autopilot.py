@@ -27,7 +27,13 @@ import time
 import numpy as np
 from infante_core.samples import ActuatorSample, OdometrySample
 
-from infante_control.common.autopilot import Command, HeadingUnwrapper, validate_measurement, validate_setpoint
+from infante_control.common.autopilot import (
+    Command,
+    HeadingUnwrapper,
+    direct_horizontal,
+    validate_measurement,
+    validate_setpoint,
+)
 from infante_control.common.depth_reference import DepthReferenceModel, DepthReferenceSettings
 from infante_control.common.surge import SurgeController
 from infante_control.scheduled.bank import load_bank
@@ -121,16 +127,22 @@ class GsAutopilot:
         outputs = (e_z, e_theta, meas.q - pitch_rate_command) + ((meas.w,) if self.measures_heave else ())
         fins, sat_v = self.vertical.step(speed, outputs, (e_z, e_theta))
         psi = self.unwrap.update(meas.psi)
-        e_psi = psi - self.unwrap.reference(setpoint.heading_rad)
-        # the steady-turn rudder of the yaw-rate feed-forward, moved at most half the fin rate per
-        # sample: the loop's integrator then holds only what the model misses (a turn's lag gone)
-        target = float(np.interp(speed, self._turn_speeds, self._rudder_per_yaw_rate)) * setpoint.yaw_rate_ff_rad_s
-        step = 0.5 * self.params.fin_rate_limit * self.sample_time_s
-        self.rudder_ff += min(max(target - self.rudder_ff, -step), step)
-        rudder, sat_h = self.heading.step(speed, (e_psi, meas.r - setpoint.yaw_rate_ff_rad_s), e_psi,
-                                          (self.rudder_ff,))
-        thrust = self.surge.step(setpoint.surge_speed_mps, meas.scheduling_speed_mps)
+        direct = direct_horizontal(setpoint, self.params)
+        if direct is None:
+            e_psi = psi - self.unwrap.reference(setpoint.heading_rad)
+            # the steady-turn rudder of the yaw-rate feed-forward, moved at most half the fin rate per
+            # sample: the loop's integrator then holds only what the model misses (a turn's lag gone)
+            target = float(np.interp(speed, self._turn_speeds, self._rudder_per_yaw_rate)) \
+                * setpoint.yaw_rate_ff_rad_s
+            step = 0.5 * self.params.fin_rate_limit * self.sample_time_s
+            self.rudder_ff += min(max(target - self.rudder_ff, -step), step)
+            rudder_out, sat_h = self.heading.step(speed, (e_psi, meas.r - setpoint.yaw_rate_ff_rad_s), e_psi,
+                                                  (self.rudder_ff,))
+            rudder = float(rudder_out[0])
+            thrust = self.surge.step(setpoint.surge_speed_mps, meas.scheduling_speed_mps)
+        else:  # a path follower flies the rudder and the thrust itself: the scheduled loops keep the planes
+            (rudder, thrust), sat_h = direct, False
         elapsed = (time.perf_counter() - start) * 1e6
-        return Command(bow=float(fins[0]), stern=float(fins[1]), rudder=float(rudder[0]), thrust=thrust,
+        return Command(bow=float(fins[0]), stern=float(fins[1]), rudder=rudder, thrust=thrust,
                        mode="tracking", solver_status="n/a", solve_time_us=elapsed, scheduled_speed=speed,
                        active_constraints=int(sat_v) + int(sat_h))
