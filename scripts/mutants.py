@@ -49,6 +49,8 @@ class Mutant:
 
 _FOLLOWER = "infante_control/infante_control/guidance/follower.py"
 _FOLLOWER_TESTS = "tests/test_follower.py"
+_CONSENSUS = "infante_control/infante_control/coordination/consensus.py"
+_FLEET_TESTS = "tests/test_fleet.py"
 
 MUTANTS = (
     Mutant("kinematics: sign of cos(phi) r tan(theta) in phi_dot", "infante_sim/infante_sim/model.py",
@@ -356,6 +358,29 @@ MUTANTS = (
            'if not math.isfinite(getattr(setpoint, "rudder_rad", math.nan)):',
            (_FOLLOWER_TESTS + "::test_the_setpoint_message_carries_the_follower_and_a_default_message_leaves_the_"
             "rudder_to_the_autopilot",)),
+    Mutant("consensus: the disagreement's sign", _CONSENSUS, "                total += gamma_m - other",
+           "                total += other - gamma_m",
+           (_FLEET_TESTS + "::test_three_vehicles_close_up_on_their_legs_over_a_lossy_channel",)),
+    Mutant("consensus: no saturation of the speed correction", _CONSENSUS,
+           "return self.speed - min(max(correction, -s.max_correction_mps), s.max_correction_mps)",
+           "return self.speed - correction",
+           (_FLEET_TESTS + "::test_the_consensus_slows_the_leader_speeds_the_laggard_and_saturates",)),
+    Mutant("consensus: a neighbour's last value not predicted", _CONSENSUS,
+           "return m.gamma_m + self.speed * (t - m.stamp_s)", "return m.gamma_m",
+           (_FLEET_TESTS + "::test_the_consensus_slows_the_leader_speeds_the_laggard_and_saturates",)),
+    Mutant("consensus: a silent neighbour never dropped", _CONSENSUS,
+           "if m is None or t - m.stamp_s > self.settings.neighbour_timeout_s:", "if m is None:",
+           (_FLEET_TESTS + "::test_a_coordinator_takes_only_its_neighbours_newer_messages_and_forgets_a_silent_"
+            "one",)),
+    Mutant("consensus: the event trigger inverted", _CONSENSUS,
+           "if abs(gamma_m - believed) <= s.event_threshold_m and",
+           "if abs(gamma_m - believed) > s.event_threshold_m and",
+           (_FLEET_TESTS + "::test_event_triggered_sending_speaks_when_the_neighbours_estimate_has_drifted_or_for_a_"
+            "heartbeat",)),
+    Mutant("acoustic channel: no delay", "infante_sim/infante_sim/acoustic.py",
+           "heapq.heappush(self._queue, (t + self.settings.delay_s, self._order, receiver, message))",
+           "heapq.heappush(self._queue, (t, self._order, receiver, message))",
+           (_FLEET_TESTS + "::test_the_channel_delays_drops_and_gives_each_vehicle_its_slot",)),
 )
 
 

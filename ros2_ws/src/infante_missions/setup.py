@@ -14,6 +14,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
         ("share/" + PACKAGE + "/config/campaigns", glob("config/campaigns/*.yaml")),
+        ("share/" + PACKAGE + "/config/fleets", glob("config/fleets/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -1,0 +1,1 @@
+"""Coordination of a fleet: the consensus on the path parameters (no rclpy)."""
