@@ -74,3 +74,19 @@ def goals_table(goals) -> str:
         shown = f"{value:.4g}" if isinstance(value, float) else str(value)
         rows.append([label, bound, shown, "met" if met else "**missed**"])
     return markdown_table(["goal", "bound", "measured", ""], rows)
+
+
+def print_goals(title: str, goals: list[tuple]) -> None:
+    """The goals (what, figure, goal, met) as lines: ``met`` or ``MISSED``, the figure and the goal."""
+    print(f"\n{title}")
+    for what, value, goal, ok in goals:
+        print(f"  {'met   ' if ok else 'MISSED'} {what}: {value} (goal {goal})")
+
+
+def goals_json(path, goals: list[tuple], runs: dict) -> None:
+    """Write the goals and every run's figures to ``path`` (JSON)."""
+    import json
+
+    Path(path).write_text(json.dumps({"goals": [dict(zip(("what", "value", "goal", "met"), g)) for g in goals],
+                                      "runs": runs}, indent=1, default=str) + "\n", encoding="utf-8")
+

@@ -43,7 +43,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
-from _results import markdown_table, write_results  # noqa: E402
+from _results import goals_json, goals_table, print_goals, write_results  # noqa: E402
 
 SECTIONS = ("circle", "converge", "lawnmower", "along", "coeffs", "current", "surge", "estimated", "wide")
 CAMPAIGN_NOISE = {"depth_m": 0.02, "attitude_rad": 0.001, "rate_rad_s": 0.001, "velocity_mps": 0.01}
@@ -295,17 +295,13 @@ def main(argv: list[str] | None = None) -> int:
         else:
             g = goals_of(s, results[s])
         goals += g
-    print("\nissue 42's goals (the Lyapunov follower; ALOS in the same run):")
-    for what, value, goal, ok in goals:
-        print(f"  {'met   ' if ok else 'MISSED'} {what}: {value} (goal {goal})")
+    print_goals("issue 42's goals (the Lyapunov follower; ALOS in the same run):", goals)
     print(f"{time.perf_counter() - start:.0f} s")
     if args.json:
-        args.json.write_text(json.dumps({"goals": [dict(zip(("what", "value", "goal", "met"), g)) for g in goals],
-                                         "runs": results}, indent=1, default=str) + "\n", encoding="utf-8")
+        goals_json(args.json, goals, results)
         print(f"wrote {args.json}")
     if args.docs:
-        body = markdown_table(["measure", "figure", "goal", "met"],
-                              [[w, v, g, "yes" if ok else "**no**"] for w, v, g, ok in goals])
+        body = goals_table(goals)
         page = write_results("follower.md", "The Lyapunov path follower against ALOS",
                              "scripts/follower_goals.py --docs", body)
         print(f"wrote {page}")

@@ -28,7 +28,6 @@ import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one lin
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 import time
@@ -37,7 +36,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
-from _results import markdown_table, write_results  # noqa: E402
+from _results import goals_json, goals_table, print_goals, write_results  # noqa: E402
 
 SECTIONS = ("periodic", "event", "harsh", "lost", "scale", "campaign")
 LOSS_BINS = ((0.0, 0.1), (0.1, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.5))
@@ -224,22 +223,18 @@ def main(argv: list[str] | None = None) -> int:
             results[section].append(row)
     periodic = results.get("periodic", [None])[0]
     goals = [g for s in sections for g in goals_of(s, results[s], periodic)]
-    print("\nissue 43's goals on the pure core (the fleet through ROS is not built yet):")
-    for what, value, goal, ok in goals:
-        print(f"  {'met   ' if ok else 'MISSED'} {what}: {value} (goal {goal})")
+    print_goals("issue 43's goals on the pure core (the fleet through ROS is not built yet):", goals)
     print(f"{time.perf_counter() - start:.0f} s")
     if args.figure and results.get("campaign"):
         write_figure(results["campaign"], args.figure)
         print(f"wrote {args.figure}")
     if args.json:
-        args.json.write_text(json.dumps({"goals": [dict(zip(("what", "value", "goal", "met"), g)) for g in goals],
-                                         "runs": results}, indent=1, default=str) + "\n", encoding="utf-8")
+        goals_json(args.json, goals, results)
         print(f"wrote {args.json}")
     if args.docs:
         from _results import RESULTS
 
-        body = markdown_table(["measure", "figure", "goal", "met"],
-                              [[w, v, g, "yes" if ok else "**no**"] for w, v, g, ok in goals])
+        body = goals_table(goals)
         if results.get("campaign"):
             write_figure(results["campaign"], RESULTS / "formation_success.png")
             body += "\n\n![The campaign's success against the loss](formation_success.png)\n"
