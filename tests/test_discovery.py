@@ -31,8 +31,14 @@ def test_a_domain_with_another_node_on_it_is_passed_over(ros, monkeypatch):
     # whichever order the candidates come in (discovery on a loaded machine can take seconds); another
     # run on this machine may take the free domain meanwhile: then the probe is right to refuse it, and
     # the test takes another free one
+    def claimable(d: int) -> bool:  # not held by another run (a test worker's claim has no node on it)
+        if not discovery.claim_domain(d):
+            return False
+        discovery.release_domain(d)
+        return True
+
     for _attempt in range(3):
-        free = next(d for d in every if d != busy and not discovery.other_nodes_on(d))
+        free = next(d for d in every if d != busy and claimable(d) and not discovery.other_nodes_on(d))
         monkeypatch.setattr(discovery, "DOMAIN_RANGE", [busy, free])
         orders = {seed: random.Random(seed).sample([busy, free], 2)[0] for seed in range(6)}
         try:
@@ -41,8 +47,8 @@ def test_a_domain_with_another_node_on_it_is_passed_over(ros, monkeypatch):
                 picked.append(discovery.pick_domain(wait_s=3.0, seed=seed))
                 discovery.release_domain(picked[-1])  # the next pick may take it again
         except RuntimeError:
-            if discovery.other_nodes_on(free):
-                continue  # someone else came onto it
+            if discovery.other_nodes_on(free) or not claimable(free):
+                continue  # someone else came onto it, or claimed it
             raise
         assert picked and all(d == free for d in picked), picked
         break
