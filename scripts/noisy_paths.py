@@ -4,7 +4,8 @@
 Each path scenario (circle_depth, circle_current, lawnmower, waypoints, helix) is flown on the
 pure core (the same closed loop as the stack's lockstep run) with the Monte Carlo campaigns'
 sensor noise (depth 0.02 m, attitude 0.001 rad, rates 0.001 rad/s, velocity 0.01 m/s; a
-scenario's own noise, where larger, is kept), by LOS, ILOS and ALOS, with the MPC and the
+scenario's own noise, where larger, is kept), by LOS, ILOS, ALOS and the Lyapunov follower (which
+needs rounded corners: on the sharp-cornered `waypoints` it is "not flown"), with the MPC and the
 gain-scheduled controller; and, for comparison, noise-free. It prints the cross-track figures
 each path is judged by and writes them as JSON.
 
@@ -40,7 +41,8 @@ FIGURES = ("cross_track_rms_steady_m", "cross_track_max_steady_m", "cross_track_
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenarios", nargs="+", default=list(PATH_SCENARIOS), help="path scenarios to fly")
-    parser.add_argument("--laws", nargs="+", default=["los", "ilos", "alos"], help="guidance laws")
+    parser.add_argument("--laws", nargs="+", default=["los", "ilos", "alos", "lyapunov"],
+                        help="guidance laws (default all four)")
     parser.add_argument("--controllers", nargs="+", default=["mpc", "gs"], help="controllers")
     parser.add_argument("--crab-bandwidth", type=number(0.0, 10.0, unit="rad/s"), default=None,
                         help="crab filter bandwidth [rad/s] (default: the scenario's, 0.2; 0: the raw crab)")
@@ -61,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--laws: {law!r} is not one of {GUIDANCE_LAWS}")
 
     from infante_control.guidance.core import GUIDANCE_LAWS  # noqa: F811 (the same tuple)
+    from infante_control.guidance.settings import GuidanceConfigError
     from infante_missions.campaign import run_scenario_core
     from infante_missions.scenario import load_scenario
     from infante_sim.simulator import SimulationDiverged
@@ -85,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
                     try:
                         m = run_scenario_core(variant, controller)["metrics"]
                         row = {k: m.get(k) for k in FIGURES if m.get(k) is not None}
+                    except GuidanceConfigError as exc:  # a law this path cannot take (sharp corners): said, not lost
+                        row = {"not flown": " ".join(str(exc).split())}
                     except (SimulationDiverged, InfanteError) as exc:
                         row, lost = {"diverged": " ".join(str(exc).split())}, lost + 1
                     out.setdefault(name, {}).setdefault("noise" if noisy else "clean", {}).setdefault(
@@ -112,6 +117,8 @@ def write_paths_page(out: dict, args) -> Path:
               "turn_overshoot_max_m": "overshoot past a new leg after a turn [m]"}
 
     def cell(runs: dict, figure: str) -> str:
+        if all("not flown" in runs.get(c, {}) for c in args.controllers):
+            return "not flown (sharp corners)"
         values = [runs.get(c, {}).get(figure) for c in args.controllers]
         return " / ".join("-" if v is None else f"{v:.3f}" for v in values)
 
