@@ -5,7 +5,7 @@ Each path scenario (circle_depth, circle_current, lawnmower, waypoints, helix) i
 pure core (the same closed loop as the stack's lockstep run) with the Monte Carlo campaigns'
 sensor noise (depth 0.02 m, attitude 0.001 rad, rates 0.001 rad/s, velocity 0.01 m/s; a
 scenario's own noise, where larger, is kept), by LOS, ILOS, ALOS and the Lyapunov follower (which
-needs rounded corners: on the sharp-cornered `waypoints` it is "not flown"), with the MPC and the
+rounds sharp corners at the turning radius: on `waypoints` it flies 30 m arcs), with the MPC and the
 gain-scheduled controller; and, for comparison, noise-free. It prints the cross-track figures
 each path is judged by and writes them as JSON.
 

@@ -186,12 +186,17 @@ def test_a_gain_that_would_void_the_lyapunov_argument_is_refused_naming_it(field
         build_guidance(settings, PLANT.depth_rating)
 
 
-def test_the_follower_needs_rounded_corners_and_says_so():
+def test_the_follower_rounds_sharp_corners_at_the_turning_radius_and_says_when_they_do_not_fit():
+    """A virtual target needs a tangent that does not jump: sharp corners become arcs of turn_radius_m;
+    a corner too tight for it is refused naming fillet_radius_m, and a curve of sharp segments too."""
     settings = dict(guidance_defaults(PLANT.depth_rating), guidance_law="lyapunov", path="lawnmower",
-                    fillet_radius_m=0.0)
+                    fillet_radius_m=0.0, turn_radius_m=25.0)
+    assert build_guidance(settings, PLANT.depth_rating).path.fillet_radius_m == 25.0
+    assert build_guidance(dict(settings, guidance_law="alos"), PLANT.depth_rating).path.fillet_radius_m == 0.0
+    with pytest.raises(GuidanceConfigError, match="fillet_radius_m = 40.0 m does not fit"):
+        build_guidance(dict(settings, turn_radius_m=40.0, lawnmower_spacing_m=50.0), PLANT.depth_rating)
     with pytest.raises(GuidanceConfigError, match="rounded corners .fillet_radius_m > 0."):
-        build_guidance(settings, PLANT.depth_rating)
-    build_guidance(dict(settings, fillet_radius_m=20.0), PLANT.depth_rating)
+        curve_of(WaypointPath(((0.0, 0.0), (100.0, 0.0), (100.0, 100.0))), 0.0, 0.0)
 
 
 def test_the_settings_defaults_are_the_gains_defaults():

@@ -354,6 +354,10 @@ def build_guidance(settings: GuidanceSettings | dict, vehicle_rating_m: float | 
     path = None
     if s.path == "helix":
         _check("depth_final_m", s.depth_final_m, 0.0, s.depth_rating_m, "m")
+    fillet = s.fillet_radius_m
+    if s.guidance_law == "lyapunov" and not fillet and s.path in ("waypoints", "lawnmower"):
+        # a virtual target needs a tangent that does not jump: sharp corners rounded at the turning radius
+        fillet = s.turn_radius_m if s.turn_radius_m else 30.0
     if s.path in ("circle", "helix"):
         path = CirclePath(s.circle_center_north_m, s.circle_center_east_m, s.circle_radius_m,
                           s.circle_clockwise, s.lookahead_m)
@@ -362,13 +366,13 @@ def build_guidance(settings: GuidanceSettings | dict, vehicle_rating_m: float | 
         if len(flat) % 2:
             raise GuidanceConfigError(f"waypoints must be (north, east) pairs, got {len(flat)} numbers")
         path = WaypointPath(tuple((float(flat[i]), float(flat[i + 1])) for i in range(0, len(flat), 2)),
-                            s.acceptance_radius_m, s.lookahead_m, s.fillet_radius_m)
+                            s.acceptance_radius_m, s.lookahead_m, fillet)
     elif s.path == "lawnmower":
         path = WaypointPath(lawnmower_waypoints(s.lawnmower_start_north_m, s.lawnmower_start_east_m,
                                                 s.lawnmower_heading_rad, s.lawnmower_leg_length_m,
                                                 s.lawnmower_spacing_m, s.lawnmower_legs,
                                                 s.lawnmower_turn_right),
-                            s.acceptance_radius_m, s.lookahead_m, s.fillet_radius_m)
+                            s.acceptance_radius_m, s.lookahead_m, fillet)
     if s.guidance_law not in GUIDANCE_LAWS:
         raise GuidanceConfigError(f"guidance_law = {s.guidance_law!r} is not one of {GUIDANCE_LAWS}")
     follower = None
