@@ -101,20 +101,19 @@ The target is coupled to the surge through its speed law: it moves at the vehicl
 speed, plus k_s s1; the mission sets the vehicle's speed, and the formation's coordination
 (issue 43) the vehicle's, through u_d.
 
-**Where V' <= 0 holds (the assumptions).** (i) D1 = 0 when the crab is steady (a straight line
-or a steady turn, any constant current) and the filter has caught it; D2 = 0 when the sway is
-steady and the internal sway model right; D3 = 0 away from a change of curvature; otherwise
-V2' <= 0 outside a neighbourhood of zero whose size scales with abs(e_b), the sway model's error
-and the curvature's change within the window. (ii) The rudder within its limit and rate, the
-thrust within its limits and
-the yaw-rate reference within the turning limit (abs(r_d) <= U / turn_radius_m): while one of them
-clips, the adaptation holds and V2 may grow (a turn at full rudder). (iii) The forward speed
-within the model's range, 0.5-3.0 m/s (u^2 b bounded away from zero; below it the follower holds
-the rudder at zero). (iv) 0 < theta_a <= pi/2, k_s, k_delta, k_psi, k_z, k_g > 0, adaptation
-rates >= 0, and bounds that contain the true coefficients (sign kept). (v) The servo (0.1 s) and
-the sample period (0.1 s) fast against the heading loop (its poles near -0.7 and -5 rad/s at
-2 m/s): the design is continuous-time and flown sampled. tests/test_follower.py checks V2'
-along closed-loop trajectories of the 6-DOF plant against these terms.
+**Where V' <= 0 holds (the assumptions).** (i) D1 = 0 when the crab is steady (a straight line or
+a steady turn, any constant current) and the filter has caught it; D2 = 0 when the sway is steady
+and the internal sway model right; D3 = 0 away from a change of curvature; otherwise V2' <= 0
+outside a neighbourhood of zero whose size scales with abs(e_b), the sway model's error and the
+curvature's change within the window. (ii) The rudder within its limit and rate, the thrust within
+its limits and the yaw-rate reference within the turning limit (abs(r_d) <= U / turn_radius_m):
+while one of them clips, the adaptation holds and V2 may grow (a turn at full rudder). (iii) The
+forward speed within the model's range, 0.5-3.0 m/s (u^2 b bounded away from zero; below it the
+follower holds the rudder at zero). (iv) 0 < theta_a <= pi/2, k_s, k_delta, k_psi, k_z, k_g > 0,
+adaptation rates >= 0, and bounds that contain the true coefficients (sign kept). (v) The servo
+(0.1 s) and the sample period (0.1 s) fast against the heading loop (its poles near -0.7 and -5
+rad/s at 2 m/s): the design is continuous-time and flown sampled. tests/test_follower.py checks
+V2' along closed-loop trajectories of the 6-DOF plant.
 """
 
 from __future__ import annotations
