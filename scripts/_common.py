@@ -116,6 +116,10 @@ def exit_with(main: Callable[[], int]) -> None:
     except KeyboardInterrupt:
         code[0] = 130
         print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
+    except BrokenPipeError:  # the reader went away (`| head`): quietly, as Python's docs advise for EPIPE
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        code[0] = 1
     sys.exit(code[0])
 
 

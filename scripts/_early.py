@@ -5,7 +5,9 @@ and ends the process at once (nothing has been made yet); it also takes SIGINT b
 process inherited it ignored (a background job of a non-interactive shell), which would lose
 it. :func:`ready` then hands SIGINT to Python's own handling (a KeyboardInterrupt, which
 ``_common.exit_with`` turns into one line and exit 130), once the script's own handlers can act.
-It imports nothing but the standard library's ``os``, ``signal`` and ``sys``.
+A script started outside the environment (``make setup`` not run, or ``scripts/env.sh`` not
+sourced) is told so in one line, exit 2, instead of a ModuleNotFoundError's traceback. It imports
+nothing but the standard library's ``os``, ``signal``, ``sys`` and ``importlib.util``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,20 @@ def _interrupted_while_starting(signum, frame) -> None:
 
 
 signal.signal(signal.SIGINT, _interrupted_while_starting)
+
+
+def _environment_missing() -> bool:
+    """Whether the stack's packages cannot be imported here (make setup not run, or env.sh not sourced)."""
+    import importlib.util
+
+    return importlib.util.find_spec("infante_core") is None
+
+
+if _environment_missing():  # one line, not a ModuleNotFoundError's traceback from the first import of the stack
+    _name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "python"
+    os.write(2, f"{_name}: the INFANTE environment is not active here: run `make setup` once, then "
+                "`source scripts/env.sh` (or use the Makefile's targets)\n".encode())
+    sys.exit(2)
 
 
 def ready() -> None:

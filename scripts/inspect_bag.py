@@ -205,6 +205,8 @@ def main(argv: list[str] | None = None) -> int:
     except EmptyBag as exc:
         print(f"inspect_bag.py {args.command}: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        raise  # the reader went away (`| head`): exit_with ends it quietly
     except (BagReadError, BagError, OSError, ValueError) as exc:  # a missing or damaged bag: one line
         print(f"inspect_bag.py {args.command}: {exc}", file=sys.stderr)
         return 2

@@ -346,7 +346,9 @@ def section_sigint(out: Path) -> list[tuple]:
                 except subprocess.TimeoutExpired:
                     proc.kill()
                     err = proc.communicate()[1] + "\n(did not end within 120 s of its SIGINT)"
-                time.sleep(0.5)
+                settle = time.monotonic() + 2.0  # what is still ending on its own (a SIGTERM from its parent's death)
+                while time.monotonic() < settle and any(Path(f"/proc/{p}").exists() for p in family):
+                    time.sleep(0.1)
                 left = [p for p in family if Path(f"/proc/{p}").exists()]
                 for p in left:
                     with contextlib.suppress(ProcessLookupError):
@@ -400,13 +402,15 @@ BAD_INPUTS = [
 
 
 def section_badinput(out: Path) -> list[tuple]:
+    from infante_missions.stack import die_with_parent
+
     goals, rows = [], []
     env = dict(os.environ)
     one_line = 0
     for script, args, needle in BAD_INPUTS:
         start = time.perf_counter()
         done = subprocess.run([sys.executable, str(SCRIPTS / script), *args], capture_output=True, text=True,
-                              timeout=300, env=env, cwd=out)
+                              timeout=300, env=env, cwd=out, preexec_fn=die_with_parent)
         took = time.perf_counter() - start
         lines = [line for line in done.stderr.strip().splitlines() if not line.startswith("[")]
         ok = done.returncode == 2 and len(lines) == 1 and needle in lines[0] and "Traceback" not in done.stderr \

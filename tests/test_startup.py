@@ -227,3 +227,24 @@ def test_a_sigint_during_the_environment_s_start_up_hooks_is_one_line_and_130(di
     other = subprocess.run([sys.executable, "-c", probe], **run)
     # as inherited, and the hand-over variable does not leak to what runs after
     assert other.stdout.split() == ["1" if disposition == "ignored" else "default_int_handler", "None"], other.stdout
+
+
+def test_a_script_outside_the_environment_says_so_in_one_line(tmp_path):
+    """Without env.sh (the workspace's packages not on the path) a script names what to do, exit 2, no traceback."""
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    done = subprocess.run([sys.executable, str(REPO / "scripts" / "linearize.py"), "--table"], capture_output=True,
+                          text=True, env=env, cwd=tmp_path, timeout=60)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.strip().splitlines() == [
+        "linearize.py: the INFANTE environment is not active here: run `make setup` once, then "
+        "`source scripts/env.sh` (or use the Makefile's targets)"]
+
+
+def test_a_reader_that_goes_away_ends_a_script_quietly():
+    """`linearize.py --table | head -1` (and inspect_bag.py): the broken pipe ends it without a traceback."""
+    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "linearize.py"), "--table"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.readline()
+    proc.stdout.close()  # the reader is gone before the table is
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) in (0, 1) and "Traceback" not in err and "Broken pipe" not in err, err

@@ -303,7 +303,7 @@ def _last_error(log: Path) -> str:
 START_S = 180.0
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child, between fork and exec
+def die_with_parent() -> None:  # pragma: no cover - runs in the child, between fork and exec
     """The child gets SIGTERM when the process that started it dies, however it dies (Linux's PR_SET_PDEATHSIG)."""
     import ctypes
 
@@ -361,7 +361,7 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
         logs[node] = log_dir / f"{controller}_{node}.log"
         with open(logs[node], "wb") as log:
             return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                    preexec_fn=_die_with_parent, pass_fds=(claim,) if claim is not None else ())
+                                    preexec_fn=die_with_parent, pass_fds=(claim,) if claim is not None else ())
 
     start = time.perf_counter()
     stop_reason, sim_rc = "", None
