@@ -116,6 +116,11 @@ def exit_with(main: Callable[[], int]) -> None:
     except KeyboardInterrupt:
         code[0] = 130
         print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
+    except SystemError as exc:  # a Ctrl-C inside a compiled (numba) call surfaces as its SystemError
+        if _early.interrupted_at is None and not isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
+            raise
+        code[0] = 130
+        print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
     except BrokenPipeError:  # the reader went away (`| head`): quietly, as Python's docs advise for EPIPE
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())

@@ -40,9 +40,49 @@ if _environment_missing():  # one line, not a ModuleNotFoundError's traceback fr
     sys.exit(2)
 
 
+#: After a Ctrl-C, how long a script has to end by its KeyboardInterrupt before it is ended at once [s].
+WATCHDOG_S = 10.0
+#: When the first Ctrl-C came (time.monotonic()), None before.
+interrupted_at: float | None = None
+
+
+def _end_now() -> None:
+    name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "python"
+    os.write(2, f"{name}: interrupted\n".encode())
+    os._exit(130)
+
+
 def ready() -> None:
-    """From now on a Ctrl-C is a KeyboardInterrupt, whatever disposition the process inherited."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    """From now on a Ctrl-C is a KeyboardInterrupt, whatever disposition the process inherited.
+
+    Python cannot raise a KeyboardInterrupt everywhere it lands: in a finalizer or a callback it
+    is printed ("Exception ignored in ...") and lost, and inside a compiled (numba) call it comes
+    out as a SystemError. So the first Ctrl-C also starts a watchdog: a script that has not ended
+    :data:`WATCHDOG_S` seconds later is ended at once, one line and exit 130; and a lost
+    KeyboardInterrupt is not printed (the watchdog ends the script instead). A script that needs
+    longer to finish its work after a Ctrl-C (a bag to close) installs its own SIGINT handler.
+    """
+    import threading
+    import time
+
+    def on_sigint(signum, frame) -> None:
+        global interrupted_at
+        if interrupted_at is None:
+            interrupted_at = time.monotonic()
+            watchdog = threading.Timer(WATCHDOG_S, _end_now)
+            watchdog.daemon = True
+            watchdog.start()
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
+    default_hook = sys.__unraisablehook__
+
+    def unraisable(report) -> None:
+        if report.exc_type is not None and issubclass(report.exc_type, KeyboardInterrupt):
+            return  # lost where it landed: the watchdog ends the script
+        default_hook(report)
+
+    sys.unraisablehook = unraisable
 
 
 def exit_at_once(code: list) -> None:
