@@ -98,6 +98,37 @@ def output_dir_problem(value: str | None, flag: str) -> str:
     return ""
 
 
+def _pool_worker_start() -> None:
+    """A worker of :func:`process_pool`: a Ctrl-C is its parent's to take, and it dies with its parent."""
+    import ctypes
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+def process_pool(workers: int):
+    """A ``ProcessPoolExecutor`` of ``workers`` whose workers leave the Ctrl-C to the script and die with it.
+
+    Without it, a script ended by a Ctrl-C (or its watchdog) leaves its workers behind, one of them
+    blocked for ever writing a result nobody reads. An exception out of its ``with`` block (a
+    Ctrl-C) ends the workers at once instead of waiting for the runs under way.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    class Pool(ProcessPoolExecutor):
+        def __exit__(self, exc_type, exc, tb):
+            if exc_type is None:
+                return super().__exit__(exc_type, exc, tb)
+            for worker in list((self._processes or {}).values()):  # a Ctrl-C: do not wait for the runs under way
+                worker.terminate()
+            self.shutdown(wait=False, cancel_futures=True)
+            return False
+
+    return Pool(workers, initializer=_pool_worker_start)
+
+
 def exit_with(main: Callable[[], int]) -> None:
     """``sys.exit(main())``, with a Ctrl-C that ``main`` does not handle as one line and exit 130, not a traceback.
 

@@ -38,11 +38,10 @@ import subprocess
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
+from _common import ArgumentParser, exit_with, number, output_file_problem, process_pool  # noqa: E402
 from _results import goals_json, goals_table, print_goals, write_results  # noqa: E402
 
 SECTIONS = ("circle", "converge", "lawnmower", "along", "coeffs", "current", "surge", "estimated", "wide")
@@ -285,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     plan = [(s, j) for s in sections if s != "wide" for j in jobs_of(s)]
     results: dict[str, list] = {s: [] for s in sections}
-    with ProcessPoolExecutor(args.workers) as pool:
+    with process_pool(args.workers) as pool:
         for (section, _), row in zip(plan, pool.map(one, [j for _, j in plan])):
             results[section].append(row)
     goals = []

@@ -31,11 +31,10 @@ import dataclasses
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import ArgumentParser, exit_with, number, output_file_problem  # noqa: E402
+from _common import ArgumentParser, exit_with, number, output_file_problem, process_pool  # noqa: E402
 from _results import goals_json, goals_table, print_goals, write_results  # noqa: E402
 
 SECTIONS = ("periodic", "event", "harsh", "lost", "scale", "campaign")
@@ -218,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     plan = [(s, j) for s in sections for j in jobs_of(s, args.runs, args.seed)]
     results: dict[str, list] = {s: [] for s in sections}
-    with ProcessPoolExecutor(args.workers) as pool:
+    with process_pool(args.workers) as pool:
         for (section, _), row in zip(plan, pool.map(one, [j for _, j in plan])):
             results[section].append(row)
     periodic = results.get("periodic", [None])[0]

@@ -20,10 +20,9 @@ import json
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from _common import ArgumentParser, number, output_file_problem  # noqa: E402
+from _common import ArgumentParser, number, output_file_problem, process_pool  # noqa: E402
 
 FAULTS = ("nav_dvl_dropout", "nav_pressure_outliers", "nav_gyro_bias_step", "nav_surfacing")
 
@@ -97,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [("nav_lawnmower", c, s) for c in ("mpc", "gs") for s in range(args.seeds)]
     jobs += [("lawnmower", c, 0) for c in ("mpc", "gs")] + [(f, "mpc", 0) for f in FAULTS]
     start = time.perf_counter()
-    with ProcessPoolExecutor(args.workers) as pool:
+    with process_pool(args.workers) as pool:
         rows = list(pool.map(one, jobs))
     wall = time.perf_counter() - start
     lawn = [r for r in rows if r["scenario"] == "nav_lawnmower"]
