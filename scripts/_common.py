@@ -123,7 +123,7 @@ def process_pool(workers: int):
                 return super().__exit__(exc_type, exc, tb)
             for worker in list((self._processes or {}).values()):  # a Ctrl-C: do not wait for the runs under way
                 worker.terminate()
-            self.shutdown(wait=False, cancel_futures=True)
+            self.shutdown(wait=False)
             return False
 
     return Pool(workers, initializer=_pool_worker_start)
@@ -147,15 +147,16 @@ def exit_with(main: Callable[[], int]) -> None:
     except KeyboardInterrupt:
         code[0] = 130
         print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
-    except SystemError as exc:  # a Ctrl-C inside a compiled (numba) call surfaces as its SystemError
-        if _early.interrupted_at is None and not isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
-            raise
-        code[0] = 130
-        print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
     except BrokenPipeError:  # the reader went away (`| head`): quietly, as Python's docs advise for EPIPE
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         code[0] = 1
+    except Exception as exc:  # noqa: BLE001 - after a Ctrl-C, what it broke on the way out is the interrupt
+        # (inside a numba call it surfaces as a SystemError, inside numpy's import as an ImportError)
+        if _early.interrupted_at is None and not isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
+            raise
+        code[0] = 130
+        print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
     sys.exit(code[0])
 
 
