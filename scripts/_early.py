@@ -59,7 +59,8 @@ def ready() -> None:
     is printed ("Exception ignored in ...") and lost, and inside a compiled (numba) call it comes
     out as a SystemError. So the first Ctrl-C also starts a watchdog: a script that has not ended
     :data:`WATCHDOG_S` seconds later is ended at once, one line and exit 130; and a lost
-    KeyboardInterrupt is not printed (the watchdog ends the script instead). A script that needs
+    KeyboardInterrupt is not printed (the watchdog ends the script instead), nor is what another
+    thread breaks on after a Ctrl-C (a process pool's manager thread on its cancelled futures). A script that needs
     longer to finish its work after a Ctrl-C (a bag to close) installs its own SIGINT handler.
     """
     import threading
@@ -83,6 +84,14 @@ def ready() -> None:
         default_hook(report)
 
     sys.unraisablehook = unraisable
+    default_thread_hook = threading.excepthook
+
+    def thread_exception(args) -> None:
+        if interrupted_at is not None:
+            return  # a thread that broke because of the Ctrl-C (a pool's manager, its futures cancelled)
+        default_thread_hook(args)
+
+    threading.excepthook = thread_exception
 
 
 def exit_at_once(code: list) -> None:
