@@ -8,6 +8,7 @@ setup:
 	bash scripts/setup.sh
 
 test: setup
+	bash scripts/setup_browser.sh
 	$(ENV) python -m pytest tests -q -p no:cacheprovider -n 2 --dist loadfile $(PYTEST_ARGS)
 
 # The edit loop's tier: no test marked slow nor measured over 5 s (tests/durations.json; scripts/test_durations.py).

@@ -31,6 +31,9 @@ REPO = Path(__file__).resolve().parent.parent
 OUT = REPO / "foxglove" / "infante.json"
 
 
+#: FoxQL modifiers that wrap an angle [rad] to (-pi, pi]: 2 atan(tan(x / 2)).
+WRAP = ".@div(2).@tan.@atan.@mul(2)"
+
 def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
     """The layout (a ``foxglove.layouts.Layout``)."""
     import foxglove.layouts as fl
@@ -66,13 +69,15 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
         series("/infante/odometry.pose.pose.orientation.@rpy.pitch.@negative", "pitch (NED, nose up +)", "#2ca02c"),
         series("/infante/setpoint.pitch_rad", "setpoint", "#ff7f0e", dashed=True)],
         -pitch_limit_rad, pitch_limit_rad, "rad")
-    # compass heading (NED yaw) = pi/2 - the ENU yaw of the odometry's quaternion
-    heading = plot("heading [rad] (compass, NED)", [
-        series("/infante/odometry.pose.pose.orientation.@rpy.yaw.@negative.@add(1.5707963267948966)",
+    # compass heading (NED yaw) = pi/2 - the ENU yaw of the odometry's quaternion, which lands in
+    # [-pi/2, 3pi/2]; the setpoint is in [-pi, pi]. Both are drawn wrapped the same way, to (-pi, pi]:
+    # FoxQL has no wrap nor atan2, but 2 atan(tan(x / 2)) is x wrapped (tan(x/2) has period 2 pi).
+    heading = plot("heading [rad] (compass, NED, wrapped to (-pi, pi])", [
+        series(f"/infante/odometry.pose.pose.orientation.@rpy.yaw.@negative.@add(1.5707963267948966){WRAP}",
                "heading (measured)", "#9467bd"),
-        series("/infante/ground_truth/odometry.pose.pose.orientation.@rpy.yaw.@negative.@add(1.5707963267948966)",
-               "heading (truth, on the estimate)", "#17becf", dashed=True),
-        series("/infante/setpoint.heading_rad", "setpoint", "#ff7f0e", dashed=True)], unit="rad")
+        series(f"/infante/ground_truth/odometry.pose.pose.orientation.@rpy.yaw.@negative.@add(1.5707963267948966)"
+               f"{WRAP}", "heading (truth, on the estimate)", "#17becf", dashed=True),
+        series(f"/infante/setpoint.heading_rad{WRAP}", "setpoint", "#ff7f0e", dashed=True)], unit="rad")
     # a run flown on the estimate: the estimate (/infante/odometry) and the truth side by side, ENU x = east
     navigation = plot("navigation: east and north, estimate and truth [m]", [
         series("/infante/odometry.pose.pose.position.x", "east (estimate)", "#1f77b4"),

@@ -40,7 +40,8 @@ def test_every_command(bag, tmp_path):
         assert key in metrics
     plots = inspect("plot", bag, "--out", tmp_path / "plots")
     pngs = sorted(p.name for p in (tmp_path / "plots").glob("*.png"))
-    assert pngs == ["depth_pitch_speed.png", "fins.png", "track.png"] and "wrote" in plots
+    assert {"depth.png", "pitch.png", "heading.png", "fins.png", "speed.png", "track.png"} <= set(pngs)
+    assert "wrote" in plots
     assert all((tmp_path / "plots" / p).stat().st_size > 10_000 for p in pngs)
     inspect("export", bag, "--csv", tmp_path / "csv")
     header = (tmp_path / "csv" / "odometry.csv").read_text().splitlines()

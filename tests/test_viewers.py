@@ -151,6 +151,42 @@ def test_the_layout_file_is_the_generated_one_in_the_apps_form_and_names_real_fi
     assert three_d["followTf"] == "base_link"
 
 
+def _foxql(values, modifiers: str):
+    """The FoxQL scalar modifiers the layout uses (@negative, @add, @mul, @div, @tan, @atan) applied to ``values``."""
+    import math
+    import re
+
+    import numpy as np
+
+    out = np.asarray(values, dtype=float)
+    for name, arg in re.findall(r"@(\w+)(?:\(([^)]*)\))?", modifiers):
+        number = float(arg) if arg else math.nan
+        out = {"negative": -out, "tan": np.tan(out), "atan": np.arctan(out),
+               "add": out + number, "mul": out * number, "div": out / number}[name]
+    return out
+
+
+def test_the_heading_panel_draws_the_measured_heading_and_its_setpoint_wrapped_alike():
+    """The measured heading (pi/2 - the ENU yaw, in [-pi/2, 3pi/2]) and its setpoint (in [-pi, pi]) were drawn
+    2 pi apart for a quarter of each lap: the layout's expressions, evaluated over a whole lap, must agree."""
+    import math
+
+    import numpy as np
+
+    layout = json.loads(LAYOUT.read_text())
+    heading = next(c for c in layout["configById"].values() if c.get("foxglovePanelTitle", "").startswith("heading"))
+    paths = {p["label"]: p["value"] for p in heading["paths"]}
+    compass = np.linspace(-math.pi, math.pi, 3601)[1:]  # a lap of NED headings, (-pi, pi]
+    enu_yaw = np.angle(np.exp(1j * (math.pi / 2 - compass)))  # what the quaternion's @rpy.yaw gives, (-pi, pi]
+    for label in ("heading (measured)", "heading (truth, on the estimate)"):
+        measured = _foxql(enu_yaw, paths[label].split(".@rpy.yaw", 1)[1])
+        setpoint = _foxql(np.angle(np.exp(1j * (compass + 0.01))), paths["setpoint"].split(".heading_rad", 1)[1])
+        for values in (measured, setpoint):
+            assert np.all(values >= -math.pi - 1e-9) and np.all(values <= math.pi + 1e-9)
+        drawn = np.abs(measured - setpoint)
+        assert np.mean(drawn < 0.02) > 0.99, (label, np.mean(drawn < 0.02))  # apart only across the wrap itself
+
+
 def _ws_client(port: int, topic: str, out: dict, also: tuple[str, ...] = ()) -> None:
     """Connect with the Foxglove SDK's subprotocol, read the advertisements, subscribe to ``topic``, keep
     the first binary message data frame; read on until the channels ``also`` are advertised too (each is

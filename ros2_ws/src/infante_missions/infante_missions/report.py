@@ -5,11 +5,11 @@ HTML (figures embedded) and PNG; pure: bags, numpy, matplotlib, no rclpy.
 
 from __future__ import annotations
 
-import base64
 import dataclasses
 import html
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -187,133 +187,44 @@ def format_table(metrics: dict[str, dict]) -> str:
 
 
 def comparison_figures(series: dict[str, object], out_dir: Path, fin_limit: float, title: str,
-                       prefix: str = "compare_") -> list[Path]:
-    """Depth/pitch/speed, fins against their limits, and the XY track of one or more runs (PNG).
+                       prefix: str = "compare_", context: dict | None = None) -> list[Path]:
+    """The report's figures (:func:`infante_missions.report_figures.report_figures`) as PNG files, 150 dpi.
 
-    With a single run, its commanded fins and speed setpoint are drawn as well. A run flown on the
-    estimate is drawn as it truly went (its ground truth), with a figure of the estimate's error.
+    ``title`` heads each figure; ``context`` is :func:`report_figures`'s (the MPC's pitch limit, the
+    steady windows, the cross-track to draw). A run flown on the estimate is drawn as it truly went.
     """
-    import matplotlib
+    from infante_missions.report_figures import figure_png, report_figures
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir.mkdir(parents=True, exist_ok=True)
     files = []
-    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
-    first = next(iter(series.values()))
-    if len(first.setpoint["t"]):
-        axes[0].step(first.setpoint["t"], first.setpoint["depth_m"], where="post", color="k", linestyle="--",
-                     label="setpoint")
-    for name, s in series.items():
-        axes[0].plot(_vehicle(s)["t"], _vehicle(s)["z"], label=name)
-        axes[1].plot(_vehicle(s)["t"], _vehicle(s)["theta"], label=name)
-        axes[2].plot(_vehicle(s)["t"], _vehicle(s)["u"], label=name)
-    single = len(series) == 1
-    if single and len(first.setpoint["t"]):
-        axes[2].step(first.setpoint["t"], first.setpoint["surge_speed_mps"], where="post", color="k",
-                     linestyle="--", label="setpoint")
-    axes[0].invert_yaxis()
-    axes[0].set_ylabel("depth [m] (down)")
-    axes[1].set_ylabel("pitch [rad]")
-    axes[1].axhline(0.2, color="gray", linestyle=":", linewidth=1)
-    axes[1].axhline(-0.2, color="gray", linestyle=":", linewidth=1)
-    axes[2].set_ylabel("surge speed u [m/s]")
-    axes[2].set_xlabel("time [s]")
-    for ax in axes:
-        _legend_beside(ax)
-        ax.grid(alpha=0.3)
-    fig.suptitle(f"{title}: depth, pitch, speed")
-    fig.tight_layout()
-    files.append(out_dir / f"{prefix}depth_pitch_speed.png")
-    fig.savefig(files[-1], dpi=90)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    for ax, fin in zip(axes, ("bow", "stern", "rudder")):
-        for name, s in series.items():
-            if len(s.actuators["t"]):
-                ax.plot(s.actuators["t"], s.actuators[fin], label=f"{name} (actual)" if single else name)
-            if single and len(s.command["t"]):
-                ax.step(s.command["t"], s.command[fin], where="post", alpha=0.6, label=f"{name} (commanded)")
-        ax.axhline(fin_limit, color="k", linestyle=":", linewidth=1)
-        ax.axhline(-fin_limit, color="k", linestyle=":", linewidth=1)
-        ax.set_ylabel(f"{fin} [rad]")
-        ax.grid(alpha=0.3)
-    _legend_beside(axes[0])
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{title}: fin deflections (actual) and limits")
-    fig.tight_layout()
-    files.append(out_dir / f"{prefix}fins.png")
-    fig.savefig(files[-1], dpi=90)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(7, 7))
-    for name, s in series.items():
-        ax.plot(_vehicle(s)["y"], _vehicle(s)["x"], label=name)
-    path = next((s.path_xy_ned for s in series.values() if s.path_xy_ned is not None and len(s.path_xy_ned)), None)
-    if path is not None:
-        ax.plot(path[:, 1], path[:, 0], color="k", linestyle="--", label="path")
-    ax.set_xlabel("east [m]")
-    ax.set_ylabel("north [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    for name, s in series.items():
-        if len(s.ground_truth.get("t", [])):
-            ax.plot(s.odometry["y"], s.odometry["x"], linestyle=":", label=f"{name} (estimate)")
-    _legend_beside(ax)
-    ax.set_title(f"{title}: XY track")
-    fig.tight_layout()
-    files.append(out_dir / f"{prefix}track.png")
-    fig.savefig(files[-1], dpi=90)
-    plt.close(fig)
-    if any(len(s.ground_truth.get("t", [])) for s in series.values()):
-        files.append(_navigation_figure(series, out_dir / f"{prefix}navigation.png", title))
+    for fig in report_figures(series, fin_limit, context or _figure_context(series)):
+        fig = dataclasses.replace(fig, title=f"{title}: {fig.title}")
+        files.append(figure_png(fig, out_dir / f"{prefix}{fig.key}.png"))
     return files
 
 
-def _legend_beside(ax) -> None:
-    """The legend to the right of the axes: it never hides a curve, and costs no search for a free spot.
+def _figure_context(series: dict, path=None, mpc_preset: str | None = None) -> dict:
+    """What the figures draw beside the signals: the MPC's soft pitch limit, the cross-track and its steady window."""
+    context: dict = {}
+    if mpc_preset is not None:
+        from infante_control.mpc.autopilot import load_preset
 
-    (``loc="best"`` tests every vertex of every line against each candidate spot: 0.6 s of the
-    demo's 1.2 s of figures for 60 001-sample series.)
-    """
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
-
-
-def _vehicle(s):
-    """What the vehicle did: the ground truth of a run flown on the estimate, else its odometry."""
-    return s.ground_truth if len(s.ground_truth.get("t", [])) else s.odometry
-
-
-def _navigation_figure(series: dict, file: Path, title: str) -> Path:
-    """The estimate against the truth: horizontal error with its 3 sigma, depth and heading errors."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+        context["pitch_limit_rad"] = float(load_preset(mpc_preset).vertical.soft_limits[0])
+        context["mpc_preset"] = mpc_preset
+    cross, steady = {}, {}
     for name, s in series.items():
-        truth, est, cov = s.ground_truth, s.odometry, s.estimate_covariance
-        if not len(truth.get("t", [])):
+        sp = s.setpoint
+        if not len(sp.get("t", [])) or not np.isfinite(np.asarray(sp["cross_track_error_m"], dtype=float)).any():
             continue
-        t = est["t"]
-        north, east = (np.interp(t, truth["t"], truth[k]) for k in ("x", "y"))
-        axes[0].plot(t, np.hypot(est["x"] - north, est["y"] - east), label=f"{name}: |error|")
-        if len(cov.get("t", [])):
-            sigma = np.sqrt(cov["pose"][:, 0, 0] + cov["pose"][:, 1, 1])
-            axes[0].plot(cov["t"], 3.0 * sigma, linestyle="--", label=f"{name}: 3 sigma")
-        axes[1].plot(t, est["z"] - np.interp(t, truth["t"], truth["z"]), label=name)
-        heading = np.angle(np.exp(1j * (est["psi"] - np.interp(t, truth["t"], np.unwrap(truth["psi"])))))
-        axes[2].plot(t, np.degrees(heading), label=name)
-    for ax, label in zip(axes, ("horizontal error [m]", "depth error [m]", "heading error [deg]")):
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        _legend_beside(ax)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{title}: navigation estimate against the truth")
-    fig.tight_layout()
-    fig.savefig(file, dpi=90)
-    plt.close(fig)
-    return file
+        e = _true_cross_track(s, path) if len(s.ground_truth.get("t", [])) else sp["cross_track_error_m"]
+        cross[name] = (sp["t"], e)
+        points = s.path_xy_ned
+        length = first_lap_length(points) if points is not None and len(points) > 1 else None
+        if length:
+            after = np.flatnonzero(np.abs(sp["along_track_m"]) >= length)
+            if len(after):
+                steady[name] = float(sp["t"][after[0]])
+    context["cross_track"], context["steady_from_s"] = cross, steady
+    return context
 
 
 def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: float,
@@ -342,7 +253,13 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
             m.update({f"health_{key}": value for key, value in health.as_dict().items()})
             m["health_degraded"] = "; ".join(health.degraded_reasons)
         metrics[name], series[name] = m, s
-    figures = comparison_figures(series, out_dir / "figures", fin_limit, scenario.name)
+    from infante_missions.report_figures import figure_html, figure_png, plotly_script, report_figures
+
+    preset = scenario.mpc.get("preset", "tuned") if "mpc" in runs else None
+    context = _figure_context(series, path, preset)
+    described = report_figures(series, fin_limit, context)
+    figures = [figure_png(dataclasses.replace(f, title=f"{scenario.name}: {f.title}"),
+                          out_dir / "figures" / f"compare_{f.key}.png") for f in described]
     table = format_table(metrics)
     laws = compare_laws(scenario, list(runs)) if compare_guidance_laws else {}
     if laws:
@@ -355,27 +272,38 @@ def write_report(scenario, runs: dict[str, dict], out_dir: Path, fin_limit: floa
             continue
         cells = "".join(f"<td>{html.escape(_fmt(metrics[n].get(key), fmt))}</td>" for n in metrics)
         rows.append(f"<tr><th>{html.escape(label)}</th>{cells}</tr>")
-    images = "".join(
-        f'<figure><img alt="{html.escape(f.stem)}" src="data:image/png;base64,'
-        f'{base64.b64encode(f.read_bytes()).decode()}"><figcaption>{html.escape(f.name)}</figcaption></figure>'
-        for f in figures)
-    bags = "".join(f"<li>{html.escape(n)}: <code>{html.escape(str(r['bag']))}</code></li>" for n, r in runs.items())
+    sections = "".join(
+        f'<figure id="{html.escape(f.key)}" class="report-figure">{figure_html(f)}'
+        f'<figcaption><strong>Figure {i}: {html.escape(f.title)}.</strong> {html.escape(f.caption)} '
+        f'<a href="{html.escape(_relative(png, out_dir))}">PNG</a></figcaption></figure>'
+        for i, (f, png) in enumerate(zip(described, figures), start=1))
+    bag_links = {n: html.escape(_relative(Path(r["bag"]), out_dir)) for n, r in runs.items()}
+    bags = "".join(f'<li>{html.escape(n)}: <a href="{link}/">{link}</a> (open the folder in Foxglove, PlotJuggler '
+                   f'or <code>ros2 bag info</code>)</li>' for n, link in bag_links.items())
     cut_short = "".join(f'<p class="warning"><strong>{html.escape(n)}: cut short</strong>: '
                         f'{html.escape(str(r.get("stop_reason", "")))}. Its metrics cover only what ran.</p>'
                         for n, r in runs.items() if not r.get("completed", True))
     page = f"""<!doctype html>
-<html><head><meta charset="utf-8"><title>INFANTE mission: {html.escape(scenario.name)}</title>
-<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}table{{border-collapse:collapse}}
-td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}}th{{text-align:left}}img{{max-width:100%}}</style>
+<html lang="en"><head><meta charset="utf-8"><title>INFANTE mission: {html.escape(scenario.name)}</title>
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<style>body{{font-family:sans-serif;max-width:1150px;margin:2em auto;padding:0 1em;line-height:1.4}}
+table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}}th{{text-align:left}}
+figure{{margin:2em 0}}figcaption{{font-size:0.95em;color:#333;max-width:60em}}.warning{{color:#a00}}
+dl.run{{display:grid;grid-template-columns:max-content auto;gap:2px 1em}}dl.run dt{{font-weight:bold}}
+dl.run dd{{margin:0}}</style>
+{plotly_script()}
 </head><body>
 <h1>INFANTE mission: {html.escape(scenario.name)}</h1>
 <p>{html.escape(scenario.description)}</p>
-<p>Duration {scenario.duration_s:g} s of sim time; controllers: {html.escape(', '.join(runs))}.</p>
+<dl class="run">{_run_facts(scenario, runs)}</dl>
 {cut_short}
 <h2>Metrics</h2>
 <table><tr><th>metric</th>{''.join(f'<th>{html.escape(n)}</th>' for n in metrics)}</tr>{''.join(rows)}</table>
 {laws_html(laws, scenario)}
-<h2>Figures</h2>{images}
+<h2>Figures</h2>
+<p>Every figure zooms: drag a box on it (a step, a turn, the steady window), double-click to reset; the legend
+toggles a curve. Each has a PNG beside it.</p>
+{sections}
 <h2>Bags</h2><ul>{bags}</ul>
 </body></html>
 """
@@ -438,6 +366,29 @@ def laws_html(laws: dict, scenario) -> str:
             f"control and adaptation ('lyapunov': it commands the rudder and the thrust, the controller keeps the "
             f"planes), on the pure core (the same loop as the lockstep ROS run, without the middleware). "
             f"The bags fly '{html.escape(own)}'.</p><table><tr><th>figure</th>{head}</tr>{''.join(rows)}</table>")
+
+
+def _relative(target: Path, base: Path) -> str:
+    """``target`` relative to ``base`` (a link that still works when the run's folder is moved), POSIX-style."""
+    return Path(os.path.relpath(Path(target).resolve(), Path(base).resolve())).as_posix()
+
+
+def _run_facts(scenario, runs: dict) -> str:
+    """What was flown, as <dt>/<dd> pairs: duration, controllers, the MPC preset, guidance law, navigation."""
+    facts = [("duration", f"{scenario.duration_s:g} s of sim time"), ("controllers", ", ".join(runs))]
+    if "mpc" in runs:
+        from infante_control.mpc.autopilot import load_preset
+
+        preset = load_preset(scenario.mpc.get("preset", "tuned"))
+        facts.append(("MPC preset", f"{preset.name}: {preset.description}"))
+    if scenario.guidance.get("path", "none") != "none":
+        from infante_control.guidance.core import GuidanceSettings
+
+        law = GuidanceSettings.from_mapping(scenario.guidance).guidance_law
+        facts.append(("guidance", f"path '{scenario.guidance.get('path')}', law '{law}'"))
+    facts.append(("navigation", "the estimate (the filter's odometry; figures show the truth)"
+                  if getattr(scenario, "navigation", "truth") == "estimated" else "the simulator's truth"))
+    return "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in facts)
 
 
 def _fmt(value, fmt: str) -> str:
