@@ -273,9 +273,11 @@ def test_the_live_view_serves_the_stack_to_a_websocket_client(tmp_path):
     assert got["log_time"] == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-def _late_client(port: int, topics: list[str], out: dict, seconds: float) -> None:
+def _late_client(port: int, topics: list[str], out: dict, seconds: float, got_all: threading.Event | None = None,
+                 until: threading.Event | None = None) -> None:
     """Connect (the stack already runs), subscribe to ``topics``, count their messages and the time
-    broadcasts for ``seconds`` of wall time."""
+    broadcasts for ``seconds`` of wall time; set ``got_all`` once each topic has a message, and read
+    on until ``until`` is set (then 0.5 s more), when given."""
     import time
 
     import websockets
@@ -284,8 +286,11 @@ def _late_client(port: int, topics: list[str], out: dict, seconds: float) -> Non
         async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
                                       open_timeout=20) as ws:
             channels, ids, counts, times = {}, {}, {}, []
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
+            end, waiting = time.monotonic() + seconds, until
+            while time.monotonic() < end or (waiting is not None and not waiting.is_set()):
+                if waiting is not None and waiting.is_set():
+                    end = max(end, time.monotonic() + 0.5)
+                    waiting = None
                 try:
                     frame = await asyncio.wait_for(ws.recv(), max(0.05, end - time.monotonic()))
                 except TimeoutError:
@@ -304,6 +309,8 @@ def _late_client(port: int, topics: list[str], out: dict, seconds: float) -> Non
                 elif frame[0] == 0x01:  # message data
                     topic = ids[struct.unpack_from("<I", frame, 1)[0]]
                     counts[topic] = counts.get(topic, 0) + 1
+                    if got_all is not None and all(counts.get(t, 0) for t in topics):
+                        got_all.set()
                 elif frame[0] == 0x02:  # time
                     times.append(struct.unpack_from("<Q", frame, 1)[0])
             out["counts"], out["times"] = counts, times
@@ -333,17 +340,25 @@ def test_a_late_client_gets_the_latched_topics_and_the_sim_time():
     from infante_ros.discovery import pick_domain
 
     port, got, started = _free_port(), {}, threading.Event()
-    client = threading.Thread(target=lambda: (started.wait(60), _late_client(port, LATCHED, got, 3.0)), daemon=True)
+    first_has_all, second, second_done = threading.Event(), {}, threading.Event()
+    client = threading.Thread(target=lambda: (started.wait(60), _late_client(port, LATCHED, got, 3.0, first_has_all,
+                                                                               second_done)), daemon=True)
+    # a second client subscribes while the first is connected: the latched messages go to it, not again to the first
+    other = threading.Thread(target=lambda: (first_has_all.wait(60), _late_client(port, LATCHED, second, 1.5),
+                                             second_done.set()), daemon=True)
     client.start()
+    other.start()
     scenario = dataclasses.replace(load_scenario("circle_depth"), duration_s=12.0)
     result = run_in_process(scenario, "gs", None, domain_id=pick_domain(),
                             progress=lambda t: started.set() if t >= 3.0 else None,
                             sim_overrides={"mode": "paced", "real_time_factor": 2.0},
                             live={"port": port, "host": "127.0.0.1"})
     client.join(30)
-    assert result.completed and "error" not in got, got.get("error")
+    other.join(30)
+    assert result.completed and "error" not in got and "error" not in second, (got.get("error"), second.get("error"))
     assert "time" in got["capabilities"]
-    assert all(got["counts"].get(topic, 0) >= 1 for topic in LATCHED), got["counts"]
+    assert all(got["counts"].get(topic, 0) == 1 for topic in LATCHED), got["counts"]  # once: not the other's copy
+    assert all(second["counts"].get(topic, 0) == 1 for topic in LATCHED), second["counts"]
     times = got["times"]
     assert len(times) >= 10 and times == sorted(times) and 3e9 <= times[0] < times[-1] <= 12.01e9  # sim time [ns]
 

@@ -11,9 +11,10 @@ Binds to 127.0.0.1 unless ``host`` says otherwise; ``port`` 0 takes a free port 
 ``port`` attribute then says which).
 
 Late clients: the node keeps the latest message of every transient-local topic (``/tf_static``,
-the path, the hull) and logs it again when a client subscribes to its channel (the SDK's
-``ServerListener.on_subscribe``), so a viewer that connects after start-up still gets the path,
-the marine frames and the hull. Sim time: the server advertises the ``time`` capability and
+the path, the hull) and logs it again to the client that subscribes to its channel, and to it
+only (the SDK's ``ServerListener.on_subscribe``, and ``Channel.log``'s ``sink_id``: see
+:func:`client_sink_id`), so a viewer that connects after start-up still gets the path, the marine
+frames and the hull, and the viewers already connected do not get them twice. Sim time: the server advertises the ``time`` capability and
 broadcasts each ``/clock`` (at most every ``TIME_PERIOD_NS`` of sim time), so Foxglove's clock
 is the simulator's, not the wall.
 """
@@ -38,14 +39,28 @@ DEFAULT_PORT = 8765
 TIME_PERIOD_NS = 20_000_000
 
 
+def client_sink_id(client) -> int:
+    """The sink a connected WebSocket client is to the SDK's channels (what ``Channel.log(sink_id=...)`` targets).
+
+    foxglove-sdk's Python ``Client`` carries only the client's id (0.30.3). Its Rust core makes a
+    connected client's ``ClientId`` and its ``SinkId`` side by side, each from a process-wide counter
+    that starts at 1 (``rust/foxglove/src/websocket/connected_client.rs``: ``ClientId::next()``,
+    ``SinkId::next()``); only an SDK MCAP writer or a remote-access gateway would take a sink id
+    without a client id, and this process makes neither. So the two are equal. A change of the SDK
+    that broke it would deliver a late client nothing: ``tests/test_viewers.py`` holds two clients
+    to exactly one copy each of every latched topic.
+    """
+    return int(client.id)
+
+
 class _Replay(foxglove.ServerListener):
-    """Logs the latched topics' latest message again when a client subscribes to their channel."""
+    """Logs the latched topics' latest message again to the client that subscribes to their channel."""
 
     def __init__(self, node: LiveViewNode):
         self.node = node
 
-    def on_subscribe(self, client, channel) -> None:  # noqa: ARG002 - the SDK's signature
-        self.node.replay(channel.topic)
+    def on_subscribe(self, client, channel) -> None:
+        self.node.replay(channel.topic, client_sink_id(client))
 
 
 class LiveViewNode(Node):
@@ -104,11 +119,11 @@ class LiveViewNode(Node):
             self._last_time_ns = stamp
             self.server.broadcast_time(stamp)
 
-    def replay(self, topic: str) -> None:
-        """Log ``topic``'s latest message again (a latched topic a client has just subscribed to)."""
+    def replay(self, topic: str, sink_id: int | None = None) -> None:
+        """Log ``topic``'s latest message again (a latched topic a client has just subscribed to) to ``sink_id``."""
         latest = self.latched.get(topic)
         if latest is not None:
-            self.channels[topic][0].log(latest[0], log_time=latest[1])
+            self.channels[topic][0].log(latest[0], log_time=latest[1], sink_id=sink_id)
             self.replayed += 1
 
     def close(self) -> None:
