@@ -293,3 +293,21 @@ def test_a_signal_ends_a_mission_cleanly_with_the_report_of_what_ran(tmp_path, s
     metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
     assert list(metrics) == ["mpc"] and metrics["mpc"]["completed"] is False
     assert "stopped on request" in metrics["mpc"]["stop_reason"] and (run_dir / "report.html").is_file()
+
+
+@pytest.mark.parametrize("name, controller", [("seed_turning_circle", "open_loop"), ("circle_depth", "mpc"),
+                                              ("seed_gs_dive_200m", "gs"), ("nav_circle_depth", "mpc")])
+def test_a_bag_declares_exactly_the_topics_its_run_publishes(ros, tmp_path, name, controller):
+    """No topic listed empty (a truth run had the sensors and the truth at 0 messages, blanking plots):
+    the bag's topics are run_topics' list, and each of them has messages."""
+    from infante_bag.bag_reader import summary
+    from infante_missions.scenario import run_topics
+
+    scenario = dataclasses.replace(load_scenario(name), duration_s=3.0)
+    result = run_in_process(scenario, controller, tmp_path / "bag", domain_id=ros.domain_id)
+    assert result.completed, result.stop_reason
+    counts = {t["topic"]: t["count"] for t in summary(tmp_path / "bag")["topics"]}
+    declared = run_topics(scenario, controller)
+    assert sorted(counts) == sorted(declared), (sorted(set(counts) ^ set(declared)))
+    # GNSS has a fix only at the surface (these runs stay below it): the one topic that may stay empty
+    assert all(counts[t] > 0 for t in declared if t != "/infante/gnss"), {t: c for t, c in counts.items() if not c}

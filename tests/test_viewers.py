@@ -368,10 +368,9 @@ def test_foxglove_npm_client_sees_every_topic():
     connected after start-up: it is served every stack topic, the latched ones included, and the time."""
     import shutil
 
-    from infante_missions.scenario import load_scenario
+    from infante_missions.scenario import load_scenario, run_topics
     from infante_missions.stack import run_in_process
     from infante_ros.discovery import pick_domain
-    from infante_ros.topics import NAVIGATION_TOPICS, STACK_TOPICS
 
     check = REPO / "foxglove" / "client-check"
     if shutil.which("node") is None or shutil.which("npm") is None:
@@ -396,10 +395,11 @@ def test_foxglove_npm_client_sees_every_topic():
     assert result.completed and procs[0].returncode == 0, err
     seen = json.loads(out.strip().splitlines()[-1])
     assert seen["subprotocol"] == "foxglove.sdk.v1" and "time" in seen["serverInfo"]["capabilities"]
-    assert set(seen["channels"]) == {spec.name for spec in STACK_TOPICS}
+    # the run's own topics: a run on the truth advertises no sensor and no truth topic (they stayed empty)
+    assert set(seen["channels"]) == set(run_topics(scenario, "mpc")) and "/infante/imu" not in seen["channels"]
     assert all(c["encoding"] == "cdr" and c["schemaEncoding"] == "ros2msg" for c in seen["channels"].values())
-    missing = sorted(spec.name for spec in STACK_TOPICS if seen["received"].get(spec.name, 0) == 0)
-    assert missing == sorted(NAVIGATION_TOPICS), (missing, seen["received"])  # a run on the truth has no sensors
+    missing = sorted(name for name in seen["channels"] if seen["received"].get(name, 0) == 0)
+    assert not missing, (missing, seen["received"])  # every advertised topic is served
     assert seen["times"] >= 10
 
 

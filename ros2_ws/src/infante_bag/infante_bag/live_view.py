@@ -14,7 +14,8 @@ Late clients: the node keeps the latest message of every transient-local topic (
 the path, the hull) and logs it again to the client that subscribes to its channel, and to it
 only (the SDK's ``ServerListener.on_subscribe``, and ``Channel.log``'s ``sink_id``: see
 :func:`client_sink_id`), so a viewer that connects after start-up still gets the path, the marine
-frames and the hull, and the viewers already connected do not get them twice. Sim time: the server advertises the ``time`` capability and
+frames and the hull, and the viewers already connected do not get them twice.
+Sim time: the server advertises the ``time`` capability and
 broadcasts each ``/clock`` (at most every ``TIME_PERIOD_NS`` of sim time), so Foxglove's clock
 is the simulator's, not the wall.
 """

@@ -312,6 +312,32 @@ def compression_problem(compression: str) -> str:
     return f"compression = {compression!r} is not one of {', '.join(BAG_COMPRESSIONS)} or zstd:LEVEL (LEVEL 1..22)"
 
 
+def run_topics(scenario: Scenario, controller: str) -> list[str]:
+    """The stack topics one run of ``scenario`` with ``controller`` publishes: what its bag and live view declare.
+
+    The simulator's clock, vehicle state, frames and hull always; the estimate's odometry, depth and
+    /tf from the filter and the sensors and the truth from the simulator on a run flown on the
+    estimate (GNSS among them: it has messages only while the vehicle is at the surface);
+    guidance's setpoint and path, its aim point on a path, and the controller's command and
+    status with a closed loop (the open loop only commands); the MPC's predicted path with the
+    MPC. A topic no node of the run publishes is left out, so no reader lists a topic that stays
+    empty (tests/test_missions.py runs each kind of run and compares).
+    """
+    from infante_ros import topics as t
+
+    names = [t.CLOCK, t.ODOMETRY, t.DEPTH, t.WATER_VELOCITY, t.ACTUATOR_STATE, t.ACTUATOR_COMMAND, t.TF, t.TF_STATIC,
+             t.VEHICLE_MARKER]
+    if controller != "open_loop":
+        names += [t.SETPOINT, t.PATH, t.CONTROLLER_STATUS]
+        if scenario.guidance.get("path", "none") != "none":
+            names.append(t.LOS_TARGET)  # the aim point on the path
+    if controller == "mpc":
+        names.append(t.MPC_PREDICTION)
+    if scenario.navigation == "estimated":
+        names += [t.IMU, t.DVL, t.PRESSURE, t.GNSS, t.GROUND_TRUTH]
+    return [spec.name for spec in t.STACK_TOPICS if spec in names]
+
+
 def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
                      compression: str = "zstd") -> dict[str, dict[str, Any]]:
     """Every node's parameters for one run: {"sim": {...}, "guidance": {...}, controller: {...}, "recorder": {...}}.
@@ -368,7 +394,8 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
         if problem:
             raise ScenarioError(problem)
         kind, _, level = compression.partition(":")
-        plan["recorder"] = {"bag": bag, "log_time": "stamp", "compression": kind}  # lockstep: log = stamp
+        plan["recorder"] = {"bag": bag, "log_time": "stamp", "compression": kind,  # lockstep: log = stamp
+                            "topics": run_topics(scenario, controller)}
         if level:
             plan["recorder"]["zstd_level"] = int(level)
     return plan

@@ -32,7 +32,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from infante_bag.recorder_node import RecorderNode
-from infante_missions.scenario import Scenario, stack_parameters
+from infante_missions.scenario import Scenario, run_topics, stack_parameters
 from infante_missions.verdict import RunHealth
 from infante_ros.spin import WallChunkSpinner, long_lived_frozen
 from infante_ros.status_file import read_status_file
@@ -124,6 +124,7 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
     if live is not None:
         from infante_bag.live_view import LiveViewNode
 
+        live = {"topics": run_topics(scenario, controller), **live}  # what the run publishes, unless told
         nodes["live"] = LiveViewNode(context=context, parameter_overrides=sim_time + _overrides(live))
     if "nav" in plan:
         from infante_nav.nav_node import NavNode
@@ -331,7 +332,7 @@ def run_processes(scenario: Scenario, controller: str, bag: Path, launcher: Path
     plan = stack_parameters(scenario, controller, str(bag), compression)
     plan["sim"].update(sim_overrides or {})
     if live is not None:
-        plan["live"] = dict(live)
+        plan["live"] = {"topics": run_topics(scenario, controller), **live}  # what the run publishes, unless told
     if rtf is not None:
         plan["sim"].update(mode="paced", real_time_factor=rtf)
         if "recorder" in plan:
