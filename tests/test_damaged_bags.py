@@ -44,16 +44,28 @@ def _truncated(good: Path, tmp_path: Path, keep) -> Path:
     return path
 
 
-@pytest.mark.parametrize("command", ["info", "metrics", "export"])
+@pytest.mark.parametrize("command", ["info", "metrics", "export", "diff"])
 def test_a_file_truncated_at_half_says_unfinished_and_names_recover(good, tmp_path, command):
     path = _truncated(good, tmp_path, lambda n: n // 2)
-    extra = ["--csv", tmp_path / "csv"] if command == "export" else []
-    one_line_error(inspect(command, path, *extra), 2, "unfinished", "recover")
+    extra = {"export": ["--csv", tmp_path / "csv"], "diff": [good]}.get(command, [])
+    one_line_error(inspect(command, path, *extra), 2, "unfinished", "recover", str(path))
+    if command == "diff":  # either side
+        one_line_error(inspect("diff", good, path), 2, "unfinished", "recover", str(path))
     assert not (tmp_path / "csv").exists()  # nothing half-written
 
 
 def test_a_file_cut_to_ten_bytes(good, tmp_path):
     one_line_error(inspect("info", _truncated(good, tmp_path, lambda n: 10)), 2, "unfinished")
+    one_line_error(inspect("diff", good, _truncated(good, tmp_path, lambda n: 10)), 2, "unfinished")
+
+
+@pytest.mark.parametrize("command", ["info", "diff"])
+def test_a_cut_file_with_a_footer_glued_on_says_damaged_the_same_way_in_every_command(good, tmp_path, command):
+    data = (good / "good_0.mcap").read_bytes()
+    path = tmp_path / "glued.mcap"
+    path.write_bytes(data[: len(data) // 2] + data[-8:])  # the magic at both ends, the middle gone
+    one_line_error(inspect(command, path, *([good] if command == "diff" else [])), 2, "is damaged", "recover",
+                   str(path))
 
 
 def test_garbage_is_not_an_mcap_file(tmp_path):
@@ -79,12 +91,17 @@ def test_a_path_that_does_not_exist(tmp_path):
 
 
 @pytest.mark.parametrize("metadata", [b"\xff\xfe garbage \x00\x01", b"rosbag2_bagfile_information: [1, 2\n",
-                                      b"just a string\n", b"rosbag2_bagfile_information: {relative_file_paths: []}\n"])
+                                      b"just a string\n", b"rosbag2_bagfile_information: {relative_file_paths: []}\n",
+                                      b"rosbag2_bagfile_information: {relative_file_paths: good_0.mcap}\n",
+                                      b"rosbag2_bagfile_information: {relative_file_paths: [7]}\n"])
 def test_an_unreadable_metadata_yaml_falls_back_to_the_mcap_with_a_warning(good, metadata):
     (good / "metadata.yaml").write_bytes(metadata)
     done = inspect("info", good)
     assert done.returncode == 0, done.stderr
     assert "warning:" in done.stderr and "metadata.yaml" in done.stderr and "Traceback" not in done.stderr
+    warnings = [line for line in done.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1, warnings  # said once
+    assert "names g " not in done.stderr and "names n " not in done.stderr  # a string is not indexed as a list
     assert "/infante/odometry" in done.stdout
 
 

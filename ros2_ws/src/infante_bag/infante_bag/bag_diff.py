@@ -17,7 +17,7 @@ from pathlib import Path
 
 from infante_core.errors import InfanteError
 
-from infante_bag.bag_reader import mcap_path
+from infante_bag.bag_reader import _mcap_errors, check_mcap, damaged, mcap_path
 
 #: Message type -> fields holding wall-clock time, which no two runs share.
 WALL_CLOCK_FIELDS: dict[str, tuple[str, ...]] = {"infante_msgs/msg/ControllerStatus": ("solve_time_us",)}
@@ -67,15 +67,17 @@ def _payloads(bag: Path) -> tuple[dict[str, str], dict[str, list[bytes]]]:
 
     types: dict[str, str] = {}
     data: dict[str, list[bytes]] = {}
+    path = mcap_path(bag)
     try:
-        with open(mcap_path(bag), "rb") as stream:
+        with open(path, "rb") as stream:
             reader = make_reader(stream)
             for schema, channel, message in reader.iter_messages(log_time_order=True):
                 types.setdefault(channel.topic, schema.name if schema is not None else "")
                 data.setdefault(channel.topic, []).append(message.data)
-    except (McapError, OSError, KeyError, TypeError) as exc:
-        raise BagDiffError(f"cannot read bag '{bag}' ({type(exc).__name__}: {exc}); if it is unfinished, "
-                           "run `inspect_bag.py recover` on it first") from exc
+    except OSError as exc:
+        raise BagDiffError(f"cannot read bag '{bag}': {exc.strerror or exc}") from exc
+    except (McapError, *_mcap_errors(), TypeError) as exc:  # the wording `info` gives
+        raise damaged(path, exc) from exc
     return types, data
 
 
@@ -112,6 +114,8 @@ def diff_bags(bag_a: str | Path, bag_b: str | Path) -> list[TopicDiff]:
     list of TopicDiff
         One per topic found in either bag, sorted by topic name.
     """
+    for bag in (bag_a, bag_b):  # a missing, foreign or unfinished file: the one line `info` gives (BagReadError)
+        check_mcap(mcap_path(bag))
     types_a, data_a = _payloads(Path(bag_a))
     types_b, data_b = _payloads(Path(bag_b))
     schemas = {**_schemas(Path(bag_b)), **_schemas(Path(bag_a))}

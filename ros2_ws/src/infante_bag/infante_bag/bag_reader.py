@@ -41,10 +41,16 @@ class BagReadError(InfanteError, ValueError):
     """A bag that cannot be read as asked; the message says what is wrong and what to do."""
 
 
+_WARNED: set[str] = set()
+
+
 def _warn(message: str) -> None:
+    """A warning on stderr, once per process (a command reads a bag's metadata more than once)."""
     import sys
 
-    print(f"warning: {message}", file=sys.stderr)
+    if message not in _WARNED:
+        _WARNED.add(message)
+        print(f"warning: {message}", file=sys.stderr)
 
 
 def mcap_path(bag: str | Path, warn=_warn) -> Path:
@@ -64,10 +70,15 @@ def mcap_path(bag: str | Path, warn=_warn) -> Path:
     if meta.is_file():
         try:
             info = yaml.load(meta.read_text(encoding="utf-8"), Loader=_YAML_LOADER)["rosbag2_bagfile_information"]
-            candidate = bag / info["relative_file_paths"][0]
-            if candidate.is_file():
-                return candidate
-            warn(f"{meta} names {candidate.name}, which is not there; using the directory's .mcap file")
+            files = info["relative_file_paths"]
+            if not isinstance(files, list) or not files or not all(isinstance(f, str) and f for f in files):
+                warn(f"{meta}: relative_file_paths must be a list of file names, got {files!r:.60}; "
+                     "using the directory's .mcap file")
+            else:
+                candidate = bag / files[0]
+                if candidate.is_file():
+                    return candidate
+                warn(f"{meta} names {files[0]!r}, which is not there; using the directory's .mcap file")
         except (UnicodeDecodeError, yaml.YAMLError, KeyError, IndexError, TypeError, OSError) as exc:
             warn(f"{meta} cannot be read ({type(exc).__name__}); using the directory's .mcap file")
     files = sorted(bag.glob("*.mcap"))
@@ -90,6 +101,11 @@ def check_mcap(path: Path) -> None:
     if size < 2 * len(MCAP_MAGIC) or tail != MCAP_MAGIC:
         raise BagReadError(f"'{path}' is unfinished (no footer: the writer was killed or the file truncated); "
                            f"run: inspect_bag.py recover {path}")
+
+
+def damaged(path: Path, exc: BaseException) -> BagReadError:
+    """The one line for an MCAP file that breaks while it is read: what broke, and what to run."""
+    return BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); run: inspect_bag.py recover {path}")
 
 
 def _mcap_errors() -> tuple[type[BaseException], ...]:
@@ -116,8 +132,7 @@ def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[
         except BagReadError:
             raise
         except _mcap_errors() as exc:
-            raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
-                               f"run: inspect_bag.py recover {path}") from exc
+            raise damaged(path, exc) from exc
 
 
 def summary(bag: str | Path) -> dict:
@@ -130,8 +145,7 @@ def summary(bag: str | Path) -> dict:
         try:
             info = make_reader(stream).get_summary()
         except _mcap_errors() as exc:
-            raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
-                               f"run: inspect_bag.py recover {path}") from exc
+            raise damaged(path, exc) from exc
         if info is None or info.statistics is None:
             raise BagReadError(f"'{path}' has no summary (an unfinished file?); run: inspect_bag.py recover {path}")
         stats = info.statistics
@@ -171,8 +185,7 @@ def stamp_latencies(bag: str | Path) -> dict[str, dict]:
                 if stamp is not None:
                     lags.setdefault(channel.topic, []).append((message.log_time - stamp) * 1e-9)
         except _mcap_errors() as exc:
-            raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
-                               f"run: inspect_bag.py recover {path}") from exc
+            raise damaged(path, exc) from exc
     return {topic: {"median_s": float(np.median(v)), "min_s": float(np.min(v)), "max_s": float(np.max(v)),
                     "count": len(v)} for topic, v in lags.items()}
 
@@ -257,8 +270,7 @@ def load_series(bag: str | Path, raw: dict | None = None) -> Series:
     except CdrLayoutError as exc:
         raise BagReadError(f"'{path}': {exc}") from exc
     except _mcap_errors() + (_rosbags_error(),) as exc:
-        raise BagReadError(f"'{path}' is damaged ({type(exc).__name__}: {exc}); "
-                           f"run: inspect_bag.py recover {path}") from exc
+        raise damaged(path, exc) from exc
     tables: dict[str, dict] = {key: {} for key in (*_SERIES_NAMES, "ground_truth")}
     for topic, got in columns.items():
         f = got.fields
