@@ -313,7 +313,7 @@ def report_figures(series: dict, fin_limit: float, context: dict | None = None) 
                 continue
             t = est["t"]
             north, east = (np.interp(t, truth["t"], truth[k]) for k in ("x", "y"))
-            panels[0].traces.append(Trace(t, np.hypot(est["x"] - north, est["y"] - east), f"{n} |error|", colour[n]))
+            panels[0].traces.append(Trace(t, np.hypot(est["x"] - north, est["y"] - east), f"{n} error", colour[n]))
             panels[1].traces.append(Trace(t, est["z"] - np.interp(t, truth["t"], truth["z"]), f"{n} error", colour[n]))
             heading = np.angle(np.exp(1j * (est["psi"] - np.interp(t, truth["t"], np.unwrap(truth["psi"])))))
             panels[2].traces.append(Trace(t, np.degrees(heading), f"{n} error", colour[n]))
@@ -322,8 +322,8 @@ def report_figures(series: dict, fin_limit: float, context: dict | None = None) 
                 panels[0].traces.append(Trace(cov["t"], horizontal, f"{n} 3 sigma", colour[n], "dash"))
                 for panel, k, scale in ((panels[1], 2, 1.0), (panels[2], 3, math.degrees(1.0))):
                     sigma3 = 3.0 * scale * np.sqrt(cov["pose"][:, k, k])
-                    panel.traces.append(Trace(cov["t"], sigma3, f"{n} +3 sigma", colour[n], "dash", width=1.0))
-                    panel.traces.append(Trace(cov["t"], -sigma3, f"{n} -3 sigma", colour[n], "dash", width=1.0))
+                    panel.traces.append(Trace(cov["t"], sigma3, f"{n} 3 sigma", colour[n], "dash", width=1.0))
+                    panel.traces.append(Trace(cov["t"], -sigma3, f"{n} 3 sigma", colour[n], "dash", width=1.0))
         figures.append(Figure(
             "navigation", "Navigation: the estimate's error against its 3 sigma",
             "The estimate minus the truth, with the filter's own 3-sigma bound (dashed) from the covariance the "
