@@ -16,6 +16,7 @@
   <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-plotly</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-pyarrow-pip</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
