@@ -22,6 +22,7 @@ is the simulator's, not the wall.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 from infante_core.errors import InputError
@@ -34,6 +35,7 @@ from infante_ros import topics as stack_topics
 from infante_ros.parameters import guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
+from infante_ros.vehicle import vehicle_of
 
 DEFAULT_PORT = 8765
 #: Sim time between two time broadcasts to the clients [ns] (the /clock is 100 Hz).
@@ -78,6 +80,8 @@ class LiveViewNode(Node):
             raise InputError(f"parameter 'topics': {unknown} are not stack topics "
                              f"(known: {sorted(stack_topics.BY_NAME)})")
         specs = [stack_topics.BY_NAME[t] for t in wanted] if wanted else list(stack_topics.STACK_TOPICS)
+        vehicle = vehicle_of(self)  # in a vehicle's namespace (/infante_1): that vehicle's topics
+        specs = [dataclasses.replace(spec, name=stack_topics.resolve(spec.name, vehicle)) for spec in specs]
         self.context_ = foxglove.Context()
         host = self.get_parameter("host").value
         try:

@@ -22,6 +22,7 @@ stretch the bag's duration.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import struct
@@ -41,6 +42,7 @@ from infante_ros.parameters import flag, float_range, guard_parameters, int_rang
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 from infante_ros.topics import TopicSpec
+from infante_ros.vehicle import vehicle_of
 
 EXCLUDED = ("/rosout", "/parameter_events")
 _LITTLE_TIME = struct.Struct("<iI")  # builtin_interfaces/Time
@@ -111,6 +113,9 @@ class RecorderNode(Node):
         specs = [stack_topics.BY_NAME[t] for t in wanted if t in stack_topics.BY_NAME] if wanted \
             else list(stack_topics.STACK_TOPICS)
         self._others = [t for t in wanted if t not in stack_topics.BY_NAME]
+        # a recorder in a vehicle's namespace (/infante_1) records that vehicle's topics (/infante_1/...)
+        vehicle = vehicle_of(self)
+        specs = [dataclasses.replace(spec, name=stack_topics.resolve(spec.name, vehicle)) for spec in specs]
         for spec in specs:
             self._subscribe(spec)
         if self._others or self.discover_others:

@@ -90,12 +90,16 @@ def _overrides(values: dict) -> list[Parameter]:
 
 
 def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context,
-               sim_overrides: dict | None = None, compression: str = "zstd", live: dict | None = None) -> dict:
+               sim_overrides: dict | None = None, compression: str = "zstd", live: dict | None = None,
+               namespace: str = "") -> dict:
     """The run's nodes, created on ``context`` (not spun).
 
     ``sim_overrides`` change simulator parameters; ``live`` ({"port": int, "host": str}) adds the
-    Foxglove live view.
+    Foxglove live view; ``namespace`` (``/infante_1``) puts every node in a vehicle's namespace, as
+    ``--ros-args -r __ns:=/infante_1`` does (its topics ``/infante_1/...``, its frames
+    ``infante_1/odom`` and ``infante_1/base_link`` under a shared ``map``).
     """
+    ns = {"namespace": namespace} if namespace else {}
     plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None, compression)
     plan["sim"].update(sim_overrides or {})
     if plan["sim"].get("mode") == "paced" and "recorder" in plan:
@@ -103,34 +107,36 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
     sim_time = [Parameter("use_sim_time", value=True)]
     nodes: dict = {}
     if "recorder" in plan:
-        nodes["recorder"] = RecorderNode(context=context, parameter_overrides=sim_time + _overrides(plan["recorder"]))
+        nodes["recorder"] = RecorderNode(context=context, **ns,
+                                         parameter_overrides=sim_time + _overrides(plan["recorder"]))
     if controller == "open_loop":
         from infante_control.nodes.open_loop_node import OpenLoopNode
 
-        nodes["controller"] = OpenLoopNode(context=context,
+        nodes["controller"] = OpenLoopNode(context=context, **ns,
                                            parameter_overrides=sim_time + _overrides(plan["open_loop"]))
     else:
         from infante_control.nodes.guidance_node import GuidanceNode
 
-        nodes["guidance"] = GuidanceNode(context=context, parameter_overrides=sim_time + _overrides(plan["guidance"]))
+        nodes["guidance"] = GuidanceNode(context=context, **ns,
+                                         parameter_overrides=sim_time + _overrides(plan["guidance"]))
         if controller == "mpc":
             from infante_control.nodes.mpc_node import MpcNode
 
-            nodes["controller"] = MpcNode(context=context, parameter_overrides=sim_time + _overrides(plan["mpc"]))
+            nodes["controller"] = MpcNode(context=context, **ns, parameter_overrides=sim_time + _overrides(plan["mpc"]))
         else:
             from infante_control.nodes.gs_node import GsNode
 
-            nodes["controller"] = GsNode(context=context, parameter_overrides=sim_time + _overrides(plan["gs"]))
+            nodes["controller"] = GsNode(context=context, **ns, parameter_overrides=sim_time + _overrides(plan["gs"]))
     if live is not None:
         from infante_bag.live_view import LiveViewNode
 
         live = {"topics": run_topics(scenario, controller), **live}  # what the run publishes, unless told
-        nodes["live"] = LiveViewNode(context=context, parameter_overrides=sim_time + _overrides(live))
+        nodes["live"] = LiveViewNode(context=context, **ns, parameter_overrides=sim_time + _overrides(live))
     if "nav" in plan:
         from infante_nav.nav_node import NavNode
 
-        nodes["nav"] = NavNode(context=context, parameter_overrides=sim_time + _overrides(plan["nav"]))
-    nodes["sim"] = SimNode(context=context, parameter_overrides=_overrides(plan["sim"]))
+        nodes["nav"] = NavNode(context=context, **ns, parameter_overrides=sim_time + _overrides(plan["nav"]))
+    nodes["sim"] = SimNode(context=context, **ns, parameter_overrides=_overrides(plan["sim"]))
     return nodes
 
 
@@ -156,7 +162,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
                    domain_id: int | None = None, progress: Callable[[float], None] | None = None,
                    should_stop: Callable[[], bool] | None = None, timeout_s: float | None = None,
                    sim_overrides: dict | None = None, compression: str = "zstd",
-                   live: dict | None = None, stall_s: float = STALL_S, keep_series: bool = False) -> StackResult:
+                   live: dict | None = None, stall_s: float = STALL_S, keep_series: bool = False,
+                   namespace: str = "") -> StackResult:
     """Run one scenario with one controller; returns counts and timing. The bag is always finished.
 
     ``compression``: the bag's MCAP chunk compression (``zstd``, ``lz4`` or ``none``); ``live``
@@ -167,6 +174,7 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     included), said in ``stop_reason``. ``timeout_s`` adds a wall deadline only when given.
     ``keep_series``: the recorder also keeps the report's topics in memory (``StackResult.raw``), so
     that the report need not read the bag back (None when the recorder failed or kept too much).
+    ``namespace``: the stack as one vehicle of a fleet (see :func:`make_nodes`).
     """
     from rclpy.experimental import EventsExecutor
 
@@ -180,8 +188,8 @@ def run_in_process(scenario: Scenario, controller: str, bag: Path | None, execut
     spinner = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=context)
     wall_start = time.perf_counter()
     try:
-        nodes = make_nodes(scenario, controller, bag, context, sim_overrides, compression, live)
-        if keep_series and "recorder" in nodes:
+        nodes = make_nodes(scenario, controller, bag, context, sim_overrides, compression, live, namespace)
+        if keep_series and "recorder" in nodes and not namespace:
             nodes["recorder"].keep(SERIES_TOPICS)
         share_sim_clock(list(nodes.values()))
         for node in nodes.values():

@@ -21,6 +21,7 @@ Parameters are read-only while it runs.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 
@@ -45,11 +46,14 @@ from infante_ros.conversions import (
     imu_from_ros,
     pressure_from_ros,
     transform_from_odometry,
+    with_vehicle_frames,
 )
 from infante_ros.parameters import float_range, guard_parameters, load_from_parameter, text
 from infante_ros.publisher_guard import PublisherGuard, refresh_sim_clock
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
+from infante_ros.topics import vehicle_frame
+from infante_ros.vehicle import vehicle_of
 from infante_sim.sensors import load_sensor_parameters
 
 #: Aiding readings held for the IMU reading of their instant, at most (beyond: refused, counted).
@@ -62,6 +66,8 @@ class NavNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__("infante_nav", **kwargs)
+        # its vehicle: the default one (/infante/...) in the root namespace, else its namespace's (/infante_1/...)
+        self.vehicle = vehicle_of(self)
         dp = self.declare_parameter
         dp("sensors_file", "", text("the sensor figures the filter is tuned to (YAML); empty = infante_sim's"))
         dp("initial_north_m", 0.0, float_range("the start's position, north [m]", -1e6, 1e6))
@@ -95,18 +101,20 @@ class NavNode(Node):
         self._gates = {what: StampGate(what) for what in ("imu", *SENSORS)}
         self._refusal_log = RefusalLog(self.get_logger().warning)
         self._messages = {"odometry": Odometry(), "tf": transform_from_odometry(Odometry()), "depth": DepthStamped()}
+        self.body_frame = vehicle_frame(BODY_FRAME, self.vehicle)  # what the sensors are mounted in
 
         # each sensor has one publisher, the vehicle's: a reader that has matched a second one is refused
         # from the intruder's first message (infante_ros.publisher_guard) and the node's run stops naming it
         self.guard = PublisherGuard(self, lambda reason: self.get_logger().error(f"{reason}; navigation stops"))
         self.guard.guard_clock()
         subscribe = self.guard.subscription
-        subscribe(Imu, topics.IMU.name, self._on_imu, qos_from_spec(topics.IMU))  # reliable, deep: every reading
-        subscribe(TwistWithCovarianceStamped, topics.DVL.name, self._on_dvl, qos_from_spec(topics.DVL))
-        subscribe(FluidPressure, topics.PRESSURE.name, self._on_pressure, qos_from_spec(topics.PRESSURE))
-        subscribe(NavSatFix, topics.GNSS.name, self._on_gnss, qos_from_spec(topics.GNSS))
-        self.pub_odom = self.create_publisher(Odometry, topics.ODOMETRY.name, qos_from_spec(topics.ODOMETRY))
-        self.pub_depth = self.create_publisher(DepthStamped, topics.DEPTH.name, qos_from_spec(topics.DEPTH))
+        name = functools.partial(topics.resolve, vehicle=self.vehicle)
+        subscribe(Imu, name(topics.IMU.name), self._on_imu, qos_from_spec(topics.IMU))  # reliable, deep: every reading
+        subscribe(TwistWithCovarianceStamped, name(topics.DVL.name), self._on_dvl, qos_from_spec(topics.DVL))
+        subscribe(FluidPressure, name(topics.PRESSURE.name), self._on_pressure, qos_from_spec(topics.PRESSURE))
+        subscribe(NavSatFix, name(topics.GNSS.name), self._on_gnss, qos_from_spec(topics.GNSS))
+        self.pub_odom = self.create_publisher(Odometry, name(topics.ODOMETRY.name), qos_from_spec(topics.ODOMETRY))
+        self.pub_depth = self.create_publisher(DepthStamped, name(topics.DEPTH.name), qos_from_spec(topics.DEPTH))
         self.pub_tf = self.create_publisher(TFMessage, topics.TF.name, qos_from_spec(topics.TF))
         self.get_logger().info("INFANTE navigation ready: EKF on IMU, DVL, pressure, AHRS heading and GNSS")
         guard_parameters(self)
@@ -130,8 +138,8 @@ class NavNode(Node):
             refresh_sim_clock(self)  # judged against the /clock that has arrived, not an older one
         if self._gates[what].refuse(stamp, self._now(), lambda reason: self._refuse(what, reason)):
             return False
-        if frame_id != BODY_FRAME:
-            self._refuse(what, f"frame_id {frame_id!r} is not '{BODY_FRAME}' (the filter knows no other mounting)")
+        if frame_id != self.body_frame:
+            self._refuse(what, f"frame_id {frame_id!r} is not '{self.body_frame}' (the filter knows no other mounting)")
             return False
         return True
 
@@ -199,11 +207,12 @@ class NavNode(Node):
         nav = self.navigator
         pose_cov, twist_cov = nav.pose_twist_covariance()
         sample = nav.odometry()
-        odometry = estimate_to_ros(sample, pose_cov, twist_cov, self._messages["odometry"])
+        framed = functools.partial(with_vehicle_frames, vehicle=self.vehicle)
+        odometry = framed(estimate_to_ros(sample, pose_cov, twist_cov, self._messages["odometry"]))
         self.pub_odom.publish(odometry)
-        self.pub_tf.publish(transform_from_odometry(odometry, self._messages["tf"]))
-        self.pub_depth.publish(depth_to_ros(DepthSample(sample.time, sample.z, float(nav.filter.P[2, 2])),
-                                            self._messages["depth"]))
+        self.pub_tf.publish(framed(transform_from_odometry(odometry, self._messages["tf"])))
+        self.pub_depth.publish(framed(depth_to_ros(DepthSample(sample.time, sample.z, float(nav.filter.P[2, 2])),
+                                                   self._messages["depth"])))
         self.published += 1
 
     def counts(self) -> dict:

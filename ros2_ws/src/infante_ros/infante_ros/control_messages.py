@@ -26,6 +26,7 @@ from infante_ros.conversions import (
     status_to_ros,
     target_marker_to_ros,
     time_to_ros,
+    with_vehicle_frames,
 )
 
 _STAMP = ("header.stamp.sec", "header.stamp.nanosec")
@@ -40,8 +41,10 @@ class PreSerialized:
     """
 
     def __init__(self, template: Callable[[Hashable], object], fields: Callable[[Hashable], Sequence[str]],
-                 limit: int = 16):
-        self._template, self._fields, self._limit = template, fields, limit
+                 limit: int = 16, vehicle: str = ""):
+        self.vehicle = vehicle  # a fleet's vehicle (/infante_1): its frames in every message (with_vehicle_frames)
+        self._template = lambda key: with_vehicle_frames(template(key), vehicle)
+        self._fields, self._limit = fields, limit
         self._encoders: dict[Hashable, Callable[..., bytes] | None] = {}
 
     def encode(self, key: Hashable, *values) -> bytes | None:
@@ -57,11 +60,16 @@ class PreSerialized:
             self._encoders[key] = encoder
         return encoder(*values) if encoder is not None else None
 
+    def typed(self, msg):
+        """A typed message of this encoder's kind with its vehicle's frames (the fallback past the layouts)."""
+        return with_vehicle_frames(msg, self.vehicle)
 
-def command_encoder() -> PreSerialized:
+
+def command_encoder(vehicle: str = "") -> PreSerialized:
     """Commands (``infante_msgs/ActuatorCommand``), a layout per ``source``."""
     return PreSerialized(lambda source: command_to_ros(ActuatorSample(0.0, 0.0, 0.0, 0.0, 0.0, source)),
-                         lambda _: _STAMP + ("bow_plane_rad", "stern_plane_rad", "rudder_rad", "thrust_n"))
+                         lambda _: _STAMP + ("bow_plane_rad", "stern_plane_rad", "rudder_rad", "thrust_n"),
+                         vehicle=vehicle)
 
 
 def command_message(encoder: PreSerialized, t: float, bow: float, stern: float, rudder: float, thrust: float,
@@ -69,20 +77,21 @@ def command_message(encoder: PreSerialized, t: float, bow: float, stern: float, 
     """The command for sim time ``t`` [s] (fins [rad], thrust [N]): CDR, or the typed message past the layouts."""
     sec, nanosec = stamp_parts(t)
     data = encoder.encode(source, sec, nanosec, float(bow), float(stern), float(rudder), float(thrust))
-    return data if data is not None else command_to_ros(ActuatorSample(t, bow, stern, rudder, thrust, source))
+    return data if data is not None else encoder.typed(command_to_ros(ActuatorSample(t, bow, stern, rudder, thrust,
+                                                                                       source)))
 
 
 _STATUS_NUMBERS = ("solve_time_us", "iterations", "scheduled_speed_mps", "active_constraints", "max_slack",
                    "rejected_inputs", "late_steps", "input_age_s")
 
 
-def status_encoder() -> PreSerialized:
+def status_encoder(vehicle: str = "") -> PreSerialized:
     """Controller statuses, a layout per (controller, mode, solver_status, fault_reason, saturated fins)."""
     def template(key):
         controller, mode, solver_status, fault_reason, saturated = key
         return status_to_ros(0.0, controller, mode, solver_status, fault_reason, saturated, **dict.fromkeys(
             _STATUS_NUMBERS, 0))
-    return PreSerialized(template, lambda _: _STAMP + _STATUS_NUMBERS)
+    return PreSerialized(template, lambda _: _STAMP + _STATUS_NUMBERS, vehicle=vehicle)
 
 
 def status_message(encoder: PreSerialized, t: float, controller: str, mode: str, solver_status: str,
@@ -94,8 +103,8 @@ def status_message(encoder: PreSerialized, t: float, controller: str, mode: str,
                           float(numbers["scheduled_speed_mps"]), int(numbers["active_constraints"]),
                           float(numbers["max_slack"]), int(numbers["rejected_inputs"]), int(numbers["late_steps"]),
                           float(numbers["input_age_s"]))
-    return data if data is not None else status_to_ros(t, controller, mode, solver_status, fault_reason, saturated,
-                                                       **numbers)
+    return data if data is not None else encoder.typed(status_to_ros(t, controller, mode, solver_status,
+                                                                     fault_reason, saturated, **numbers))
 
 
 _SETPOINT_NUMBERS = ("depth_m", "pitch_rad", "heading_rad", "yaw_rate_ff_rad_s", "surge_speed_mps",
@@ -107,11 +116,11 @@ _FOLLOWER_NUMBERS = ("rudder_rad", "thrust_n", "target_s_m", "target_speed_mps",
                      "target_cross_track_m")
 
 
-def setpoint_encoder() -> PreSerialized:
+def setpoint_encoder(vehicle: str = "") -> PreSerialized:
     """Guidance setpoints, a layout per (depth profile, whether the path follower commands rudder and thrust)."""
     return PreSerialized(lambda key: setpoint_to_ros(0, 0, depth_profile=key[0], commands_rudder_and_thrust=key[1],
                                                      **dict.fromkeys(_SETPOINT_NUMBERS, 0)),
-                         lambda _: _STAMP + _SETPOINT_NUMBERS)
+                         lambda _: _STAMP + _SETPOINT_NUMBERS, vehicle=vehicle)
 
 
 def setpoint_message(encoder: PreSerialized, sec: int, nanosec: int, depth_profile: str,
@@ -121,12 +130,11 @@ def setpoint_message(encoder: PreSerialized, sec: int, nanosec: int, depth_profi
         numbers.setdefault(name, math.nan)
     values = [float(numbers[name]) for name in _SETPOINT_NUMBERS[:-1]] + [int(numbers["path_leg"])]
     data = encoder.encode((depth_profile, bool(commands_rudder_and_thrust)), sec, nanosec, *values)
-    return data if data is not None else setpoint_to_ros(sec, nanosec, depth_profile=depth_profile,
-                                                         commands_rudder_and_thrust=commands_rudder_and_thrust,
-                                                         **numbers)
+    return data if data is not None else encoder.typed(setpoint_to_ros(
+        sec, nanosec, depth_profile=depth_profile, commands_rudder_and_thrust=commands_rudder_and_thrust, **numbers))
 
 
-def path_encoder() -> PreSerialized:
+def path_encoder(vehicle: str = "") -> PreSerialized:
     """Paths (nav_msgs/Path in ``odom``), a layout per number of poses."""
     def fields(n: int) -> tuple[str, ...]:
         out = list(_STAMP)
@@ -134,25 +142,27 @@ def path_encoder() -> PreSerialized:
             out += [f"poses.{i}.header.stamp.sec", f"poses.{i}.header.stamp.nanosec",
                     f"poses.{i}.pose.position.x", f"poses.{i}.pose.position.y", f"poses.{i}.pose.position.z"]
         return tuple(out)
-    return PreSerialized(lambda n: path_to_ros(0.0, [(0.0, 0.0, 0.0)] * n, [0.0] * n), fields, limit=8)
+    return PreSerialized(lambda n: path_to_ros(0.0, [(0.0, 0.0, 0.0)] * n, [0.0] * n), fields, limit=8,
+                         vehicle=vehicle)
 
 
 def path_message(encoder: PreSerialized, t: float, points_ned: Sequence[tuple[float, float, float]],
                  point_times: Sequence[float]):
     """:func:`infante_ros.conversions.path_to_ros` (each pose stamped with its time), pre-serialized."""
     if len(point_times) != len(points_ned):
-        return path_to_ros(t, list(points_ned), list(point_times))  # which says what is wrong
+        return encoder.typed(path_to_ros(t, list(points_ned), list(point_times)))  # which says what is wrong
     values: list = [*stamp_parts(t)]
     for point, when in zip(points_ned, point_times):
         values += [*stamp_parts(when), *ned_to_enu(point)]
     data = encoder.encode(len(points_ned), *values)
-    return data if data is not None else path_to_ros(t, list(points_ned), list(point_times))
+    return data if data is not None else encoder.typed(path_to_ros(t, list(points_ned), list(point_times)))
 
 
-def target_encoder() -> PreSerialized:
+def target_encoder(vehicle: str = "") -> PreSerialized:
     """The LOS target's marker: one layout."""
     return PreSerialized(lambda _: target_marker_to_ros(time_to_ros(0.0), 0.0, 0.0, 0.0),
-                         lambda _: _STAMP + ("pose.position.x", "pose.position.y", "pose.position.z"), limit=1)
+                         lambda _: _STAMP + ("pose.position.x", "pose.position.y", "pose.position.z"), limit=1,
+                         vehicle=vehicle)
 
 
 def target_message(encoder: PreSerialized, sec: int, nanosec: int, north: float, east: float, down: float):
@@ -162,4 +172,4 @@ def target_message(encoder: PreSerialized, sec: int, nanosec: int, north: float,
         return data
     stamp = time_to_ros(0.0)
     stamp.sec, stamp.nanosec = sec, nanosec
-    return target_marker_to_ros(stamp, north, east, down)
+    return encoder.typed(target_marker_to_ros(stamp, north, east, down))

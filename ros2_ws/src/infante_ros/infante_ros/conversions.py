@@ -153,11 +153,17 @@ def transform_from_odometry(msg: Odometry, out: TFMessage | None = None) -> TFMe
     return out
 
 
-def static_transforms(time: float) -> TFMessage:
-    """``/tf_static``: ``base_link`` -> ``base_link_frd`` and ``odom`` -> ``odom_ned`` (REP-156 draft)."""
+def static_transforms(time: float, in_map: bool = False) -> TFMessage:
+    """``/tf_static``: ``base_link`` -> ``base_link_frd`` and ``odom`` -> ``odom_ned`` (REP-156 draft).
+
+    ``in_map``: also ``map`` -> ``odom`` (identity), the root a fleet's vehicles share in one /tf tree
+    (each vehicle's ``odom`` then prefixed by :func:`with_vehicle_frames`).
+    """
     out = []
-    for parent, child, (x, y, z, w) in ((BODY_FRAME, BODY_FRD_FRAME, FLU_TO_FRD_QUATERNION),
-                                        (WORLD_FRAME, WORLD_NED_FRAME, ENU_TO_NED_QUATERNION)):
+    pairs = [(BODY_FRAME, BODY_FRD_FRAME, FLU_TO_FRD_QUATERNION), (WORLD_FRAME, WORLD_NED_FRAME, ENU_TO_NED_QUATERNION)]
+    if in_map:
+        pairs.append(("map", WORLD_FRAME, (0.0, 0.0, 0.0, 1.0)))
+    for parent, child, (x, y, z, w) in pairs:
         tf = TransformStamped()
         tf.header.stamp = time_to_ros(time)
         tf.header.frame_id, tf.child_frame_id = parent, child
@@ -458,3 +464,23 @@ def gnss_from_ros(msg: NavSatFix) -> tuple[float, float, float, float | None]:
         var = max(float(msg.position_covariance[0]), float(msg.position_covariance[4]))
         sigma = math.sqrt(var) if math.isfinite(var) and var > 0 else None
     return t, float(msg.latitude), float(msg.longitude), sigma
+
+
+def with_vehicle_frames(msg, vehicle: str):
+    """``msg`` with its frame ids those of ``vehicle`` (``odom`` -> ``infante_1/odom``, in place; returned).
+
+    Every ``header.frame_id`` and ``child_frame_id`` of the message, of a TFMessage's transforms and of
+    a Path's poses (:func:`infante_ros.topics.vehicle_frame`; ``map`` is shared). The default vehicle
+    ('') keeps every frame as it is, so a single-vehicle stack is unchanged.
+    """
+    from infante_ros.topics import vehicle_frame
+
+    if not vehicle:
+        return msg
+    for part in (msg, *getattr(msg, "transforms", ()), *getattr(msg, "poses", ())):
+        header = getattr(part, "header", None)
+        if header is not None:
+            header.frame_id = vehicle_frame(header.frame_id, vehicle)
+        if hasattr(part, "child_frame_id"):
+            part.child_frame_id = vehicle_frame(part.child_frame_id, vehicle)
+    return msg

@@ -156,7 +156,9 @@ def other_nodes_on(domain_id: int, wait_s: float = 1.0, stack_only: bool = False
             executor.spin_once(timeout_sec=0.05)
             pairs = [(name, ns) for name, ns in probe.get_node_names_and_namespaces() if name != probe.get_name()]
             seen.update(stack_nodes(pairs) if stack_only else (f"{ns.rstrip('/')}/{name}" for name, ns in pairs))
-            if seen and (not want or any(n.rsplit("/", 1)[-1] == want for n in seen)):
+            # want: a node name (any namespace) or a fully qualified one (/infante_1/infante_sim): that one only
+            if seen and (not want or any(n == want if want.startswith("/") else n.rsplit("/", 1)[-1] == want
+                                         for n in seen)):
                 break
         executor.shutdown()
         probe.destroy_node()
@@ -247,7 +249,10 @@ def graph_interference(node) -> str:
     twice = sorted({n for n in seen if seen.count(n) > 1})
     if twice:
         return f"{SECOND_STACK} (nodes {twice} twice); give each run its own domain"
-    for topic in SINGLE_PUBLISHER_TOPICS:
+    from infante_ros.topics import resolve, vehicle_of
+
+    vehicle = vehicle_of(node.get_namespace())  # a fleet's vehicle: its own topics
+    for topic in (resolve(name, vehicle) for name in SINGLE_PUBLISHER_TOPICS):
         names = publisher_names(node, topic)
         if len(names) > 1:
             return f"{len(names)} publishers on {topic} ({names}): it has one in a stack; a second one steers " \

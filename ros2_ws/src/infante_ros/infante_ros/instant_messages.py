@@ -25,21 +25,26 @@ from infante_ros.conversions import (
     odometry_to_ros,
     transform_from_odometry,
     water_velocity_to_ros,
+    with_vehicle_frames,
 )
 
 _STAMP = ("header.stamp.sec", "header.stamp.nanosec")
 _XYZ = ("x", "y", "z")
 
 
-def instant_templates(depth_variance_m2: float) -> dict[str, Callable[..., bytes]]:
+def instant_templates(depth_variance_m2: float, vehicle: str = "") -> dict[str, Callable[..., bytes]]:
     """The five encoders of every instant and the speed log's, ``name -> encode(sec, nanosec, *values)``.
 
     ``clock`` (sec, nanosec); ``odometry`` (stamp, position ENU [m], quaternion x y z w, linear
     [m/s] and angular [rad/s] velocity FLU); ``tf`` (stamp, translation, rotation); ``depth``
     (stamp, depth [m]; the variance ``depth_variance_m2`` [m^2] is fixed); ``actuators`` (stamp,
     bow, stern, rudder [rad], thrust [N]); ``water`` (stamp, velocity through the water FLU [m/s]).
+    ``vehicle``: a fleet's vehicle (``/infante_1``): its frames (``infante_1/odom``, ``infante_1/base_link``).
     """
-    odometry = odometry_to_ros(OdometrySample(0.0, *([0.0] * 12)))
+    def framed(msg):
+        return with_vehicle_frames(msg, vehicle)
+
+    odometry = framed(odometry_to_ros(OdometrySample(0.0, *([0.0] * 12))))
     tf = "transforms.0."
     return {
         "clock": CdrTemplate(Clock(), ("clock.sec", "clock.nanosec")).encode,
@@ -47,13 +52,15 @@ def instant_templates(depth_variance_m2: float) -> dict[str, Callable[..., bytes
                                 + tuple(f"pose.pose.orientation.{c}" for c in "xyzw")
                                 + tuple(f"twist.twist.linear.{c}" for c in _XYZ)
                                 + tuple(f"twist.twist.angular.{c}" for c in _XYZ)).encode,
-        "tf": CdrTemplate(transform_from_odometry(odometry), (f"{tf}header.stamp.sec", f"{tf}header.stamp.nanosec")
+        "tf": CdrTemplate(framed(transform_from_odometry(odometry)),
+                          (f"{tf}header.stamp.sec", f"{tf}header.stamp.nanosec")
                           + tuple(f"{tf}transform.translation.{c}" for c in _XYZ)
                           + tuple(f"{tf}transform.rotation.{c}" for c in "xyzw")).encode,
-        "depth": CdrTemplate(depth_to_ros(DepthSample(0.0, 0.0, depth_variance_m2)), _STAMP + ("depth_m",)).encode,
-        "actuators": CdrTemplate(command_to_ros(ActuatorSample(0.0, 0.0, 0.0, 0.0, 0.0, source="sim_actual")),
+        "depth": CdrTemplate(framed(depth_to_ros(DepthSample(0.0, 0.0, depth_variance_m2))),
+                             _STAMP + ("depth_m",)).encode,
+        "actuators": CdrTemplate(framed(command_to_ros(ActuatorSample(0.0, 0.0, 0.0, 0.0, 0.0, source="sim_actual"))),
                                  _STAMP + ("bow_plane_rad", "stern_plane_rad", "rudder_rad", "thrust_n")).encode,
-        "water": CdrTemplate(water_velocity_to_ros(WaterVelocitySample(0.0, 0.0, 0.0, 0.0)),
+        "water": CdrTemplate(framed(water_velocity_to_ros(WaterVelocitySample(0.0, 0.0, 0.0, 0.0))),
                              _STAMP + tuple(f"twist.linear.{c}" for c in _XYZ)).encode,
     }
 

@@ -29,6 +29,7 @@ to discovery delays. QoS choices:
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 
@@ -80,3 +81,53 @@ STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR
 BY_NAME = {spec.name: spec for spec in STACK_TOPICS}
 #: The topics only a run flown on the estimate has (the simulator publishes them with navigation:=estimated).
 NAVIGATION_TOPICS = tuple(spec.name for spec in (IMU, DVL, PRESSURE, GNSS, GROUND_TRUTH))
+
+
+#: The topics every vehicle of a fleet shares: one clock, one /tf tree (frames prefixed per vehicle).
+SHARED_TOPICS = frozenset({CLOCK.name, TF.name, TF_STATIC.name})
+#: The default vehicle's prefix: a node in the root namespace (or in /infante) publishes /infante/...
+DEFAULT_VEHICLE_PREFIX = "/infante"
+_VEHICLE_NAMESPACE = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
+
+
+def vehicle_of(node_namespace: str) -> str:
+    """The vehicle a node in ``node_namespace`` belongs to: '' for the default one, else its namespace.
+
+    A node in the root namespace ``/`` (or in ``/infante``) is the default vehicle's, and its topics
+    are the ``/infante/...`` ones; a node started in ``/infante_1`` (``--ros-args -r __ns:=/infante_1``)
+    is vehicle ``/infante_1``'s, and publishes and subscribes ``/infante_1/...``.
+
+    >>> vehicle_of("/"), vehicle_of("/infante"), vehicle_of("/infante_2")
+    ('', '', '/infante_2')
+    """
+    if node_namespace in ("", "/", DEFAULT_VEHICLE_PREFIX):
+        return ""
+    if not _VEHICLE_NAMESPACE.match(node_namespace):
+        raise ValueError(f"namespace {node_namespace!r} is not a vehicle namespace (like /infante_1)")
+    return node_namespace
+
+
+def resolve(name: str, vehicle: str) -> str:
+    """A stack topic's name for ``vehicle`` (:func:`vehicle_of`): ``/infante/x`` becomes ``<vehicle>/x``.
+
+    The shared topics (/clock, /tf, /tf_static) and every name of the default vehicle are unchanged.
+
+    >>> resolve("/infante/odometry", "/infante_1"), resolve("/tf", "/infante_1"), resolve("/infante/odometry", "")
+    ('/infante_1/odometry', '/tf', '/infante/odometry')
+    """
+    if not vehicle or name in SHARED_TOPICS:
+        return name
+    if not name.startswith(DEFAULT_VEHICLE_PREFIX + "/"):
+        raise ValueError(f"topic {name!r} is not a stack topic of a vehicle")
+    return vehicle + name[len(DEFAULT_VEHICLE_PREFIX):]
+
+
+def vehicle_frame(frame: str, vehicle: str) -> str:
+    """A frame of ``vehicle``: ``base_link`` becomes ``infante_1/base_link`` (tf2's prefix); ``map`` is shared.
+
+    >>> vehicle_frame("base_link", "/infante_1"), vehicle_frame("map", "/infante_1"), vehicle_frame("odom", "")
+    ('infante_1/base_link', 'map', 'odom')
+    """
+    if not vehicle or frame in ("", "map") or frame.startswith(vehicle.lstrip("/") + "/"):
+        return frame
+    return f"{vehicle.lstrip('/')}/{frame}"

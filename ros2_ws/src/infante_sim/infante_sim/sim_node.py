@@ -48,6 +48,7 @@ At each instant the aiding sensors are published before the IMU, whose reading c
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time as wall
@@ -78,6 +79,7 @@ from infante_ros.conversions import (
     static_transforms,
     time_to_ros,
     vehicle_marker_to_ros,
+    with_vehicle_frames,
 )
 from infante_ros.discovery import SECOND_STACK, graph_interference
 from infante_ros.instant_messages import encode_instant, encode_odometry, encode_water_velocity, instant_templates
@@ -88,6 +90,7 @@ from infante_ros.publisher_guard import PublisherGuard
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 from infante_ros.status_file import write_status_file
+from infante_ros.vehicle import vehicle_of
 from infante_sim.envelope import Envelope
 from infante_sim.params import load_parameters
 from infante_sim.sensors import SensorFaults, SensorSuite, load_sensor_parameters
@@ -209,27 +212,32 @@ class SimNode(Node):
         if self.navigation not in ("truth", "estimated"):
             raise InputError(f"parameter 'navigation' must be 'truth' or 'estimated', got {self.navigation!r}")
         self.sensors = self._sensor_suite() if self.navigation == "estimated" else None
+        # the vehicle this node simulates: the default one (/infante/..., frames odom, base_link) in the root
+        # namespace, else its namespace's (--ros-args -r __ns:=/infante_1: /infante_1/..., infante_1/base_link)
+        self.vehicle = vehicle_of(self)
+        name = functools.partial(topics.resolve, vehicle=self.vehicle)
+        self.topic_odometry = name(TOPIC_ODOMETRY)
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         if self.sensors is None:
-            self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOMETRY, SENSOR_QOS)
-            self.pub_depth = self.create_publisher(DepthStamped, TOPIC_DEPTH, SENSOR_QOS)
+            self.pub_odom = self.create_publisher(Odometry, self.topic_odometry, SENSOR_QOS)
+            self.pub_depth = self.create_publisher(DepthStamped, name(TOPIC_DEPTH), SENSOR_QOS)
         else:  # the estimator publishes those: the simulator gives the truth and the sensors
-            self.pub_odom = self.create_publisher(Odometry, topics.GROUND_TRUTH.name, SENSOR_QOS)
-            self.pub_imu = self.create_publisher(Imu, topics.IMU.name, SENSOR_QOS)
-            self.pub_dvl = self.create_publisher(TwistWithCovarianceStamped, topics.DVL.name, SENSOR_QOS)
-            self.pub_pressure = self.create_publisher(FluidPressure, topics.PRESSURE.name, SENSOR_QOS)
-            self.pub_gnss = self.create_publisher(NavSatFix, topics.GNSS.name, SENSOR_QOS)
-        self.pub_water = self.create_publisher(TwistStamped, topics.WATER_VELOCITY.name, SENSOR_QOS)
+            self.pub_odom = self.create_publisher(Odometry, name(topics.GROUND_TRUTH.name), SENSOR_QOS)
+            self.pub_imu = self.create_publisher(Imu, name(topics.IMU.name), SENSOR_QOS)
+            self.pub_dvl = self.create_publisher(TwistWithCovarianceStamped, name(topics.DVL.name), SENSOR_QOS)
+            self.pub_pressure = self.create_publisher(FluidPressure, name(topics.PRESSURE.name), SENSOR_QOS)
+            self.pub_gnss = self.create_publisher(NavSatFix, name(topics.GNSS.name), SENSOR_QOS)
+        self.pub_water = self.create_publisher(TwistStamped, name(topics.WATER_VELOCITY.name), SENSOR_QOS)
         self.pub_tf = self.create_publisher(TFMessage, topics.TF.name, qos_from_spec(topics.TF))
         self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC.name, qos_from_spec(topics.TF_STATIC))
-        self.pub_tf_static.publish(static_transforms(0.0))
-        self.pub_marker = self.create_publisher(Marker, topics.VEHICLE_MARKER.name,
+        self.pub_tf_static.publish(self._framed(static_transforms(0.0, in_map=bool(self.vehicle))))
+        self.pub_marker = self.create_publisher(Marker, name(topics.VEHICLE_MARKER.name),
                                                 qos_from_spec(topics.VEHICLE_MARKER))
         self._hull = vehicle_triangles(self.sim.params)
         self._next_marker_s = 0.0
-        self.pub_actuators = self.create_publisher(ActuatorCommand, TOPIC_ACTUATOR_STATE, SENSOR_QOS)
-        self._messages = {"imu": Imu()}
-        self._templates = instant_templates(self.sim.noise.depth_m ** 2)
+        self.pub_actuators = self.create_publisher(ActuatorCommand, name(TOPIC_ACTUATOR_STATE), SENSOR_QOS)
+        self._messages = {"imu": self._framed(Imu())}
+        self._templates = instant_templates(self.sim.noise.depth_m ** 2, self.vehicle)
         self._send = {name: raw_sender(publisher) for name, publisher in (
             ("clock", self.pub_clock), ("odometry", self.pub_odom), ("actuators", self.pub_actuators),
             ("water", self.pub_water))}
@@ -238,7 +246,7 @@ class SimNode(Node):
         # one publisher (the controller): a reader that has matched a second one is refused from the intruder's
         # first command on (infante_ros.publisher_guard), and the run stops naming it
         self.guard = PublisherGuard(self, self._on_guard, enforce=gp("refuse_interference").value)
-        self.guard.subscription(ActuatorCommand, TOPIC_COMMAND, self._on_command, COMMAND_QOS,
+        self.guard.subscription(ActuatorCommand, name(TOPIC_COMMAND), self._on_command, COMMAND_QOS,
                                 raw=True)  # read by infante_ros.cdr_inputs: the typed path's sample
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
@@ -309,19 +317,24 @@ class SimNode(Node):
             self._sensor_cache = (sim.steps, readings)
         t = readings.time
         if readings.dvl is not None:
-            self.pub_dvl.publish(dvl_to_ros(t, readings.dvl, self.sensors.dvl.sigma(readings.dvl) ** 2))
+            self.pub_dvl.publish(self._framed(dvl_to_ros(t, readings.dvl, self.sensors.dvl.sigma(readings.dvl) ** 2)))
         if readings.pressure_pa is not None:
-            self.pub_pressure.publish(pressure_to_ros(t, readings.pressure_pa, p.pressure.noise_pa ** 2))
+            self.pub_pressure.publish(self._framed(pressure_to_ros(t, readings.pressure_pa, p.pressure.noise_pa ** 2)))
         if readings.gnss is not None:
-            self.pub_gnss.publish(gnss_to_ros(t, *readings.gnss, p.gnss.horizontal_noise))
+            self.pub_gnss.publish(self._framed(gnss_to_ros(t, *readings.gnss, p.gnss.horizontal_noise)))
         imu = readings.imu
         rate = p.imu.rate_hz
-        self.pub_imu.publish(imu_to_ros(t, imu.angular_rate, imu.specific_force, imu.euler,
-                                        p.imu.gyro_noise_density ** 2 * rate, p.imu.accel_noise_density ** 2 * rate,
-                                        (p.ahrs.roll_pitch_noise ** 2, p.ahrs.roll_pitch_noise ** 2,
-                                         p.ahrs.heading_noise ** 2 + p.ahrs.heading_bias ** 2), self._messages["imu"]))
+        self.pub_imu.publish(self._framed(imu_to_ros(
+            t, imu.angular_rate, imu.specific_force, imu.euler, p.imu.gyro_noise_density ** 2 * rate,
+            p.imu.accel_noise_density ** 2 * rate, (p.ahrs.roll_pitch_noise ** 2, p.ahrs.roll_pitch_noise ** 2,
+                                                    p.ahrs.heading_noise ** 2 + p.ahrs.heading_bias ** 2),
+            self._messages["imu"])))
 
     # ------------------------------------------------------------------ publishing
+    def _framed(self, msg):
+        """``msg`` with this vehicle's frames (unchanged for the default vehicle)."""
+        return with_vehicle_frames(msg, self.vehicle)
+
     def _publish_state(self) -> None:
         """One instant's messages, pre-serialized (:mod:`infante_ros.instant_messages`): the conversions' fields."""
         self._publish_reading(self.sim.measure_flat(), self.sim.state[12:16])
@@ -354,7 +367,7 @@ class SimNode(Node):
             self._publish_sensors()
         due = self._next_marker_s - 1e-9
         if not due - VEHICLE_MARKER_PERIOD_S < t < due:  # due, or time went back (a reset)
-            self.pub_marker.publish(vehicle_marker_to_ros(time_to_ros(t), self._hull))
+            self.pub_marker.publish(self._framed(vehicle_marker_to_ros(time_to_ros(t), self._hull)))
             self._next_marker_s = t + VEHICLE_MARKER_PERIOD_S
 
     def _truth(self, t: float) -> OdometrySample:
@@ -543,7 +556,7 @@ class SimNode(Node):
         """Whether the run's readers are there: odometry's (the graph's count when an estimator publishes it)."""
         if self.sensors is None:
             return self.pub_odom.get_subscription_count() >= self.wait_for_subscribers
-        return (self.count_subscribers(TOPIC_ODOMETRY) >= self.wait_for_subscribers
+        return (self.count_subscribers(self.topic_odometry) >= self.wait_for_subscribers
                 and self.pub_imu.get_subscription_count() >= self.wait_for_sensor_subscribers)
 
     def _on_watchdog(self) -> None:

@@ -30,6 +30,7 @@ tracking on the next valid sample. No command with a non-finite value is ever pu
 from __future__ import annotations
 
 import copy
+import functools
 import math
 
 from geometry_msgs.msg import TwistStamped
@@ -65,6 +66,7 @@ from infante_ros.parameters import flag, float_range, guard_parameters, text
 from infante_ros.publisher_guard import PublisherGuard, refresh_sim_clock
 from infante_ros.qos import qos_from_spec
 from infante_ros.status_file import write_status_file
+from infante_ros.vehicle import topic_name, vehicle_of
 from infante_sim.simulator import SAFE_COMMAND
 
 #: How far above the surface a depth reading may be (waves, a sensor offset) before it is refused [m].
@@ -104,6 +106,9 @@ class AutopilotNode(Node):
 
     def __init__(self, node_name: str, make_autopilot, **kwargs):
         super().__init__(node_name, **kwargs)
+        # its vehicle: the default one (/infante/...) in the root namespace, else its namespace's (/infante_1/...)
+        self.vehicle = vehicle_of(self)
+        self._name = functools.partial(topic_name, vehicle=self.vehicle)  # a topic spec's name for this vehicle
         self.declare_parameter("wait_for_setpoint", True, flag(
             "step only once the setpoint stamped with the same instant has arrived (lockstep)"))
         self.declare_parameter("odometry_timeout_s", 0.5, float_range(
@@ -138,10 +143,10 @@ class AutopilotNode(Node):
                                                                "water velocity")}
         self.safe = False
         self.fault = ""
-        self._command_cdr, self._status_cdr = command_encoder(), status_encoder()
-        self.pub_command = self.create_publisher(ActuatorCommand, topics.ACTUATOR_COMMAND.name,
+        self._command_cdr, self._status_cdr = command_encoder(self.vehicle), status_encoder(self.vehicle)
+        self.pub_command = self.create_publisher(ActuatorCommand, self._name(topics.ACTUATOR_COMMAND),
                                                  qos_from_spec(topics.ACTUATOR_COMMAND))
-        self.pub_status = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS.name,
+        self.pub_status = self.create_publisher(ControllerStatus, self._name(topics.CONTROLLER_STATUS),
                                                 qos_from_spec(topics.CONTROLLER_STATUS))
         # every input has one publisher in a run: a reader that has matched a second one is refused from the
         # intruder's first message (infante_ros.publisher_guard), and the node's run stops naming it
@@ -151,12 +156,14 @@ class AutopilotNode(Node):
         # the newest sample only (depth 1): a node that falls behind skips to the present. The
         # sensors' bytes are read by infante_ros.cdr_inputs (raw): the typed path's samples, without
         # rclpy building every field of every message first
-        subscribe(Odometry, topics.ODOMETRY.name, self._on_odometry, qos_from_spec(topics.ODOMETRY, depth=1), raw=True)
-        subscribe(GuidanceSetpoint, topics.SETPOINT.name, self._on_setpoint, qos_from_spec(topics.SETPOINT))
-        subscribe(DepthStamped, topics.DEPTH.name, self._on_depth, qos_from_spec(topics.DEPTH, depth=1), raw=True)
-        subscribe(ActuatorCommand, topics.ACTUATOR_STATE.name, self._on_actuators,
+        subscribe(Odometry, self._name(topics.ODOMETRY), self._on_odometry, qos_from_spec(topics.ODOMETRY, depth=1),
+                  raw=True)
+        subscribe(GuidanceSetpoint, self._name(topics.SETPOINT), self._on_setpoint, qos_from_spec(topics.SETPOINT))
+        subscribe(DepthStamped, self._name(topics.DEPTH), self._on_depth, qos_from_spec(topics.DEPTH, depth=1),
+                  raw=True)
+        subscribe(ActuatorCommand, self._name(topics.ACTUATOR_STATE), self._on_actuators,
                   qos_from_spec(topics.ACTUATOR_STATE, depth=1), raw=True)
-        subscribe(TwistStamped, topics.WATER_VELOCITY.name, self._on_water,
+        subscribe(TwistStamped, self._name(topics.WATER_VELOCITY), self._on_water,
                   qos_from_spec(topics.WATER_VELOCITY, depth=1), raw=True)
         self.create_timer(self.odometry_timeout / 2, self._check_odometry)
         self.status_path = self.get_parameter("status_file").value
@@ -277,14 +284,14 @@ class AutopilotNode(Node):
 
     def _check_fin_publishers(self) -> None:
         """Stop trusting the measured fins while anyone but one publisher writes them (the graph, wall time)."""
-        names = publisher_names(self, topics.ACTUATOR_STATE.name)
+        names = publisher_names(self, self._name(topics.ACTUATOR_STATE))
         trusted = len(names) <= 1
         if trusted != self.fins_trusted:
             if trusted:
-                self.get_logger().warning(f"one publisher on {topics.ACTUATOR_STATE.name} again ({names}): "
+                self.get_logger().warning(f"one publisher on {self._name(topics.ACTUATOR_STATE)} again ({names}): "
                                           "the measured fins are used again")
             else:
-                self.get_logger().error(f"{len(names)} publishers on {topics.ACTUATOR_STATE.name} ({names}): "
+                self.get_logger().error(f"{len(names)} publishers on {self._name(topics.ACTUATOR_STATE)} ({names}): "
                                         "the measured fins are not trusted; flying on the commanded ones")
             self.fins_trusted = trusted
 

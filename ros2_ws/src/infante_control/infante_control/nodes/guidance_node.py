@@ -17,6 +17,7 @@ of ``use_sim_time``) is refused and logged. A mission's stack has none live.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import sys
 
@@ -35,11 +36,12 @@ from infante_msgs.msg import GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.cdr_inputs import CdrError, odometry_from_cdr
 from infante_ros.control_messages import setpoint_encoder, setpoint_message, target_encoder, target_message
-from infante_ros.conversions import OdometryError, path_to_ros
+from infante_ros.conversions import OdometryError, path_to_ros, with_vehicle_frames
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.publisher_guard import PublisherGuard, refresh_sim_clock
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
+from infante_ros.vehicle import topic_name, vehicle_of
 from infante_sim.params import load_parameters
 
 #: Descriptors (unit and meaning) of the guidance parameters; defaults from guidance_defaults. All but the
@@ -127,6 +129,9 @@ class GuidanceNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__("infante_guidance", **kwargs)
+        # its vehicle: the default one (/infante/...) in the root namespace, else its namespace's (/infante_1/...)
+        self.vehicle = vehicle_of(self)
+        self._name = functools.partial(topic_name, vehicle=self.vehicle)  # a topic spec's name for this vehicle
         self.declare_parameter("live_parameters", "", text(
             "comma-separated guidance parameters that may change while the node runs (empty: none)"))
         live = [n.strip() for n in self.get_parameter("live_parameters").value.split(",") if n.strip()]
@@ -146,15 +151,15 @@ class GuidanceNode(Node):
         self.rejected_inputs = 0
         self.stamp_gate = StampGate("odometry")
         self._refusal_log = RefusalLog(self.get_logger().warning)
-        self._setpoint_cdr, self._target_cdr = setpoint_encoder(), target_encoder()
-        self.pub_setpoint = self.create_publisher(GuidanceSetpoint, topics.SETPOINT.name,
+        self._setpoint_cdr, self._target_cdr = setpoint_encoder(self.vehicle), target_encoder(self.vehicle)
+        self.pub_setpoint = self.create_publisher(GuidanceSetpoint, self._name(topics.SETPOINT),
                                                   qos_from_spec(topics.SETPOINT))
-        self.pub_path = self.create_publisher(Path, topics.PATH.name, qos_from_spec(topics.PATH))
+        self.pub_path = self.create_publisher(Path, self._name(topics.PATH), qos_from_spec(topics.PATH))
         self._next_target_s = 0.0
-        self.pub_target = self.create_publisher(Marker, topics.LOS_TARGET.name, qos_from_spec(topics.LOS_TARGET))
+        self.pub_target = self.create_publisher(Marker, self._name(topics.LOS_TARGET), qos_from_spec(topics.LOS_TARGET))
         self.guard = PublisherGuard(self, lambda reason: self.get_logger().error(f"{reason}; the guidance stops"))
         self.guard.guard_clock()
-        self.guard.subscription(Odometry, topics.ODOMETRY.name, self._on_odometry,  # the newest sample only;
+        self.guard.subscription(Odometry, self._name(topics.ODOMETRY), self._on_odometry,  # the newest sample only;
                                 qos_from_spec(topics.ODOMETRY, depth=1), raw=True)  # read by cdr_inputs
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_parameters(self, live)  # runs first: what is not live never reaches the core
@@ -184,7 +189,7 @@ class GuidanceNode(Node):
         return SetParametersResult(successful=True)
 
     def _publish_path(self, t: float) -> None:
-        self.pub_path.publish(path_to_ros(t, self.core.path_points(t)))
+        self.pub_path.publish(with_vehicle_frames(path_to_ros(t, self.core.path_points(t)), self.vehicle))
 
     def _on_odometry(self, data: bytes) -> None:
         try:

@@ -49,10 +49,10 @@ class MpcNode(AutopilotNode):
         self.declare_parameter("prediction_period_s", 1.0, float_range(
             "sim time between predicted paths on /infante/mpc_prediction (0: none) [s]", 0.0, 3600.0))
         self.prediction_period_s = self.get_parameter("prediction_period_s").value
-        self.pub_prediction = self.create_publisher(Path, topics.MPC_PREDICTION.name,
+        self.pub_prediction = self.create_publisher(Path, self._name(topics.MPC_PREDICTION),
                                                     qos_from_spec(topics.MPC_PREDICTION))
         self._next_prediction_s = 0.0
-        self._path_cdr = path_encoder()
+        self._path_cdr = path_encoder(self.vehicle)
 
     def _after_step(self, meas) -> None:
         if not self.prediction_period_s or meas.time < self._next_prediction_s - 1e-9:
