@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from infante_bag.bag_reader import read_messages, summary
+from infante_bag.bag_reader import load_series, read_messages, summary
 from infante_missions.scenario import load_scenario
 from infante_missions.stack import run_in_process
 from infante_ros.topics import resolve, vehicle_frame, vehicle_of
@@ -56,6 +56,11 @@ def test_a_namespaced_stack_flies_on_its_own_topics_and_frames(ros, tmp_path, na
     assert abs(depth[-1] - 10.0) < 0.5, depth[-1]
     commands = [m.message for m in read_messages(tmp_path / "bag", ["/infante_1/actuator_command"])]
     assert any(abs(c.rudder_rad) > 0.01 for c in commands)  # steered on its own path
+    # the report's reader takes one vehicle of a bag
+    series = load_series(tmp_path / "bag", vehicle="/infante_1")
+    assert len(series.odometry["t"]) == 2001 and len(series.setpoint["t"]) == 201 and len(series.command["t"]) == 201
+    assert series.path_xy_ned is not None and len(series.path_xy_ned) > 10
+    assert np.allclose(series.odometry["z"], depth) and not len(load_series(tmp_path / "bag").odometry["t"])
 
 
 def _start(*args, domain: int) -> subprocess.Popen:

@@ -246,7 +246,7 @@ _POSE_TO_NED = np.array([[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, -1, 0], [0, 0, 0, -1
 _TWIST_TO_FRD = np.diag([1.0, -1.0, -1.0])
 
 
-def load_series(bag: str | Path, raw: dict | None = None) -> Series:
+def load_series(bag: str | Path, raw: dict | None = None, vehicle: str = "") -> Series:
     """The stack's topics of a bag as arrays in the core's conventions (NED/FRD, stamps in s).
 
     Only :data:`SERIES_TOPICS` are read, as columns straight from their CDR bytes
@@ -257,16 +257,22 @@ def load_series(bag: str | Path, raw: dict | None = None) -> Series:
     ``raw``: the same topics' messages as the recorder kept them in memory while it wrote the bag
     (topic -> :class:`infante_bag.cdr_columns.RawTopic`, see ``RecorderNode.keep``): the columns
     come from them instead of from reading the file again (tested equal).
+
+    ``vehicle``: one vehicle of a fleet's bag (``/infante_1``): its ``/infante_1/...`` topics.
     """
     from infante_bag.cdr_columns import CdrLayoutError, columns_from_raw, read_topic_columns
+    from infante_ros.topics import resolve
+
+    own = {resolve(topic, vehicle): topic for topic in _COLUMN_FIELDS}  # this vehicle's name -> the default
 
     path = mcap_path(bag)
     check_mcap(path)
     series = Series()
     series.counts = {t["topic"]: t["count"] for t in summary(bag)["topics"] if t["count"]}
-    wanted = {topic: [f for f, _ in fields] for topic, fields in _COLUMN_FIELDS.items()}
+    wanted = {name: [f for f, _ in _COLUMN_FIELDS[topic]] for name, topic in own.items()}
     try:
         columns = read_topic_columns(path, wanted) if raw is None else columns_from_raw(raw, wanted)
+        columns = {own[name]: got for name, got in columns.items()}
     except CdrLayoutError as exc:
         raise BagReadError(f"'{path}': {exc}") from exc
     except _mcap_errors() + (_rosbags_error(),) as exc:
@@ -312,7 +318,7 @@ def load_series(bag: str | Path, raw: dict | None = None) -> Series:
         setattr(series, key, {n: table.get(n, np.array([], dtype=object if n in ("mode", "source") else float))
                               for n in names})
     if "/infante/path" in columns:
-        series.path_xy_ned = _path_xy(bag)
+        series.path_xy_ned = _path_xy(bag, resolve("/infante/path", vehicle))
     return series
 
 
@@ -402,10 +408,10 @@ def _rosbags_error() -> type[BaseException]:
     return ReaderError
 
 
-def _path_xy(bag: str | Path) -> np.ndarray | None:
-    """The last recorded ``/infante/path``'s poses, NED x, y [m] (one message: decoded whole)."""
+def _path_xy(bag: str | Path, topic: str = "/infante/path") -> np.ndarray | None:
+    """The last recorded path's poses (``topic``), NED x, y [m] (one message: decoded whole)."""
     xy = None
-    for item in read_messages(bag, topics=["/infante/path"]):
+    for item in read_messages(bag, topics=[topic]):
         xy = np.array([enu_to_ned((ps.pose.position.x, ps.pose.position.y, ps.pose.position.z))[:2]
                        for ps in item.message.poses])
     return xy
