@@ -101,7 +101,8 @@ def test_an_unreadable_metadata_yaml_falls_back_to_the_mcap_with_a_warning(good,
     assert "warning:" in done.stderr and "metadata.yaml" in done.stderr and "Traceback" not in done.stderr
     warnings = [line for line in done.stderr.splitlines() if line.startswith("warning:")]
     assert len(warnings) == 1, warnings  # said once
-    assert "names g " not in done.stderr and "names n " not in done.stderr  # a string is not indexed as a list
+    if b"relative_file_paths: good" in metadata or b"[7]" in metadata:  # a string is not indexed as a list
+        assert "relative_file_paths must be a list of file names" in done.stderr, done.stderr
     assert "/infante/odometry" in done.stdout
 
 
