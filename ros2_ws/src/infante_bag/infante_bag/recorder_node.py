@@ -71,6 +71,8 @@ class RecorderNode(Node):
         self.declare_parameter("bag", bag or "", text("output bag directory (must not exist)"))
         self.declare_parameter("topics", topics or [""], string_list(
             "topics to record; [''] = every topic of the stack"))
+        self.declare_parameter("vehicles", [""], string_list(
+            "a fleet's vehicles whose topics to record ([''] = this node's own: its namespace's)"))
         self.declare_parameter("discover_others", False, flag("also record any other topic that appears"))
         self.declare_parameter("flush_period_s", 0.5, float_range(
             "wall time between flushes to disk [s] (what a kill -9 can lose)", 0.01, 60.0))
@@ -113,9 +115,14 @@ class RecorderNode(Node):
         specs = [stack_topics.BY_NAME[t] for t in wanted if t in stack_topics.BY_NAME] if wanted \
             else list(stack_topics.STACK_TOPICS)
         self._others = [t for t in wanted if t not in stack_topics.BY_NAME]
-        # a recorder in a vehicle's namespace (/infante_1) records that vehicle's topics (/infante_1/...)
-        vehicle = vehicle_of(self)
-        specs = [dataclasses.replace(spec, name=stack_topics.resolve(spec.name, vehicle)) for spec in specs]
+        # a recorder in a vehicle's namespace (/infante_1) records that vehicle's topics (/infante_1/...); a
+        # fleet's recorder (parameter vehicles) every vehicle's, the shared ones (/clock, /tf) once
+        vehicles = [v for v in self.get_parameter("vehicles").value if v] or [vehicle_of(self)]
+        for v in vehicles:
+            if stack_topics.vehicle_of(v) != v:
+                raise InputError(f"parameter 'vehicles': {v!r} is not a vehicle namespace (like /infante_1)")
+        resolved = {stack_topics.resolve(spec.name, v): spec for v in vehicles for spec in specs}
+        specs = [dataclasses.replace(spec, name=name) for name, spec in resolved.items()]
         for spec in specs:
             self._subscribe(spec)
         if self._others or self.discover_others:

@@ -38,6 +38,8 @@ COMMANDED_SPEED_MPS = Range(1.0, 2.5)
 DEPTH_M = Range(0.0, 11000.0)
 #: A compass heading (NED yaw) given as a setting [rad].
 HEADING_RAD = Range(-math.pi, math.pi)
+#: A start position north or east of the run's origin [m] (a fleet's vehicles start apart).
+POSITION_M = Range(-100000.0, 100000.0)
 #: A mean ocean current component, horizontal / vertical [m/s].
 CURRENT_HORIZONTAL_MPS = Range(-3.0, 3.0)
 CURRENT_VERTICAL_MPS = Range(-1.0, 1.0)

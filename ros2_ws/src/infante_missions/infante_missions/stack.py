@@ -91,13 +91,14 @@ def _overrides(values: dict) -> list[Parameter]:
 
 def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context,
                sim_overrides: dict | None = None, compression: str = "zstd", live: dict | None = None,
-               namespace: str = "") -> dict:
+               namespace: str = "", fleet=None) -> dict:
     """The run's nodes, created on ``context`` (not spun).
 
     ``sim_overrides`` change simulator parameters; ``live`` ({"port": int, "host": str}) adds the
     Foxglove live view; ``namespace`` (``/infante_1``) puts every node in a vehicle's namespace, as
     ``--ros-args -r __ns:=/infante_1`` does (its topics ``/infante_1/...``, its frames
-    ``infante_1/odom`` and ``infante_1/base_link`` under a shared ``map``).
+    ``infante_1/odom`` and ``infante_1/base_link`` under a shared ``map``); ``fleet``, a
+    :class:`infante_sim.fleet_lockstep.FleetLockstep`: the simulator is one member of a fleet run.
     """
     ns = {"namespace": namespace} if namespace else {}
     plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None, compression)
@@ -136,7 +137,7 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
         from infante_nav.nav_node import NavNode
 
         nodes["nav"] = NavNode(context=context, **ns, parameter_overrides=sim_time + _overrides(plan["nav"]))
-    nodes["sim"] = SimNode(context=context, **ns, parameter_overrides=_overrides(plan["sim"]))
+    nodes["sim"] = SimNode(fleet=fleet, context=context, **ns, parameter_overrides=_overrides(plan["sim"]))
     return nodes
 
 

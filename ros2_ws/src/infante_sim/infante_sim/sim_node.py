@@ -55,7 +55,14 @@ import time as wall
 
 from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
 from infante_core.errors import InputError, printable
-from infante_core.ranges import CURRENT_HORIZONTAL_MPS, CURRENT_VERTICAL_MPS, DEPTH_M, HEADING_RAD, SPEED_MPS
+from infante_core.ranges import (
+    CURRENT_HORIZONTAL_MPS,
+    CURRENT_VERTICAL_MPS,
+    DEPTH_M,
+    HEADING_RAD,
+    POSITION_M,
+    SPEED_MPS,
+)
 from infante_core.samples import OdometrySample
 from infante_core.stamps import MAX_LEAD_S, RefusalLog
 from nav_msgs.msg import Odometry
@@ -92,6 +99,7 @@ from infante_ros.spin import spin_node
 from infante_ros.status_file import write_status_file
 from infante_ros.vehicle import vehicle_of
 from infante_sim.envelope import Envelope
+from infante_sim.fleet_lockstep import FleetLockstep
 from infante_sim.params import load_parameters
 from infante_sim.sensors import SensorFaults, SensorSuite, load_sensor_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
@@ -127,8 +135,10 @@ TOPIC_ACTUATOR_STATE = topics.ACTUATOR_STATE.name
 class SimNode(Node):
     """Thin ROS wrapper of :class:`infante_sim.simulator.Simulator`."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, fleet: FleetLockstep | None = None, **kwargs):
         super().__init__("infante_sim", **kwargs)
+        # a fleet's member (one process): stepping held to the fleet's time, /clock the fleet's (fleet_lockstep.py)
+        self.fleet = fleet
         dp = self.declare_parameter
         dp("dt_s", 0.01, _float("integration step [s]", 1e-4, 1.0))
         dp("substeps", 1, _int("RK4 substeps per step", 1, 100))
@@ -146,6 +156,9 @@ class SimNode(Node):
         dp("initial_depth_m", 0.0, _float("initial depth, positive down [m] (within the depth rating)", DEPTH_M))
         dp("initial_speed_mps", 2.0, _float("initial trimmed forward speed [m/s]", SPEED_MPS))
         dp("initial_heading_rad", 0.0, _float("initial compass heading (NED yaw) [rad]", HEADING_RAD))
+        dp("initial_north_m", 0.0, _float("initial position north of the origin [m] (a fleet's vehicles: apart)",
+                                          POSITION_M))
+        dp("initial_east_m", 0.0, _float("initial position east of the origin [m]", POSITION_M))
         dp("current_north_mps", 0.0, _float("mean ocean current, north [m/s]", CURRENT_HORIZONTAL_MPS))
         dp("current_east_mps", 0.0, _float("mean ocean current, east [m/s]", CURRENT_HORIZONTAL_MPS))
         dp("current_down_mps", 0.0, _float("mean ocean current, down [m/s]", CURRENT_VERTICAL_MPS))
@@ -180,6 +193,8 @@ class SimNode(Node):
                                                 "start in any order and the silence check starts with the controller"))
         dp("status_file", "", text("a JSON file kept with the run's state and counts (every second of wall time "
                                    "and at the end; empty: none): how a process-per-node run reports"))
+        dp("lost_at_s", 0.0, _float("a drill: the vehicle is declared lost at the first pause at or after this sim "
+                                    "time [s] (a fleet's member lost mid-mission); 0 = never", 0.0, 1e7))
         dp("envelope_silent_s", 3.0, _float("the run is lost after this much sim time without an applied command "
                                             "[s]; 0 = never", 0.0, 3600.0))
 
@@ -199,6 +214,11 @@ class SimNode(Node):
                               rate_rad_s=gp("noise_rate_std_rad_s").value,
                               velocity_mps=gp("noise_velocity_std_mps").value),
             seed=gp("seed").value, command_timeout=gp("command_timeout_s").value)
+        north, east = gp("initial_north_m").value, gp("initial_east_m").value
+        if north or east:  # the trimmed state, moved
+            state = list(self.sim.state)
+            state[0], state[1] = float(north), float(east)
+            self.sim.reset(state)
         self.plant_hash = params.hash()
         self.command_period = gp("command_period_s").value
         self.hold = gp("lockstep_hold_s").value
@@ -217,7 +237,8 @@ class SimNode(Node):
         self.vehicle = vehicle_of(self)
         name = functools.partial(topics.resolve, vehicle=self.vehicle)
         self.topic_odometry = name(TOPIC_ODOMETRY)
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        # a fleet's member publishes no /clock: the fleet's one clock is its FleetLockstep's
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS) if fleet is None else None
         if self.sensors is None:
             self.pub_odom = self.create_publisher(Odometry, self.topic_odometry, SENSOR_QOS)
             self.pub_depth = self.create_publisher(DepthStamped, name(TOPIC_DEPTH), SENSOR_QOS)
@@ -240,7 +261,7 @@ class SimNode(Node):
         self._templates = instant_templates(self.sim.noise.depth_m ** 2, self.vehicle)
         self._send = {name: raw_sender(publisher) for name, publisher in (
             ("clock", self.pub_clock), ("odometry", self.pub_odom), ("actuators", self.pub_actuators),
-            ("water", self.pub_water))}
+            ("water", self.pub_water)) if publisher is not None}
         if self.sensors is None:
             self._send.update(tf=raw_sender(self.pub_tf), depth=raw_sender(self.pub_depth))
         # one publisher (the controller): a reader that has matched a second one is refused from the intruder's
@@ -250,6 +271,7 @@ class SimNode(Node):
                                 raw=True)  # read by infante_ros.cdr_inputs: the typed path's sample
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
+        self.lost_at_s = gp("lost_at_s").value
         self.envelope = Envelope(gp("envelope_max_pitch_rad").value, gp("envelope_above_surface_m").value,
                                  params.depth_rating, gp("envelope_silent_s").value)
         self.lost = ""  # why the vehicle left its envelope (empty while it is inside)
@@ -348,7 +370,8 @@ class SimNode(Node):
         send = self._send
         if self.sensors is None:
             clock, odometry, tf, depth, actuators = encode_instant(self._templates, reading, actual)
-            send["clock"](clock)
+            if self.fleet is None:  # a fleet's clock is the fleet's (FleetLockstep.moved)
+                send["clock"](clock)
             send["odometry"](odometry)
             send["tf"](tf)
             send["depth"](depth)
@@ -356,7 +379,8 @@ class SimNode(Node):
             encode = self._templates
             sec, nanosec = stamp_parts(t)
             actuators = encode["actuators"](sec, nanosec, *actual)
-            send["clock"](encode["clock"](sec, nanosec))
+            if self.fleet is None:
+                send["clock"](encode["clock"](sec, nanosec))
             tr = self._truth(t)
             send["odometry"](encode_odometry(self._templates, (t, tr.x, tr.y, tr.z, tr.phi, tr.theta, tr.psi,
                                                                 tr.u, tr.v, tr.w, tr.p, tr.q, tr.r)))
@@ -402,6 +426,9 @@ class SimNode(Node):
         return self._ends_at(t) or self._command_due(t)
 
     def _after_publish(self) -> None:
+        if self.lost_at_s > 0.0 and self.sim.time >= self.lost_at_s - 1e-9 and not self.lost:
+            self._stop_lost(f"lost on purpose at sim time {self.sim.time:.2f} s (the drill's lost_at_s)")
+            return
         if self._ends_at(self.sim.time):
             self.finished = True
             return
@@ -413,7 +440,13 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _blocked(self) -> bool:
-        return self.finished or bool(self.diverged) or self.waiting_for is not None or self.first_command_pending
+        return (self.finished or bool(self.diverged) or self.waiting_for is not None or self.first_command_pending
+                or (self.fleet is not None and self.fleet.behind(self)))
+
+    def wake(self) -> None:
+        """A fleet member moved: step if no longer held (the timer runs :meth:`_advance` once)."""
+        if self.mode == "lockstep" and self.started and not self._blocked():
+            self._continue.reset()
 
     def _step_once(self) -> None:
         try:
@@ -455,6 +488,8 @@ class SimNode(Node):
                 steps += 1
         if not self._blocked():
             self._continue.reset()
+        if self.fleet is not None and steps:
+            self.fleet.moved()
 
     def _burst_length(self, limit: int) -> int:
         """How many steps until the one after which the run pauses (a command instant, the end); at most ``limit``."""
@@ -507,6 +542,8 @@ class SimNode(Node):
         self._publish_state()
         self._after_publish()
         self.write_status()
+        if self.fleet is not None:
+            self.fleet.moved()  # the fleet's clock at t = 0
         if self.mode == "lockstep":
             self._advance()
 

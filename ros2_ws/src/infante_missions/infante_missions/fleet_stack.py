@@ -1,0 +1,177 @@
+"""A fleet through ROS: N vehicles' stacks in one process, each in its namespace, on one clock, in lockstep.
+
+Vehicle k (0-based) runs in ``/infante_{k+1}``: its simulator, guidance and controller nodes
+(:func:`infante_missions.stack.make_nodes` with a namespace), its topics ``/infante_{k+1}/...``
+and its frames ``infante_{k+1}/odom`` and ``infante_{k+1}/base_link`` under the shared ``map``.
+The simulators are held to one sim time by :class:`infante_sim.fleet_lockstep.FleetLockstep`
+(one simulator per vehicle, so each waits for its own controller as a single vehicle's does; one
+``/clock``, the time of the vehicle furthest behind), and one recorder in the root namespace
+writes every vehicle's topics to one bag (one bag per trial).
+
+What this does not yet do: the consensus between the vehicles through ROS (a coordination node
+per vehicle and the acoustic channel between namespaces); the vehicles fly their own paths at
+the formation's speed, which is what the consensus corrects (:mod:`infante_missions.fleet` has it
+on the pure core).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from infante_missions.fleet import FleetScenario
+from infante_missions.scenario import load_scenario, run_topics, stack_parameters
+from infante_missions.stack import STALL_S, _overrides, make_nodes, share_sim_clock
+from infante_ros.spin import SPIN_CHUNK_S, WallChunkSpinner, long_lived_frozen
+from infante_sim.fleet_lockstep import FleetLockstep
+
+
+class FleetClockNode(Node):
+    """The fleet's /clock (``infante_fleet_clock``): the sim time its :class:`FleetLockstep` gives."""
+
+    def __init__(self, **kwargs):
+        super().__init__("infante_fleet_clock", **kwargs)
+        from rosgraph_msgs.msg import Clock
+
+        from infante_ros import topics
+        from infante_ros.cdr_templates import CdrTemplate, raw_sender
+        from infante_ros.qos import qos_from_spec
+
+        self._send = raw_sender(self.create_publisher(Clock, "/clock", qos_from_spec(topics.CLOCK)))
+        self._encode = CdrTemplate(Clock(), ("clock.sec", "clock.nanosec")).encode
+
+    def publish(self, t: float) -> None:
+        """/clock at sim time ``t`` [s]."""
+        from infante_ros.cdr_templates import stamp_parts
+
+        self._send(self._encode(*stamp_parts(t)))
+
+
+def vehicle_namespace(k: int) -> str:
+    """The namespace of a fleet's vehicle ``k`` (0-based): ``/infante_{k+1}``."""
+    return f"/infante_{k + 1}"
+
+
+@dataclasses.dataclass
+class FleetResult:
+    """What a fleet run did: per vehicle (by namespace) whether it flew to the end, and why not."""
+
+    sim_time_s: float
+    wall_time_s: float
+    completed: bool
+    stop_reason: str
+    lost: dict[str, str]
+    recorded: dict[str, int]
+
+    @property
+    def real_time_factor(self) -> float:
+        """Sim time over wall time [1]."""
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.nan
+
+
+def vehicle_scenario(fleet: FleetScenario, k: int):
+    """The single-vehicle scenario vehicle ``k`` flies: the fleet's template with its path, depth, speed and start."""
+    template = load_scenario("lawnmower_follower")
+    v = fleet.vehicles[k]
+    guidance = dict(template.guidance, depth_m=fleet.depth_m, speed_mps=fleet.speed_mps, **v.guidance)
+    guidance.setdefault("guidance_law", "lyapunov")
+    initial = dict(template.initial, depth_m=fleet.depth_m, speed_mps=fleet.speed_mps, heading_rad=v.heading_rad)
+    return dataclasses.replace(template, name=f"{fleet.name}/{vehicle_namespace(k)}", guidance=guidance,
+                               initial=initial, duration_s=fleet.duration_s)
+
+
+def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | None = None,
+                     stall_s: float = STALL_S, timeout_s: float | None = None) -> FleetResult:
+    """Fly ``fleet`` through ROS, every vehicle's stack in its namespace (see the module docstring).
+
+    The bag (``bag``, None for none) holds every vehicle's topics; a vehicle lost (out of its
+    envelope, its simulation diverged) is reported in ``lost`` and the others fly on.
+    """
+    from rclpy.experimental import EventsExecutor
+
+    from infante_bag.recorder_node import RecorderNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    spinner = EventsExecutor(context=context)
+    nodes: list = []
+    recorder = None
+    try:
+        clock = FleetClockNode(context=context)  # the fleet's one /clock
+        nodes.append(clock)
+        lockstep = FleetLockstep(clock.publish)
+        sims = []
+        for k in range(len(fleet.vehicles)):
+            scenario = vehicle_scenario(fleet, k)
+            v = fleet.vehicles[k]
+            vehicle_nodes = make_nodes(scenario, fleet.controller, None, context,
+                                       sim_overrides={"initial_north_m": float(v.north_m),
+                                                      "initial_east_m": float(v.east_m),
+                                                      "wait_for_subscribers": 2 + (bag is not None),
+                                                      "lost_at_s": float(fleet.lose.get(k, 0.0))},
+                                       namespace=vehicle_namespace(k), fleet=lockstep)
+            lockstep.join(vehicle_nodes["sim"])
+            sims.append(vehicle_nodes["sim"])
+            nodes += list(vehicle_nodes.values())
+        if bag is not None:
+            plan = stack_parameters(vehicle_scenario(fleet, 0), fleet.controller, str(bag))["recorder"]
+            plan["topics"] = run_topics(vehicle_scenario(fleet, 0), fleet.controller)
+            plan["vehicles"] = [vehicle_namespace(k) for k in range(len(fleet.vehicles))]
+            from rclpy.parameter import Parameter
+
+            recorder = RecorderNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]
+                                    + _overrides(plan))
+            nodes.append(recorder)
+        share_sim_clock(nodes)
+        for node in nodes:
+            spinner.add_node(node)
+
+        chunks = WallChunkSpinner(spinner, sims[0], SPIN_CHUNK_S)
+        deadline = time.monotonic() + timeout_s if timeout_s else math.inf
+        progress_at, progress_time, stop_reason = time.monotonic(), -1.0, ""
+        wall_start = time.perf_counter()
+        with long_lived_frozen():
+            while not all(s.finished for s in sims):
+                now = time.monotonic()
+                fleet_time = min(s.sim.time for s in sims if not s.finished) if any(
+                    not s.finished for s in sims) else max(s.sim.time for s in sims)
+                if fleet_time > progress_time:
+                    progress_at, progress_time = now, fleet_time
+                elif now - progress_at > stall_s:
+                    stop_reason = f"stalled: the fleet's sim time stayed at {fleet_time:.2f} s for {stall_s:g} s"
+                    break
+                if now >= deadline:
+                    stop_reason = f"wall deadline of {timeout_s:.0f} s reached at sim time {fleet_time:.2f} s"
+                    break
+                interference = next((s.interference for s in sims if s.interference), "")
+                if interference:
+                    stop_reason = interference
+                    break
+                if recorder is not None and recorder.failure:
+                    stop_reason = f"the recorder stopped: {recorder.failure}"
+                    break
+                chunks.spin_chunk()
+        wall = time.perf_counter() - wall_start
+        chunks.close()
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:  # the last commands reach the recorder
+            spinner.spin_once(timeout_sec=0.02)
+        lost = {vehicle_namespace(k): s.lost or s.diverged for k, s in enumerate(sims) if s.lost or s.diverged}
+        return FleetResult(sim_time_s=max(s.sim.time for s in sims), wall_time_s=wall,
+                           completed=not (stop_reason or lost), stop_reason=stop_reason or "; ".join(
+                               f"{ns}: {why}" for ns, why in lost.items()), lost=lost,
+                           recorded=dict(recorder.received) if recorder is not None else {})
+    finally:
+        if recorder is not None:
+            recorder.close()
+        spinner.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
