@@ -10,6 +10,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DepthStamped.msg"
   "msg/GuidanceSetpoint.msg"
   "msg/ControllerStatus.msg"
+  "msg/CoordinationState.msg"
+  "msg/FormationSpeed.msg"
   "srv/ResetSimulation.srv"
   DEPENDENCIES std_msgs
 )

@@ -8,10 +8,13 @@ The simulators are held to one sim time by :class:`infante_sim.fleet_lockstep.Fl
 ``/clock``, the time of the vehicle furthest behind), and one recorder in the root namespace
 writes every vehicle's topics to one bag (one bag per trial).
 
-What this does not yet do: the consensus between the vehicles through ROS (a coordination node
-per vehicle and the acoustic channel between namespaces); the vehicles fly their own paths at
-the formation's speed, which is what the consensus corrects (:mod:`infante_missions.fleet` has it
-on the pure core).
+The formation is kept by a coordination node per vehicle
+(:mod:`infante_control.nodes.coordination_node`: the consensus on the path parameters, the speed
+it asks of its guidance's virtual target, its TDMA slot) and the acoustic channel between them
+(:class:`infante_sim.acoustic.AcousticChannel`, inside the fleet's lockstep: a vehicle's
+simulator takes its modem's message on ``coordination/out`` and hands what has arrived to its
+coordination node on ``coordination/in``, with the arrival time), as
+:mod:`infante_missions.fleet` flies it on the pure core.
 """
 
 from __future__ import annotations
@@ -26,10 +29,14 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from infante_missions.fleet import FleetScenario
+from infante_control.coordination.consensus import graph_neighbours
+from infante_control.nodes.coordination_node import CoordinationNode
+from infante_missions.fleet import PERIOD_S, FleetScenario
 from infante_missions.scenario import load_scenario, run_topics, stack_parameters
 from infante_missions.stack import STALL_S, _overrides, make_nodes, share_sim_clock
+from infante_ros import topics
 from infante_ros.spin import SPIN_CHUNK_S, WallChunkSpinner, long_lived_frozen
+from infante_sim.acoustic import AcousticChannel
 from infante_sim.fleet_lockstep import FleetLockstep
 
 
@@ -69,6 +76,7 @@ class FleetResult:
     stop_reason: str
     lost: dict[str, str]
     recorded: dict[str, int]
+    messages: dict[str, list[int]]  # per vehicle: sent, delivered (to each receiver), lost (per receiver)
 
     @property
     def real_time_factor(self) -> float:
@@ -106,7 +114,10 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
     try:
         clock = FleetClockNode(context=context)  # the fleet's one /clock
         nodes.append(clock)
-        lockstep = FleetLockstep(clock.publish)
+        n = len(fleet.vehicles)
+        neighbours = graph_neighbours(fleet.graph, n)
+        channel = AcousticChannel(fleet.channel, n, neighbours)
+        lockstep = FleetLockstep(clock.publish, channel)
         sims = []
         for k in range(len(fleet.vehicles)):
             scenario = vehicle_scenario(fleet, k)
@@ -116,13 +127,25 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
                                                       "initial_east_m": float(v.east_m),
                                                       "wait_for_subscribers": 2 + (bag is not None),
                                                       "lost_at_s": float(fleet.lose.get(k, 0.0))},
-                                       namespace=vehicle_namespace(k), fleet=lockstep)
+                                       namespace=vehicle_namespace(k), fleet=lockstep,
+                                       guidance_overrides={"formation_speed_input": True})
+            c = fleet.coordination
+            vehicle_nodes["coordination"] = CoordinationNode(
+                context=context, namespace=vehicle_namespace(k), parameter_overrides=_overrides({
+                    "use_sim_time": True, "vehicle_index": k, "neighbours": ",".join(map(str, neighbours[k])),
+                    "scale": float(v.scale), "offset_m": float(v.offset_m),
+                    "formation_speed_mps": float(fleet.speed_mps), "period_s": PERIOD_S,
+                    "frame_s": float(fleet.channel.frame_s), "slot_offset_s": float(channel.slot_offset(k)),
+                    "gain_per_s": c.gain_per_s, "max_correction_mps": c.max_correction_mps,
+                    "event_triggered": c.event_triggered, "event_threshold_m": c.event_threshold_m,
+                    "max_silence_s": c.max_silence_s, "neighbour_timeout_s": c.neighbour_timeout_s}))
             lockstep.join(vehicle_nodes["sim"])
             sims.append(vehicle_nodes["sim"])
             nodes += list(vehicle_nodes.values())
         if bag is not None:
             plan = stack_parameters(vehicle_scenario(fleet, 0), fleet.controller, str(bag))["recorder"]
-            plan["topics"] = run_topics(vehicle_scenario(fleet, 0), fleet.controller)
+            plan["topics"] = run_topics(vehicle_scenario(fleet, 0), fleet.controller) + [
+                spec.name for spec in (topics.COORDINATION_OUT, topics.COORDINATION_IN, topics.FORMATION_SPEED)]
             plan["vehicles"] = [vehicle_namespace(k) for k in range(len(fleet.vehicles))]
             from rclpy.parameter import Parameter
 
@@ -164,7 +187,8 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
         while time.monotonic() < end:  # the last commands reach the recorder
             spinner.spin_once(timeout_sec=0.02)
         lost = {vehicle_namespace(k): s.lost or s.diverged for k, s in enumerate(sims) if s.lost or s.diverged}
-        return FleetResult(sim_time_s=max(s.sim.time for s in sims), wall_time_s=wall,
+        messages = {"sent": list(channel.sent), "delivered": list(channel.delivered), "lost": list(channel.lost)}
+        return FleetResult(sim_time_s=max(s.sim.time for s in sims), wall_time_s=wall, messages=messages,
                            completed=not (stop_reason or lost), stop_reason=stop_reason or "; ".join(
                                f"{ns}: {why}" for ns, why in lost.items()), lost=lost,
                            recorded=dict(recorder.received) if recorder is not None else {})

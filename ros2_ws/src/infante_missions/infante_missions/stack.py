@@ -91,14 +91,15 @@ def _overrides(values: dict) -> list[Parameter]:
 
 def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: Context,
                sim_overrides: dict | None = None, compression: str = "zstd", live: dict | None = None,
-               namespace: str = "", fleet=None) -> dict:
+               namespace: str = "", fleet=None, guidance_overrides: dict | None = None) -> dict:
     """The run's nodes, created on ``context`` (not spun).
 
     ``sim_overrides`` change simulator parameters; ``live`` ({"port": int, "host": str}) adds the
     Foxglove live view; ``namespace`` (``/infante_1``) puts every node in a vehicle's namespace, as
     ``--ros-args -r __ns:=/infante_1`` does (its topics ``/infante_1/...``, its frames
     ``infante_1/odom`` and ``infante_1/base_link`` under a shared ``map``); ``fleet``, a
-    :class:`infante_sim.fleet_lockstep.FleetLockstep`: the simulator is one member of a fleet run.
+    :class:`infante_sim.fleet_lockstep.FleetLockstep`: the simulator is one member of a fleet run;
+    ``guidance_overrides``: guidance node parameters beyond the scenario's (a fleet's ``formation_speed_input``).
     """
     ns = {"namespace": namespace} if namespace else {}
     plan = stack_parameters(scenario, controller, str(bag) if bag is not None else None, compression)
@@ -118,8 +119,8 @@ def make_nodes(scenario: Scenario, controller: str, bag: Path | None, context: C
     else:
         from infante_control.nodes.guidance_node import GuidanceNode
 
-        nodes["guidance"] = GuidanceNode(context=context, **ns,
-                                         parameter_overrides=sim_time + _overrides(plan["guidance"]))
+        nodes["guidance"] = GuidanceNode(context=context, **ns, parameter_overrides=sim_time + _overrides(
+            dict(plan["guidance"], **(guidance_overrides or {}))))
         if controller == "mpc":
             from infante_control.nodes.mpc_node import MpcNode
 

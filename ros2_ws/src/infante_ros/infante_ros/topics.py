@@ -74,8 +74,15 @@ PRESSURE = TopicSpec("/infante/pressure", "sensor_msgs/msg/FluidPressure", durab
 GNSS = TopicSpec("/infante/gnss", "sensor_msgs/msg/NavSatFix", durability=_HANDED, depth=1000)
 GROUND_TRUTH = TopicSpec("/infante/ground_truth/odometry", "nav_msgs/msg/Odometry", durability=_HANDED, depth=1000)
 CONTROLLER_STATUS = TopicSpec("/infante/controller_status", "infante_msgs/msg/ControllerStatus", depth=10)
+# a fleet's coordination (issue 43): what a vehicle's modem sends, what the channel delivers to it, and the
+# speed the consensus asks of its guidance
+COORDINATION_OUT = TopicSpec("/infante/coordination/out", "infante_msgs/msg/CoordinationState", depth=100)
+COORDINATION_IN = TopicSpec("/infante/coordination/in", "infante_msgs/msg/CoordinationState", depth=100)
+FORMATION_SPEED = TopicSpec("/infante/formation_speed", "infante_msgs/msg/FormationSpeed", durability=_HANDED,
+                            depth=10)
 
 STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH,
+                COORDINATION_OUT, COORDINATION_IN, FORMATION_SPEED,
                 CONTROLLER_STATUS, TF, TF_STATIC, LOS_TARGET, MPC_PREDICTION, VEHICLE_MARKER, IMU, DVL, PRESSURE, GNSS,
                 GROUND_TRUTH)
 BY_NAME = {spec.name: spec for spec in STACK_TOPICS}

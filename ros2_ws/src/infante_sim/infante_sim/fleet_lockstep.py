@@ -13,7 +13,17 @@ plain object the members share.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
+
+
+@dataclasses.dataclass(frozen=True)
+class ModemMessage:
+    """What a member's modem sends: who, its coordination parameter [m], the sim time it held [s]."""
+
+    sender: int
+    gamma_m: float
+    stamp_s: float
 
 
 class FleetLockstep:
@@ -23,10 +33,18 @@ class FleetLockstep:
     ``publish_clock(t)`` publishes the fleet's /clock at sim time ``t`` [s].
     """
 
-    def __init__(self, publish_clock: Callable[[float], None]):
+    def __init__(self, publish_clock: Callable[[float], None], channel=None):
         self.members: list = []
         self.publish_clock = publish_clock
         self.clock_s = -1.0  # the last /clock published [s]
+        # the acoustic channel between the members' modems (infante_sim.acoustic.AcousticChannel), or None:
+        # a member's message goes in at its send time, what has arrived by the fleet's time goes out
+        self.channel = channel
+
+    def send(self, member, message) -> None:
+        """``member``'s modem sends ``message`` (its ``stamp_s`` the send time [s]) to its listeners."""
+        if self.channel is not None:
+            self.channel.send(self.members.index(member), message, message.stamp_s)
 
     def join(self, member) -> None:
         """Add a member (a simulator node of the fleet, before the run starts)."""
@@ -48,5 +66,9 @@ class FleetLockstep:
         if times and min(times) > self.clock_s + 1e-9:
             self.clock_s = min(times)
             self.publish_clock(self.clock_s)
+            if self.channel is not None:  # before any member steps past this instant
+                self.channel.silenced.update(k for k, m in enumerate(self.members) if m.finished)
+                for receiver, message in self.channel.deliver(self.clock_s):
+                    self.members[receiver].deliver_coordination(message, self.clock_s)
         for m in live:
             m.wake()

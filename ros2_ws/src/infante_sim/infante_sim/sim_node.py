@@ -73,7 +73,7 @@ from sensor_msgs.msg import FluidPressure, Imu, NavSatFix
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker
 
-from infante_msgs.msg import ActuatorCommand, DepthStamped
+from infante_msgs.msg import ActuatorCommand, CoordinationState, DepthStamped
 from infante_msgs.srv import ResetSimulation
 from infante_ros import topics
 from infante_ros.cdr_inputs import CdrError, command_from_cdr
@@ -84,6 +84,7 @@ from infante_ros.conversions import (
     imu_to_ros,
     pressure_to_ros,
     static_transforms,
+    time_from_ros,
     time_to_ros,
     vehicle_marker_to_ros,
     with_vehicle_frames,
@@ -99,7 +100,7 @@ from infante_ros.spin import spin_node
 from infante_ros.status_file import write_status_file
 from infante_ros.vehicle import vehicle_of
 from infante_sim.envelope import Envelope
-from infante_sim.fleet_lockstep import FleetLockstep
+from infante_sim.fleet_lockstep import FleetLockstep, ModemMessage
 from infante_sim.params import load_parameters
 from infante_sim.sensors import SensorFaults, SensorSuite, load_sensor_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig, SimulationDiverged, Simulator
@@ -264,14 +265,21 @@ class SimNode(Node):
             ("water", self.pub_water)) if publisher is not None}
         if self.sensors is None:
             self._send.update(tf=raw_sender(self.pub_tf), depth=raw_sender(self.pub_depth))
+        if fleet is not None and fleet.channel is not None:  # this vehicle's modem on the fleet's acoustic channel
+            self.pub_coordination = self.create_publisher(CoordinationState, name(topics.COORDINATION_IN.name),
+                                                          qos_from_spec(topics.COORDINATION_IN))
         # one publisher (the controller): a reader that has matched a second one is refused from the intruder's
         # first command on (infante_ros.publisher_guard), and the run stops naming it
         self.guard = PublisherGuard(self, self._on_guard, enforce=gp("refuse_interference").value)
         self.guard.subscription(ActuatorCommand, name(TOPIC_COMMAND), self._on_command, COMMAND_QOS,
                                 raw=True)  # read by infante_ros.cdr_inputs: the typed path's sample
+        if fleet is not None and fleet.channel is not None:  # one publisher: the vehicle's coordination node
+            self.guard.subscription(CoordinationState, name(topics.COORDINATION_OUT.name), self._on_modem,
+                                    qos_from_spec(topics.COORDINATION_OUT))
         if gp("allow_reset").value:
             self.create_service(ResetSimulation, "/infante/reset", self._on_reset)
         self.lost_at_s = gp("lost_at_s").value
+        self.dropped_messages = 0
         self.envelope = Envelope(gp("envelope_max_pitch_rad").value, gp("envelope_above_surface_m").value,
                                  params.depth_rating, gp("envelope_silent_s").value)
         self.lost = ""  # why the vehicle left its envelope (empty while it is inside)
@@ -442,6 +450,23 @@ class SimNode(Node):
     def _blocked(self) -> bool:
         return (self.finished or bool(self.diverged) or self.waiting_for is not None or self.first_command_pending
                 or (self.fleet is not None and self.fleet.behind(self)))
+
+    def _on_modem(self, msg: CoordinationState) -> None:
+        """The coordination node's message for the channel: sent at its stamp, if it is this vehicle's own."""
+        stamp = time_from_ros(msg.header.stamp)
+        if not (math.isfinite(msg.gamma_m) and 0.0 <= stamp <= self.sim.time + MAX_LEAD_S) or \
+                msg.vehicle != self.fleet.members.index(self):
+            self.dropped_messages += 1
+            self._refusal_log(f"dropped coordination message: vehicle {msg.vehicle}, gamma {msg.gamma_m!r}, "
+                              f"stamp {stamp:.3f} s (dropped {self.dropped_messages})")
+            return
+        self.fleet.send(self, ModemMessage(int(msg.vehicle), float(msg.gamma_m), stamp))
+
+    def deliver_coordination(self, message, arrival_s: float) -> None:
+        """What the channel delivers to this vehicle at ``arrival_s`` [s], to its coordination node."""
+        out = CoordinationState(vehicle=int(message.sender), gamma_m=float(message.gamma_m), arrival_s=arrival_s)
+        out.header.stamp, out.header.frame_id = time_to_ros(message.stamp_s), "map"
+        self.pub_coordination.publish(out)
 
     def wake(self) -> None:
         """A fleet member moved: step if no longer held (the timer runs :meth:`_advance` once)."""

@@ -22,7 +22,7 @@ import math
 import sys
 
 from infante_core.errors import InputError
-from infante_core.ranges import DEPTH_M, HEADING_RAD
+from infante_core.ranges import COMMANDED_SPEED_MPS, DEPTH_M, HEADING_RAD
 from infante_core.stamps import RefusalLog, StampGate
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
@@ -32,11 +32,11 @@ from visualization_msgs.msg import Marker
 
 from infante_control.common.sampling import SampleClock
 from infante_control.guidance.core import GuidanceConfigError, build_guidance, guidance_defaults, same_geometry
-from infante_msgs.msg import GuidanceSetpoint
+from infante_msgs.msg import FormationSpeed, GuidanceSetpoint
 from infante_ros import topics
 from infante_ros.cdr_inputs import CdrError, odometry_from_cdr
 from infante_ros.control_messages import setpoint_encoder, setpoint_message, target_encoder, target_message
-from infante_ros.conversions import OdometryError, path_to_ros, with_vehicle_frames
+from infante_ros.conversions import OdometryError, path_to_ros, time_from_ros, with_vehicle_frames
 from infante_ros.parameters import flag, float_list, float_range, guard_parameters, int_range, text
 from infante_ros.publisher_guard import PublisherGuard, refresh_sim_clock
 from infante_ros.qos import qos_from_spec
@@ -161,6 +161,14 @@ class GuidanceNode(Node):
         self.guard.guard_clock()
         self.guard.subscription(Odometry, self._name(topics.ODOMETRY), self._on_odometry,  # the newest sample only;
                                 qos_from_spec(topics.ODOMETRY, depth=1), raw=True)  # read by cdr_inputs
+        # a fleet's member: the speed of its virtual target is the consensus's (its coordination node's)
+        self.declare_parameter("formation_speed_input", False, flag(
+            "take the virtual target's speed from formation_speed (a fleet's coordination node)"))
+        self.formation_speed_mps: float | None = None
+        if self.get_parameter("formation_speed_input").value:
+            self.formation_gate = StampGate("formation speed")
+            self.guard.subscription(FormationSpeed, self._name(topics.FORMATION_SPEED), self._on_formation_speed,
+                                    qos_from_spec(topics.FORMATION_SPEED))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_parameters(self, live)  # runs first: what is not live never reaches the core
         self._publish_path(0.0)
@@ -183,10 +191,26 @@ class GuidanceNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         same_path = same_geometry(core.path, self.core.path)
         core.carry_over(self.core)
+        core.speed_override_mps = self.formation_speed_mps
         self.core = core
         if not same_path:
             self._publish_path(self.get_clock().now().nanoseconds * 1e-9)
         return SetParametersResult(successful=True)
+
+    def _on_formation_speed(self, msg: FormationSpeed) -> None:
+        """The consensus's speed for the virtual target [m/s]: finite, inside the commanded range, or refused."""
+        t = time_from_ros(msg.header.stamp)
+        speed = msg.speed_mps
+        if self.formation_gate.refuse(t, self.get_clock().now().nanoseconds * 1e-9, self._refusal_log):
+            self.rejected_inputs += 1
+            return
+        if not (math.isfinite(speed) and COMMANDED_SPEED_MPS.low - 0.5 <= speed <= COMMANDED_SPEED_MPS.high + 0.5):
+            self.rejected_inputs += 1
+            self._refusal_log(f"rejected formation speed {speed!r} m/s: outside "
+                              f"[{COMMANDED_SPEED_MPS.low - 0.5:g}, {COMMANDED_SPEED_MPS.high + 0.5:g}] m/s")
+            return
+        self.formation_speed_mps = float(speed)
+        self.core.speed_override_mps = self.formation_speed_mps
 
     def _publish_path(self, t: float) -> None:
         self.pub_path.publish(with_vehicle_frames(path_to_ros(t, self.core.path_points(t)), self.vehicle))
