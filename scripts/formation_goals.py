@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 43's goals on the pure core: a fleet in formation over a lossy acoustic channel, measured.
+"""Issue 43's goals: a fleet in formation over a lossy acoustic channel, measured on the pure core and through ROS.
 
 Every run is the fleet loop of infante_missions.fleet (each vehicle its own plant, gain-scheduled
 depth controller and Lyapunov path follower; a consensus on the path parameters; the acoustic
@@ -13,12 +13,16 @@ channel's TDMA slots, delay and losses, seeded):
   scale     8 vehicles against 1 in the same run: sim seconds per wall second, the ratio
   campaign  N runs over loss 0-50 %, delay 0-5 s and a spread of 0-60 m: success (coordination error
             after 300 s <= 2 m) per loss bin, with Wilson intervals, and a figure (--figure)
+  ros       periodic's run through ROS (infante_missions.fleet_stack: each vehicle's stack in its
+            namespace, a coordination node each, the channel in the fleet's lockstep, one bag)
+  ros_lost  lost's run through ROS: the loss reported, the run not completed, the others on
+  ros_scale 8 vehicles' stacks with the recorder against one vehicle's stack, in the same run
 
   formation_goals.py                        # every section (about 10 min on 2 cores)
   formation_goals.py periodic event --json f.json
   formation_goals.py campaign --runs 200 --figure out/formation_success.png
 
-What is not here: the fleet through ROS (namespaced stacks, the bags, the views) is not built yet.
+What is not here: the fleet's report, live view and Foxglove layout (not built yet).
 Exit status: 0 when every goal is met, 1 when one is missed, 2 on bad arguments.
 """
 
@@ -37,7 +41,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import ArgumentParser, exit_with, number, output_file_problem, process_pool  # noqa: E402
 from _results import goals_json, goals_table, print_goals, write_results  # noqa: E402
 
-SECTIONS = ("periodic", "event", "harsh", "lost", "scale", "campaign")
+SECTIONS = ("periodic", "event", "harsh", "lost", "scale", "campaign", "ros", "ros_lost", "ros_scale")
+#: The sections flown through ROS (infante_missions.fleet_stack: every vehicle's stack in its namespace).
+ROS_SECTIONS = ("ros", "ros_lost", "ros_scale")
 LOSS_BINS = ((0.0, 0.1), (0.1, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.5))
 
 
@@ -52,10 +58,53 @@ def _scenario(**changes):
     return dataclasses.replace(out, vehicles=vehicles) if vehicles is not None else out
 
 
+def one_ros(job: dict) -> dict:
+    """One fleet run of ``job`` through ROS (or, for ros_scale's one vehicle, a single stack): its figures."""
+    import shutil
+    import tempfile
+
+    from infante_missions.fleet import fleet_metrics, formation_vehicles
+    from infante_missions.fleet_stack import fleet_series_from_bag, run_fleet_stacks, vehicle_scenario
+    from infante_missions.stack import run_in_process
+    from infante_ros.discovery import pick_domain
+
+    changes = dict(job.get("changes", {}))
+    if "formation" in job:
+        changes["vehicles"] = formation_vehicles(**job["formation"])
+    scenario = _scenario(**changes)
+    work = Path(tempfile.mkdtemp(prefix="formation_ros_"))
+    try:
+        domain = pick_domain()
+        if job.get("single"):  # the first vehicle's stack alone, as a single-vehicle run flies it
+            result = run_in_process(vehicle_scenario(scenario, 0), scenario.controller, work / "bag",
+                                    domain_id=domain)
+            return dict(job, rtf=result.real_time_factor, completed=result.completed,
+                        dropped=sum(1 for c in result.recorded.values() if c == 0))
+        result = run_fleet_stacks(scenario, work / "bag", domain_id=domain)
+        steps = int(round(scenario.duration_s / 0.01)) + 1
+        dropped = {t: c for t, c in result.recorded.items() if t.endswith("/odometry") and c != steps}
+        row = dict(job, rtf=result.real_time_factor, completed=result.completed, lost=result.lost,
+                   stop_reason=result.stop_reason, messages=result.messages, vehicles=len(scenario.vehicles),
+                   sim_s=scenario.duration_s, dropped_odometry=dropped)
+        if job.get("section") != "ros_scale":
+            series = fleet_series_from_bag(scenario, work / "bag")
+            m = fleet_metrics(series, result.lost)
+            error = m.pop("coordination_error_m")
+            row.update(m)
+            if "lose_at" in job:
+                after = series["t"] >= job["lose_at"] + 60.0
+                row["survivors_error_max_m"] = float(max(error[after]))
+        return row
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def one(job: dict) -> dict:
     """One fleet run of ``job``: its figures (no series)."""
     from infante_missions.fleet import formation_vehicles, run_fleet
 
+    if job.get("section") in ROS_SECTIONS:
+        return one_ros(job)
     changes = dict(job.get("changes", {}))
     if "formation" in job:
         changes["vehicles"] = formation_vehicles(**job["formation"])
@@ -93,6 +142,14 @@ def jobs_of(section: str, runs: int, seed: int) -> list[dict]:
             changes = {"duration_s": 120.0, "graph": "complete"} | ({"lose": {1: 0.0}} if n == 1 else {})
             jobs.append({"section": section, "n": n, "formation": formation, "changes": changes})
         return jobs
+    if section == "ros":
+        return [{"section": section}]
+    if section == "ros_lost":
+        return [{"section": section, "lose_at": 200.0, "changes": {"graph": "complete", "lose": {2: 200.0}}}]
+    if section == "ros_scale":
+        formation = {"kind": "parallel_lawnmower", "n": 8, "spacing_m": 50.0, "along_spread_m": 30.0}
+        return [{"section": section, "single": True, "formation": formation, "changes": {"duration_s": 60.0}},
+                {"section": section, "formation": formation, "changes": {"duration_s": 60.0}}]
     if section == "campaign":
         import numpy as np
 
@@ -147,6 +204,28 @@ def goals_of(section: str, rows: list[dict], periodic: dict | None) -> list[tupl
         rtf1, rtf8 = one_v["sim_s"] / one_v["wall_s"], eight["sim_s"] / eight["wall_s"]
         out.append(("8 vehicles against 1 (pure core, same run): real-time factor ratio", f"{rtf8 / rtf1:.3f}",
                     f">= 0.1, no worse than linear in N (RTF {rtf8:.1f} against {rtf1:.1f})", rtf8 / rtf1 >= 0.1))
+    elif section == "ros":
+        r = rows[0]
+        out.append(("through ROS (3 namespaced stacks, one process): converged (within 1 m) [s]",
+                    f"{r['converged_s']:.1f}", "<= 150", r["completed"] and r["converged_s"] <= 150.0))
+        out.append(("  through ROS: coordination error RMS after convergence [m]",
+                    f"{r['coordination_rms_after_m']:.3f}", f"<= 1 (max {r['coordination_max_after_m']:.3f}; "
+                    f"messages sent {r['messages']['sent']}, lost {r['messages']['lost']})",
+                    r["coordination_rms_after_m"] <= 1.0))
+    elif section == "ros_lost":
+        r = rows[0]
+        ok = (not r["completed"]) and list(r["lost"]) == ["/infante_3"] and r["survivors_error_max_m"] <= 1.0
+        out.append(("through ROS, one vehicle lost at 200 s: the others' coordination error after 260 s (max) [m]",
+                    f"{r['survivors_error_max_m']:.3f}", f"<= 1, the loss reported, the run not completed "
+                    f"({r['stop_reason']})", ok))
+    elif section == "ros_scale":
+        single = next(r for r in rows if r.get("single"))
+        fleet = next(r for r in rows if not r.get("single"))
+        ratio = fleet["rtf"] / single["rtf"]
+        ok = ratio >= 0.1 and not fleet["dropped_odometry"] and fleet["completed"]
+        out.append(("through ROS: 8 vehicles with the recorder against 1 vehicle's stack (same run): RTF ratio",
+                    f"{ratio:.3f}", f">= 0.1 (RTF {fleet['rtf']:.1f} against {single['rtf']:.1f}), no message "
+                    f"dropped ({len(fleet['dropped_odometry'])} odometry topics short)", ok))
     elif section == "campaign":
         from infante_missions.monte_carlo import wilson_interval as wilson
 
@@ -222,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
             results[section].append(row)
     periodic = results.get("periodic", [None])[0]
     goals = [g for s in sections for g in goals_of(s, results[s], periodic)]
-    print_goals("issue 43's goals on the pure core (the fleet through ROS is not built yet):", goals)
+    print_goals("issue 43's goals (on the pure core, and through ROS where the row says so):", goals)
     print(f"{time.perf_counter() - start:.0f} s")
     if args.figure and results.get("campaign"):
         write_figure(results["campaign"], args.figure)
@@ -237,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
         if results.get("campaign"):
             write_figure(results["campaign"], RESULTS / "formation_success.png")
             body += "\n\n![The campaign's success against the loss](formation_success.png)\n"
-        page = write_results("formation.md", "A fleet in formation on the pure core",
+        page = write_results("formation.md", "A fleet in formation, on the pure core and through ROS",
                              "scripts/formation_goals.py --docs", body)
         print(f"wrote {page}")
     return 0 if all(g[3] for g in goals) else 1

@@ -199,3 +199,30 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def fleet_series_from_bag(fleet: FleetScenario, bag: Path) -> dict:
+    """A fleet bag's series in :func:`infante_missions.fleet.run_fleet`'s form (for :func:`fleet_metrics`).
+
+    On the guidance's grid (every ``PERIOD_S`` of sim time): per vehicle (arrays of shape (steps, n))
+    gamma [m] from its setpoint's virtual target, north and east [m] from its odometry at the
+    setpoint's instant, the cross-track error to its own path [m] and the speed asked [m/s]; NaN where
+    a vehicle has no setpoint (it was lost).
+    """
+    import numpy as np
+
+    from infante_bag.bag_reader import load_series
+
+    steps = int(round(fleet.duration_s / PERIOD_S)) + 1
+    rows = {key: np.full((steps, len(fleet.vehicles)), np.nan)
+            for key in ("gamma", "north", "east", "cross_track", "speed")}
+    for k, v in enumerate(fleet.vehicles):
+        s = load_series(bag, vehicle=vehicle_namespace(k))
+        sp, odo = s.setpoint, s.odometry
+        index = np.clip(np.round(sp["t"] / PERIOD_S).astype(int), 0, steps - 1)
+        rows["gamma"][index, k] = (sp["target_s_m"] - v.offset_m) / v.scale
+        rows["cross_track"][index, k] = sp["cross_track_error_m"]
+        rows["speed"][index, k] = sp["target_speed_mps"]
+        rows["north"][index, k] = np.interp(sp["t"], odo["t"], odo["x"])
+        rows["east"][index, k] = np.interp(sp["t"], odo["t"], odo["y"])
+    return {"t": np.arange(steps) * PERIOD_S, **rows}
