@@ -25,10 +25,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from _common import ArgumentParser  # noqa: E402
+from _common import ArgumentParser, number  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 OUT = REPO / "foxglove" / "infante.json"
+#: A fleet's layout (--fleet N; the committed one is for lawnmower_three's three vehicles).
+FLEET_OUT = REPO / "foxglove" / "fleet.json"
 
 
 #: FoxQL modifiers that wrap an angle [rad] to (-pi, pi]: 2 atan(tan(x / 2)).
@@ -107,6 +109,45 @@ def build_layout(fin_limit_rad: float, pitch_limit_rad: float = 0.35):
         fl.SplitItem(proportion=1.3, content=scene), fl.SplitItem(proportion=1.0, content=plots)]))
 
 
+def build_fleet_layout(vehicles: int):
+    """A fleet's layout: every vehicle in one 3-D view from ``map``, and their depths, speeds and consensus."""
+    import foxglove.layouts as fl
+
+    colours = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
+    names = [f"/infante_{k + 1}" for k in range(vehicles)]
+
+    def series(path: str, label: str, color: str, dashed: bool = False):
+        return fl.PlotSeries(value=path, label=label, color=color, enabled=True, timestamp_method="headerStamp",
+                             line_style="dashed" if dashed else "solid")
+
+    def plot(title: str, paths: list, unit: str):
+        return fl.PlotPanel(title=title, config=fl.PlotConfig(
+            paths=paths, y_axis_label=unit, show_legend=True, legend_display="top", is_synced=True,
+            x_axis_val="timestamp"))
+
+    topics = {}
+    for n in names:
+        topics[f"{n}/path"] = fl.BaseRendererPosesTopicSettings(visible=True, type="line", line_width=0.3)
+        topics[f"{n}/vehicle_marker"] = fl.BaseRendererRosMarkerTopicSettings(visible=True)
+        topics[f"{n}/los_target"] = fl.BaseRendererRosMarkerTopicSettings(visible=True)
+    scene = fl.ThreeDeePanel(title="INFANTE fleet 3D", config=fl.ThreeDeeConfig(
+        follow_tf="map", fixed_frame="map", follow_mode="follow-none",
+        camera_state=fl.ThreeDeeCameraState(distance=400.0, perspective=True, phi=30.0, theta_offset=45.0),
+        topics=topics))
+    depth = plot("depth [m] (down), every vehicle",
+                 [series(f"{n}/depth.depth_m", n, c) for n, c in zip(names, colours)], "m")
+    speed = plot("speed the consensus asks [m/s]",
+                 [series(f"{n}/formation_speed.speed_mps", n, c) for n, c in zip(names, colours)], "m/s")
+    disagreement = plot("disagreement with the neighbours heard [m]",
+                        [series(f"{n}/formation_speed.disagreement_m", n, c) for n, c in zip(names, colours)], "m")
+    target = plot("virtual target's progress along its path [m]",
+                  [series(f"{n}/setpoint.target_s_m", n, c) for n, c in zip(names, colours)], "m")
+    plots = fl.SplitContainer(direction="column",
+                              items=[fl.SplitItem(content=p) for p in (depth, speed, disagreement, target)])
+    return fl.Layout(content=fl.SplitContainer(direction="row", items=[
+        fl.SplitItem(proportion=1.3, content=scene), fl.SplitItem(proportion=1.0, content=plots)]))
+
+
 #: The app's panel type ids for the SDK's panel types.
 APP_PANEL_TYPES = {"ThreeDee": "3D", "Plot": "Plot"}
 
@@ -147,19 +188,24 @@ def app_layout(sdk_layout: dict) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--stdout", action="store_true", help="print the layout instead of writing it")
+    parser.add_argument("--fleet", type=number(2, 8, integer=True), default=None, metavar="N",
+                        help=f"the layout of a fleet of N vehicles (/infante_1 ..), written to {FLEET_OUT.name}")
     args = parser.parse_args(argv)
     import json
 
     from infante_sim.params import load_parameters
 
-    sdk = json.loads(build_layout(load_parameters().fin_limit).to_json())
+    if args.fleet is not None:
+        sdk, out = json.loads(build_fleet_layout(args.fleet).to_json()), FLEET_OUT
+    else:
+        sdk, out = json.loads(build_layout(load_parameters().fin_limit).to_json()), OUT
     text = json.dumps(app_layout(sdk), indent=2) + "\n"
     if args.stdout:
         sys.stdout.write(text)
         return 0
-    OUT.parent.mkdir(exist_ok=True)
-    OUT.write_text(text, encoding="utf-8")
-    print(f"wrote {OUT}")
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(text, encoding="utf-8")
+    print(f"wrote {out}")
     return 0
 
 

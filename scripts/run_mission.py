@@ -4,6 +4,7 @@
   run_mission.py --scenario circle_depth --controller both
   run_mission.py --scenario my_scenario.yaml --controller mpc --processes
   run_mission.py --scenario seed_mpc_pulse --controller mpc --mpc-preset seed --rtf 5
+  run_mission.py --fleet lawnmower_three          (a fleet: every vehicle's stack in its namespace)
 
 One run per controller (each its own bag), in lockstep by default (deterministic, as fast
 as the machine allows) or paced at --rtf. All nodes share one process unless --processes,
@@ -144,9 +145,41 @@ def _readable_bag(bag: Path) -> bool:
     return (Path(bag) / "metadata.yaml").is_file()
 
 
+def take_domain(args, domain_probe, run_dir: Path) -> str:
+    """Claim the run's DDS domain (``--domain-id``, ``ROS_DOMAIN_ID``, else a free one): '' or why not.
+
+    When it cannot, ``run_dir`` (still empty) is removed.
+    """
+    from infante_ros.discovery import stack_on
+
+    chosen = args.domain_id is not None or os.environ.get("ROS_DOMAIN_ID", "").strip() != ""
+    try:
+        args.domain_id = domain_probe.result()  # ROS_DOMAIN_ID when given (--domain-id sets it), else a free one
+    except (RuntimeError, ValueError) as exc:
+        run_dir.rmdir()
+        return str(exc)
+    os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    from infante_ros.discovery import adopt_claim, claim_domain, claim_fd, lock_path
+
+    adopted = args.domain_lock_fd is not None and adopt_claim(args.domain_lock_fd, args.domain_id)
+    if chosen and not adopted:  # (a caller that holds the domain has looked at it: a test, another script)
+        if claim_fd(args.domain_id) is None and not claim_domain(args.domain_id):  # another run holds it
+            run_dir.rmdir()
+            return (f"DDS domain {args.domain_id} is taken by another INFANTE run (it holds "
+                    f"{lock_path(args.domain_id)}); choose another --domain-id, or leave it out for a free one")
+        taken = stack_on(args.domain_id)
+        if taken:  # the other run goes on undisturbed: nothing of this one ever joined its domain
+            run_dir.rmdir()
+            return (f"DDS domain {args.domain_id} is taken by another INFANTE run (nodes {taken}); "
+                    "choose another --domain-id, or leave it out for a free one")
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", help="a scenario name (see --list) or a YAML file")
+    parser.add_argument("--fleet", help="a fleet scenario instead (config/fleets: e.g. lawnmower_three, or a YAML "
+                                        "file): every vehicle's stack in its namespace, one bag, the fleet's report")
     parser.add_argument("--controller", choices=["mpc", "gs", "both", "open_loop"], default="both")
     parser.add_argument("--processes", action="store_true", help="one process per node, DDS on loopback")
     parser.add_argument("--rtf", type=number(0.01, 1000.0), default=None,
@@ -207,6 +240,10 @@ def main(argv: list[str] | None = None) -> int:
         for name in list_scenarios():
             print(name)
         return 0
+    if args.fleet:
+        if args.scenario:
+            parser.error("--fleet and --scenario are two kinds of run: give one")
+        return run_fleet_mission(args, stop, live, domain_probe)
     if not args.scenario:
         parser.error("--scenario is required (a name from --list, or a YAML file)")
     try:
@@ -231,28 +268,9 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = make_run_dir(Path(args.out), scenario.name)
     except (OSError, ValueError) as exc:
         return fail(f"--out {args.out}: {exc}")
-    from infante_ros.discovery import stack_on
-
-    chosen = args.domain_id is not None or os.environ.get("ROS_DOMAIN_ID", "").strip() != ""
-    try:
-        args.domain_id = domain_probe.result()  # ROS_DOMAIN_ID when given (--domain-id sets it), else a free one
-    except (RuntimeError, ValueError) as exc:
-        run_dir.rmdir()
-        return fail(str(exc))
-    os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-    from infante_ros.discovery import adopt_claim, claim_domain, claim_fd, lock_path
-
-    adopted = args.domain_lock_fd is not None and adopt_claim(args.domain_lock_fd, args.domain_id)
-    if chosen and not adopted:  # (a caller that holds the domain has looked at it: a test, another script)
-        if claim_fd(args.domain_id) is None and not claim_domain(args.domain_id):  # another run holds it
-            run_dir.rmdir()
-            return fail(f"DDS domain {args.domain_id} is taken by another INFANTE run (it holds "
-                        f"{lock_path(args.domain_id)}); choose another --domain-id, or leave it out for a free one")
-        taken = stack_on(args.domain_id)
-        if taken:  # the other run goes on undisturbed: nothing of this one ever joined its domain
-            run_dir.rmdir()
-            return fail(f"DDS domain {args.domain_id} is taken by another INFANTE run (nodes {taken}); "
-                        "choose another --domain-id, or leave it out for a free one")
+    problem = take_domain(args, domain_probe, run_dir)
+    if problem:
+        return fail(problem)
     if stop["flag"]:  # Ctrl-C or SIGTERM while it got ready: nothing ran
         run_dir.rmdir()
         return fail("interrupted before the first run; nothing was recorded", 130)
@@ -299,6 +317,64 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bag ({name}): {run['bag']}")
     print(f"metrics: {run_dir / 'metrics.json'}")
     return verdict(runs, interrupted=stop["flag"])
+
+
+def run_fleet_mission(args, stop: dict, live: dict | None, domain_probe) -> int:
+    """``--fleet``: the fleet through ROS (infante_missions.fleet_stack), its bag, its report, an honest exit code."""
+    from infante_missions.fleet import FleetConfigError, load_fleet
+    from infante_missions.fleet_report import write_fleet_report
+    from infante_missions.fleet_stack import run_fleet_stacks
+    from infante_missions.verdict import EXIT_FAILED, exit_code
+
+    try:
+        fleet = load_fleet(args.fleet)
+    except (FleetConfigError, OSError, ValueError) as exc:
+        return fail(f"--fleet {args.fleet}: {exc}")
+    if args.duration is not None:
+        fleet = dataclasses.replace(fleet, duration_s=args.duration)
+    if args.processes or args.mpc_preset is not None or args.compare_laws:
+        return fail("--fleet runs every vehicle in this process with its fleet's controller: --processes, "
+                    "--mpc-preset and --compare-laws are for --scenario")
+    try:
+        run_dir = make_run_dir(Path(args.out), fleet.name)
+    except (OSError, ValueError) as exc:
+        return fail(f"--out {args.out}: {exc}")
+    problem = take_domain(args, domain_probe, run_dir)
+    if problem:
+        return fail(problem)
+    if stop["flag"]:
+        run_dir.rmdir()
+        return fail("interrupted before the run; nothing was recorded", 130)
+    bag = safe_child(run_dir, "bag")
+    print(f"flying {fleet.name}: {len(fleet.vehicles)} vehicles (/infante_1 .. /infante_{len(fleet.vehicles)}), "
+          f"{fleet.duration_s:g} s of sim time (DDS domain {args.domain_id})", flush=True)
+    bar, update = _progress(fleet.duration_s, fleet.name)
+    try:
+        result = run_fleet_stacks(fleet, bag, domain_id=args.domain_id, rtf=args.rtf,
+                                  should_stop=lambda: stop["flag"], progress=update, live=live)
+    except (RuntimeError, OSError, InfanteError) as exc:
+        bar.close()
+        print(f"run_mission.py: {fleet.name}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    bar.close()
+    if not _readable_bag(bag):
+        print("run_mission.py: nothing was recorded", file=sys.stderr)
+        return 130 if stop["flag"] else 3
+    try:
+        report = write_fleet_report(fleet, result, bag, run_dir)
+    except OSError as exc:
+        return fail(f"writing the report in {run_dir}: {exc}")
+    print()
+    print(report["table"])
+    print()
+    print(f"report:  {report['report']}")
+    print(f"bag:     {bag}")
+    print(f"metrics: {run_dir / 'metrics.json'}")
+    for namespace, why in result.lost.items():
+        print(f"run_mission.py: {namespace} lost: {why}", file=sys.stderr)
+    if result.stop_reason and not result.lost:
+        print(f"run_mission.py: {fleet.name}: {result.stop_reason}", file=sys.stderr)
+    return exit_code(result.completed, None, stop["flag"])
 
 
 def verdict(runs: dict, interrupted: bool) -> int:

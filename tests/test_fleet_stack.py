@@ -3,13 +3,23 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import subprocess
+import sys
+import threading
+from pathlib import Path
 
 import numpy as np
+import yaml
+from conftest import claim_args
+from test_recorder import rosbags_counts
 
 from infante_bag.bag_diff import diff_bags
 from infante_bag.bag_reader import load_series, read_messages, summary
 from infante_missions.fleet import load_fleet
 from infante_missions.fleet_stack import run_fleet_stacks
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def _fleet(duration_s: float = 30.0):
@@ -101,3 +111,68 @@ def test_three_stacks_close_up_their_formation_over_the_lossy_channel(ros, tmp_p
     north = [n for n, _ in ends]
     east = sorted(e for _, e in ends)
     assert np.ptp(north) < 2.0 and abs(east[1] - east[0] - 50.0) < 3.0 and abs(east[2] - east[1] - 50.0) < 3.0, ends
+
+
+def _run_mission(domain_id: int, *args, timeout: float = 600) -> subprocess.CompletedProcess:
+    """run_mission.py on this worker's domain, handed the worker's claim on it (conftest.claim_args)."""
+    extra, fds = claim_args(domain_id)
+    return subprocess.run([sys.executable, str(REPO / "scripts" / "run_mission.py"), *map(str, args), *extra],
+                          capture_output=True, text=True, timeout=timeout, pass_fds=fds)
+
+
+def test_run_mission_flies_a_fleet_into_one_bag_foreign_readers_decode_and_a_report(domain_id, tmp_path):
+    done = _run_mission(domain_id, "--fleet", "lawnmower_three", "--duration", "30", "--out", tmp_path)
+    assert done.returncode == 0, done.stderr
+    (run,) = list(tmp_path.iterdir())
+    page = (run / "report.html").read_text(encoding="utf-8")
+    for figure in ("fleet_track", "coordination_error", "gamma_speed", "fleet_depth"):
+        assert f'id="{figure}"' in page and (run / "figures" / f"{figure}.png").is_file()
+    assert "Messages per vehicle" in page and "/infante_3" in page
+    metrics = json.loads((run / "metrics.json").read_text())
+    # a 4 s frame shared out: slots at 0, 1.33 and 2.67 s, then every 4 s, before 30 s: 8, 8 and 7
+    assert metrics["completed"] and metrics["messages"]["sent"] == [8, 8, 7]
+    counts = rosbags_counts(run / "bag")  # a foreign reader decodes every message, the fleet's own types too
+    assert counts["/infante_3/odometry"] == 3001 and counts["/infante_2/coordination/in"] > 0
+    assert counts["/infante_1/formation_speed"] == 301
+
+
+def test_run_mission_says_a_vehicle_lost_and_exits_failed(domain_id, tmp_path):
+    from infante_missions.verdict import EXIT_FAILED
+
+    doc = yaml.safe_load((REPO / "ros2_ws/src/infante_missions/config/fleets/lawnmower_three.yaml").read_text())
+    doc.update(duration_s=20.0, lose={1: 10.0})
+    (tmp_path / "lossy.yaml").write_text(yaml.safe_dump(doc))
+    done = _run_mission(domain_id, "--fleet", tmp_path / "lossy.yaml", "--out", tmp_path / "out")
+    assert done.returncode == EXIT_FAILED, (done.returncode, done.stderr)
+    assert "/infante_2 lost: lost on purpose at sim time 10.00 s" in done.stderr and "Traceback" not in done.stderr
+    (run,) = list((tmp_path / "out").iterdir())
+    assert "/infante_2 lost" in (run / "report.html").read_text(encoding="utf-8")
+
+
+def test_the_fleet_layout_is_the_generated_one_and_names_the_fleet_bags_fields(ros, tmp_path):
+    generated = subprocess.run([sys.executable, str(REPO / "scripts" / "foxglove_layout.py"), "--fleet", "3",
+                                "--stdout"], capture_output=True, text=True, check=True).stdout
+    assert json.loads(generated) == json.loads((REPO / "foxglove" / "fleet.json").read_text())
+    assert run_fleet_stacks(_fleet(5.0), tmp_path / "bag", domain_id=ros.domain_id).completed
+    in_bag = {t["topic"] for t in summary(tmp_path / "bag")["topics"] if t["count"]}
+    layout = json.loads(generated)
+    plotted = [p["value"] for c in layout["configById"].values() for p in c.get("paths", [])]
+    assert len(plotted) == 12 and all(p.split(".")[0] in in_bag for p in plotted), sorted(set(plotted))
+    scene = next(c for pid, c in layout["configById"].items() if pid.startswith("3D!"))
+    assert scene["fixedFrame"] == "map" and all(t in in_bag for t in scene["topics"])
+
+
+def test_a_paced_fleet_is_served_live_every_vehicle_on_its_topics(ros):
+    from test_viewers import _free_port, _late_client
+
+    port, got, started = _free_port(), {}, threading.Event()
+    wanted = ["/infante_1/odometry", "/infante_3/odometry", "/infante_2/formation_speed"]
+    client = threading.Thread(target=lambda: (started.wait(60), _late_client(port, wanted, got, 2.0)), daemon=True)
+    client.start()
+    result = run_fleet_stacks(_fleet(10.0), None, domain_id=ros.domain_id, rtf=2.0,
+                              progress=lambda t: started.set() if t >= 2.0 else None,
+                              live={"port": port, "host": "127.0.0.1"})
+    client.join(30)
+    assert result.completed and "error" not in got, (result.stop_reason, got.get("error"))
+    assert all(got["counts"].get(t, 0) > 10 for t in wanted), got["counts"]
+    assert result.wall_time_s > 4.0  # paced at 2x real time: 10 s of sim time took about 5 s

@@ -80,8 +80,15 @@ class LiveViewNode(Node):
             raise InputError(f"parameter 'topics': {unknown} are not stack topics "
                              f"(known: {sorted(stack_topics.BY_NAME)})")
         specs = [stack_topics.BY_NAME[t] for t in wanted] if wanted else list(stack_topics.STACK_TOPICS)
-        vehicle = vehicle_of(self)  # in a vehicle's namespace (/infante_1): that vehicle's topics
-        specs = [dataclasses.replace(spec, name=stack_topics.resolve(spec.name, vehicle)) for spec in specs]
+        # in a vehicle's namespace (/infante_1): that vehicle's topics; a fleet's view (parameter vehicles): every one's
+        self.declare_parameter("vehicles", [""], string_list(
+            "a fleet's vehicles whose topics to serve ([''] = this node's own: its namespace's)"))
+        vehicles = [v for v in self.get_parameter("vehicles").value if v] or [vehicle_of(self)]
+        for v in vehicles:
+            if stack_topics.vehicle_of(v) != v:
+                raise InputError(f"parameter 'vehicles': {v!r} is not a vehicle namespace (like /infante_1)")
+        resolved = {stack_topics.resolve(spec.name, v): spec for v in vehicles for spec in specs}
+        specs = [dataclasses.replace(spec, name=name) for name, spec in resolved.items()]
         self.context_ = foxglove.Context()
         host = self.get_parameter("host").value
         try:

@@ -96,11 +96,15 @@ def vehicle_scenario(fleet: FleetScenario, k: int):
 
 
 def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | None = None,
-                     stall_s: float = STALL_S, timeout_s: float | None = None) -> FleetResult:
+                     stall_s: float = STALL_S, timeout_s: float | None = None, rtf: float | None = None,
+                     should_stop=None, progress=None, live: dict | None = None) -> FleetResult:
     """Fly ``fleet`` through ROS, every vehicle's stack in its namespace (see the module docstring).
 
     The bag (``bag``, None for none) holds every vehicle's topics; a vehicle lost (out of its
-    envelope, its simulation diverged) is reported in ``lost`` and the others fly on.
+    envelope, its simulation diverged) is reported in ``lost`` and the others fly on. Lockstep by
+    default (as fast as the machine allows, the same run every time), or paced at ``rtf`` (sim
+    seconds per wall second); ``should_stop()`` ends it early, ``progress(t)`` hears the fleet's sim
+    time about every second of it, ``live`` ({"port", "host"}) serves every vehicle to Foxglove.
     """
     from rclpy.experimental import EventsExecutor
 
@@ -111,6 +115,7 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
     spinner = EventsExecutor(context=context)
     nodes: list = []
     recorder = None
+    paced = {"mode": "paced", "real_time_factor": float(rtf)} if rtf is not None else {}
     try:
         clock = FleetClockNode(context=context)  # the fleet's one /clock
         nodes.append(clock)
@@ -123,7 +128,7 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
             scenario = vehicle_scenario(fleet, k)
             v = fleet.vehicles[k]
             vehicle_nodes = make_nodes(scenario, fleet.controller, None, context,
-                                       sim_overrides={"initial_north_m": float(v.north_m),
+                                       sim_overrides={**paced, "initial_north_m": float(v.north_m),
                                                       "initial_east_m": float(v.east_m),
                                                       "wait_for_subscribers": 2 + (bag is not None),
                                                       "lost_at_s": float(fleet.lose.get(k, 0.0))},
@@ -152,13 +157,21 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
             recorder = RecorderNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]
                                     + _overrides(plan))
             nodes.append(recorder)
+        if live is not None:
+            from infante_bag.live_view import LiveViewNode
+
+            names = run_topics(vehicle_scenario(fleet, 0), fleet.controller) + [
+                spec.name for spec in (topics.COORDINATION_OUT, topics.COORDINATION_IN, topics.FORMATION_SPEED)]
+            nodes.append(LiveViewNode(context=context, parameter_overrides=_overrides({
+                "use_sim_time": True, "topics": names, "host": live["host"], "port": live["port"],
+                "vehicles": [vehicle_namespace(k) for k in range(n)]})))
         share_sim_clock(nodes)
         for node in nodes:
             spinner.add_node(node)
 
         chunks = WallChunkSpinner(spinner, sims[0], SPIN_CHUNK_S)
         deadline = time.monotonic() + timeout_s if timeout_s else math.inf
-        progress_at, progress_time, stop_reason = time.monotonic(), -1.0, ""
+        progress_at, progress_time, stop_reason, last_report = time.monotonic(), -1.0, "", 0.0
         wall_start = time.perf_counter()
         with long_lived_frozen():
             while not all(s.finished for s in sims):
@@ -180,7 +193,13 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
                 if recorder is not None and recorder.failure:
                     stop_reason = f"the recorder stopped: {recorder.failure}"
                     break
+                if should_stop is not None and should_stop():
+                    stop_reason = f"stopped on request at sim time {fleet_time:.2f} s"
+                    break
                 chunks.spin_chunk()
+                if progress is not None and fleet_time - last_report >= 1.0:
+                    last_report = fleet_time
+                    progress(fleet_time)
         wall = time.perf_counter() - wall_start
         chunks.close()
         end = time.monotonic() + 0.5
@@ -195,6 +214,9 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
     finally:
         if recorder is not None:
             recorder.close()
+        for node in nodes:
+            if hasattr(node, "close") and node is not recorder:  # the live view stops serving
+                node.close()
         spinner.shutdown()
         for node in nodes:
             node.destroy_node()

@@ -558,7 +558,11 @@ class SimNode(Node):
 
     def _on_paced_timer(self) -> None:
         if self.started and not self.finished and not self.diverged and not self.first_command_pending:
+            if self.fleet is not None and self.fleet.behind(self):
+                return  # a fleet's member keeps to the fleet's time: it waits for the one behind
             self._step_once()
+            if self.fleet is not None:
+                self.fleet.moved()
 
     def _start(self) -> None:
         self.started = True
