@@ -75,15 +75,19 @@ def one_ros(job: dict) -> dict:
     work = Path(tempfile.mkdtemp(prefix="formation_ros_"))
     try:
         domain = pick_domain()
-        if job.get("single"):  # the first vehicle's stack alone, as a single-vehicle run flies it
-            result = run_in_process(vehicle_scenario(scenario, 0), scenario.controller, work / "bag",
-                                    domain_id=domain)
-            return dict(job, rtf=result.real_time_factor, completed=result.completed,
-                        dropped=sum(1 for c in result.recorded.values() if c == 0))
-        result = run_fleet_stacks(scenario, work / "bag", domain_id=domain)
+        singles = []
+        if job.get("section") == "ros_scale":  # one vehicle's stack alone before and after the fleet: the same load
+            for name in ("single_a", "single_b") if job.get("sandwich") else ():
+                single = run_in_process(vehicle_scenario(scenario, 0), scenario.controller, work / name,
+                                        domain_id=domain)
+                singles.append(single.real_time_factor)
+                if name == "single_a":
+                    result = run_fleet_stacks(scenario, work / "bag", domain_id=domain)
+        else:
+            result = run_fleet_stacks(scenario, work / "bag", domain_id=domain)
         steps = int(round(scenario.duration_s / 0.01)) + 1
         dropped = {t: c for t, c in result.recorded.items() if t.endswith("/odometry") and c != steps}
-        row = dict(job, rtf=result.real_time_factor, completed=result.completed, lost=result.lost,
+        row = dict(job, rtf=result.real_time_factor, single_rtf=singles, completed=result.completed, lost=result.lost,
                    stop_reason=result.stop_reason, messages=result.messages, vehicles=len(scenario.vehicles),
                    sim_s=scenario.duration_s, dropped_odometry=dropped)
         if job.get("section") != "ros_scale":
@@ -148,8 +152,7 @@ def jobs_of(section: str, runs: int, seed: int) -> list[dict]:
         return [{"section": section, "lose_at": 200.0, "changes": {"graph": "complete", "lose": {2: 200.0}}}]
     if section == "ros_scale":
         formation = {"kind": "parallel_lawnmower", "n": 8, "spacing_m": 50.0, "along_spread_m": 30.0}
-        return [{"section": section, "single": True, "formation": formation, "changes": {"duration_s": 60.0}},
-                {"section": section, "formation": formation, "changes": {"duration_s": 60.0}}]
+        return [{"section": section, "sandwich": True, "formation": formation, "changes": {"duration_s": 60.0}}]
     if section == "campaign":
         import numpy as np
 
@@ -219,13 +222,14 @@ def goals_of(section: str, rows: list[dict], periodic: dict | None) -> list[tupl
                     f"{r['survivors_error_max_m']:.3f}", f"<= 1, the loss reported, the run not completed "
                     f"({r['stop_reason']})", ok))
     elif section == "ros_scale":
-        single = next(r for r in rows if r.get("single"))
-        fleet = next(r for r in rows if not r.get("single"))
-        ratio = fleet["rtf"] / single["rtf"]
+        fleet = rows[0]
+        single = sum(fleet["single_rtf"]) / len(fleet["single_rtf"])
+        ratio = fleet["rtf"] / single
         ok = ratio >= 0.1 and not fleet["dropped_odometry"] and fleet["completed"]
-        out.append(("through ROS: 8 vehicles with the recorder against 1 vehicle's stack (same run): RTF ratio",
-                    f"{ratio:.3f}", f">= 0.1 (RTF {fleet['rtf']:.1f} against {single['rtf']:.1f}), no message "
-                    f"dropped ({len(fleet['dropped_odometry'])} odometry topics short)", ok))
+        out.append(("through ROS: 8 vehicles with the recorder against 1 vehicle's stack (before and after it, "
+                    "one worker): RTF ratio", f"{ratio:.3f}", f">= 0.1 (RTF {fleet['rtf']:.1f} against "
+                    f"{single:.1f}: {', '.join(f'{x:.1f}' for x in fleet['single_rtf'])}), no message dropped "
+                    f"({len(fleet['dropped_odometry'])} odometry topics short)", ok))
     elif section == "campaign":
         from infante_missions.monte_carlo import wilson_interval as wilson
 

@@ -22,7 +22,6 @@ is the simulator's, not the wall.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 
 from infante_core.errors import InputError
@@ -35,7 +34,7 @@ from infante_ros import topics as stack_topics
 from infante_ros.parameters import guard_parameters, int_range, string_list, text
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
-from infante_ros.vehicle import vehicle_of
+from infante_ros.vehicle import vehicle_of, vehicles_specs
 
 DEFAULT_PORT = 8765
 #: Sim time between two time broadcasts to the clients [ns] (the /clock is 100 Hz).
@@ -83,12 +82,7 @@ class LiveViewNode(Node):
         # in a vehicle's namespace (/infante_1): that vehicle's topics; a fleet's view (parameter vehicles): every one's
         self.declare_parameter("vehicles", [""], string_list(
             "a fleet's vehicles whose topics to serve ([''] = this node's own: its namespace's)"))
-        vehicles = [v for v in self.get_parameter("vehicles").value if v] or [vehicle_of(self)]
-        for v in vehicles:
-            if stack_topics.vehicle_of(v) != v:
-                raise InputError(f"parameter 'vehicles': {v!r} is not a vehicle namespace (like /infante_1)")
-        resolved = {stack_topics.resolve(spec.name, v): spec for v in vehicles for spec in specs}
-        specs = [dataclasses.replace(spec, name=name) for name, spec in resolved.items()]
+        specs = vehicles_specs(specs, list(self.get_parameter("vehicles").value), vehicle_of(self))
         self.context_ = foxglove.Context()
         host = self.get_parameter("host").value
         try:

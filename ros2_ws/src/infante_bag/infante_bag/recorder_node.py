@@ -22,7 +22,6 @@ stretch the bag's duration.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import importlib
 import struct
@@ -42,7 +41,7 @@ from infante_ros.parameters import flag, float_range, guard_parameters, int_rang
 from infante_ros.qos import qos_from_spec
 from infante_ros.spin import spin_node
 from infante_ros.topics import TopicSpec
-from infante_ros.vehicle import vehicle_of
+from infante_ros.vehicle import vehicle_of, vehicles_specs
 
 EXCLUDED = ("/rosout", "/parameter_events")
 _LITTLE_TIME = struct.Struct("<iI")  # builtin_interfaces/Time
@@ -117,12 +116,7 @@ class RecorderNode(Node):
         self._others = [t for t in wanted if t not in stack_topics.BY_NAME]
         # a recorder in a vehicle's namespace (/infante_1) records that vehicle's topics (/infante_1/...); a
         # fleet's recorder (parameter vehicles) every vehicle's, the shared ones (/clock, /tf) once
-        vehicles = [v for v in self.get_parameter("vehicles").value if v] or [vehicle_of(self)]
-        for v in vehicles:
-            if stack_topics.vehicle_of(v) != v:
-                raise InputError(f"parameter 'vehicles': {v!r} is not a vehicle namespace (like /infante_1)")
-        resolved = {stack_topics.resolve(spec.name, v): spec for v in vehicles for spec in specs}
-        specs = [dataclasses.replace(spec, name=name) for name, spec in resolved.items()]
+        specs = vehicles_specs(specs, list(self.get_parameter("vehicles").value), vehicle_of(self))
         for spec in specs:
             self._subscribe(spec)
         if self._others or self.discover_others:
