@@ -80,7 +80,7 @@ def fleet_figures(fleet: FleetScenario, bag: Path, series: dict, metrics: dict) 
 
 
 def write_fleet_report(fleet: FleetScenario, result, bag: Path, out_dir: Path) -> dict:
-    """report.html, figures/*.png and metrics.json of a fleet run in ``out_dir``; returns their paths and the table."""
+    """``report.html``, ``figures/*.png`` and ``metrics.json`` of a fleet run in ``out_dir``; their paths, the table."""
     from infante_missions.fleet_stack import fleet_series_from_bag
 
     series = fleet_series_from_bag(fleet, bag)
