@@ -419,6 +419,23 @@ MUTANTS = (
            "if not isinstance(files, list) or not files or not all(isinstance(f, str) and f for f in files):",
            "if not files:",
            ("tests/test_damaged_bags.py::test_an_unreadable_metadata_yaml_falls_back_to_the_mcap_with_a_warning",)),
+    Mutant("fleet lockstep: no barrier (each vehicle's simulator runs on its own)",
+           "infante_sim/infante_sim/fleet_lockstep.py",
+           "return any(m.sim.time < t - 1e-9 for m in self.live() if m is not member)", "return False",
+           ("tests/test_fleet_stack.py::test_three_namespaced_stacks_fly_in_lockstep_on_one_clock_into_one_bag",
+            "tests/test_fleet_stack.py::test_a_fleet_run_repeats_to_the_bit")),
+    Mutant("fleet: the guidance ignores the formation's speed",
+           "infante_control/infante_control/nodes/guidance_node.py",
+           "        self.core.speed_override_mps = self.formation_speed_mps\n",
+           "        pass\n",
+           ("tests/test_fleet_stack.py::test_three_stacks_close_up_their_formation_over_the_lossy_channel",)),
+    Mutant("fleet: the channel delivers nothing", "infante_sim/infante_sim/fleet_lockstep.py",
+           "                    self.members[receiver].deliver_coordination(message, self.clock_s)",
+           "                    pass",
+           ("tests/test_fleet_stack.py::test_three_stacks_close_up_their_formation_over_the_lossy_channel",)),
+    Mutant("fleet: a lost vehicle does not fail the run", "infante_missions/infante_missions/fleet_stack.py",
+           "completed=not (stop_reason or lost)", "completed=not stop_reason",
+           ("tests/test_fleet_stack.py::test_a_vehicle_lost_mid_mission_is_reported_and_the_others_fly_on",)),
 )
 
 
