@@ -422,8 +422,8 @@ MUTANTS = (
     Mutant("fleet lockstep: no barrier (each vehicle's simulator runs on its own)",
            "infante_sim/infante_sim/fleet_lockstep.py",
            "return any(m.sim.time < t - 1e-9 for m in self.live() if m is not member)", "return False",
-           ("tests/test_fleet_stack.py::test_three_namespaced_stacks_fly_in_lockstep_on_one_clock_into_one_bag",
-            "tests/test_fleet_stack.py::test_a_fleet_run_repeats_to_the_bit")),
+           ("tests/test_fleet_lockstep.py::test_a_member_ahead_waits_for_the_one_behind_and_the_clock_is_the_"
+            "furthest_behind",)),
     Mutant("fleet: the guidance ignores the formation's speed",
            "infante_control/infante_control/nodes/guidance_node.py",
            "        self.core.speed_override_mps = self.formation_speed_mps\n",

@@ -43,7 +43,8 @@ class FleetLockstep:
 
     def send(self, member, message) -> None:
         """``member``'s modem sends ``message`` (its ``stamp_s`` the send time [s]) to its listeners."""
-        if self.channel is not None:
+        if self.channel is not None and not member.finished:  # a lost vehicle's modem is silent
+            self.channel.silenced.update(k for k, m in enumerate(self.members) if m.finished)
             self.channel.send(self.members.index(member), message, message.stamp_s)
 
     def join(self, member) -> None:
