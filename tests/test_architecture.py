@@ -25,7 +25,7 @@ ROS_MODULES = ("infante_ros.conversions", "infante_ros.cdr_templates", "infante_
                "infante_ros.publisher_guard",
                "infante_bag.live_view",
                "infante_ros.discovery", "infante_sim.sim_node", "infante_control.nodes.", "infante_bag.recorder_node",
-               "infante_missions.stack", "infante_nav.nav_node")
+               "infante_missions.stack", "infante_missions.fleet_stack", "infante_nav.nav_node")
 ROS_IMPORTS = ("rclpy", "rcl_interfaces", "nav_msgs", "std_msgs", "geometry_msgs", "rosgraph_msgs",
                "builtin_interfaces", "infante_msgs", "std_srvs", "visualization_msgs", "tf2_msgs", "sensor_msgs")
 DESIGN_TOOLS = ("cvxpy", "clarabel", "control", "slycot")
