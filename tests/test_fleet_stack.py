@@ -176,3 +176,29 @@ def test_a_paced_fleet_is_served_live_every_vehicle_on_its_topics(ros):
     assert result.completed and "error" not in got, (result.stop_reason, got.get("error"))
     assert all(got["counts"].get(t, 0) > 10 for t in wanted), got["counts"]
     assert result.wall_time_s > 4.0  # paced at 2x real time: 10 s of sim time took about 5 s
+
+
+def test_a_signal_ends_a_fleet_run_with_its_bag_finished_and_the_report_of_what_ran(domain_id, tmp_path):
+    import signal
+    import time
+
+    extra, fds = claim_args(domain_id)
+    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "run_mission.py"), "--fleet", "lawnmower_three",
+                             "--out", str(tmp_path), *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, pass_fds=fds)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not list(tmp_path.glob("*/bag/*.mcap")):
+            time.sleep(0.2)
+        time.sleep(3.0)  # a few seconds of flight
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, (proc.returncode, err)
+    assert "Traceback" not in err
+    (run,) = list(tmp_path.iterdir())
+    assert "stopped on request" in (run / "report.html").read_text(encoding="utf-8")
+    counts = rosbags_counts(run / "bag")  # finished: a foreign reader takes it whole
+    first, last = counts["/infante_1/odometry"], counts["/infante_3/odometry"]
+    assert first > 100 and abs(first - last) <= 10, (first, last)  # stopped together: one command period apart at most
