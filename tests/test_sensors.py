@@ -127,3 +127,48 @@ def test_each_sensor_is_reproducible_from_its_seed():
     assert np.array_equal(a.measure(0.0, v, 10.0), b.measure(0.0, v, 10.0))
     other = DvlModel(S.dvl, seed=10).measure(0.0, v, 10.0)
     assert not np.array_equal(other, DvlModel(S.dvl, seed=9).measure(0.0, v, 10.0))
+
+
+def test_the_dvl_error_models_are_off_by_default_and_each_enters_as_a_real_unit_makes_it():
+    import dataclasses
+    import math
+
+    from infante_sim.sensors import DvlModel, load_sensor_parameters
+
+    base = load_sensor_parameters().dvl
+    assert not base.errors_on()
+    v, omega = np.array([2.0, 0.1, -0.05]), np.array([0.0, 0.02, 0.1])
+
+    def reading(**errors):
+        return DvlModel(dataclasses.replace(base, **errors)).error_model(v, omega)
+
+    assert np.allclose(reading(), v)  # off: the velocity itself
+    assert np.allclose(reading(scale_factor=0.003), 1.003 * v)
+    yawed = reading(misalignment_yaw=math.radians(0.5))  # the DVL's x turned 0.5 deg to starboard
+    c, s = math.cos(math.radians(0.5)), math.sin(math.radians(0.5))
+    assert np.allclose(yawed, [c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
+    assert np.isclose(np.linalg.norm(yawed), np.linalg.norm(v))  # a rotation: the speed kept
+    arm = reading(lever_arm_x=1.0, lever_arm_z=0.3)  # the transducer 1 m forward, 0.3 m down
+    assert np.allclose(arm, v + np.cross(omega, [1.0, 0.0, 0.3]))
+    assert np.allclose(reading(sound_speed_error=5.0), v * 1505.0 / 1500.0)  # set for 1505 in water of 1500
+    pitched = reading(misalignment_pitch=math.radians(1.0))
+    assert pitched[2] > v[2] + 0.03  # nose-up mounting: forward speed leaks into the DVL's down axis
+
+
+def test_a_sensors_file_without_the_error_entries_loads_them_off_and_a_bad_one_is_named(tmp_path):
+    import yaml
+
+    from infante_sim.sensors import SensorConfigError, default_sensors_file, load_sensor_parameters
+
+    doc = yaml.safe_load(default_sensors_file().read_text())
+    for name in ("scale_factor", "misalignment_yaw", "lever_arm_x", "sound_speed_error", "sound_speed"):
+        doc["sensors"]["dvl"].pop(name)
+    (tmp_path / "old.yaml").write_text(yaml.safe_dump(doc))
+    assert not load_sensor_parameters(tmp_path / "old.yaml").dvl.errors_on()
+    doc["sensors"]["dvl"]["misalignment_roll"]["value"] = -0.01  # signed: accepted
+    (tmp_path / "signed.yaml").write_text(yaml.safe_dump(doc))
+    assert load_sensor_parameters(tmp_path / "signed.yaml").dvl.misalignment_roll == -0.01
+    doc["sensors"]["dvl"]["misalignment_roll"]["value"] = float("nan")
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(SensorConfigError, match="sensors.dvl.misalignment_roll"):
+        load_sensor_parameters(tmp_path / "bad.yaml")

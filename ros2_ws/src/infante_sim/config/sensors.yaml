@@ -26,6 +26,21 @@ sensors:
     scale_noise:                 {value: 3.0e-3, unit: "-",         source: datasheet_class}  # 0.3 % of speed
     offset_noise:                {value: 2.0e-3, unit: m/s,         source: datasheet_class}  # +/- 2 mm/s
     bottom_lock_range:           {value: 90.0,   unit: m,           source: datasheet_class}  # a 600 kHz unit's altitude limit
+    # The errors a DVL-aided INS calibrates out, off here (the seed's cases and the truth-fed scenarios fly
+    # without them). A calibrated unit is left with a scale-factor SD under 0.1 % and a misalignment SD
+    # under 0.1 deg (Exail's calibration thresholds); before calibration, a mounting is off by tenths of a
+    # degree to a degree and the scale by tenths of a percent (Tang et al., Sensors 13, 2013; Troni and
+    # Whitcomb, J. Field Robotics 32, 2015). Sound speed: a unit set for 1500 m/s in water of 1495 m/s
+    # reads 0.33 % fast.
+    scale_factor:                {value: 0.0,    unit: "-",         source: datasheet_class}  # (1 + k) v
+    misalignment_roll:           {value: 0.0,    unit: rad,         source: datasheet_class}  # DVL axes in the body's
+    misalignment_pitch:          {value: 0.0,    unit: rad,         source: datasheet_class}
+    misalignment_yaw:            {value: 0.0,    unit: rad,         source: datasheet_class}
+    lever_arm_x:                 {value: 0.0,    unit: m,           source: assumption}       # origin -> transducer, FRD
+    lever_arm_y:                 {value: 0.0,    unit: m,           source: assumption}
+    lever_arm_z:                 {value: 0.0,    unit: m,           source: assumption}
+    sound_speed_error:           {value: 0.0,    unit: m/s,         source: assumption}       # assumed less the water's
+    sound_speed:                 {value: 1500.0, unit: m/s,         source: assumption}       # the water's
   pressure:
     rate_hz:                     {value: 10.0,   unit: Hz,          source: assumption}
     full_scale:                  {value: 7.0e+6, unit: Pa,          source: assumption}       # 700 m of water, above the 500 m rating

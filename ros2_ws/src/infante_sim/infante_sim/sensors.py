@@ -65,12 +65,32 @@ class AhrsParameters:
 
 @dataclasses.dataclass(frozen=True)
 class DvlParameters:
-    """Rate [Hz], noise as a fraction of speed and an offset [m/s], bottom-lock altitude [m]."""
+    """Rate [Hz], noise as a fraction of speed and an offset [m/s], bottom-lock altitude [m], and the errors.
+
+    The errors are those a real unit's calibration estimates, off by default (as the seed's cases need
+    them): a scale factor [-], the misalignment to the IMU (roll, pitch, yaw of the DVL's axes in the
+    body's [rad]), the lever arm from the origin to the transducer (body FRD [m]), and the sound speed
+    the transducer assumes less the water's (``sound_speed_error``, [m/s]; ``sound_speed`` the water's).
+    """
 
     rate_hz: float
     scale_noise: float
     offset_noise: float
     bottom_lock_range: float
+    scale_factor: float = 0.0
+    misalignment_roll: float = 0.0
+    misalignment_pitch: float = 0.0
+    misalignment_yaw: float = 0.0
+    lever_arm_x: float = 0.0
+    lever_arm_y: float = 0.0
+    lever_arm_z: float = 0.0
+    sound_speed_error: float = 0.0
+    sound_speed: float = 1500.0
+
+    def errors_on(self) -> bool:
+        """Whether any error beyond the noise is configured."""
+        return any((self.scale_factor, self.misalignment_roll, self.misalignment_pitch, self.misalignment_yaw,
+                    self.lever_arm_x, self.lever_arm_y, self.lever_arm_z, self.sound_speed_error))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,7 +134,8 @@ class SensorParameters:
 _SECTIONS = {"imu": ImuParameters, "ahrs": AhrsParameters, "dvl": DvlParameters, "pressure": PressureParameters,
              "gnss": GnssParameters}
 #: Entries that may be negative (the GNSS datum); every other one must be >= 0, and rates > 0.
-_SIGNED = {"datum_latitude", "datum_longitude"}
+_SIGNED = {"datum_latitude", "datum_longitude", "scale_factor", "misalignment_roll", "misalignment_pitch",
+           "misalignment_yaw", "lever_arm_x", "lever_arm_y", "lever_arm_z", "sound_speed_error"}
 
 
 def default_sensors_file() -> Path:
@@ -153,9 +174,12 @@ def sensor_parameters_from_document(document: Any, origin: str = "<document>") -
         if extra:
             raise SensorConfigError(f"{origin}: sensors.{section}: unknown entr(ies) {extra} (known: {names})")
         values = {}
+        optional = {f.name for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
         for name in names:
             where = f"{origin}: sensors.{section}.{name}"
             entry = entries.get(name)
+            if entry is None and name in optional:  # an error model left out: off (its default)
+                continue
             if not isinstance(entry, dict) or not {"value", "unit", "source"} <= set(entry):
                 raise SensorConfigError(f"{where} needs value, unit and source, got {entry!r}")
             value = entry["value"]
@@ -229,6 +253,9 @@ class DvlModel:
 
     def __init__(self, params: DvlParameters, seed: int = 0, dropouts: tuple[tuple[float, float], ...] = ()):
         self.p = params
+        if not params.sound_speed > 0.0 or not params.sound_speed + params.sound_speed_error > 0.0:
+            raise SensorConfigError(f"sensors.dvl.sound_speed = {params.sound_speed!r} m/s (with sound_speed_error "
+                                    f"{params.sound_speed_error!r}) must leave both sound speeds > 0")
         self.rng = np.random.default_rng(seed)
         self.dropouts = tuple((float(a), float(b)) for a, b in dropouts)
         for a, b in self.dropouts:
@@ -245,12 +272,38 @@ class DvlModel:
         speed = float(np.linalg.norm(velocity_body))
         return math.hypot(self.p.scale_noise * speed, self.p.offset_noise)
 
-    def measure(self, t: float, velocity_body: np.ndarray, altitude_m: float) -> np.ndarray | None:
-        """The velocity over the bottom [m/s] (body FRD), or None without bottom lock."""
+    def measure(self, t: float, velocity_body: np.ndarray, altitude_m: float,
+                angular_rate_body: np.ndarray | None = None) -> np.ndarray | None:
+        """The velocity over the bottom [m/s] (body FRD), or None without bottom lock.
+
+        With the error models on (:meth:`DvlParameters.errors_on`): the transducer's velocity (the
+        origin's plus the angular rate [rad/s] times the lever arm) in the DVL's misaligned axes,
+        scaled by (1 + scale factor) and by the sound speed the unit assumes over the water's
+        (a Doppler velocity is proportional to the sound speed), then reported as if its axes were
+        the body's (as an uncalibrated unit is).
+        """
         if not self.has_lock(t, altitude_m):
             return None
         v = np.asarray(velocity_body, dtype=float)
+        if self.p.errors_on():
+            v = self.error_model(v, angular_rate_body)
         return v + self.rng.normal(0.0, self.sigma(v), 3)
+
+    def error_model(self, velocity_body: np.ndarray, angular_rate_body: np.ndarray | None = None) -> np.ndarray:
+        """The reading's systematic part: the true body velocity [m/s] through the unit's errors (no noise)."""
+        p = self.p
+        v = np.asarray(velocity_body, dtype=float)
+        if angular_rate_body is not None:
+            v = v + np.cross(np.asarray(angular_rate_body, dtype=float), (p.lever_arm_x, p.lever_arm_y, p.lever_arm_z))
+        cr, sr = math.cos(p.misalignment_roll), math.sin(p.misalignment_roll)
+        cp, sp = math.cos(p.misalignment_pitch), math.sin(p.misalignment_pitch)
+        cy, sy = math.cos(p.misalignment_yaw), math.sin(p.misalignment_yaw)
+        # the DVL's axes are the body's turned by (roll, pitch, yaw), ZYX: a vector's DVL components are R^T v
+        rotation = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                             [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                             [-sp, cp * sr, cp * cr]])
+        sound = (p.sound_speed + p.sound_speed_error) / p.sound_speed  # the unit's assumed over the water's
+        return (1.0 + p.scale_factor) * sound * (rotation.T @ v)
 
 
 class PressureModel:
@@ -409,7 +462,7 @@ class SensorSuite:
         v_ground = v_water + np.asarray(current_body, dtype=float)
         dvl = pressure = gnss = None
         if step_index % self.every["dvl"] == 0:
-            dvl = self.dvl.measure(time_s, v_ground, self.water_depth_m - float(s[2]))
+            dvl = self.dvl.measure(time_s, v_ground, self.water_depth_m - float(s[2]), rates)
         if step_index % self.every["pressure"] == 0:
             pressure = self.pressure.measure(time_s, float(s[2]))
         if step_index % self.every["gnss"] == 0:
