@@ -228,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
             return fail(f"--live-host {args.live_host!r} --live {args.live}: {problem}")
     if live is not None:
         print(f"live view: ws://{args.live_host}:{args.live} (Foxglove: Open connection -> Foxglove WebSocket; "
-              f"layout foxglove/infante.json){'' if args.rtf else '; add --rtf 1 to watch at real time'}",
+              f"layout foxglove/{'fleet' if args.fleet else 'infante'}.json)"
+              f"{'' if args.rtf else '; add --rtf 1 to watch at real time'}",
               flush=True)
 
     domain_probe = None if args.list else _start_domain_probe()  # the flags are checked: now it may listen
