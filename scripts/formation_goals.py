@@ -63,8 +63,8 @@ def one_ros(job: dict) -> dict:
     import shutil
     import tempfile
 
-    from infante_missions.fleet import fleet_metrics, formation_vehicles
-    from infante_missions.fleet_stack import fleet_series_from_bag, run_fleet_stacks, vehicle_scenario
+    from infante_missions.fleet import fleet_metrics, fleet_series_from_bag, formation_vehicles, vehicle_scenario
+    from infante_missions.fleet_stack import run_fleet_stacks
     from infante_missions.stack import run_in_process
     from infante_ros.discovery import pick_domain
 

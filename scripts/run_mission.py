@@ -175,6 +175,21 @@ def take_domain(args, domain_probe, run_dir: Path) -> str:
     return ""
 
 
+def prepare_run(args, name: str, domain_probe, stop: dict) -> Path | int:
+    """The run's new directory with its DDS domain taken; or the exit code (said in one line) when it cannot."""
+    try:
+        run_dir = make_run_dir(Path(args.out), name)
+    except (OSError, ValueError) as exc:
+        return fail(f"--out {args.out}: {exc}")
+    problem = take_domain(args, domain_probe, run_dir)
+    if problem:
+        return fail(problem)
+    if stop["flag"]:  # Ctrl-C or SIGTERM while it got ready: nothing ran
+        run_dir.rmdir()
+        return fail("interrupted before the first run; nothing was recorded", 130)
+    return run_dir
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", help="a scenario name (see --list) or a YAML file")
@@ -265,16 +280,9 @@ def main(argv: list[str] | None = None) -> int:
     if missing or not controllers:
         parser.error(f"scenario '{scenario.name}' runs {list(scenario.controllers)}, not {missing or args.controller}")
 
-    try:
-        run_dir = make_run_dir(Path(args.out), scenario.name)
-    except (OSError, ValueError) as exc:
-        return fail(f"--out {args.out}: {exc}")
-    problem = take_domain(args, domain_probe, run_dir)
-    if problem:
-        return fail(problem)
-    if stop["flag"]:  # Ctrl-C or SIGTERM while it got ready: nothing ran
-        run_dir.rmdir()
-        return fail("interrupted before the first run; nothing was recorded", 130)
+    run_dir = prepare_run(args, scenario.name, domain_probe, stop)
+    if isinstance(run_dir, int):
+        return run_dir
     runs: dict[str, dict] = {}
     started = time.perf_counter()
     for controller in controllers:
@@ -325,7 +333,7 @@ def run_fleet_mission(args, stop: dict, live: dict | None, domain_probe) -> int:
     from infante_missions.fleet import FleetConfigError, load_fleet
     from infante_missions.fleet_report import write_fleet_report
     from infante_missions.fleet_stack import run_fleet_stacks
-    from infante_missions.verdict import EXIT_FAILED, exit_code
+    from infante_missions.verdict import EXIT_FAILED
 
     try:
         fleet = load_fleet(args.fleet)
@@ -336,16 +344,9 @@ def run_fleet_mission(args, stop: dict, live: dict | None, domain_probe) -> int:
     if args.processes or args.mpc_preset is not None or args.compare_laws:
         return fail("--fleet runs every vehicle in this process with its fleet's controller: --processes, "
                     "--mpc-preset and --compare-laws are for --scenario")
-    try:
-        run_dir = make_run_dir(Path(args.out), fleet.name)
-    except (OSError, ValueError) as exc:
-        return fail(f"--out {args.out}: {exc}")
-    problem = take_domain(args, domain_probe, run_dir)
-    if problem:
-        return fail(problem)
-    if stop["flag"]:
-        run_dir.rmdir()
-        return fail("interrupted before the run; nothing was recorded", 130)
+    run_dir = prepare_run(args, fleet.name, domain_probe, stop)
+    if isinstance(run_dir, int):
+        return run_dir
     bag = safe_child(run_dir, "bag")
     print(f"flying {fleet.name}: {len(fleet.vehicles)} vehicles (/infante_1 .. /infante_{len(fleet.vehicles)}), "
           f"{fleet.duration_s:g} s of sim time (DDS domain {args.domain_id})", flush=True)
@@ -375,7 +376,10 @@ def run_fleet_mission(args, stop: dict, live: dict | None, domain_probe) -> int:
         print(f"run_mission.py: {namespace} lost: {why}", file=sys.stderr)
     if result.stop_reason and not result.lost:
         print(f"run_mission.py: {fleet.name}: {result.stop_reason}", file=sys.stderr)
-    return exit_code(result.completed, None, stop["flag"])
+    for namespace, health in result.health.items():
+        if health.degraded_reasons:
+            print(f"run_mission.py: {namespace} degraded: {'; '.join(health.degraded_reasons)}", file=sys.stderr)
+    return result.exit_code(stop["flag"])
 
 
 def verdict(runs: dict, interrupted: bool) -> int:

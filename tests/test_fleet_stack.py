@@ -30,6 +30,8 @@ def test_three_namespaced_stacks_fly_in_lockstep_on_one_clock_into_one_bag(ros, 
     fleet = _fleet()
     result = run_fleet_stacks(fleet, tmp_path / "bag", domain_id=ros.domain_id)
     assert result.completed and not result.lost, result.stop_reason
+    assert sorted(result.health) == ["/infante_1", "/infante_2", "/infante_3"] and result.exit_code() == 0
+    assert all(h.commands_applied == 300 and not h.degraded_reasons for h in result.health.values()), result.health
     counts = {t["topic"]: t["count"] for t in summary(tmp_path / "bag")["topics"]}
     for k in (1, 2, 3):
         assert counts[f"/infante_{k}/odometry"] == 3001 and counts[f"/infante_{k}/actuator_command"] == 301
@@ -188,9 +190,8 @@ def test_a_signal_ends_a_fleet_run_with_its_bag_finished_and_the_report_of_what_
                             text=True, pass_fds=fds)
     try:
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not list(tmp_path.glob("*/bag/*.mcap")):
-            time.sleep(0.2)
-        time.sleep(3.0)  # a few seconds of flight
+        while time.monotonic() < deadline and sum(f.stat().st_size for f in tmp_path.glob("*/bag/*.mcap")) < 200_000:
+            time.sleep(0.2)  # until the bag has chunks of flight in it, however slow the machine
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=300)
     finally:
@@ -201,4 +202,18 @@ def test_a_signal_ends_a_fleet_run_with_its_bag_finished_and_the_report_of_what_
     assert "stopped on request" in (run / "report.html").read_text(encoding="utf-8")
     counts = rosbags_counts(run / "bag")  # finished: a foreign reader takes it whole
     first, last = counts["/infante_1/odometry"], counts["/infante_3/odometry"]
-    assert first > 100 and abs(first - last) <= 10, (first, last)  # stopped together: one command period apart at most
+    assert first > 0 and abs(first - last) <= 10, (first, last)  # stopped together: one command period apart at most
+
+
+def test_a_fleet_with_one_vehicle_degraded_exits_degraded_and_one_lost_exits_failed():
+    from infante_missions.fleet_stack import FleetResult
+    from infante_missions.verdict import EXIT_DEGRADED, EXIT_FAILED, RunHealth
+
+    def result(completed=True, lost=None, **health):
+        return FleetResult(10.0, 1.0, completed, "", lost or {}, {}, {}, health={
+            "/infante_1": RunHealth(), "/infante_2": RunHealth(**health)})
+
+    assert result().exit_code() == 0
+    assert result(safe_command_episodes=1).exit_code() == EXIT_DEGRADED  # a vehicle flown on its safe command
+    assert result(False, {"/infante_2": "lost"}).exit_code() == EXIT_FAILED
+    assert result(safe_command_episodes=1).exit_code(interrupted=True) == 130

@@ -8,7 +8,7 @@ import numpy as np
 
 from infante_bag.bag_reader import Series
 from infante_missions.report import _figure_context
-from infante_missions.report_figures import figure_html, report_figures, thin, wrap_deg
+from infante_missions.report_figures import figure_html, report_figures, thin, wrapped_deg
 
 
 def _run(psi_offset: float = 0.0, heading_rep_shift: bool = False, nav: bool = False) -> Series:
@@ -112,4 +112,4 @@ def test_thinning_keeps_every_peak_and_gap():
     assert len(tx) <= 4000 and np.all(np.diff(tx) > 0)
     assert ty[np.isfinite(ty)].max() == 3.0 and ty[np.isfinite(ty)].min() == -4.0
     assert np.isnan(ty).sum() == 1 and tx[-1] == x[-1] and tx[0] == x[0]
-    assert np.isnan(wrap_deg(np.array([3.1, -3.1]))).sum() == 1
+    assert np.isnan(wrapped_deg([0.0, 1.0], np.array([3.1, -3.1]))[1]).sum() == 1

@@ -33,6 +33,9 @@ class Range(NamedTuple):
 SPEED_MPS = Range(0.5, 3.0)
 #: Forward speed guidance may command: the gain-scheduled bank's design range [m/s].
 COMMANDED_SPEED_MPS = Range(1.0, 2.5)
+#: The speed a fleet's consensus may ask of a virtual target [m/s]: the formation's speed with its
+#: correction stays inside the plant family's speed range; a guidance refuses anything outside it.
+FORMATION_SPEED_MPS = SPEED_MPS
 #: A physically plausible depth, positive down (the deepest ocean) [m]. The vehicle's own depth
 #: rating (``InfanteParameters.depth_rating``) is stricter and is checked where the plant is known.
 DEPTH_M = Range(0.0, 11000.0)

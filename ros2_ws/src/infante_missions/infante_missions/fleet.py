@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 from infante_core.errors import InfanteError
@@ -313,3 +314,46 @@ def load_fleet(name_or_path: str) -> FleetScenario:
 
     doc, path = read_named_yaml(name_or_path, config_dir("fleets"), "fleet scenario", FleetConfigError)
     return fleet_from_document(doc, str(path))
+
+
+def vehicle_namespace(k: int) -> str:
+    """The namespace of a fleet's vehicle ``k`` (0-based): ``/infante_{k+1}``."""
+    return f"/infante_{k + 1}"
+
+
+def vehicle_scenario(fleet: FleetScenario, k: int):
+    """The single-vehicle scenario vehicle ``k`` flies: the fleet's template with its path, depth, speed and start."""
+    from infante_missions.scenario import load_scenario
+
+    template = load_scenario("lawnmower_follower")
+    v = fleet.vehicles[k]
+    guidance = dict(template.guidance, depth_m=fleet.depth_m, speed_mps=fleet.speed_mps, **v.guidance)
+    guidance.setdefault("guidance_law", "lyapunov")
+    initial = dict(template.initial, depth_m=fleet.depth_m, speed_mps=fleet.speed_mps, heading_rad=v.heading_rad)
+    return dataclasses.replace(template, name=f"{fleet.name}/{vehicle_namespace(k)}", guidance=guidance,
+                               initial=initial, duration_s=fleet.duration_s)
+
+
+def fleet_series_from_bag(fleet: FleetScenario, bag: Path) -> dict:
+    """A fleet bag's series in :func:`infante_missions.fleet.run_fleet`'s form (for :func:`fleet_metrics`).
+
+    On the guidance's grid (every ``PERIOD_S`` of sim time): per vehicle (arrays of shape (steps, n))
+    gamma [m] from its setpoint's virtual target, north and east [m] from its odometry at the
+    setpoint's instant, the cross-track error to its own path [m] and the speed asked [m/s]; NaN where
+    a vehicle has no setpoint (it was lost).
+    """
+    from infante_bag.bag_reader import load_series
+
+    steps = int(round(fleet.duration_s / PERIOD_S)) + 1
+    rows = {key: np.full((steps, len(fleet.vehicles)), np.nan)
+            for key in ("gamma", "north", "east", "cross_track", "speed")}
+    for k, v in enumerate(fleet.vehicles):
+        s = load_series(bag, vehicle=vehicle_namespace(k))
+        sp, odo = s.setpoint, s.odometry
+        index = np.clip(np.round(sp["t"] / PERIOD_S).astype(int), 0, steps - 1)
+        rows["gamma"][index, k] = (sp["target_s_m"] - v.offset_m) / v.scale
+        rows["cross_track"][index, k] = sp["cross_track_error_m"]
+        rows["speed"][index, k] = sp["target_speed_mps"]
+        rows["north"][index, k] = np.interp(sp["t"], odo["t"], odo["x"])
+        rows["east"][index, k] = np.interp(sp["t"], odo["t"], odo["y"])
+    return {"t": np.arange(steps) * PERIOD_S, **rows}

@@ -1,6 +1,6 @@
 """A fleet run's report: the formation's figures, its table, per-vehicle messages; HTML (zoomable) and PNG.
 
-From the run's one bag (every vehicle's namespaced topics, :func:`infante_missions.fleet_stack.fleet_series_from_bag`)
+From the run's one bag (every vehicle's namespaced topics, :func:`infante_missions.fleet.fleet_series_from_bag`)
 and its :class:`~infante_missions.fleet_stack.FleetResult`. Pure: bags, numpy, plotly and matplotlib, no rclpy.
 """
 
@@ -81,7 +81,7 @@ def fleet_figures(fleet: FleetScenario, bag: Path, series: dict, metrics: dict) 
 
 def write_fleet_report(fleet: FleetScenario, result, bag: Path, out_dir: Path) -> dict:
     """``report.html``, ``figures/*.png`` and ``metrics.json`` of a fleet run in ``out_dir``; their paths, the table."""
-    from infante_missions.fleet_stack import fleet_series_from_bag
+    from infante_missions.fleet import fleet_series_from_bag
 
     series = fleet_series_from_bag(fleet, bag)
     metrics = fleet_metrics(series, result.lost)

@@ -31,9 +31,10 @@ from rclpy.signals import SignalHandlerOptions
 
 from infante_control.coordination.consensus import graph_neighbours
 from infante_control.nodes.coordination_node import CoordinationNode
-from infante_missions.fleet import PERIOD_S, FleetScenario
-from infante_missions.scenario import load_scenario, run_topics, stack_parameters
+from infante_missions.fleet import PERIOD_S, FleetScenario, vehicle_namespace, vehicle_scenario
+from infante_missions.scenario import run_topics, stack_parameters
 from infante_missions.stack import STALL_S, _overrides, make_nodes, share_sim_clock
+from infante_missions.verdict import RunHealth, exit_code
 from infante_ros import topics
 from infante_ros.spin import SPIN_CHUNK_S, WallChunkSpinner, long_lived_frozen
 from infante_sim.acoustic import AcousticChannel
@@ -61,11 +62,6 @@ class FleetClockNode(Node):
         self._send(self._encode(*stamp_parts(t)))
 
 
-def vehicle_namespace(k: int) -> str:
-    """The namespace of a fleet's vehicle ``k`` (0-based): ``/infante_{k+1}``."""
-    return f"/infante_{k + 1}"
-
-
 @dataclasses.dataclass
 class FleetResult:
     """What a fleet run did: per vehicle (by namespace) whether it flew to the end, and why not."""
@@ -77,22 +73,17 @@ class FleetResult:
     lost: dict[str, str]
     recorded: dict[str, int]
     messages: dict[str, list[int]]  # per vehicle: sent, delivered (to each receiver), lost (per receiver)
+    health: dict[str, RunHealth] = dataclasses.field(default_factory=dict)  # per vehicle, as a single run's
+
+    def exit_code(self, interrupted: bool = False) -> int:
+        """The run's exit code (infante_missions.verdict): failed with a vehicle lost, degraded with one degraded."""
+        worst = next((h for h in self.health.values() if h.degraded_reasons), None)
+        return exit_code(self.completed, worst, interrupted)
 
     @property
     def real_time_factor(self) -> float:
         """Sim time over wall time [1]."""
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.nan
-
-
-def vehicle_scenario(fleet: FleetScenario, k: int):
-    """The single-vehicle scenario vehicle ``k`` flies: the fleet's template with its path, depth, speed and start."""
-    template = load_scenario("lawnmower_follower")
-    v = fleet.vehicles[k]
-    guidance = dict(template.guidance, depth_m=fleet.depth_m, speed_mps=fleet.speed_mps, **v.guidance)
-    guidance.setdefault("guidance_law", "lyapunov")
-    initial = dict(template.initial, depth_m=fleet.depth_m, speed_mps=fleet.speed_mps, heading_rad=v.heading_rad)
-    return dataclasses.replace(template, name=f"{fleet.name}/{vehicle_namespace(k)}", guidance=guidance,
-                               initial=initial, duration_s=fleet.duration_s)
 
 
 def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | None = None,
@@ -123,7 +114,12 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
         neighbours = graph_neighbours(fleet.graph, n)
         channel = AcousticChannel(fleet.channel, n, neighbours)
         lockstep = FleetLockstep(clock.publish, channel)
-        sims = []
+        sims, controllers = [], []
+        # what every vehicle publishes, and its coordination: what the recorder and the live view take
+        template = vehicle_scenario(fleet, 0)
+        names = run_topics(template, fleet.controller) + [
+            spec.name for spec in (topics.COORDINATION_OUT, topics.COORDINATION_IN, topics.FORMATION_SPEED)]
+        vehicles = [vehicle_namespace(k) for k in range(n)]
         for k in range(len(fleet.vehicles)):
             scenario = vehicle_scenario(fleet, k)
             v = fleet.vehicles[k]
@@ -146,12 +142,11 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
                     "max_silence_s": c.max_silence_s, "neighbour_timeout_s": c.neighbour_timeout_s}))
             lockstep.join(vehicle_nodes["sim"])
             sims.append(vehicle_nodes["sim"])
+            controllers.append(vehicle_nodes["controller"])
             nodes += list(vehicle_nodes.values())
         if bag is not None:
-            plan = stack_parameters(vehicle_scenario(fleet, 0), fleet.controller, str(bag))["recorder"]
-            plan["topics"] = run_topics(vehicle_scenario(fleet, 0), fleet.controller) + [
-                spec.name for spec in (topics.COORDINATION_OUT, topics.COORDINATION_IN, topics.FORMATION_SPEED)]
-            plan["vehicles"] = [vehicle_namespace(k) for k in range(len(fleet.vehicles))]
+            plan = dict(stack_parameters(template, fleet.controller, str(bag))["recorder"], topics=names,
+                        vehicles=vehicles)
             from rclpy.parameter import Parameter
 
             recorder = RecorderNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]
@@ -160,11 +155,9 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
         if live is not None:
             from infante_bag.live_view import LiveViewNode
 
-            names = run_topics(vehicle_scenario(fleet, 0), fleet.controller) + [
-                spec.name for spec in (topics.COORDINATION_OUT, topics.COORDINATION_IN, topics.FORMATION_SPEED)]
             nodes.append(LiveViewNode(context=context, parameter_overrides=_overrides({
                 "use_sim_time": True, "topics": names, "host": live["host"], "port": live["port"],
-                "vehicles": [vehicle_namespace(k) for k in range(n)]})))
+                "vehicles": vehicles})))
         share_sim_clock(nodes)
         for node in nodes:
             spinner.add_node(node)
@@ -207,7 +200,9 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
             spinner.spin_once(timeout_sec=0.02)
         lost = {vehicle_namespace(k): s.lost or s.diverged for k, s in enumerate(sims) if s.lost or s.diverged}
         messages = {"sent": list(channel.sent), "delivered": list(channel.delivered), "lost": list(channel.lost)}
-        return FleetResult(sim_time_s=max(s.sim.time for s in sims), wall_time_s=wall, messages=messages,
+        health = {vehicle_namespace(k): RunHealth.from_counts(s.status(), c.status() if hasattr(c, "status") else {})
+                  for k, (s, c) in enumerate(zip(sims, controllers))}
+        return FleetResult(sim_time_s=max(s.sim.time for s in sims), wall_time_s=wall, messages=messages, health=health,
                            completed=not (stop_reason or lost), stop_reason=stop_reason or "; ".join(
                                f"{ns}: {why}" for ns, why in lost.items()), lost=lost,
                            recorded=dict(recorder.received) if recorder is not None else {})
@@ -221,30 +216,3 @@ def run_fleet_stacks(fleet: FleetScenario, bag: Path | None, domain_id: int | No
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
-
-
-def fleet_series_from_bag(fleet: FleetScenario, bag: Path) -> dict:
-    """A fleet bag's series in :func:`infante_missions.fleet.run_fleet`'s form (for :func:`fleet_metrics`).
-
-    On the guidance's grid (every ``PERIOD_S`` of sim time): per vehicle (arrays of shape (steps, n))
-    gamma [m] from its setpoint's virtual target, north and east [m] from its odometry at the
-    setpoint's instant, the cross-track error to its own path [m] and the speed asked [m/s]; NaN where
-    a vehicle has no setpoint (it was lost).
-    """
-    import numpy as np
-
-    from infante_bag.bag_reader import load_series
-
-    steps = int(round(fleet.duration_s / PERIOD_S)) + 1
-    rows = {key: np.full((steps, len(fleet.vehicles)), np.nan)
-            for key in ("gamma", "north", "east", "cross_track", "speed")}
-    for k, v in enumerate(fleet.vehicles):
-        s = load_series(bag, vehicle=vehicle_namespace(k))
-        sp, odo = s.setpoint, s.odometry
-        index = np.clip(np.round(sp["t"] / PERIOD_S).astype(int), 0, steps - 1)
-        rows["gamma"][index, k] = (sp["target_s_m"] - v.offset_m) / v.scale
-        rows["cross_track"][index, k] = sp["cross_track_error_m"]
-        rows["speed"][index, k] = sp["target_speed_mps"]
-        rows["north"][index, k] = np.interp(sp["t"], odo["t"], odo["x"])
-        rows["east"][index, k] = np.interp(sp["t"], odo["t"], odo["y"])
-    return {"t": np.arange(steps) * PERIOD_S, **rows}

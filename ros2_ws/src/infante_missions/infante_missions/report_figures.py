@@ -122,26 +122,21 @@ def thin(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np
     return x[index], y[index]
 
 
-def wrap_deg(angle_rad: np.ndarray) -> np.ndarray:
-    """Angles [rad] as degrees in (-180, 180], with a gap (NaN) where the wrap jumps, so no line crosses the plot.
+def wrapped_deg(t, angle_rad) -> tuple[np.ndarray, np.ndarray]:
+    """(times, degrees in (-180, 180]) of angles [rad], with a gap where the wrap jumps.
 
-    >>> wrap_deg(np.radians([170.0, 179.0, -179.0, -170.0])).round(1).tolist()
-    [170.0, 179.0, nan, -179.0, -170.0]
+    The gap is a NaN (so no line crosses the plot) at the next sample's time.
+
+    >>> t, deg = wrapped_deg([0.0, 1.0, 2.0, 3.0], np.radians([170.0, 179.0, -179.0, -170.0]))
+    >>> t.tolist(), deg.round(1).tolist()
+    ([0.0, 1.0, 2.0, 2.0, 3.0], [170.0, 179.0, nan, -179.0, -170.0])
     """
+    t = np.asarray(t, dtype=float)
     deg = np.degrees(np.angle(np.exp(1j * np.asarray(angle_rad, dtype=float))))
     if len(deg) < 2:
-        return deg
+        return t, deg
     jumps = np.flatnonzero(np.abs(np.diff(deg)) > 180.0) + 1
-    return np.insert(deg, jumps, np.nan)
-
-
-def _wrap_times(t: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
-    """The times matching :func:`wrap_deg`'s samples (a NaN's time is the next sample's)."""
-    deg = np.degrees(np.angle(np.exp(1j * np.asarray(angle_rad, dtype=float))))
-    if len(deg) < 2:
-        return np.asarray(t, dtype=float)
-    jumps = np.flatnonzero(np.abs(np.diff(deg)) > 180.0) + 1
-    return np.insert(np.asarray(t, dtype=float), jumps, np.asarray(t, dtype=float)[jumps])
+    return np.insert(t, jumps, t[jumps]), np.insert(deg, jumps, np.nan)
 
 
 def _vehicle(s):
@@ -223,11 +218,10 @@ def report_figures(series: dict, fin_limit: float, context: dict | None = None) 
     if len(sp.get("t", [])) and np.isfinite(np.asarray(sp["heading_rad"], dtype=float)).any():
         head = Panel("heading [deg], (-180, 180]", [])
         herr = Panel("heading - setpoint [deg]", [], levels=[Level(0.0, "zero")], include_zero=True)
-        head.traces.append(Trace(_wrap_times(sp["t"], sp["heading_rad"]), wrap_deg(sp["heading_rad"]), "setpoint",
-                                 "#000000", "dash", step=True))
+        head.traces.append(Trace(*wrapped_deg(sp["t"], sp["heading_rad"]), "setpoint", "#000000", "dash", step=True))
         for n, s in series.items():
             v = _vehicle(s)
-            head.traces.append(Trace(_wrap_times(v["t"], v["psi"]), wrap_deg(v["psi"]), n, colour[n]))
+            head.traces.append(Trace(*wrapped_deg(v["t"], v["psi"]), n, colour[n]))
             if len(s.setpoint.get("t", [])):
                 e = np.angle(np.exp(1j * (v["psi"] - _hold(v["t"], s.setpoint["t"], s.setpoint["heading_rad"]))))
                 herr.traces.append(Trace(v["t"], np.degrees(e), n, colour[n]))

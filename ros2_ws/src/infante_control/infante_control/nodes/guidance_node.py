@@ -22,7 +22,7 @@ import math
 import sys
 
 from infante_core.errors import InputError
-from infante_core.ranges import COMMANDED_SPEED_MPS, DEPTH_M, HEADING_RAD
+from infante_core.ranges import DEPTH_M, FORMATION_SPEED_MPS, HEADING_RAD
 from infante_core.stamps import RefusalLog, StampGate
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
@@ -204,10 +204,10 @@ class GuidanceNode(Node):
         if self.formation_gate.refuse(t, self.get_clock().now().nanoseconds * 1e-9, self._refusal_log):
             self.rejected_inputs += 1
             return
-        if not (math.isfinite(speed) and COMMANDED_SPEED_MPS.low - 0.5 <= speed <= COMMANDED_SPEED_MPS.high + 0.5):
+        low, high = FORMATION_SPEED_MPS
+        if not (math.isfinite(speed) and low <= speed <= high):
             self.rejected_inputs += 1
-            self._refusal_log(f"rejected formation speed {speed!r} m/s: outside "
-                              f"[{COMMANDED_SPEED_MPS.low - 0.5:g}, {COMMANDED_SPEED_MPS.high + 0.5:g}] m/s")
+            self._refusal_log(f"rejected formation speed {speed!r} m/s: outside [{low:g}, {high:g}] m/s")
             return
         self.formation_speed_mps = float(speed)
         self.core.speed_override_mps = self.formation_speed_mps
