@@ -154,6 +154,11 @@ def exit_with(main: Callable[[], int]) -> None:
     except Exception as exc:  # noqa: BLE001 - after a Ctrl-C, what it broke on the way out is the interrupt
         # (inside a numba call it surfaces as a SystemError, inside numpy's import as an ImportError)
         if _early.interrupted_at is None and not isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
+            from infante_core.errors import InfanteError
+
+            if isinstance(exc, InfanteError):  # a file or an input the user can mend (from a worker too): one line
+                print(f"{Path(sys.argv[0]).name}: {' '.join(str(exc).split())}", file=sys.stderr)
+                sys.exit(2)
             raise
         code[0] = 130
         print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)

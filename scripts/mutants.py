@@ -51,6 +51,8 @@ _FOLLOWER = "infante_control/infante_control/guidance/follower.py"
 _FOLLOWER_TESTS = "tests/test_follower.py"
 _CONSENSUS = "infante_control/infante_control/coordination/consensus.py"
 _FLEET_TESTS = "tests/test_fleet.py"
+_EKF = "infante_nav/infante_nav/compiled_ekf.py"
+_CAL_TESTS = "tests/test_dvl_calibration.py"
 
 MUTANTS = (
     Mutant("kinematics: sign of cos(phi) r tan(theta) in phi_dot", "infante_sim/infante_sim/model.py",
@@ -436,6 +438,59 @@ MUTANTS = (
     Mutant("fleet: a lost vehicle does not fail the run", "infante_missions/infante_missions/fleet_stack.py",
            "completed=not (stop_reason or lost)", "completed=not stop_reason",
            ("tests/test_fleet_stack.py::test_a_vehicle_lost_mid_mission_is_reported_and_the_others_fly_on",)),
+    Mutant("dvl calibration: the misalignment Jacobian's sign", _EKF, "H[i, 13 + j] = gain * SJ[i, j]",
+           "H[i, 13 + j] = -gain * SJ[i, j]", (_CAL_TESTS, "tests/test_ekf_arithmetic.py")),
+    Mutant("dvl calibration: the Euler-rate map left out of the Jacobian", _EKF, "SJ = skew @ J", "SJ = skew",
+           ("tests/test_ekf_arithmetic.py",)),
+    Mutant("dvl: the lever arm not compensated in sway", _EKF,
+           "vl[1] = x[4] + rate[2] * lever[0] - rate[0] * lever[2]", "vl[1] = x[4]",
+           (_CAL_TESTS, "tests/test_ekf_arithmetic.py")),
+    Mutant("dvl calibration: the scale factor's prior not given", "infante_nav/infante_nav/ekf.py",
+           "variances[DVL_SCALE] = n.dvl_scale_factor_sigma ** 2", "variances[DVL_SCALE] = 0.0", (_CAL_TESTS,)),
+    Mutant("dvl calibration: the filter told the unit's own errors", "infante_sim/infante_sim/sensor_dispersion.py",
+           "    dvl = dataclasses.replace(dvl, scale_factor=0.0, misalignment_roll=0.0, misalignment_pitch=0.0,\n"
+           "                              misalignment_yaw=0.0, sound_speed_error=0.0)\n",
+           "\n", (_CAL_TESTS,)),
+    Mutant("dvl: a re-acquisition widens every state its row touches", "infante_nav/infante_nav/ekf.py",
+           "widened=((3,), (4,), (5,))", "widened=None",
+           (_CAL_TESTS + "::test_a_dvl_reacquisition_widens_the_velocity_not_the_calibration_or_the_gyro_bias",)),
+    Mutant("pressure: the density scale left out of the depth's row", "infante_nav/infante_nav/ekf.py",
+           "H[0, DENSITY_SCALE] = port", "H[0, DENSITY_SCALE] = 0.0",
+           (_CAL_TESTS + "::test_the_depth_estimate_carries_the_pressure_depths_offset_and_density_when_"
+                         "told_of_them",)),
+    Mutant("water track: the current's column of the Jacobian", _EKF, "H[i, 18] = gain * d_current[i, 0]",
+           "H[i, 18] = 0.0", (_CAL_TESTS + "::test_water_track_learns_the_current_and_carries_the_velocity_when_"
+                                          "bottom_lock_is_lost",)),
+    Mutant("water track: the current not taken out of the velocity", _EKF, "        vl = vl - Rt @ current\n",
+           "", (_CAL_TESTS + "::test_water_track_learns_the_current_and_carries_the_velocity_when_bottom_lock_"
+                             "is_lost",)),
+    Mutant("pressure: the port's lever arm not compensated", "infante_nav/infante_nav/ekf.py",
+           "predicted = (1.0 + self.x[DENSITY_SCALE]) * port + self.x[DEPTH_OFFSET]",
+           "predicted = (1.0 + self.x[DENSITY_SCALE]) * self.x[2] + self.x[DEPTH_OFFSET]",
+           (_CAL_TESTS + "::test_a_pressure_port_ahead_of_the_origin_reads_the_pitch_and_the_filter_told_of_it_"
+                         "takes_it_out",)),
+    Mutant("gnss: the antenna's mast not compensated", "infante_nav/infante_nav/ekf.py",
+           "predicted = self.x[0:2] + np.array(mast[0:2])", "predicted = self.x[0:2]",
+           (_CAL_TESTS + "::test_a_gnss_mast_aft_of_the_origin_is_compensated_with_the_heading",)),
+    Mutant("earth rate: not taken out of the measured rate", _EKF, "    wx, wy, wz = wx - e0, wy - e1, wz - e2\n", "",
+           (_CAL_TESTS + "::test_gyros_that_read_the_earths_rate_are_compensated_by_a_filter_told_the_latitude",
+            "tests/test_ekf_arithmetic.py")),
+    Mutant("earth rate: its heading derivative left out of Phi", _EKF,
+           "    Phi[6, 6] += ((-de1) * sf + (-de2) * cf) / ct * dt\n", "", ("tests/test_ekf_arithmetic.py",)),
+    Mutant("waves: the pressure's wave head left out of its row", "infante_nav/infante_nav/ekf.py",
+           "H[0, WAVE_HEAD] = 1.0 if n.wave_frequency_rad_s > 0 else 0.0", "H[0, WAVE_HEAD] = 0.0",
+           ("tests/test_wave_sensing.py::test_the_wave_states_keep_the_depth_estimate_off_the_waves_and_consistent",)),
+    Mutant("waves: the encounter frequency's sign", "infante_nav/infante_nav/ekf.py",
+           "return max(abs(w0 - w0 * w0 / n.gravity * along), MIN_ENCOUNTER_FREQUENCY)",
+           "return max(abs(w0 + w0 * w0 / n.gravity * along), MIN_ENCOUNTER_FREQUENCY)",
+           ("tests/test_wave_sensing.py::test_the_encounter_frequency_is_higher_into_the_waves_and_lower_with_them",)),
+    Mutant("waves: the sensor does not read them", "infante_sim/infante_sim/sensors.py",
+           "pressure = self.pressure.measure(time_s, port_depth, wave)",
+           "pressure = self.pressure.measure(time_s, port_depth, 0.0)",
+           ("tests/test_wave_sensing.py::test_the_sensor_reads_the_waves_dynamic_pressure_at_its_port",)),
+    Mutant("drift: a straight leg not cut where its line ends", "infante_nav/infante_nav/consistency.py",
+           "on = on[along <= length]", "on = on", (_CAL_TESTS + "::test_straight_leg_drift_is_the_error_the_leg_"
+                                                   "added_over_the_distance_flown_on_it",)),
 )
 
 

@@ -199,3 +199,37 @@ def test_the_covariances_go_out_in_ros_frames():
     twist[0, 1] = twist[1, 0] = 0.5
     flu = np.array(twist_covariance_frd_to_flu(twist)).reshape(6, 6)
     assert flu[0, 1] == -0.5
+
+
+def test_a_dvl_with_water_track_is_subscribed_and_fused_and_one_without_is_not_listened_for(ros, tmp_path):
+    """Told by its sensors file that the DVL gives a water track, the node listens on /infante/dvl_water and
+    fuses it (the current in its state); a non-finite one is a counted refusal. Told nothing, it does not
+    subscribe: a water-track publisher has no reader to move."""
+    import yaml
+    from infante_nav.nav_node import NavNode
+    from rclpy.parameter import Parameter
+
+    from infante_sim.sensors import default_sensors_file
+
+    document = yaml.safe_load(default_sensors_file().read_text())
+    document["sensors"]["dvl"]["water_track_scale_noise"]["value"] = 0.005
+    document["sensors"]["dvl"]["water_track_offset_noise"]["value"] = 0.005
+    path = tmp_path / "sensors.yaml"
+    path.write_text(yaml.safe_dump(document))
+    node = ros.add(NavNode(context=ros.context, parameter_overrides=[
+        Parameter("initial_depth_m", value=10.0), Parameter("sensors_file", value=str(path))]))
+    plain = ros.add(NavNode(context=ros.context, namespace="/infante_2",
+                            parameter_overrides=[Parameter("initial_depth_m", value=10.0)]))
+    topics = {s.topic_name for s in node.subscriptions}
+    assert "/infante/dvl_water" in topics
+    assert "/infante_2/dvl_water" not in {s.topic_name for s in plain.subscriptions}
+    warnings = []
+    node._refusal_log = warnings.append
+    node._on_imu(_imu(0.0))
+    node._on_dvl_water(_dvl(0.01, 0.0))
+    node._on_imu(_imu(0.01))
+    assert node.navigator.filter.counts["dvl_water"].fused == 1 and node.refused == 0, warnings
+    node._on_dvl_water(_dvl(0.3, math.inf))
+    node._on_imu(_imu(0.3))
+    assert node.refused == 1 and "water-track velocity must be 3 finite numbers" in warnings[0]
+    assert np.isfinite(node.navigator.filter.x).all()

@@ -138,6 +138,22 @@ def ned_to_body(euler: Sequence[float], vector_ned: Sequence[float]) -> tuple[fl
             (cpsi * sth * cphi + spsi * sphi) * n + (spsi * sth * cphi - cpsi * sphi) * e + cth * cphi * d)
 
 
+def body_to_ned(euler: Sequence[float], vector_body: Sequence[float]) -> tuple[float, float, float]:
+    """A body FRD vector expressed in NED: ``R(phi, theta, psi) v`` (the inverse of :func:`ned_to_body`).
+
+    >>> [round(c, 12) for c in body_to_ned((0.0, 0.0, math.pi / 2), (1.0, 0.0, 0.0))]
+    [0.0, 1.0, 0.0]
+    """
+    phi, theta, psi = euler
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    x, y, z = vector_body
+    return (cpsi * cth * x + (cpsi * sth * sphi - spsi * cphi) * y + (cpsi * sth * cphi + spsi * sphi) * z,
+            spsi * cth * x + (spsi * sth * sphi + cpsi * cphi) * y + (spsi * sth * cphi - cpsi * sphi) * z,
+            -sth * x + cth * sphi * y + cth * cphi * z)
+
+
 def euler_ned_from_enu_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
     """ZYX Euler angles NED -> FRD [rad] of an ENU -> FLU orientation quaternion (a ROS pose).
 

@@ -52,7 +52,15 @@ from typing import Any
 import numpy as np
 from infante_core.errors import InfanteError
 
-from infante_missions.scenario import Scenario, ScenarioError, config_dir, load_scenario, read_named_yaml
+from infante_missions.scenario import (
+    SENSOR_DEFAULTS,
+    UNIT_ERROR_KEYS,
+    Scenario,
+    ScenarioError,
+    config_dir,
+    load_scenario,
+    read_named_yaml,
+)
 from infante_sim.params import InfanteParameters, load_parameters
 from infante_sim.simulator import CurrentConfig, NoiseConfig
 
@@ -420,19 +428,54 @@ def navigation_setup(scenario: Scenario, sensors=None):
     """What :func:`infante_missions.closed_loop.run` needs to fly ``scenario`` on the estimate (None on truth).
 
     ``sensors`` the vehicle's sensor parameters (a campaign's dispersed ones; the file's by default);
-    the filter stays tuned to the file's, as a real filter is to its datasheet.
+    the filter stays tuned to the file's, as a real filter is to its datasheet. The scenario's unit
+    errors (``sensors.dvl_errors``, ``pressure_errors``, ``dispersed_errors``) go to the vehicle's
+    sensors only; the filter is told the datasheet, the mounting drawing's lever arm and, with
+    ``calibration_states``, the spreads its calibration states start from
+    (:mod:`infante_sim.sensor_dispersion`); a scenario's waves to the pressure sensor, and to the
+    filter with ``waves.wave_filter``.
     """
     if scenario.navigation != "estimated":
         return None
+    import dataclasses
+
     from infante_missions.closed_loop import NavigationSetup
-    from infante_sim.sensors import SensorFaults
+    from infante_sim.sensor_dispersion import dispersed_sensors, filter_sensors, load_error_spreads
+    from infante_sim.sensors import SensorFaults, load_sensor_parameters
 
     s = scenario.sensors
     faults = SensorFaults(tuple(tuple(d) for d in s["dvl_dropouts"]),
                           tuple((a, int(n), off) for a, n, off in s["pressure_outliers"]),
                           tuple(tuple(g) for g in s["gyro_bias_steps"]))
-    return NavigationSetup(sensors=sensors, faults=faults, water_depth_m=s["water_depth_m"], seed=scenario.seed,
-                           initial_position_sigma_m=s["initial_position_sigma_m"])
+    told = None
+    if any(s[key] != SENSOR_DEFAULTS[key] for key in UNIT_ERROR_KEYS):
+        base = sensors or load_sensor_parameters()
+        if s["gnss_horizontal_noise_m"] is not None:  # the receiver is what it is, and the filter knows it
+            base = dataclasses.replace(base, gnss=dataclasses.replace(base.gnss,
+                                                                      horizontal_noise=s["gnss_horizontal_noise_m"]))
+        if s["water_track_noise"] is not None:  # the DVL's water track, its datasheet told to the filter
+            scale, offset = s["water_track_noise"]
+            base = dataclasses.replace(base, dvl=dataclasses.replace(
+                base.dvl, water_track_scale_noise=scale, water_track_offset_noise=offset))
+        spreads = load_error_spreads() if (s["dispersed_errors"] or s["calibration_states"]) else None
+        told = filter_sensors(base, spreads, s["calibration_states"], s["dispersed_errors"])
+        vehicle = dispersed_sensors(base, spreads, scenario.seed) if s["dispersed_errors"] else base
+        if s["dvl_errors"]:
+            vehicle = dataclasses.replace(vehicle, dvl=dataclasses.replace(vehicle.dvl, **s["dvl_errors"]))
+        if s["pressure_errors"]:
+            vehicle = dataclasses.replace(vehicle, pressure=dataclasses.replace(vehicle.pressure,
+                                                                                **s["pressure_errors"]))
+        sensors = vehicle
+    waves, wave_filter = None, False
+    if scenario.waves is not None:
+        from infante_sim.waves import WaveField, sea_state
+
+        w = scenario.waves
+        waves = WaveField.realise(sea_state(w["sea_state"], mean_direction_rad=w["direction_rad"], seed=w["seed"]))
+        wave_filter = w["wave_filter"]
+    return NavigationSetup(sensors=sensors, filter_sensors=told, faults=faults, water_depth_m=s["water_depth_m"],
+                           seed=scenario.seed, initial_position_sigma_m=s["initial_position_sigma_m"], waves=waves,
+                           wave_filter=wave_filter, wave_direction_rad=(scenario.waves or {}).get("direction_rad", 0.0))
 
 
 def run_one(campaign: Campaign, scenario_name: str, controller: str, index: int) -> dict:

@@ -110,6 +110,11 @@ class NavigationSetup:
     initial_position_sigma_m: float = 1.0
     initial_velocity_sigma_mps: float = 0.05
     gates: dict | None = None  # sensor -> infante_nav.ekf.GateSettings (the filter's defaults otherwise)
+    #: the sea (an infante_sim.waves.WaveField) whose dynamic pressure the pressure sensor reads, and
+    #: whether the filter is told of it (its wave states at the sea's peak frequency and direction)
+    waves: object | None = None
+    wave_filter: bool = False
+    wave_direction_rad: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.initial_position_sigma_m) and self.initial_position_sigma_m > 0):
@@ -203,7 +208,13 @@ def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
 
 _ESTIMATE_COLUMNS = ("t", "x", "y", "z", "psi", "u", "v", "w", "sigma_x", "sigma_y", "sigma_z", "sigma_psi", "nees",
                      "gyro_bias_z", "ahrs_heading_bias", "true_x", "true_y", "true_z", "true_psi",
-                     "true_gyro_bias_z", "gnss_fixes_fused")
+                     "true_gyro_bias_z", "gnss_fixes_fused", "dvl_scale_factor", "dvl_misalignment_roll",
+                     "dvl_misalignment_pitch", "dvl_misalignment_yaw", "sigma_dvl_scale_factor",
+                     "sigma_dvl_misalignment_roll", "sigma_dvl_misalignment_pitch", "sigma_dvl_misalignment_yaw",
+                     "sigma_ahrs_heading_bias", "true_ahrs_heading_bias", "depth_offset", "density_scale",
+                     "sigma_depth_offset", "sigma_density_scale", "current_north", "current_east",
+                     "sigma_current_north", "sigma_current_east", "true_current_north", "true_current_east",
+                     "wave_head", "pressure_depth")
 
 
 def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, nav: NavigationSetup) -> dict:
@@ -214,7 +225,7 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
     """
     steps, every = _steps_and_period(sim, autopilot, duration_s)
     sensors = nav.sensors or load_sensor_parameters()
-    suite = SensorSuite(sensors, sim.dt, nav.seed, nav.faults, nav.water_depth_m, sim.params.gravity)
+    suite = SensorSuite(sensors, sim.dt, nav.seed, nav.faults, nav.water_depth_m, sim.params.gravity, nav.waves)
     s = sim.state
     cb = sim.current_body()
     first = suite.sample(0, sim.time, s, cb)
@@ -222,6 +233,10 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
     v0 = first.dvl if first.dvl is not None else (np.array(s[6:9]) + cb + np.random.default_rng(nav.seed + 101)
                                                   .normal(0.0, nav.initial_velocity_sigma_mps, 3))
     noise = FilterNoise.from_sensor_parameters(nav.filter_sensors or sensors)
+    if nav.waves is not None and nav.wave_filter:  # told the sea the operator expects: its peak, where it goes
+        noise = dataclasses.replace(noise, wave_frequency_rad_s=nav.waves.peak_frequency(),
+                                    wave_direction_rad=nav.wave_direction_rad,
+                                    wave_pressure_sigma_m=nav.waves.pressure_head_sigma(float(s[2])))
     start = np.array(s[0:3]) + start_error
     if first.pressure_pa is not None:  # the depth from the first pressure reading, as the node starts
         start[2] = noise.depth_from_pressure(first.pressure_pa)
@@ -230,10 +245,14 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
                           nav.initial_velocity_sigma_mps, nav.gates)
     navigator.feed(first)
     odo, est, sp_rows, cmd_rows, act_rows, status, true_cross = [], [], [], [], [], [], []
+    pressure_depth = math.nan  # the last pressure reading's depth, as the sensor alone gives it [m]
     for k in range(steps + 1):
         s = sim.state
         if k > 0:
-            navigator.feed(suite.sample(k, sim.time, s, sim.current_body()))
+            readings = suite.sample(k, sim.time, s, sim.current_body())
+            navigator.feed(readings)
+            if readings.pressure_pa is not None:
+                pressure_depth = noise.depth_from_pressure(readings.pressure_pa)
         m = sim.measure_flat()
         t = m[0]
         cb = sim.current_body()
@@ -245,7 +264,9 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
             sig = f.sigmas
             est.append((t, f.x[0], f.x[1], f.x[2], f.x[6], f.x[3], f.x[4], f.x[5], sig[0], sig[1], sig[2], sig[6],
                         f.nees(np.array(truth)), f.x[10], f.x[11], s[0], s[1], s[2], wrap_angle(s[5]),
-                        suite.imu.gyro_bias[2], f.counts["gnss"].fused))
+                        suite.imu.gyro_bias[2], f.counts["gnss"].fused, *f.x[12:16], *sig[12:16], sig[11],
+                        suite.imu.heading_bias, f.x[16], f.x[17], sig[16], sig[17], f.x[18], f.x[19], sig[18],
+                        sig[19], sim.current_ned[0], sim.current_ned[1], f.x[20], pressure_depth))
             meas = navigator.odometry(water_speed_mps=m[14])
             setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u, measurement=meas)
             true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, s[0], s[1]))
@@ -263,6 +284,14 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
         nav_metrics[f"{sensor}_rejected"] = counts.rejected
         nav_metrics[f"{sensor}_reacquired"] = counts.reacquired
     nav_metrics["readings_refused"] = int(sum(navigator.refused.values()))
+    d = sensors.dvl  # the unit's own errors, beside the filter's estimates of them (its sound speed as a scale)
+    nav_metrics["true_dvl_scale_factor"] = d.scale_gain - 1.0
+    for axis in ("roll", "pitch", "yaw"):
+        nav_metrics[f"true_dvl_misalignment_{axis}"] = getattr(d, f"misalignment_{axis}")
+    nav_metrics["true_ahrs_heading_bias"] = float(suite.imu.heading_bias)
+    pr, rho_g = sensors.pressure, noise.water_density * noise.gravity  # the depth's errors as the states hold them
+    nav_metrics["true_depth_offset"] = (pr.bias_pa + pr.atmosphere + pr.atmosphere_error - noise.atmosphere_pa) / rho_g
+    nav_metrics["true_density_scale"] = (pr.water_density + pr.density_error) / noise.water_density - 1.0
     out["navigation"] = nav_metrics
     return out
 

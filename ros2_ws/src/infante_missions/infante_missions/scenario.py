@@ -22,6 +22,13 @@ it runs and which controllers it suits. Every error names the field and the valu
       dvl_dropouts: [[200, 260]]    # (start, end) [s] without bottom lock
       pressure_outliers: [[300, 10, 5.0]]   # (start [s], readings, offset [m])
       gyro_bias_steps: [[150, 0, 0, 1.0e-4]]  # (time [s], x, y, z [rad/s])
+      # the unit's errors (the pure core only: scripts/navigation_goals.py; the ROS nodes read sensors.yaml)
+      dvl_errors: {scale_factor: 0.003, misalignment_yaw: 0.0087}  # injected (sensors.yaml's DVL entries)
+      pressure_errors: {bias_pa: 700, density_error: 3.0}         # injected (and atmosphere_error [Pa])
+      dispersed_errors: false       # draw the DVL's errors from config/sensor_spreads.yaml with the seed
+      calibration_states: false     # the filter carries the DVL's scale and misalignment states
+      gnss_horizontal_noise_m: 0.5  # the receiver's noise per axis [m] (a DGNSS for a calibration leg)
+      water_track_noise: [0.005, 0.005]  # the DVL's water track: noise per unit speed [-], offset [m/s]
 """
 
 from __future__ import annotations
@@ -50,7 +57,17 @@ GS_KEYS = ()
 NAVIGATION_SOURCES = ("truth", "estimated")
 #: The ``sensors`` section's defaults (see the module docstring).
 SENSOR_DEFAULTS = {"water_depth_m": 100.0, "initial_position_sigma_m": 1.0, "dvl_dropouts": [],
-                   "pressure_outliers": [], "gyro_bias_steps": []}
+                   "pressure_outliers": [], "gyro_bias_steps": [], "dvl_errors": {}, "pressure_errors": {},
+                   "dispersed_errors": False,
+                   "calibration_states": False, "gnss_horizontal_noise_m": None, "water_track_noise": None}
+#: The sensors section's keys about the unit's errors and what the filter is told: flown on the pure core.
+UNIT_ERROR_KEYS = ("dvl_errors", "pressure_errors", "dispersed_errors", "calibration_states",
+                   "gnss_horizontal_noise_m", "water_track_noise")
+#: The DVL errors a scenario may inject, with the largest magnitude each may take.
+DVL_ERROR_LIMITS = {"scale_factor": 0.05, "misalignment_roll": 0.1, "misalignment_pitch": 0.1,
+                    "misalignment_yaw": 0.1, "lever_arm_x": 5.0, "lever_arm_y": 5.0, "lever_arm_z": 5.0,
+                    "sound_speed_error": 100.0}
+PRESSURE_ERROR_LIMITS = {"bias_pa": 1.0e5, "density_error": 50.0, "atmosphere_error": 1.0e4}
 _NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
@@ -64,6 +81,21 @@ def _number(where: str, value: Any, low: float = -math.inf, high: float = math.i
     if not low <= value <= high:
         raise ScenarioError(f"{where} = {value!r} is outside [{low}, {high}]")
     return float(value)
+
+
+def _known_fields(raw: dict, known, prefix: str, origin: str) -> None:
+    """ScenarioError naming every field of ``raw`` not in ``known`` (``prefix`` the section's dotted name)."""
+    unknown = sorted(set(raw) - set(known))
+    if unknown:
+        raise ScenarioError(f"{origin}: unknown field(s) {[f'{prefix}.{u}' for u in unknown]} "
+                            f"(known: {[f'{prefix}.{k}' for k in known]})")
+
+
+def _flag(where: str, value: Any) -> bool:
+    """``value`` when it is true or false, else ScenarioError naming ``where`` and the value."""
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{where} must be true or false, got {value!r}")
+    return value
 
 
 def _section(doc: dict, key: str, allowed: dict[str, tuple[float, float, float]], origin: str) -> dict:
@@ -97,6 +129,7 @@ class Scenario:
     seed: int
     envelope: dict = dataclasses.field(default_factory=lambda: dict(ENVELOPE_DEFAULTS))
     navigation: str = "truth"
+    waves: dict | None = None
     sensors: dict = dataclasses.field(default_factory=lambda: dict(SENSOR_DEFAULTS))
 
 
@@ -163,7 +196,7 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     if not isinstance(doc, dict):
         raise ScenarioError(f"{origin}: a scenario must be a mapping, got {type(doc).__name__}")
     known = {"name", "description", "duration_s", "controllers", "initial", "current", "noise", "guidance",
-             "open_loop", "mpc", "gs", "seed", "envelope", "navigation", "sensors"}
+             "open_loop", "mpc", "gs", "seed", "envelope", "navigation", "sensors", "waves"}
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ScenarioError(f"{origin}: unknown field(s) {unknown}")
@@ -223,10 +256,41 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     if navigation not in NAVIGATION_SOURCES:
         raise ScenarioError(f"{origin}: navigation must be one of {NAVIGATION_SOURCES}, got {navigation!r}")
     sensors = _sensors_section(doc.get("sensors"), duration, origin)
+    waves = _waves_section(doc.get("waves"), navigation, origin)
     return Scenario(name=name, description=str(doc.get("description", "")), duration_s=duration,
                     controllers=tuple(controllers), initial=initial, current=current, noise=noise,
                     guidance=settings.as_dict(), open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
-                    seed=seed, envelope=envelope, navigation=navigation, sensors=sensors)
+                    seed=seed, envelope=envelope, navigation=navigation, sensors=sensors, waves=waves)
+
+
+def _waves_section(raw: Any, navigation: str, origin: str) -> dict | None:
+    """The ``waves`` section: a named sea state, where its waves go, its seed, the estimator's wave filter.
+
+    The plant does not feel the waves yet (issue 44): the pressure sensor reads their dynamic pressure,
+    so a scenario with waves flies on the estimate.
+    """
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{origin}: waves must be a mapping, got {raw!r}")
+    _known_fields(raw, ("sea_state", "direction_rad", "seed", "wave_filter"), "waves", origin)
+    if navigation != "estimated":
+        raise ScenarioError(f"{origin}: waves need navigation: estimated (the pressure sensor reads them; the "
+                            "plant does not feel them yet)")
+    from infante_sim.waves import SeaStateError, sea_state
+
+    name = raw.get("sea_state", "ss4")
+    try:
+        sea_state(str(name))
+    except SeaStateError as exc:
+        raise ScenarioError(f"{origin}: waves.sea_state: {exc}") from exc
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
+        raise ScenarioError(f"{origin}: waves.seed must be an integer in [0, 2^31), got {seed!r}")
+    wave_filter = _flag(f"{origin}: waves.wave_filter", raw.get("wave_filter", True))
+    return {"sea_state": str(name), "direction_rad": _number(f"{origin}: waves.direction_rad",
+                                                              raw.get("direction_rad", 0.0), -2 * math.pi, 2 * math.pi),
+            "seed": seed, "wave_filter": wave_filter}
 
 
 def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:
@@ -234,10 +298,7 @@ def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:
     raw = {} if raw is None else raw
     if not isinstance(raw, dict):
         raise ScenarioError(f"{origin}: sensors must be a mapping, got {raw!r}")
-    unknown = sorted(set(raw) - set(SENSOR_DEFAULTS))
-    if unknown:
-        raise ScenarioError(f"{origin}: unknown field(s) {[f'sensors.{u}' for u in unknown]} "
-                            f"(known: {[f'sensors.{k}' for k in SENSOR_DEFAULTS]})")
+    _known_fields(raw, SENSOR_DEFAULTS, "sensors", origin)
     out = dict(SENSOR_DEFAULTS)
     out["water_depth_m"] = _number(f"{origin}: sensors.water_depth_m", raw.get("water_depth_m", 100.0), 1.0, 12000.0)
     out["initial_position_sigma_m"] = _number(f"{origin}: sensors.initial_position_sigma_m",
@@ -267,6 +328,24 @@ def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:
                 raise ScenarioError(f"{where}: step {row[1:]} rad/s is beyond {MAX_GYRO_BIAS_STEP_RAD_S:g} rad/s "
                                     "(a broken gyro, not a bias)")
         out[key] = rows
+    for key, limits in (("dvl_errors", DVL_ERROR_LIMITS), ("pressure_errors", PRESSURE_ERROR_LIMITS)):
+        errors = raw.get(key, {})
+        if not isinstance(errors, dict):
+            raise ScenarioError(f"{origin}: sensors.{key} must be a mapping of errors, got {errors!r}")
+        _known_fields(errors, limits, f"sensors.{key}", origin)
+        out[key] = {name: _number(f"{origin}: sensors.{key}.{name}", value, -limits[name], limits[name])
+                    for name, value in errors.items()}
+    for key in ("dispersed_errors", "calibration_states"):
+        out[key] = _flag(f"{origin}: sensors.{key}", raw.get(key, False))
+    noise = raw.get("gnss_horizontal_noise_m")
+    out["gnss_horizontal_noise_m"] = None if noise is None else _number(
+        f"{origin}: sensors.gnss_horizontal_noise_m", noise, 0.01, 100.0)
+    water = raw.get("water_track_noise")
+    if water is not None:
+        if not isinstance(water, list) or len(water) != 2:
+            raise ScenarioError(f"{origin}: sensors.water_track_noise must be [scale [-], offset [m/s]], got {water!r}")
+        out["water_track_noise"] = [_number(f"{origin}: sensors.water_track_noise[0] (scale)", water[0], 1e-4, 0.1),
+                                    _number(f"{origin}: sensors.water_track_noise[1] (offset)", water[1], 1e-4, 0.5)]
     return out
 
 
@@ -369,6 +448,12 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
     }
     if scenario.navigation == "estimated":
         nav = scenario.sensors
+        pure_only = [f"sensors.{k}" for k in UNIT_ERROR_KEYS if nav.get(k) != SENSOR_DEFAULTS[k]]
+        pure_only += ["waves"] if scenario.waves is not None else []
+        if pure_only:
+            raise ScenarioError(f"{scenario.name}: {', '.join(pure_only)} are flown on the pure core only "
+                                "(run_mission.py --core, scripts/navigation_goals.py); the ROS nodes read "
+                                "sensors.yaml as it is")
         flat = {key: [float(v) for row in nav[key] for v in row] or [0.0]
                 for key in ("dvl_dropouts", "pressure_outliers", "gyro_bias_steps")}
         # the sim then publishes the sensors, the truth and no odometry: it waits for the IMU's readers too

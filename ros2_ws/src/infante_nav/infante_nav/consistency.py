@@ -81,3 +81,74 @@ def navigation_metrics(truth: dict, estimate: dict, min_distance_m: float = 100.
         "nees_mean": float(np.mean(nees)),
         "outside_3sigma_fraction": float(np.mean(outside)),
     }
+
+
+def straight_leg_drift(segments, leg_index: np.ndarray, truth: dict, estimate: dict,
+                       min_length_m: float = 100.0) -> list[dict]:
+    """The dead-reckoning drift on each straight leg flown without a position fix (no rclpy, no guidance).
+
+    ``segments`` the path's (``("line", n0, e0, n1, e1)``, ``("arc", ...)``), ``leg_index`` the leg the
+    guidance was on at each sample; ``truth`` and ``estimate`` series ``x, y`` [m] (NED) at the same
+    instants, ``estimate`` also ``gnss_fixes_fused`` (the running count). A leg counts from its first
+    sample to the last whose true position is not yet past the line's end (the survey ends where its
+    last line does); it is a dead-reckoned leg when no fix was fused over it. Its drift is the growth of
+    the horizontal error over the leg, as a vector (what the leg added, not what it inherited), over
+    the distance travelled on it. Legs shorter than ``min_length_m`` flown are left out.
+
+    Returns per leg: ``leg``, ``distance_m``, ``drift_m``, ``drift_pct``, ``along_pct`` and
+    ``cross_pct`` (the drift's components along and across the line, signed: + ahead, + right).
+    """
+    leg_index = np.asarray(leg_index).astype(int)
+    ex = np.asarray(estimate["x"]) - np.asarray(truth["x"])
+    ey = np.asarray(estimate["y"]) - np.asarray(truth["y"])
+    fixes = np.asarray(estimate["gnss_fixes_fused"])
+    north, east = np.asarray(truth["x"]), np.asarray(truth["y"])
+    out = []
+    for leg, segment in enumerate(segments):
+        if segment[0] != "line":
+            continue
+        n0, e0, n1, e1 = (float(v) for v in segment[1:5])
+        length = math.hypot(n1 - n0, e1 - e0)
+        un, ue = (n1 - n0) / length, (e1 - e0) / length
+        on = np.nonzero(leg_index == leg)[0]
+        if len(on) < 2:
+            continue
+        along = (north[on] - n0) * un + (east[on] - e0) * ue
+        on = on[along <= length]
+        if len(on) < 2:
+            continue
+        a, b = int(on[0]), int(on[-1])
+        if fixes[b] != fixes[a]:
+            continue
+        steps = np.hypot(np.diff(north[a:b + 1]), np.diff(east[a:b + 1]))
+        distance = float(np.sum(steps))
+        if distance < min_length_m:
+            continue
+        dn, de = float(ex[b] - ex[a]), float(ey[b] - ey[a])
+        out.append({"leg": leg, "distance_m": distance, "drift_m": math.hypot(dn, de),
+                    "drift_pct": 100.0 * math.hypot(dn, de) / distance,
+                    "along_pct": 100.0 * (dn * un + de * ue) / distance,
+                    "cross_pct": 100.0 * (-dn * ue + de * un) / distance})
+    return out
+
+
+def cep(values) -> tuple[float, float]:
+    """CEP50 and CEP95 of radial errors: their 50th and 95th percentiles (linear interpolation).
+
+    >>> cep([1.0, 2.0, 3.0, 4.0, 5.0])
+    (3.0, 4.8)
+    """
+    v = np.asarray(values, dtype=float)
+    return float(np.percentile(v, 50)), float(np.percentile(v, 95))
+
+
+def averaged_nees_band(runs: int, dof: int = len(NAV_STATES), probability: float = 0.95) -> tuple[float, float]:
+    """Bar-Shalom's band of the NEES averaged over ``runs`` Monte Carlo runs at one instant.
+
+    N times the average is chi-square with N n degrees of freedom when the filter is consistent.
+
+    >>> [round(v, 2) for v in averaged_nees_band(40)]
+    [5.89, 8.21]
+    """
+    tail = (1.0 - probability) / 2.0
+    return float(chi2.ppf(tail, runs * dof)) / runs, float(chi2.ppf(1.0 - tail, runs * dof)) / runs

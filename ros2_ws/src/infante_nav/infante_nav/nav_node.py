@@ -58,7 +58,7 @@ from infante_sim.sensors import load_sensor_parameters
 
 #: Aiding readings held for the IMU reading of their instant, at most (beyond: refused, counted).
 MAX_PENDING = 200
-SENSORS = ("dvl", "pressure", "gnss")
+SENSORS = ("dvl", "dvl_water", "pressure", "gnss")
 
 
 class NavNode(Node):
@@ -111,6 +111,9 @@ class NavNode(Node):
         name = functools.partial(topics.resolve, vehicle=self.vehicle)
         subscribe(Imu, name(topics.IMU.name), self._on_imu, qos_from_spec(topics.IMU))  # reliable, deep: every reading
         subscribe(TwistWithCovarianceStamped, name(topics.DVL.name), self._on_dvl, qos_from_spec(topics.DVL))
+        if self.noise.current_sigma_mps > 0:  # told its DVL gives a water track: the filter carries the current
+            subscribe(TwistWithCovarianceStamped, name(topics.DVL_WATER.name), self._on_dvl_water,
+                      qos_from_spec(topics.DVL_WATER))
         subscribe(FluidPressure, name(topics.PRESSURE.name), self._on_pressure, qos_from_spec(topics.PRESSURE))
         subscribe(NavSatFix, name(topics.GNSS.name), self._on_gnss, qos_from_spec(topics.GNSS))
         self.pub_odom = self.create_publisher(Odometry, name(topics.ODOMETRY.name), qos_from_spec(topics.ODOMETRY))
@@ -185,6 +188,8 @@ class NavNode(Node):
         nav = self.navigator  # a refusal reaches _refuse through the navigator's on_refusal
         if sensor == "dvl":
             nav.dvl(stamp, values[0], values[1])
+        elif sensor == "dvl_water":
+            nav.dvl_water(stamp, values[0], values[1])
         elif sensor == "pressure":
             nav.pressure(stamp, values[0], values[1])
         else:
@@ -193,6 +198,10 @@ class NavNode(Node):
     def _on_dvl(self, msg: TwistWithCovarianceStamped) -> None:
         t, velocity, sigma = dvl_from_ros(msg)
         self._aiding("dvl", t, msg.header.frame_id, (tuple(velocity), sigma))
+
+    def _on_dvl_water(self, msg: TwistWithCovarianceStamped) -> None:
+        t, velocity, sigma = dvl_from_ros(msg)
+        self._aiding("dvl_water", t, msg.header.frame_id, (tuple(velocity), sigma))
 
     def _on_pressure(self, msg: FluidPressure) -> None:
         t, pressure, sigma = pressure_from_ros(msg)

@@ -60,7 +60,8 @@ class Navigator:
         self._imu_at_start = True  # the first reading may carry the filter's start time
         #: each aiding sensor's last stamp taken [s] and its period [s] (1 / its rate)
         self._last_stamp: dict[str, float] = {}
-        self._period = {"dvl": 1.0 / noise.dvl_rate_hz, "pressure": 1.0 / noise.pressure_rate_hz,
+        self._period = {"dvl": 1.0 / noise.dvl_rate_hz, "dvl_water": 1.0 / noise.dvl_rate_hz,
+                        "pressure": 1.0 / noise.pressure_rate_hz,
                         "gnss": 1.0 / noise.gnss_rate_hz}
         self._on_refusal = on_refusal
 
@@ -104,10 +105,19 @@ class Navigator:
 
     def dvl(self, time_s: float, velocity_body, sigma_mps: float | None = None) -> bool:
         """A DVL bottom-track velocity [m/s] (body FRD), its stated sigma [m/s] if any; True when fused."""
+        return self._velocity("dvl", time_s, velocity_body, lambda z: self.filter.correct_dvl(z, sigma_mps))
+
+    def dvl_water(self, time_s: float, velocity_body, sigma_mps: float | None = None) -> bool:
+        """A DVL water-track velocity [m/s] (body FRD, through the water), its stated sigma if any; True when fused."""
+        return self._velocity("dvl_water", time_s, velocity_body,
+                              lambda z: self.filter.correct_water_track(z, sigma_mps))
+
+    def _velocity(self, sensor: str, time_s: float, velocity_body, correct) -> bool:
+        """A DVL velocity refused beyond :data:`MAX_DVL_SPEED_MPS`, else corrected at its instant."""
         v = np.asarray(velocity_body, dtype=float)
         if v.shape == (3,) and np.isfinite(v).all() and np.linalg.norm(v) > MAX_DVL_SPEED_MPS:
-            return self._refuse("dvl", f"velocity {v.tolist()} m/s is beyond {MAX_DVL_SPEED_MPS:g} m/s")
-        return self._correct("dvl", time_s, lambda z: self.filter.correct_dvl(z, sigma_mps), velocity_body)
+            return self._refuse(sensor, f"velocity {v.tolist()} m/s is beyond {MAX_DVL_SPEED_MPS:g} m/s")
+        return self._correct(sensor, time_s, correct, velocity_body)
 
     def pressure(self, time_s: float, pressure_pa: float, sigma_pa: float | None = None) -> bool:
         """An absolute pressure [Pa], its stated sigma [Pa] if any; True when fused."""
@@ -155,6 +165,8 @@ class Navigator:
         self.imu(t, readings.imu.angular_rate, readings.imu.specific_force, readings.imu.euler)
         if readings.dvl is not None:
             self.dvl(t, readings.dvl)
+        if readings.dvl_water is not None:
+            self.dvl_water(t, readings.dvl_water)
         if readings.pressure_pa is not None:
             self.pressure(t, readings.pressure_pa)
         if readings.gnss is not None:

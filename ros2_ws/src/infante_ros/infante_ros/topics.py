@@ -70,6 +70,9 @@ VEHICLE_MARKER = TopicSpec("/infante/vehicle_marker", "visualization_msgs/msg/Ma
 # navigation (issue 25): the simulator's sensors and the truth with the estimator's output on ODOMETRY / DEPTH / TF
 IMU = TopicSpec("/infante/imu", "sensor_msgs/msg/Imu", durability=_HANDED, depth=1000)
 DVL = TopicSpec("/infante/dvl", "geometry_msgs/msg/TwistWithCovarianceStamped", durability=_HANDED, depth=1000)
+#: the DVL's water track (issue 45), published when the unit gives one (sensors.dvl.water_track_*_noise)
+DVL_WATER = TopicSpec("/infante/dvl_water", "geometry_msgs/msg/TwistWithCovarianceStamped", durability=_HANDED,
+                      depth=1000)
 PRESSURE = TopicSpec("/infante/pressure", "sensor_msgs/msg/FluidPressure", durability=_HANDED, depth=1000)
 GNSS = TopicSpec("/infante/gnss", "sensor_msgs/msg/NavSatFix", durability=_HANDED, depth=1000)
 GROUND_TRUTH = TopicSpec("/infante/ground_truth/odometry", "nav_msgs/msg/Odometry", durability=_HANDED, depth=1000)
@@ -83,8 +86,8 @@ FORMATION_SPEED = TopicSpec("/infante/formation_speed", "infante_msgs/msg/Format
 
 STACK_TOPICS = (CLOCK, ODOMETRY, DEPTH, WATER_VELOCITY, ACTUATOR_STATE, ACTUATOR_COMMAND, SETPOINT, PATH,
                 COORDINATION_OUT, COORDINATION_IN, FORMATION_SPEED,
-                CONTROLLER_STATUS, TF, TF_STATIC, LOS_TARGET, MPC_PREDICTION, VEHICLE_MARKER, IMU, DVL, PRESSURE, GNSS,
-                GROUND_TRUTH)
+                CONTROLLER_STATUS, TF, TF_STATIC, LOS_TARGET, MPC_PREDICTION, VEHICLE_MARKER, IMU, DVL, DVL_WATER,
+                PRESSURE, GNSS, GROUND_TRUTH)
 BY_NAME = {spec.name: spec for spec in STACK_TOPICS}
 #: The topics only a run flown on the estimate has (the simulator publishes them with navigation:=estimated).
 NAVIGATION_TOPICS = tuple(spec.name for spec in (IMU, DVL, PRESSURE, GNSS, GROUND_TRUTH))

@@ -17,6 +17,15 @@ sensors:
     accel_noise_density:         {value: 6.0e-4, unit: m/s^2/sqrt(Hz), source: datasheet_class}  # VRW 0.036 m/s/sqrt(h)
     accel_bias_random_walk:      {value: 3.0e-5, unit: m/s^2/sqrt(s),  source: datasheet_class}
     accel_bias_initial:          {value: 5.0e-3, unit: m/s^2,       source: datasheet_class}  # 0.5 mg
+    # Off here (the seed's cases fly without them): the earth's rate the gyros read (7.292115e-5 rad/s when on, at
+    # the datum's latitude; the estimator, told, takes it out); scale factors drawn per axis per run (a tactical
+    # FOG's 100 ppm, its accelerometers' 300 ppm); the gyro's bias instability as the Allan deviation's floor
+    # (a FOG of this class: 0.01 deg/h = 4.8e-8 rad/s) with the correlation time of its Gauss-Markov model.
+    earth_rate:                  {value: 0.0,    unit: rad/s,       source: assumption}
+    gyro_scale_factor_sigma:     {value: 0.0,    unit: "-",         source: datasheet_class}
+    accel_scale_factor_sigma:    {value: 0.0,    unit: "-",         source: datasheet_class}
+    gyro_bias_instability:       {value: 0.0,    unit: rad/s,       source: datasheet_class}
+    gyro_bias_correlation_s:     {value: 0.0,    unit: s,           source: assumption}
   ahrs:
     roll_pitch_noise:            {value: 1.7e-4, unit: rad,         source: datasheet_class}  # 0.01 deg
     heading_noise:               {value: 8.7e-4, unit: rad,         source: datasheet_class}  # 0.05 deg per reading
@@ -41,12 +50,31 @@ sensors:
     lever_arm_z:                 {value: 0.0,    unit: m,           source: assumption}
     sound_speed_error:           {value: 0.0,    unit: m/s,         source: assumption}       # assumed less the water's
     sound_speed:                 {value: 1500.0, unit: m/s,         source: assumption}       # the water's
+    # What the navigation filter is told of an uncalibrated mounting (its calibration states' prior; 0: the
+    # filter carries none, as the seed's cases and the truth-fed scenarios fly): the spreads of the errors
+    # above before calibration, as config/sensor_spreads.yaml draws them.
+    calibration_scale_sigma:     {value: 0.0,    unit: "-",         source: assumption}
+    calibration_misalignment_sigma: {value: 0.0, unit: rad,         source: assumption}
+    # Water track (the velocity through a water layer below, each ping beside the bottom track), off here; a
+    # unit of this class gives it to about 0.5 % of speed +/- 5 mm/s (a scenario's sensors.water_track_noise).
+    water_track_scale_noise:     {value: 0.0,    unit: "-",         source: datasheet_class}
+    water_track_offset_noise:    {value: 0.0,    unit: m/s,         source: datasheet_class}
   pressure:
     rate_hz:                     {value: 10.0,   unit: Hz,          source: assumption}
     full_scale:                  {value: 7.0e+6, unit: Pa,          source: assumption}       # 700 m of water, above the 500 m rating
     accuracy_of_full_scale:      {value: 1.0e-4, unit: "-",         source: datasheet_class}  # 0.01 % FS: 700 Pa, 7 cm of water
     water_density:               {value: 1025.0, unit: kg/m^3,      source: assumption}       # sea water
     atmosphere:                  {value: 101325.0, unit: Pa,        source: assumption}       # standard atmosphere
+    # The unit's errors, off here: an offset within the 0.01 % FS accuracy (700 Pa, 7 cm of water), the water's
+    # density against the 1025 kg/m^3 assumed (1020-1030 in coastal water: 0.3 %, 3 kg/m^3) and the day's
+    # atmosphere against the standard one (weather: +/- 1-3 kPa, 10-30 cm of water). And what the filter is told
+    # of them (its depth-offset and density-scale states' prior; 0: it carries none).
+    bias_pa:                     {value: 0.0,    unit: Pa,          source: datasheet_class}
+    density_error:               {value: 0.0,    unit: kg/m^3,      source: assumption}
+    atmosphere_error:            {value: 0.0,    unit: Pa,          source: assumption}
+    bias_sigma_pa:               {value: 0.0,    unit: Pa,          source: assumption}
+    density_sigma:               {value: 0.0,    unit: kg/m^3,      source: assumption}
+    atmosphere_sigma_pa:         {value: 0.0,    unit: Pa,          source: assumption}
   gnss:
     rate_hz:                     {value: 1.0,    unit: Hz,          source: assumption}
     horizontal_noise:            {value: 2.5,    unit: m,           source: datasheet_class}  # standalone GNSS (1 sigma per axis)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 from infante_core.errors import InfanteError
-from infante_core.frames import geodetic_from_ned, ned_from_geodetic
+from infante_core.frames import body_to_ned, geodetic_from_ned, ned_from_geodetic, ned_to_body
 
 from infante_sim.params import config_file
 
@@ -43,7 +43,15 @@ class SensorConfigError(InfanteError, ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class ImuParameters:
-    """Gyro and accelerometer noise densities, bias random walks and turn-on biases (units in sensors.yaml)."""
+    """Gyro and accelerometer noise densities, bias random walks and turn-on biases (units in sensors.yaml).
+
+    Off by default (the seed's cases fly without them): the earth's rate the gyros read
+    (``earth_rate`` [rad/s], 7.292115e-5 when on; at the datum's latitude), the scale factors' spreads
+    (``gyro_scale_factor_sigma``, ``accel_scale_factor_sigma`` [-], drawn per axis per run), and the
+    gyros' bias instability (the Allan deviation's floor ``gyro_bias_instability`` [rad/s], a
+    first-order Gauss-Markov bias of sigma floor / 0.6185 and correlation time
+    ``gyro_bias_correlation_s`` [s], whose Allan deviation peaks at that floor near 1.89 times it).
+    """
 
     rate_hz: float
     gyro_noise_density: float
@@ -52,6 +60,11 @@ class ImuParameters:
     accel_noise_density: float
     accel_bias_random_walk: float
     accel_bias_initial: float
+    earth_rate: float = 0.0
+    gyro_scale_factor_sigma: float = 0.0
+    accel_scale_factor_sigma: float = 0.0
+    gyro_bias_instability: float = 0.0
+    gyro_bias_correlation_s: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +99,25 @@ class DvlParameters:
     lever_arm_z: float = 0.0
     sound_speed_error: float = 0.0
     sound_speed: float = 1500.0
+    #: What a filter given these parameters is told of the unit before its calibration: the standard
+    #: deviation of its scale factor [-] and of each misalignment angle [rad] (0: the filter carries no
+    #: calibration states, as before they existed). Not the unit's errors: the uncertainty about them.
+    calibration_scale_sigma: float = 0.0
+    calibration_misalignment_sigma: float = 0.0
+    #: Water track (the velocity through the water layer below, the current taken out of it), each DVL
+    #: ping beside the bottom track and through the same errors: its noise as a fraction of speed [-] and
+    #: an offset [m/s]; 0 and 0: the unit gives none (as the seed's cases fly).
+    water_track_scale_noise: float = 0.0
+    water_track_offset_noise: float = 0.0
+
+    def water_track_on(self) -> bool:
+        """Whether the unit gives a water-track velocity."""
+        return self.water_track_scale_noise > 0.0 or self.water_track_offset_noise > 0.0
+
+    @property
+    def scale_gain(self) -> float:
+        """What the unit multiplies a velocity by: (1 + scale factor) times its sound speed over the water's."""
+        return (1.0 + self.scale_factor) * ((self.sound_speed + self.sound_speed_error) / self.sound_speed)
 
     def errors_on(self) -> bool:
         """Whether any error beyond the noise is configured."""
@@ -95,13 +127,31 @@ class DvlParameters:
 
 @dataclasses.dataclass(frozen=True)
 class PressureParameters:
-    """Rate [Hz], full scale [Pa] and accuracy as a fraction of it, water density [kg/m^3], atmosphere [Pa]."""
+    """Rate [Hz], full scale [Pa] and accuracy as a fraction of it, water density [kg/m^3], atmosphere [Pa].
+
+    ``water_density`` and ``atmosphere`` are what the depth is computed with (the filter assumes them);
+    the unit's errors, off by default: the sensor's offset ``bias_pa`` [Pa], and the water's density and
+    the day's atmosphere less the assumed ones (``density_error`` [kg/m^3], ``atmosphere_error`` [Pa]).
+    What a filter given these parameters is told of those errors (the prior of its depth-offset and
+    density-scale states; 0: it carries none): ``bias_sigma_pa``, ``density_sigma``,
+    ``atmosphere_sigma_pa``.
+    """
 
     rate_hz: float
     full_scale: float
     accuracy_of_full_scale: float
     water_density: float
     atmosphere: float
+    bias_pa: float = 0.0
+    density_error: float = 0.0
+    atmosphere_error: float = 0.0
+    bias_sigma_pa: float = 0.0
+    density_sigma: float = 0.0
+    atmosphere_sigma_pa: float = 0.0
+    #: where the sensor's port is, from the origin (body FRD [m]): it reads the depth there
+    lever_arm_x: float = 0.0
+    lever_arm_y: float = 0.0
+    lever_arm_z: float = 0.0
 
     @property
     def noise_pa(self) -> float:
@@ -111,13 +161,19 @@ class PressureParameters:
 
 @dataclasses.dataclass(frozen=True)
 class GnssParameters:
-    """Rate [Hz], horizontal noise [m], deepest antenna depth with a fix [m], datum [deg]."""
+    """Rate [Hz], horizontal noise [m], deepest antenna depth with a fix [m], datum [deg].
+
+    ``lever_arm_x``, ``lever_arm_y``: where the antenna's mast stands, from the origin (body FRD [m]): the
+    fix is of the antenna (its height is ``antenna_depth_max``'s business: the origin's depth it emerges at).
+    """
 
     rate_hz: float
     horizontal_noise: float
     antenna_depth_max: float
     datum_latitude: float
     datum_longitude: float
+    lever_arm_x: float = 0.0
+    lever_arm_y: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,7 +191,8 @@ _SECTIONS = {"imu": ImuParameters, "ahrs": AhrsParameters, "dvl": DvlParameters,
              "gnss": GnssParameters}
 #: Entries that may be negative (the GNSS datum); every other one must be >= 0, and rates > 0.
 _SIGNED = {"datum_latitude", "datum_longitude", "scale_factor", "misalignment_roll", "misalignment_pitch",
-           "misalignment_yaw", "lever_arm_x", "lever_arm_y", "lever_arm_z", "sound_speed_error"}
+           "misalignment_yaw", "lever_arm_x", "lever_arm_y", "lever_arm_z", "sound_speed_error", "bias_pa",
+           "density_error", "atmosphere_error"}
 
 
 def default_sensors_file() -> Path:
@@ -154,6 +211,19 @@ def load_sensor_parameters(path: str | Path | None = None) -> SensorParameters:
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise SensorConfigError(f"sensor file {path} cannot be read: {' '.join(str(exc).split())}") from exc
     return sensor_parameters_from_document(document, str(path))
+
+
+def entry_number(where: str, entry: Any) -> float:
+    """A configuration entry's value: a mapping with value, unit and source, the value a finite number.
+
+    SensorConfigError naming ``where`` and what is wrong otherwise (the sensors' and the spreads' files).
+    """
+    if not isinstance(entry, dict) or not {"value", "unit", "source"} <= set(entry):
+        raise SensorConfigError(f"{where} needs value, unit and source, got {entry!r}")
+    value = entry["value"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SensorConfigError(f"{where} = {value!r} is not a finite number")
+    return float(value)
 
 
 def sensor_parameters_from_document(document: Any, origin: str = "<document>") -> SensorParameters:
@@ -180,11 +250,7 @@ def sensor_parameters_from_document(document: Any, origin: str = "<document>") -
             entry = entries.get(name)
             if entry is None and name in optional:  # an error model left out: off (its default)
                 continue
-            if not isinstance(entry, dict) or not {"value", "unit", "source"} <= set(entry):
-                raise SensorConfigError(f"{where} needs value, unit and source, got {entry!r}")
-            value = entry["value"]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise SensorConfigError(f"{where} = {value!r} is not a finite number")
+            value = entry_number(where, entry)
             if name not in _SIGNED and value < 0 or name == "rate_hz" and value <= 0:
                 raise SensorConfigError(f"{where} = {value!r} {entry['unit']} must be "
                                         f"{'> 0' if name == 'rate_hz' else '>= 0'}")
@@ -213,16 +279,37 @@ def specific_force(acceleration_body: np.ndarray, roll: float, pitch: float, gra
     return np.asarray(acceleration_body, dtype=float) - g_body
 
 
-class ImuModel:
-    """A strapdown IMU (gyros and accelerometers) with an AHRS attitude solution."""
+#: The peak of a first-order Gauss-Markov process's Allan deviation over its sigma (at 1.89 correlation times).
+GAUSS_MARKOV_ALLAN_PEAK = 0.6185
+#: The earth's rotation rate [rad/s] (WGS 84).
+EARTH_RATE_RAD_S = 7.292115e-5
 
-    def __init__(self, imu: ImuParameters, ahrs: AhrsParameters, seed: int = 0):
+
+class ImuModel:
+    """A strapdown IMU (gyros and accelerometers) with an AHRS attitude solution.
+
+    ``latitude_deg`` where the earth's rate is read (when the parameters have it on).
+    """
+
+    def __init__(self, imu: ImuParameters, ahrs: AhrsParameters, seed: int = 0, latitude_deg: float = 0.0):
         self.p, self.ahrs = imu, ahrs
         self.rng = np.random.default_rng(seed)
         self.gyro_bias = self.rng.normal(0.0, imu.gyro_bias_initial, 3)
         self.accel_bias = self.rng.normal(0.0, imu.accel_bias_initial, 3)
         self.heading_bias = float(self.rng.normal(0.0, ahrs.heading_bias))
         self.dt = 1.0 / imu.rate_hz
+        if imu.gyro_bias_instability > 0 and not imu.gyro_bias_correlation_s > 0:
+            raise SensorConfigError(f"sensors.imu.gyro_bias_correlation_s = {imu.gyro_bias_correlation_s!r} s must be "
+                                    "> 0 with a bias instability")
+        # the errors beyond the seed's, from their own generator: the noise draws above stay as they were
+        extra = np.random.default_rng([seed, 2])
+        self.gyro_scale = extra.normal(0.0, imu.gyro_scale_factor_sigma, 3)
+        self.accel_scale = extra.normal(0.0, imu.accel_scale_factor_sigma, 3)
+        self._instability_sigma = imu.gyro_bias_instability / GAUSS_MARKOV_ALLAN_PEAK
+        self.gyro_bias_gm = extra.normal(0.0, self._instability_sigma, 3)
+        self._extra = extra
+        lat = math.radians(latitude_deg)
+        self.earth_ned = np.array([imu.earth_rate * math.cos(lat), 0.0, -imu.earth_rate * math.sin(lat)])
 
     def step_gyro_bias(self, amount_rad_s: np.ndarray) -> None:
         """Add a step to the gyro biases [rad/s] (a fault: the bias jumps, as after a shock)."""
@@ -237,11 +324,21 @@ class ImuModel:
         p, dt, rng = self.p, self.dt, self.rng
         self.gyro_bias = self.gyro_bias + rng.normal(0.0, p.gyro_bias_random_walk * math.sqrt(dt), 3)
         self.accel_bias = self.accel_bias + rng.normal(0.0, p.accel_bias_random_walk * math.sqrt(dt), 3)
-        rate = np.asarray(angular_rate, dtype=float) + self.gyro_bias + rng.normal(
-            0.0, p.gyro_noise_density / math.sqrt(dt), 3)
         roll, pitch, yaw = (float(v) for v in euler)
-        force = specific_force(acceleration_body, roll, pitch, gravity) + self.accel_bias + rng.normal(
-            0.0, p.accel_noise_density / math.sqrt(dt), 3)
+        true_rate = np.asarray(angular_rate, dtype=float)
+        true_force = specific_force(acceleration_body, roll, pitch, gravity)
+        if p.earth_rate or p.gyro_scale_factor_sigma or p.accel_scale_factor_sigma or p.gyro_bias_instability:
+            if p.earth_rate:  # the gyros read the body's rate in inertial space: the earth's turned into the body
+                true_rate = true_rate + np.array(ned_to_body((roll, pitch, yaw), self.earth_ned))
+            true_rate = true_rate * (1.0 + self.gyro_scale)
+            true_force = true_force * (1.0 + self.accel_scale)
+            if self._instability_sigma > 0:
+                a = math.exp(-dt / p.gyro_bias_correlation_s)
+                self.gyro_bias_gm = a * self.gyro_bias_gm + self._extra.normal(
+                    0.0, self._instability_sigma * math.sqrt(1.0 - a * a), 3)
+                true_rate = true_rate + self.gyro_bias_gm
+        rate = true_rate + self.gyro_bias + rng.normal(0.0, p.gyro_noise_density / math.sqrt(dt), 3)
+        force = true_force + self.accel_bias + rng.normal(0.0, p.accel_noise_density / math.sqrt(dt), 3)
         a = self.ahrs
         attitude = np.array([roll + rng.normal(0.0, a.roll_pitch_noise), pitch + rng.normal(0.0, a.roll_pitch_noise),
                              math.remainder(yaw + self.heading_bias + rng.normal(0.0, a.heading_noise), 2 * math.pi)])
@@ -257,6 +354,7 @@ class DvlModel:
             raise SensorConfigError(f"sensors.dvl.sound_speed = {params.sound_speed!r} m/s (with sound_speed_error "
                                     f"{params.sound_speed_error!r}) must leave both sound speeds > 0")
         self.rng = np.random.default_rng(seed)
+        self.water_rng = np.random.default_rng([seed, 1])  # its own: the bottom track's draws stay as they were
         self.dropouts = tuple((float(a), float(b)) for a, b in dropouts)
         for a, b in self.dropouts:
             if not (math.isfinite(a) and math.isfinite(b) and a < b):
@@ -289,6 +387,24 @@ class DvlModel:
             v = self.error_model(v, angular_rate_body)
         return v + self.rng.normal(0.0, self.sigma(v), 3)
 
+    def water_sigma(self, velocity_body: np.ndarray) -> float:
+        """Standard deviation of each axis of a water-track reading [m/s]."""
+        speed = float(np.linalg.norm(velocity_body))
+        return math.hypot(self.p.water_track_scale_noise * speed, self.p.water_track_offset_noise)
+
+    def measure_water(self, velocity_water_body: np.ndarray, angular_rate_body: np.ndarray | None = None
+                      ) -> np.ndarray | None:
+        """The water track: the velocity through the water [m/s] (body FRD), through the unit's errors.
+
+        None when the unit gives no water track. Bottom lock is not needed (a dropout is the bottom's).
+        """
+        if not self.p.water_track_on():
+            return None
+        v = np.asarray(velocity_water_body, dtype=float)
+        if self.p.errors_on():
+            v = self.error_model(v, angular_rate_body)
+        return v + self.water_rng.normal(0.0, self.water_sigma(v), 3)
+
     def error_model(self, velocity_body: np.ndarray, angular_rate_body: np.ndarray | None = None) -> np.ndarray:
         """The reading's systematic part: the true body velocity [m/s] through the unit's errors (no noise)."""
         p = self.p
@@ -302,8 +418,7 @@ class DvlModel:
         rotation = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                              [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                              [-sp, cp * sr, cp * cr]])
-        sound = (p.sound_speed + p.sound_speed_error) / p.sound_speed  # the unit's assumed over the water's
-        return (1.0 + p.scale_factor) * sound * (rotation.T @ v)
+        return p.scale_gain * (rotation.T @ v)
 
 
 class PressureModel:
@@ -321,21 +436,34 @@ class PressureModel:
             self.outliers.append([float(start), int(count), float(offset)])
 
     def pressure_at(self, depth_m: float) -> float:
-        """The true pressure at ``depth_m`` [Pa]: p_atm + rho g z."""
-        return self.p.atmosphere + self.p.water_density * self.gravity * depth_m
+        """The true pressure at ``depth_m`` [Pa]: p_atm + rho g z, the day's atmosphere and the water's density."""
+        p = self.p
+        return p.atmosphere + p.atmosphere_error + (p.water_density + p.density_error) * self.gravity * depth_m
 
     def depth_from(self, pressure_pa: float) -> float:
         """The depth [m] a pressure reading means (the inverse of :meth:`pressure_at`)."""
         return (pressure_pa - self.p.atmosphere) / (self.p.water_density * self.gravity)
 
-    def measure(self, t: float, depth_m: float) -> float:
-        """One reading [Pa] at time ``t`` [s]; an active outlier burst adds its offset for its count."""
+    def port_offset(self, euler) -> tuple[float, float, float]:
+        """Where the sensor's port is from the origin [m, NED]: its lever arm turned by the attitude [rad]."""
+        p = self.p
+        if not (p.lever_arm_x or p.lever_arm_y or p.lever_arm_z):
+            return (0.0, 0.0, 0.0)
+        return body_to_ned(euler, (p.lever_arm_x, p.lever_arm_y, p.lever_arm_z))
+
+    def measure(self, t: float, depth_m: float, wave_pressure_pa: float = 0.0) -> float:
+        """One reading [Pa] at time ``t`` [s]; an active outlier burst adds its offset for its count.
+
+        ``depth_m`` the port's depth (:meth:`port_offset`); ``wave_pressure_pa`` the waves' dynamic
+        pressure there (linear theory), added as the water gives it.
+        """
         offset = 0.0
         for burst in self.outliers:
             if t >= burst[0] and burst[1] > 0:
                 offset, burst[1] = burst[2], burst[1] - 1
                 break
-        return self.pressure_at(depth_m + offset) + float(self.rng.normal(0.0, self.p.noise_pa))
+        return self.pressure_at(depth_m + offset) + wave_pressure_pa + self.p.bias_pa + float(
+            self.rng.normal(0.0, self.p.noise_pa))
 
 
 class GnssModel:
@@ -353,10 +481,18 @@ class GnssModel:
         """The NED offset [m] of a latitude and longitude from the datum (the inverse of :meth:`to_geodetic`)."""
         return ned_from_geodetic(latitude_deg, longitude_deg, self.p.datum_latitude, self.p.datum_longitude)
 
-    def measure(self, north_m: float, east_m: float, depth_m: float) -> tuple[float, float] | None:
-        """(latitude, longitude) [deg] with the fix's noise, or None when the antenna is under water."""
+    def measure(self, north_m: float, east_m: float, depth_m: float,
+                euler: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[float, float] | None:
+        """(latitude, longitude) [deg] of the antenna with the fix's noise, or None when it is under water.
+
+        ``north_m``, ``east_m``, ``depth_m`` the origin's; the antenna's mast is the lever arm turned by the
+        attitude ``euler`` (roll, pitch, heading [rad]).
+        """
         if not (math.isfinite(depth_m) and depth_m <= self.p.antenna_depth_max):
             return None
+        if self.p.lever_arm_x or self.p.lever_arm_y:
+            offset = body_to_ned(euler, (self.p.lever_arm_x, self.p.lever_arm_y, 0.0))
+            north_m, east_m = north_m + offset[0], east_m + offset[1]
         sigma = self.p.horizontal_noise
         return self.to_geodetic(north_m + float(self.rng.normal(0.0, sigma)),
                                 east_m + float(self.rng.normal(0.0, sigma)))
@@ -392,7 +528,8 @@ class SensorFaults:
 class SensorReadings:
     """What the sensors report at one instant ``time`` [s]; None for a sensor that has no reading then.
 
-    ``dvl`` body velocity over the bottom [m/s]; ``pressure_pa`` [Pa]; ``gnss`` (latitude, longitude) [deg].
+    ``dvl`` body velocity over the bottom [m/s]; ``pressure_pa`` [Pa]; ``gnss`` (latitude, longitude) [deg];
+    ``dvl_water`` the DVL's water track, body velocity through the water [m/s].
     """
 
     time: float
@@ -400,6 +537,7 @@ class SensorReadings:
     dvl: np.ndarray | None = None
     pressure_pa: float | None = None
     gnss: tuple[float, float] | None = None
+    dvl_water: np.ndarray | None = None
 
 
 def _period_steps(rate_hz: float, dt: float, name: str) -> int:
@@ -421,7 +559,7 @@ class SensorSuite:
     """
 
     def __init__(self, params: SensorParameters, dt: float, seed: int = 0, faults: SensorFaults | None = None,
-                 water_depth_m: float = 100.0, gravity: float = 9.81):
+                 water_depth_m: float = 100.0, gravity: float = 9.81, waves=None):
         if not (math.isfinite(water_depth_m) or water_depth_m == math.inf) or water_depth_m <= 0:
             raise SensorConfigError(f"water_depth_m must be > 0 m, got {water_depth_m!r}")
         self.params, self.dt, self.gravity = params, float(dt), gravity
@@ -433,11 +571,12 @@ class SensorSuite:
         self.every = {"dvl": _period_steps(params.dvl.rate_hz, dt, "dvl"),
                       "pressure": _period_steps(params.pressure.rate_hz, dt, "pressure"),
                       "gnss": _period_steps(params.gnss.rate_hz, dt, "gnss")}
-        self.imu = ImuModel(params.imu, params.ahrs, seed)
+        self.imu = ImuModel(params.imu, params.ahrs, seed, params.gnss.datum_latitude)
         self.dvl = DvlModel(params.dvl, seed + 1, self.faults.dvl_dropouts)
         self.pressure = PressureModel(params.pressure, seed + 2, gravity, self.faults.pressure_outliers)
         self.gnss = GnssModel(params.gnss, seed + 3)
         self._steps_to_apply = sorted(self.faults.gyro_bias_steps)
+        self.waves = waves  # an infante_sim.waves.WaveField: the pressure sensor reads its dynamic pressure
         self._previous_water_velocity: np.ndarray | None = None
 
     def sample(self, step_index: int, time_s: float, state, current_body) -> SensorReadings:
@@ -460,11 +599,16 @@ class SensorSuite:
              r[0] * v_water[1] - r[1] * v_water[0]])  # + omega x v
         imu = self.imu.measure(rates, acceleration, euler, self.gravity)
         v_ground = v_water + np.asarray(current_body, dtype=float)
-        dvl = pressure = gnss = None
+        dvl = pressure = gnss = water = None
         if step_index % self.every["dvl"] == 0:
             dvl = self.dvl.measure(time_s, v_ground, self.water_depth_m - float(s[2]), rates)
+            water = self.dvl.measure_water(v_water, rates)
         if step_index % self.every["pressure"] == 0:
-            pressure = self.pressure.measure(time_s, float(s[2]))
+            offset = self.pressure.port_offset(tuple(float(v) for v in euler))
+            port_depth = float(s[2]) + offset[2]
+            wave = 0.0 if self.waves is None else self.waves.pressure(time_s, float(s[0]) + offset[0],
+                                                                       float(s[1]) + offset[1], port_depth)
+            pressure = self.pressure.measure(time_s, port_depth, wave)
         if step_index % self.every["gnss"] == 0:
-            gnss = self.gnss.measure(float(s[0]), float(s[1]), float(s[2]))
-        return SensorReadings(time_s, imu, dvl, pressure, gnss)
+            gnss = self.gnss.measure(float(s[0]), float(s[1]), float(s[2]), tuple(float(v) for v in euler))
+        return SensorReadings(time_s, imu, dvl, pressure, gnss, water)

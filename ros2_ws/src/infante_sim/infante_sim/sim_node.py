@@ -247,6 +247,10 @@ class SimNode(Node):
             self.pub_odom = self.create_publisher(Odometry, name(topics.GROUND_TRUTH.name), SENSOR_QOS)
             self.pub_imu = self.create_publisher(Imu, name(topics.IMU.name), SENSOR_QOS)
             self.pub_dvl = self.create_publisher(TwistWithCovarianceStamped, name(topics.DVL.name), SENSOR_QOS)
+            self.pub_dvl_water = None  # published only by a unit that gives a water track
+            if self.sensor_params.dvl.water_track_on():
+                self.pub_dvl_water = self.create_publisher(TwistWithCovarianceStamped, name(topics.DVL_WATER.name),
+                                                           SENSOR_QOS)
             self.pub_pressure = self.create_publisher(FluidPressure, name(topics.PRESSURE.name), SENSOR_QOS)
             self.pub_gnss = self.create_publisher(NavSatFix, name(topics.GNSS.name), SENSOR_QOS)
         self.pub_water = self.create_publisher(TwistStamped, name(topics.WATER_VELOCITY.name), SENSOR_QOS)
@@ -348,6 +352,9 @@ class SimNode(Node):
         t = readings.time
         if readings.dvl is not None:
             self.pub_dvl.publish(self._framed(dvl_to_ros(t, readings.dvl, self.sensors.dvl.sigma(readings.dvl) ** 2)))
+        if readings.dvl_water is not None and self.pub_dvl_water is not None:
+            self.pub_dvl_water.publish(self._framed(dvl_to_ros(t, readings.dvl_water,
+                                                               self.sensors.dvl.water_sigma(readings.dvl_water) ** 2)))
         if readings.pressure_pa is not None:
             self.pub_pressure.publish(self._framed(pressure_to_ros(t, readings.pressure_pa, p.pressure.noise_pa ** 2)))
         if readings.gnss is not None:

@@ -20,8 +20,9 @@ each component travelling *towards* ``beta`` (from north, clockwise) with phase
 particle velocity, horizontal ``a w E cos phi`` along beta and vertical ``a w E sin phi`` up, with
 ``E = exp(-k z)`` (deep water; ``cosh(k (h - z)) / sinh(k h)`` and its sinh companion in finite
 depth); their time derivatives; the dynamic pressure ``rho g a E' cos phi`` (``E' = exp(-k z)``, or
-``cosh(k (h - z)) / cosh(k h)``). All linear in the amplitudes. Not yet flown by the plant (the
-loads, the sensors and the controllers' wave filters are issue 44's next steps).
+``cosh(k (h - z)) / cosh(k h)``). All linear in the amplitudes. The pressure sensor reads the
+dynamic pressure (:class:`infante_sim.sensors.SensorSuite` with a field); the plant does not yet
+feel the waves (their loads are issue 44's next step).
 """
 
 from __future__ import annotations
@@ -181,6 +182,23 @@ class WaveField:
     def elevation(self, t: float, north_m: float = 0.0, east_m: float = 0.0) -> float:
         """The surface elevation [m, up] at (north, east) and t."""
         return float(np.sum(self.a * np.cos(self._phase(t, north_m, east_m))))
+
+    def pressure(self, t: float, north_m: float, east_m: float, depth_m: float) -> float:
+        """The dynamic pressure [Pa] at a point and t (:meth:`kinematics`' ``pressure_pa``, alone)."""
+        phi = self._phase(t, north_m, east_m)
+        return float(RHO * G * np.sum(self.a * self._decay(depth_m)[2] * np.cos(phi)))
+
+    def peak_frequency(self) -> float:
+        """The frequency [rad/s] of the component with the most energy (of the summed directions)."""
+        energy: dict[float, float] = {}
+        for w, a in zip(self.w.tolist(), self.a.tolist()):
+            energy[w] = energy.get(w, 0.0) + a * a
+        return max(energy, key=energy.get)
+
+    def pressure_head_sigma(self, depth_m: float) -> float:
+        """The standard deviation [m of water] of the dynamic pressure head at ``depth_m``, at a fixed point."""
+        ep = self._decay(depth_m)[2]
+        return float(math.sqrt(np.sum((self.a * ep) ** 2) / 2.0))
 
     def kinematics(self, t: float, north_m: float, east_m: float, depth_m: float) -> dict[str, np.ndarray]:
         """At a point: the particle velocity [m/s] and acceleration [m/s^2] NED, and the dynamic pressure [Pa].
