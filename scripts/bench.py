@@ -4,7 +4,9 @@
   bench.py model   model_steps_per_s (the compiled RK4 step at 0.01 s, arrays in and out),
                    model_steps_per_s_python (the Python reference, lists), model_speedup_vs_python (same
                    run), and _in_simulator: the compiled step as Simulator.step calls it (the state a list,
-                   converted each step),
+                   converted each step), model_steps_per_s_in_waves and model_waves_over_flat
+                   (Simulator.step in sea state 4, the waves' loads on 16 strips every step, over a flat
+                   sea's, same run),
                    model_compile_s (first call in a fresh process with an empty numba cache: the
                    compilation), model_cache_load_s (first call with the cache: what every later
                    process, a campaign worker, pays), sim_node_rtf (simulator node in lockstep

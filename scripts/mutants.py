@@ -53,6 +53,8 @@ _CONSENSUS = "infante_control/infante_control/coordination/consensus.py"
 _FLEET_TESTS = "tests/test_fleet.py"
 _EKF = "infante_nav/infante_nav/compiled_ekf.py"
 _CAL_TESTS = "tests/test_dvl_calibration.py"
+_WAVE_LOADS = "infante_sim/infante_sim/wave_loads.py"
+_WAVE_LOAD_TESTS = "tests/test_wave_loads.py"
 
 MUTANTS = (
     Mutant("kinematics: sign of cos(phi) r tan(theta) in phi_dot", "infante_sim/infante_sim/model.py",
@@ -491,6 +493,22 @@ MUTANTS = (
     Mutant("drift: a straight leg not cut where its line ends", "infante_nav/infante_nav/consistency.py",
            "on = on[along <= length]", "on = on", (_CAL_TESTS + "::test_straight_leg_drift_is_the_error_the_leg_"
                                                    "added_over_the_distance_flown_on_it",)),
+    Mutant("wave loads: the Froude-Krylov force's sign", _WAVE_LOADS, "f0, f1, f2 = ms * ab0, ms * ab1, ms * ab2",
+           "f0, f1, f2 = -ms * ab0, -ms * ab1, -ms * ab2", (_WAVE_LOAD_TESTS,)),
+    Mutant("wave loads: diffraction with the added mass's sign turned", _WAVE_LOADS,
+           "out[7] = fk[2] - (Z_wdot * a0[2] + Z_qdot * qd)", "out[7] = fk[2] + (Z_wdot * a0[2] + Z_qdot * qd)",
+           (_WAVE_LOAD_TESTS,)),
+    Mutant("wave loads: the decay with depth growing", _WAVE_LOADS, "eh = math.exp(-k * z)",
+           "eh = math.exp(-k * z * 0.9)", (_WAVE_LOAD_TESTS,)),
+    Mutant("wave loads: the pitch moment's lever turned", _WAVE_LOADS, "fk[4] += bz * f0 - bx * f2",
+           "fk[4] += bz * f0 + bx * f2", (_WAVE_LOAD_TESTS,)),
+    Mutant("wave loads: the flow added to the velocity, not taken from it", "infante_sim/infante_sim/model.py",
+           "ur, vr, wr, qr, rr = u - wave[0], v - wave[1], w - wave[2], q - wave[3], r - wave[4]",
+           "ur, vr, wr, qr, rr = u + wave[0], v + wave[1], w + wave[2], q - wave[3], r - wave[4]",
+           (_WAVE_LOAD_TESTS,)),
+    Mutant("wave loads: taken at the step's start, not its middle", "infante_sim/infante_sim/simulator.py",
+           "return (self.steps + 0.5) * self.dt", "return self.steps * self.dt",
+           (_WAVE_LOAD_TESTS,)),
 )
 
 

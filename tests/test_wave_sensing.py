@@ -1,7 +1,7 @@
 """The waves as the pressure sensor reads them, and the estimator's wave states (issue 44, in part).
 
-The plant does not feel the waves yet; here the sensor's reading is held to the wave field's own
-dynamic pressure, the field's pressure-head sigma to a long record, and the filter's wave states to
+Here the plant is held flat (``waves.loads: false``; their loads are tests/test_wave_loads.py's): the
+sensor's reading is held to the wave field's own dynamic pressure, the field's pressure-head sigma to a long record, and the filter's wave states to
 what they are for: a depth estimate that does not follow the waves, consistent with its sigma.
 """
 
@@ -70,6 +70,7 @@ def _doc(**waves):
     ({"sea_state": "ss9"}, r"waves\.sea_state: sea state 'ss9' is not one of"),
     ({"height": 2.0}, r"unknown field\(s\) \['waves\.height'\]"),
     ({"wave_filter": "on"}, r"waves\.wave_filter must be true or false, got 'on'"),
+    ({"loads": 1}, r"waves\.loads must be true or false, got 1"),
     ({"direction_rad": float("nan")}, r"waves\.direction_rad"),
 ])
 def test_a_waves_section_that_cannot_be_used_names_the_field(change, message):
@@ -87,8 +88,10 @@ def test_waves_need_the_estimate_and_the_ros_stack_refuses_them_by_name():
 
 
 def _run(wave_filter: bool):
+    # the plant flat (loads off): all the reading's wave-frequency error is then the pressure's wave head
     scenario = load_scenario("nav_waves")
-    scenario = dataclasses.replace(scenario, duration_s=120.0, waves=dict(scenario.waves, wave_filter=wave_filter))
+    scenario = dataclasses.replace(scenario, duration_s=120.0, waves=dict(scenario.waves, wave_filter=wave_filter,
+                                                                          loads=False))
     return run_scenario_core(scenario, "gs")
 
 

@@ -21,6 +21,7 @@ def bench_model(seconds: float = 2.0) -> dict:
     x0 = trimmed_state(reference.params, 2.0, depth=20.0)
     command = [0.05, -0.05, 0.1, 150.0]
     current = [0.0, 0.0, 0.0]
+    flat = np.zeros(11)  # the waves' inputs on a flat sea
 
     def python_steps(x):
         for _ in range(1000):
@@ -30,13 +31,13 @@ def bench_model(seconds: float = 2.0) -> dict:
     def compiled_steps(x):  # as Simulator.step calls it: the state a list, the held command and current arrays
         c, held, water = compiled.coefficients, np.array(command), np.array(current)
         for _ in range(1000):
-            x = rk4_step(np.array(x), held, 0.01, water, 1, c).tolist()
+            x = rk4_step(np.array(x), held, 0.01, water, 1, c, flat).tolist()
         return x
 
     def kernel_steps(x):  # the compiled step alone: the state an array in and out
         c, held, water, state = compiled.coefficients, np.array(command), np.array(current), np.array(x)
         for _ in range(1000):
-            state = rk4_step(state, held, 0.01, water, 1, c)
+            state = rk4_step(state, held, 0.01, water, 1, c, flat)
         return state.tolist()
 
     rates = {}
@@ -50,7 +51,29 @@ def bench_model(seconds: float = 2.0) -> dict:
             "model_speedup_vs_python": round(rates["kernel"] / rates["python"], 1),
             "model_steps_per_s_in_simulator": round(rates["compiled"], 1),
             "model_speedup_vs_python_in_simulator": round(rates["compiled"] / rates["python"], 1),
-            "model_rtf_at_10ms": round(rates["compiled"] * 0.01, 1), **_model_first_call()}
+            "model_rtf_at_10ms": round(rates["compiled"] * 0.01, 1), **_model_in_waves(seconds),
+            **_model_first_call()}
+
+
+def _model_in_waves(seconds: float) -> dict:
+    """Simulator.step in sea state 4 (60 components on 16 strips, every step) against a flat sea, one run."""
+    from infante_sim.params import load_parameters
+    from infante_sim.simulator import Simulator
+    from infante_sim.waves import WaveField, sea_state
+
+    params = load_parameters()
+    rates = {}
+    for name, sea in (("flat", None), ("waves", WaveField.realise(sea_state("ss4")))):
+        sim = Simulator(params, dt=0.01, initial_depth=10.0, waves=sea)
+        sim.step()  # the first call's compile or cache load left out
+        steps, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            for _ in range(500):
+                sim.step()
+            steps += 500
+        rates[name] = steps / (time.perf_counter() - start)
+    return {"model_steps_per_s_in_waves": round(rates["waves"], 1),
+            "model_waves_over_flat": round(rates["waves"] / rates["flat"], 2)}
 
 
 def _model_first_call() -> dict:

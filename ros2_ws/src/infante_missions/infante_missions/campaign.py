@@ -412,16 +412,27 @@ def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParamet
 
     plant = plant or _nominal()
     c, n, i = scenario.current, scenario.noise, scenario.initial
+    sea = scenario_waves(scenario)
     sim = Simulator(plant, dt=0.01, initial_depth=i["depth_m"], initial_speed=i["speed_mps"],
                     initial_heading=i["heading_rad"],
                     current=CurrentConfig((c["north_mps"], c["east_mps"], c["down_mps"]), c["gm_sigma_mps"],
                                           c["gm_time_constant_s"]),
                     noise=NoiseConfig(n["depth_m"], n["attitude_rad"], n["rate_rad_s"], n["velocity_mps"]),
-                    seed=scenario.seed)
+                    seed=scenario.seed, waves=sea if sea is not None and scenario.waves["loads"] else None)
     if guidance is None:
         guidance = build_guidance(scenario.guidance, plant.depth_rating)
     return run(sim, make_autopilot(controller, scenario), guidance, scenario.duration_s,
                navigation=navigation_setup(scenario, sensors))
+
+
+def scenario_waves(scenario: Scenario):
+    """The sea of ``scenario`` realised (an :class:`infante_sim.waves.WaveField`), or None on a flat sea."""
+    if scenario.waves is None:
+        return None
+    from infante_sim.waves import WaveField, sea_state
+
+    w = scenario.waves
+    return WaveField.realise(sea_state(w["sea_state"], mean_direction_rad=w["direction_rad"], seed=w["seed"]))
 
 
 def navigation_setup(scenario: Scenario, sensors=None):
@@ -433,7 +444,7 @@ def navigation_setup(scenario: Scenario, sensors=None):
     sensors only; the filter is told the datasheet, the mounting drawing's lever arm and, with
     ``calibration_states``, the spreads its calibration states start from
     (:mod:`infante_sim.sensor_dispersion`); a scenario's waves to the pressure sensor, and to the
-    filter with ``waves.wave_filter``.
+    filter with ``waves.wave_filter`` (their loads go to the plant, :func:`run_scenario_core`).
     """
     if scenario.navigation != "estimated":
         return None
@@ -466,13 +477,8 @@ def navigation_setup(scenario: Scenario, sensors=None):
             vehicle = dataclasses.replace(vehicle, pressure=dataclasses.replace(vehicle.pressure,
                                                                                 **s["pressure_errors"]))
         sensors = vehicle
-    waves, wave_filter = None, False
-    if scenario.waves is not None:
-        from infante_sim.waves import WaveField, sea_state
-
-        w = scenario.waves
-        waves = WaveField.realise(sea_state(w["sea_state"], mean_direction_rad=w["direction_rad"], seed=w["seed"]))
-        wave_filter = w["wave_filter"]
+    waves = scenario_waves(scenario)
+    wave_filter = waves is not None and scenario.waves["wave_filter"]
     return NavigationSetup(sensors=sensors, filter_sensors=told, faults=faults, water_depth_m=s["water_depth_m"],
                            seed=scenario.seed, initial_position_sigma_m=s["initial_position_sigma_m"], waves=waves,
                            wave_filter=wave_filter, wave_direction_rad=(scenario.waves or {}).get("direction_rad", 0.0))

@@ -264,19 +264,20 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
 
 
 def _waves_section(raw: Any, navigation: str, origin: str) -> dict | None:
-    """The ``waves`` section: a named sea state, where its waves go, its seed, the estimator's wave filter.
+    """The ``waves`` section: a named sea state, where its waves go, its seed, the estimator's wave filter,
+    and whether the plant feels their loads (``loads``, default true; false: only the pressure sensor
+    reads them, the sea of the navigation round's measurement).
 
-    The plant does not feel the waves yet (issue 44): the pressure sensor reads their dynamic pressure,
-    so a scenario with waves flies on the estimate.
+    A scenario with waves flies on the estimate (the pressure sensor reads them: truth would hide that).
     """
     if raw is None:
         return None
     if not isinstance(raw, dict):
         raise ScenarioError(f"{origin}: waves must be a mapping, got {raw!r}")
-    _known_fields(raw, ("sea_state", "direction_rad", "seed", "wave_filter"), "waves", origin)
+    _known_fields(raw, ("sea_state", "direction_rad", "seed", "wave_filter", "loads"), "waves", origin)
     if navigation != "estimated":
-        raise ScenarioError(f"{origin}: waves need navigation: estimated (the pressure sensor reads them; the "
-                            "plant does not feel them yet)")
+        raise ScenarioError(f"{origin}: waves need navigation: estimated (the pressure sensor reads them; on "
+                            "truth the controllers would not see what a vehicle in waves measures)")
     from infante_sim.waves import SeaStateError, sea_state
 
     name = raw.get("sea_state", "ss4")
@@ -288,9 +289,10 @@ def _waves_section(raw: Any, navigation: str, origin: str) -> dict | None:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
         raise ScenarioError(f"{origin}: waves.seed must be an integer in [0, 2^31), got {seed!r}")
     wave_filter = _flag(f"{origin}: waves.wave_filter", raw.get("wave_filter", True))
+    loads = _flag(f"{origin}: waves.loads", raw.get("loads", True))
     return {"sea_state": str(name), "direction_rad": _number(f"{origin}: waves.direction_rad",
                                                               raw.get("direction_rad", 0.0), -2 * math.pi, 2 * math.pi),
-            "seed": seed, "wave_filter": wave_filter}
+            "seed": seed, "wave_filter": wave_filter, "loads": loads}
 
 
 def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:

@@ -31,7 +31,8 @@ from numba import njit
 from numba.extending import register_jitable
 
 import infante_sim.model as model_module
-from infante_sim.model import InfanteModel
+import infante_sim.wave_loads as wave_module
+from infante_sim.model import NO_WAVES, InfanteModel
 
 PLANT_KINDS = ("compiled", "python")
 N_COEFFICIENTS = 57
@@ -55,28 +56,33 @@ def coefficient_vector(model: InfanteModel) -> np.ndarray:
 
 register_jitable(model_module._clip)  # state_rates calls it: the same function, compiled where it is called
 _rates = njit(cache=True, nogil=True)(model_module.state_rates)
+#: the waves' inputs at a time and a state (infante_sim.wave_loads.wave_inputs, the same function, compiled)
+register_jitable(wave_module._add_component)
+wave_inputs = njit(cache=True, nogil=True)(wave_module.wave_inputs)
+_FLAT = np.zeros(11)
 
 
 @njit(cache=True, nogil=True)
-def rk4_step(x, command, dt, current, substeps, c):
+def rk4_step(x, command, dt, current, substeps, c, wave):
     """Classic RK4 over ``dt`` [s] in ``substeps`` substeps; returns the new state (float64[16]).
 
-    The same stages and the same order of operations as :meth:`InfanteModel.step`.
+    The same stages and the same order of operations as :meth:`InfanteModel.step`; ``wave`` the
+    waves' eleven inputs held over the step (zeros: a flat sea).
     """
     h = dt / substeps
     state = x.copy()
     s = np.empty(16)
     for _ in range(substeps):
-        k1 = _rates(state, command, current, c)
+        k1 = _rates(state, command, current, wave, c)
         for i in range(16):
             s[i] = state[i] + 0.5 * h * k1[i]
-        k2 = _rates(s, command, current, c)
+        k2 = _rates(s, command, current, wave, c)
         for i in range(16):
             s[i] = state[i] + 0.5 * h * k2[i]
-        k3 = _rates(s, command, current, c)
+        k3 = _rates(s, command, current, wave, c)
         for i in range(16):
             s[i] = state[i] + h * k3[i]
-        k4 = _rates(s, command, current, c)
+        k4 = _rates(s, command, current, wave, c)
         h6 = h / 6.0
         for i in range(16):
             state[i] = state[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -84,9 +90,17 @@ def rk4_step(x, command, dt, current, substeps, c):
 
 
 @njit(cache=True, nogil=True)
-def derivatives(x, command, current, c):
+def rk4_step_in_waves(x, command, dt, current, substeps, c, t, field, water_depth, stations, strip_mass, added,
+                      wave):
+    """:func:`rk4_step` with the waves' inputs taken first, at ``t`` [s] and ``x``, into ``wave`` (one call)."""
+    wave_inputs(t, x, field, water_depth, stations, strip_mass, added, wave)
+    return rk4_step(x, command, dt, current, substeps, c, wave)
+
+
+@njit(cache=True, nogil=True)
+def derivatives(x, command, current, c, wave):
     """d/dt of the state (float64[16]), for the oracle tests."""
-    k = _rates(x, command, current, c)
+    k = _rates(x, command, current, wave, c)
     out = np.empty(16)
     for i in range(16):
         out[i] = k[i]
@@ -103,10 +117,13 @@ NOISE_DRAW_OF_VALUE = np.array(list(range(13)) + [6, 7, 8])
 
 @njit(cache=True, nogil=True)
 def advance_measured(x, command, dt, substeps, c, current, current_mean, gm_a, gm_b, kicks, sigmas, draws,
-                     draw_of_value):
+                     draw_of_value, first_step, field, water_depth, stations, strip_mass, added):
     """``len(kicks)`` steps, each followed by the sensors' reading (Simulator.step, then measure_flat).
 
-    The same order of operations as those two, step by step.
+    The same order of operations as those two, step by step. ``first_step`` the simulator's step count
+    before the first (step i's waves are taken at ``(first_step + i + 0.5) dt``, as
+    :meth:`Simulator.step` takes them); the waves' ``field`` ... ``added`` as :func:`infante_sim.wave_loads.wave_inputs`
+    takes them (a (6, 0) field: a flat sea).
     ``kicks`` (n, 3): the Gauss-Markov current's draws (``gm_b = 0``: a constant current);
     ``draws`` (n, 13): the sensors' draws (``sigmas`` all 0: no noise). Returns (the states
     (n, 16), the readings without time (n, 16), the currents (n, 3), the steps taken): fewer
@@ -119,8 +136,12 @@ def advance_measured(x, command, dt, substeps, c, current, current_mean, gm_a, g
     state = x.copy()
     cur = current.copy()
     gm_on = gm_b != 0.0
+    wave = np.zeros(11)
+    waves_on = field.shape[1] > 0
     for i in range(n):
-        new = rk4_step(state, command, dt, cur, substeps, c)
+        if waves_on:
+            wave_inputs((first_step + i + 0.5) * dt, state, field, water_depth, stations, strip_mass, added, wave)
+        new = rk4_step(state, command, dt, cur, substeps, c, wave)
         for j in range(16):
             if not np.isfinite(new[j]):
                 return states, readings, currents, i
@@ -152,10 +173,13 @@ def compile_seconds() -> float:
         start = time.perf_counter()
         z = np.zeros(16)
         z[6] = 1.0
-        rk4_step(z, np.zeros(4), 0.01, np.zeros(3), 1, np.ones(N_COEFFICIENTS))
-        derivatives(z, np.zeros(4), np.zeros(3), np.ones(N_COEFFICIENTS))
+        rk4_step(z, np.zeros(4), 0.01, np.zeros(3), 1, np.ones(N_COEFFICIENTS), _FLAT)
+        derivatives(z, np.zeros(4), np.zeros(3), np.ones(N_COEFFICIENTS), _FLAT)
+        rk4_step_in_waves(z, np.zeros(4), 0.01, np.zeros(3), 1, np.ones(N_COEFFICIENTS), 0.0, np.zeros((6, 0)),
+                          np.inf, np.zeros((1, 3)), np.ones(1), np.zeros(9), np.zeros(11))
         advance_measured(z, np.zeros(4), 0.01, 1, np.ones(N_COEFFICIENTS), np.zeros(3), np.zeros(3), 0.0, 0.0,
-                         np.zeros((1, 3)), np.zeros(16), np.zeros((1, 13)), NOISE_DRAW_OF_VALUE)
+                         np.zeros((1, 3)), np.zeros(16), np.zeros((1, 13)), NOISE_DRAW_OF_VALUE, 0,
+                         np.zeros((6, 0)), np.inf, np.zeros((1, 3)), np.ones(1), np.zeros(9))
         _COMPILE_SECONDS.append(time.perf_counter() - start)
     return _COMPILE_SECONDS[0]
 
@@ -174,16 +198,19 @@ class CompiledInfanteModel:
         compile_seconds()
 
     def derivatives(self, x: Sequence[float], command: Sequence[float],
-                    current_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> list[float]:
+                    current_ned: Sequence[float] = (0.0, 0.0, 0.0), wave: Sequence[float] = NO_WAVES) -> list[float]:
         """The state derivative (see :meth:`InfanteModel.derivatives`)."""
         return derivatives(np.asarray(x, dtype=np.float64), np.asarray(command, dtype=np.float64),
-                           np.asarray(current_ned, dtype=np.float64), self.coefficients).tolist()
+                           np.asarray(current_ned, dtype=np.float64), self.coefficients,
+                           np.asarray(wave, dtype=np.float64)).tolist()
 
     def step(self, x: Sequence[float], command: Sequence[float], dt: float,
-             current_ned: Sequence[float] = (0.0, 0.0, 0.0), substeps: int = 1) -> list[float]:
+             current_ned: Sequence[float] = (0.0, 0.0, 0.0), substeps: int = 1,
+             wave: Sequence[float] = NO_WAVES) -> list[float]:
         """Advance the state by ``dt`` [s] with RK4 (see :meth:`InfanteModel.step`)."""
         return rk4_step(np.asarray(x, dtype=np.float64), np.asarray(command, dtype=np.float64), float(dt),
-                        np.asarray(current_ned, dtype=np.float64), int(substeps), self.coefficients).tolist()
+                        np.asarray(current_ned, dtype=np.float64), int(substeps), self.coefficients,
+                        np.asarray(wave, dtype=np.float64)).tolist()
 
 
 def plant_model(reference: InfanteModel, kind: str | None = None):

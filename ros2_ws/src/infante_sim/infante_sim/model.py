@@ -8,7 +8,10 @@ buoyancy sits ``bg_distance`` above its centre of gravity, and the kinematics (1
 Frames: world NED (x north, y east, z down; depth = z), body FRD (x forward, y starboard,
 z down). Velocities ``nu = [u, v, w, p, q, r]`` are relative to the water; with an ocean
 current ``current_ned`` [m/s] the position rate is ``J1(eta2) nu[:3] + current_ned``
-(Fossen's relative-velocity form, exact for a constant irrotational current).
+(Fossen's relative-velocity form, exact for a constant irrotational current). Waves
+(:mod:`infante_sim.wave_loads`) add a flow the hydrodynamic terms see (nu minus the waves' velocity
+and rotation at the hull) and their first-order loads on the right-hand side; on a flat sea the
+arithmetic is the one without them, to the last bit.
 
 State vector, shape (16,)::
 
@@ -47,6 +50,8 @@ _HOT_COEFFICIENTS = (
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
                "delta_b", "delta_s", "delta_r", "thrust")
 N_STATES = len(STATE_NAMES)
+#: the waves' eleven inputs on a flat sea (infante_sim.wave_loads.WAVE_INPUT_NAMES)
+NO_WAVES = (0.0,) * 11
 IX = {name: i for i, name in enumerate(STATE_NAMES)}
 
 
@@ -82,7 +87,7 @@ class InfanteModel:
 
     # ------------------------------------------------------------------ dynamics
     def derivatives(self, x: Sequence[float], command: Sequence[float],
-                    current_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> list[float]:
+                    current_ned: Sequence[float] = (0.0, 0.0, 0.0), wave: Sequence[float] = NO_WAVES) -> list[float]:
         """The state derivative of eqs. (1)-(15).
 
         Parameters
@@ -93,6 +98,8 @@ class InfanteModel:
             Commanded [delta_b, delta_s, delta_r, thrust] [rad, rad, rad, N].
         current_ned : sequence of 3 floats
             Ocean current in NED [m/s].
+        wave : sequence of 11 floats
+            The waves' flow and loads (:mod:`infante_sim.wave_loads`); zeros on a flat sea.
 
         Returns
         -------
@@ -111,36 +118,40 @@ class InfanteModel:
         >>> round(float(d[0]), 6), bool(max(abs(float(v)) for v in d[2:]) < 1e-6)
         (2.0, True)
         """
-        return list(state_rates(x, command, current_ned, self.coefficients))
+        return list(state_rates(x, command, current_ned, wave, self.coefficients))
 
     # ------------------------------------------------------------------ integration
     def step(self, x: Sequence[float], command: Sequence[float], dt: float,
-             current_ned: Sequence[float] = (0.0, 0.0, 0.0), substeps: int = 1) -> list[float]:
+             current_ned: Sequence[float] = (0.0, 0.0, 0.0), substeps: int = 1,
+             wave: Sequence[float] = NO_WAVES) -> list[float]:
         """Advance the state by ``dt`` [s] with classic RK4 in ``substeps`` equal substeps.
 
-        The command and the current are held constant over the step (zero-order hold).
+        The command, the current and the waves' inputs are held constant over the step (zero-order
+        hold: at 0.05 s a 4 s wave's phase moves 0.08 rad within it).
         """
         h = dt / substeps
         f = self.derivatives
         state = list(x)
         for _ in range(substeps):
-            k1 = f(state, command, current_ned)
+            k1 = f(state, command, current_ned, wave)
             s2 = [a + 0.5 * h * b for a, b in zip(state, k1)]
-            k2 = f(s2, command, current_ned)
+            k2 = f(s2, command, current_ned, wave)
             s3 = [a + 0.5 * h * b for a, b in zip(state, k2)]
-            k3 = f(s3, command, current_ned)
+            k3 = f(s3, command, current_ned, wave)
             s4 = [a + h * b for a, b in zip(state, k3)]
-            k4 = f(s4, command, current_ned)
+            k4 = f(s4, command, current_ned, wave)
             h6 = h / 6.0
             state = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                      for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)]
         return state
 
 
-def state_rates(x, command, current_ned, coefficients):
+def state_rates(x, command, current_ned, wave, coefficients):
     """d/dt of the 16 states, eqs. (1)-(15): the model's arithmetic, written once.
 
-    ``coefficients`` is :attr:`InfanteModel.coefficients` (57 numbers, see there). The
+    ``wave`` is the waves' eleven inputs (:data:`infante_sim.wave_loads.WAVE_INPUT_NAMES`: the flow's
+    velocity and rotation, body FRD [m/s, rad/s], and the first-order loads [N, N m]; all zero on a
+    flat sea, :data:`NO_WAVES`). ``coefficients`` is :attr:`InfanteModel.coefficients` (57 numbers, see there). The
     function uses only what numba compiles (scalars, ``math``, tuple unpacking, ``_clip``):
     :mod:`infante_sim.compiled_model` compiles this very function, so the Python reference and
     the compiled plant cannot drift apart. Returns a tuple of 16 floats.
@@ -154,28 +165,33 @@ def state_rates(x, command, current_ned, coefficients):
     sphi, cphi = math.sin(phi), math.cos(phi)
     sth, cth = math.sin(theta), math.cos(theta)
     spsi, cpsi = math.sin(psi), math.cos(psi)
-    uu = u * u
 
-    # ---------------- forces and moments on the right-hand side (hydro + restoring + rigid body)
-    fx = (X_uu * u * abs(u) + X_wq * w * q + X_qq * q * q + X_rr * r * r
-          + X_vv * v * v + X_ww * w * w + X_w_ds * u * w * ds + X_q_ds * u * q * ds
+    # ---------------- the water the hull moves through: the current's (nu is relative to it) and the
+    # waves' flow (infante_sim.wave_loads: its velocity at the CG and its rotation along the hull)
+    ur, vr, wr, qr, rr = u - wave[0], v - wave[1], w - wave[2], q - wave[3], r - wave[4]
+    uu = ur * ur
+
+    # ---------------- forces and moments on the right-hand side: hydrodynamic (on the velocity
+    # relative to the water), restoring, rigid body (on nu), and the waves' first-order loads
+    fx = (X_uu * ur * abs(ur) + X_wq * wr * qr + X_qq * qr * qr + X_rr * rr * rr
+          + X_vv * vr * vr + X_ww * wr * wr + X_w_ds * ur * wr * ds + X_q_ds * ur * qr * ds
           + uu * (X_dsds * ds * ds + X_dbdb * db * db + X_drdr * dr * dr)
           + thrust - wmb * sth
-          + m * (v * r - w * q))
-    fy = (Y_uv * u * v + Y_ur * u * r + Y_vv * v * abs(v) + Y_rr * r * abs(r)
+          + m * (v * r - w * q) + wave[5])
+    fy = (Y_uv * ur * vr + Y_ur * ur * rr + Y_vv * vr * abs(vr) + Y_rr * rr * abs(rr)
           + Y_dr * uu * dr + wmb * cth * sphi
-          - m * (u * r - w * pr))
-    fz = (Z_uw * u * w + Z_uq * u * q + Z_ww * w * abs(w) + Z_qq * q * abs(q)
+          - m * (u * r - w * pr) + wave[6])
+    fz = (Z_uw * ur * wr + Z_uq * ur * qr + Z_ww * wr * abs(wr) + Z_qq * qr * abs(qr)
           + uu * (Z_ds * ds + Z_db * db) + wmb * cth * cphi
-          + m * (u * q - v * pr))
+          + m * (u * q - v * pr) + wave[7])
     mk = (K_p * pr + K_pp * pr * abs(pr) - bgb * cth * sphi
-          - (I_z - I_y) * q * r)
-    mm = (M_uw * u * w + M_uq * u * q + M_ww * w * abs(w) + M_qq * q * abs(q)
+          - (I_z - I_y) * q * r + wave[8])
+    mm = (M_uw * ur * wr + M_uq * ur * qr + M_ww * wr * abs(wr) + M_qq * qr * abs(qr)
           + uu * (M_ds * ds + M_db * db) - bgb * sth
-          - (I_x - I_z) * pr * r)
-    mn = (N_uv * u * v + N_ur * u * r + N_vv * v * abs(v) + N_rr * r * abs(r)
+          - (I_x - I_z) * pr * r + wave[9])
+    mn = (N_uv * ur * vr + N_ur * ur * rr + N_vv * vr * abs(vr) + N_rr * rr * abs(rr)
           + N_dr * uu * dr
-          - (I_y - I_x) * pr * q)
+          - (I_y - I_x) * pr * q + wave[10])
 
     # ---------------- accelerations (block-diagonal mass matrix)
     u_dot = fx * inv_surge

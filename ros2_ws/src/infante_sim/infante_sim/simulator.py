@@ -20,15 +20,21 @@ from infante_sim.compiled_model import (
     advance_measured,
     plant_model,
     rk4_step,
+    rk4_step_in_waves,
 )
 from infante_sim.linearize import trimmed_state
-from infante_sim.model import IX, InfanteModel, is_finite_state
+from infante_sim.model import IX, NO_WAVES, InfanteModel, is_finite_state
 from infante_sim.params import InfanteParameters
+from infante_sim.wave_loads import WaveLoads, no_field
+from infante_sim.wave_loads import wave_inputs as python_wave_inputs
 
 #: The command applied when the controller has gone silent for too long: thrust off, both
 #: planes pitching the nose up (bow +, stern -) so that any remaining speed carries the
 #: vehicle towards the surface, rudder centred. [rad, rad, rad, N]
 SAFE_COMMAND = (0.2, -0.2, 0.0, 0.0)
+
+
+_FLAT_SEA = np.zeros(11)
 
 
 class SimulationDiverged(RuntimeError):
@@ -153,13 +159,16 @@ class Simulator:
         ``"compiled"`` (numba, :mod:`infante_sim.compiled_model`) or ``"python"`` (the
         reference model); default ``$INFANTE_PLANT`` or compiled. Both give the same states
         to the last bits.
+    waves : infante_sim.waves.WaveField, optional
+        The sea the plant flies in: its flow and first-order loads (:mod:`infante_sim.wave_loads`)
+        at the step's starting state and middle time, held over the step. None: a flat sea.
     """
 
     def __init__(self, params: InfanteParameters, dt: float = 0.01, substeps: int = 1,
                  initial_state: Sequence[float] | None = None, initial_speed: float = 2.0,
                  initial_depth: float = 0.0, initial_heading: float = 0.0,
                  current: CurrentConfig | None = None, noise: NoiseConfig | None = None,
-                 seed: int = 0, command_timeout: float = 0.0, plant: str | None = None):
+                 seed: int = 0, command_timeout: float = 0.0, plant: str | None = None, waves=None):
         if not (math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be > 0 s, got {dt!r}")
         if int(substeps) < 1:
@@ -182,6 +191,13 @@ class Simulator:
         self.safe_steps = 0  # steps flown on the safe command
         self._noise_sigmas: np.ndarray | None = None
         self._noise_on = self.noise.enabled
+        self.waves = waves
+        if waves is None:
+            self._wave_args = (no_field(), math.inf, np.zeros((1, 3)), np.ones(1), np.zeros(9))
+        else:
+            loads = WaveLoads(waves, params)
+            self._wave_args = (loads.field, loads.water_depth, loads.stations, loads.strip_mass, loads.added)
+        self._wave = np.zeros(11)  # the waves' inputs of the last step (zeros: a flat sea)
         self.reset(initial_state, initial_speed, initial_depth, initial_heading)
 
     # ------------------------------------------------------------------ lifecycle
@@ -281,10 +297,19 @@ class Simulator:
                 self._arrays_of[0], self._arrays[0] = command, np.array(command, dtype=float)
             if self.current_ned is not self._arrays_of[1]:
                 self._arrays_of[1], self._arrays[1] = self.current_ned, np.array(self.current_ned, dtype=float)
-            new_state = rk4_step(np.array(self.state), self._arrays[0], self.dt, self._arrays[1],
-                                 self.substeps, self.model.coefficients).tolist()
+            if self.waves is None:
+                new_state = rk4_step(np.array(self.state), self._arrays[0], self.dt, self._arrays[1],
+                                     self.substeps, self.model.coefficients, _FLAT_SEA).tolist()
+            else:  # the waves' inputs for this step in the same call (see _wave_time)
+                new_state = rk4_step_in_waves(np.array(self.state), self._arrays[0], self.dt, self._arrays[1],
+                                              self.substeps, self.model.coefficients, self._wave_time(),
+                                              *self._wave_args, self._wave).tolist()
         else:
-            new_state = self.model.step(self.state, command, self.dt, self.current_ned, self.substeps)
+            wave = NO_WAVES
+            if self.waves is not None:
+                wave = tuple(python_wave_inputs(self._wave_time(), np.array(self.state), *self._wave_args,
+                                                self._wave))
+            new_state = self.model.step(self.state, command, self.dt, self.current_ned, self.substeps, wave)
         if not is_finite_state(new_state):  # either plant
             raise SimulationDiverged(
                 f"state became non-finite at t = {self.time + self.dt:.3f} s (command {command}); "
@@ -293,6 +318,14 @@ class Simulator:
         self.steps += 1
         self.time = self.steps * self.dt
         self._update_current()
+
+    def _wave_time(self) -> float:
+        """When this step takes the waves' inputs [s]: its middle (with the state of its start).
+
+        Held over the step, the forcing is then centred on it (no lag of half a step in its phase; a
+        neutral hull, with nothing to hold its depth, would drift on that lag).
+        """
+        return (self.steps + 0.5) * self.dt
 
     def _update_current(self) -> None:
         cfg = self.current_config
@@ -373,7 +406,7 @@ class Simulator:
         states, readings, currents, taken = advance_measured(
             np.array(self.state), np.array(command, dtype=float), self.dt, self.substeps, self.model.coefficients,
             np.array(self.current_ned, dtype=float), np.array(cfg.mean_ned, dtype=float), a, b, kicks, sigmas, draws,
-            NOISE_DRAW_OF_VALUE)
+            NOISE_DRAW_OF_VALUE, self.steps, *self._wave_args)
         if taken:
             self.state = states[taken - 1].tolist()
             self.current_ned = tuple(currents[taken - 1].tolist())

@@ -21,8 +21,8 @@ particle velocity, horizontal ``a w E cos phi`` along beta and vertical ``a w E 
 ``E = exp(-k z)`` (deep water; ``cosh(k (h - z)) / sinh(k h)`` and its sinh companion in finite
 depth); their time derivatives; the dynamic pressure ``rho g a E' cos phi`` (``E' = exp(-k z)``, or
 ``cosh(k (h - z)) / cosh(k h)``). All linear in the amplitudes. The pressure sensor reads the
-dynamic pressure (:class:`infante_sim.sensors.SensorSuite` with a field); the plant does not yet
-feel the waves (their loads are issue 44's next step).
+dynamic pressure (:class:`infante_sim.sensors.SensorSuite` with a field); the plant feels the
+waves' flow and first-order loads (:mod:`infante_sim.wave_loads`, ``Simulator(waves=...)``).
 """
 
 from __future__ import annotations
