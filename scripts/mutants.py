@@ -55,6 +55,8 @@ _EKF = "infante_nav/infante_nav/compiled_ekf.py"
 _CAL_TESTS = "tests/test_dvl_calibration.py"
 _WAVE_LOADS = "infante_sim/infante_sim/wave_loads.py"
 _WAVE_LOAD_TESTS = "tests/test_wave_loads.py"
+_SEPARATION = "infante_nav/infante_nav/wave_separation.py"
+_FILTERING_TESTS = "tests/test_wave_filtering.py"
 
 MUTANTS = (
     Mutant("kinematics: sign of cos(phi) r tan(theta) in phi_dot", "infante_sim/infante_sim/model.py",
@@ -482,10 +484,11 @@ MUTANTS = (
     Mutant("waves: the pressure's wave head left out of its row", "infante_nav/infante_nav/ekf.py",
            "H[0, WAVE_HEAD] = 1.0 if n.wave_frequency_rad_s > 0 else 0.0", "H[0, WAVE_HEAD] = 0.0",
            ("tests/test_wave_sensing.py::test_the_wave_states_keep_the_depth_estimate_off_the_waves_and_consistent",)),
-    Mutant("waves: the encounter frequency's sign", "infante_nav/infante_nav/ekf.py",
-           "return max(abs(w0 - w0 * w0 / n.gravity * along), MIN_ENCOUNTER_FREQUENCY)",
-           "return max(abs(w0 + w0 * w0 / n.gravity * along), MIN_ENCOUNTER_FREQUENCY)",
-           ("tests/test_wave_sensing.py::test_the_encounter_frequency_is_higher_into_the_waves_and_lower_with_them",)),
+    Mutant("waves: the encounter frequency's sign (the filter's and the separator's)", _SEPARATION,
+           "return max(abs(w0 - w0 * w0 / gravity * along), MIN_ENCOUNTER_FREQUENCY)",
+           "return max(abs(w0 + w0 * w0 / gravity * along), MIN_ENCOUNTER_FREQUENCY)",
+           ("tests/test_wave_sensing.py::test_the_encounter_frequency_is_higher_into_the_waves_and_lower_with_them",
+            _FILTERING_TESTS)),
     Mutant("waves: the sensor does not read them", "infante_sim/infante_sim/sensors.py",
            "pressure = self.pressure.measure(time_s, port_depth, wave)",
            "pressure = self.pressure.measure(time_s, port_depth, 0.0)",
@@ -509,6 +512,16 @@ MUTANTS = (
     Mutant("wave loads: taken at the step's start, not its middle", "infante_sim/infante_sim/simulator.py",
            "return (self.steps + 0.5) * self.dt", "return self.steps * self.dt",
            (_WAVE_LOAD_TESTS,)),
+    Mutant("wave filter: the wave motion left out of the depth it explains", _SEPARATION,
+           "self.H = np.array([[0.0, 1.0, 1.0, 0.0],", "self.H = np.array([[0.0, 0.0, 1.0, 0.0],",
+           (_FILTERING_TESTS,)),
+    Mutant("wave filter: the controllers given the raw estimate", "infante_missions/infante_missions/closed_loop.py",
+           "                meas = separator.update(meas)\n", "                separator.update(meas)\n",
+           (_FILTERING_TESTS + "::test_the_controllers_are_given_the_separated_depth_only_with_the_wave_filter",)),
+    Mutant("envelope: a pure-core run's pitch bound on the signed pitch",
+           "infante_missions/infante_missions/campaign.py",
+           "| (np.abs(theta) > bounds.max_pitch_rad))", "| (theta > bounds.max_pitch_rad))",
+           (_FILTERING_TESTS + "::test_a_pure_core_run_that_leaves_its_envelope_is_failed",)),
 )
 
 

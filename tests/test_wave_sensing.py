@@ -1,8 +1,9 @@
 """The waves as the pressure sensor reads them, and the estimator's wave states (issue 44, in part).
 
 Here the plant is held flat (``waves.loads: false``; their loads are tests/test_wave_loads.py's): the
-sensor's reading is held to the wave field's own dynamic pressure, the field's pressure-head sigma to a long record, and the filter's wave states to
-what they are for: a depth estimate that does not follow the waves, consistent with its sigma.
+sensor's reading is held to the wave field's own dynamic pressure, the field's pressure-head sigma to a
+long record, and the filter's wave states to what they are for: a depth estimate that does not follow
+the waves, consistent with its sigma.
 """
 
 from __future__ import annotations

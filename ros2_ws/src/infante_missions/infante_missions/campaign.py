@@ -338,6 +338,8 @@ def judge(metrics: dict, criteria: dict) -> list[str]:
     """The criteria a run fails, as "metric=value > bound" strings (empty: it passes)."""
     if metrics.get("diverged"):
         return [f"diverged ({metrics['diverged']})"]
+    if metrics.get("lost"):
+        return [f"lost the vehicle ({metrics['lost']})"]
     failed = []
     for metric, bound in criteria.items():
         value = metrics.get(metric, math.nan)
@@ -353,7 +355,7 @@ def judge(metrics: dict, criteria: dict) -> list[str]:
 
 def margin(metrics: dict, criteria: dict) -> float:
     """How close a run came to failing: the largest metric / bound ratio (> 1 fails; inf when diverged)."""
-    if metrics.get("diverged"):
+    if metrics.get("diverged") or metrics.get("lost"):
         return math.inf
     ratios = []
     for metric, bound in criteria.items():
@@ -421,8 +423,30 @@ def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParamet
                     seed=scenario.seed, waves=sea if sea is not None and scenario.waves["loads"] else None)
     if guidance is None:
         guidance = build_guidance(scenario.guidance, plant.depth_rating)
-    return run(sim, make_autopilot(controller, scenario), guidance, scenario.duration_s,
-               navigation=navigation_setup(scenario, sensors))
+    out = run(sim, make_autopilot(controller, scenario), guidance, scenario.duration_s,
+              navigation=navigation_setup(scenario, sensors))
+    lost = envelope_breach(out["odometry"], scenario.envelope, plant.depth_rating)
+    if lost:
+        out["metrics"]["lost"] = lost
+    return out
+
+
+def envelope_breach(odometry: dict, envelope: dict, depth_rating_m: float) -> str:
+    """Where a pure-core run first left the scenario's envelope (the true state), as the simulator node says it; "".
+
+    The node stops its run there (exit 3); the pure core flies on, so that the series show what
+    followed, and says it here: ``metrics['lost']``, which fails the run in a campaign (:func:`judge`).
+    """
+    from infante_sim.envelope import Envelope
+
+    bounds = Envelope(envelope["max_pitch_rad"], envelope["above_surface_m"], depth_rating_m, silent_s=0.0)
+    z, theta, t = odometry["z"], odometry["theta"], odometry["t"]
+    out = (~np.isfinite(z) | ~np.isfinite(theta) | (z < -bounds.above_surface_m) | (z > bounds.depth_rating_m)
+           | (np.abs(theta) > bounds.max_pitch_rad))
+    if not out.any():
+        return ""
+    i = int(np.argmax(out))
+    return bounds.breach(float(t[i]), float(z[i]), float(theta[i]), float(t[i]))
 
 
 def scenario_waves(scenario: Scenario):
@@ -507,7 +531,9 @@ def run_one(campaign: Campaign, scenario_name: str, controller: str, index: int)
     for key in METRICS:
         value = metrics.get(key)
         row[key] = float(value) if isinstance(value, (int, float)) and value is not None else math.nan
-    row.update(success=not failed, failed=";".join(failed), diverged=str(metrics.get("diverged", "")),
+    # "diverged": why the run ended short of its metrics: the simulation's divergence, or where it lost the vehicle
+    row.update(success=not failed, failed=";".join(failed),
+               diverged=str(metrics.get("diverged") or metrics.get("lost") or ""),
                margin=margin(metrics, campaign.criteria), wall_s=time.perf_counter() - start,
                worker=_worker_name(), finished_unix=time.time())
     return row

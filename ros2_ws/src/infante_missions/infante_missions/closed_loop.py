@@ -115,6 +115,9 @@ class NavigationSetup:
     waves: object | None = None
     wave_filter: bool = False
     wave_direction_rad: float = 0.0
+    #: with the wave filter, the controllers' wave separator's settings beyond the sea's
+    #: (infante_nav.wave_separation.SeparationSettings' fields; None: its defaults)
+    wave_separation: dict | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.initial_position_sigma_m) and self.initial_position_sigma_m > 0):
@@ -214,7 +217,7 @@ _ESTIMATE_COLUMNS = ("t", "x", "y", "z", "psi", "u", "v", "w", "sigma_x", "sigma
                      "sigma_ahrs_heading_bias", "true_ahrs_heading_bias", "depth_offset", "density_scale",
                      "sigma_depth_offset", "sigma_density_scale", "current_north", "current_east",
                      "sigma_current_north", "sigma_current_east", "true_current_north", "true_current_east",
-                     "wave_head", "pressure_depth")
+                     "wave_head", "pressure_depth", "controller_z", "controller_theta")
 
 
 def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, nav: NavigationSetup) -> dict:
@@ -237,6 +240,14 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
         noise = dataclasses.replace(noise, wave_frequency_rad_s=nav.waves.peak_frequency(),
                                     wave_direction_rad=nav.wave_direction_rad,
                                     wave_pressure_sigma_m=nav.waves.pressure_head_sigma(float(s[2])))
+    separator = None
+    if nav.waves is not None and nav.wave_filter:  # the controllers' wave filter, told the same sea
+        from infante_nav.wave_separation import SeparationSettings, WaveSeparator, wave_motion_sigmas
+
+        heave, slope = wave_motion_sigmas(nav.waves, float(s[2]))
+        separator = WaveSeparator(SeparationSettings(nav.waves.peak_frequency(), nav.wave_direction_rad,
+                                                     max(heave, 1e-3), max(slope, 1e-4), gravity=noise.gravity,
+                                                     **(nav.wave_separation or {})))
     start = np.array(s[0:3]) + start_error
     if first.pressure_pa is not None:  # the depth from the first pressure reading, as the node starts
         start[2] = noise.depth_from_pressure(first.pressure_pa)
@@ -268,6 +279,9 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
                         suite.imu.heading_bias, f.x[16], f.x[17], sig[16], sig[17], f.x[18], f.x[19], sig[18],
                         sig[19], sim.current_ned[0], sim.current_ned[1], f.x[20], pressure_depth))
             meas = navigator.odometry(water_speed_mps=m[14])
+            if separator is not None:  # the fins answer the low-frequency motion, not the first-order waves
+                meas = separator.update(meas)
+            est[-1] += (meas.z, meas.theta)  # what the controllers were given
             setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u, measurement=meas)
             true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, s[0], s[1]))
             _command_and_record(sim, autopilot, meas, setpoint, t, s, sp_rows, cmd_rows, status)

@@ -264,9 +264,11 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
 
 
 def _waves_section(raw: Any, navigation: str, origin: str) -> dict | None:
-    """The ``waves`` section: a named sea state, where its waves go, its seed, the estimator's wave filter,
-    and whether the plant feels their loads (``loads``, default true; false: only the pressure sensor
-    reads them, the sea of the navigation round's measurement).
+    """The ``waves`` section: a named sea state, where its waves go, its seed, the wave filter, the loads.
+
+    ``wave_filter``: the estimator's wave states and the controllers' wave separator
+    (:mod:`infante_nav.wave_separation`); ``loads``: whether the plant feels the waves (default true;
+    false: only the pressure sensor reads them, the sea of the navigation round's measurement).
 
     A scenario with waves flies on the estimate (the pressure sensor reads them: truth would hide that).
     """

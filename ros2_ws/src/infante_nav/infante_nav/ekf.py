@@ -74,6 +74,7 @@ from infante_core.errors import InputError
 from infante_core.frames import body_to_ned, wrap_angle
 
 from infante_nav import compiled_ekf
+from infante_nav.wave_separation import encounter_frequency
 
 N_STATES = 22
 #: The gravity the filter computes with [m/s^2] (the plant's, config/infante_params.yaml).
@@ -91,7 +92,6 @@ WAVE_HEAD, WAVE_RATE = 20, 21
 #: The wave oscillator's damping ratio (Fossen's 0.05-0.2 for a wave spectrum's width). A tuning choice.
 WAVE_DAMPING = 0.1
 #: The encounter frequency's floor [rad/s]: following seas at the waves' own speed stand still.
-MIN_ENCOUNTER_FREQUENCY = 0.05
 #: The current's prior and its Gauss-Markov time constant, when the filter carries it (a DVL with water
 #: track): coastal currents of tenths of a m/s that change over tens of minutes. A tuning choice.
 CURRENT_SIGMA_MPS = 0.5
@@ -413,13 +413,12 @@ class NavigationFilter:
         """The waves' peak frequency as the moving vehicle meets them [rad/s]: w0 - k0 U cos(beta - course).
 
         ``U cos(...)`` the vehicle's velocity over ground along the waves' direction (NED, from the
-        state), ``k0 = w0^2 / g`` (deep water); floored at :data:`MIN_ENCOUNTER_FREQUENCY`.
+        state), ``k0 = w0^2 / g`` (deep water): :func:`infante_nav.wave_separation.encounter_frequency`.
         """
         n = self.noise
-        w0 = n.wave_frequency_rad_s
         v_ned = body_to_ned((phi, theta, float(self.x[PSI])), self.x[VEL])
-        along = v_ned[0] * math.cos(n.wave_direction_rad) + v_ned[1] * math.sin(n.wave_direction_rad)
-        return max(abs(w0 - w0 * w0 / n.gravity * along), MIN_ENCOUNTER_FREQUENCY)
+        return encounter_frequency(n.wave_frequency_rad_s, n.wave_direction_rad, float(v_ned[0]), float(v_ned[1]),
+                                   n.gravity)
 
     # ------------------------------------------------------------------ corrections
     def _update(self, sensor: str, innovation: np.ndarray, H: np.ndarray, R: np.ndarray,
