@@ -57,6 +57,9 @@ _WAVE_LOADS = "infante_sim/infante_sim/wave_loads.py"
 _WAVE_LOAD_TESTS = "tests/test_wave_loads.py"
 _SEPARATION = "infante_nav/infante_nav/wave_separation.py"
 _FILTERING_TESTS = "tests/test_wave_filtering.py"
+_BEAMS = "infante_sim/infante_sim/dvl_beams.py"
+_ALTITUDE = "infante_control/infante_control/guidance/altitude.py"
+_TERRAIN_TESTS = "tests/test_terrain.py"
 
 MUTANTS = (
     Mutant("kinematics: sign of cos(phi) r tan(theta) in phi_dot", "infante_sim/infante_sim/model.py",
@@ -522,6 +525,25 @@ MUTANTS = (
            "infante_missions/infante_missions/campaign.py",
            "| (np.abs(theta) > bounds.max_pitch_rad))", "| (theta > bounds.max_pitch_rad))",
            (_FILTERING_TESTS + "::test_a_pure_core_run_that_leaves_its_envelope_is_failed",)),
+    Mutant("terrain: the beams' ray without its depth step", _BEAMS,
+           "new = np.maximum((seabed.depth_at(points[:, 0], points[:, 1]) - p[2]) / safe, 0.0)",
+           "new = np.maximum((seabed.depth_at(np.full(4, p[0]), np.full(4, p[1])) - p[2]) / safe, 0.0)",
+           (_TERRAIN_TESTS + "::test_the_beams_ranges_over_a_plane_are_the_analytical_ones_and_lock_needs_three",)),
+    Mutant("terrain: bottom lock asking for more beams than the unit has", _BEAMS, "MIN_BEAMS_FOR_LOCK = 3",
+           "MIN_BEAMS_FOR_LOCK = 5",
+           (_TERRAIN_TESTS + "::test_the_beams_ranges_over_a_plane_are_the_analytical_ones_and_lock_needs_three",)),
+    Mutant("terrain: the slope feed-forward's sign", _ALTITUDE,
+           "lead = s.lead_s * self.seabed_rate_mps if s.slope_feedforward else 0.0",
+           "lead = -s.lead_s * self.seabed_rate_mps if s.slope_feedforward else 0.0", (_TERRAIN_TESTS,)),
+    Mutant("terrain: the minimum-altitude guard gone", _ALTITUDE,
+           "setpoint = min(setpoint, depth_m - (s.min_altitude_m - altitude_m))", "setpoint = setpoint",
+           (_TERRAIN_TESTS + "::test_the_altitude_mode_follows_a_ramp_leads_it_and_guards_the_minimum",)),
+    Mutant("terrain: the seabed's grade halved", "infante_sim/infante_sim/seabed.py",
+           "depth = mean_depth_m + slope_pct / 100.0 * (np.clip(along, start, end) - start)",
+           "depth = mean_depth_m + slope_pct / 200.0 * (np.clip(along, start, end) - start)", (_TERRAIN_TESTS,)),
+    Mutant("terrain: a hull on the seabed not lost", "infante_missions/infante_missions/campaign.py",
+           "hit = np.flatnonzero(true_altitude < HULL_CLEARANCE_M)", "hit = np.flatnonzero(true_altitude < -1e9)",
+           (_TERRAIN_TESTS + "::test_a_run_whose_hull_meets_the_seabed_is_lost",)),
 )
 
 

@@ -41,6 +41,8 @@ WAVE_BAND_RAD_S = 0.4  # the fins' activity above it is the waves'
 GRID_DEPTHS_M = (3.0, 5.0, 10.0)
 GRID_SEA_STATES = ("ss3", "ss4", "ss5")
 GRID_SPEEDS_MPS = (1.0, 2.5)
+#: a run whose low-frequency depth error exceeds this [m RMS] has strayed: not kept, though inside its envelope
+STRAY_M = 2.0
 CONTROLLERS = ("mpc", "gs")
 
 
@@ -100,10 +102,14 @@ def one(job: Job) -> dict:
     slow = np.convolve(odo["z"], np.ones(window) / window, mode="valid")  # centred 30 s means
     centres = odo["t"][window // 2: window // 2 + len(slow)]
     late = centres > SETTLE_S
-    return dict(row, lost=out["metrics"].get("lost", ""), raw_depth_error_rms_m=raw, estimate_depth_error_rms_m=est,
+    low_frequency = float(np.sqrt(np.mean((slow[late] - job.depth_m) ** 2)))
+    lost = out["metrics"].get("lost", "")
+    if not lost and low_frequency > STRAY_M:
+        lost = f"strayed: the low-frequency depth error {low_frequency:.1f} m RMS (bound {STRAY_M:g} m)"
+    return dict(row, lost=lost, raw_depth_error_rms_m=raw, estimate_depth_error_rms_m=est,
                 ratio=est / raw, nees_mean=out["navigation"]["nees_mean"], bow_wave_band_rad=fins["bow"],
                 stern_wave_band_rad=fins["stern"],
-                low_frequency_depth_error_rms_m=float(np.sqrt(np.mean((slow[late] - job.depth_m) ** 2))),
+                low_frequency_depth_error_rms_m=low_frequency,
                 true_depth_min_m=float(odo["z"][odo["t"] > SETTLE_S].min()),
                 true_depth_error_rms_m=float(np.sqrt(np.mean((odo["z"][odo["t"] > SETTLE_S] - job.depth_m) ** 2))),
                 wall_s=time.perf_counter() - start)
@@ -211,7 +217,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"fins' activity is their command's RMS above {WAVE_BAND_RAD_S} rad/s (Welch); the "
                 "low-frequency depth error, the true depth's 30 s means against the setpoint. A lost vehicle "
                 "is one that left the scenario's envelope (pitch beyond 1 rad, 1 m above the surface, below "
-                "the depth rating).\n\n" + goals_table(goals))
+                f"the depth rating), whose loop gave out, or that strayed (a low-frequency depth error over "
+                f"{STRAY_M:g} m RMS).\n\n" + goals_table(goals))
         if table:
             body += ("\n\n## Depth keeping in waves (with the wave filter, 200 s per run)\n\n"
                      "Per controller, depth and sea state: six runs (head, beam and following seas at "

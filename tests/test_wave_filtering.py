@@ -122,3 +122,46 @@ def test_the_controllers_are_given_the_separated_depth_only_with_the_wave_filter
     taken_out = on["z"][keep] - on["controller_z"][keep]
     assert float(np.std(taken_out)) > 0.1  # the waves' part of the depth, tenths of a metre, left out
     assert float(np.std(on["controller_z"][keep])) < float(np.std(on["z"][keep]))
+
+
+def _sea_campaign(**waves):
+    import yaml
+
+    from infante_missions.campaign import campaign_from_document
+    from infante_missions.scenario import config_dir
+
+    doc = yaml.safe_load((config_dir("campaigns") / "sea.yaml").read_text())
+    if waves:
+        doc["dispersions"]["waves"] = waves
+    return campaign_from_document(doc, "sea.yaml")
+
+
+@pytest.mark.parametrize("waves, message", [
+    ({"hs_m": [1.0, 2.0]}, r"dispersions\.waves\.hs_m \[1\.0, 2\.0\] leaves scenario 'nav_waves''s sea state ss4"),
+    ({"tp_s": [9.0, 7.0]}, r"dispersions\.waves\.tp_s must be \[low, high\] with low <= high"),
+    ({"tp_s": 8.0}, r"dispersions\.waves\.tp_s must be a range \[low, high\], got 8\.0"),
+    ({"height": [1, 2]}, r"dispersions\.waves"),
+])
+def test_a_wave_dispersion_that_cannot_be_flown_is_named(waves, message):
+    from infante_missions.campaign import CampaignError
+
+    with pytest.raises(CampaignError, match=message):
+        _sea_campaign(**waves)
+
+
+def test_a_sea_campaign_draws_its_waves_per_run_and_flies_them():
+    from infante_missions.campaign import dispersed_scenario, draw_run, run_one, scenario_waves
+
+    campaign = _sea_campaign()
+    draws = [draw_run(campaign, i) for i in range(30)]
+    for d in draws:
+        assert 1.25 <= d.waves["hs_m"] <= 2.5 and 6.1 <= d.waves["tp_s"] <= 15.2
+    assert len({d.waves["seed"] for d in draws}) == 30  # each run its own realisation
+    assert draw_run(campaign, 3) == draws[3]
+    scenario = dispersed_scenario(campaign.scenario("nav_waves"), campaign, draws[3])
+    sea = scenario_waves(scenario)
+    assert 4.0 * math.sqrt(np.sum(sea.a ** 2) / 2.0) == pytest.approx(draws[3].waves["hs_m"], rel=0.05)
+    row = run_one(dataclasses.replace(campaign, scenarios=(dataclasses.replace(
+        campaign.scenario("nav_waves"), duration_s=60.0),)), "nav_waves", "mpc", 3)
+    assert row["wave_hs_m"] == draws[3].waves["hs_m"] and row["wave_tp_s"] == draws[3].waves["tp_s"]
+    assert math.isfinite(row["pitch_max_abs_rad"])

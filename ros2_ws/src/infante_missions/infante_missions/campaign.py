@@ -20,6 +20,8 @@ and the water, what a run must meet, how many runs and from which master seed::
       speed_rel: 0.0                 # initial and commanded speeds x U[1 - s, 1 + s]
       noise: {depth_m: 0.02, attitude_rad: 0.001, rate_rad_s: 0.001, velocity_mps: 0.01}
       sensors: {dvl.scale_noise: 0.5, ahrs.heading_bias: 0.5}  # a sensor figure x U[1 - s, 1 + s]
+      waves: {hs_m: [1.25, 2.5], tp_s: [6.1, 15.2], direction_rad: [-3.14, 3.14]}  # U[low, high] each, and a
+                                     # seed of its own; within each scenario's named sea state (waves:)
     criteria:                        # a run passes when each metric is finite and within its bound
       depth_overshoot_pct: {max: 5.0}
       steady_state_error_m: {max: 0.1}
@@ -35,7 +37,9 @@ relative spread) change the vehicle's sensors only: the navigation filter stays 
 file's figures, as a real one is to its datasheet. They are drawn after everything else, so a
 campaign without them draws what it drew before they existed. Their factors are not result
 columns (the schema is fixed); they are a function of (seed, index), as every draw is
-(:func:`draw_run`).
+(:func:`draw_run`). The waves' dispersions (``dispersions.waves``) are drawn after them, for the
+same reason; their values are result columns (``wave_hs_m``, ``wave_tp_s``, ``wave_direction_rad``;
+0 in a campaign that does not disperse the waves).
 """
 
 from __future__ import annotations
@@ -80,12 +84,15 @@ METRICS = ("depth_overshoot_pct", "depth_overshoot_m", "depth_overshoot_first_pe
            "cross_track_rms_steady_m", "cross_track_max_steady_m", "bow_rms_rad", "stern_rms_rad", "rudder_rms_rad",
            "bow_saturation_time_s", "stern_saturation_time_s", "rudder_saturation_time_s", "max_slack",
            "fallback_steps", "drift_final_pct", "drift_max_pct", "horizontal_error_max_m", "depth_error_rms_m",
+           "altitude_min_m", "altitude_error_rms_m", "altitude_error_max_m", "bottom_lock_fraction",
            "heading_error_rms_deg", "nees_in_band_fraction", "outside_3sigma_fraction")
 HYDRODYNAMIC = tuple(f.name for f in dataclasses.fields(InfanteParameters)
                      if f.name[:2] in ("X_", "Y_", "Z_", "K_", "M_", "N_"))
 #: The drawn parameters of a run other than the hydrodynamic factors (those are ``f_<coefficient>``).
 DRAWN = ("mass_factor", "buoyancy_factor", "fin_lag_factor", "speed_factor", "current_north_mps",
-         "current_east_mps", "current_speed_mps")
+         "current_east_mps", "current_speed_mps", "wave_hs_m", "wave_tp_s", "wave_direction_rad")
+#: The waves' dispersions (dispersions.waves): each a [low, high] range drawn uniformly, and its bounds.
+WAVE_DISPERSIONS = {"hs_m": (0.0, 20.0), "tp_s": (1.0, 30.0), "direction_rad": (-2 * math.pi, 2 * math.pi)}
 
 
 class CampaignError(InfanteError, ValueError):
@@ -199,7 +206,7 @@ def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
         if missing:
             raise CampaignError(f"{origin}: scenario '{s.name}' does not run controller(s) {missing}")
     raw = _mapping(f"{origin}: dispersions", doc.get("dispersions"),
-                   {**DISPERSION_FIELDS, "noise": None, "sensors": None})
+                   {**DISPERSION_FIELDS, "noise": None, "sensors": None, "waves": None})
     dispersions = {k: _number(f"{origin}: dispersions.{k}", raw.get(k, d), lo, hi)
                    for k, (d, lo, hi) in DISPERSION_FIELDS.items()}
     raw_noise = _mapping(f"{origin}: dispersions.noise", raw.get("noise"), NOISE_FIELDS)
@@ -208,6 +215,9 @@ def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
     sensors = _sensor_dispersions(f"{origin}: dispersions.sensors", raw.get("sensors"))
     if sensors:  # absent otherwise: a campaign without them keeps the fingerprint it had before they existed
         dispersions["sensors"] = sensors
+    waves = _wave_dispersions(f"{origin}: dispersions.waves", raw.get("waves"), scenarios)
+    if waves:  # the same
+        dispersions["waves"] = waves
     raw_criteria = doc.get("criteria")
     if not isinstance(raw_criteria, dict) or not raw_criteria:
         raise CampaignError(f"{origin}: criteria must be a non-empty mapping metric -> {{max: x}} or {{min: x}}, "
@@ -223,6 +233,39 @@ def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
     return Campaign(name=name, description=str(doc.get("description", "")), runs=runs, seed=seed,
                     scenarios=tuple(scenarios), controllers=tuple(controllers), dispersions=dispersions, noise=noise,
                     criteria=criteria, origin=origin)
+
+
+def _wave_dispersions(where: str, raw: Any, scenarios) -> dict[str, list[float]]:
+    """``hs_m`` / ``tp_s`` / ``direction_rad`` -> [low, high].
+
+    Every scenario must have waves, and its named sea state must hold the ranges.
+    """
+    if raw is None:
+        return {}
+    raw = _mapping(where, raw, WAVE_DISPERSIONS)
+    out = {}
+    for key, (low, high) in WAVE_DISPERSIONS.items():
+        if key not in raw:
+            continue
+        pair = raw[key]
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise CampaignError(f"{where}.{key} must be a range [low, high], got {pair!r}")
+        lo, hi = (_number(f"{where}.{key}", v, low, high) for v in pair)
+        if lo > hi:
+            raise CampaignError(f"{where}.{key} must be [low, high] with low <= high, got {pair!r}")
+        out[key] = [lo, hi]
+    from infante_sim.waves import sea_state_table
+
+    table = sea_state_table()
+    for s in scenarios:
+        if s.waves is None:
+            raise CampaignError(f"{where}: scenario '{s.name}' has no waves section to disperse")
+        entry = table[s.waves["sea_state"]]
+        for key, name in (("hs_m", "hs_range_m"), ("tp_s", "tp_range_s")):
+            if key in out and not (entry[name][0] <= out[key][0] and out[key][1] <= entry[name][1]):
+                raise CampaignError(f"{where}.{key} {out[key]} leaves scenario '{s.name}''s sea state "
+                                    f"{s.waves['sea_state']} ({name} {entry[name]})")
+    return out
 
 
 def _sensor_dispersions(where: str, raw: Any) -> dict[str, float]:
@@ -272,6 +315,7 @@ class RunDraw:
     current_ned: tuple[float, float, float]  # mean current [m/s], NED
     noise_seed: int
     sensor_factors: dict = dataclasses.field(default_factory=dict)  # "section.entry" -> multiplier
+    waves: dict = dataclasses.field(default_factory=dict)  # hs_m, tp_s, direction_rad (those drawn), seed
 
     def columns(self) -> dict:
         """The drawn parameters as flat result columns."""
@@ -281,6 +325,8 @@ class RunDraw:
                    current_north_mps=self.current_ned[0], current_east_mps=self.current_ned[1],
                    current_speed_mps=math.hypot(*self.current_ned[:2]))
         out.update({f"s_{k}": v for k, v in self.sensor_factors.items()})
+        out.update(wave_hs_m=self.waves.get("hs_m", 0.0), wave_tp_s=self.waves.get("tp_s", 0.0),
+                   wave_direction_rad=self.waves.get("direction_rad", 0.0))
         return out
 
 
@@ -303,8 +349,11 @@ def draw_run(campaign: Campaign, index: int) -> RunDraw:
     noise_seed = int(rng.integers(2**31 - 2))
     # drawn last: a campaign without sensor dispersions draws what it drew before they existed
     sensors = {key: float(rng.uniform(1 - s, 1 + s)) for key, s in d.get("sensors", {}).items()}
+    waves = {key: float(rng.uniform(lo, hi)) for key, (lo, hi) in d.get("waves", {}).items()}  # after the sensors
+    if waves:
+        waves["seed"] = int(rng.integers(2**31 - 1))
     return RunDraw(index, factors, mass, buoyancy, fin_lag, speed_factor,
-                   (speed * math.cos(heading), speed * math.sin(heading), 0.0), noise_seed, sensors)
+                   (speed * math.cos(heading), speed * math.sin(heading), 0.0), noise_seed, sensors, waves)
 
 
 def perturbed_plant(params: InfanteParameters, draw: RunDraw) -> InfanteParameters:
@@ -330,8 +379,11 @@ def dispersed_scenario(scenario: Scenario, campaign: Campaign, draw: RunDraw) ->
                                        else c["gm_time_constant_s"]))
     noise = {k: max(scenario.noise[k], campaign.noise[k]) for k in scenario.noise}
     initial = dict(scenario.initial, speed_mps=scenario.initial["speed_mps"] * f)
+    waves = scenario.waves
+    if draw.waves:  # the drawn sea: Hs, Tp, where it goes, its own realisation
+        waves = dict(waves, **draw.waves)
     return dataclasses.replace(scenario, guidance=guidance, current=current, noise=noise, initial=initial,
-                               seed=draw.noise_seed)
+                               seed=draw.noise_seed, waves=waves)
 
 
 def judge(metrics: dict, criteria: dict) -> list[str]:
@@ -426,9 +478,37 @@ def run_scenario_core(scenario: Scenario, controller: str, plant: InfanteParamet
     out = run(sim, make_autopilot(controller, scenario), guidance, scenario.duration_s,
               navigation=navigation_setup(scenario, sensors))
     lost = envelope_breach(out["odometry"], scenario.envelope, plant.depth_rating)
+    if scenario.terrain is not None:
+        lost = lost or _terrain_metrics(out, scenario)
     if lost:
         out["metrics"]["lost"] = lost
     return out
+
+
+#: The hull's half-height [m]: a true altitude of the origin below it is the hull on the seabed
+HULL_CLEARANCE_M = 0.5
+
+
+def _terrain_metrics(out: dict, scenario: Scenario) -> str:
+    """The altitude mode's figures into ``out['metrics']`` (the true altitude's).
+
+    Returns where the hull hit the seabed, or "".
+    """
+    e = out["estimate"]
+    true_altitude, t = e["true_altitude"], e["t"]
+    asked = float(scenario.terrain.get("altitude_m", 10.0))
+    late = t > 30.0
+    m = out["metrics"]
+    m["altitude_min_m"] = float(np.nanmin(true_altitude))
+    error = true_altitude[late] - asked
+    m["altitude_error_rms_m"] = float(np.sqrt(np.nanmean(error ** 2))) if late.any() else math.nan
+    m["altitude_error_max_m"] = float(np.nanmax(np.abs(error))) if late.any() else math.nan
+    m["bottom_lock_fraction"] = float(np.mean(np.isfinite(e["altitude"])))
+    hit = np.flatnonzero(true_altitude < HULL_CLEARANCE_M)
+    if hit.size:
+        i = int(hit[0])
+        return f"hit the seabed: altitude {float(true_altitude[i]):.2f} m at t = {float(t[i]):.2f} s"
+    return ""
 
 
 def envelope_breach(odometry: dict, envelope: dict, depth_rating_m: float) -> str:
@@ -456,7 +536,9 @@ def scenario_waves(scenario: Scenario):
     from infante_sim.waves import WaveField, sea_state
 
     w = scenario.waves
-    return WaveField.realise(sea_state(w["sea_state"], mean_direction_rad=w["direction_rad"], seed=w["seed"]))
+    chosen = {key: w[key] for key in ("hs_m", "tp_s") if w.get(key) is not None}  # the name's values otherwise
+    return WaveField.realise(sea_state(w["sea_state"], mean_direction_rad=w["direction_rad"], seed=w["seed"],
+                                       **chosen))
 
 
 def navigation_setup(scenario: Scenario, sensors=None):
@@ -503,9 +585,17 @@ def navigation_setup(scenario: Scenario, sensors=None):
         sensors = vehicle
     waves = scenario_waves(scenario)
     wave_filter = waves is not None and scenario.waves["wave_filter"]
+    seabed = altitude = None
+    if scenario.terrain is not None:
+        from infante_control.guidance.altitude import AltitudeSettings
+        from infante_missions.scenario import ALTITUDE_FIELDS, terrain_seabed
+
+        seabed = terrain_seabed(scenario.terrain)
+        altitude = AltitudeSettings(**{k: scenario.terrain[k] for k in ALTITUDE_FIELDS if k in scenario.terrain})
     return NavigationSetup(sensors=sensors, filter_sensors=told, faults=faults, water_depth_m=s["water_depth_m"],
                            seed=scenario.seed, initial_position_sigma_m=s["initial_position_sigma_m"], waves=waves,
-                           wave_filter=wave_filter, wave_direction_rad=(scenario.waves or {}).get("direction_rad", 0.0))
+                           wave_filter=wave_filter, wave_direction_rad=(scenario.waves or {}).get("direction_rad", 0.0),
+                           seabed=seabed, altitude=altitude)
 
 
 def run_one(campaign: Campaign, scenario_name: str, controller: str, index: int) -> dict:

@@ -118,6 +118,10 @@ class NavigationSetup:
     #: with the wave filter, the controllers' wave separator's settings beyond the sea's
     #: (infante_nav.wave_separation.SeparationSettings' fields; None: its defaults)
     wave_separation: dict | None = None
+    #: the seabed (an infante_sim.seabed.Seabed: the DVL's beams range to it, in place of water_depth_m)
+    #: and the altitude mode flown over it (infante_control.guidance.altitude.AltitudeSettings; None: depth)
+    seabed: object | None = None
+    altitude: object | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.initial_position_sigma_m) and self.initial_position_sigma_m > 0):
@@ -209,6 +213,8 @@ def _run_reference(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
                                                "actuators": act_rows, "status": status})
 
 
+#: How old the DVL's altitude may be for the altitude mode [s] (two of its pings at 5 Hz; older: no lock)
+ALTITUDE_FRESH_S = 0.45
 _ESTIMATE_COLUMNS = ("t", "x", "y", "z", "psi", "u", "v", "w", "sigma_x", "sigma_y", "sigma_z", "sigma_psi", "nees",
                      "gyro_bias_z", "ahrs_heading_bias", "true_x", "true_y", "true_z", "true_psi",
                      "true_gyro_bias_z", "gnss_fixes_fused", "dvl_scale_factor", "dvl_misalignment_roll",
@@ -217,7 +223,7 @@ _ESTIMATE_COLUMNS = ("t", "x", "y", "z", "psi", "u", "v", "w", "sigma_x", "sigma
                      "sigma_ahrs_heading_bias", "true_ahrs_heading_bias", "depth_offset", "density_scale",
                      "sigma_depth_offset", "sigma_density_scale", "current_north", "current_east",
                      "sigma_current_north", "sigma_current_east", "true_current_north", "true_current_east",
-                     "wave_head", "pressure_depth", "controller_z", "controller_theta")
+                     "wave_head", "pressure_depth", "altitude", "true_altitude", "controller_z", "controller_theta")
 
 
 def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: float, nav: NavigationSetup) -> dict:
@@ -228,7 +234,14 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
     """
     steps, every = _steps_and_period(sim, autopilot, duration_s)
     sensors = nav.sensors or load_sensor_parameters()
-    suite = SensorSuite(sensors, sim.dt, nav.seed, nav.faults, nav.water_depth_m, sim.params.gravity, nav.waves)
+    suite = SensorSuite(sensors, sim.dt, nav.seed, nav.faults, nav.water_depth_m, sim.params.gravity, nav.waves,
+                        nav.seabed)
+    hold = None
+    if nav.altitude is not None:  # the altitude mode: the depth setpoint from the DVL's altitude
+        from infante_control.guidance.altitude import AltitudeHold
+
+        hold = AltitudeHold(nav.altitude, sim.params.depth_rating)
+    altitude, altitude_time = math.nan, -math.inf  # the DVL's last altitude reading and its time
     s = sim.state
     cb = sim.current_body()
     first = suite.sample(0, sim.time, s, cb)
@@ -264,6 +277,8 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
             navigator.feed(readings)
             if readings.pressure_pa is not None:
                 pressure_depth = noise.depth_from_pressure(readings.pressure_pa)
+            if readings.altitude_m is not None:
+                altitude, altitude_time = readings.altitude_m, sim.time
         m = sim.measure_flat()
         t = m[0]
         cb = sim.current_body()
@@ -277,12 +292,17 @@ def _run_estimated(sim: Simulator, autopilot, guidance: Guidance, duration_s: fl
                         f.nees(np.array(truth)), f.x[10], f.x[11], s[0], s[1], s[2], wrap_angle(s[5]),
                         suite.imu.gyro_bias[2], f.counts["gnss"].fused, *f.x[12:16], *sig[12:16], sig[11],
                         suite.imu.heading_bias, f.x[16], f.x[17], sig[16], sig[17], f.x[18], f.x[19], sig[18],
-                        sig[19], sim.current_ned[0], sim.current_ned[1], f.x[20], pressure_depth))
+                        sig[19], sim.current_ned[0], sim.current_ned[1], f.x[20], pressure_depth,
+                        altitude if t - altitude_time <= ALTITUDE_FRESH_S else math.nan,
+                        (nav.seabed.depth_at(s[0], s[1]) - s[2]) if nav.seabed is not None else math.nan))
             meas = navigator.odometry(water_speed_mps=m[14])
             if separator is not None:  # the fins answer the low-frequency motion, not the first-order waves
                 meas = separator.update(meas)
             est[-1] += (meas.z, meas.theta)  # what the controllers were given
             setpoint = guidance.update(t, meas.x, meas.y, math.atan2(meas.v, meas.u), meas.u, measurement=meas)
+            if hold is not None:  # over the seabed: its depth less the altitude asked for (no lock: None)
+                fresh = altitude if t - altitude_time <= ALTITUDE_FRESH_S else None
+                setpoint = dataclasses.replace(setpoint, depth_m=hold.update(t, meas.z, fresh))
             true_cross.append(true_cross_track(guidance.path, setpoint.path_leg, s[0], s[1]))
             _command_and_record(sim, autopilot, meas, setpoint, t, s, sp_rows, cmd_rows, status)
         if k < steps:

@@ -131,6 +131,7 @@ class Scenario:
     navigation: str = "truth"
     waves: dict | None = None
     sensors: dict = dataclasses.field(default_factory=lambda: dict(SENSOR_DEFAULTS))
+    terrain: dict | None = None
 
 
 
@@ -196,7 +197,7 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
     if not isinstance(doc, dict):
         raise ScenarioError(f"{origin}: a scenario must be a mapping, got {type(doc).__name__}")
     known = {"name", "description", "duration_s", "controllers", "initial", "current", "noise", "guidance",
-             "open_loop", "mpc", "gs", "seed", "envelope", "navigation", "sensors", "waves"}
+             "open_loop", "mpc", "gs", "seed", "envelope", "navigation", "sensors", "waves", "terrain"}
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ScenarioError(f"{origin}: unknown field(s) {unknown}")
@@ -257,10 +258,77 @@ def scenario_from_document(doc: Any, origin: str = "<scenario>") -> Scenario:
         raise ScenarioError(f"{origin}: navigation must be one of {NAVIGATION_SOURCES}, got {navigation!r}")
     sensors = _sensors_section(doc.get("sensors"), duration, origin)
     waves = _waves_section(doc.get("waves"), navigation, origin)
+    terrain = _terrain_section(doc.get("terrain"), navigation, origin)
     return Scenario(name=name, description=str(doc.get("description", "")), duration_s=duration,
                     controllers=tuple(controllers), initial=initial, current=current, noise=noise,
                     guidance=settings.as_dict(), open_loop=open_loop, mpc=dict(mpc), gs=dict(gs),
-                    seed=seed, envelope=envelope, navigation=navigation, sensors=sensors, waves=waves)
+                    seed=seed, envelope=envelope, navigation=navigation, sensors=sensors, waves=waves,
+                    terrain=terrain)
+
+
+#: A synthetic seabed's fields (infante_sim.seabed.synthetic_seabed's arguments)
+SEABED_FIELDS = ("mean_depth_m", "slope_pct", "slope_direction_rad", "slope_from_m", "slope_to_m", "ridges",
+                 "roughness_rms_m", "roughness_beta", "north_m", "east_m", "cell_m", "seed")
+ALTITUDE_FIELDS = ("altitude_m", "min_altitude_m", "seabed_time_constant_s", "lead_s", "slope_feedforward",
+                   "hold_decay_s")
+
+
+def _terrain_section(raw: Any, navigation: str, origin: str) -> dict | None:
+    """The ``terrain`` section: the seabed and the altitude mode's settings.
+
+    ``seabed``: a synthetic one's fields, or ``file`` with ``values`` and ``origin_lat_lon`` (a user's
+    GeoTIFF or NetCDF grid).
+    The seabed is made (or read) here, so that a bad one is refused when the scenario loads, naming it.
+    """
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{origin}: terrain must be a mapping, got {raw!r}")
+    _known_fields(raw, ("seabed",) + ALTITUDE_FIELDS, "terrain", origin)
+    if navigation != "estimated":
+        raise ScenarioError(f"{origin}: terrain needs navigation: estimated (the DVL's beams give the altitude)")
+    seabed = raw.get("seabed")
+    if not isinstance(seabed, dict):
+        raise ScenarioError(f"{origin}: terrain.seabed must be a mapping (a synthetic seabed's fields, or file: "
+                            f"a GeoTIFF or NetCDF grid), got {seabed!r}")
+    if "file" in seabed:
+        _known_fields(seabed, ("file", "values", "origin_lat_lon"), "terrain.seabed", origin)
+        path = Path(str(seabed["file"]))
+        if not path.is_absolute() and origin not in ("<scenario>",) and Path(origin).parent.is_dir():
+            path = Path(origin).parent / path
+        seabed = dict(seabed, file=str(path))
+    else:
+        _known_fields(seabed, SEABED_FIELDS, "terrain.seabed", origin)
+    from infante_control.guidance.altitude import AltitudeConfigError, AltitudeSettings
+
+    altitude = {key: raw[key] for key in ALTITUDE_FIELDS if key in raw}
+    try:
+        AltitudeSettings(**altitude)
+    except AltitudeConfigError as exc:
+        raise ScenarioError(f"{origin}: terrain: {exc}") from exc
+    out = {"seabed": seabed, **altitude}
+    try:
+        terrain_seabed(out)
+    except (ValueError, TypeError, OSError) as exc:
+        raise ScenarioError(f"{origin}: terrain.seabed: {' '.join(str(exc).split())[:240]}") from exc
+    return out
+
+
+def terrain_seabed(terrain: dict):
+    """The seabed of a scenario's ``terrain`` section (an :class:`infante_sim.seabed.Seabed`)."""
+    from infante_sim.seabed import read_bathymetry, synthetic_seabed
+
+    seabed = terrain["seabed"]
+    if "file" in seabed:
+        origin = seabed.get("origin_lat_lon")
+        return read_bathymetry(seabed["file"], tuple(origin) if origin is not None else None,
+                               seabed.get("values", "elevation"))
+    args = dict(seabed)
+    for key in ("north_m", "east_m"):
+        if key in args:
+            args[key] = tuple(args[key])
+    args["ridges"] = tuple(args.get("ridges", ()))
+    return synthetic_seabed(**args)
 
 
 def _waves_section(raw: Any, navigation: str, origin: str) -> dict | None:
@@ -276,15 +344,20 @@ def _waves_section(raw: Any, navigation: str, origin: str) -> dict | None:
         return None
     if not isinstance(raw, dict):
         raise ScenarioError(f"{origin}: waves must be a mapping, got {raw!r}")
-    _known_fields(raw, ("sea_state", "direction_rad", "seed", "wave_filter", "loads"), "waves", origin)
+    _known_fields(raw, ("sea_state", "direction_rad", "seed", "wave_filter", "loads", "hs_m", "tp_s"), "waves",
+                  origin)
     if navigation != "estimated":
         raise ScenarioError(f"{origin}: waves need navigation: estimated (the pressure sensor reads them; on "
                             "truth the controllers would not see what a vehicle in waves measures)")
     from infante_sim.waves import SeaStateError, sea_state
 
     name = raw.get("sea_state", "ss4")
+    chosen = {}
+    for key, low, high in (("hs_m", 0.0, 20.0), ("tp_s", 1.0, 30.0)):  # inside the name's range, or refused
+        if raw.get(key) is not None:
+            chosen[key] = _number(f"{origin}: waves.{key}", raw[key], low, high)
     try:
-        sea_state(str(name))
+        sea_state(str(name), **chosen)
     except SeaStateError as exc:
         raise ScenarioError(f"{origin}: waves.sea_state: {exc}") from exc
     seed = raw.get("seed", 0)
@@ -294,7 +367,8 @@ def _waves_section(raw: Any, navigation: str, origin: str) -> dict | None:
     loads = _flag(f"{origin}: waves.loads", raw.get("loads", True))
     return {"sea_state": str(name), "direction_rad": _number(f"{origin}: waves.direction_rad",
                                                               raw.get("direction_rad", 0.0), -2 * math.pi, 2 * math.pi),
-            "seed": seed, "wave_filter": wave_filter, "loads": loads}
+            "seed": seed, "wave_filter": wave_filter, "loads": loads, "hs_m": chosen.get("hs_m"),
+            "tp_s": chosen.get("tp_s")}
 
 
 def _sensors_section(raw: Any, duration_s: float, origin: str) -> dict:
@@ -454,6 +528,7 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
         nav = scenario.sensors
         pure_only = [f"sensors.{k}" for k in UNIT_ERROR_KEYS if nav.get(k) != SENSOR_DEFAULTS[k]]
         pure_only += ["waves"] if scenario.waves is not None else []
+        pure_only += ["terrain"] if scenario.terrain is not None else []
         if pure_only:
             raise ScenarioError(f"{scenario.name}: {', '.join(pure_only)} are flown on the pure core only "
                                 "(run_mission.py --core, scripts/navigation_goals.py); the ROS nodes read "

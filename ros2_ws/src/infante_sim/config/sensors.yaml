@@ -59,6 +59,10 @@ sensors:
     # unit of this class gives it to about 0.5 % of speed +/- 5 mm/s (a scenario's sensors.water_track_noise).
     water_track_scale_noise:     {value: 0.0,    unit: "-",         source: datasheet_class}
     water_track_offset_noise:    {value: 0.0,    unit: m/s,         source: datasheet_class}
+    # Over a seabed map (a scenario's terrain): four Janus beams at 30 deg give the altitude, as a fraction of
+    # it (a 600 kHz unit's range accuracy, about 1 % of the slant range).
+    beam_angle:                  {value: 0.5236, unit: rad,         source: datasheet_class}  # 30 deg from the axis
+    altitude_noise:              {value: 0.01,   unit: "-",         source: datasheet_class}
   pressure:
     rate_hz:                     {value: 10.0,   unit: Hz,          source: assumption}
     full_scale:                  {value: 7.0e+6, unit: Pa,          source: assumption}       # 700 m of water, above the 500 m rating

@@ -109,6 +109,9 @@ class DvlParameters:
     #: an offset [m/s]; 0 and 0: the unit gives none (as the seed's cases fly).
     water_track_scale_noise: float = 0.0
     water_track_offset_noise: float = 0.0
+    #: Over a seabed map: the beams' angle from the unit's axis [rad] and the altitude's noise, a fraction of it
+    beam_angle: float = 0.5236
+    altitude_noise: float = 0.01
 
     def water_track_on(self) -> bool:
         """Whether the unit gives a water-track velocity."""
@@ -529,7 +532,8 @@ class SensorReadings:
     """What the sensors report at one instant ``time`` [s]; None for a sensor that has no reading then.
 
     ``dvl`` body velocity over the bottom [m/s]; ``pressure_pa`` [Pa]; ``gnss`` (latitude, longitude) [deg];
-    ``dvl_water`` the DVL's water track, body velocity through the water [m/s].
+    ``dvl_water`` the DVL's water track, body velocity through the water [m/s]; ``altitude_m`` the DVL's
+    altitude above the seabed [m] (over a seabed map, with bottom lock; None otherwise).
     """
 
     time: float
@@ -538,6 +542,7 @@ class SensorReadings:
     pressure_pa: float | None = None
     gnss: tuple[float, float] | None = None
     dvl_water: np.ndarray | None = None
+    altitude_m: float | None = None
 
 
 def _period_steps(rate_hz: float, dt: float, name: str) -> int:
@@ -553,13 +558,15 @@ class SensorSuite:
     """Every navigation sensor of the vehicle, sampled from the simulator's true state at their rates.
 
     ``seed`` seeds each sensor's own generator (seed, seed + 1, ...); ``water_depth_m`` sets the
-    DVL's altitude (water depth minus vehicle depth; infinite: no bottom in range). The IMU
+    DVL's altitude (water depth minus vehicle depth; infinite: no bottom in range), or ``seabed`` (an
+    :class:`infante_sim.seabed.Seabed`) does, through the four beams (:mod:`infante_sim.dvl_beams`:
+    bottom lock with three of them in range, the altitude reported with its noise). The IMU
     samples at every step of ``dt`` [s] (its rate must be the step's); the others at their rates,
     a whole number of steps apart.
     """
 
     def __init__(self, params: SensorParameters, dt: float, seed: int = 0, faults: SensorFaults | None = None,
-                 water_depth_m: float = 100.0, gravity: float = 9.81, waves=None):
+                 water_depth_m: float = 100.0, gravity: float = 9.81, waves=None, seabed=None):
         if not (math.isfinite(water_depth_m) or water_depth_m == math.inf) or water_depth_m <= 0:
             raise SensorConfigError(f"water_depth_m must be > 0 m, got {water_depth_m!r}")
         self.params, self.dt, self.gravity = params, float(dt), gravity
@@ -577,6 +584,8 @@ class SensorSuite:
         self.gnss = GnssModel(params.gnss, seed + 3)
         self._steps_to_apply = sorted(self.faults.gyro_bias_steps)
         self.waves = waves  # an infante_sim.waves.WaveField: the pressure sensor reads its dynamic pressure
+        self.seabed = seabed
+        self.altitude_rng = np.random.default_rng([seed, 3])  # its own: the other sensors' draws stay as they were
         self._previous_water_velocity: np.ndarray | None = None
 
     def sample(self, step_index: int, time_s: float, state, current_body) -> SensorReadings:
@@ -600,9 +609,16 @@ class SensorSuite:
         imu = self.imu.measure(rates, acceleration, euler, self.gravity)
         v_ground = v_water + np.asarray(current_body, dtype=float)
         dvl = pressure = gnss = water = None
+        altitude_reading = None
         if step_index % self.every["dvl"] == 0:
-            dvl = self.dvl.measure(time_s, v_ground, self.water_depth_m - float(s[2]), rates)
+            if self.seabed is None:
+                altitude = self.water_depth_m - float(s[2])
+            else:
+                altitude, altitude_reading = self._beams(s)
+            dvl = self.dvl.measure(time_s, v_ground, altitude, rates)
             water = self.dvl.measure_water(v_water, rates)
+            if dvl is None:
+                altitude_reading = None
         if step_index % self.every["pressure"] == 0:
             offset = self.pressure.port_offset(tuple(float(v) for v in euler))
             port_depth = float(s[2]) + offset[2]
@@ -611,4 +627,17 @@ class SensorSuite:
             pressure = self.pressure.measure(time_s, port_depth, wave)
         if step_index % self.every["gnss"] == 0:
             gnss = self.gnss.measure(float(s[0]), float(s[1]), float(s[2]), tuple(float(v) for v in euler))
-        return SensorReadings(time_s, imu, dvl, pressure, gnss, water)
+        return SensorReadings(time_s, imu, dvl, pressure, gnss, water, altitude_reading)
+
+    def _beams(self, s: np.ndarray) -> tuple[float, float | None]:
+        """Over the seabed: the altitude bottom lock is judged on (NaN without three beams) and the reading."""
+        from infante_sim.dvl_beams import altitude_and_lock
+
+        p = self.params.dvl
+        euler = tuple(float(v) for v in s[3:6])
+        transducer = np.asarray(s[0:3], dtype=float) + np.asarray(
+            body_to_ned(euler, (p.lever_arm_x, p.lever_arm_y, p.lever_arm_z)))
+        altitude, lock, _ = altitude_and_lock(self.seabed, transducer, euler, p.bottom_lock_range, p.beam_angle)
+        if not lock:
+            return math.nan, None
+        return altitude, altitude * (1.0 + p.altitude_noise * float(self.altitude_rng.standard_normal()))

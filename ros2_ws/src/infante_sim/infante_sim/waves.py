@@ -94,12 +94,20 @@ class SeaState:
         return (1.0 - 0.287 * math.log(self.gamma)) * pm * self.gamma ** r
 
 
-def sea_state(name: str, **changes) -> SeaState:
-    """A named sea state (``ss2`` .. ``ss6``, config/sea_states.yaml) at its representative Hs and Tp, changed."""
+def sea_state_table() -> dict:
+    """config/sea_states.yaml: name -> ``hs_range_m``, ``hs_m``, ``tp_range_s``, ``tp_s``."""
     from infante_sim.params import config_file
     from infante_sim.yaml_io import load_yaml
 
-    table = load_yaml(config_file("sea_states.yaml").read_text(encoding="utf-8"))
+    return load_yaml(config_file("sea_states.yaml").read_text(encoding="utf-8"))
+
+
+def sea_state(name: str, **changes) -> SeaState:
+    """A named sea state (``ss2`` .. ``ss6``, config/sea_states.yaml) at its representative Hs and Tp, changed.
+
+    An ``hs_m`` or ``tp_s`` among the changes must lie in the name's range (SeaStateError otherwise).
+    """
+    table = sea_state_table()
     if name not in table:
         raise SeaStateError(f"sea state {name!r} is not one of {sorted(table)}")
     entry = table[name]
