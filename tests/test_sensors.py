@@ -84,6 +84,8 @@ def test_the_ahrs_heading_carries_its_own_bias_and_wraps():
     assert np.std(headings) == pytest.approx(S.ahrs.heading_noise, rel=0.05)
     near_pi = imu.measure(np.zeros(3), np.zeros(3), [0.0, 0.0, math.pi - 1e-4]).euler[2]
     assert -math.pi <= near_pi <= math.pi
+    rolled_over = imu.measure(np.zeros(3), np.zeros(3), [4.0, 0.0, 0.5]).euler[0]  # a hull rolled past 180 deg
+    assert rolled_over == pytest.approx(4.0 - 2 * math.pi, abs=0.01)
 
 
 def test_the_dvl_loses_the_bottom_above_its_range_and_in_a_dropout():

@@ -343,7 +343,9 @@ class ImuModel:
         rate = true_rate + self.gyro_bias + rng.normal(0.0, p.gyro_noise_density / math.sqrt(dt), 3)
         force = true_force + self.accel_bias + rng.normal(0.0, p.accel_noise_density / math.sqrt(dt), 3)
         a = self.ahrs
-        attitude = np.array([roll + rng.normal(0.0, a.roll_pitch_noise), pitch + rng.normal(0.0, a.roll_pitch_noise),
+        # roll and heading wrapped to (-pi, pi] as an AHRS gives them (exact for an angle already inside)
+        attitude = np.array([math.remainder(roll + rng.normal(0.0, a.roll_pitch_noise), 2 * math.pi),
+                             pitch + rng.normal(0.0, a.roll_pitch_noise),
                              math.remainder(yaw + self.heading_bias + rng.normal(0.0, a.heading_noise), 2 * math.pi)])
         return ImuReading(rate, force, attitude)
 
