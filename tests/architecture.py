@@ -26,7 +26,7 @@ PYTHON_KEYS = {
     "control": "python3-control-pip", "slycot": "python3-slycot-pip", "tqdm": "python3-tqdm",
     "dask": "python3-dask-pip", "distributed": "python3-distributed-pip", "pyarrow": "python3-pyarrow-pip",
     "foxglove": "python3-foxglove-sdk-pip", "numba": "python3-numba", "rosbags": "python3-rosbags-pip",
-    "plotly": "python3-plotly",
+    "plotly": "python3-plotly", "rasterio": "python3-rasterio",
 }
 ROS_PACKAGES = {"rclpy", "nav_msgs", "std_msgs", "std_srvs", "geometry_msgs", "rosgraph_msgs", "builtin_interfaces",
                 "rcl_interfaces", "ament_index_python", "rosidl_runtime_py", "visualization_msgs", "tf2_msgs",
