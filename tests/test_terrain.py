@@ -197,3 +197,39 @@ def test_a_run_whose_hull_meets_the_seabed_is_lost():
     assert out["metrics"]["lost"].startswith("hit the seabed: altitude")
     seabed = Seabed(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.full((2, 2), 10.0))
     assert seabed.depth_at(0.5, 0.5) == pytest.approx(10.0)
+
+
+def test_a_terrain_campaign_draws_a_seabed_per_run_and_flies_it():
+    import yaml
+
+    from infante_missions.campaign import (
+        CampaignError,
+        campaign_from_document,
+        dispersed_scenario,
+        draw_run,
+        run_one,
+    )
+    from infante_missions.scenario import config_dir, terrain_seabed
+
+    doc = yaml.safe_load((config_dir("campaigns") / "terrain.yaml").read_text())
+    campaign = campaign_from_document(doc, "terrain.yaml")
+    draws = [draw_run(campaign, i) for i in range(20)]
+    for d in draws:
+        assert -15.0 <= d.seabed["slope_pct"] <= 15.0 and 3.0 <= d.seabed["ridge_height_m"] <= 12.0
+    assert len({d.seabed["seed"] for d in draws}) == 20
+    scenario = dispersed_scenario(campaign.scenario("terrain_survey"), campaign, draws[5])
+    fields = scenario.terrain["seabed"]
+    assert fields["slope_pct"] == draws[5].seabed["slope_pct"]
+    assert fields["slope_to_m"] - fields["slope_from_m"] == pytest.approx(draws[5].seabed["slope_length_m"])
+    seabed = terrain_seabed(scenario.terrain)
+    ridge = fields["ridges"][0]
+    start_depth = seabed.depth_at(0.0, 0.0)
+    assert seabed.depth_at(ridge["north_m"], 0.0) == pytest.approx(
+        start_depth + fields["slope_pct"] / 100.0 * (fields["slope_to_m"] - fields["slope_from_m"])
+        - ridge["height_m"], abs=2.5)  # the roughness's few tenths on top
+    row = run_one(dataclasses.replace(campaign, scenarios=(dataclasses.replace(
+        campaign.scenario("terrain_survey"), duration_s=40.0),)), "terrain_survey", "gs", 5)
+    assert row["seabed_slope_pct"] == draws[5].seabed["slope_pct"] and math.isfinite(row["altitude_min_m"])
+    doc["scenarios"] = ["nav_waves"]
+    with pytest.raises(CampaignError, match="scenario 'nav_waves' has no synthetic seabed to disperse"):
+        campaign_from_document(doc, "terrain.yaml")

@@ -90,9 +90,17 @@ HYDRODYNAMIC = tuple(f.name for f in dataclasses.fields(InfanteParameters)
                      if f.name[:2] in ("X_", "Y_", "Z_", "K_", "M_", "N_"))
 #: The drawn parameters of a run other than the hydrodynamic factors (those are ``f_<coefficient>``).
 DRAWN = ("mass_factor", "buoyancy_factor", "fin_lag_factor", "speed_factor", "current_north_mps",
-         "current_east_mps", "current_speed_mps", "wave_hs_m", "wave_tp_s", "wave_direction_rad")
+         "current_east_mps", "current_speed_mps", "wave_hs_m", "wave_tp_s", "wave_direction_rad",
+         "seabed_slope_pct", "seabed_ridge_height_m", "seabed_roughness_rms_m")
 #: The waves' dispersions (dispersions.waves): each a [low, high] range drawn uniformly, and its bounds.
 WAVE_DISPERSIONS = {"hs_m": (0.0, 20.0), "tp_s": (1.0, 30.0), "direction_rad": (-2 * math.pi, 2 * math.pi)}
+#: The seabed's dispersions (dispersions.seabed; a scenario's synthetic seabed): each a [low, high] range.
+#: ``slope_pct`` the grade (its sign kept, or drawn with ``slope_sign_random``), ``slope_from_m`` where it
+#: starts and ``slope_length_m`` how long it runs; the first ridge's ``ridge_height_m``, ``ridge_width_m``,
+#: ``ridge_north_m``; ``roughness_rms_m``; each run its own roughness seed.
+SEABED_DISPERSIONS = {"slope_pct": (-100.0, 100.0), "slope_from_m": (-1e4, 1e4), "slope_length_m": (1.0, 1e4),
+                      "ridge_height_m": (0.0, 1000.0), "ridge_width_m": (1.0, 1e4), "ridge_north_m": (-1e4, 1e4),
+                      "roughness_rms_m": (0.0, 100.0)}
 
 
 class CampaignError(InfanteError, ValueError):
@@ -206,7 +214,7 @@ def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
         if missing:
             raise CampaignError(f"{origin}: scenario '{s.name}' does not run controller(s) {missing}")
     raw = _mapping(f"{origin}: dispersions", doc.get("dispersions"),
-                   {**DISPERSION_FIELDS, "noise": None, "sensors": None, "waves": None})
+                   {**DISPERSION_FIELDS, "noise": None, "sensors": None, "waves": None, "seabed": None})
     dispersions = {k: _number(f"{origin}: dispersions.{k}", raw.get(k, d), lo, hi)
                    for k, (d, lo, hi) in DISPERSION_FIELDS.items()}
     raw_noise = _mapping(f"{origin}: dispersions.noise", raw.get("noise"), NOISE_FIELDS)
@@ -218,6 +226,9 @@ def campaign_from_document(doc: Any, origin: str = "<campaign>") -> Campaign:
     waves = _wave_dispersions(f"{origin}: dispersions.waves", raw.get("waves"), scenarios)
     if waves:  # the same
         dispersions["waves"] = waves
+    seabed = _seabed_dispersions(f"{origin}: dispersions.seabed", raw.get("seabed"), scenarios)
+    if seabed:  # the same
+        dispersions["seabed"] = seabed
     raw_criteria = doc.get("criteria")
     if not isinstance(raw_criteria, dict) or not raw_criteria:
         raise CampaignError(f"{origin}: criteria must be a non-empty mapping metric -> {{max: x}} or {{min: x}}, "
@@ -242,18 +253,7 @@ def _wave_dispersions(where: str, raw: Any, scenarios) -> dict[str, list[float]]
     """
     if raw is None:
         return {}
-    raw = _mapping(where, raw, WAVE_DISPERSIONS)
-    out = {}
-    for key, (low, high) in WAVE_DISPERSIONS.items():
-        if key not in raw:
-            continue
-        pair = raw[key]
-        if not isinstance(pair, list) or len(pair) != 2:
-            raise CampaignError(f"{where}.{key} must be a range [low, high], got {pair!r}")
-        lo, hi = (_number(f"{where}.{key}", v, low, high) for v in pair)
-        if lo > hi:
-            raise CampaignError(f"{where}.{key} must be [low, high] with low <= high, got {pair!r}")
-        out[key] = [lo, hi]
+    out = _ranges(where, raw, WAVE_DISPERSIONS)
     from infante_sim.waves import sea_state_table
 
     table = sea_state_table()
@@ -265,6 +265,34 @@ def _wave_dispersions(where: str, raw: Any, scenarios) -> dict[str, list[float]]
             if key in out and not (entry[name][0] <= out[key][0] and out[key][1] <= entry[name][1]):
                 raise CampaignError(f"{where}.{key} {out[key]} leaves scenario '{s.name}''s sea state "
                                     f"{s.waves['sea_state']} ({name} {entry[name]})")
+    return out
+
+
+def _ranges(where: str, raw: Any, fields: dict) -> dict[str, list[float]]:
+    """``key`` -> [low, high] for the keys of ``fields`` given in ``raw``, each within its bounds."""
+    raw = _mapping(where, raw, fields)
+    out = {}
+    for key, (low, high) in fields.items():
+        if key not in raw:
+            continue
+        pair = raw[key]
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise CampaignError(f"{where}.{key} must be a range [low, high], got {pair!r}")
+        lo, hi = (_number(f"{where}.{key}", v, low, high) for v in pair)
+        if lo > hi:
+            raise CampaignError(f"{where}.{key} must be [low, high] with low <= high, got {pair!r}")
+        out[key] = [lo, hi]
+    return out
+
+
+def _seabed_dispersions(where: str, raw: Any, scenarios) -> dict[str, list[float]]:
+    """:data:`SEABED_DISPERSIONS`' keys -> [low, high]; every scenario must have a synthetic seabed."""
+    if raw is None:
+        return {}
+    out = _ranges(where, raw, SEABED_DISPERSIONS)
+    for s in scenarios:
+        if s.terrain is None or "file" in s.terrain["seabed"]:
+            raise CampaignError(f"{where}: scenario '{s.name}' has no synthetic seabed to disperse")
     return out
 
 
@@ -316,6 +344,7 @@ class RunDraw:
     noise_seed: int
     sensor_factors: dict = dataclasses.field(default_factory=dict)  # "section.entry" -> multiplier
     waves: dict = dataclasses.field(default_factory=dict)  # hs_m, tp_s, direction_rad (those drawn), seed
+    seabed: dict = dataclasses.field(default_factory=dict)  # SEABED_DISPERSIONS' keys (those drawn), seed
 
     def columns(self) -> dict:
         """The drawn parameters as flat result columns."""
@@ -326,7 +355,10 @@ class RunDraw:
                    current_speed_mps=math.hypot(*self.current_ned[:2]))
         out.update({f"s_{k}": v for k, v in self.sensor_factors.items()})
         out.update(wave_hs_m=self.waves.get("hs_m", 0.0), wave_tp_s=self.waves.get("tp_s", 0.0),
-                   wave_direction_rad=self.waves.get("direction_rad", 0.0))
+                   wave_direction_rad=self.waves.get("direction_rad", 0.0),
+                   seabed_slope_pct=self.seabed.get("slope_pct", 0.0),
+                   seabed_ridge_height_m=self.seabed.get("ridge_height_m", 0.0),
+                   seabed_roughness_rms_m=self.seabed.get("roughness_rms_m", 0.0))
         return out
 
 
@@ -352,8 +384,11 @@ def draw_run(campaign: Campaign, index: int) -> RunDraw:
     waves = {key: float(rng.uniform(lo, hi)) for key, (lo, hi) in d.get("waves", {}).items()}  # after the sensors
     if waves:
         waves["seed"] = int(rng.integers(2**31 - 1))
+    seabed = {key: float(rng.uniform(lo, hi)) for key, (lo, hi) in d.get("seabed", {}).items()}  # after the waves
+    if seabed:
+        seabed["seed"] = int(rng.integers(2**31 - 1))
     return RunDraw(index, factors, mass, buoyancy, fin_lag, speed_factor,
-                   (speed * math.cos(heading), speed * math.sin(heading), 0.0), noise_seed, sensors, waves)
+                   (speed * math.cos(heading), speed * math.sin(heading), 0.0), noise_seed, sensors, waves, seabed)
 
 
 def perturbed_plant(params: InfanteParameters, draw: RunDraw) -> InfanteParameters:
@@ -382,8 +417,31 @@ def dispersed_scenario(scenario: Scenario, campaign: Campaign, draw: RunDraw) ->
     waves = scenario.waves
     if draw.waves:  # the drawn sea: Hs, Tp, where it goes, its own realisation
         waves = dict(waves, **draw.waves)
+    terrain = scenario.terrain
+    if draw.seabed:  # the drawn seabed: the scenario's synthetic one with the drawn figures
+        terrain = dict(terrain, seabed=dispersed_seabed_fields(terrain["seabed"], draw.seabed))
     return dataclasses.replace(scenario, guidance=guidance, current=current, noise=noise, initial=initial,
-                               seed=draw.noise_seed, waves=waves)
+                               seed=draw.noise_seed, waves=waves, terrain=terrain)
+
+
+def dispersed_seabed_fields(seabed: dict, drawn: dict) -> dict:
+    """A synthetic seabed's fields with a run's drawn figures (:data:`SEABED_DISPERSIONS`) put in."""
+    out = dict(seabed, seed=drawn["seed"])
+    if "slope_pct" in drawn:
+        out["slope_pct"] = drawn["slope_pct"]
+    if "slope_from_m" in drawn or "slope_length_m" in drawn:
+        start = drawn.get("slope_from_m", seabed.get("slope_from_m", 0.0) or 0.0)
+        length = drawn.get("slope_length_m", (seabed.get("slope_to_m") or start + 200.0) - start)
+        out["slope_from_m"], out["slope_to_m"] = start, start + length
+    if any(key.startswith("ridge_") for key in drawn):
+        ridges = [dict(r) for r in seabed.get("ridges", ())] or [{}]
+        for key in ("height_m", "width_m", "north_m"):
+            if f"ridge_{key}" in drawn:
+                ridges[0][key] = drawn[f"ridge_{key}"]
+        out["ridges"] = ridges
+    if "roughness_rms_m" in drawn:
+        out["roughness_rms_m"] = drawn["roughness_rms_m"]
+    return out
 
 
 def judge(metrics: dict, criteria: dict) -> list[str]:
