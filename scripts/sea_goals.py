@@ -26,7 +26,6 @@ import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one lin
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 import time
@@ -198,17 +197,14 @@ def main(argv: list[str] | None = None) -> int:
     if grid_rows:
         table, grid_goals = grid_table(grid_rows)
         goals += grid_goals
-    print(f"sea goals: {len(rows)} runs on the pure core in {wall:.0f} s")
-    for label, value, bound, met in goals:
-        shown = f"{value:.4g}" if isinstance(value, float) else value
-        print(f"  {'met   ' if met else 'MISSED'} {label}: {shown} (goal {bound})")
+    from _results import goals_json, goals_table, print_goals, write_results
+
+    print_goals(f"sea goals: {len(rows)} runs on the pure core in {wall:.0f} s", goals)
     if table:
         print(table)
     if args.json:
-        args.json.write_text(json.dumps({"runs": rows, "goals": [
-            {"goal": g[0], "value": g[1], "bound": g[2], "met": g[3]} for g in goals]}, indent=1))
+        goals_json(args.json, goals, rows)
     if args.docs:
-        from _results import goals_table, write_results
 
         body = (f"{len(rows)} runs on the pure core in {wall:.0f} s. The plant feels the waves (their flow "
                 "and first-order loads, `infante_sim/wave_loads.py`) and the pressure sensor reads them. "

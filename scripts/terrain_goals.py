@@ -22,7 +22,6 @@ import _early  # noqa: F401 - first: a Ctrl-C while the script starts is one lin
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 import time
@@ -137,17 +136,14 @@ def main(argv: list[str] | None = None) -> int:
         rows = list(pool.map(one, jobs))
     wall = time.perf_counter() - start
     goals, table = goals_of(rows, min_altitude)
-    print(f"terrain goals: {len(rows)} runs on the pure core in {wall:.0f} s")
-    for label, value, bound, met in goals:
-        shown = f"{value:.4g}" if isinstance(value, float) else value
-        print(f"  {'met   ' if met else 'MISSED'} {label}: {shown} (goal {bound})")
+    from _results import goals_json, goals_table, print_goals, write_results
+
+    print_goals(f"terrain goals: {len(rows)} runs on the pure core in {wall:.0f} s", goals)
     if table:
         print(table)
     if args.json:
-        args.json.write_text(json.dumps({"runs": rows, "goals": [
-            {"goal": g[0], "value": g[1], "bound": g[2], "met": g[3]} for g in goals]}, indent=1, default=str))
+        goals_json(args.json, goals, rows)
     if args.docs:
-        from _results import goals_table, write_results
 
         body = (f"{len(rows)} runs on the pure core in {wall:.0f} s: `terrain_survey` (1 km at 2 m/s, 10 m above "
                 "a seabed rising 30 m over a 15 % slope, then a 10 m ridge; on the estimate, the DVL's four beams "

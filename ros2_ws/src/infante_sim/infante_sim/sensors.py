@@ -32,6 +32,7 @@ import yaml
 from infante_core.errors import InfanteError
 from infante_core.frames import body_to_ned, geodetic_from_ned, ned_from_geodetic, ned_to_body
 
+from infante_sim.dvl_beams import altitude_and_lock
 from infante_sim.params import config_file
 
 DEFAULT_SENSORS_FILE = Path(__file__).resolve().parent.parent / "config" / "sensors.yaml"
@@ -633,8 +634,6 @@ class SensorSuite:
 
     def _beams(self, s: np.ndarray) -> tuple[float, float | None]:
         """Over the seabed: the altitude bottom lock is judged on (NaN without three beams) and the reading."""
-        from infante_sim.dvl_beams import altitude_and_lock
-
         p = self.params.dvl
         euler = tuple(float(v) for v in s[3:6])
         transducer = np.asarray(s[0:3], dtype=float) + np.asarray(
