@@ -531,8 +531,8 @@ def stack_parameters(scenario: Scenario, controller: str, bag: str | None,
         pure_only += ["terrain"] if scenario.terrain is not None else []
         if pure_only:
             raise ScenarioError(f"{scenario.name}: {', '.join(pure_only)} are flown on the pure core only "
-                                "(run_mission.py --core, scripts/navigation_goals.py); the ROS nodes read "
-                                "sensors.yaml as it is")
+                                "(scripts/robustness.py, navigation_goals.py, sea_goals.py, terrain_goals.py); "
+                                "the ROS nodes read sensors.yaml as it is")
         flat = {key: [float(v) for row in nav[key] for v in row] or [0.0]
                 for key in ("dvl_dropouts", "pressure_outliers", "gyro_bias_steps")}
         # the sim then publishes the sensors, the truth and no odometry: it waits for the IMU's readers too
